@@ -1,0 +1,1 @@
+"""Semi-active damper controller node and the coefficient tuning command."""

@@ -1,0 +1,131 @@
+"""IWM-suspension parameter sets (paper Table 1), YAML loading and flat overrides."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+from .errors import ConfigError
+
+__all__ = [
+    "TraditionalParameters",
+    "DvaParameters",
+    "SuspensionParameters",
+    "CONFIG_DIR",
+    "read_annotated_yaml",
+    "read_flat_overrides",
+    "default_parameters",
+    "apply_overrides",
+]
+
+CONFIG_DIR = Path(__file__).parent / "config"
+
+
+def _require_positive(obj: object) -> None:
+    for f in fields(obj):  # type: ignore[arg-type]
+        value = getattr(obj, f.name)
+        if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+            raise ConfigError(f"{f.name} = {value!r}: must be a finite number > 0")
+
+
+@dataclass(frozen=True)
+class TraditionalParameters:
+    """Eq. 19, 3 DOF: body, stator+axle, rotor+tyre. kg, N/m, N s/m."""
+
+    m_b: float
+    k_s: float
+    c_s: float
+    m_sa: float
+    k_sa: float
+    m_wa: float
+    k_t: float
+
+    def __post_init__(self) -> None:
+        _require_positive(self)
+
+
+@dataclass(frozen=True)
+class DvaParameters:
+    """Eq. 20, 5 DOF: body, rotor, stator, axle, wheel. kg, N/m, N s/m."""
+
+    m_b: float
+    k_s: float
+    c_s: float
+    m_r: float
+    k_b: float
+    m_s: float
+    k_d: float
+    c_d: float
+    m_k1: float
+    k_sa: float
+    m_w1: float
+    k_t: float
+
+    def __post_init__(self) -> None:
+        _require_positive(self)
+
+
+SuspensionParameters = TraditionalParameters | DvaParameters
+P = TypeVar("P", TraditionalParameters, DvaParameters)
+
+
+def _load_yaml(path: Path) -> Any:
+    try:
+        with open(path, encoding="utf-8") as stream:
+            return yaml.safe_load(stream)
+    except FileNotFoundError:
+        raise ConfigError(f"parameter file {path}: does not exist") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"parameter file {path}: not valid YAML ({exc.__class__.__name__})") from None
+
+
+def read_annotated_yaml(path: Path, section: str) -> dict[str, Any]:
+    """Values of one section of a shipped file whose entries are ``{value, unit, source}``."""
+    data = _load_yaml(path)
+    if not isinstance(data, dict) or not isinstance(data.get(section), dict):
+        raise ConfigError(f"{path}: section '{section}' is missing")
+    return {key: (entry["value"] if isinstance(entry, dict) else entry)
+            for key, entry in data[section].items()}
+
+
+def read_flat_overrides(path: Path) -> dict[str, float]:
+    """A flat ``symbol: number`` YAML file, as written by ``optimize`` and read by ``--params``."""
+    data = _load_yaml(path)
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"parameter file {path}: must be a flat mapping of symbol: number")
+    overrides: dict[str, float] = {}
+    for key, value in data.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{key} = {value!r} in {path}: must be a number")
+        if not math.isfinite(value):
+            raise ConfigError(f"{key} = {value!r} in {path}: must be finite")
+        overrides[str(key)] = float(value)
+    return overrides
+
+
+def default_parameters(model: str) -> SuspensionParameters:
+    """Table 1 values for ``model`` in {"traditional", "dva"}."""
+    cls: type[SuspensionParameters]
+    if model == "traditional":
+        cls = TraditionalParameters
+    elif model == "dva":
+        cls = DvaParameters
+    else:
+        raise ConfigError(f"model = {model!r}: must be one of traditional, dva")
+    values = read_annotated_yaml(CONFIG_DIR / "suspension.yaml", model)
+    return cls(**{f.name: float(values[f.name]) for f in fields(cls)})
+
+
+def apply_overrides(params: P, overrides: dict[str, float]) -> P:
+    """A copy of ``params`` with the given symbols replaced; unknown symbols are refused."""
+    names = [f.name for f in fields(params)]
+    unknown = sorted(set(overrides) - set(names))
+    if unknown:
+        raise ConfigError(f"unknown parameter {unknown[0]!r}: allowed are {', '.join(names)}")
+    return replace(params, **overrides)

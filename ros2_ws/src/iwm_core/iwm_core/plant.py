@@ -1,0 +1,207 @@
+"""The plant: a frozen configuration, its kernel arrays, and the per-millisecond ``step``.
+
+``PlantConfig`` is what the plant node builds from its parameters and what offline runs
+use; ``Plant.step`` is the call the node makes every tick. Whole runs and batches live
+in ``simulation`` and use the same kernel step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import kernel
+from .errors import ConfigError, SimulationError
+from .models import LumpedModel, bearing_stiffness, build_model
+from .parameters import SuspensionParameters
+from .srm import SrmParameters, StiffnessSummary, check_bearing_margin, radial_force_tables
+
+__all__ = ["DamperLimits", "PlantConfig", "KernelArrays", "Plant", "PlantOutputs"]
+
+Array = NDArray[np.float64]
+RK4_STABILITY_FRACTION = 2.5  # |lambda| dt must stay below this (RK4's boundary is ~2.8)
+
+
+# Motor tables depend only on the (hashable, frozen) motor data: compute once per motor.
+_radial_tables = lru_cache(maxsize=16)(radial_force_tables)
+_bearing_margin = lru_cache(maxsize=256)(check_bearing_margin)
+
+
+@dataclass(frozen=True)
+class DamperLimits:
+    """Per-damper coefficient range (N s/m) and force limit (N)."""
+
+    c_min: tuple[float, ...]
+    c_max: tuple[float, ...]
+    f_max: tuple[float, ...]
+
+    @staticmethod
+    def unlimited(n_dampers: int) -> DamperLimits:
+        return DamperLimits((0.0,) * n_dampers, (np.inf,) * n_dampers, (np.inf,) * n_dampers)
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    """Everything that defines a plant run except the road and the damper commands."""
+
+    params: SuspensionParameters
+    srm: SrmParameters | None  # None: radial force off
+    speed: float  # m/s
+    dt: float = 1e-3  # s
+    limits: DamperLimits | None = None
+
+    def __post_init__(self) -> None:
+        if not np.isfinite(self.speed) or self.speed <= 0:
+            raise ConfigError(f"speed = {self.speed!r} m/s: must be > 0")
+        if not np.isfinite(self.dt) or not 0 < self.dt <= 0.01:
+            raise ConfigError(f"dt = {self.dt!r} s: must be in (0, 0.01] s")
+
+    @property
+    def model(self) -> LumpedModel:
+        return build_model(self.params)
+
+    @property
+    def damper_limits(self) -> DamperLimits:
+        return self.limits or DamperLimits.unlimited(len(self.model.dampers))
+
+
+@dataclass(frozen=True)
+class KernelArrays:
+    """The arrays ``kernel.rk4_step`` needs for one parameter set."""
+
+    inv_mass: Array
+    spring_k: Array
+    spring_ends: NDArray[np.int64]
+    damper_ends: NDArray[np.int64]
+    passive: Array
+    c_min: Array
+    c_max: Array
+    force_limit: Array
+    idx: NDArray[np.int64]
+    radial_weights: Array  # (groups, samples), see srm.radial_force_tables
+    radial_c2: Array
+    gap: float  # l_g (m)
+    tab_rate: float  # table samples per second (rotor speed)
+    tab_phase0: float  # table position at t = 0 (samples)
+    stiffness_summary: StiffnessSummary | None = field(default=None, compare=False)
+
+    @staticmethod
+    def from_config(config: PlantConfig) -> KernelArrays:
+        model = config.model
+        limits = config.damper_limits
+        summary = None
+        if config.srm is not None:
+            summary = _bearing_margin(config.srm, bearing_stiffness(config.params))
+            weights, c2 = _radial_tables(config.srm)
+            electrical_rate = config.srm.N_r * config.speed / config.srm.r_w  # rad/s
+            rate = electrical_rate * weights.shape[1] / (2 * np.pi)
+            gap = config.srm.l_g
+        else:
+            weights, c2, rate, gap = np.zeros((0, 0)), np.zeros(0), 0.0, 1.0
+        arrays = KernelArrays(
+            inv_mass=1.0 / model.mass_vector,
+            spring_k=model.spring_rates,
+            spring_ends=model.spring_ends,
+            damper_ends=model.damper_ends,
+            passive=model.damper_coefficients,
+            c_min=np.array(limits.c_min, float),
+            c_max=np.array(limits.c_max, float),
+            force_limit=np.array(limits.f_max, float),
+            idx=np.array(model.output_indices(), dtype=np.int64),
+            radial_weights=weights, radial_c2=c2, gap=gap, tab_rate=rate, tab_phase0=0.0,
+            stiffness_summary=summary,
+        )
+        arrays.check_step_stability(model, config.dt)
+        return arrays
+
+    def fastest_rate(self, model: LumpedModel) -> float:
+        """Largest |eigenvalue| (1/s) of the linearised model at the largest coefficients
+        and the peak negative stiffness: what bounds the explicit step."""
+        n = self.inv_mass.size
+        c_hi = np.where(np.isfinite(self.c_max), self.c_max, self.passive)
+        c_hi = np.maximum(c_hi, self.passive)
+        incidence = model.damper_incidence
+        damping = (incidence.T * c_hi) @ incidence
+        peak = self.stiffness_summary.peak if self.stiffness_summary is not None else 0.0
+        k = model.stiffness_matrix(extra_rotor_stator=-peak)
+        a = np.zeros((2 * n, 2 * n))
+        a[:n, n:] = np.eye(n)
+        a[n:, :n] = -self.inv_mass[:, None] * k
+        a[n:, n:] = -self.inv_mass[:, None] * damping
+        return float(np.max(np.abs(np.linalg.eigvals(a))))
+
+    def check_step_stability(self, model: LumpedModel, dt: float) -> None:
+        rate = self.fastest_rate(model)
+        if rate * dt > RK4_STABILITY_FRACTION:
+            raise ConfigError(
+                f"dt = {dt:g} s is too long for the fastest mode of this parameter set "
+                f"(|lambda| = {rate:.4g} 1/s): the RK4 step needs dt < {RK4_STABILITY_FRACTION / rate:.3g} s")
+
+
+@dataclass(frozen=True)
+class PlantOutputs:
+    """Performance outputs at one time (SI): the signals the recorder and scorer share."""
+
+    time: float  # s
+    sprung_mass_acceleration: float  # m/s^2
+    tyre_deflection: float  # m
+    suspension_deflection: float  # m
+    magnetic_gap_deformation: float  # m
+    body_velocity: float  # m/s
+    stator_velocity: float  # m/s
+    axle_velocity: float  # m/s
+
+
+class Plant:
+    """Stateful wrapper around ``kernel.rk4_step`` for a node ticking at ``config.dt``."""
+
+    def __init__(self, config: PlantConfig, initial_road_height: float = 0.0) -> None:
+        self.config = config
+        self.arrays = KernelArrays.from_config(config)
+        n = self.arrays.inv_mass.size
+        self._work = np.zeros((9, n))
+        self._outs = np.zeros(kernel.N_OUTPUTS)
+        self.reset(initial_road_height)
+
+    def reset(self, road_height: float = 0.0) -> None:
+        """Static equilibrium on a road at ``road_height`` (m): every body displaced with it."""
+        n = self.arrays.inv_mass.size
+        self.state = np.zeros(2 * n)
+        self.state[:n] = road_height
+        self._x, self._v = self.state[:n], self.state[n:]  # views: the kernel updates state
+        self.steps = 0
+
+    @property
+    def time(self) -> float:
+        return self.steps * self.config.dt
+
+    def step(self, road_now: float, road_next: float, coefficients: Array) -> PlantOutputs:
+        """Advance one ``dt`` with the road linear from ``road_now`` to ``road_next`` (m)
+        and damper coefficients (N s/m, one per damper, held over the step).
+
+        Returns the outputs at the start of the step. Raises SimulationError if the air
+        gap closes or the state stops being finite; the state is then left as it was.
+        """
+        a = self.arrays
+        coeff = np.clip(np.asarray(coefficients, float), a.c_min, a.c_max)
+        before = self.state.copy()
+        n = a.inv_mass.size
+        t = self.time
+        status = kernel.rk4_step(self._x, self._v, road_now, road_next, t, self.config.dt, coeff,
+                                 a.inv_mass, a.spring_k, a.spring_ends, a.damper_ends,
+                                 a.force_limit, a.idx, a.radial_weights, a.radial_c2, a.gap,
+                                 a.tab_rate, a.tab_phase0, self._work)
+        if status != kernel.OK:
+            self.state[:] = before
+            reason = "air gap closed" if status == kernel.GAP_CLOSED else "state not finite"
+            raise SimulationError(f"plant step at t = {t:.3f} s failed: {reason}")
+        kernel.step_outputs(self._work, road_now, a.idx, self._outs)
+        self.steps += 1
+        v = before[n:]
+        return PlantOutputs(t, *map(float, self._outs),
+                            body_velocity=float(v[a.idx[0]]),
+                            stator_velocity=float(v[a.idx[4]]),
+                            axle_velocity=float(v[a.idx[1]]))

@@ -1,0 +1,166 @@
+"""Whole runs and batches of the plant over a road, built on ``kernel.rk4_step``."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import kernel
+from .errors import ConfigError
+from .laws import PASSIVE
+from .metrics import PerformanceRms
+from .parameters import SuspensionParameters
+from .plant import KernelArrays, PlantConfig
+from .roads import DriveSegment, RoadProfile
+
+__all__ = ["Segment", "RunResult", "BatchResult", "segments_for", "run", "run_batch"]
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A named stretch of a run: steps [start, end)."""
+
+    name: str
+    start: int
+    end: int
+
+
+def segments_for(drive: Sequence[DriveSegment], dt: float) -> tuple[Segment, ...]:
+    """Step ranges of consecutive drive segments."""
+    out: list[Segment] = []
+    start = 0
+    for seg in drive:
+        end = start + int(round(seg.duration / dt))
+        out.append(Segment(seg.road_class, start, end))
+        start = end
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """One run: RMS per segment and over the whole run, and the recorded signals."""
+
+    dt: float
+    segments: tuple[Segment, ...]
+    segment_rms: tuple[PerformanceRms, ...]
+    overall: PerformanceRms
+    outputs: Array  # (n_steps, 4): SMA, TD, SD, MGD at t_k
+    coefficients: Array  # (n_steps, n_dampers) commanded (N s/m)
+    status: int
+
+    @property
+    def times(self) -> Array:
+        return np.arange(self.outputs.shape[0]) * self.dt
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    segment_rms: Array  # (B, n_segments, 4)
+    overall: Array  # (B, 4)
+    status: NDArray[np.int64]  # (B,)
+
+
+@dataclass(frozen=True)
+class Control:
+    """A control law by id with its gain vector; passive by default."""
+
+    law: int = PASSIVE
+    gains: tuple[float, ...] = ()
+    delay_steps: int = 0
+
+
+def _stack(arrays: Sequence[KernelArrays]) -> dict[str, Array]:
+    names = ("inv_mass", "spring_k", "passive", "c_min", "c_max", "force_limit")
+    return {n: np.ascontiguousarray(np.stack([getattr(a, n) for a in arrays])) for n in names}
+
+
+def _road_samples(road: RoadProfile | Array, speed: float, dt: float, n_steps: int) -> Array:
+    if isinstance(road, RoadProfile):
+        return road.sample(speed, dt, n_steps)
+    samples = np.ascontiguousarray(road, dtype=float)
+    if samples.shape != (n_steps + 1,):
+        raise ConfigError(f"road samples: need {n_steps + 1} heights, got {samples.shape}")
+    return samples
+
+
+def _execute(arrays: Sequence[KernelArrays], road: Array, dt: float,
+             segments: tuple[Segment, ...], control: Sequence[Control], record: bool):
+    n_steps = road.size - 1
+    first = arrays[0]
+    n_cand, n = len(arrays), first.inv_mass.size
+    if any(a.inv_mass.size != n for a in arrays):
+        raise ConfigError("batch: all parameter sets must be of one model")
+    if segments[-1].end != n_steps:
+        raise ConfigError(f"segments end at step {segments[-1].end}, the road has {n_steps}")
+    stacked = _stack(arrays)
+    state0 = np.zeros((n_cand, 2 * n))
+    state0[:, :n] = road[0]
+    n_gains = max([len(c.gains) for c in control] + [1])
+    gains = np.zeros((n_cand, n_gains))
+    for b, c in enumerate(control):
+        gains[b, :len(c.gains)] = c.gains
+    laws = {c.law for c in control}
+    delays = {c.delay_steps for c in control}
+    if len(laws) != 1 or len(delays) != 1:
+        raise ConfigError("batch: one control law and one delay for all candidates")
+    n_damp = first.damper_ends.shape[0]
+    sums = np.zeros((n_cand, len(segments), kernel.N_OUTPUTS))
+    rec_len = n_steps if record else 0
+    rec_out = np.zeros((n_cand, rec_len, kernel.N_OUTPUTS))
+    rec_c = np.zeros((n_cand, rec_len, n_damp))
+    status = np.zeros(n_cand, dtype=np.int64)
+    ends = np.array([s.end for s in segments], dtype=np.int64)
+    kernel.run_batch(state0, road, dt, stacked["inv_mass"], stacked["spring_k"],
+                     first.spring_ends, first.damper_ends, stacked["passive"],
+                     stacked["c_min"], stacked["c_max"], stacked["force_limit"], first.idx,
+                     first.radial_weights, first.radial_c2, first.gap, first.tab_rate,
+                     first.tab_phase0, laws.pop(), gains, delays.pop(), ends, sums, rec_out,
+                     rec_c, status)
+    lengths = np.array([s.end - s.start for s in segments], float)
+    seg_rms = np.sqrt(sums / lengths[None, :, None])
+    overall = np.sqrt(sums.sum(axis=1) / n_steps)
+    failed = status != kernel.OK
+    seg_rms[failed] = np.inf
+    overall[failed] = np.inf
+    return seg_rms, overall, status, rec_out, rec_c
+
+
+def run(config: PlantConfig, road: RoadProfile | Array, *, duration: float,
+        segments: tuple[Segment, ...] | None = None, control: Control = Control(),
+        record: bool = True) -> RunResult:
+    """Simulate ``duration`` seconds from static equilibrium on the road."""
+    if not np.isfinite(duration) or duration <= 0:
+        raise ConfigError(f"duration = {duration!r} s: must be > 0")
+    n_steps = int(round(duration / config.dt))
+    samples = _road_samples(road, config.speed, config.dt, n_steps)
+    segs = segments or (Segment("all", 0, n_steps),)
+    arrays = KernelArrays.from_config(config)
+    seg_rms, overall, status, rec_out, rec_c = _execute([arrays], samples, config.dt, segs,
+                                                        [control], record)
+    return RunResult(config.dt, segs, tuple(PerformanceRms.from_array(r) for r in seg_rms[0]),
+                     PerformanceRms.from_array(overall[0]), rec_out[0], rec_c[0], int(status[0]))
+
+
+def run_batch(config: PlantConfig, candidates: Sequence[SuspensionParameters],
+              road: RoadProfile | Array, *, duration: float,
+              segments: tuple[Segment, ...] | None = None,
+              controls: Sequence[Control] | None = None) -> BatchResult:
+    """Advance many parameter sets (and/or control gains) over one road as one array.
+
+    ``config`` gives the model type, motor, speed, dt and damper limits; each candidate
+    replaces its suspension parameters. Failed candidates get RMS = inf.
+    """
+    n_steps = int(round(duration / config.dt))
+    samples = _road_samples(road, config.speed, config.dt, n_steps)
+    segs = segments or (Segment("all", 0, n_steps),)
+    arrays = [KernelArrays.from_config(replace(config, params=p)) for p in candidates]
+    ctrl = list(controls) if controls is not None else [Control()] * len(arrays)
+    if len(ctrl) != len(arrays):
+        raise ConfigError(f"batch: {len(ctrl)} controls for {len(arrays)} candidates")
+    seg_rms, overall, status, _, _ = _execute(arrays, samples, config.dt, segs, ctrl, False)
+    return BatchResult(seg_rms, overall, status)

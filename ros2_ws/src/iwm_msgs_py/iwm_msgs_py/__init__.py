@@ -1,0 +1,1 @@
+"""Topic names, QoS profiles and message mappings (standard ROS 2 messages) for the IWM graph."""

@@ -1,0 +1,1 @@
+"""Road node: publishes ISO 8608 road profiles on sim time."""
