@@ -1,1 +1,2 @@
-"""Semi-active damper controller node and the coefficient tuning command."""
+"""Semi-active damper controller node and the coefficient tuning command.
+"""

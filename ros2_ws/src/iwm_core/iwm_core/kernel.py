@@ -20,7 +20,7 @@ from numba import njit, prange
 
 from .laws import command_coefficients
 
-__all__ = ["OK", "GAP_CLOSED", "NOT_FINITE", "rk4_step", "step_outputs", "run_batch", "N_OUTPUTS"]
+__all__ = ["GAP_CLOSED", "NOT_FINITE", "N_OUTPUTS", "OK", "rk4_step", "run_batch", "step_outputs"]
 
 OK = 0
 GAP_CLOSED = 1
@@ -143,15 +143,18 @@ def step_outputs(work, z, idx, out):
 def run_batch(state0, road, dt, inv_mass, spring_k, spring_ends, damper_ends, passive,
               coeff_min, coeff_max, force_limit, idx, radial_weights, radial_c2, gap,
               tab_rate, tab_phase0, law, gains, delay_steps, segment_ends,
-              sums, record_outputs, record_coeffs, status):
+              sums, record_outputs, record_coeffs, status, steps_done):
     """Run B candidates over ``road`` (len n_steps + 1 samples at spacing dt).
 
     Per-candidate arrays (masses, spring rates, damper coefficients and limits, gains)
-    carry a leading axis B; the topology (spring and damper ends) is shared. ``sums[b, s, o]`` receives the sum of
-    squares of output o over segment s (steps up to ``segment_ends[s]``, exclusive);
+    carry a leading axis B; the topology (spring and damper ends) is shared.
+    ``sums[b, s, o]`` receives the sum of squares of output o over segment s (steps up
+    to ``segment_ends[s]``, exclusive);
     ``record_*[b]`` receive the per-step outputs and commanded coefficients when their
     second axis has length n_steps (pass length 0 to skip recording).
     The control law sees the state ``delay_steps`` steps old (0: the current one).
+    ``status[b]`` gets the candidate's status code and ``steps_done[b]`` the steps taken
+    (a failed step counts: its outputs at the step's start are valid).
     """
     n_cand = state0.shape[0]
     n_steps = road.shape[0] - 1
@@ -167,10 +170,12 @@ def run_batch(state0, road, dt, inv_mass, spring_k, spring_ends, damper_ends, pa
         history = np.zeros((delay_steps + 1, 3))
         # per-candidate views, taken once: a view per step costs reference counting
         m_b, k_b = inv_mass[b], spring_k[b]
-        lim_b, g_b, p_b, lo_b, hi_b = force_limit[b], gains[b], passive[b], coeff_min[b], coeff_max[b]
+        lim_b, g_b, p_b = force_limit[b], gains[b], passive[b]
+        lo_b, hi_b = coeff_min[b], coeff_max[b]
         sums_b = sums[b]
         seg = 0
         st = OK
+        done = 0
         for k in range(n_steps):
             # measured velocities (body, stator, axle) for the law, possibly delayed
             slot = k % (delay_steps + 1)
@@ -193,6 +198,8 @@ def run_batch(state0, road, dt, inv_mass, spring_k, spring_ends, damper_ends, pa
                     record_outputs[b, k, o] = outs[o]
                 for d in range(n_damp):
                     record_coeffs[b, k, d] = coeff[d]
+            done = k + 1
             if st != OK:
                 break
         status[b] = st
+        steps_done[b] = done

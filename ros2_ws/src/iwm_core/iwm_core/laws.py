@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from numba import njit
 
-__all__ = ["PASSIVE", "LAW_IDS", "command_coefficients"]
+__all__ = ["LAW_IDS", "PASSIVE", "command_coefficients"]
 
 PASSIVE = 0
 LAW_IDS = {"passive": PASSIVE}

@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import signal
 
-__all__ = ["PerformanceRms", "RunningRms", "improvement_percent", "stroke_ok", "welch_psd"]
+__all__ = ["PerformanceRms", "RunningRms", "improvement_percent", "welch_psd"]
 
 Array = NDArray[np.float64]
 
@@ -39,11 +39,6 @@ def improvement_percent(controlled: PerformanceRms, baseline: PerformanceRms) ->
     """Reduction of each RMS against a baseline, in % (positive = better)."""
     c, b = controlled.as_dict(), baseline.as_dict()
     return {k: 100.0 * (b[k] - c[k]) / b[k] for k in b}
-
-
-def stroke_ok(suspension_deflection_rms: float, stroke_limit: float) -> bool:
-    """The 3-sigma rule: 3 rms(SD) <= maximum stroke (m)."""
-    return 3.0 * suspension_deflection_rms <= stroke_limit
 
 
 class RunningRms:

@@ -19,8 +19,15 @@ from numpy.typing import NDArray
 
 from .parameters import DvaParameters, SuspensionParameters, TraditionalParameters
 
-__all__ = ["Spring", "Damper", "LumpedModel", "build_model", "bearing_stiffness", "OUTPUT_NAMES",
-           "ROAD"]
+__all__ = [
+    "OUTPUT_NAMES",
+    "ROAD",
+    "Damper",
+    "LumpedModel",
+    "Spring",
+    "bearing_stiffness",
+    "build_model",
+]
 
 Array = NDArray[np.float64]
 ROAD = "road"

@@ -5,21 +5,21 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
 import yaml
 
 from .errors import ConfigError
 
 __all__ = [
-    "TraditionalParameters",
+    "CONFIG_DIR",
     "DvaParameters",
     "SuspensionParameters",
-    "CONFIG_DIR",
+    "TraditionalParameters",
+    "apply_overrides",
+    "default_parameters",
     "read_annotated_yaml",
     "read_flat_overrides",
-    "default_parameters",
-    "apply_overrides",
 ]
 
 CONFIG_DIR = Path(__file__).parent / "config"
@@ -70,7 +70,6 @@ class DvaParameters:
 
 
 SuspensionParameters = TraditionalParameters | DvaParameters
-P = TypeVar("P", TraditionalParameters, DvaParameters)
 
 
 def _load_yaml(path: Path) -> Any:
@@ -122,10 +121,11 @@ def default_parameters(model: str) -> SuspensionParameters:
     return cls(**{f.name: float(values[f.name]) for f in fields(cls)})
 
 
-def apply_overrides(params: P, overrides: dict[str, float]) -> P:
+def apply_overrides(params: SuspensionParameters, overrides: dict[str, float]
+                    ) -> SuspensionParameters:
     """A copy of ``params`` with the given symbols replaced; unknown symbols are refused."""
     names = [f.name for f in fields(params)]
     unknown = sorted(set(overrides) - set(names))
     if unknown:
         raise ConfigError(f"unknown parameter {unknown[0]!r}: allowed are {', '.join(names)}")
-    return replace(params, **overrides)
+    return replace(params, **overrides)  # type: ignore[arg-type]

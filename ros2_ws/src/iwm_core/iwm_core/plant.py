@@ -19,7 +19,7 @@ from .models import LumpedModel, bearing_stiffness, build_model
 from .parameters import SuspensionParameters
 from .srm import SrmParameters, StiffnessSummary, check_bearing_margin, radial_force_tables
 
-__all__ = ["DamperLimits", "PlantConfig", "KernelArrays", "Plant", "PlantOutputs"]
+__all__ = ["DamperLimits", "KernelArrays", "Plant", "PlantConfig", "PlantOutputs"]
 
 Array = NDArray[np.float64]
 RK4_STABILITY_FRACTION = 2.5  # |lambda| dt must stay below this (RK4's boundary is ~2.8)
@@ -27,7 +27,6 @@ RK4_STABILITY_FRACTION = 2.5  # |lambda| dt must stay below this (RK4's boundary
 
 # Motor tables depend only on the (hashable, frozen) motor data: compute once per motor.
 _radial_tables = lru_cache(maxsize=16)(radial_force_tables)
-_bearing_margin = lru_cache(maxsize=256)(check_bearing_margin)
 
 
 @dataclass(frozen=True)
@@ -94,7 +93,7 @@ class KernelArrays:
         limits = config.damper_limits
         summary = None
         if config.srm is not None:
-            summary = _bearing_margin(config.srm, bearing_stiffness(config.params))
+            summary = check_bearing_margin(config.srm, bearing_stiffness(config.params))
             weights, c2 = _radial_tables(config.srm)
             electrical_rate = config.srm.N_r * config.speed / config.srm.r_w  # rad/s
             rate = electrical_rate * weights.shape[1] / (2 * np.pi)
@@ -121,8 +120,8 @@ class KernelArrays:
         """Largest |eigenvalue| (1/s) of the linearised model at the largest coefficients
         and the peak negative stiffness: what bounds the explicit step."""
         n = self.inv_mass.size
+        # the largest coefficient a step can see: c_max, or the passive one when unlimited
         c_hi = np.where(np.isfinite(self.c_max), self.c_max, self.passive)
-        c_hi = np.maximum(c_hi, self.passive)
         incidence = model.damper_incidence
         damping = (incidence.T * c_hi) @ incidence
         peak = self.stiffness_summary.peak if self.stiffness_summary is not None else 0.0
@@ -201,7 +200,8 @@ class Plant:
         kernel.step_outputs(self._work, road_now, a.idx, self._outs)
         self.steps += 1
         v = before[n:]
-        return PlantOutputs(t, *map(float, self._outs),
+        sma, td, sd, mgd = (float(o) for o in self._outs)
+        return PlantOutputs(t, sma, td, sd, mgd,
                             body_velocity=float(v[a.idx[0]]),
                             stator_velocity=float(v[a.idx[4]]),
                             axle_velocity=float(v[a.idx[1]]))

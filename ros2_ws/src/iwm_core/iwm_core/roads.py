@@ -20,17 +20,17 @@ from scipy import fft
 from .errors import ConfigError
 
 __all__ = [
-    "ROAD_CLASSES",
     "ISO_BAND",
+    "PAPER_DRIVE",
     "REFERENCE_FREQUENCY",
+    "ROAD_CLASSES",
     "WAVINESS",
+    "DriveSegment",
+    "RoadProfile",
     "class_psd_level",
     "displacement_psd",
-    "RoadProfile",
-    "iso8608_profile",
-    "DriveSegment",
     "drive_profile",
-    "PAPER_DRIVE",
+    "iso8608_profile",
 ]
 
 Array = NDArray[np.float64]

@@ -16,7 +16,7 @@ from .parameters import SuspensionParameters
 from .plant import KernelArrays, PlantConfig
 from .roads import DriveSegment, RoadProfile
 
-__all__ = ["Segment", "RunResult", "BatchResult", "segments_for", "run", "run_batch"]
+__all__ = ["BatchResult", "RunResult", "Segment", "run", "run_batch", "segments_for"]
 
 Array = NDArray[np.float64]
 
@@ -51,11 +51,17 @@ class RunResult:
     overall: PerformanceRms
     outputs: Array  # (n_steps, 4): SMA, TD, SD, MGD at t_k
     coefficients: Array  # (n_steps, n_dampers) commanded (N s/m)
-    status: int
+    status: int  # kernel.OK, GAP_CLOSED or NOT_FINITE
+    steps_done: int  # steps taken; the recorded signals stop there on a failure
+
+    @property
+    def failure_time(self) -> float | None:
+        """Time (s) of the step that failed, None when the run completed."""
+        return None if self.status == kernel.OK else (self.steps_done - 1) * self.dt
 
     @property
     def times(self) -> Array:
-        return np.arange(self.outputs.shape[0]) * self.dt
+        return np.arange(self.outputs.shape[0], dtype=np.float64) * self.dt
 
 
 @dataclass(frozen=True)
@@ -82,14 +88,15 @@ def _stack(arrays: Sequence[KernelArrays]) -> dict[str, Array]:
 def _road_samples(road: RoadProfile | Array, speed: float, dt: float, n_steps: int) -> Array:
     if isinstance(road, RoadProfile):
         return road.sample(speed, dt, n_steps)
-    samples = np.ascontiguousarray(road, dtype=float)
+    samples: Array = np.ascontiguousarray(road, dtype=np.float64)
     if samples.shape != (n_steps + 1,):
         raise ConfigError(f"road samples: need {n_steps + 1} heights, got {samples.shape}")
     return samples
 
 
 def _execute(arrays: Sequence[KernelArrays], road: Array, dt: float,
-             segments: tuple[Segment, ...], control: Sequence[Control], record: bool):
+             segments: tuple[Segment, ...], control: Sequence[Control], record: bool
+             ) -> tuple[Array, Array, NDArray[np.int64], NDArray[np.int64], Array, Array]:
     n_steps = road.size - 1
     first = arrays[0]
     n_cand, n = len(arrays), first.inv_mass.size
@@ -114,20 +121,21 @@ def _execute(arrays: Sequence[KernelArrays], road: Array, dt: float,
     rec_out = np.zeros((n_cand, rec_len, kernel.N_OUTPUTS))
     rec_c = np.zeros((n_cand, rec_len, n_damp))
     status = np.zeros(n_cand, dtype=np.int64)
+    steps_done = np.zeros(n_cand, dtype=np.int64)
     ends = np.array([s.end for s in segments], dtype=np.int64)
     kernel.run_batch(state0, road, dt, stacked["inv_mass"], stacked["spring_k"],
                      first.spring_ends, first.damper_ends, stacked["passive"],
                      stacked["c_min"], stacked["c_max"], stacked["force_limit"], first.idx,
                      first.radial_weights, first.radial_c2, first.gap, first.tab_rate,
                      first.tab_phase0, laws.pop(), gains, delays.pop(), ends, sums, rec_out,
-                     rec_c, status)
+                     rec_c, status, steps_done)
     lengths = np.array([s.end - s.start for s in segments], float)
     seg_rms = np.sqrt(sums / lengths[None, :, None])
     overall = np.sqrt(sums.sum(axis=1) / n_steps)
     failed = status != kernel.OK
     seg_rms[failed] = np.inf
     overall[failed] = np.inf
-    return seg_rms, overall, status, rec_out, rec_c
+    return seg_rms, overall, status, steps_done, rec_out, rec_c
 
 
 def run(config: PlantConfig, road: RoadProfile | Array, *, duration: float,
@@ -140,10 +148,11 @@ def run(config: PlantConfig, road: RoadProfile | Array, *, duration: float,
     samples = _road_samples(road, config.speed, config.dt, n_steps)
     segs = segments or (Segment("all", 0, n_steps),)
     arrays = KernelArrays.from_config(config)
-    seg_rms, overall, status, rec_out, rec_c = _execute([arrays], samples, config.dt, segs,
-                                                        [control], record)
+    seg_rms, overall, status, done, rec_out, rec_c = _execute([arrays], samples, config.dt,
+                                                              segs, [control], record)
     return RunResult(config.dt, segs, tuple(PerformanceRms.from_array(r) for r in seg_rms[0]),
-                     PerformanceRms.from_array(overall[0]), rec_out[0], rec_c[0], int(status[0]))
+                     PerformanceRms.from_array(overall[0]), rec_out[0, :done[0]],
+                     rec_c[0, :done[0]], int(status[0]), int(done[0]))
 
 
 def run_batch(config: PlantConfig, candidates: Sequence[SuspensionParameters],
@@ -162,5 +171,5 @@ def run_batch(config: PlantConfig, candidates: Sequence[SuspensionParameters],
     ctrl = list(controls) if controls is not None else [Control()] * len(arrays)
     if len(ctrl) != len(arrays):
         raise ConfigError(f"batch: {len(ctrl)} controls for {len(arrays)} candidates")
-    seg_rms, overall, status, _, _ = _execute(arrays, samples, config.dt, segs, ctrl, False)
+    seg_rms, overall, status, _, _, _ = _execute(arrays, samples, config.dt, segs, ctrl, False)
     return BatchResult(seg_rms, overall, status)

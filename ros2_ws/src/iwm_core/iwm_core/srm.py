@@ -19,6 +19,7 @@ component ``F_d = sum_k F_rk cos b_k`` (eq. 18), in the sign convention of eq. 2
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -28,21 +29,21 @@ from .errors import ConfigError
 
 __all__ = [
     "SrmParameters",
-    "load_srm_parameters",
-    "phase_inductance",
-    "flux_linkage",
-    "coenergy",
-    "phase_torque",
-    "phase_electrical_angles",
-    "phase_currents",
-    "phase_torques",
-    "vertical_radial_force",
-    "negative_stiffness",
     "StiffnessSummary",
-    "stiffness_summary",
     "check_bearing_margin",
-    "torque_table",
+    "coenergy",
+    "flux_linkage",
+    "load_srm_parameters",
+    "negative_stiffness",
+    "phase_currents",
+    "phase_electrical_angles",
+    "phase_inductance",
+    "phase_torque",
+    "phase_torques",
     "radial_force_tables",
+    "stiffness_summary",
+    "torque_table",
+    "vertical_radial_force",
 ]
 
 Array = NDArray[np.float64]
@@ -92,7 +93,7 @@ class SrmParameters:
     @property
     def phase_axis_cosines(self) -> Array:
         """cos(beta_k), beta_k = (k - 1) * beta_spacing: projection of each phase axis on vertical."""
-        return np.cos(np.arange(self.q) * self.beta_spacing)
+        return np.asarray(np.cos(np.arange(self.q) * self.beta_spacing), dtype=float)
 
 
 _SCALAR_FIELDS = ("L_u", "l_g", "delta", "i_ref", "theta_on", "theta_off", "r_w",
@@ -229,12 +230,18 @@ class StiffnessSummary:
         return self.peak / self.bearing
 
 
+@lru_cache(maxsize=64)
+def _stiffness_stats(p: SrmParameters, samples: int) -> tuple[float, float]:
+    theta = np.arange(samples) * (2 * np.pi / p.N_r) / samples
+    k = negative_stiffness(p, theta)
+    return float(np.mean(k)), float(np.max(k))
+
+
 def stiffness_summary(p: SrmParameters, bearing_stiffness: float, samples: int = 4096
                       ) -> StiffnessSummary:
     """Mean and peak of the negative stiffness over one rotor-pole period."""
-    theta = np.arange(samples) * (2 * np.pi / p.N_r) / samples
-    k = negative_stiffness(p, theta)
-    return StiffnessSummary(float(np.mean(k)), float(np.max(k)), float(bearing_stiffness))
+    mean, peak = _stiffness_stats(p, samples)
+    return StiffnessSummary(mean, peak, float(bearing_stiffness))
 
 
 def check_bearing_margin(p: SrmParameters, bearing_stiffness: float) -> StiffnessSummary:

@@ -1,1 +1,2 @@
-"""Topic names, QoS profiles and message mappings (standard ROS 2 messages) for the IWM graph."""
+"""Topic names, QoS profiles and message mappings (standard ROS 2 messages) for the IWM graph.
+"""

@@ -1,1 +1,3 @@
-"""Plant node (IWM-suspension and SRM air-gap dynamics at 1 kHz) and the offline simulate/optimize commands."""
+"""Plant node (IWM-suspension and SRM air-gap dynamics at 1 kHz) and the offline simulate/optimize
+commands.
+"""

@@ -1,1 +1,2 @@
-"""Road node: publishes ISO 8608 road profiles on sim time."""
+"""Road node: publishes ISO 8608 road profiles on sim time.
+"""

@@ -1,0 +1,72 @@
+"""What every command shares: one-line errors, validated numbers, JSON without NaN."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Callable
+from typing import Any, NoReturn
+
+from ..errors import ConfigError, SimulationError
+
+__all__ = ["CommandParser", "finite_or_none", "non_negative_int", "positive_float", "run_command"]
+
+
+class CommandParser(argparse.ArgumentParser):
+    """argparse with a single clear error line (no usage dump) and exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def positive_float(unit: str) -> Callable[[str], float]:
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number (must be > 0 {unit})") from None
+        if not math.isfinite(value) or value <= 0:
+            raise argparse.ArgumentTypeError(f"{text!r}: must be a finite number > 0 {unit}")
+        return value
+    return parse
+
+
+def non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be an integer >= 0") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be an integer >= 0")
+    return value
+
+
+def finite_or_none(value: float) -> float | None:
+    """JSON has no Inf or NaN: a failed value is written as null."""
+    return value if math.isfinite(value) else None
+
+
+def run_command(prog: str, body: Callable[[], int]) -> int:
+    """Run a command body; configuration errors become one line on stderr and status 2."""
+    try:
+        return body()
+    except ConfigError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    except SimulationError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 3
+    except KeyboardInterrupt:
+        return 130
+
+
+def jsonable(obj: Any) -> Any:
+    """Replace non-finite floats by None throughout nested dicts/lists."""
+    if isinstance(obj, float):
+        return finite_or_none(obj)
+    if isinstance(obj, dict):
+        return {k: jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    return obj

@@ -1,0 +1,132 @@
+"""``simulate``: one offline run of the IWM-suspension, printing the RMS table or JSON."""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from .. import kernel
+from ..parameters import read_flat_overrides
+from ..scenario import MODELS, ROADS, BuiltScenario, Scenario, build_scenario
+from ..simulation import RunResult, run
+from .common import CommandParser, jsonable, non_negative_int, positive_float, run_command
+
+__all__ = ["build_parser", "main", "summarise"]
+
+UNITS = {"SMA": "m/s^2", "TD": "m", "SD": "m", "MGD": "m"}
+
+
+def build_parser() -> CommandParser:
+    parser = CommandParser(
+        prog="simulate",
+        description="Simulate the IWM-suspension on an ISO 8608 road and print the RMS of "
+                    "sprung-mass acceleration (SMA), tyre deflection (TD), suspension "
+                    "deflection (SD) and magnetic gap deformation (MGD).")
+    parser.add_argument("--model", choices=MODELS, default="dva",
+                        help="traditional 3-DOF (eq. 19) or DVA 5-DOF (eq. 20); default dva")
+    parser.add_argument("--road", choices=ROADS, default="drive", metavar="{A..H,drive}",
+                        help="ISO 8608 class, or drive: the paper's B, C, D sequence (default)")
+    parser.add_argument("--speed", type=positive_float("km/h"), default=60.0, metavar="KMH",
+                        help="vehicle speed in km/h (default 60)")
+    parser.add_argument("--duration", type=positive_float("s"), default=10.0, metavar="S",
+                        help="seconds of road (for drive: per segment); default 10")
+    parser.add_argument("--seed", type=non_negative_int, default=1, metavar="N",
+                        help="road seed (default 1)")
+    parser.add_argument("--dt", type=positive_float("s"), default=1e-3, metavar="S",
+                        help="integrator step in s (default 0.001, the plant node's rate)")
+    parser.add_argument("--params", type=Path, metavar="FILE",
+                        help="flat YAML of overrides keyed by the paper's symbols (k_s: 23192.0)")
+    parser.add_argument("--no-radial-force", action="store_true",
+                        help="leave the SRM unbalanced radial force out")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    return parser
+
+
+def summarise(built: BuiltScenario, result: RunResult) -> dict[str, Any]:
+    """The run as a JSON-ready dict: whole-run RMS at the top, then per segment."""
+    s = built.scenario
+    stiffness = _stiffness(built) if built.config.srm is not None else None
+    segments = []
+    for seg, rms in zip(result.segments, result.segment_rms):
+        segments.append({"road": seg.name, "duration_s": (seg.end - seg.start) * result.dt,
+                         **rms.as_dict(),
+                         "stroke_ok": built.limits.stroke_ok(rms.SD),
+                         "gap_ok": built.limits.gap_ok(rms.MGD)})
+    status = {kernel.OK: "ok", kernel.GAP_CLOSED: "gap_closed",
+              kernel.NOT_FINITE: "not_finite"}[result.status]
+    return {
+        "model": s.model, "road": s.road, "speed_kmh": s.speed_kmh, "seed": s.seed,
+        "dt_s": s.dt, "radial_force": s.radial_force,
+        **result.overall.as_dict(),
+        "units": UNITS,
+        "stroke_limit_m": built.limits.stroke_limit, "gap_limit_m": built.limits.gap_limit,
+        "negative_stiffness": stiffness,
+        "segments": segments,
+        "status": status, "failure_time_s": result.failure_time,
+        "parameters": asdict(built.config.params),
+    }
+
+
+def _stiffness(built: BuiltScenario) -> dict[str, float]:
+    from ..models import bearing_stiffness
+    from ..srm import stiffness_summary
+
+    assert built.config.srm is not None
+    st = stiffness_summary(built.config.srm, bearing_stiffness(built.config.params))
+    return {"mean_N_per_m": st.mean, "peak_N_per_m": st.peak, "peak_over_bearing": st.peak_ratio}
+
+
+def format_table(data: dict[str, Any]) -> str:
+    lines = [f"IWM-suspension run: {data['model']} model, road {data['road']}, "
+             f"{data['speed_kmh']:g} km/h, seed {data['seed']}, dt {data['dt_s']:g} s, "
+             f"radial force {'on' if data['radial_force'] else 'off'}"]
+    ns = data["negative_stiffness"]
+    if ns:
+        lines.append(f"radial-force negative stiffness: mean {ns['mean_N_per_m']:.3e} N/m, peak "
+                     f"{ns['peak_N_per_m']:.3e} N/m ({100 * ns['peak_over_bearing']:.1f} % of the bearing)")
+    lines.append(f"{'segment':<8}{'SMA m/s^2':>12}{'TD m':>12}{'SD m':>12}{'MGD m':>12}"
+                 f"  3rms(SD)<={data['stroke_limit_m']:g} m")
+    rows = list(data["segments"])
+    if len(rows) > 1:
+        rows.append({"road": "all", **{k: data[k] for k in UNITS}, "stroke_ok": None})
+    for row in rows:
+        vals = "".join(f"{row[k]:>12.4g}" if row[k] is not None else f"{'failed':>12}"
+                       for k in UNITS)
+        ok = "" if row["stroke_ok"] is None else ("yes" if row["stroke_ok"] else "NO")
+        lines.append(f"{row['road']:<8}{vals}  {ok}")
+    if data["status"] != "ok":
+        lines.append(f"run stopped: {data['status'].replace('_', ' ')} at t = "
+                     f"{data['failure_time_s']:.3f} s")
+    return "\n".join(lines)
+
+
+def _main(argv: list[str] | None) -> int:
+    args = build_parser().parse_args(argv)
+    overrides = read_flat_overrides(args.params) if args.params else {}
+    scenario = Scenario(model=args.model, road=args.road, speed_kmh=args.speed,
+                        duration=args.duration, seed=args.seed, dt=args.dt,
+                        radial_force=not args.no_radial_force)
+    built = build_scenario(scenario, overrides)
+    result = run(built.config, built.road, duration=scenario.total_duration,
+                 segments=built.segments)
+    data = summarise(built, result)
+    if args.json:
+        print(json.dumps(jsonable(data), indent=2))
+    else:
+        print(format_table(data))
+    if result.status != kernel.OK:
+        print(f"simulate: error: {data['status'].replace('_', ' ')} at t = "
+              f"{result.failure_time:.3f} s; results up to then are not scored", file=sys.stderr)
+        return 3
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_command("simulate", lambda: _main(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,88 @@
+"""A run as a user names it (model, road, speed, seed, overrides) turned into plant inputs."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+from .errors import ConfigError
+from .limits import Limits, load_limits
+from .parameters import SuspensionParameters, apply_overrides, default_parameters
+from .plant import PlantConfig
+from .roads import PAPER_DRIVE, ROAD_CLASSES, DriveSegment, RoadProfile, drive_profile
+from .simulation import Segment, segments_for
+from .srm import SRM_OVERRIDE_KEYS, SrmParameters, load_srm_parameters
+
+__all__ = ["MODELS", "ROADS", "BuiltScenario", "Scenario", "build_scenario", "split_overrides"]
+
+MODELS = ("traditional", "dva")
+ROADS = (*ROAD_CLASSES, "drive")
+LIMIT_KEYS = ("stroke_limit", "gap_limit")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    model: str = "dva"
+    road: str = "drive"  # a class A-H, or "drive": the paper's B, C, D sequence
+    speed_kmh: float = 60.0
+    duration: float = 10.0  # s; for "drive", of each segment
+    seed: int = 1
+    dt: float = 1e-3
+    radial_force: bool = True
+
+    def drive(self) -> tuple[DriveSegment, ...]:
+        if self.road == "drive":
+            return tuple(DriveSegment(s.road_class, self.duration) for s in PAPER_DRIVE)
+        if self.road not in ROAD_CLASSES:
+            raise ConfigError(f"road = {self.road!r}: must be one of {', '.join(ROADS)}")
+        return (DriveSegment(self.road, self.duration),)
+
+    @property
+    def speed(self) -> float:
+        return self.speed_kmh / 3.6
+
+    @property
+    def total_duration(self) -> float:
+        return sum(s.duration for s in self.drive())
+
+
+@dataclass(frozen=True)
+class BuiltScenario:
+    scenario: Scenario
+    config: PlantConfig
+    road: RoadProfile
+    segments: tuple[Segment, ...]
+    limits: Limits
+
+
+def split_overrides(model: str, overrides: dict[str, float]
+                    ) -> tuple[dict[str, float], dict[str, float], dict[str, float]]:
+    """Split flat overrides into suspension, motor and limit keys; unknown keys refused."""
+    suspension_keys = {f.name for f in fields(default_parameters(model))}  # type: ignore[arg-type]
+    susp, srm, lim = {}, {}, {}
+    for key, value in overrides.items():
+        if key in suspension_keys:
+            susp[key] = value
+        elif key in SRM_OVERRIDE_KEYS:
+            srm[key] = value
+        elif key in LIMIT_KEYS:
+            lim[key] = value
+        else:
+            allowed = sorted(suspension_keys) + list(SRM_OVERRIDE_KEYS) + list(LIMIT_KEYS)
+            raise ConfigError(f"unknown parameter {key!r} for the {model} model: allowed are "
+                              f"{', '.join(allowed)}")
+    return susp, srm, lim
+
+
+def build_scenario(scenario: Scenario, overrides: dict[str, float] | None = None
+                   ) -> BuiltScenario:
+    """Parameters, motor, road and segments for a scenario; every input validated."""
+    if scenario.model not in MODELS:
+        raise ConfigError(f"model = {scenario.model!r}: must be one of {', '.join(MODELS)}")
+    susp, srm_over, lim_over = split_overrides(scenario.model, overrides or {})
+    params: SuspensionParameters = apply_overrides(default_parameters(scenario.model), susp)
+    srm: SrmParameters | None = load_srm_parameters(overrides=srm_over) if scenario.radial_force else None
+    config = PlantConfig(params, srm, scenario.speed, scenario.dt)
+    drive = scenario.drive()
+    road = drive_profile(drive, scenario.speed, seed=scenario.seed)
+    return BuiltScenario(scenario, config, road, segments_for(drive, scenario.dt),
+                         load_limits(overrides=lim_over))

@@ -1,0 +1,27 @@
+"""Shared fixtures: the paper's default parameter sets and scenarios."""
+
+from __future__ import annotations
+
+import pytest
+from iwm_core.parameters import DvaParameters, apply_overrides, default_parameters
+from iwm_core.srm import SrmParameters, load_srm_parameters
+
+SPEED = 60.0 / 3.6  # m/s, the paper's speed
+TABLE3 = {"k_s": 23192.0, "c_s": 1680.0, "k_d": 43179.0, "c_d": 1440.0}  # paper Table 3
+
+
+@pytest.fixture(scope="session")
+def dva() -> DvaParameters:
+    params = default_parameters("dva")
+    assert isinstance(params, DvaParameters)
+    return params
+
+
+@pytest.fixture(scope="session")
+def dva_table3(dva: DvaParameters) -> DvaParameters:
+    return apply_overrides(dva, TABLE3)
+
+
+@pytest.fixture(scope="session")
+def srm() -> SrmParameters:
+    return load_srm_parameters()

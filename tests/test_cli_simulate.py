@@ -1,0 +1,94 @@
+"""``simulate`` as a user runs it: the installed executable, JSON keys, one-line errors."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+TOP = Path(__file__).resolve().parents[1]
+INSTALLED = TOP / "ros2_ws" / "install" / "iwm_plant" / "lib" / "iwm_plant" / "simulate"
+
+
+def _run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([str(INSTALLED), *args], capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "PYTHONPATH": os.environ.get("PYTHONPATH", "")})
+
+
+def test_installed_where_ros2_run_looks() -> None:
+    assert INSTALLED.is_file() and os.access(INSTALLED, os.X_OK)
+
+
+def test_json_has_the_four_rms_and_the_drive_segments() -> None:
+    result = _run("--model", "dva", "--road", "drive", "--json")
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)
+    for key in ("SMA", "TD", "SD", "MGD"):
+        assert data[key] > 0
+    assert [s["road"] for s in data["segments"]] == ["B", "C", "D"]
+    # each class doubles the RMS of a linear response; the radial force barely changes that
+    sma = [s["SMA"] for s in data["segments"]]
+    assert 1.5 < sma[1] / sma[0] < 2.6 and 1.5 < sma[2] / sma[1] < 2.6
+
+
+def test_table_output_and_params_override(tmp_path: Path) -> None:
+    params = tmp_path / "table3.yaml"
+    params.write_text("k_s: 23192.0\nc_s: 1680.0\nk_d: 43179.0\nc_d: 1440.0\n")
+    base = json.loads(_run("--road", "C", "--json").stdout)
+    tuned = json.loads(_run("--road", "C", "--json", "--params", str(params)).stdout)
+    assert tuned["parameters"]["k_s"] == 23192.0
+    assert tuned["SMA"] < base["SMA"]
+    table = _run("--road", "C")
+    assert table.returncode == 0 and "SMA" in table.stdout and "MGD" in table.stdout
+
+
+@pytest.mark.parametrize(("args", "field"), [
+    (["--road", "Z"], "--road"),
+    (["--speed", "0"], "--speed"),
+    (["--speed", "nan"], "--speed"),
+    (["--duration", "-2"], "--duration"),
+    (["--model", "bicycle"], "--model"),
+    (["--seed", "x"], "--seed"),
+])
+def test_bad_arguments_give_one_line_naming_the_field(args: list[str], field: str) -> None:
+    result = _run(*args)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0] and "Traceback" not in result.stderr
+
+
+@pytest.mark.parametrize(("content", "field"), [
+    ("m_b: -350.0\n", "m_b"),
+    ("k_s: .nan\n", "k_s"),
+    ("k_zz: 1.0\n", "k_zz"),
+    ("k_s: fast\n", "k_s"),
+    ("i_ref: 40.0\n", "stiffness_margin"),
+    ("- 1\n- 2\n", "flat mapping"),
+])
+def test_bad_parameter_files_give_one_line_naming_the_field(tmp_path: Path, content: str, field: str) -> None:
+    params = tmp_path / "bad.yaml"
+    params.write_text(content)
+    result = _run("--params", str(params))
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0], result.stderr
+
+
+def test_missing_parameter_file_is_named(tmp_path: Path) -> None:
+    result = _run("--params", str(tmp_path / "nope.yaml"))
+    assert result.returncode == 2 and "does not exist" in result.stderr
+
+
+def test_core_imports_no_rclpy() -> None:
+    code = ("import sys, pkgutil, importlib, iwm_core\n"
+            "for m in pkgutil.walk_packages(iwm_core.__path__, 'iwm_core.'):\n"
+            "    importlib.import_module(m.name)\n"
+            "bad = [m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rosidl_runtime_py')]\n"
+            "print(bad); sys.exit(1 if bad else 0)\n")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                            env={**os.environ, "PYTHONPATH": str(TOP / "ros2_ws" / "src" / "iwm_core")})
+    assert result.returncode == 0, result.stdout + result.stderr

@@ -1,0 +1,102 @@
+"""The fixed-step integrator: convergence, one step for node, run and batch, fail-safes."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from iwm_core import kernel
+from iwm_core.errors import ConfigError, SimulationError
+from iwm_core.parameters import DvaParameters
+from iwm_core.plant import DamperLimits, Plant, PlantConfig
+from iwm_core.roads import PAPER_DRIVE, drive_profile, iso8608_profile
+from iwm_core.simulation import run, run_batch, segments_for
+from iwm_core.srm import SrmParameters
+
+from .conftest import SPEED
+
+
+def test_halving_the_step_changes_every_rms_by_well_under_one_percent(
+        dva: DvaParameters, srm: SrmParameters) -> None:
+    road = drive_profile(PAPER_DRIVE, SPEED, seed=1)
+    results = []
+    for dt in (1e-3, 5e-4):
+        cfg = PlantConfig(dva, srm, SPEED, dt=dt)
+        results.append(run(cfg, road, duration=30.0, segments=segments_for(PAPER_DRIVE, dt),
+                           record=False))
+    for coarse, fine in zip(results[0].segment_rms, results[1].segment_rms):
+        np.testing.assert_allclose(coarse.as_array(), fine.as_array(), rtol=0.003)
+
+
+def test_plant_step_is_the_run_loops_step(dva: DvaParameters, srm: SrmParameters) -> None:
+    cfg = PlantConfig(dva, srm, SPEED)
+    road = iso8608_profile("C", 40.0, seed=2).sample(SPEED, cfg.dt, 2000)
+    whole = run(cfg, road, duration=2.0)
+    plant = Plant(cfg, initial_road_height=road[0])
+    stepped = np.array([[o.sprung_mass_acceleration, o.tyre_deflection, o.suspension_deflection,
+                         o.magnetic_gap_deformation]
+                        for o in (plant.step(road[k], road[k + 1], cfg.model.damper_coefficients)
+                                  for k in range(2000))])
+    np.testing.assert_array_equal(stepped, whole.outputs)
+
+
+def test_batch_rows_equal_single_runs(dva: DvaParameters, srm: SrmParameters) -> None:
+    cfg = PlantConfig(dva, srm, SPEED)
+    road = drive_profile(PAPER_DRIVE, SPEED, seed=3)
+    segs = segments_for(PAPER_DRIVE, cfg.dt)
+    candidates = [replace(dva, c_s=c) for c in (1200.0, 2200.0, 3200.0)]
+    batch = run_batch(cfg, candidates, road, duration=30.0, segments=segs)
+    for i, p in enumerate(candidates):
+        single = run(replace(cfg, params=p), road, duration=30.0, segments=segs, record=False)
+        np.testing.assert_array_equal(batch.segment_rms[i],
+                                      np.array([r.as_array() for r in single.segment_rms]))
+
+
+def test_radial_force_raises_gap_deformation(dva: DvaParameters, srm: SrmParameters) -> None:
+    road = iso8608_profile("C", 200.0, seed=5)
+    on = run(PlantConfig(dva, srm, SPEED), road, duration=10.0, record=False).overall
+    off = run(PlantConfig(dva, None, SPEED), road, duration=10.0, record=False).overall
+    assert 1.05 < on.MGD / off.MGD < 1.30  # the paper's MGD sits 10-15 % above the linear model
+    assert on.SMA == pytest.approx(off.SMA, rel=0.01)
+
+
+def test_closing_gap_stops_the_run_and_keeps_what_was_recorded(
+        dva: DvaParameters, srm: SrmParameters) -> None:
+    weak_bearing = replace(dva, k_b=3e5, k_d=1e4)  # a soft rotor suspension on a rough road
+    weak_motor = replace(srm, stiffness_margin=0.99, i_ref=2.0)
+    road = iso8608_profile("F", 200.0, seed=1)
+    result = run(PlantConfig(weak_bearing, weak_motor, SPEED), road, duration=10.0)
+    assert result.status == kernel.GAP_CLOSED
+    assert result.failure_time is not None and 0 < result.failure_time < 10
+    assert result.outputs.shape[0] == result.steps_done
+    assert np.all(np.isfinite(result.outputs))
+    assert not np.isfinite(result.overall.SMA)
+
+
+def test_plant_step_refuses_a_closed_gap_and_keeps_its_state(dva: DvaParameters, srm: SrmParameters) -> None:
+    plant = Plant(PlantConfig(dva, srm, SPEED))
+    plant.state[1] = 2 * srm.l_g  # rotor pushed through the gap
+    before = plant.state.copy()
+    with pytest.raises(SimulationError, match="air gap closed"):
+        plant.step(0.0, 0.0, np.array([2200.0, 2000.0]))
+    np.testing.assert_array_equal(plant.state, before)
+    assert plant.steps == 0
+
+
+def test_commanded_coefficients_are_clipped_to_the_damper_range(dva: DvaParameters) -> None:
+    limits = DamperLimits(c_min=(500.0, 300.0), c_max=(4000.0, 3000.0), f_max=(np.inf, np.inf))
+    road = np.linspace(0, 0.01, 11)
+    cfg = PlantConfig(replace(dva, c_s=1e9, c_d=1e-9), None, SPEED, limits=limits)
+    result = run(cfg, road, duration=0.01)
+    np.testing.assert_array_equal(result.coefficients, np.tile([4000.0, 300.0], (10, 1)))
+    plant = Plant(cfg)
+    plant.step(0.0, 0.001, np.array([1e9, -5.0]))  # the node's path clips the same way
+    reference = Plant(cfg)
+    reference.step(0.0, 0.001, np.array([4000.0, 300.0]))
+    np.testing.assert_array_equal(plant.state, reference.state)
+
+
+def test_too_long_a_step_is_refused(dva: DvaParameters) -> None:
+    with pytest.raises(ConfigError, match="too long for the fastest mode"):
+        Plant(PlantConfig(dva, None, SPEED, dt=5e-3))

@@ -1,0 +1,77 @@
+"""ISO 8608 synthesis: PSD level and slope against G_d(n), band, seeds, errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from iwm_core.errors import ConfigError
+from iwm_core.roads import (
+    ISO_BAND,
+    PAPER_DRIVE,
+    ROAD_CLASSES,
+    displacement_psd,
+    drive_profile,
+    iso8608_profile,
+)
+from scipy import integrate, signal
+
+
+def test_class_levels_are_the_standards_geometric_means() -> None:
+    assert ROAD_CLASSES["A"] == pytest.approx(16e-6)
+    assert ROAD_CLASSES["C"] == pytest.approx(256e-6)
+    assert ROAD_CLASSES["H"] == pytest.approx(262144e-6)
+
+
+@pytest.mark.parametrize("road_class", ["B", "C", "D"])
+def test_profile_psd_matches_level_and_slope(road_class: str) -> None:
+    spacing = 0.05
+    profile = iso8608_profile(road_class, 20_000.0, seed=7, spacing=spacing)
+    n, g = signal.welch(profile.heights, fs=1 / spacing, nperseg=int(1000 / spacing))
+    band = (n >= 0.02) & (n <= 2.5)
+    slope, intercept = np.polyfit(np.log10(n[band]), np.log10(g[band]), 1)
+    assert slope == pytest.approx(-2.0, abs=0.05)
+    level_at_n0 = 10 ** (intercept + slope * np.log10(0.1))
+    assert level_at_n0 == pytest.approx(ROAD_CLASSES[road_class], rel=0.10)
+    # total variance equals the band integral of G_d
+    expected, _ = integrate.quad(lambda x: displacement_psd(road_class, x), *ISO_BAND)
+    assert np.var(profile.heights) == pytest.approx(expected, rel=0.05)
+
+
+def test_nothing_outside_the_band() -> None:
+    spacing = 0.01
+    profile = iso8608_profile("C", 5_000.0, seed=3, spacing=spacing)
+    spectrum = np.abs(np.fft.rfft(profile.heights)) ** 2
+    n = np.fft.rfftfreq(profile.heights.size, spacing)
+    above = spectrum[n > 3.5].sum() / spectrum.sum()
+    assert above < 1e-4
+
+
+def test_same_seed_same_road_other_seed_other_road() -> None:
+    a = iso8608_profile("C", 200.0, seed=1)
+    b = iso8608_profile("C", 200.0, seed=1)
+    c = iso8608_profile("C", 200.0, seed=2)
+    np.testing.assert_array_equal(a.heights, b.heights)
+    assert np.corrcoef(a.heights, c.heights)[0, 1] < 0.5
+
+
+def test_drive_is_continuous_and_its_segments_are_the_class_profiles() -> None:
+    speed = 60 / 3.6
+    drive = drive_profile(PAPER_DRIVE, speed, seed=4)
+    c_alone = iso8608_profile("C", 10 * speed, seed=4)
+    n_seg = c_alone.heights.size
+    c_in_drive = drive.heights[n_seg - 1: 2 * n_seg - 1]
+    np.testing.assert_allclose(np.diff(c_in_drive), np.diff(c_alone.heights), atol=1e-15)
+    jumps = np.abs(np.diff(drive.heights))
+    assert jumps.max() < 10 * np.median(jumps) + 1e-3
+
+
+@pytest.mark.parametrize(("call", "match"), [
+    (lambda: iso8608_profile("Z", 100.0, seed=1), "road class"),
+    (lambda: iso8608_profile("C", -1.0, seed=1), "length"),
+    (lambda: iso8608_profile("C", 100.0, seed=-3), "seed"),
+    (lambda: iso8608_profile("C", 100.0, seed=1, spacing=0.5), "spacing"),
+    (lambda: drive_profile(PAPER_DRIVE, 0.0, seed=1), "speed"),
+])
+def test_bad_road_input_names_the_field(call, match: str) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(ConfigError, match=match):
+        call()
