@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+
 from iwm_core.parameters import DvaParameters, apply_overrides, default_parameters
 from iwm_core.srm import SrmParameters, load_srm_parameters
 

@@ -6,6 +6,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+
 from iwm_core import kernel
 from iwm_core.errors import ConfigError, SimulationError
 from iwm_core.parameters import DvaParameters

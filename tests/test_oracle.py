@@ -13,6 +13,7 @@ from contextlib import redirect_stdout
 
 import numpy as np
 import pytest
+
 from iwm_core.cli import simulate
 from iwm_core.parameters import DvaParameters, TraditionalParameters, default_parameters
 from iwm_core.roads import ISO_BAND, ROAD_CLASSES

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy import integrate, signal
+
 from iwm_core.errors import ConfigError
 from iwm_core.roads import (
     ISO_BAND,
@@ -13,7 +15,6 @@ from iwm_core.roads import (
     drive_profile,
     iso8608_profile,
 )
-from scipy import integrate, signal
 
 
 def test_class_levels_are_the_standards_geometric_means() -> None:

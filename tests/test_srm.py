@@ -6,6 +6,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+
 from iwm_core.errors import ConfigError
 from iwm_core.srm import (
     SrmParameters,

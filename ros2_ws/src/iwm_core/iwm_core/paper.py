@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["TABLE2", "TABLE3", "TABLE4", "TABLE5_IMPROVEMENT", "TABLE5", "OUTPUTS"]
+__all__ = ["OUTPUTS", "TABLE2", "TABLE3", "TABLE4", "TABLE5", "TABLE5_IMPROVEMENT"]
 
 OUTPUTS = ("SMA", "TD", "SD", "MGD")
 
