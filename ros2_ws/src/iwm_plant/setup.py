@@ -22,7 +22,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'simulate = iwm_core.cli.simulate:main'
+            'simulate = iwm_core.cli.simulate:main',
+            'optimize = iwm_core.cli.optimize:main',
         ],
     },
 )

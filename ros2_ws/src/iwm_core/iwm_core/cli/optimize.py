@@ -1,0 +1,209 @@
+"""``optimize``: cuckoo-search matching of suspension and absorber (paper sec. 3).
+
+With no arguments it runs the paper's configuration (200 nests, 100 iterations, roads
+B, C, D at 60 km/h) and writes into ``--out`` (default: the current directory):
+convergence.csv / convergence.png (like Fig. 2), best_params.yaml (flat, for
+``simulate --params`` and the plant node), results.md and results.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from .. import paper
+from ..errors import ConfigError
+from ..limits import load_limits
+from ..optimize.baseline import DeResult, run_differential_evolution
+from ..optimize.cuckoo import CuckooSettings, Generation, cuckoo_search
+from ..optimize.matching import EVALUATORS, VARIABLES, MatchingProblem
+from ..parameters import DvaParameters, default_parameters
+from ..plant import PlantConfig
+from ..roads import PAPER_DRIVE, drive_profile
+from ..simulation import run_batch, segments_for
+from ..srm import load_srm_parameters
+from .common import CommandParser, jsonable, non_negative_int, positive_float, run_command
+
+__all__ = ["build_parser", "main"]
+
+
+def _positive_int(text: str) -> int:
+    value = non_negative_int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be an integer >= 1")
+    return value
+
+
+def build_parser() -> CommandParser:
+    p = CommandParser(prog="optimize", description=__doc__.splitlines()[0])
+    p.add_argument("--out", type=Path, default=Path("."), metavar="DIR", help="output folder")
+    p.add_argument("--nests", type=_positive_int, default=200, metavar="N")
+    p.add_argument("--iterations", type=_positive_int, default=100, metavar="N")
+    p.add_argument("--pa", type=float, default=0.25, help="discovery probability p_a in [0, 1]")
+    p.add_argument("--alpha", type=float, default=0.01, help="Lévy step, fraction of the bounds' span")
+    p.add_argument("--beta", type=float, default=1.5, help="Lévy exponent in [1, 2]")
+    p.add_argument("--seed", type=non_negative_int, default=1, help="optimiser and road seed")
+    p.add_argument("--evaluator", choices=EVALUATORS, default="spectral",
+                   help="spectral: exact stationary RMS (default); time: the 30 s drive through "
+                        "the nonlinear plant")
+    p.add_argument("--speed", type=positive_float("km/h"), default=60.0, metavar="KMH")
+    p.add_argument("--stroke-limit", type=positive_float("m"), default=None, metavar="M",
+                   help="maximum suspension stroke f_sd (default: limits.yaml)")
+    p.add_argument("--no-radial-force", action="store_true")
+    p.add_argument("--no-compare", action="store_true",
+                   help="skip differential evolution on the same budget")
+    p.add_argument("--quiet", action="store_true", help="no per-generation progress")
+    return p
+
+
+def _verify(problem: MatchingProblem, before: DvaParameters, after: DvaParameters,
+            seed: int) -> dict[str, Any]:
+    """Before/after on the paper's drive through the nonlinear plant (Table 4's layout)."""
+    config = PlantConfig(before, problem.srm, problem.speed)
+    road = drive_profile(PAPER_DRIVE, problem.speed, seed=seed)
+    segs = segments_for(PAPER_DRIVE, config.dt)
+    rms = run_batch(config, [before, after], road, duration=30.0, segments=segs).segment_rms
+    return {road_class: {"before": dict(zip(paper.OUTPUTS, map(float, rms[0, r]))),
+                         "after": dict(zip(paper.OUTPUTS, map(float, rms[1, r])))}
+            for r, road_class in enumerate(problem.roads)}
+
+
+def _plot(path: Path, cs: list[Generation], de: DeResult | None) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    evals = [g.evaluations for g in cs]
+    ax.plot(evals, [g.best_objective for g in cs], label="cuckoo search, best")
+    ax.plot(evals, [g.mean_objective for g in cs], alpha=0.5, label="cuckoo search, mean of nests")
+    if de is not None and de.history:
+        de_evals = de.population * np.arange(2, len(de.history) + 2)
+        ax.plot(de_evals, np.minimum(de.history, 2.0), "--", label="differential evolution, best")
+    ax.set_xlabel("objective evaluations (one cuckoo generation ~ 1.7 nests' worth)")
+    ax.set_ylabel("objective S (1 = Table 1 design)")
+    ax.set_title("Optimal matching: convergence (cf. paper Fig. 2)")
+    best = [g.best_objective for g in cs]
+    ax.set_ylim(min(best) - 0.02, max(min(1.05, max(g.mean_objective for g in cs)), best[0]) + 0.02)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _markdown(res: dict[str, Any]) -> str:
+    before, after = res["before"], res["after"]
+    lines = ["# Optimal matching results", "",
+             f"Evaluator: {res['evaluator']}; {res['settings']['nests']} nests x "
+             f"{res['settings']['iterations']} iterations; {res['evaluations']} evaluations in "
+             f"{res['wall_time_s']:.1f} s; stroke limit {res['stroke_limit_m']} m.", "",
+             "## Parameters (Table 3)", "",
+             "| parameter | before | after (this run) | paper after |", "|---|---|---|---|"]
+    for v in VARIABLES:
+        lines.append(f"| {v} | {before[v]:.0f} | {after[v]:.0f} | {paper.TABLE3[v]:.0f} |")
+    lines += ["", f"Objective S: before 1.000, after {res['objective']:.4f} (feasible: "
+                  f"{res['violation'] == 0}); the paper's Table 3 scores {res['paper_objective']:.4f} "
+                  "on this objective.", "",
+              "## RMS before/after on the paper's drive, nonlinear plant (Table 4)", "",
+              "| road | metric | before | after | change | paper before | paper after |",
+              "|---|---|---|---|---|---|---|"]
+    for road, rows in res["verification"].items():
+        for k in paper.OUTPUTS:
+            b, a = rows["before"][k], rows["after"][k]
+            pb, pa = paper.TABLE4[(road, "before")][k], paper.TABLE4[(road, "after")][k]
+            lines.append(f"| {road} | {k} | {b:.4g} | {a:.4g} | {100 * (a / b - 1):+.1f} % | {pb:.4g} | {pa:.4g} |")
+    if res.get("differential_evolution"):
+        de = res["differential_evolution"]
+        lines += ["", "## Same budget, scipy differential evolution", "",
+                  f"DE best {de['best_score']:.5f} after {de['evaluations']} evaluations; "
+                  f"cuckoo search {res['objective']:.5f} after {res['evaluations']}."]
+    return "\n".join(lines) + "\n"
+
+
+def _main(argv: list[str] | None) -> int:
+    args = build_parser().parse_args(argv)
+    settings = CuckooSettings(nests=args.nests, iterations=args.iterations, pa=args.pa,
+                              alpha=args.alpha, beta=args.beta, seed=args.seed)
+    limits = load_limits()
+    stroke = args.stroke_limit or limits.stroke_limit
+    srm = None if args.no_radial_force else load_srm_parameters()
+    base = default_parameters("dva")
+    assert isinstance(base, DvaParameters)
+    problem = MatchingProblem(base, srm, args.speed / 3.6, stroke, evaluator=args.evaluator,
+                              seed=args.seed)
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"--out {args.out}: cannot create the folder ({exc.strerror})") from None
+    start = time.perf_counter()
+
+    def progress(g: Generation) -> None:
+        if not args.quiet:
+            state = "feasible" if g.best_violation <= 0 else f"violation {g.best_violation:.3g}"
+            print(f"optimize: generation {g.index:3d}/{settings.iterations}  best S = "
+                  f"{g.best_objective:.5f} ({state})  evaluations {g.evaluations}  "
+                  f"{time.perf_counter() - start:6.1f} s", file=sys.stderr, flush=True)
+
+    result = cuckoo_search(problem, problem.lower, problem.upper, settings, progress)
+    wall = time.perf_counter() - start
+    after = problem.params_of(result.best_x)
+    de = None
+    if not args.no_compare:
+        if not args.quiet:
+            print(f"optimize: differential evolution on the same {result.evaluations} evaluations",
+                  file=sys.stderr, flush=True)
+        de = run_differential_evolution(problem, problem.lower, problem.upper,
+                                        evaluations=result.evaluations, population=settings.nests,
+                                        seed=args.seed)
+    paper_objective = float(problem.evaluate(np.array([[paper.TABLE3[v] for v in VARIABLES]])).objective[0])
+    res: dict[str, Any] = {
+        "evaluator": args.evaluator, "settings": asdict(settings), "wall_time_s": wall,
+        "evaluations": result.evaluations, "objective": result.best_objective,
+        "violation": result.best_violation, "stroke_limit_m": stroke,
+        "before": {v: getattr(base, v) for v in VARIABLES},
+        "after": {v: getattr(after, v) for v in VARIABLES},
+        "paper_objective": paper_objective,
+        "verification": _verify(problem, base, after, args.seed),
+        "differential_evolution": None if de is None else {
+            "best_score": de.best_score, "evaluations": de.evaluations,
+            "best_x": dict(zip(VARIABLES, map(float, de.best_x)))},
+    }
+    with open(args.out / "convergence.csv", "w", newline="", encoding="utf-8") as f:
+        writer = csv.writer(f)
+        writer.writerow(["generation", "evaluations", "best_objective", "best_violation", "mean_objective"])
+        for g in result.history:
+            writer.writerow([g.index, g.evaluations, g.best_objective, g.best_violation, g.mean_objective])
+    if de is not None:
+        with open(args.out / "convergence_de.csv", "w", newline="", encoding="utf-8") as f:
+            writer = csv.writer(f)
+            writer.writerow(["de_generation", "evaluations", "best_score"])
+            for i, score in enumerate(de.history, start=1):
+                writer.writerow([i, (i + 1) * de.population, score])
+    _plot(args.out / "convergence.png", result.history, de)
+    (args.out / "best_params.yaml").write_text(
+        "# optimize: cuckoo-search optimum (N/m, N s/m); use with simulate --params\n"
+        + yaml.safe_dump({v: round(float(getattr(after, v)), 3) for v in VARIABLES}, sort_keys=False),
+        encoding="utf-8")
+    (args.out / "results.json").write_text(json.dumps(jsonable(res), indent=2), encoding="utf-8")
+    (args.out / "results.md").write_text(_markdown(res), encoding="utf-8")
+    print(_markdown(res))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_command("optimize", lambda: _main(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,155 @@
+"""Cuckoo search (Yang and Deb 2009) as the paper defines it (eqs. 25-28), batched.
+
+Each generation:
+1. Lévy flight (eq. 26): every nest proposes ``X + alpha * L(beta) * span`` with
+   Mantegna's step ``L = phi u / |v|^(1/beta)`` (eqs. 27-28), u, v ~ N(0, 1); ``span`` is
+   the width of the bounds, so ``alpha`` is a fraction of the search range.
+2. Discovery (eq. 25): every nest proposes ``X + gamma H(p_a - eps) (X_j - X_k)`` with
+   j, k random nests, gamma ~ U(0, 1) per nest and eps ~ U(0, 1) per element; only the
+   nests with at least one changed element are evaluated.
+Proposals are repaired by clipping to the bounds; a nest is replaced when its proposal is
+better by the feasibility rule (Deb 2000): feasible beats infeasible, two feasible compare
+by objective, two infeasible by constraint violation. Each step's proposals are evaluated
+as one batch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from math import gamma, pi, sin
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import ConfigError
+
+__all__ = [
+    "CuckooResult",
+    "CuckooSettings",
+    "Generation",
+    "better",
+    "cuckoo_search",
+    "levy_steps",
+    "mantegna_phi",
+]
+
+Array = NDArray[np.float64]
+# objective(X (B, d)) -> (objective (B,), violation (B,) >= 0, 0 = feasible)
+BatchObjective = Callable[[Array], tuple[Array, Array]]
+
+
+@dataclass(frozen=True)
+class CuckooSettings:
+    nests: int = 200
+    iterations: int = 100
+    pa: float = 0.25  # discovery probability p_a
+    alpha: float = 0.01  # Lévy step, as a fraction of the bounds' span
+    beta: float = 1.5  # Lévy exponent, in [1, 2]
+    seed: int = 1
+
+    def __post_init__(self) -> None:
+        checks = [("nests", self.nests >= 3, "an integer >= 3"),
+                  ("iterations", self.iterations >= 1, "an integer >= 1"),
+                  ("pa", 0.0 <= self.pa <= 1.0, "in [0, 1]"),
+                  ("alpha", 0.0 < self.alpha <= 1.0, "in (0, 1]"),
+                  ("beta", 1.0 <= self.beta <= 2.0, "in [1, 2]"),
+                  ("seed", self.seed >= 0, "an integer >= 0")]
+        for name, ok, allowed in checks:
+            value = getattr(self, name)
+            if not ok or not np.isfinite(value):
+                raise ConfigError(f"cuckoo search {name} = {value!r}: must be {allowed}")
+
+
+@dataclass(frozen=True)
+class Generation:
+    index: int
+    best_objective: float
+    best_violation: float
+    mean_objective: float
+    evaluations: int  # cumulative
+
+
+@dataclass
+class CuckooResult:
+    best_x: Array
+    best_objective: float
+    best_violation: float
+    history: list[Generation] = field(default_factory=list)
+    evaluations: int = 0
+
+
+def mantegna_phi(beta: float) -> float:
+    """Eq. 28: the scale of Mantegna's u so that u / |v|^(1/beta) is Lévy-stable."""
+    return float((gamma(1 + beta) * sin(pi * beta / 2)
+                  / (gamma((1 + beta) / 2) * beta * 2 ** ((beta - 1) / 2))) ** (1 / beta))
+
+
+def levy_steps(rng: np.random.Generator, shape: tuple[int, ...], beta: float) -> Array:
+    """Eq. 27: Mantegna's Lévy steps."""
+    u = rng.standard_normal(shape) * mantegna_phi(beta)
+    v = rng.standard_normal(shape)
+    return np.asarray(u / np.abs(v) ** (1 / beta))
+
+
+def better(f_new: Array, v_new: Array, f_old: Array, v_old: Array) -> NDArray[np.bool_]:
+    """Feasibility rule: True where the new point should replace the old one."""
+    both_feasible = (v_new <= 0) & (v_old <= 0)
+    return np.where(both_feasible, f_new < f_old,
+                    np.where((v_new <= 0) | (v_old <= 0), v_new <= 0, v_new < v_old))
+
+
+def _best_index(f: Array, v: Array) -> int:
+    feasible = v <= 0
+    if feasible.any():
+        return int(np.flatnonzero(feasible)[np.argmin(f[feasible])])
+    return int(np.argmin(v))
+
+
+def cuckoo_search(objective: BatchObjective, lower: Array, upper: Array,
+                  settings: CuckooSettings = CuckooSettings(),
+                  progress: Callable[[Generation], None] | None = None) -> CuckooResult:
+    """Minimise ``objective`` over the box [lower, upper]; reproducible for a seed."""
+    lo, hi = np.asarray(lower, float), np.asarray(upper, float)
+    if lo.shape != hi.shape or lo.ndim != 1 or not np.all(hi > lo):
+        raise ConfigError("cuckoo search bounds: need 1-D lower < upper of one length")
+    rng = np.random.default_rng(settings.seed)
+    span = hi - lo
+    n, d = settings.nests, lo.size
+    nests = lo + rng.random((n, d)) * span
+    f, v = objective(nests)
+    evaluations = n
+    result = CuckooResult(nests[0].copy(), float("inf"), float("inf"))
+
+    def record(index: int) -> None:
+        b = _best_index(f, v)
+        result.best_x, result.best_objective, result.best_violation = nests[b].copy(), float(f[b]), float(v[b])
+        finite = f[np.isfinite(f)]
+        gen = Generation(index, float(f[b]), float(v[b]),
+                         float(finite.mean()) if finite.size else float("inf"), evaluations)
+        result.history.append(gen)
+        if progress is not None:
+            progress(gen)
+
+    record(0)
+    for it in range(1, settings.iterations + 1):
+        # 1. Lévy flights (eq. 26)
+        proposal = np.clip(nests + settings.alpha * levy_steps(rng, (n, d), settings.beta) * span, lo, hi)
+        f_new, v_new = objective(proposal)
+        evaluations += n
+        take = better(f_new, v_new, f, v)
+        nests[take], f[take], v[take] = proposal[take], f_new[take], v_new[take]
+        # 2. discovery of a fraction p_a of the eggs (eq. 25)
+        mask = rng.random((n, d)) < settings.pa
+        step = rng.random((n, 1)) * (nests[rng.permutation(n)] - nests[rng.permutation(n)])
+        changed = mask.any(axis=1)
+        if changed.any():
+            proposal = np.clip(nests[changed] + (step * mask)[changed], lo, hi)
+            f_new, v_new = objective(proposal)
+            evaluations += int(changed.sum())
+            rows = np.flatnonzero(changed)
+            take = better(f_new, v_new, f[rows], v[rows])
+            nests[rows[take]], f[rows[take]], v[rows[take]] = proposal[take], f_new[take], v_new[take]
+        record(it)
+    result.evaluations = evaluations
+    return result
