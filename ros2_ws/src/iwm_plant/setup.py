@@ -24,6 +24,7 @@ setup(
         'console_scripts': [
             'simulate = iwm_core.cli.simulate:main',
             'optimize = iwm_core.cli.optimize:main',
+            'tune = iwm_core.cli.tune:main',
         ],
     },
 )

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .laws import command_coefficients
+from .laws import PASSIVE, command_coefficients
 
 __all__ = ["GAP_CLOSED", "NOT_FINITE", "N_OUTPUTS", "OK", "rk4_step", "run_batch", "step_outputs"]
 
@@ -167,7 +167,8 @@ def run_batch(state0, road, dt, inv_mass, spring_k, spring_ends, damper_ends, pa
         work = np.empty((9, n))
         coeff = passive[b].copy()
         outs = np.empty(N_OUTPUTS)
-        history = np.zeros((delay_steps + 1, 3))
+        # measured state (x, v, z) ring buffer: the law sees it delay_steps old
+        history = np.zeros((delay_steps + 1, 2 * n + 1))
         # per-candidate views, taken once: a view per step costs reference counting
         m_b, k_b = inv_mass[b], spring_k[b]
         lim_b, g_b, p_b = force_limit[b], gains[b], passive[b]
@@ -177,14 +178,19 @@ def run_batch(state0, road, dt, inv_mass, spring_k, spring_ends, damper_ends, pa
         st = OK
         done = 0
         for k in range(n_steps):
-            # measured velocities (body, stator, axle) for the law, possibly delayed
-            slot = k % (delay_steps + 1)
-            history[slot, 0] = v[idx[0]]
-            history[slot, 1] = v[idx[4]]
-            history[slot, 2] = v[idx[1]]
-            old = (k - delay_steps) % (delay_steps + 1) if k >= delay_steps else 0
-            command_coefficients(law, g_b, history[old, 0], history[old, 1], history[old, 2],
-                                 p_b, lo_b, hi_b, coeff)
+            if law == PASSIVE and k > 0:
+                pass  # constant coefficients, set at k = 0
+            elif delay_steps == 0:
+                command_coefficients(law, g_b, x, v, road[k], idx, p_b, lo_b, hi_b, coeff)
+            else:
+                slot = k % (delay_steps + 1)
+                for i in range(n):
+                    history[slot, i] = x[i]
+                    history[slot, n + i] = v[i]
+                history[slot, 2 * n] = road[k]
+                old = history[(k - delay_steps) % (delay_steps + 1) if k >= delay_steps else 0]
+                command_coefficients(law, g_b, old[:n], old[n:2 * n], old[2 * n], idx, p_b, lo_b,
+                                     hi_b, coeff)
             st = rk4_step(x, v, road[k], road[k + 1], k * dt, dt, coeff, m_b, k_b, spring_ends,
                           damper_ends, lim_b, idx, radial_weights, radial_c2, gap, tab_rate,
                           tab_phase0, work)

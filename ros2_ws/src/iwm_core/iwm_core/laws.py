@@ -1,29 +1,120 @@
-"""Damper control laws: measured velocities to clipped damper coefficients.
+"""Semi-active damper laws: measured state to clipped damper coefficients (paper sec. 4).
 
-Each law is a scalar numba function, callable from Python (the controller node) and
-from the integrator's run loop (offline runs, tuning), so both use the same code.
+Each law is a scalar numba function, callable from Python (the controller node) and from
+the integrator's run loop (offline runs, tuning), so both run the same code.
+
+Dampers: 0 = suspension (body to axle, c_sp), 1 = absorber (stator to axle, c_dp; DVA
+only). Relative velocities v_sp = v_b - v_a, v_dp = v_s - v_a (m/s). Gains, one vector for
+every law: ``GAIN_NAMES = (c_sp, c_dp, c_sky1, c_sky2, c_grd)`` (N s/m).
+
+- passive: the model's own coefficients.
+- skyhook (eqs. 29-30, modified): damper 0 follows c_sp v_sp + c_sky1 v_b when
+  v_sp v_b > 0, else c_min; damper 1 the same with c_dp, c_sky2 and the stator.
+- groundhook (eq. 32): damper 0 follows c_sp v_sp - c_grd v_a when -v_sp v_a >= 0,
+  else c_min; damper 1 follows c_dp v_dp + c_grd v_a when v_dp v_a >= 0, else c_min.
+  (Eq. 32 prints +c_grd x_w; with its own switching condition that force could never
+  dissipate. The sign here is eq. 35's, which can.)
+- hybrid (eq. 35): mu_1 = c_sp + (c_sky1 v_b - c_grd v_a) / v_sp,
+  mu_2 = c_dp + (c_sky2 v_s + c_grd v_a) / v_dp.
+- clipped-optimal: an LQR force per damper, u = -K [x; v] - k_z z (see ``lqr``).
+
+Every commanded coefficient is ``mu = F_desired / v_rel`` projected onto [c_min, c_max]:
+the damper can only dissipate. Eq. 35 divides by a relative velocity that crosses zero;
+it is regularised as ``F v / (v^2 + V_EPS^2)``, equal to F / v for |v| >> V_EPS and
+bounded by |F| / (2 V_EPS), so no NaN and no spike: near v = 0 the force c v is small
+whatever the coefficient.
 """
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
-__all__ = ["LAW_IDS", "PASSIVE", "command_coefficients"]
+__all__ = [
+    "CLIPPED_OPTIMAL",
+    "GAIN_NAMES",
+    "GROUNDHOOK",
+    "HYBRID",
+    "LAW_IDS",
+    "PASSIVE",
+    "SKYHOOK",
+    "V_EPS",
+    "command_coefficients",
+    "equivalent_coefficient",
+    "laws_for",
+]
 
-PASSIVE = 0
-LAW_IDS = {"passive": PASSIVE}
+PASSIVE, SKYHOOK, GROUNDHOOK, HYBRID, CLIPPED_OPTIMAL = 0, 1, 2, 3, 4
+LAW_IDS = {"passive": PASSIVE, "skyhook": SKYHOOK, "groundhook": GROUNDHOOK, "hybrid": HYBRID,
+           "clipped-optimal": CLIPPED_OPTIMAL}
+GAIN_NAMES = ("c_sp", "c_dp", "c_sky1", "c_sky2", "c_grd")
+V_EPS = 1e-3  # m/s, regularisation of the division by the relative velocity (assumed)
 
 
 @njit(cache=True, error_model="numpy")
-def command_coefficients(law, gains, v_body, v_stator, v_axle, passive, c_min, c_max, out):
+def equivalent_coefficient(force, v_rel, c_min, c_max):
+    """The coefficient (N s/m) that best realises ``force`` (N) at ``v_rel`` (m/s),
+    in [c_min, c_max]. Non-finite input gives c_min: the damper's safe, soft state."""
+    mu = force * v_rel / (v_rel * v_rel + V_EPS * V_EPS)
+    if not np.isfinite(mu):
+        return c_min
+    if mu < c_min:
+        return c_min
+    if mu > c_max:
+        return c_max
+    return mu
+
+
+@njit(cache=True, error_model="numpy")
+def _switched(on, force, v_rel, c_min, c_max):
+    if on:
+        return equivalent_coefficient(force, v_rel, c_min, c_max)
+    return c_min
+
+
+@njit(cache=True, error_model="numpy")
+def command_coefficients(law, gains, x, v, z, idx, passive, c_min, c_max, out):
     """Write the commanded coefficient of each damper (N s/m) into ``out``.
 
-    Velocities in m/s; ``passive``, ``c_min``, ``c_max`` per damper.
+    ``x``, ``v``: positions and velocities of the bodies (m, m/s); ``z`` the road height
+    (m); ``idx`` = (body, axle, tyre, rotor, stator) positions in x.
     """
-    for d in range(out.shape[0]):
-        c = passive[d]
-        if c < c_min[d]:
-            c = c_min[d]
-        elif c > c_max[d]:
-            c = c_max[d]
-        out[d] = c
+    n_damp = out.shape[0]
+    vb, va, vs = v[idx[0]], v[idx[1]], v[idx[4]]
+    v_sp, v_dp = vb - va, vs - va
+    if law == PASSIVE:
+        for d in range(n_damp):
+            out[d] = min(max(passive[d], c_min[d]), c_max[d])
+        return
+    if law == CLIPPED_OPTIMAL:
+        n = x.shape[0]
+        for d in range(n_damp):
+            row = d * (2 * n + 1)
+            force = -gains[row + 2 * n] * z
+            for j in range(n):
+                force -= gains[row + j] * x[j] + gains[row + n + j] * v[j]
+            rel = v_sp if d == 0 else v_dp
+            out[d] = equivalent_coefficient(force, rel, c_min[d], c_max[d])
+        return
+    c_sp, c_dp, c_sky1, c_sky2, c_grd = gains[0], gains[1], gains[2], gains[3], gains[4]
+    if law == SKYHOOK:
+        out[0] = _switched(v_sp * vb > 0.0, c_sp * v_sp + c_sky1 * vb, v_sp, c_min[0], c_max[0])
+        if n_damp > 1:
+            out[1] = _switched(v_dp * vs > 0.0, c_dp * v_dp + c_sky2 * vs, v_dp, c_min[1], c_max[1])
+    elif law == GROUNDHOOK:
+        out[0] = _switched(-v_sp * va >= 0.0, c_sp * v_sp - c_grd * va, v_sp, c_min[0], c_max[0])
+        if n_damp > 1:
+            out[1] = _switched(v_dp * va >= 0.0, c_dp * v_dp + c_grd * va, v_dp, c_min[1], c_max[1])
+    else:  # HYBRID, eq. 35
+        out[0] = equivalent_coefficient(c_sp * v_sp + c_sky1 * vb - c_grd * va, v_sp, c_min[0], c_max[0])
+        if n_damp > 1:
+            out[1] = equivalent_coefficient(c_dp * v_dp + c_sky2 * vs + c_grd * va, v_dp,
+                                            c_min[1], c_max[1])
+
+
+def laws_for(name: str) -> int:
+    """Law id by name; ValueError names the allowed ones."""
+    try:
+        return LAW_IDS[name]
+    except KeyError:
+        raise ValueError(f"controller {name!r}: must be one of {', '.join(LAW_IDS)}") from None

@@ -5,11 +5,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .errors import ConfigError
 from .parameters import CONFIG_DIR, read_annotated_yaml
 
-__all__ = ["Limits", "load_limits"]
+if TYPE_CHECKING:
+    from .plant import DamperLimits
+
+__all__ = ["Limits", "load_damper_limits", "load_limits"]
 
 
 @dataclass(frozen=True)
@@ -34,3 +38,24 @@ def load_limits(path: Path | None = None, overrides: dict[str, float] | None = N
     values = read_annotated_yaml(path or CONFIG_DIR / "limits.yaml", "limits")
     values.update(overrides or {})
     return Limits(float(values["stroke_limit"]), float(values["gap_limit"]))
+
+
+def load_damper_limits(damper_names: tuple[str, ...], path: Path | None = None) -> DamperLimits:
+    """c_min, c_max (N s/m) and f_max (N) for each named damper, from dampers.yaml."""
+    import yaml
+
+    from .plant import DamperLimits as _DamperLimits
+
+    file = path or CONFIG_DIR / "dampers.yaml"
+    with open(file, encoding="utf-8") as stream:
+        data = yaml.safe_load(stream)["dampers"]
+    rows = []
+    for name in damper_names:
+        if name not in data:
+            raise ConfigError(f"damper {name!r} missing from {file}")
+        entry = {k: float(v["value"]) for k, v in data[name].items()}
+        if not 0 <= entry["c_min"] < entry["c_max"] or entry["f_max"] <= 0:
+            raise ConfigError(f"damper {name}: need 0 <= c_min < c_max and f_max > 0")
+        rows.append(entry)
+    return _DamperLimits(tuple(r["c_min"] for r in rows), tuple(r["c_max"] for r in rows),
+                         tuple(r["f_max"] for r in rows))

@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import json
 import sys
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
 from .. import kernel
+from ..control import load_gains, make_control
+from ..laws import GAIN_NAMES, LAW_IDS
+from ..limits import load_damper_limits
+from ..metrics import PerformanceRms, improvement_percent
 from ..parameters import read_flat_overrides
 from ..scenario import MODELS, ROADS, BuiltScenario, Scenario, build_scenario
 from ..simulation import RunResult, run
@@ -41,6 +45,11 @@ def build_parser() -> CommandParser:
                         help="flat YAML of overrides keyed by the paper's symbols (k_s: 23192.0)")
     parser.add_argument("--no-radial-force", action="store_true",
                         help="leave the SRM unbalanced radial force out")
+    parser.add_argument("--controller", choices=tuple(LAW_IDS), default="passive",
+                        help="damper law (default passive); semi-active laws use the damper ranges "
+                             "of dampers.yaml and report their improvement over passive")
+    parser.add_argument("--gains", type=Path, metavar="FILE",
+                        help="gains YAML as written by tune (default: the shipped tuned gains)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     return parser
 
@@ -97,6 +106,10 @@ def format_table(data: dict[str, Any]) -> str:
                        for k in UNITS)
         ok = "" if row["stroke_ok"] is None else ("yes" if row["stroke_ok"] else "NO")
         lines.append(f"{row['road']:<8}{vals}  {ok}")
+    if "improvement_percent" in data:
+        imp = data["improvement_percent"]
+        lines.append(f"{data['controller']} against passive, whole run: "
+                     + ", ".join(f"{k} {imp[k]:+.1f} %" for k in UNITS) + " (positive = better)")
     if data["status"] != "ok":
         lines.append(f"run stopped: {data['status'].replace('_', ' ')} at t = "
                      f"{data['failure_time_s']:.3f} s")
@@ -110,9 +123,26 @@ def _main(argv: list[str] | None) -> int:
                         duration=args.duration, seed=args.seed, dt=args.dt,
                         radial_force=not args.no_radial_force)
     built = build_scenario(scenario, overrides)
+    gains = load_gains(args.gains)
+    semi_active = args.controller != "passive"
+    if semi_active:
+        limits = load_damper_limits(built.config.model.damper_names)
+        built = replace(built, config=replace(built.config, limits=limits))
+    control = make_control(args.controller, gains, built.config)
     result = run(built.config, built.road, duration=scenario.total_duration,
-                 segments=built.segments)
+                 segments=built.segments, control=control)
     data = summarise(built, result)
+    data["controller"] = args.controller
+    if semi_active:
+        passive = run(built.config, built.road, duration=scenario.total_duration,
+                      segments=built.segments, record=False)
+        data["gains"] = dict(zip(GAIN_NAMES, control.gains)) if len(control.gains) == len(GAIN_NAMES) \
+            else {"lqr": asdict(gains.lqr)}
+        data["passive"] = passive.overall.as_dict()
+        data["improvement_percent"] = improvement_percent(result.overall, passive.overall)
+        for seg, base in zip(data["segments"], passive.segment_rms):
+            controlled = PerformanceRms(seg["SMA"], seg["TD"], seg["SD"], seg["MGD"])
+            seg["improvement_percent"] = improvement_percent(controlled, base)
     if args.json:
         print(json.dumps(jsonable(data), indent=2))
     else:

@@ -1,0 +1,232 @@
+"""``tune``: Pareto tuning of the hybrid skyhook/groundhook coefficients (paper eq. 36).
+
+Writes into ``--out`` (default: the current directory): pareto.csv and pareto.png (like
+Fig. 5, with the clipped-optimal LQR front and the paper's point), gains.yaml (the chosen
+design, loadable by ``simulate --gains`` and the controller node), psd.png (like Fig. 8),
+time_response.png (like Fig. 7), results.md and results.json (Table 5 beside the paper).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from .. import paper
+from ..control import LQR_KEYS
+from ..errors import ConfigError
+from ..laws import GAIN_NAMES, HYBRID
+from ..limits import load_damper_limits, load_limits
+from ..lqr import LqrWeights
+from ..metrics import welch_psd
+from ..models import build_model
+from ..parameters import apply_overrides, default_parameters, read_flat_overrides
+from ..plant import PlantConfig
+from ..roads import iso8608_profile
+from ..simulation import Control, run
+from ..srm import load_srm_parameters
+from ..tuning import ParetoFront, TuningProblem, best_all_round, choose_design, lqr_front, tune_hybrid
+from .common import CommandParser, jsonable, non_negative_int, positive_float, run_command
+
+__all__ = ["build_parser", "main"]
+KEYS = paper.OUTPUTS
+
+
+def build_parser() -> CommandParser:
+    p = CommandParser(prog="tune", description=__doc__.splitlines()[0])
+    p.add_argument("--out", type=Path, default=Path("."), metavar="DIR")
+    p.add_argument("--params", type=Path, metavar="FILE",
+                   help="passive design (flat YAML); default: the paper's Table 3 optimum")
+    p.add_argument("--population", type=non_negative_int, default=60)
+    p.add_argument("--generations", type=non_negative_int, default=40)
+    p.add_argument("--duration", type=positive_float("s"), default=30.0, metavar="S",
+                   help="seconds of C road per evaluation (default 30)")
+    p.add_argument("--speed", type=positive_float("km/h"), default=60.0, metavar="KMH")
+    p.add_argument("--seed", type=non_negative_int, default=1, help="road and NSGA-II seed")
+    p.add_argument("--check-seeds", type=non_negative_int, default=8,
+                   help="fresh road seeds the chosen design is re-checked on (10 s each)")
+    p.add_argument("--quiet", action="store_true")
+    return p
+
+
+def _plot_front(path: Path, hybrid: ParetoFront, lqr: ParetoFront, passive: np.ndarray, chosen: int) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    def imp(rms: np.ndarray) -> np.ndarray:
+        return np.asarray(100 * (1 - rms / passive[None, :]))
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    ev = imp(hybrid.evaluated_rms[np.all(np.isfinite(hybrid.evaluated_rms), axis=1)])
+    ax.scatter(ev[:, 0], ev[:, 1], s=3, c="0.8", label="hybrid, all evaluated")
+    h = imp(hybrid.rms)
+    ax.plot(h[:, 0], h[:, 1], "o-", ms=3, label="hybrid Pareto front (NSGA-II)")
+    q = imp(lqr.rms)
+    ax.plot(q[lqr.feasible, 0], q[lqr.feasible, 1], "s--", ms=3, label="clipped-optimal (LQR) front")
+    ax.plot(h[chosen, 0], h[chosen, 1], "r*", ms=14, label="chosen: max of the worst improvement")
+    ax.plot(paper.TABLE5_IMPROVEMENT["SMA"], paper.TABLE5_IMPROVEMENT["TD"], "kx", ms=10, mew=2,
+            label="paper Table 5")
+    ax.plot(0, 0, "k+", ms=10, label="passive (optimised)")
+    ax.set_xlabel("SMA improvement over passive (%)")
+    ax.set_ylabel("TD improvement over passive (%)")
+    ax.set_title("Pareto front, C road 60 km/h (cf. paper Fig. 5)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _plot_responses(out: Path, t: np.ndarray, passive: np.ndarray, hybrid: np.ndarray, dt: float) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = ("SMA (m/s²)", "TD (m)", "SD (m)", "MGD (m)")
+    fig, axes = plt.subplots(4, 1, figsize=(7, 8), sharex=True)
+    for o, ax in enumerate(axes):
+        ax.plot(t, passive[:, o], lw=0.7, label="passive")
+        ax.plot(t, hybrid[:, o], lw=0.7, label="hybrid")
+        ax.set_ylabel(labels[o])
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right")
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle("Time responses, C road 60 km/h (cf. paper Fig. 7)")
+    fig.tight_layout()
+    fig.savefig(out / "time_response.png", dpi=110)
+    plt.close(fig)
+    fig, axes = plt.subplots(3, 1, figsize=(7, 8))
+    for ax, o in zip(axes, (0, 1, 3)):
+        for sig, name in ((passive, "passive"), (hybrid, "hybrid")):
+            f, p = welch_psd(sig[:, o], 1 / dt)
+            ax.loglog(f[1:], p[1:], lw=0.8, label=name)
+        ax.set_xlim(0.3, 60)
+        ax.set_ylabel(f"PSD {labels[o]}²/Hz")
+        ax.grid(alpha=0.3, which="both")
+    axes[0].legend()
+    axes[-1].set_xlabel("frequency (Hz)")
+    fig.suptitle("PSD of the responses (cf. paper Fig. 8)")
+    fig.tight_layout()
+    fig.savefig(out / "psd.png", dpi=110)
+    plt.close(fig)
+
+
+def _table5(res: dict[str, Any]) -> str:
+    lines = ["| metric | paper passive | paper hybrid | paper improvement | our passive | our hybrid | "
+             "our improvement | fresh seeds improvement |", "|---|---|---|---|---|---|---|---|"]
+    for k in KEYS:
+        lines.append(f"| {k} | {paper.TABLE5['passive'][k]:.4g} | {paper.TABLE5['hybrid'][k]:.4g} | "
+                     f"{paper.TABLE5_IMPROVEMENT[k]:.2f} % | {res['passive'][k]:.4g} | {res['hybrid'][k]:.4g} | "
+                     f"{res['improvement'][k]:.2f} % | {res['check_improvement'][k]:.2f} % |")
+    return "\n".join(lines)
+
+
+def _main(argv: list[str] | None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.population < 4 or args.generations < 1:
+        raise ConfigError("--population must be >= 4 and --generations >= 1")
+    base = default_parameters("dva")
+    design = read_flat_overrides(args.params) if args.params else paper.TABLE3
+    params = apply_overrides(base, design)
+    srm = load_srm_parameters()
+    limits = load_limits()
+    config = PlantConfig(params, srm, args.speed / 3.6,
+                         limits=load_damper_limits(build_model(params).damper_names))
+    road = iso8608_profile("C", args.duration * config.speed, seed=args.seed)
+    problem = TuningProblem(config, road, args.duration, limits)
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"--out {args.out}: cannot create the folder ({exc.strerror})") from None
+    start = time.perf_counter()
+
+    def progress(gen: int, total: int, front_size: int) -> None:
+        if not args.quiet:
+            print(f"tune: generation {gen:3d}/{total}  front {front_size:3d} points  "
+                  f"{time.perf_counter() - start:6.1f} s", file=sys.stderr, flush=True)
+
+    passive = problem.passive()
+    front = tune_hybrid(problem, population=args.population, generations=args.generations, seed=args.seed,
+                        progress=progress)
+    if len(front.rms) == 0:
+        raise ConfigError("no feasible hybrid design found: relax the limits or widen the search")
+    lqr = lqr_front(problem, np.geomspace(0.05, 20, 14), LqrWeights(rho_mgd=2.0))
+    chosen, improvement = choose_design(front, passive)
+    all_round_gains, all_round = best_all_round(problem, passive, seed=args.seed)
+    gains = dict(zip(GAIN_NAMES, map(float, front.gains[chosen])))
+    # the chosen design on fresh roads (10 s each, seeds not used in tuning)
+    seeds = [args.seed + 1000 + i for i in range(args.check_seeds)]
+    check: dict[str, list[np.ndarray]] = {"passive": [], "hybrid": []}
+    for s in seeds:
+        r = iso8608_profile("C", 10 * config.speed, seed=s)
+        check["passive"].append(run(config, r, duration=10.0, record=False).overall.as_array())
+        check["hybrid"].append(run(config, r, duration=10.0, record=False,
+                                   control=Control(HYBRID, tuple(gains.values()))).overall.as_array())
+    ms = {k: np.sqrt(np.mean(np.square(v), axis=0)) for k, v in check.items()}
+    check_imp = 100 * (1 - ms["hybrid"] / ms["passive"]) if seeds else np.full(4, np.nan)
+    wall = time.perf_counter() - start
+    res: dict[str, Any] = {
+        "passive_design": design, "gains": gains, "rule": "max over the feasible front of the smallest "
+        "improvement among SMA, TD, SD, MGD", "wall_time_s": wall,
+        "passive": dict(zip(KEYS, map(float, passive))),
+        "hybrid": dict(zip(KEYS, map(float, front.rms[chosen]))),
+        "improvement": dict(zip(KEYS, map(float, improvement))),
+        "check_seeds": seeds, "check_improvement": dict(zip(KEYS, map(float, check_imp))),
+        "limits": {"stroke_limit_m": limits.stroke_limit, "gap_limit_m": limits.gap_limit},
+        "constraints_met": bool(front.feasible[chosen]),
+        "paper_improvement": paper.TABLE5_IMPROVEMENT,
+        "best_all_round": {"gains": dict(zip(GAIN_NAMES, map(float, all_round_gains))),
+                           "improvement": dict(zip(KEYS, map(float, all_round)))},
+        "lqr_front": [{"rho_td": float(w), **dict(zip(KEYS, map(float, r))), "feasible": bool(f)}
+                      for w, r, f in zip(lqr.gains, lqr.rms, lqr.feasible)],
+    }
+    with open(args.out / "pareto.csv", "w", newline="", encoding="utf-8") as f:
+        writer = csv.writer(f)
+        writer.writerow(["law", *GAIN_NAMES, "lqr_rho_td", *KEYS, "feasible", "chosen"])
+        for i, (g, r) in enumerate(zip(front.gains, front.rms)):
+            writer.writerow(["hybrid", *g, "", *r, True, i == chosen])
+        for w, r, ok in zip(lqr.gains, lqr.rms, lqr.feasible):
+            writer.writerow(["clipped-optimal", *[""] * 5, w, *r, ok, False])
+    _plot_front(args.out / "pareto.png", front, lqr, passive, chosen)
+    t10 = int(round(10.0 / config.dt))
+    rec_p = run(config, road, duration=args.duration).outputs
+    rec_h = run(config, road, duration=args.duration, control=Control(HYBRID, tuple(gains.values()))).outputs
+    _plot_responses(args.out, np.arange(t10) * config.dt, rec_p[:t10], rec_h[:t10], config.dt)
+    _write_gains(args.out / "gains.yaml", gains, res)
+    (args.out / "results.json").write_text(json.dumps(jsonable(res), indent=2), encoding="utf-8")
+    md = (f"# Hybrid tuning results\n\nChosen by: {res['rule']}. Constraints met: {res['constraints_met']}. "
+          f"{len(front.rms)} front points; {wall:.1f} s.\n\nGains (N s/m): "
+          + ", ".join(f"{k} = {v:.0f}" for k, v in gains.items()) + "\n\n" + _table5(res) + "\n\n"
+          "Best all-round hybrid design by a direct search (maximise the worst of the four improvements): "
+          + ", ".join(f"{k} {v:.1f} %" for k, v in res["best_all_round"]["improvement"].items()) + "\n")
+    (args.out / "results.md").write_text(md, encoding="utf-8")
+    print(md)
+    return 0
+
+
+def _write_gains(path: Path, gains: dict[str, float], res: dict[str, Any]) -> None:
+    lqr = LqrWeights(rho_mgd=2.0)
+    body = {**{k: round(v, 1) for k, v in gains.items()},
+            **dict(zip(LQR_KEYS, (1.0, lqr.rho_mgd, lqr.rho_sd, lqr.r)))}
+    header = ("# tune: hybrid gains (N s/m) chosen on the Pareto front by the rule:\n"
+              f"#   {res['rule']}\n"
+              "# improvements against passive (%): " + ", ".join(f"{k} {v:.1f}" for k, v in res["improvement"].items())
+              + "\n# lqr_*: weights of the clipped-optimal reference law\n")
+    path.write_text(header + yaml.safe_dump(body, sort_keys=False), encoding="utf-8")
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_command("tune", lambda: _main(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

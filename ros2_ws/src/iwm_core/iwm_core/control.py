@@ -1,0 +1,91 @@
+"""Controller configuration: a gains file to the ``Control`` the integrator and node run.
+
+A gains file is flat YAML: the hybrid family's coefficients (``laws.GAIN_NAMES``, N s/m)
+and the clipped-optimal law's LQR weights (``lqr_rho_td``, ``lqr_rho_mgd``, ``lqr_rho_sd``,
+``lqr_r``). ``tune`` writes one; the shipped default is ``config/gains.yaml``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ConfigError
+from .laws import CLIPPED_OPTIMAL, GAIN_NAMES, LAW_IDS, PASSIVE
+from .lqr import LqrWeights, lqr_gains
+from .models import bearing_stiffness
+from .parameters import CONFIG_DIR, read_flat_overrides
+from .plant import PlantConfig
+from .simulation import Control
+from .spectral import stationary_rms
+from .srm import stiffness_summary
+
+__all__ = ["DEFAULT_GAINS_FILE", "LQR_KEYS", "ControllerGains", "load_gains", "make_control"]
+
+DEFAULT_GAINS_FILE = CONFIG_DIR / "gains.yaml"
+LQR_KEYS = ("lqr_rho_td", "lqr_rho_mgd", "lqr_rho_sd", "lqr_r")
+
+
+@dataclass(frozen=True)
+class ControllerGains:
+    c_sp: float
+    c_dp: float
+    c_sky1: float
+    c_sky2: float
+    c_grd: float
+    lqr: LqrWeights = field(default_factory=LqrWeights)
+
+    def __post_init__(self) -> None:
+        for name in GAIN_NAMES:
+            value = getattr(self, name)
+            if not math.isfinite(value) or value < 0:
+                raise ConfigError(f"gain {name} = {value!r}: must be a finite number >= 0 N s/m")
+
+    def vector(self) -> tuple[float, ...]:
+        return tuple(float(getattr(self, name)) for name in GAIN_NAMES)
+
+
+def load_gains(path: Path | None = None) -> ControllerGains:
+    values = read_flat_overrides(path or DEFAULT_GAINS_FILE)
+    unknown = sorted(set(values) - set(GAIN_NAMES) - set(LQR_KEYS))
+    if unknown:
+        raise ConfigError(f"unknown gain {unknown[0]!r}: allowed are {', '.join(GAIN_NAMES + LQR_KEYS)}")
+    missing = [n for n in GAIN_NAMES if n not in values]
+    if missing:
+        raise ConfigError(f"gains file {path or DEFAULT_GAINS_FILE}: {missing[0]} is missing")
+    defaults = LqrWeights()
+    lqr = LqrWeights(rho_td=values.get("lqr_rho_td", defaults.rho_td),
+                     rho_mgd=values.get("lqr_rho_mgd", defaults.rho_mgd),
+                     rho_sd=values.get("lqr_rho_sd", defaults.rho_sd),
+                     r=values.get("lqr_r", defaults.r))
+    for name, value in (("lqr_rho_td", lqr.rho_td), ("lqr_rho_mgd", lqr.rho_mgd),
+                        ("lqr_rho_sd", lqr.rho_sd), ("lqr_r", lqr.r)):
+        if value < 0 or (name == "lqr_r" and value == 0):
+            raise ConfigError(f"{name} = {value!r}: must be >= 0 (lqr_r > 0)")
+    return ControllerGains(values["c_sp"], values["c_dp"], values["c_sky1"], values["c_sky2"], values["c_grd"],
+                           lqr=lqr)
+
+
+def make_control(controller: str, gains: ControllerGains, config: PlantConfig,
+                 delay_steps: int = 0) -> Control:
+    """The kernel's ``Control`` for a named law; the LQR gain is designed here for the plant."""
+    if controller not in LAW_IDS:
+        raise ConfigError(f"controller {controller!r}: must be one of {', '.join(LAW_IDS)}")
+    law = LAW_IDS[controller]
+    if law == PASSIVE:
+        return Control(PASSIVE, (), delay_steps)
+    if law == CLIPPED_OPTIMAL:
+        return Control(law, tuple(lqr_vector(config, gains.lqr)), delay_steps)
+    return Control(law, gains.vector(), delay_steps)
+
+
+def lqr_vector(config: PlantConfig, weights: LqrWeights) -> np.ndarray:
+    """LQR gains for a plant, normalised by its passive stationary RMS on a C road."""
+    passive = stationary_rms([config.params], config.srm, config.speed, "C")[0]
+    k_neg = 0.0
+    if config.srm is not None:
+        k_neg = stiffness_summary(config.srm, bearing_stiffness(config.params)).mean
+    return lqr_gains(config.model, passive, weights, k_neg)

@@ -1,0 +1,164 @@
+"""Pareto tuning of the hybrid coefficients (eq. 36) with NSGA-II, and the LQR reference front.
+
+Minimise rms(SMA) and rms(TD) on the C road at 60 km/h over the gains
+(c_sp, c_dp, c_sky1, c_sky2, c_grd), subject to 3 rms(SD) <= stroke limit and
+3 rms(MGD) <= gap limit; the plant is the optimised passive design with semi-active
+dampers in place of c_s and c_d. Whole populations are simulated as one batch.
+pymoo's NSGA-II does the search: a well-kept implementation with constraint handling
+(Deb's rule), which a hand-written one would only re-derive.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .control import lqr_vector
+from .laws import CLIPPED_OPTIMAL, GAIN_NAMES, HYBRID
+from .limits import Limits
+from .lqr import LqrWeights
+from .plant import PlantConfig
+from .roads import RoadProfile
+from .simulation import Control, run_batch
+
+__all__ = [
+    "GAIN_LOWER",
+    "GAIN_UPPER",
+    "ParetoFront",
+    "TuningProblem",
+    "best_all_round",
+    "choose_design",
+    "lqr_front",
+    "tune_hybrid",
+]
+
+Array = NDArray[np.float64]
+# Search box (N s/m, assumed): passive parts from the damper's floor to twice Table 1,
+# virtual skyhook/groundhook coefficients up to what the dampers' c_max can express.
+GAIN_LOWER = np.array([300.0, 200.0, 0.0, 0.0, 0.0])
+GAIN_UPPER = np.array([4000.0, 3000.0, 8000.0, 4000.0, 4000.0])
+
+
+@dataclass(frozen=True)
+class TuningProblem:
+    config: PlantConfig  # passive design with damper limits
+    road: RoadProfile
+    duration: float  # s
+    limits: Limits
+
+    def simulate(self, controls: list[Control]) -> Array:
+        """(B, 4) RMS of SMA, TD, SD, MGD; inf for failed runs."""
+        params = [self.config.params] * len(controls)
+        return np.asarray(run_batch(self.config, params, self.road, duration=self.duration,
+                                    controls=controls).overall)
+
+    def passive(self) -> Array:
+        return np.asarray(self.simulate([Control()])[0], dtype=np.float64)
+
+    def hybrid(self, gains: Array) -> Array:
+        return self.simulate([Control(HYBRID, tuple(map(float, g))) for g in np.atleast_2d(gains)])
+
+    def constraints(self, rms: Array) -> Array:
+        """(B, 2) g <= 0 feasible: 3 rms(SD) - stroke, 3 rms(MGD) - gap (m)."""
+        return np.column_stack([3 * rms[:, 2] - self.limits.stroke_limit,
+                                3 * rms[:, 3] - self.limits.gap_limit])
+
+
+@dataclass(frozen=True)
+class ParetoFront:
+    gains: Array  # (P, 5) or LQR weights (P,)
+    rms: Array  # (P, 4)
+    feasible: NDArray[np.bool_]
+    evaluated_rms: Array  # every evaluated point (N, 4), for the plot
+
+
+def _nondominated(f: Array) -> NDArray[np.bool_]:
+    keep = np.ones(len(f), bool)
+    for i in range(len(f)):
+        dominated = np.all(f <= f[i], axis=1) & np.any(f < f[i], axis=1)
+        keep[i] = not dominated.any()
+    return keep
+
+
+def tune_hybrid(problem: TuningProblem, *, population: int = 60, generations: int = 40, seed: int = 1,
+                progress: Callable[[int, int, int], None] | None = None) -> ParetoFront:
+    """NSGA-II over the hybrid gains; returns the final feasible non-dominated set."""
+    from pymoo.algorithms.moo.nsga2 import NSGA2
+    from pymoo.core.callback import Callback
+    from pymoo.core.problem import Problem
+    from pymoo.optimize import minimize
+
+    evaluated: list[Array] = []
+
+    class _Eq36(Problem):  # type: ignore[misc]
+        def __init__(self) -> None:
+            super().__init__(n_var=len(GAIN_NAMES), n_obj=2, n_ieq_constr=2, xl=GAIN_LOWER, xu=GAIN_UPPER)
+
+        def _evaluate(self, x: Array, out: dict[str, Array], *args: object, **kwargs: object) -> None:
+            rms = problem.hybrid(x)
+            evaluated.append(rms)
+            bad = ~np.all(np.isfinite(rms), axis=1)
+            rms = np.where(bad[:, None], 1e3, rms)
+            out["F"] = rms[:, :2]
+            out["G"] = problem.constraints(rms)
+
+    class _Progress(Callback):  # type: ignore[misc]
+        def notify(self, algorithm: object) -> None:
+            if progress is not None:
+                opt = algorithm.opt  # type: ignore[attr-defined]
+                progress(algorithm.n_gen, generations, len(opt))  # type: ignore[attr-defined]
+
+    result = minimize(_Eq36(), NSGA2(pop_size=population), ("n_gen", generations), seed=seed,
+                      callback=_Progress(), verbose=False)
+    pop = result.pop
+    x = np.asarray(pop.get("X"))
+    rms = problem.hybrid(x)
+    feasible = np.all(problem.constraints(rms) <= 0, axis=1)
+    candidates = np.flatnonzero(feasible)
+    front = candidates[_nondominated(rms[candidates][:, :2])]
+    order = front[np.argsort(rms[front, 0])]
+    return ParetoFront(x[order], rms[order], feasible[order], np.concatenate(evaluated))
+
+
+def lqr_front(problem: TuningProblem, rho_td: Array, base: LqrWeights | None = None) -> ParetoFront:
+    """The clipped-optimal law over a sweep of the tyre-deflection weight."""
+    weights = [replace(base or LqrWeights(), rho_td=float(r)) for r in rho_td]
+    controls = [Control(CLIPPED_OPTIMAL, tuple(lqr_vector(problem.config, w))) for w in weights]
+    rms = problem.simulate(controls)
+    feasible = np.all(problem.constraints(rms) <= 0, axis=1)
+    return ParetoFront(np.asarray(rho_td, float), rms, feasible, rms)
+
+
+def choose_design(front: ParetoFront, passive: Array) -> tuple[int, Array]:
+    """The rule: the feasible front point whose worst improvement over SMA, TD, SD and MGD
+    (in % against passive) is largest, i.e. the point closest to improving all four at once.
+    Returns its index and its four improvements (%)."""
+    improvement = 100 * (1 - front.rms / passive[None, :])
+    score = np.where(front.feasible, improvement.min(axis=1), -np.inf)
+    best = int(np.argmax(score))
+    return best, improvement[best]
+
+
+def best_all_round(problem: TuningProblem, passive: Array, *, evaluations: int = 2400, seed: int = 1
+                   ) -> tuple[Array, Array]:
+    """Directly maximise the worst of the four improvements (a question eq. 36's two
+    objectives do not ask): differential evolution over the gains, infeasible points
+    ranked below all feasible ones. Returns the gains and their improvements (%)."""
+    from scipy.optimize import differential_evolution
+
+    def score(columns: Array) -> Array:
+        rms = problem.hybrid(np.atleast_2d(columns.T))
+        worst = np.min(100 * (1 - rms / passive[None, :]), axis=1)
+        infeasible = np.any(problem.constraints(rms) > 0, axis=1) | ~np.isfinite(worst)
+        return np.where(infeasible, 1e3, -worst)
+
+    d = GAIN_LOWER.size
+    popsize = 8
+    result = differential_evolution(score, list(zip(GAIN_LOWER, GAIN_UPPER)), popsize=popsize,
+                                    maxiter=max(1, evaluations // (popsize * d) - 1), tol=0.0, seed=seed,
+                                    polish=False, vectorized=True, updating="deferred")
+    rms = problem.hybrid(result.x[None])[0]
+    return np.asarray(result.x), 100 * (1 - rms / passive)
