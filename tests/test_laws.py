@@ -150,3 +150,19 @@ def test_tune_command_writes_front_gains_and_plots(tmp_path: Path) -> None:
     assert gains.c_sky1 >= 0
     data = json.loads((tmp_path / "results.json").read_text())
     assert data["constraints_met"] is True
+
+
+def test_clipped_optimal_hand_computed_case() -> None:
+    # per damper d, force = -(K_x x + K_v v + k_z z); the layout is [K_x (5), K_v (5), k_z]
+    k = np.zeros(22)
+    k[5 + 0] = 2000.0  # damper 0: skyhook-like force -2000 v_b
+    k[11 + 10] = 1e5  # damper 1: force -1e5 z
+    x, v, z = np.zeros(5), np.zeros(5), 0.004
+    v[0], v[3], v[2] = 0.5, 0.1, -0.1  # body, axle, stator
+    out = np.zeros(2)
+    command_coefficients(CLIPPED_OPTIMAL, k, x, v, z, IDX, PASSIVE_C, C_MIN, C_MAX, out)
+    v_sp, v_dp = 0.5 - 0.1, -0.1 - 0.1
+    expected0 = min(max(-2000 * 0.5 * v_sp / (v_sp**2 + V_EPS**2), C_MIN[0]), C_MAX[0])  # opposes: c_min
+    expected1 = min(max(-1e5 * z * v_dp / (v_dp**2 + V_EPS**2), C_MIN[1]), C_MAX[1])  # 2000 N s/m
+    np.testing.assert_allclose(out, [expected0, expected1], rtol=1e-12)
+    assert out[0] == C_MIN[0] and out[1] == pytest.approx(2000.0, rel=1e-4)

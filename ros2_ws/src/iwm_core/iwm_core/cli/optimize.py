@@ -90,7 +90,7 @@ def _plot(path: Path, cs: list[Generation], de: DeResult | None) -> None:
     if de is not None and de.history:
         de_evals = de.population * np.arange(2, len(de.history) + 2)
         ax.plot(de_evals, np.minimum(de.history, 2.0), "--", label="differential evolution, best")
-    ax.set_xlabel("objective evaluations (one cuckoo generation ~ 1.7 nests' worth)")
+    ax.set_xlabel("objective evaluations (a cuckoo generation costs about 1.7 x nests)")
     ax.set_ylabel("objective S (1 = Table 1 design)")
     ax.set_title("Optimal matching: convergence (cf. paper Fig. 2)")
     best = [g.best_objective for g in cs]

@@ -97,6 +97,7 @@ def _plot_responses(out: Path, t: np.ndarray, passive: np.ndarray, hybrid: np.nd
         ax.plot(t, passive[:, o], lw=0.7, label="passive")
         ax.plot(t, hybrid[:, o], lw=0.7, label="hybrid")
         ax.set_ylabel(labels[o])
+        ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))
         ax.grid(alpha=0.3)
     axes[0].legend(loc="upper right")
     axes[-1].set_xlabel("time (s)")
@@ -106,10 +107,14 @@ def _plot_responses(out: Path, t: np.ndarray, passive: np.ndarray, hybrid: np.nd
     plt.close(fig)
     fig, axes = plt.subplots(3, 1, figsize=(7, 8))
     for ax, o in zip(axes, (0, 1, 3)):
+        shown = []
         for sig, name in ((passive, "passive"), (hybrid, "hybrid")):
             f, p = welch_psd(sig[:, o], 1 / dt)
             ax.loglog(f[1:], p[1:], lw=0.8, label=name)
-        ax.set_xlim(0.3, 60)
+            shown.append(p[(f >= 0.5) & (f <= 40)])
+        # the road band ends at 2.83 cycle/m (47 Hz at 60 km/h): show the band, not the roll-off
+        ax.set_xlim(0.5, 40)
+        ax.set_ylim(min(map(np.min, shown)) / 3, max(map(np.max, shown)) * 3)
         ax.set_ylabel(f"PSD {labels[o]}²/Hz")
         ax.grid(alpha=0.3, which="both")
     axes[0].legend()
