@@ -25,6 +25,8 @@ setup(
             'simulate = iwm_core.cli.simulate:main',
             'optimize = iwm_core.cli.optimize:main',
             'tune = iwm_core.cli.tune:main',
+            'plant_node = iwm_plant.plant_node:main',
+            'recorder = iwm_plant.recorder_node:main',
         ],
     },
 )

@@ -1,0 +1,145 @@
+"""Topic names, QoS profiles and the message mappings of the IWM graph, in one place.
+
+Standard message types only (custom .msg packages do not build against the PyPI wheels),
+each stamped and self-describing through named entries:
+
+| topic | type | content |
+|---|---|---|
+| /clock | rosgraph_msgs/Clock | sim time, owned by the plant |
+| /iwm/state | sensor_msgs/JointState | name = bodies + "road"; position = x (m); velocity = v (m/s) |
+| /iwm/outputs | sensor_msgs/JointState | name = SMA, TD, SD, MGD; position = value (m/s^2, m) |
+| /iwm/damper_command | sensor_msgs/JointState | name = dampers; effort = damping coefficient (N s/m); stamp = the state it answers |
+| /iwm/road_preview | nav_msgs/Path | poses[k]: stamp = sample time, position.x = distance (m), position.z = road height (m) |
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+__all__ = ["TOPIC_CLOCK", "TOPIC_STATE", "TOPIC_OUTPUTS", "TOPIC_COMMAND", "TOPIC_ROAD", "CONTROL_QOS",
+           "ROAD_QOS", "PlantState", "DamperCommand", "RoadChunk", "state_to_msg", "state_from_msg",
+           "command_to_msg", "command_from_msg", "outputs_to_msg", "outputs_from_msg", "road_to_msg",
+           "road_from_msg", "to_time", "from_time", "OUTPUT_NAMES", "ROAD_ENTRY", "ALL_TOPICS"]
+
+TOPIC_CLOCK = "/clock"
+TOPIC_STATE = "/iwm/state"
+TOPIC_OUTPUTS = "/iwm/outputs"
+TOPIC_COMMAND = "/iwm/damper_command"
+TOPIC_ROAD = "/iwm/road_preview"
+ALL_TOPICS = {TOPIC_CLOCK: "rosgraph_msgs/msg/Clock", TOPIC_STATE: "sensor_msgs/msg/JointState",
+              TOPIC_OUTPUTS: "sensor_msgs/msg/JointState", TOPIC_COMMAND: "sensor_msgs/msg/JointState",
+              TOPIC_ROAD: "nav_msgs/msg/Path"}
+OUTPUT_NAMES = ("SMA", "TD", "SD", "MGD")
+ROAD_ENTRY = "road"
+
+# 1 kHz control traffic: reliable, shallow (a late sample is worth less than the next one).
+CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+# Road preview: reliable and latched, so a late-joining plant gets the chunks already sent.
+ROAD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def to_time(nanoseconds: int) -> Time:
+    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+def from_time(stamp: Time) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+@dataclass(frozen=True)
+class PlantState:
+    stamp_ns: int
+    bodies: tuple[str, ...]
+    positions: tuple[float, ...]  # m
+    velocities: tuple[float, ...]  # m/s
+    road_height: float  # m
+
+
+@dataclass(frozen=True)
+class DamperCommand:
+    stamp_ns: int  # the state this command answers
+    dampers: tuple[str, ...]
+    coefficients: tuple[float, ...]  # N s/m
+
+
+@dataclass(frozen=True)
+class RoadChunk:
+    first_step: int  # plant step index of the first sample
+    times_ns: tuple[int, ...]
+    distances: tuple[float, ...]  # m
+    heights: tuple[float, ...]  # m
+
+
+def state_to_msg(state: PlantState) -> JointState:
+    msg = JointState()
+    msg.header.stamp = to_time(state.stamp_ns)
+    msg.name = [*state.bodies, ROAD_ENTRY]
+    msg.position = [*map(float, state.positions), float(state.road_height)]
+    msg.velocity = [*map(float, state.velocities), 0.0]
+    return msg
+
+
+def state_from_msg(msg: JointState) -> PlantState:
+    names = list(msg.name)
+    if not names or names[-1] != ROAD_ENTRY or len(msg.position) != len(names) or len(msg.velocity) != len(names):
+        raise ValueError(f"{TOPIC_STATE}: expected named bodies then '{ROAD_ENTRY}', got {names}")
+    return PlantState(from_time(msg.header.stamp), tuple(names[:-1]), tuple(msg.position[:-1]),
+                      tuple(msg.velocity[:-1]), float(msg.position[-1]))
+
+
+def command_to_msg(command: DamperCommand) -> JointState:
+    msg = JointState()
+    msg.header.stamp = to_time(command.stamp_ns)
+    msg.name = list(command.dampers)
+    msg.effort = [float(c) for c in command.coefficients]
+    return msg
+
+
+def command_from_msg(msg: JointState) -> DamperCommand:
+    if len(msg.effort) != len(msg.name):
+        raise ValueError(f"{TOPIC_COMMAND}: one coefficient per damper name, got {len(msg.effort)} for {msg.name}")
+    return DamperCommand(from_time(msg.header.stamp), tuple(msg.name), tuple(float(c) for c in msg.effort))
+
+
+def outputs_to_msg(stamp_ns: int, values: tuple[float, float, float, float]) -> JointState:
+    msg = JointState()
+    msg.header.stamp = to_time(stamp_ns)
+    msg.name = list(OUTPUT_NAMES)
+    msg.position = [float(v) for v in values]
+    return msg
+
+
+def outputs_from_msg(msg: JointState) -> dict[str, float]:
+    return dict(zip(msg.name, map(float, msg.position)))
+
+
+def road_to_msg(chunk: RoadChunk, frame_id: str = "road") -> Path:
+    msg = Path()
+    msg.header.frame_id = frame_id
+    msg.header.stamp = to_time(chunk.times_ns[0])
+    for t, s, z in zip(chunk.times_ns, chunk.distances, chunk.heights):
+        pose = PoseStamped()
+        pose.header.stamp = to_time(t)
+        pose.header.frame_id = frame_id
+        pose.pose.position.x = float(s)
+        pose.pose.position.z = float(z)
+        pose.pose.orientation.w = 1.0
+        msg.poses.append(pose)
+    return msg
+
+
+def road_from_msg(msg: Path, dt_ns: int) -> RoadChunk:
+    """Samples of a preview chunk; ``dt_ns`` (the plant step) turns stamps into step indices."""
+    if not msg.poses:
+        raise ValueError(f"{TOPIC_ROAD}: empty chunk")
+    times = tuple(from_time(p.header.stamp) for p in msg.poses)
+    first = times[0] // dt_ns
+    return RoadChunk(int(first), times, tuple(p.pose.position.x for p in msg.poses),
+                     tuple(p.pose.position.z for p in msg.poses))

@@ -1,0 +1,10 @@
+# Road node parameters
+iwm_road:
+  ros__parameters:
+    road: drive              # A..H, or drive (the paper's B, C, D)
+    seed: 1
+    speed_kmh: 60.0
+    duration: 10.0           # s (per drive segment)
+    dt: 0.001                # s, the plant step
+    preview: 0.2             # s published ahead of sim time
+    chunk: 0.1               # s per message

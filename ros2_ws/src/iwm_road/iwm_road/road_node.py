@@ -1,0 +1,111 @@
+"""Road node: publishes the ISO 8608 profile ahead of the plant as preview chunks.
+
+The profile (a class A-H or the paper's B/C/D drive, seeded) is synthesised once at start.
+Chunks of ``chunk`` seconds are published as nav_msgs/Path (sample time, distance, height)
+so that the published road always runs at least ``preview`` seconds ahead of the plant's
+sim time, read from /clock. The first chunks go out at start, latched.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from iwm_core.errors import ConfigError
+from iwm_core.scenario import ROADS, Scenario
+from iwm_core.roads import drive_profile
+from iwm_msgs_py.interfaces import CONTROL_QOS, ROAD_QOS, TOPIC_CLOCK, TOPIC_ROAD, RoadChunk, from_time, road_to_msg
+from nav_msgs.msg import Path as PathMsg
+
+__all__ = ["RoadNode", "RoadNodeConfig", "main"]
+
+
+@dataclass(frozen=True)
+class RoadNodeConfig:
+    road: str
+    seed: int
+    speed_kmh: float
+    duration: float  # s per segment
+    dt: float
+    preview: float  # s
+    chunk: float  # s
+
+
+def declare_parameters(node: Node) -> RoadNodeConfig:
+    def ranged(lo: float, hi: float, text: str) -> ParameterDescriptor:
+        return ParameterDescriptor(description=text, read_only=True,
+                                   floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi)])
+
+    node.declare_parameter("road", "drive", ParameterDescriptor(description="A..H or drive", read_only=True))
+    node.declare_parameter("seed", 1, ParameterDescriptor(read_only=True))
+    node.declare_parameter("speed_kmh", 60.0, ranged(1.0, 250.0, "vehicle speed (km/h)"))
+    node.declare_parameter("duration", 10.0, ranged(0.1, 1e5, "seconds of road (per drive segment)"))
+    node.declare_parameter("dt", 0.001, ranged(1e-4, 0.01, "sample spacing in time (s), the plant step"))
+    node.declare_parameter("preview", 0.2, ranged(0.002, 10.0, "road published ahead of sim time (s)"))
+    node.declare_parameter("chunk", 0.1, ranged(0.001, 10.0, "seconds of road per message"))
+    p = node.get_parameter
+    cfg = RoadNodeConfig(p("road").value, p("seed").value, p("speed_kmh").value, p("duration").value,
+                         p("dt").value, p("preview").value, p("chunk").value)
+    if cfg.road not in ROADS:
+        raise ConfigError(f"road = {cfg.road!r}: must be one of {', '.join(ROADS)}")
+    if cfg.seed < 0:
+        raise ConfigError(f"seed = {cfg.seed}: must be an integer >= 0")
+    return cfg
+
+
+class RoadNode(Node):
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__("iwm_road", **kwargs)  # type: ignore[arg-type]
+        self.cfg = declare_parameters(self)
+        scenario = Scenario(road=self.cfg.road, speed_kmh=self.cfg.speed_kmh, duration=self.cfg.duration,
+                            seed=self.cfg.seed, dt=self.cfg.dt)
+        n_steps = int(round(scenario.total_duration / self.cfg.dt))
+        profile = drive_profile(scenario.drive(), scenario.speed, seed=self.cfg.seed)
+        self.heights = profile.sample(scenario.speed, self.cfg.dt, n_steps)
+        self.distances = np.arange(n_steps + 1) * self.cfg.dt * scenario.speed
+        self.dt_ns = int(round(self.cfg.dt * 1e9))
+        self.chunk_steps = max(1, int(round(self.cfg.chunk / self.cfg.dt)))
+        self.preview_steps = max(2, int(round(self.cfg.preview / self.cfg.dt)))
+        self.published_until = 0  # exclusive step index
+        self.publisher = self.create_publisher(PathMsg, TOPIC_ROAD, ROAD_QOS)
+        self.create_subscription(Clock, TOPIC_CLOCK, self._on_clock, CONTROL_QOS)
+        self._publish_up_to(self.preview_steps + 1)
+        self.get_logger().info(f"road {self.cfg.road}, seed {self.cfg.seed}, {scenario.total_duration:g} s, "
+                               f"{self.cfg.speed_kmh:g} km/h")
+
+    def _on_clock(self, msg: Clock) -> None:
+        step = from_time(msg.clock) // self.dt_ns
+        if self.published_until - step < self.preview_steps:
+            self._publish_up_to(step + self.preview_steps + self.chunk_steps)
+
+    def _publish_up_to(self, end: int) -> None:
+        end = min(end, self.heights.size)
+        while self.published_until < end:
+            first = self.published_until
+            last = min(first + self.chunk_steps, self.heights.size)
+            chunk = RoadChunk(first, tuple(k * self.dt_ns for k in range(first, last)),
+                              tuple(self.distances[first:last]), tuple(self.heights[first:last]))
+            self.publisher.publish(road_to_msg(chunk))
+            self.published_until = last
+
+
+def main(args: list[str] | None = None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = RoadNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ConfigError as exc:
+        print(f"road_node: error: {exc}")
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
