@@ -110,3 +110,33 @@ def test_malformed_commands_are_refused(context: Context) -> None:
         for n in [*nodes, rogue]:
             n.destroy_node()
         executor.shutdown()
+
+
+def test_recorded_bag_scores_like_the_plant_and_survives_a_kill(context: Context, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from iwm_core.bags import score_bag
+    from iwm_plant.recorder_node import RecorderNode
+
+    bag = tmp_path / "run.mcap"
+    executor, plant, nodes = _graph(context, [Parameter("mode", value="lockstep")], "hybrid", 1.0)
+    recorder = RecorderNode(context=context, parameter_overrides=[Parameter("output", value=str(bag)),
+                                                                  Parameter("flush_period", value=0.05)])
+    executor.add_node(recorder)
+    try:
+        spin_until(executor, lambda: plant.finished, timeout=60.0)
+        spin_until(executor, lambda: recorder.counts["/iwm/outputs"] >= plant.rms.count, timeout=5.0)
+        spin_until(executor, lambda: False, timeout=0.1)  # one more flush period
+        # a copy taken before finish() is what a killed recorder leaves behind
+        partial = tmp_path / "killed.mcap"
+        partial.write_bytes(bag.read_bytes())
+        recorder.close()
+    finally:
+        for n in [*nodes, recorder]:
+            n.destroy_node()
+        executor.shutdown()
+    full = score_bag(bag, segment_seconds=0.5)
+    assert full.complete and full.messages["/iwm/outputs"] == plant.rms.count == 1000
+    assert full.overall is not None
+    np.testing.assert_allclose(full.overall.as_array(), plant.rms.value().as_array(), rtol=1e-12)
+    assert len(full.segments) == 2 and set(full.mean_coefficients) == {"suspension", "absorber"}
+    killed = score_bag(partial)
+    assert killed.messages["/iwm/outputs"] >= 900  # at most the last flush period lost

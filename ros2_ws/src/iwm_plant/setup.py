@@ -27,6 +27,7 @@ setup(
             'tune = iwm_core.cli.tune:main',
             'plant_node = iwm_plant.plant_node:main',
             'recorder = iwm_plant.recorder_node:main',
+            'score = iwm_core.cli.score:main',
         ],
     },
 )

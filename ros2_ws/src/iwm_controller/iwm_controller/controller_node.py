@@ -11,9 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -32,6 +30,7 @@ from iwm_msgs_py.interfaces import (
     command_to_msg,
     state_from_msg,
 )
+from iwm_msgs_py.spin import run_node
 
 __all__ = ["ControllerNode", "ControllerNodeConfig", "main"]
 
@@ -101,16 +100,4 @@ class ControllerNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = ControllerNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ConfigError as exc:
-        print(f"controller_node: error: {exc}")
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(ControllerNode, "controller_node", args, config_errors=(ConfigError,))

@@ -3,17 +3,20 @@
 Standard message types only (custom .msg packages do not build against the PyPI wheels),
 each stamped and self-describing through named entries:
 
-| topic | type | content |
-|---|---|---|
-| /clock | rosgraph_msgs/Clock | sim time, owned by the plant |
-| /iwm/state | sensor_msgs/JointState | name = bodies + "road"; position = x (m); velocity = v (m/s) |
-| /iwm/outputs | sensor_msgs/JointState | name = SMA, TD, SD, MGD; position = value (m/s^2, m) |
-| /iwm/damper_command | sensor_msgs/JointState | name = dampers; effort = damping coefficient (N s/m); stamp = the state it answers |
-| /iwm/road_preview | nav_msgs/Path | poses[k]: stamp = sample time, position.x = distance (m), position.z = road height (m) |
+- /clock (rosgraph_msgs/Clock): sim time, owned by the plant (every ``clock_every`` steps).
+- /iwm/state (sensor_msgs/JointState): name = bodies + "road"; position = x (m);
+  velocity = v (m/s); stamp = sim time of the state.
+- /iwm/outputs (sensor_msgs/JointState): name = SMA, TD, SD, MGD; position = value
+  (m/s^2, m, m, m).
+- /iwm/damper_command (sensor_msgs/JointState): name = dampers; effort = damping
+  coefficient (N s/m); stamp = that of the state it answers.
+- /iwm/road_preview (nav_msgs/Path): poses[k]: stamp = sample time, position.x = distance
+  travelled (m), position.z = road height (m).
 """
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
 
 from builtin_interfaces.msg import Time
@@ -22,10 +25,34 @@ from nav_msgs.msg import Path
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-__all__ = ["TOPIC_CLOCK", "TOPIC_STATE", "TOPIC_OUTPUTS", "TOPIC_COMMAND", "TOPIC_ROAD", "CONTROL_QOS",
-           "ROAD_QOS", "PlantState", "DamperCommand", "RoadChunk", "state_to_msg", "state_from_msg",
-           "command_to_msg", "command_from_msg", "outputs_to_msg", "outputs_from_msg", "road_to_msg",
-           "road_from_msg", "to_time", "from_time", "OUTPUT_NAMES", "ROAD_ENTRY", "ALL_TOPICS"]
+__all__ = [
+    "ALL_TOPICS",
+    "CONTROL_QOS",
+    "OUTPUTS_QOS",
+    "OUTPUT_NAMES",
+    "ROAD_ENTRY",
+    "ROAD_QOS",
+    "TOPIC_CLOCK",
+    "TOPIC_COMMAND",
+    "TOPIC_OUTPUTS",
+    "TOPIC_ROAD",
+    "TOPIC_STATE",
+    "DamperCommand",
+    "PlantState",
+    "RoadChunk",
+    "command_from_msg",
+    "command_to_msg",
+    "from_time",
+    "message_class",
+    "outputs_from_msg",
+    "outputs_to_msg",
+    "qos_for",
+    "road_from_msg",
+    "road_to_msg",
+    "state_from_msg",
+    "state_to_msg",
+    "to_time",
+]
 
 TOPIC_CLOCK = "/clock"
 TOPIC_STATE = "/iwm/state"
@@ -40,9 +67,23 @@ ROAD_ENTRY = "road"
 
 # 1 kHz control traffic: reliable, shallow (a late sample is worth less than the next one).
 CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+# Outputs feed the recorder and scorer: a deep history so a briefly busy recorder loses
+# nothing (a reliable writer drops what falls out of its history).
+OUTPUTS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2000, reliability=ReliabilityPolicy.RELIABLE)
 # Road preview: reliable and latched, so a late-joining plant gets the chunks already sent.
 ROAD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def message_class(msgtype: str) -> type:
+    """The Python class of "pkg/msg/Name" (rosidl_runtime_py is not among the wheels)."""
+    package, _, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), name)  # type: ignore[no-any-return]
+
+
+def qos_for(topic: str) -> QoSProfile:
+    """The QoS profile of a topic, for publishers, subscribers and the recorder alike."""
+    return {TOPIC_ROAD: ROAD_QOS, TOPIC_OUTPUTS: OUTPUTS_QOS}.get(topic, CONTROL_QOS)
 
 
 def to_time(nanoseconds: int) -> Time:

@@ -23,10 +23,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import rclpy
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from nav_msgs.msg import Path as PathMsg
-from rclpy.executors import ExternalShutdownException
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -39,6 +37,7 @@ from iwm_core.plant import Plant, PlantConfig
 from iwm_core.scenario import Scenario, build_scenario
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
+    OUTPUTS_QOS,
     ROAD_QOS,
     TOPIC_CLOCK,
     TOPIC_COMMAND,
@@ -52,8 +51,9 @@ from iwm_msgs_py.interfaces import (
     state_to_msg,
     to_time,
 )
+from iwm_msgs_py.spin import run_node
 
-__all__ = ["PlantNodeConfig", "PlantNode", "main"]
+__all__ = ["PlantNode", "PlantNodeConfig", "main"]
 
 
 @dataclass(frozen=True)
@@ -67,6 +67,8 @@ class PlantNodeConfig:
     duration: float  # s of sim time, 0 = run until stopped
     command_timeout: float  # s of sim time
     semi_active: bool  # damper ranges of dampers.yaml (else the passive model only)
+    clock_every: int  # steps between /clock messages
+    wait_subscribers: int  # outputs subscribers needed before the first step
 
 
 def declare_parameters(node: Node) -> PlantNodeConfig:
@@ -85,10 +87,19 @@ def declare_parameters(node: Node) -> PlantNodeConfig:
     node.declare_parameter("duration", 0.0, ranged(0.0, 1e6, "sim seconds to run, 0 = until stopped", True))
     node.declare_parameter("command_timeout", 0.02, ranged(0.001, 10.0, "fail-safe after this silence (s)"))
     node.declare_parameter("semi_active", True, ParameterDescriptor(read_only=True))
+    node.declare_parameter("wait_subscribers", 0, ParameterDescriptor(
+        description="start stepping only once /iwm/outputs has this many subscribers (a recorder)",
+        read_only=True))
+    node.declare_parameter("clock_every", 10, ParameterDescriptor(
+        description="publish /clock every N steps (10: 100 Hz); the state carries every step's stamp",
+        read_only=True))
     p = node.get_parameter
     cfg = PlantNodeConfig(p("model").value, p("params_file").value, p("radial_force").value,
                           p("speed_kmh").value, p("dt").value, p("mode").value, p("duration").value,
-                          p("command_timeout").value, p("semi_active").value)
+                          p("command_timeout").value, p("semi_active").value, p("clock_every").value,
+                          p("wait_subscribers").value)
+    if cfg.clock_every < 1:
+        raise ConfigError(f"clock_every = {cfg.clock_every}: must be an integer >= 1")
     if cfg.mode not in ("realtime", "lockstep"):
         raise ConfigError(f"mode = {cfg.mode!r}: must be realtime or lockstep")
     return cfg
@@ -122,7 +133,7 @@ class PlantNode(Node):
         self._initialised = False
         self.clock_pub = self.create_publisher(Clock, TOPIC_CLOCK, CONTROL_QOS)
         self.state_pub = self.create_publisher(JointState, TOPIC_STATE, CONTROL_QOS)
-        self.outputs_pub = self.create_publisher(JointState, TOPIC_OUTPUTS, CONTROL_QOS)
+        self.outputs_pub = self.create_publisher(JointState, TOPIC_OUTPUTS, OUTPUTS_QOS)
         self.create_subscription(JointState, TOPIC_COMMAND, self._on_command, CONTROL_QOS)
         self.create_subscription(PathMsg, TOPIC_ROAD, self._on_road, ROAD_QOS)
         if self.cfg.mode == "realtime":
@@ -166,8 +177,13 @@ class PlantNode(Node):
         if self._last_tick_ns and now - self._last_tick_ns > 1.5 * self.dt_ns:
             self.overruns += 1
         self._last_tick_ns = now
-        if self._initialised:
+        if self._initialised and self._subscribers_ready():
             self._advance()
+
+    def _subscribers_ready(self) -> bool:
+        if self.plant.steps > 0 or self.cfg.wait_subscribers <= 0:
+            return True
+        return self.outputs_pub.get_subscription_count() >= self.cfg.wait_subscribers
 
     def _advance(self) -> None:
         if self.finished:
@@ -207,26 +223,21 @@ class PlantNode(Node):
 
     def _publish_state(self) -> None:
         stamp = self.plant.steps * self.dt_ns
-        clock = Clock()
-        clock.clock = to_time(stamp)
-        self.clock_pub.publish(clock)
+        if self.plant.steps % self.cfg.clock_every == 0:
+            clock = Clock()
+            clock.clock = to_time(stamp)
+            self.clock_pub.publish(clock)
         n = self.model.n_dof
         state = PlantState(stamp, self.model.bodies, tuple(self.plant.state[:n]), tuple(self.plant.state[n:]),
                            self.road.get(self.plant.steps, math.nan))
         self.state_pub.publish(state_to_msg(state))
 
 
+def _exit_status(node: Node) -> int:
+    assert isinstance(node, PlantNode)
+    return 1 if node.failed else 0
+
+
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PlantNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ConfigError as exc:
-        print(f"plant_node: error: {exc}")
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(PlantNode, "plant_node", args, done=lambda n: bool(n.finished),  # type: ignore[attr-defined]
+             on_exit=_exit_status, config_errors=(ConfigError,))

@@ -11,17 +11,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import rclpy
+from nav_msgs.msg import Path as PathMsg
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from iwm_core.errors import ConfigError
-from iwm_core.scenario import ROADS, Scenario
 from iwm_core.roads import drive_profile
+from iwm_core.scenario import ROADS, Scenario
 from iwm_msgs_py.interfaces import CONTROL_QOS, ROAD_QOS, TOPIC_CLOCK, TOPIC_ROAD, RoadChunk, from_time, road_to_msg
-from nav_msgs.msg import Path as PathMsg
+from iwm_msgs_py.spin import run_node
 
 __all__ = ["RoadNode", "RoadNodeConfig", "main"]
 
@@ -96,16 +95,4 @@ class RoadNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = RoadNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ConfigError as exc:
-        print(f"road_node: error: {exc}")
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(RoadNode, "road_node", args, config_errors=(ConfigError,))

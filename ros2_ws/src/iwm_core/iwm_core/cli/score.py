@@ -1,0 +1,44 @@
+"""``score``: RMS of SMA, TD, SD, MGD from a recorded MCAP bag (offline, no ROS needed)."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from ..bags import score_bag
+from .common import CommandParser, jsonable, positive_float, run_command
+
+__all__ = ["main"]
+
+
+def _main(argv: list[str] | None) -> int:
+    p = CommandParser(prog="score", description=__doc__.splitlines()[0])
+    p.add_argument("bag", type=Path, help="an .mcap file written by the recorder")
+    p.add_argument("--segment", type=positive_float("s"), default=None, metavar="S",
+                   help="also score consecutive segments of S seconds of sim time (10 for the paper's drive)")
+    p.add_argument("--json", action="store_true")
+    args = p.parse_args(argv)
+    s = score_bag(args.bag, args.segment)
+    assert s.overall is not None
+    data = {"bag": str(s.path), "complete": s.complete, "sim_duration_s": s.sim_duration,
+            "messages": s.messages, **s.overall.as_dict(), "mean_coefficients": s.mean_coefficients,
+            "segments": [{"t0_s": a, "t1_s": b, **r.as_dict()} for a, b, r in s.segments]}
+    if args.json:
+        print(json.dumps(jsonable(data), indent=2))
+    else:
+        print(f"{s.path}: {s.sim_duration:.3f} s of sim time, {sum(s.messages.values())} messages"
+              + ("" if s.complete else " (file ended early: scored up to its last complete chunk)"))
+        print(f"{'segment':<16}{'SMA m/s^2':>12}{'TD m':>12}{'SD m':>12}{'MGD m':>12}")
+        rows = [(f"{a:.1f}-{b:.1f} s", r) for a, b, r in s.segments] + [("all", s.overall)]
+        for label, r in rows:
+            print(f"{label:<16}{r.SMA:>12.4g}{r.TD:>12.4g}{r.SD:>12.4g}{r.MGD:>12.4g}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_command("score", lambda: _main(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,48 @@
+"""One way to run a node process: EventsExecutor spun from the main thread.
+
+Measured here (see README): the EventsExecutor's state-to-command round trip is the
+shortest, but only when spun from the main thread with ``spin_once``; ``spin()`` in a
+background thread ran no callbacks. Jazzy shutdown idiom: KeyboardInterrupt or
+ExternalShutdownException end the loop, ``finally`` destroys the node and shuts down.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+
+__all__ = ["run_node"]
+
+
+def run_node(make: Callable[[], Node], prog: str, args: list[str] | None = None,
+             done: Callable[[Node], bool] | None = None, on_exit: Callable[[Node], int] | None = None,
+             config_errors: tuple[type[Exception], ...] = (ValueError,)) -> None:
+    """Create the node, spin it until shutdown (or ``done(node)``), clean up, exit."""
+    rclpy.init(args=args)
+    node = None
+    status = 0
+    executor = EventsExecutor()
+    try:
+        node = make()
+        executor.add_node(node)
+        while rclpy.ok() and not (done is not None and done(node)):
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except config_errors as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        status = 2
+    finally:
+        if node is not None:
+            if on_exit is not None:
+                status = on_exit(node) or status
+            executor.remove_node(node)
+            node.destroy_node()
+        executor.shutdown()
+        rclpy.try_shutdown()
+    sys.exit(status)

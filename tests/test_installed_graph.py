@@ -1,0 +1,51 @@
+"""Smoke test of the installed executables, started as `ros2 run` would find them."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+from iwm_core.bags import score_bag
+
+TOP = Path(__file__).resolve().parents[1]
+INSTALL = TOP / "ros2_ws" / "install"
+
+
+def exe(package: str, name: str) -> str:
+    path = INSTALL / package / "lib" / package / name
+    assert path.is_file() and os.access(path, os.X_OK), path
+    return str(path)
+
+
+def test_graph_runs_in_realtime_records_and_scores(tmp_path: Path) -> None:
+    bag = tmp_path / "graph.mcap"
+    env = {**os.environ, "ROS_DOMAIN_ID": str(40 + os.getpid() % 100), "ROS_LOCALHOST_ONLY": "1"}
+    common = ["--ros-args", "--log-level", "warn"]
+    procs = [
+        subprocess.Popen([exe("iwm_plant", "recorder"), *common, "-p", f"output:={bag}"], env=env),
+        subprocess.Popen([exe("iwm_road", "road_node"), *common, "-p", "road:=C"], env=env),
+        subprocess.Popen([exe("iwm_controller", "controller_node"), *common], env=env),
+    ]
+    try:
+        time.sleep(3.0)  # discovery; the plant waits for the latched road anyway
+        plant = subprocess.run([exe("iwm_plant", "plant_node"), "--ros-args", "-p", "duration:=3.0",
+                                "-p", "wait_subscribers:=1",
+                                "-p", "mode:=realtime"], env=env, timeout=120, capture_output=True, text=True)
+        assert plant.returncode == 0, plant.stderr
+        assert "done: 3000 steps" in plant.stderr
+    finally:
+        for p in procs:
+            p.send_signal(signal.SIGINT)
+        for p in procs:
+            assert p.wait(timeout=30) == 0
+    score = score_bag(bag)
+    assert score.complete
+    assert score.messages["/iwm/outputs"] == 3000
+    assert score.messages["/iwm/damper_command"] > 2000  # the controller answered most states
+    assert score.overall is not None and 0.3 < score.overall.SMA < 3.0
+    scored = subprocess.run([exe("iwm_plant", "score"), str(bag), "--segment", "1"], capture_output=True,
+                            text=True, timeout=60)
+    assert scored.returncode == 0 and "all" in scored.stdout
