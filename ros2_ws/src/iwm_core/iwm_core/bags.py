@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from itertools import pairwise
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from mcap.exceptions import McapError
@@ -62,13 +63,13 @@ def score_bag(path: Path, segment_seconds: float | None = None) -> BagScore:
                     topic, msgtype = channels[record.channel_id]
                     result.messages[topic] = result.messages.get(topic, 0) + 1
                     if topic == OUTPUTS_TOPIC:
-                        msg = typestore.deserialize_cdr(record.data, msgtype)
+                        msg: Any = typestore.deserialize_cdr(record.data, msgtype)
                         named = dict(zip(msg.name, msg.position))
                         stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
                         values.append(tuple(named[k] for k in ("SMA", "TD", "SD", "MGD")))
                     elif topic == COMMAND_TOPIC:
-                        msg = typestore.deserialize_cdr(record.data, msgtype)
-                        for name, c in zip(msg.name, msg.effort):
+                        cmd: Any = typestore.deserialize_cdr(record.data, msgtype)
+                        for name, c in zip(cmd.name, cmd.effort):
                             coeff_sum[name] = coeff_sum.get(name, 0.0) + float(c)
         except McapError:
             result.complete = False
