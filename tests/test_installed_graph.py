@@ -49,3 +49,16 @@ def test_graph_runs_in_realtime_records_and_scores(tmp_path: Path) -> None:
     scored = subprocess.run([exe("iwm_plant", "score"), str(bag), "--segment", "1"], capture_output=True,
                             text=True, timeout=60)
     assert scored.returncode == 0 and "all" in scored.stdout
+
+
+def test_bad_node_parameters_give_one_line_and_status_2() -> None:
+    for args, field in ((["-p", "speed_kmh:=-5.0"], "speed_kmh"), (["-p", "mode:=fast"], "mode"),
+                        (["-p", "duration:=12"], "duration")):
+        result = subprocess.run([exe("iwm_plant", "plant_node"), "--ros-args", *args], capture_output=True,
+                                text=True, timeout=60)
+        assert result.returncode == 2, result.stderr
+        errors = [line for line in result.stderr.splitlines() if "error" in line]
+        assert len(errors) == 1 and field in errors[0] and "Traceback" not in result.stderr
+    result = subprocess.run([exe("iwm_road", "road_node"), "--ros-args", "-p", "road:=Z"], capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 2 and "road" in result.stderr and "Traceback" not in result.stderr

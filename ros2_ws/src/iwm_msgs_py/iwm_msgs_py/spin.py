@@ -12,6 +12,7 @@ import sys
 from collections.abc import Callable
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
@@ -34,7 +35,8 @@ def run_node(make: Callable[[], Node], prog: str, args: list[str] | None = None,
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except config_errors as exc:
+    except (ParameterException, *config_errors) as exc:
+        # a bad parameter (wrong type, out of its range, unknown value): one line, status 2
         print(f"{prog}: error: {exc}", file=sys.stderr)
         status = 2
     finally:
