@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -30,6 +30,7 @@ from iwm_msgs_py.interfaces import (
     command_to_msg,
     state_from_msg,
 )
+from iwm_msgs_py.params import ranged
 from iwm_msgs_py.spin import run_node
 
 __all__ = ["ControllerNode", "ControllerNodeConfig", "main"]
@@ -52,8 +53,7 @@ def declare_parameters(node: Node) -> ControllerNodeConfig:
     node.declare_parameter("gains_file", str(DEFAULT_GAINS_FILE), ro)  # the tuned, shipped gains
     node.declare_parameter("model", "dva", ro)
     node.declare_parameter("params_file", "", ro)
-    node.declare_parameter("speed_kmh", 60.0, ParameterDescriptor(
-        read_only=True, floating_point_range=[FloatingPointRange(from_value=1.0, to_value=250.0)]))
+    node.declare_parameter("speed_kmh", 60.0, ranged(1.0, 250.0, "vehicle speed (km/h), for the LQR design"))
     node.declare_parameter("radial_force", True, ro)
     p = node.get_parameter
     return ControllerNodeConfig(p("controller").value, p("gains_file").value, p("model").value,

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 from nav_msgs.msg import Path as PathMsg
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -51,6 +51,7 @@ from iwm_msgs_py.interfaces import (
     state_to_msg,
     to_time,
 )
+from iwm_msgs_py.params import ranged
 from iwm_msgs_py.spin import run_node
 
 __all__ = ["PlantNode", "PlantNodeConfig", "main"]
@@ -72,19 +73,15 @@ class PlantNodeConfig:
 
 
 def declare_parameters(node: Node) -> PlantNodeConfig:
-    def ranged(lo: float, hi: float, text: str, read_only: bool = False) -> ParameterDescriptor:
-        return ParameterDescriptor(description=text, read_only=read_only,
-                                   floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi)])
-
     node.declare_parameter("model", "dva", ParameterDescriptor(description="traditional or dva", read_only=True))
     node.declare_parameter("params_file", "", ParameterDescriptor(description="flat YAML of overrides",
                                                                   read_only=True))
     node.declare_parameter("radial_force", True, ParameterDescriptor(read_only=True))
-    node.declare_parameter("speed_kmh", 60.0, ranged(1.0, 250.0, "vehicle speed (km/h)", True))
-    node.declare_parameter("dt", 0.001, ranged(1e-4, 0.01, "integrator step (s)", True))
+    node.declare_parameter("speed_kmh", 60.0, ranged(1.0, 250.0, "vehicle speed (km/h)"))
+    node.declare_parameter("dt", 0.001, ranged(1e-4, 0.01, "integrator step (s)"))
     node.declare_parameter("mode", "realtime", ParameterDescriptor(description="realtime or lockstep",
                                                                   read_only=True))
-    node.declare_parameter("duration", 0.0, ranged(0.0, 1e6, "sim seconds to run, 0 = until stopped", True))
+    node.declare_parameter("duration", 0.0, ranged(0.0, 1e6, "sim seconds to run, 0 = until stopped"))
     node.declare_parameter("command_timeout", 0.02, ranged(0.001, 10.0, "fail-safe after this silence (s)"))
     node.declare_parameter("semi_active", True, ParameterDescriptor(read_only=True))
     node.declare_parameter("wait_subscribers", 0, ParameterDescriptor(

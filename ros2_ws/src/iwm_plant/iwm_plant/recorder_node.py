@@ -14,11 +14,12 @@ from pathlib import Path
 from typing import BinaryIO
 
 from mcap.writer import CompressionType, Writer
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rosbags.typesys import Stores, get_typestore
 
 from iwm_msgs_py.interfaces import ALL_TOPICS, message_class, qos_for
+from iwm_msgs_py.params import ranged
 from iwm_msgs_py.spin import run_node
 
 __all__ = ["RecorderNode", "main"]
@@ -32,8 +33,7 @@ class RecorderNode(Node):
     def __init__(self, **kwargs: object) -> None:
         super().__init__("iwm_recorder", **kwargs)  # type: ignore[arg-type]
         self.declare_parameter("output", default_output(), ParameterDescriptor(read_only=True))
-        self.declare_parameter("flush_period", 0.5, ParameterDescriptor(
-            read_only=True, floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0)]))
+        self.declare_parameter("flush_period", 0.5, ranged(0.01, 60.0, "seconds between flushes to disk"))
         self.path = Path(self.get_parameter("output").value)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._stream: BinaryIO = open(self.path, "wb")

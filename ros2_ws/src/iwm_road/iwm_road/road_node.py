@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from nav_msgs.msg import Path as PathMsg
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
@@ -20,6 +20,7 @@ from iwm_core.errors import ConfigError
 from iwm_core.roads import drive_profile
 from iwm_core.scenario import ROADS, Scenario
 from iwm_msgs_py.interfaces import CONTROL_QOS, ROAD_QOS, TOPIC_CLOCK, TOPIC_ROAD, RoadChunk, from_time, road_to_msg
+from iwm_msgs_py.params import ranged
 from iwm_msgs_py.spin import run_node
 
 __all__ = ["RoadNode", "RoadNodeConfig", "main"]
@@ -37,10 +38,6 @@ class RoadNodeConfig:
 
 
 def declare_parameters(node: Node) -> RoadNodeConfig:
-    def ranged(lo: float, hi: float, text: str) -> ParameterDescriptor:
-        return ParameterDescriptor(description=text, read_only=True,
-                                   floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi)])
-
     node.declare_parameter("road", "drive", ParameterDescriptor(description="A..H or drive", read_only=True))
     node.declare_parameter("seed", 1, ParameterDescriptor(read_only=True))
     node.declare_parameter("speed_kmh", 60.0, ranged(1.0, 250.0, "vehicle speed (km/h)"))
