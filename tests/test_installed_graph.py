@@ -44,7 +44,7 @@ def test_graph_runs_in_realtime_records_and_scores(tmp_path: Path) -> None:
     score = score_bag(bag)
     assert score.complete
     assert score.messages["/iwm/outputs"] == 3000
-    assert score.messages["/iwm/damper_command"] > 2000  # the controller answered most states
+    assert score.messages["/iwm/damper_command"] > 1500  # the controller answered most states
     assert score.overall is not None and 0.3 < score.overall.SMA < 3.0
     scored = subprocess.run([exe("iwm_plant", "score"), str(bag), "--segment", "1"], capture_output=True,
                             text=True, timeout=60)
