@@ -41,7 +41,6 @@ __all__ = [
     "V_EPS",
     "command_coefficients",
     "equivalent_coefficient",
-    "laws_for",
 ]
 
 PASSIVE, SKYHOOK, GROUNDHOOK, HYBRID, CLIPPED_OPTIMAL = 0, 1, 2, 3, 4
@@ -111,10 +110,3 @@ def command_coefficients(law, gains, x, v, z, idx, passive, c_min, c_max, out):
             out[1] = equivalent_coefficient(c_dp * v_dp + c_sky2 * vs + c_grd * va, v_dp,
                                             c_min[1], c_max[1])
 
-
-def laws_for(name: str) -> int:
-    """Law id by name; ValueError names the allowed ones."""
-    try:
-        return LAW_IDS[name]
-    except KeyError:
-        raise ValueError(f"controller {name!r}: must be one of {', '.join(LAW_IDS)}") from None

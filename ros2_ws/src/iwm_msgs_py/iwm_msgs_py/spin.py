@@ -35,7 +35,7 @@ def run_node(make: Callable[[], Node], prog: str, args: list[str] | None = None,
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ParameterException, *config_errors) as exc:
+    except (ParameterException, *config_errors) as exc:  # type: ignore[misc]
         # a bad parameter (wrong type, out of its range, unknown value): one line, status 2
         print(f"{prog}: error: {exc}", file=sys.stderr)
         status = 2

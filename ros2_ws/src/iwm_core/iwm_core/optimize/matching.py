@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 from ..errors import ConfigError
 from ..parameters import DvaParameters
 from ..plant import PlantConfig
-from ..roads import PAPER_DRIVE, DriveSegment, class_psd_level, drive_profile
+from ..roads import DriveSegment, class_psd_level, drive_profile
 from ..simulation import run_batch, segments_for
 from ..spectral import stationary_rms
 from ..srm import SrmParameters
@@ -119,5 +119,3 @@ class MatchingProblem:
         e = self.evaluate(x)
         return e.objective, e.violation
 
-
-PAPER_ROADS = tuple(s.road_class for s in PAPER_DRIVE)
