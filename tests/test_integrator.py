@@ -6,6 +6,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from iwm_core import kernel
 from iwm_core.errors import ConfigError, SimulationError
@@ -101,3 +103,28 @@ def test_commanded_coefficients_are_clipped_to_the_damper_range(dva: DvaParamete
 def test_too_long_a_step_is_refused(dva: DvaParameters) -> None:
     with pytest.raises(ConfigError, match="too long for the fastest mode"):
         Plant(PlantConfig(dva, None, SPEED, dt=5e-3))
+
+
+def _energy(p: DvaParameters, state: np.ndarray) -> float:
+    x, v = state[:5], state[5:]
+    m = np.array([p.m_b, p.m_r, p.m_s, p.m_k1, p.m_w1])
+    from iwm_core.models import build_model
+
+    k = build_model(p).stiffness_matrix()
+    return float(0.5 * v @ (m * v) + 0.5 * x @ k @ x)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), c_sp=st.floats(0.0, 6000.0), c_dp=st.floats(0.0, 4000.0))
+def test_free_motion_never_gains_energy(dva: DvaParameters, seed: int, c_sp: float, c_dp: float) -> None:
+    # road at rest, radial force off: the dampers can only take energy out (an oracle
+    # independent of the force bookkeeping in the kernel)
+    plant = Plant(PlantConfig(dva, None, SPEED))
+    rng = np.random.default_rng(seed)
+    plant.state[:] = rng.normal(0, 1e-3, 10)
+    plant.state[5:] *= 100
+    energies = [_energy(dva, plant.state)]
+    for _ in range(300):
+        plant.step(0.0, 0.0, np.array([c_sp, c_dp]))
+        energies.append(_energy(dva, plant.state))
+    assert np.all(np.diff(energies) <= 1e-9 * energies[0])
