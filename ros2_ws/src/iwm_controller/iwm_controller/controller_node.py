@@ -18,10 +18,8 @@ from sensor_msgs.msg import JointState
 from iwm_core.control import DEFAULT_GAINS_FILE, load_gains, make_control
 from iwm_core.errors import ConfigError
 from iwm_core.laws import command_coefficients
-from iwm_core.limits import load_damper_limits
-from iwm_core.parameters import read_flat_overrides
-from iwm_core.plant import KernelArrays, PlantConfig
-from iwm_core.scenario import Scenario, build_scenario
+from iwm_core.plant import KernelArrays
+from iwm_core.scenario import node_plant_config
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
     TOPIC_COMMAND,
@@ -64,12 +62,9 @@ class ControllerNode(Node):
     def __init__(self, **kwargs: object) -> None:
         super().__init__("iwm_controller", **kwargs)  # type: ignore[arg-type]
         self.cfg = declare_parameters(self)
-        overrides = read_flat_overrides(Path(self.cfg.params_file)) if self.cfg.params_file else {}
-        built = build_scenario(Scenario(model=self.cfg.model, speed_kmh=self.cfg.speed_kmh,
-                                        radial_force=self.cfg.radial_force), overrides)
-        model = built.config.model
-        config = PlantConfig(built.config.params, built.config.srm, built.config.speed,
-                             limits=load_damper_limits(model.damper_names))
+        config = node_plant_config(self.cfg.model, self.cfg.params_file, self.cfg.speed_kmh,
+                                   self.cfg.radial_force)
+        model = config.model
         self.control = make_control(self.cfg.controller, load_gains(Path(self.cfg.gains_file)), config)
         arrays = KernelArrays.from_config(config)
         self.bodies = model.bodies

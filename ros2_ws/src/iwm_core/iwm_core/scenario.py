@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
 
 from .errors import ConfigError
-from .limits import Limits, load_limits
-from .parameters import SuspensionParameters, apply_overrides, default_parameters
+from .limits import Limits, load_damper_limits, load_limits
+from .parameters import SuspensionParameters, apply_overrides, default_parameters, read_flat_overrides
 from .plant import PlantConfig
 from .roads import PAPER_DRIVE, ROAD_CLASSES, DriveSegment, RoadProfile, drive_profile
 from .simulation import Segment, segments_for
@@ -71,6 +72,19 @@ def split_overrides(model: str, overrides: dict[str, float]
             raise ConfigError(f"unknown parameter {key!r} for the {model} model: allowed are "
                               f"{', '.join(allowed)}")
     return susp, srm, lim
+
+
+def with_damper_limits(config: PlantConfig) -> PlantConfig:
+    """The same plant with the semi-active dampers' ranges of dampers.yaml."""
+    return replace(config, limits=load_damper_limits(config.model.damper_names))
+
+
+def node_plant_config(model: str, params_file: str, speed_kmh: float, radial_force: bool, dt: float = 1e-3,
+                      semi_active: bool = True) -> PlantConfig:
+    """The plant a node runs or controls, from its parameters (params_file "" = Table 1)."""
+    overrides = read_flat_overrides(Path(params_file)) if params_file else {}
+    built = build_scenario(Scenario(model=model, speed_kmh=speed_kmh, dt=dt, radial_force=radial_force), overrides)
+    return with_damper_limits(built.config) if semi_active else built.config
 
 
 def build_scenario(scenario: Scenario, overrides: dict[str, float] | None = None

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from nav_msgs.msg import Path as PathMsg
@@ -30,11 +29,9 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from iwm_core.errors import ConfigError, SimulationError
-from iwm_core.limits import load_damper_limits
 from iwm_core.metrics import RunningRms
-from iwm_core.parameters import read_flat_overrides
-from iwm_core.plant import Plant, PlantConfig
-from iwm_core.scenario import Scenario, build_scenario
+from iwm_core.plant import Plant
+from iwm_core.scenario import node_plant_config
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
     OUTPUTS_QOS,
@@ -106,13 +103,8 @@ class PlantNode(Node):
     def __init__(self, **kwargs: object) -> None:
         super().__init__("iwm_plant", **kwargs)  # type: ignore[arg-type]
         self.cfg = declare_parameters(self)
-        overrides = read_flat_overrides(Path(self.cfg.params_file)) if self.cfg.params_file else {}
-        built = build_scenario(Scenario(model=self.cfg.model, speed_kmh=self.cfg.speed_kmh, dt=self.cfg.dt,
-                                        radial_force=self.cfg.radial_force), overrides)
-        config: PlantConfig = built.config
-        if self.cfg.semi_active:
-            config = PlantConfig(config.params, config.srm, config.speed, config.dt,
-                                 load_damper_limits(config.model.damper_names))
+        config = node_plant_config(self.cfg.model, self.cfg.params_file, self.cfg.speed_kmh,
+                                   self.cfg.radial_force, self.cfg.dt, self.cfg.semi_active)
         self.plant = Plant(config)
         self.model = config.model
         self.passive = self.model.damper_coefficients

@@ -11,10 +11,9 @@ from typing import Any
 from .. import kernel
 from ..control import load_gains, make_control
 from ..laws import GAIN_NAMES, LAW_IDS
-from ..limits import load_damper_limits
 from ..metrics import PerformanceRms, improvement_percent
 from ..parameters import read_flat_overrides
-from ..scenario import MODELS, ROADS, BuiltScenario, Scenario, build_scenario
+from ..scenario import MODELS, ROADS, BuiltScenario, Scenario, build_scenario, with_damper_limits
 from ..simulation import RunResult, run
 from .common import CommandParser, jsonable, non_negative_int, positive_float, run_command
 
@@ -126,8 +125,7 @@ def _main(argv: list[str] | None) -> int:
     gains = load_gains(args.gains)
     semi_active = args.controller != "passive"
     if semi_active:
-        limits = load_damper_limits(built.config.model.damper_names)
-        built = replace(built, config=replace(built.config, limits=limits))
+        built = replace(built, config=with_damper_limits(built.config))
     control = make_control(args.controller, gains, built.config)
     result = run(built.config, built.road, duration=scenario.total_duration,
                  segments=built.segments, control=control)

@@ -22,13 +22,13 @@ from .. import paper
 from ..control import LQR_KEYS
 from ..errors import ConfigError
 from ..laws import GAIN_NAMES, HYBRID
-from ..limits import load_damper_limits, load_limits
+from ..limits import load_limits
 from ..lqr import LqrWeights
 from ..metrics import welch_psd
-from ..models import build_model
 from ..parameters import apply_overrides, default_parameters, read_flat_overrides
 from ..plant import PlantConfig
 from ..roads import iso8608_profile
+from ..scenario import with_damper_limits
 from ..simulation import Control, run
 from ..srm import load_srm_parameters
 from ..tuning import ParetoFront, TuningProblem, best_all_round, choose_design, lqr_front, tune_hybrid
@@ -144,8 +144,7 @@ def _main(argv: list[str] | None) -> int:
     params = apply_overrides(base, design)
     srm = load_srm_parameters()
     limits = load_limits()
-    config = PlantConfig(params, srm, args.speed / 3.6,
-                         limits=load_damper_limits(build_model(params).damper_names))
+    config = with_damper_limits(PlantConfig(params, srm, args.speed / 3.6))
     road = iso8608_profile("C", args.duration * config.speed, seed=args.seed)
     problem = TuningProblem(config, road, args.duration, limits)
     try:
