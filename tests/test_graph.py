@@ -140,3 +140,14 @@ def test_recorded_bag_scores_like_the_plant_and_survives_a_kill(context: Context
     assert len(full.segments) == 2 and set(full.mean_coefficients) == {"suspension", "absorber"}
     killed = score_bag(partial)
     assert killed.messages["/iwm/outputs"] >= 900  # at most the last flush period lost
+
+
+def test_plant_node_takes_optimize_output_as_params_file(context: Context, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    best = tmp_path / "best_params.yaml"
+    best.write_text("k_s: 23192.0\nc_s: 1680.0\nk_d: 43179.0\nc_d: 1440.0\n")  # the format optimize writes
+    plant = PlantNode(context=context, parameter_overrides=[Parameter("params_file", value=str(best))])
+    try:
+        assert plant.plant.config.params.k_s == 23192.0
+        np.testing.assert_array_equal(plant.passive, [1680.0, 1440.0])
+    finally:
+        plant.destroy_node()
