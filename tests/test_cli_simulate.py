@@ -41,6 +41,8 @@ def test_table_output_and_params_override(tmp_path: Path) -> None:
     base = json.loads(_run("--road", "C", "--json").stdout)
     tuned = json.loads(_run("--road", "C", "--json", "--params", str(params)).stdout)
     assert tuned["parameters"]["k_s"] == 23192.0
+    params.write_text("k_t: 2.2e5\n")  # YAML 1.1 reads this as a string; it is a number
+    assert json.loads(_run("--road", "C", "--json", "--params", str(params)).stdout)["parameters"]["k_t"] == 2.2e5
     assert tuned["SMA"] < base["SMA"]
     table = _run("--road", "C")
     assert table.returncode == 0 and "SMA" in table.stdout and "MGD" in table.stdout

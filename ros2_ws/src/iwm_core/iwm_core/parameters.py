@@ -100,6 +100,12 @@ def read_flat_overrides(path: Path) -> dict[str, float]:
         raise ConfigError(f"parameter file {path}: must be a flat mapping of symbol: number")
     overrides: dict[str, float] = {}
     for key, value in data.items():
+        if isinstance(value, str):
+            # PyYAML reads 1.0e30 (no exponent sign, YAML 1.1) as a string: accept the number
+            try:
+                value = float(value)
+            except ValueError:
+                raise ConfigError(f"{key} = {value!r} in {path}: must be a number") from None
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{key} = {value!r} in {path}: must be a number")
         if not math.isfinite(value):
