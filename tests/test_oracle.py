@@ -99,3 +99,14 @@ def test_time_domain_simulate_matches_oracle_within_5_percent(model: str) -> Non
     p = default_parameters(model)
     mats = eq20_matrices(p) if isinstance(p, DvaParameters) else eq19_matrices(p)  # type: ignore[arg-type]
     np.testing.assert_allclose(measured, oracle_rms(mats, "C", SPEED), rtol=0.05)
+
+
+@pytest.mark.parametrize("speed_kmh", [30.0, 120.0])
+def test_any_speed_matches_the_oracle(speed_kmh: float) -> None:
+    # the road's temporal band moves with speed (0.011-2.83 cycle/m): at 120 km/h up to 94 Hz
+    runs = [_simulate_json("--road", "C", "--duration", "300", "--seed", str(s), "--speed", str(speed_kmh),
+                           "--no-radial-force") for s in (4, 5)]
+    measured = np.sqrt([np.mean([r[k] ** 2 for r in runs]) for k in ("SMA", "TD", "SD", "MGD")])
+    p = default_parameters("dva")
+    np.testing.assert_allclose(measured, oracle_rms(eq20_matrices(p), "C", speed_kmh / 3.6),  # type: ignore[arg-type]
+                               rtol=0.05)
