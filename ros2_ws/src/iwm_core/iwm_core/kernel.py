@@ -26,7 +26,6 @@ OK = 0
 GAP_CLOSED = 1
 NOT_FINITE = 2
 N_OUTPUTS = 4  # SMA, TD, SD, MGD
-_TWO_PI = 2.0 * np.pi
 # Fast-math without the no-NaN/no-Inf assumptions, so the finiteness check survives.
 _FAST = {"contract", "reassoc", "nsz", "arcp"}
 
