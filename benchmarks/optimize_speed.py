@@ -68,17 +68,22 @@ def main() -> None:
         print(f"naive per-candidate loop, {name}, 2 generations ({n} evaluations): {loop:.1f} s vs "
               f"batched {batched:.2f} s: {loop / batched:.0f}x")
     print(f"\ncuckoo search vs differential evolution, same budget, spectral, {args.seeds} seeds")
-    print(f"{'seed':>4} {'CS best S':>12} {'DE best S':>12} {'CS - DE':>10}")
-    diffs = []
+    print("CS span: eq. 26 as printed (alpha 0.01 of the bounds);")
+    print("CS best: Yang and Deb's reference step (alpha 1.0 x (X - X_best))")
+    print(f"{'seed':>4} {'DE best S':>12} {'CS span - DE':>14} {'CS best - DE':>14}")
+    gaps: dict[str, list[float]] = {"span": [], "best": []}
     for seed in range(1, args.seeds + 1):
-        r = cuckoo_search(spectral, spectral.lower, spectral.upper, CuckooSettings(seed=seed))
+        runs = {"span": cuckoo_search(spectral, spectral.lower, spectral.upper, CuckooSettings(seed=seed)),
+                "best": cuckoo_search(spectral, spectral.lower, spectral.upper,
+                                      CuckooSettings(seed=seed, alpha=1.0, step_scale="best"))}
         de = run_differential_evolution(spectral, spectral.lower, spectral.upper,
-                                        evaluations=r.evaluations, population=200, seed=seed)
-        diffs.append(r.best_objective - de.best_score)
-        print(f"{seed:>4} {r.best_objective:>12.6f} {de.best_score:>12.6f} {diffs[-1]:>+10.2e}")
-    print(f"CS at least as good as DE in {sum(d <= 1e-12 for d in diffs)} of {len(diffs)} seeds; "
-          f"largest gap {max(diffs):+.2e}")
-
+                                        evaluations=runs["span"].evaluations, population=200, seed=seed)
+        for k, r in runs.items():
+            gaps[k].append(r.best_objective - de.best_score)
+        print(f"{seed:>4} {de.best_score:>12.8f} {gaps['span'][-1]:>+14.2e} {gaps['best'][-1]:>+14.2e}")
+    for k, g in gaps.items():
+        print(f"CS {k}: at least as good as DE in {sum(d <= 0 for d in g)} of {len(g)} seeds; "
+              f"largest gap {max(g):+.2e}")
 
 if __name__ == "__main__":
     main()

@@ -125,3 +125,11 @@ def test_optimize_command_writes_its_outputs(tmp_path: Path) -> None:
 def test_optimize_refuses_bad_settings(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert optimize.main(["--out", str(tmp_path), "--pa", "3"]) == 2
     assert "pa" in capsys.readouterr().err
+
+
+def test_reference_step_variant_finds_the_sphere_optimum() -> None:
+    settings = CuckooSettings(nests=25, iterations=150, alpha=1.0, step_scale="best", seed=3)
+    r = cuckoo_search(_sphere, np.full(3, -5.0), np.full(3, 5.0), settings)
+    np.testing.assert_allclose(r.best_x, [0.3, -1.2, 2.0], atol=0.02)
+    with pytest.raises(ConfigError, match="step_scale"):
+        CuckooSettings(step_scale="huge")

@@ -51,6 +51,9 @@ def build_parser() -> CommandParser:
     p.add_argument("--pa", type=float, default=0.25, help="discovery probability p_a in [0, 1]")
     p.add_argument("--alpha", type=float, default=0.01, help="Lévy step, fraction of the bounds' span")
     p.add_argument("--beta", type=float, default=1.5, help="Lévy exponent in [1, 2]")
+    p.add_argument("--step-scale", choices=("span", "best"), default="span",
+                   help="span: eq. 26 as printed, alpha x L x bounds' span (default); best: Yang and Deb's "
+                        "reference step alpha x L x (X - X_best), use with --alpha 1")
     p.add_argument("--seed", type=non_negative_int, default=1, help="optimiser and road seed")
     p.add_argument("--evaluator", choices=EVALUATORS, default="spectral",
                    help="spectral: exact stationary RMS (default); time: the 30 s drive through "
@@ -134,7 +137,7 @@ def _markdown(res: dict[str, Any]) -> str:
 def _main(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
     settings = CuckooSettings(nests=args.nests, iterations=args.iterations, pa=args.pa,
-                              alpha=args.alpha, beta=args.beta, seed=args.seed)
+                              alpha=args.alpha, beta=args.beta, seed=args.seed, step_scale=args.step_scale)
     limits = load_limits()
     stroke = args.stroke_limit or limits.stroke_limit
     srm = None if args.no_radial_force else load_srm_parameters()

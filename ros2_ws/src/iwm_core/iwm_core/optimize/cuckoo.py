@@ -47,6 +47,9 @@ class CuckooSettings:
     alpha: float = 0.01  # Lévy step, as a fraction of the bounds' span
     beta: float = 1.5  # Lévy exponent, in [1, 2]
     seed: int = 1
+    # "span": eq. 26 as printed, X + alpha L (upper - lower); "best": Yang and Deb's
+    # reference code, X + alpha L (X - X_best), whose steps shrink as the nests converge
+    step_scale: str = "span"
 
     def __post_init__(self) -> None:
         checks = [("nests", self.nests >= 3, "an integer >= 3"),
@@ -55,6 +58,8 @@ class CuckooSettings:
                   ("alpha", 0.0 < self.alpha <= 1.0, "in (0, 1]"),
                   ("beta", 1.0 <= self.beta <= 2.0, "in [1, 2]"),
                   ("seed", self.seed >= 0, "an integer >= 0")]
+        if self.step_scale not in ("span", "best"):
+            raise ConfigError(f"cuckoo search step_scale = {self.step_scale!r}: must be span or best")
         for name, ok, allowed in checks:
             value = getattr(self, name)
             if not ok or not np.isfinite(value):
@@ -134,7 +139,8 @@ def cuckoo_search(objective: BatchObjective, lower: Array, upper: Array,
     record(0)
     for it in range(1, settings.iterations + 1):
         # 1. Lévy flights (eq. 26)
-        proposal = np.clip(nests + settings.alpha * levy_steps(rng, (n, d), settings.beta) * span, lo, hi)
+        scale = span if settings.step_scale == "span" else nests - result.best_x
+        proposal = np.clip(nests + settings.alpha * levy_steps(rng, (n, d), settings.beta) * scale, lo, hi)
         f_new, v_new = objective(proposal)
         evaluations += n
         take = better(f_new, v_new, f, v)
