@@ -73,9 +73,9 @@ def main() -> None:
     print(f"{'seed':>4} {'DE best S':>12} {'CS span - DE':>14} {'CS best - DE':>14}")
     gaps: dict[str, list[float]] = {"span": [], "best": []}
     for seed in range(1, args.seeds + 1):
-        runs = {"span": cuckoo_search(spectral, spectral.lower, spectral.upper, CuckooSettings(seed=seed)),
-                "best": cuckoo_search(spectral, spectral.lower, spectral.upper,
-                                      CuckooSettings(seed=seed, alpha=1.0, step_scale="best"))}
+        runs = {"span": cuckoo_search(spectral, spectral.lower, spectral.upper,
+                                      CuckooSettings(seed=seed, step_scale="span")),
+                "best": cuckoo_search(spectral, spectral.lower, spectral.upper, CuckooSettings(seed=seed))}
         de = run_differential_evolution(spectral, spectral.lower, spectral.upper,
                                         evaluations=runs["span"].evaluations, population=200, seed=seed)
         for k, r in runs.items():

@@ -59,7 +59,7 @@ def _constrained(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_finds_the_sphere_optimum_and_is_reproducible() -> None:
-    settings = CuckooSettings(nests=25, iterations=150, alpha=0.05, seed=3)
+    settings = CuckooSettings(nests=25, iterations=150, alpha=0.05, step_scale="span", seed=3)
     lo, hi = np.full(3, -5.0), np.full(3, 5.0)
     a = cuckoo_search(_sphere, lo, hi, settings)
     b = cuckoo_search(_sphere, lo, hi, settings)

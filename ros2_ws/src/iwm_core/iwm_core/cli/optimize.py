@@ -49,11 +49,12 @@ def build_parser() -> CommandParser:
     p.add_argument("--nests", type=_positive_int, default=200, metavar="N")
     p.add_argument("--iterations", type=_positive_int, default=100, metavar="N")
     p.add_argument("--pa", type=float, default=0.25, help="discovery probability p_a in [0, 1]")
-    p.add_argument("--alpha", type=float, default=0.01, help="Lévy step, fraction of the bounds' span")
+    p.add_argument("--alpha", type=float, default=None,
+                   help="Lévy step factor (default 1.0 with --step-scale best, 0.01 with span)")
     p.add_argument("--beta", type=float, default=1.5, help="Lévy exponent in [1, 2]")
-    p.add_argument("--step-scale", choices=("span", "best"), default="span",
-                   help="span: eq. 26 as printed, alpha x L x bounds' span (default); best: Yang and Deb's "
-                        "reference step alpha x L x (X - X_best), use with --alpha 1")
+    p.add_argument("--step-scale", choices=("span", "best"), default="best",
+                   help="best: Yang and Deb's reference step alpha x L x (X - X_best) (default); "
+                        "span: a fixed step alpha x L x the bounds' span")
     p.add_argument("--seed", type=non_negative_int, default=1, help="optimiser and road seed")
     p.add_argument("--evaluator", choices=EVALUATORS, default="spectral",
                    help="spectral: exact stationary RMS (default); time: the 30 s drive through "

@@ -1,9 +1,11 @@
 """Cuckoo search (Yang and Deb 2009) as the paper defines it (eqs. 25-28), batched.
 
 Each generation:
-1. Lévy flight (eq. 26): every nest proposes ``X + alpha * L(beta) * span`` with
-   Mantegna's step ``L = phi u / |v|^(1/beta)`` (eqs. 27-28), u, v ~ N(0, 1); ``span`` is
-   the width of the bounds, so ``alpha`` is a fraction of the search range.
+1. Lévy flight (eq. 26): every nest proposes ``X + alpha * L(beta) * scale`` with
+   Mantegna's step ``L = phi u / |v|^(1/beta)`` (eqs. 27-28), u, v ~ N(0, 1). Eq. 26 gives
+   no scale: ``step_scale="best"`` (default) takes Yang and Deb's reference code,
+   scale = X - X_best (alpha 1), whose steps shrink as the nests converge; ``"span"``
+   takes the width of the bounds (alpha 0.01), a fixed step as eq. 26 is printed.
 2. Discovery (eq. 25): every nest proposes ``X + gamma H(p_a - eps) (X_j - X_k)`` with
    j, k random nests, gamma ~ U(0, 1) per nest and eps ~ U(0, 1) per element; only the
    nests with at least one changed element are evaluated.
@@ -44,18 +46,20 @@ class CuckooSettings:
     nests: int = 200
     iterations: int = 100
     pa: float = 0.25  # discovery probability p_a
-    alpha: float = 0.01  # Lévy step, as a fraction of the bounds' span
+    alpha: float | None = None  # Lévy step factor; None: 1.0 for "best", 0.01 for "span"
     beta: float = 1.5  # Lévy exponent, in [1, 2]
     seed: int = 1
-    # "span": eq. 26 as printed, X + alpha L (upper - lower); "best": Yang and Deb's
-    # reference code, X + alpha L (X - X_best), whose steps shrink as the nests converge
-    step_scale: str = "span"
+    step_scale: str = "best"  # "best": alpha L (X - X_best); "span": alpha L (upper - lower)
 
     def __post_init__(self) -> None:
+        if self.step_scale not in ("span", "best"):
+            raise ConfigError(f"cuckoo search step_scale = {self.step_scale!r}: must be span or best")
+        if self.alpha is None:
+            object.__setattr__(self, "alpha", 1.0 if self.step_scale == "best" else 0.01)
         checks = [("nests", self.nests >= 3, "an integer >= 3"),
                   ("iterations", self.iterations >= 1, "an integer >= 1"),
                   ("pa", 0.0 <= self.pa <= 1.0, "in [0, 1]"),
-                  ("alpha", 0.0 < self.alpha <= 1.0, "in (0, 1]"),
+                  ("alpha", 0.0 < self.alpha <= 10.0, "in (0, 10]"),  # type: ignore[operator]
                   ("beta", 1.0 <= self.beta <= 2.0, "in [1, 2]"),
                   ("seed", self.seed >= 0, "an integer >= 0")]
         if self.step_scale not in ("span", "best"):
@@ -140,7 +144,8 @@ def cuckoo_search(objective: BatchObjective, lower: Array, upper: Array,
     for it in range(1, settings.iterations + 1):
         # 1. Lévy flights (eq. 26)
         scale = span if settings.step_scale == "span" else nests - result.best_x
-        proposal = np.clip(nests + settings.alpha * levy_steps(rng, (n, d), settings.beta) * scale, lo, hi)
+        alpha = float(settings.alpha)  # type: ignore[arg-type]
+        proposal = np.clip(nests + alpha * levy_steps(rng, (n, d), settings.beta) * scale, lo, hi)
         f_new, v_new = objective(proposal)
         evaluations += n
         take = better(f_new, v_new, f, v)
