@@ -151,3 +151,21 @@ def test_plant_node_takes_optimize_output_as_params_file(context: Context, tmp_p
         np.testing.assert_array_equal(plant.passive, [1680.0, 1440.0])
     finally:
         plant.destroy_node()
+
+
+def test_late_road_holds_the_last_height(context: Context) -> None:
+    from iwm_msgs_py.interfaces import RoadChunk, road_to_msg
+
+    plant = PlantNode(context=context, parameter_overrides=[Parameter("mode", value="realtime")])
+    try:
+        height = 0.05  # m: the plant starts at equilibrium on it and must stay there
+        plant._on_road(road_to_msg(RoadChunk(0, tuple(k * 1_000_000 for k in range(10)), (0.0,) * 10,
+                                             (height,) * 10)))
+        for _ in range(30):  # 9 steps with road, then 21 with the road late
+            plant._advance()
+        assert plant.plant.steps == 30 and plant.road_holds == 21
+        assert plant.last_road_height == height
+        n = plant.model.n_dof
+        np.testing.assert_allclose(plant.plant.state[:n], height, atol=1e-12)  # no phantom road step
+    finally:
+        plant.destroy_node()

@@ -116,6 +116,7 @@ class PlantNode(Node):
         self.rms = RunningRms()
         self.overruns = 0
         self.road_holds = 0
+        self.last_road_height = 0.0  # m, the height the last step ended on
         self.failsafe_steps = 0
         self.finished = False
         self.failed: str | None = None
@@ -138,6 +139,7 @@ class PlantNode(Node):
             self.road[chunk.first_step + i] = z
         if not self._initialised and 0 in self.road:
             self.plant.reset(self.road[0])
+            self.last_road_height = self.road[0]
             self._initialised = True
             self._publish_state()
 
@@ -182,7 +184,7 @@ class PlantNode(Node):
             if self.cfg.mode == "lockstep":
                 return  # wait for the road; the next chunk resumes the step
             self.road_holds += 1
-            z0 = z1 = self.road.get(k, self.road.get(max(self.road, default=0), 0.0))
+            z0 = z1 = self.road.get(k, self.last_road_height)
         else:
             z0, z1 = self.road[k], self.road[k + 1]
         silent = (k - self.last_command_step) * self.cfg.dt > self.cfg.command_timeout
@@ -197,6 +199,7 @@ class PlantNode(Node):
             self.get_logger().error(f"{exc}; plant stopped")
             return
         self.road.pop(k, None)
+        self.last_road_height = z1
         stamp = k * self.dt_ns
         values = (out.sprung_mass_acceleration, out.tyre_deflection, out.suspension_deflection,
                   out.magnetic_gap_deformation)
