@@ -8,7 +8,7 @@ in ``simulation`` and use the same kernel step.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -58,7 +58,7 @@ class PlantConfig:
         if not np.isfinite(self.dt) or not 0 < self.dt <= 0.01:
             raise ConfigError(f"dt = {self.dt!r} s: must be in (0, 0.01] s")
 
-    @property
+    @cached_property
     def model(self) -> LumpedModel:
         return build_model(self.params)
 

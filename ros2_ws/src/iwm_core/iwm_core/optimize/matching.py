@@ -21,6 +21,7 @@ Evaluators, both batched over a whole population:
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,7 +30,7 @@ from ..errors import ConfigError
 from ..parameters import DvaParameters
 from ..plant import PlantConfig
 from ..roads import DriveSegment, class_psd_level, drive_profile
-from ..simulation import run_batch, segments_for
+from ..simulation import Segment, run_batch, segments_for
 from ..spectral import stationary_rms
 from ..srm import SrmParameters
 
@@ -96,12 +97,18 @@ class MatchingProblem:
             unit = stationary_rms(candidates, self.srm, self.speed, ref)
             scale = np.sqrt([class_psd_level(r) / class_psd_level(ref) for r in self.roads])
             return unit[:, None, :] * scale[None, :, None]
+        config, road, segs = self._drive
+        return run_batch(config, candidates, road, duration=self.segment_duration * len(self.roads),
+                         segments=segs).segment_rms
+
+    @cached_property
+    def _drive(self) -> tuple[PlantConfig, Array, tuple[Segment, ...]]:
+        """The time evaluator's plant, road samples and segments: the same every generation."""
         drive = tuple(DriveSegment(r, self.segment_duration) for r in self.roads)
         config = PlantConfig(self.base, self.srm, self.speed)
-        road = drive_profile(drive, self.speed, seed=self.seed)
-        segs = segments_for(drive, config.dt)
-        return run_batch(config, candidates, road, duration=self.segment_duration * len(drive),
-                         segments=segs).segment_rms
+        n_steps = int(round(self.segment_duration * len(drive) / config.dt))
+        road = drive_profile(drive, self.speed, seed=self.seed).sample(self.speed, config.dt, n_steps)
+        return config, road, segments_for(drive, config.dt)
 
     def evaluate(self, x: Array) -> Evaluation:
         rms = self.raw_rms(x)
