@@ -20,6 +20,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from .errors import ConfigError
 from .metrics import PerformanceRms, RunningRms
+from .models import OUTPUT_NAMES
 
 __all__ = ["OUTPUTS_TOPIC", "BagScore", "score_bag"]
 
@@ -66,7 +67,7 @@ def score_bag(path: Path, segment_seconds: float | None = None) -> BagScore:
                         msg: Any = typestore.deserialize_cdr(record.data, msgtype)
                         named = dict(zip(msg.name, msg.position))
                         stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
-                        values.append(tuple(named[k] for k in ("SMA", "TD", "SD", "MGD")))
+                        values.append(tuple(named[k] for k in OUTPUT_NAMES))
                     elif topic == COMMAND_TOPIC:
                         cmd: Any = typestore.deserialize_cdr(record.data, msgtype)
                         for name, c in zip(cmd.name, cmd.effort):

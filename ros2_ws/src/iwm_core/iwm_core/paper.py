@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-__all__ = ["OUTPUTS", "TABLE2", "TABLE3", "TABLE4", "TABLE5", "TABLE5_IMPROVEMENT"]
+from .models import OUTPUT_NAMES as OUTPUTS  # the four metrics, in the tables' order
 
-OUTPUTS = ("SMA", "TD", "SD", "MGD")
+__all__ = ["OUTPUTS", "TABLE2", "TABLE3", "TABLE4", "TABLE5", "TABLE5_IMPROVEMENT"]
 
 # Table 2: C road, 60 km/h. SMA (m/s^2), TD, SD, MGD (m).
 TABLE2: dict[str, dict[str, float]] = {
