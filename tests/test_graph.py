@@ -169,3 +169,11 @@ def test_late_road_holds_the_last_height(context: Context) -> None:
         np.testing.assert_allclose(plant.plant.state[:n], height, atol=1e-12)  # no phantom road step
     finally:
         plant.destroy_node()
+
+
+def test_scorer_reads_the_topics_the_graph_publishes() -> None:
+    # the scorer is pure (no rclpy) and so keeps its own copy of two topic names
+    from iwm_core import bags
+    from iwm_msgs_py.interfaces import TOPIC_OUTPUTS
+
+    assert (bags.OUTPUTS_TOPIC, bags.COMMAND_TOPIC) == (TOPIC_OUTPUTS, TOPIC_COMMAND)
