@@ -12,6 +12,7 @@ from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
 from iwm_controller.controller_node import ControllerNode
@@ -23,6 +24,7 @@ from iwm_core.roads import DriveSegment, drive_profile
 from iwm_core.simulation import run
 from iwm_core.srm import load_srm_parameters
 from iwm_msgs_py.interfaces import CONTROL_QOS, TOPIC_COMMAND, DamperCommand, command_to_msg
+from iwm_plant.loop import spin_plant
 from iwm_plant.plant_node import PlantNode
 from iwm_road.road_node import RoadNode
 
@@ -45,6 +47,12 @@ def spin_until(executor: EventsExecutor, done: Callable[[], bool], timeout: floa
         executor.spin_once(timeout_sec=0.01)
 
 
+def run_plant(executor: EventsExecutor, plant: PlantNode, timeout: float) -> None:
+    """The plant's own loop (realtime or lockstep) spinning every node, up to ``timeout`` s."""
+    end = time.monotonic() + timeout
+    spin_plant(executor, plant, stop=lambda: time.monotonic() > end)
+
+
 def _graph(context: Context, plant_params: list[Parameter], controller: str | None, duration: float,
            road: str = "C") -> tuple[EventsExecutor, PlantNode, list[Node]]:
     executor = EventsExecutor(context=context)
@@ -63,7 +71,7 @@ def test_lockstep_graph_reproduces_the_offline_run_exactly(context: Context) -> 
     duration = 1.0
     executor, plant, nodes = _graph(context, [Parameter("mode", value="lockstep")], "hybrid", duration)
     try:
-        spin_until(executor, lambda: plant.finished, timeout=60.0)
+        run_plant(executor, plant, timeout=60.0)
         assert plant.finished and plant.failed is None
         online = plant.rms.value().as_array()
     finally:
@@ -79,33 +87,69 @@ def test_lockstep_graph_reproduces_the_offline_run_exactly(context: Context) -> 
 
 
 def test_realtime_plant_without_controller_falls_back_to_passive(context: Context) -> None:
-    executor, plant, nodes = _graph(context, [Parameter("mode", value="realtime")], None, 0.3)
+    executor, plant, nodes = _graph(context, [Parameter("mode", value="realtime"),
+                                              Parameter("wait_controller", value=False)], None, 0.3)
     try:
-        spin_until(executor, lambda: plant.finished, timeout=20.0)
+        run_plant(executor, plant, timeout=20.0)
         assert plant.finished and plant.failed is None
-        assert plant.failsafe_steps > 250  # no command ever: passive after the 20 ms timeout
+        total = plant.timing.total()
+        # no command ever: passive from the start, every step counted as a fail-safe step
+        assert total.failsafe_steps == total.steps == 300 and total.fresh_fraction == 0.0
     finally:
         for n in nodes:
             n.destroy_node()
         executor.shutdown()
 
 
-def test_malformed_commands_are_refused(context: Context) -> None:
-    executor, plant, nodes = _graph(context, [Parameter("mode", value="realtime")], None, 5.0)
+def test_realtime_graph_keeps_the_deadlines_and_answers_fresh(context: Context) -> None:
+    """In one process on a loaded CI machine a short run must still reach these bounds; the
+    strict figures (separate processes, 60 s) are benchmarks/realtime.py's."""
+    executor, plant, nodes = _graph(context, [Parameter("mode", value="realtime")], "hybrid", 3.0)
+    try:
+        run_plant(executor, plant, timeout=30.0)
+        assert plant.finished and plant.failed is None
+        total = plant.timing.total()
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        executor.shutdown()
+    assert total.steps == 3000
+    assert total.real_time_factor > 0.99  # sim time tracks the wall clock
+    assert total.fresh_fraction > 0.95  # nearly every step applies the answer to the previous state
+    assert total.failsafe_steps < 30
+    assert total.latency_p50 < 1000.0  # us
+
+
+def test_refused_commands_never_override_the_valid_stream(context: Context) -> None:
+    executor, plant, nodes = _graph(context, [Parameter("mode", value="realtime"),
+                                              Parameter("wait_controller", value=False)], None, 5.0)
     rogue = rclpy.create_node("rogue", context=context)
     pub = rogue.create_publisher(JointState, TOPIC_COMMAND, CONTROL_QOS)
     executor.add_node(rogue)
+    dampers = ("suspension", "absorber")
+
+    def spin_while(condition: Callable[[], bool], timeout: float = 5.0) -> None:
+        end = time.monotonic() + timeout
+        spin_plant(executor, plant, stop=lambda: not condition() or time.monotonic() > end)
+
+    def newest() -> int:
+        return plant.plant.steps * plant.dt_ns  # stamp of the newest state
+
     try:
-        spin_until(executor, lambda: plant.plant.steps > 20, timeout=10.0)
-        pub.publish(command_to_msg(DamperCommand(0, ("suspension", "absorber"), (float("nan"), 1000.0))))
-        spin_until(executor, lambda: False, timeout=0.1)
-        np.testing.assert_array_equal(plant.command, plant.passive)
-        pub.publish(command_to_msg(DamperCommand(0, ("spring",), (1000.0,))))
-        spin_until(executor, lambda: False, timeout=0.1)
-        np.testing.assert_array_equal(plant.command, plant.passive)
-        pub.publish(command_to_msg(DamperCommand(0, ("suspension", "absorber"), (5000.0, 300.0))))
-        spin_until(executor, lambda: plant.command[0] == 5000.0, timeout=2.0)
+        spin_while(lambda: plant.plant.steps < 50, timeout=10.0)
+        pub.publish(command_to_msg(DamperCommand(newest(), dampers, (5000.0, 300.0))))
+        spin_while(lambda: plant.command[0] != 5000.0)
         np.testing.assert_array_equal(plant.command, [5000.0, 300.0])
+        for bad in (DamperCommand(newest(), dampers, (float("nan"), 1000.0)),  # non-finite
+                    DamperCommand(newest(), ("spring",), (1000.0,)),  # wrong names
+                    DamperCommand(newest() + 10**9, dampers, (900.0, 900.0)),  # from the future
+                    DamperCommand(0, dampers, (900.0, 900.0)),  # stale: state 0 is long gone
+                    DamperCommand(newest() + 1, dampers, (900.0, 900.0))):  # off the step grid
+            before = plant.timing.refused
+            pub.publish(command_to_msg(bad))
+            spin_while(lambda: plant.timing.refused == before)  # noqa: B023 (called within the iteration)
+            assert plant.timing.refused == before + 1, bad
+            np.testing.assert_array_equal(plant.command, [5000.0, 300.0])  # not overridden, not passive
     finally:
         for n in [*nodes, rogue]:
             n.destroy_node()
@@ -122,7 +166,7 @@ def test_recorded_bag_scores_like_the_plant_and_survives_a_kill(context: Context
                                                                   Parameter("flush_period", value=0.05)])
     executor.add_node(recorder)
     try:
-        spin_until(executor, lambda: plant.finished, timeout=60.0)
+        run_plant(executor, plant, timeout=60.0)
         spin_until(executor, lambda: recorder.counts["/iwm/outputs"] >= plant.rms.count, timeout=5.0)
         spin_until(executor, lambda: False, timeout=0.1)  # one more flush period
         # a copy taken before finish() is what a killed recorder leaves behind
@@ -159,11 +203,11 @@ def test_late_road_holds_the_last_height(context: Context) -> None:
     plant = PlantNode(context=context, parameter_overrides=[Parameter("mode", value="realtime")])
     try:
         height = 0.05  # m: the plant starts at equilibrium on it and must stay there
-        plant._on_road(road_to_msg(RoadChunk(0, tuple(k * 1_000_000 for k in range(10)), (0.0,) * 10,
-                                             (height,) * 10)))
+        plant._on_road(serialize_message(road_to_msg(RoadChunk(
+            0, tuple(k * 1_000_000 for k in range(10)), tuple(0.01 * k for k in range(10)), (height,) * 10))))
         for _ in range(30):  # 9 steps with road, then 21 with the road late
-            plant._advance()
-        assert plant.plant.steps == 30 and plant.road_holds == 21
+            plant.take_step(0, 0)
+        assert plant.plant.steps == 30 and plant.timing.total().road_holds == 21
         assert plant.last_road_height == height
         n = plant.model.n_dof
         np.testing.assert_allclose(plant.plant.state[:n], height, atol=1e-12)  # no phantom road step

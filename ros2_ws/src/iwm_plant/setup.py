@@ -25,7 +25,7 @@ setup(
             'simulate = iwm_core.cli.simulate:main',
             'optimize = iwm_core.cli.optimize:main',
             'tune = iwm_core.cli.tune:main',
-            'plant_node = iwm_plant.plant_node:main',
+            'plant_node = iwm_plant.loop:main',
             'recorder = iwm_plant.recorder_node:main',
             'score = iwm_core.cli.score:main',
         ],

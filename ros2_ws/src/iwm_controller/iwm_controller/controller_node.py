@@ -1,8 +1,11 @@
 """Controller node: body, stator and axle velocities (and, for the LQR law, the full state)
 in; clipped damper coefficients out, computed by the same law function as offline runs.
 
-Each command carries the stamp of the state it answers. A malformed state is dropped with
-a throttled warning (the plant's command watchdog then falls back to passive damping).
+Each command carries the stamp of the state it answers. States and commands travel as
+pre-serialised JointStates (``iwm_msgs_py.wire``): a state of the expected layout is read
+by offsets, any other is deserialised and checked in full. A malformed or non-finite state
+is refused with a throttled warning and counted (no command answers it: the plant holds
+the last one, then its watchdog goes passive). Counters go to /diagnostics at 1 Hz.
 """
 
 from __future__ import annotations
@@ -11,7 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import Executor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -20,16 +25,22 @@ from iwm_core.errors import ConfigError
 from iwm_core.laws import command_coefficients
 from iwm_core.plant import KernelArrays
 from iwm_core.scenario import node_plant_config
+from iwm_msgs_py.diagnostics import diagnostic_array, status
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
+    DIAGNOSTICS_QOS,
+    STREAM_QOS,
     TOPIC_COMMAND,
+    TOPIC_DIAGNOSTICS,
     TOPIC_STATE,
-    DamperCommand,
-    command_to_msg,
+    command_wire,
     state_from_msg,
+    state_wire,
 )
 from iwm_msgs_py.params import ranged
-from iwm_msgs_py.spin import run_node
+from iwm_msgs_py.process import apply_process_settings, collect_young
+from iwm_msgs_py.spin import run_node, spin_events
+from iwm_msgs_py.wire import JointStateWire
 
 __all__ = ["ControllerNode", "ControllerNodeConfig", "main"]
 
@@ -42,6 +53,8 @@ class ControllerNodeConfig:
     params_file: str
     speed_kmh: float
     radial_force: bool
+    rt_priority: int  # SCHED_FIFO priority, 0 = normal scheduling
+    cpu: int  # CPU to pin to, -1 = any
 
 
 def declare_parameters(node: Node) -> ControllerNodeConfig:
@@ -53,9 +66,16 @@ def declare_parameters(node: Node) -> ControllerNodeConfig:
     node.declare_parameter("params_file", "", ro)
     node.declare_parameter("speed_kmh", 60.0, ranged(1.0, 250.0, "vehicle speed (km/h), for the LQR design"))
     node.declare_parameter("radial_force", True, ro)
+    node.declare_parameter("rt_priority", 50, ParameterDescriptor(
+        description="SCHED_FIFO priority of the controller process (0: normal scheduling); applied when allowed",
+        read_only=True, integer_range=[IntegerRange(from_value=0, to_value=99, step=1)]))
+    node.declare_parameter("cpu", -1, ParameterDescriptor(
+        description="CPU to pin the controller process to (-1: any)", read_only=True,
+        integer_range=[IntegerRange(from_value=-1, to_value=1023, step=1)]))
     p = node.get_parameter
     return ControllerNodeConfig(p("controller").value, p("gains_file").value, p("model").value,
-                                p("params_file").value, p("speed_kmh").value, p("radial_force").value)
+                                p("params_file").value, p("speed_kmh").value, p("radial_force").value,
+                                p("rt_priority").value, p("cpu").value)
 
 
 class ControllerNode(Node):
@@ -73,26 +93,72 @@ class ControllerNode(Node):
         self.c_min, self.c_max = arrays.c_min, arrays.c_max
         self.gains = np.array(self.control.gains if self.control.gains else (0.0,), dtype=float)
         self.out = np.zeros(len(self.dampers))
+        n = len(self.bodies)
+        self._x, self._v = np.zeros(n), np.zeros(n)
+        self._state_wire = state_wire(self.bodies)
+        self._command_wire = command_wire(self.dampers)
+        # load the compiled law now, not on the first state (hundreds of ms)
+        command_coefficients(self.control.law, self.gains, self._x, self._v, 0.0, self.idx, self.passive,
+                             self.c_min, self.c_max, self.out)
         self.commands = 0
-        self.publisher = self.create_publisher(JointState, TOPIC_COMMAND, CONTROL_QOS)
-        self.create_subscription(JointState, TOPIC_STATE, self._on_state, CONTROL_QOS)
+        self.refused = 0
+        self.publisher = self.create_publisher(JointState, TOPIC_COMMAND, STREAM_QOS)
+        self.diagnostics_pub = self.create_publisher(type(diagnostic_array(0, [])), TOPIC_DIAGNOSTICS,
+                                                     DIAGNOSTICS_QOS)
+        self.create_subscription(JointState, TOPIC_STATE, self._on_state, CONTROL_QOS, raw=True)
+        self.create_timer(1.0, self._report, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"controller {self.cfg.controller} for {model.name}, dampers {self.dampers}")
 
-    def _on_state(self, msg: JointState) -> None:
-        try:
-            state = state_from_msg(msg)
+    def _read_state(self, data: bytes) -> tuple[int, float]:
+        """Positions and velocities into ``_x``, ``_v``; returns the stamp (ns) and road height (m)."""
+        n = len(self.bodies)
+        decoded = self._state_wire.decode(data)
+        if decoded is not None:
+            position, velocity = decoded.arrays["position"], decoded.arrays["velocity"]
+            self._x[:], self._v[:] = position[:n], velocity[:n]
+            stamp_ns, z = decoded.stamp_ns, float(position[n])
+        else:  # another layout: the full message, checked field by field
+            try:
+                state = state_from_msg(JointStateWire.to_message(data))
+            except (ValueError, RuntimeError) as exc:
+                raise ValueError(str(exc)) from None
             if state.bodies != self.bodies:
                 raise ValueError(f"bodies {state.bodies}, expected {self.bodies}")
+            self._x[:], self._v[:] = state.positions, state.velocities
+            stamp_ns, z = state.stamp_ns, state.road_height
+        if not (np.all(np.isfinite(self._x)) and np.all(np.isfinite(self._v))):
+            raise ValueError("non-finite position or velocity")
+        return stamp_ns, z
+
+    def _on_state(self, data: bytes) -> None:
+        try:
+            stamp_ns, z = self._read_state(data)
         except ValueError as exc:
-            self.get_logger().warning(f"state dropped: {exc}", throttle_duration_sec=1.0)
+            self.refused += 1
+            self.get_logger().warning(f"state refused: {exc}", throttle_duration_sec=1.0)
             return
-        z = state.road_height if np.isfinite(state.road_height) else 0.0
-        command_coefficients(self.control.law, self.gains, np.asarray(state.positions),
-                             np.asarray(state.velocities), z, self.idx, self.passive, self.c_min,
-                             self.c_max, self.out)
-        self.publisher.publish(command_to_msg(DamperCommand(state.stamp_ns, self.dampers, tuple(self.out))))
+        z = z if np.isfinite(z) else 0.0  # the plant sends NaN when it has no road sample
+        command_coefficients(self.control.law, self.gains, self._x, self._v, z, self.idx, self.passive,
+                             self.c_min, self.c_max, self.out)
+        self.publisher.publish(self._command_wire.encode(stamp_ns, effort=self.out))
         self.commands += 1
+
+    def _report(self) -> None:
+        level = 1 if self.refused else 0
+        entry = status(f"{self.get_name()}: commands", self.get_fully_qualified_name(), level,
+                       f"{self.refused} states refused" if self.refused else "ok",
+                       [("law", self.cfg.controller), ("commands published", str(self.commands)),
+                        ("states refused", str(self.refused))])
+        self.diagnostics_pub.publish(diagnostic_array(self.get_clock().now().nanoseconds, [entry]))
+        collect_young()
+
+
+def _run(executor: Executor, node: Node) -> None:
+    assert isinstance(node, ControllerNode)
+    for note in apply_process_settings(node.cfg.rt_priority, node.cfg.cpu):
+        node.get_logger().info(f"process: {note}")
+    spin_events(executor, node)
 
 
 def main(args: list[str] | None = None) -> None:
-    run_node(ControllerNode, "controller_node", args, config_errors=(ConfigError,))
+    run_node(ControllerNode, "controller_node", args, loop=_run, config_errors=(ConfigError,))

@@ -177,6 +177,14 @@ class Plant:
     def time(self) -> float:
         return self.steps * self.config.dt
 
+    def warm_up(self) -> None:
+        """One step thrown away, so that loading the compiled kernel (hundreds of ms) happens
+        before a real-time loop starts, not in its first step."""
+        state, steps = self.state.copy(), self.steps
+        self.step(state[0], state[0], self.arrays.passive)
+        self.state[:] = state
+        self.steps = steps
+
     def step(self, road_now: float, road_next: float, coefficients: Array) -> PlantOutputs:
         """Advance one ``dt`` with the road linear from ``road_now`` to ``road_next`` (m)
         and damper coefficients (N s/m, one per damper, held over the step).

@@ -12,6 +12,11 @@ each stamped and self-describing through named entries:
   coefficient (N s/m); stamp = that of the state it answers.
 - /iwm/road_preview (nav_msgs/Path): poses[k]: stamp = sample time, position.x = distance
   travelled (m), position.z = road height (m).
+- /diagnostics (diagnostic_msgs/DiagnosticArray): each node's status at about 1 Hz (the
+  plant's loop timing, the controller's and road node's counters).
+
+The 1 kHz topics are published as pre-serialised bytes of exactly these messages
+(``wire.JointStateWire``; the ``*_wire`` factories below give each topic's layout).
 """
 
 from __future__ import annotations
@@ -25,15 +30,20 @@ from nav_msgs.msg import Path
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
+from .wire import JointStateWire, PathWire
+
 __all__ = [
     "ALL_TOPICS",
     "CONTROL_QOS",
-    "OUTPUTS_QOS",
+    "DIAGNOSTICS_QOS",
     "OUTPUT_NAMES",
+    "RECORD_QOS",
     "ROAD_ENTRY",
     "ROAD_QOS",
+    "STREAM_QOS",
     "TOPIC_CLOCK",
     "TOPIC_COMMAND",
+    "TOPIC_DIAGNOSTICS",
     "TOPIC_OUTPUTS",
     "TOPIC_ROAD",
     "TOPIC_STATE",
@@ -42,15 +52,18 @@ __all__ = [
     "RoadChunk",
     "command_from_msg",
     "command_to_msg",
+    "command_wire",
     "from_time",
     "message_class",
-    "outputs_from_msg",
     "outputs_to_msg",
-    "qos_for",
+    "outputs_wire",
+    "record_qos_for",
     "road_from_msg",
     "road_to_msg",
+    "road_wire",
     "state_from_msg",
     "state_to_msg",
+    "state_wire",
     "to_time",
 ]
 
@@ -59,20 +72,29 @@ TOPIC_STATE = "/iwm/state"
 TOPIC_OUTPUTS = "/iwm/outputs"
 TOPIC_COMMAND = "/iwm/damper_command"
 TOPIC_ROAD = "/iwm/road_preview"
+TOPIC_DIAGNOSTICS = "/diagnostics"
 ALL_TOPICS = {TOPIC_CLOCK: "rosgraph_msgs/msg/Clock", TOPIC_STATE: "sensor_msgs/msg/JointState",
               TOPIC_OUTPUTS: "sensor_msgs/msg/JointState", TOPIC_COMMAND: "sensor_msgs/msg/JointState",
-              TOPIC_ROAD: "nav_msgs/msg/Path"}
+              TOPIC_ROAD: "nav_msgs/msg/Path", TOPIC_DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray"}
 OUTPUT_NAMES = ("SMA", "TD", "SD", "MGD")
 ROAD_ENTRY = "road"
+ROAD_FRAME = "road"  # frame_id of the road preview
 
-# 1 kHz control traffic: reliable, shallow (a late sample is worth less than the next one).
-CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
-# Outputs feed the recorder and scorer: a deep history so a briefly busy recorder loses
-# nothing (a reliable writer drops what falls out of its history).
-OUTPUTS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2000, reliability=ReliabilityPolicy.RELIABLE)
+# 1 kHz streams (state, outputs, commands, clock), publisher side: reliable with a 1 s
+# history, because a reliable writer drops for a reader whatever falls out of its history:
+# a reader (the recorder) stalled for less than a second loses nothing (measured in
+# benchmarks/realtime.py: recorded = published on every topic).
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+# The control loop's own readers (controller: states; plant: commands): shallow, a late
+# sample is worth less than the next one and a backlog must not be answered one by one.
+CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4, reliability=ReliabilityPolicy.RELIABLE)
+# The recorder's readers: deep, so a burst or a stall of the recorder loses nothing.
+RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE)
 # Road preview: reliable and latched, so a late-joining plant gets the chunks already sent.
 ROAD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# /diagnostics as the ROS 2 diagnostics tools publish it (reliable, volatile).
+DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def message_class(msgtype: str) -> type:
@@ -81,9 +103,10 @@ def message_class(msgtype: str) -> type:
     return getattr(importlib.import_module(f"{package}.msg"), name)  # type: ignore[no-any-return]
 
 
-def qos_for(topic: str) -> QoSProfile:
-    """The QoS profile of a topic, for publishers, subscribers and the recorder alike."""
-    return {TOPIC_ROAD: ROAD_QOS, TOPIC_OUTPUTS: OUTPUTS_QOS}.get(topic, CONTROL_QOS)
+def record_qos_for(topic: str) -> QoSProfile:
+    """The recorder's QoS for a topic: latched for the road (to get what was sent before
+    it started), deep for everything else."""
+    return ROAD_QOS if topic == TOPIC_ROAD else RECORD_QOS
 
 
 def to_time(nanoseconds: int) -> Time:
@@ -157,11 +180,27 @@ def outputs_to_msg(stamp_ns: int, values: tuple[float, float, float, float]) -> 
     return msg
 
 
-def outputs_from_msg(msg: JointState) -> dict[str, float]:
-    return dict(zip(msg.name, map(float, msg.position)))
+def state_wire(bodies: tuple[str, ...]) -> JointStateWire:
+    """The pre-serialised layout of /iwm/state for these bodies (see ``state_to_msg``)."""
+    return JointStateWire((*bodies, ROAD_ENTRY), ("position", "velocity"))
 
 
-def road_to_msg(chunk: RoadChunk, frame_id: str = "road") -> Path:
+def command_wire(dampers: tuple[str, ...]) -> JointStateWire:
+    """The pre-serialised layout of /iwm/damper_command for these dampers."""
+    return JointStateWire(dampers, ("effort",))
+
+
+def outputs_wire() -> JointStateWire:
+    """The pre-serialised layout of /iwm/outputs."""
+    return JointStateWire(OUTPUT_NAMES, ("position",))
+
+
+def road_wire() -> PathWire:
+    """The pre-serialised layout of /iwm/road_preview (see ``road_to_msg``)."""
+    return PathWire(ROAD_FRAME)
+
+
+def road_to_msg(chunk: RoadChunk, frame_id: str = ROAD_FRAME) -> Path:
     msg = Path()
     msg.header.frame_id = frame_id
     msg.header.stamp = to_time(chunk.times_ns[0])

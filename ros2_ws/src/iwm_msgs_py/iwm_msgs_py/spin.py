@@ -13,17 +13,25 @@ from collections.abc import Callable
 
 import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
-__all__ = ["run_node"]
+__all__ = ["run_node", "spin_events"]
+
+
+def spin_events(executor: Executor, node: Node, done: Callable[[Node], bool] | None = None) -> None:
+    """Run callbacks until shutdown or ``done(node)``."""
+    while node.context.ok() and not (done is not None and done(node)):
+        executor.spin_once(timeout_sec=0.1)
 
 
 def run_node(make: Callable[[], Node], prog: str, args: list[str] | None = None,
              done: Callable[[Node], bool] | None = None, on_exit: Callable[[Node], int] | None = None,
-             config_errors: tuple[type[Exception], ...] = (ValueError,)) -> None:
-    """Create the node, spin it until shutdown (or ``done(node)``), clean up, exit."""
+             config_errors: tuple[type[Exception], ...] = (ValueError,),
+             loop: Callable[[Executor, Node], None] | None = None) -> None:
+    """Create the node, spin it until shutdown (or ``done(node)``) or run ``loop(executor,
+    node)`` instead, clean up, exit with ``on_exit(node)`` (or 2 for a bad parameter)."""
     rclpy.init(args=args)
     node = None
     status = 0
@@ -31,8 +39,10 @@ def run_node(make: Callable[[], Node], prog: str, args: list[str] | None = None,
     try:
         node = make()
         executor.add_node(node)
-        while rclpy.ok() and not (done is not None and done(node)):
-            executor.spin_once(timeout_sec=0.1)
+        if loop is not None:
+            loop(executor, node)
+        else:
+            spin_events(executor, node, done)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ParameterException, *config_errors) as exc:  # type: ignore[misc]

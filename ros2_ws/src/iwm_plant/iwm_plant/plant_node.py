@@ -1,30 +1,36 @@
 """Plant node: integrates the IWM-suspension and SRM air-gap dynamics at a fixed 1 ms step.
 
-Owns sim time (/clock). Each step uses the road preview for t_k and t_k+1 and the latest
-damper command, then publishes the state (for the controller) and the outputs.
+Owns sim time (/clock). Each step uses the road preview for t_k and t_k+1 and the damper
+command in force, then publishes the state (for the controller) and the outputs.
 
-Modes (parameter ``mode``):
-- ``realtime``: a 1 kHz wall timer; the command in force is the latest received (normally
-  the answer to the previous state: one step of delay); late ticks are counted, never
-  integrated as wall-clock jitter.
-- ``lockstep``: the next step is taken as soon as the command answering the current state
+Modes (parameter ``mode``), both driven by ``iwm_plant.loop``:
+- ``realtime``: step k is due at t0 + k dt on the steady clock (never the ROS clock, so
+  ``use_sim_time`` cannot stall it). A late step is still taken and counted. The command
+  applied is the newest accepted one: normally the answer to the state published one step
+  before (age 1, "fresh"); when that answer has not arrived the last command is held, up
+  to ``command_timeout`` of sim time, then the dampers go passive (the fail-safe, counted).
+- ``lockstep``: a step is taken as soon as the command answering the current state
   arrives: deterministic, as fast as the graph allows, equal to the offline run.
 
-Fail-safes: no command for ``command_timeout`` s of sim time, or a malformed one, gives the
-dampers their passive coefficients; a missing road sample holds the step (lockstep) or the
-last height (realtime, counted); a closed air gap stops the plant with an error, keeping
-what was published.
+Commands are accepted only when they answer a recent state: a stamp from the future, one
+older than the watchdog allows, one not on the step grid, a non-finite coefficient or the
+wrong damper names are refused, counted and never override the stream in force.
+
+A missing road sample holds the step (lockstep) or the last height (realtime, counted); a
+closed air gap stops the plant with an error, keeping what was published.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
 from nav_msgs.msg import Path as PathMsg
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -32,26 +38,35 @@ from iwm_core.errors import ConfigError, SimulationError
 from iwm_core.metrics import RunningRms
 from iwm_core.plant import Plant
 from iwm_core.scenario import node_plant_config
+from iwm_msgs_py.diagnostics import diagnostic_array, status
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
-    OUTPUTS_QOS,
+    DIAGNOSTICS_QOS,
     ROAD_QOS,
+    STREAM_QOS,
     TOPIC_CLOCK,
     TOPIC_COMMAND,
+    TOPIC_DIAGNOSTICS,
     TOPIC_OUTPUTS,
     TOPIC_ROAD,
     TOPIC_STATE,
-    PlantState,
     command_from_msg,
-    outputs_to_msg,
+    command_wire,
+    outputs_wire,
     road_from_msg,
-    state_to_msg,
-    to_time,
+    road_wire,
+    state_wire,
 )
 from iwm_msgs_py.params import ranged
-from iwm_msgs_py.spin import run_node
+from iwm_msgs_py.wire import DecodedPath, JointStateWire
 
-__all__ = ["PlantNode", "PlantNodeConfig", "main"]
+from .road_buffer import RoadBuffer, RoadChunkError
+from .timing import StepTiming, TimingReport, summary_text
+
+__all__ = ["PlantNode", "PlantNodeConfig", "declare_parameters"]
+
+_SENT_RING = 1024  # states whose publish time is kept, for the latency of their answers
+NO_COMMAND_AGE = 99  # steps: the age recorded before any command arrived
 
 
 @dataclass(frozen=True)
@@ -67,33 +82,47 @@ class PlantNodeConfig:
     semi_active: bool  # damper ranges of dampers.yaml (else the passive model only)
     clock_every: int  # steps between /clock messages
     wait_subscribers: int  # outputs subscribers needed before the first step
+    wait_controller: bool  # start only once a controller is matched
+    diagnostics_period: float  # s of wall time between /diagnostics reports
+    rt_priority: int  # SCHED_FIFO priority, 0 = normal scheduling
+    cpu: int  # CPU to pin to, -1 = any
+
+
+def _integer(lo: int, hi: int, text: str) -> ParameterDescriptor:
+    return ParameterDescriptor(description=text, read_only=True,
+                               integer_range=[IntegerRange(from_value=lo, to_value=hi, step=1)])
 
 
 def declare_parameters(node: Node) -> PlantNodeConfig:
+    ro = ParameterDescriptor(read_only=True)
     node.declare_parameter("model", "dva", ParameterDescriptor(description="traditional or dva", read_only=True))
     node.declare_parameter("params_file", "", ParameterDescriptor(description="flat YAML of overrides",
                                                                   read_only=True))
-    node.declare_parameter("radial_force", True, ParameterDescriptor(read_only=True))
+    node.declare_parameter("radial_force", True, ro)
     node.declare_parameter("speed_kmh", 60.0, ranged(1.0, 250.0, "vehicle speed (km/h)"))
     node.declare_parameter("dt", 0.001, ranged(1e-4, 0.01, "integrator step (s)"))
     node.declare_parameter("mode", "realtime", ParameterDescriptor(description="realtime or lockstep",
                                                                   read_only=True))
     node.declare_parameter("duration", 0.0, ranged(0.0, 1e6, "sim seconds to run, 0 = until stopped"))
     node.declare_parameter("command_timeout", 0.02, ranged(0.001, 10.0, "fail-safe after this silence (s)"))
-    node.declare_parameter("semi_active", True, ParameterDescriptor(read_only=True))
-    node.declare_parameter("wait_subscribers", 0, ParameterDescriptor(
-        description="start stepping only once /iwm/outputs has this many subscribers (a recorder)",
-        read_only=True))
-    node.declare_parameter("clock_every", 10, ParameterDescriptor(
-        description="publish /clock every N steps (10: 100 Hz); the state carries every step's stamp",
-        read_only=True))
+    node.declare_parameter("semi_active", True, ro)
+    node.declare_parameter("wait_subscribers", 0, _integer(
+        0, 100, "start stepping only once /iwm/outputs has this many subscribers (a recorder)"))
+    node.declare_parameter("wait_controller", True, ParameterDescriptor(
+        description="start stepping only once a controller (publisher of the command topic that "
+                    "subscribes to the state topic) is matched", read_only=True))
+    node.declare_parameter("clock_every", 10, _integer(
+        1, 1000, "publish /clock every N steps (10: 100 Hz); the state carries every step's stamp"))
+    node.declare_parameter("diagnostics_period", 1.0, ranged(0.05, 60.0, "wall seconds between /diagnostics"))
+    node.declare_parameter("rt_priority", 50, _integer(
+        0, 99, "SCHED_FIFO priority of the plant process (0: normal scheduling); applied when allowed"))
+    node.declare_parameter("cpu", -1, _integer(-1, 1023, "CPU to pin the plant process to (-1: any)"))
     p = node.get_parameter
     cfg = PlantNodeConfig(p("model").value, p("params_file").value, p("radial_force").value,
                           p("speed_kmh").value, p("dt").value, p("mode").value, p("duration").value,
                           p("command_timeout").value, p("semi_active").value, p("clock_every").value,
-                          p("wait_subscribers").value)
-    if cfg.clock_every < 1:
-        raise ConfigError(f"clock_every = {cfg.clock_every}: must be an integer >= 1")
+                          p("wait_subscribers").value, p("wait_controller").value,
+                          p("diagnostics_period").value, p("rt_priority").value, p("cpu").value)
     if cfg.mode not in ("realtime", "lockstep"):
         raise ConfigError(f"mode = {cfg.mode!r}: must be realtime or lockstep")
     return cfg
@@ -106,91 +135,157 @@ class PlantNode(Node):
         config = node_plant_config(self.cfg.model, self.cfg.params_file, self.cfg.speed_kmh,
                                    self.cfg.radial_force, self.cfg.dt, self.cfg.semi_active)
         self.plant = Plant(config)
+        self.plant.warm_up()
         self.model = config.model
         self.passive = self.model.damper_coefficients
         self.dt_ns = int(round(self.cfg.dt * 1e9))
-        self.road: dict[int, float] = {}
+        self.timeout_steps = int(round(self.cfg.command_timeout / self.cfg.dt))
+        self.road = RoadBuffer(self.dt_ns)
+        self.road_refused = 0
         self.command = self.passive.copy()
-        self.command_stamp = -1
-        self.last_command_step = 0
+        self.command_step: int | None = None  # the state the command in force answers
+        self.command_latency_ns: int | None = None
+        self._sent_ns = [0] * _SENT_RING
         self.rms = RunningRms()
-        self.overruns = 0
-        self.road_holds = 0
+        self.timing = StepTiming(self.cfg.dt)
         self.last_road_height = 0.0  # m, the height the last step ended on
-        self.failsafe_steps = 0
         self.finished = False
+        self.started = False
         self.failed: str | None = None
-        self._initialised = False
-        self.clock_pub = self.create_publisher(Clock, TOPIC_CLOCK, CONTROL_QOS)
-        self.state_pub = self.create_publisher(JointState, TOPIC_STATE, CONTROL_QOS)
-        self.outputs_pub = self.create_publisher(JointState, TOPIC_OUTPUTS, OUTPUTS_QOS)
-        self.create_subscription(JointState, TOPIC_COMMAND, self._on_command, CONTROL_QOS)
-        self.create_subscription(PathMsg, TOPIC_ROAD, self._on_road, ROAD_QOS)
-        if self.cfg.mode == "realtime":
-            self.timer = self.create_timer(self.cfg.dt, self._on_tick)
-            self._last_tick_ns = 0
+        self._road_ready = False
+        self._next_report_ns = 0
+        n = self.model.n_dof
+        self._state_wire = state_wire(self.model.bodies)
+        self._outputs_wire = outputs_wire()
+        self._command_wire = command_wire(self.model.damper_names)
+        self._road_wire = road_wire()
+        self._position = np.zeros(n + 1)
+        self._velocity = np.zeros(n + 1)
+        self._clock_msg = Clock()
+        self.clock_pub = self.create_publisher(Clock, TOPIC_CLOCK, STREAM_QOS)
+        self.state_pub = self.create_publisher(JointState, TOPIC_STATE, STREAM_QOS)
+        self.outputs_pub = self.create_publisher(JointState, TOPIC_OUTPUTS, STREAM_QOS)
+        self.diagnostics_pub = self.create_publisher(type(diagnostic_array(0, [])), TOPIC_DIAGNOSTICS,
+                                                     DIAGNOSTICS_QOS)
+        self.command_sub = self.create_subscription(JointState, TOPIC_COMMAND, self._on_command, CONTROL_QOS,
+                                                    raw=True)
+        self.create_subscription(PathMsg, TOPIC_ROAD, self._on_road, ROAD_QOS, raw=True)
         self.get_logger().info(f"plant {self.model.name}, {self.cfg.speed_kmh:g} km/h, dt {self.cfg.dt:g} s, "
                                f"mode {self.cfg.mode}")
 
+    # -- start-up -----------------------------------------------------------------------
+    def waiting_for(self) -> list[str]:
+        """What the plant still waits for before its first step (empty: ready)."""
+        missing = []
+        if not self._road_ready:
+            missing.append(f"the road's first chunk on {TOPIC_ROAD}")
+        if self.cfg.wait_controller and not self._controller_matched():
+            missing.append(f"a controller (publishing {self.command_sub.topic_name}, subscribed to "
+                           f"{self.state_pub.topic_name})")
+        have = self.outputs_pub.get_subscription_count()
+        if have < self.cfg.wait_subscribers:
+            missing.append(f"{self.cfg.wait_subscribers} subscriber(s) of {self.outputs_pub.topic_name} "
+                           f"(a recorder; {have} so far)")
+        return missing
+
+    def _controller_matched(self) -> bool:
+        if self.command_sub.get_publisher_count() < 1 or self.state_pub.get_subscription_count() < 1:
+            return False
+        commanders = {(e.node_namespace, e.node_name)
+                      for e in self.get_publishers_info_by_topic(self.command_sub.topic_name)}
+        listeners = {(e.node_namespace, e.node_name)
+                     for e in self.get_subscriptions_info_by_topic(self.state_pub.topic_name)}
+        return bool(commanders & listeners)
+
+    def begin(self, now_ns: int) -> None:
+        """Time origin of the run (steady clock, ns): state 0 goes out; step k is due at
+        now + k dt."""
+        self.started = True
+        self.timing.start(now_ns)
+        self._next_report_ns = now_ns + int(self.cfg.diagnostics_period * 1e9)
+        self._publish_state()
+
     # -- inputs -------------------------------------------------------------------------
-    def _on_road(self, msg: PathMsg) -> None:
-        chunk = road_from_msg(msg, self.dt_ns)
-        for i, z in enumerate(chunk.heights):
-            self.road[chunk.first_step + i] = z
-        if not self._initialised and 0 in self.road:
+    def _on_road(self, data: bytes) -> None:
+        try:
+            decoded = self._road_wire.decode(data)
+            if decoded is None:  # another layout: the full message
+                try:
+                    chunk = road_from_msg(deserialize_message(data, PathMsg), self.dt_ns)
+                except (ValueError, RuntimeError) as exc:
+                    raise RoadChunkError(str(exc)) from None
+                decoded = DecodedPath(np.array(chunk.times_ns, np.int64), np.array(chunk.distances, float),
+                                      np.array(chunk.heights, float))
+            self.road.add(decoded.times_ns, decoded.distances, decoded.heights)
+        except RoadChunkError as exc:
+            self.road_refused += 1
+            self.get_logger().warning(f"road chunk refused: {exc}", throttle_duration_sec=1.0)
+            return
+        if not self._road_ready and 0 in self.road:
             self.plant.reset(self.road[0])
             self.last_road_height = self.road[0]
-            self._initialised = True
-            self._publish_state()
+            self._road_ready = True
 
-    def _on_command(self, msg: JointState) -> None:
+    def _decode_command(self, data: bytes) -> tuple[int, np.ndarray]:
+        decoded = self._command_wire.decode(data)
+        if decoded is not None:
+            return decoded.stamp_ns, decoded.arrays["effort"]
+        try:  # another layout: the full message, checked field by field
+            command = command_from_msg(JointStateWire.to_message(data))
+        except (ValueError, RuntimeError) as exc:
+            raise ValueError(str(exc)) from None
+        if command.dampers != self.model.damper_names:
+            raise ValueError(f"dampers {command.dampers}, expected {self.model.damper_names}")
+        return command.stamp_ns, np.array(command.coefficients)
+
+    def _on_command(self, data: bytes) -> None:
+        received_ns = time.monotonic_ns()
         try:
-            command = command_from_msg(msg)
-            if command.dampers != self.model.damper_names:
-                raise ValueError(f"dampers {command.dampers}, expected {self.model.damper_names}")
-            values = np.array(command.coefficients)
+            stamp_ns, values = self._decode_command(data)
+            step, off_grid = divmod(stamp_ns, self.dt_ns)
+            latest = self.plant.steps  # the newest state published
+            if off_grid:
+                raise ValueError(f"stamp {stamp_ns} ns is not on the {self.dt_ns} ns step grid")
+            if step > latest or not self.started:
+                raise ValueError(f"stamp of step {step} answers no state published yet (newest {latest})")
+            if step < latest - self.timeout_steps:
+                raise ValueError(f"stale: answers step {step}, newest state {latest}")
             if not np.all(np.isfinite(values)):
                 raise ValueError("non-finite coefficient")
         except ValueError as exc:
-            self.get_logger().warning(f"damper command refused, passive fail-safe: {exc}",
-                                      throttle_duration_sec=1.0)
-            self.command = self.passive.copy()
+            self.timing.record_refused()
+            self.get_logger().warning(f"damper command refused: {exc}", throttle_duration_sec=1.0)
             return
-        self.command = values  # the plant clips to [c_min, c_max]
-        self.command_stamp = command.stamp_ns
-        self.last_command_step = self.plant.steps
-        if self.cfg.mode == "lockstep" and command.stamp_ns == self.plant.steps * self.dt_ns:
-            self._advance()
+        if self.command_step is not None and step <= self.command_step:
+            return  # a repeat or an older answer than the one in force
+        self.command[:] = values  # the plant clips to [c_min, c_max]
+        self.command_step = step
+        self.command_latency_ns = received_ns - self._sent_ns[step % _SENT_RING]
+        if self.cfg.mode == "lockstep" and step == latest:
+            self.take_step(received_ns, received_ns)
 
     # -- stepping -----------------------------------------------------------------------
-    def _on_tick(self) -> None:
-        now = self.get_clock().now().nanoseconds
-        if self._last_tick_ns and now - self._last_tick_ns > 1.5 * self.dt_ns:
-            self.overruns += 1
-        self._last_tick_ns = now
-        if self._initialised and self._subscribers_ready():
-            self._advance()
+    def step_if_answered(self, now_ns: int) -> None:
+        """Lockstep: take the step whose answer is in but which waited (for the road)."""
+        if self.started and self.command_step == self.plant.steps:
+            self.take_step(now_ns, now_ns)
 
-    def _subscribers_ready(self) -> bool:
-        if self.plant.steps > 0 or self.cfg.wait_subscribers <= 0:
-            return True
-        return self.outputs_pub.get_subscription_count() >= self.cfg.wait_subscribers
-
-    def _advance(self) -> None:
+    def take_step(self, start_ns: int, deadline_ns: int) -> None:
+        """Step k -> k+1 (``deadline_ns``: when it was due; lockstep: now)."""
         if self.finished:
             return
         k = self.plant.steps
+        road_hold = False
         if k not in self.road or k + 1 not in self.road:
             if self.cfg.mode == "lockstep":
                 return  # wait for the road; the next chunk resumes the step
-            self.road_holds += 1
+            road_hold = True
             z0 = z1 = self.road.get(k, self.last_road_height)
         else:
             z0, z1 = self.road[k], self.road[k + 1]
-        silent = (k - self.last_command_step) * self.cfg.dt > self.cfg.command_timeout
-        coefficients = self.passive if silent else self.command
-        if silent:
-            self.failsafe_steps += 1
+        age = k + 1 - self.command_step if self.command_step is not None else NO_COMMAND_AGE
+        failsafe = age - 1 > self.timeout_steps
+        coefficients = self.passive if failsafe else self.command
         try:
             out = self.plant.step(z0, z1, coefficients)
         except SimulationError as exc:
@@ -198,38 +293,58 @@ class PlantNode(Node):
             self.finished = True
             self.get_logger().error(f"{exc}; plant stopped")
             return
-        self.road.pop(k, None)
+        self.road.pop(k)
         self.last_road_height = z1
-        stamp = k * self.dt_ns
+        done = bool(self.cfg.duration) and self.plant.time >= self.cfg.duration - 1e-12
+        if not done:
+            self._publish_state()  # first: the controller is waiting for it
         values = (out.sprung_mass_acceleration, out.tyre_deflection, out.suspension_deflection,
                   out.magnetic_gap_deformation)
+        self.outputs_pub.publish(self._outputs_wire.encode(k * self.dt_ns, position=values))
         self.rms.add(*values)
-        self.outputs_pub.publish(outputs_to_msg(stamp, values))
-        if self.cfg.duration and self.plant.time >= self.cfg.duration - 1e-12:
+        self.timing.record_step(start_ns, deadline_ns, age, None if failsafe else self.command_latency_ns,
+                                failsafe, road_hold)
+        if done:
             self.finished = True
-            self.get_logger().info(f"done: {self.plant.steps} steps, RMS {self.rms.value()}, overruns "
-                                   f"{self.overruns}, road holds {self.road_holds}, fail-safe steps "
-                                   f"{self.failsafe_steps}")
-            return
-        self._publish_state()
+            self.get_logger().info(f"done: {self.plant.steps} steps, RMS {self.rms.value()}")
 
     def _publish_state(self) -> None:
-        stamp = self.plant.steps * self.dt_ns
-        if self.plant.steps % self.cfg.clock_every == 0:
-            clock = Clock()
-            clock.clock = to_time(stamp)
-            self.clock_pub.publish(clock)
+        k = self.plant.steps
+        stamp = k * self.dt_ns
         n = self.model.n_dof
-        state = PlantState(stamp, self.model.bodies, tuple(self.plant.state[:n]), tuple(self.plant.state[n:]),
-                           self.road.get(self.plant.steps, math.nan))
-        self.state_pub.publish(state_to_msg(state))
+        self._position[:n] = self.plant.state[:n]
+        self._position[n] = self.road.get(k, math.nan)
+        self._velocity[:n] = self.plant.state[n:]
+        data = self._state_wire.encode(stamp, position=self._position, velocity=self._velocity)
+        self._sent_ns[k % _SENT_RING] = time.monotonic_ns()
+        self.state_pub.publish(data)
+        if k % self.cfg.clock_every == 0:
+            self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(stamp, 1_000_000_000)
+            self.clock_pub.publish(self._clock_msg)
 
+    # -- reporting ----------------------------------------------------------------------
+    def report_due(self, now_ns: int) -> bool:
+        return self.started and now_ns >= self._next_report_ns
 
-def _exit_status(node: Node) -> int:
-    assert isinstance(node, PlantNode)
-    return 1 if node.failed else 0
+    def publish_diagnostics(self, now_ns: int) -> None:
+        """The last window's and the whole run's timing on /diagnostics."""
+        self._next_report_ns = now_ns + int(self.cfg.diagnostics_period * 1e9)
+        window = self.timing.report(now_ns)
+        self._publish_reports(window, self.timing.total())
 
+    def publish_final_diagnostics(self) -> None:
+        total = self.timing.total()
+        self._publish_reports(total, total)
 
-def main(args: list[str] | None = None) -> None:
-    run_node(PlantNode, "plant_node", args, done=lambda n: bool(n.finished),  # type: ignore[attr-defined]
-             on_exit=_exit_status, config_errors=(ConfigError,))
+    def _publish_reports(self, window: TimingReport, total: TimingReport) -> None:
+        name = self.get_fully_qualified_name()
+        entries = [status(f"{self.get_name()}: timing (last report period)", name, int(window.level),
+                          window.message, window.key_values()),
+                   status(f"{self.get_name()}: timing (whole run)", name, int(total.level), total.message,
+                          [*total.key_values(), ("finished", str(self.finished)),
+                           ("failed", self.failed or "")])]
+        if self.context.ok():
+            self.diagnostics_pub.publish(diagnostic_array(self.plant.steps * self.dt_ns, entries))
+
+    def summary(self) -> str:
+        return summary_text(self.timing.total(), f"{self.get_name()} ({self.cfg.mode}) timing")

@@ -19,7 +19,7 @@ from rosgraph_msgs.msg import Clock
 from iwm_core.errors import ConfigError
 from iwm_core.roads import drive_profile
 from iwm_core.scenario import ROADS, Scenario
-from iwm_msgs_py.interfaces import CONTROL_QOS, ROAD_QOS, TOPIC_CLOCK, TOPIC_ROAD, RoadChunk, from_time, road_to_msg
+from iwm_msgs_py.interfaces import CONTROL_QOS, ROAD_QOS, TOPIC_CLOCK, TOPIC_ROAD, from_time, road_wire
 from iwm_msgs_py.params import ranged
 from iwm_msgs_py.spin import run_node
 
@@ -64,11 +64,12 @@ class RoadNode(Node):
         n_steps = int(round(scenario.total_duration / self.cfg.dt))
         profile = drive_profile(scenario.drive(), scenario.speed, seed=self.cfg.seed)
         self.heights = profile.sample(scenario.speed, self.cfg.dt, n_steps)
-        self.distances = np.arange(n_steps + 1) * self.cfg.dt * scenario.speed
+        self.distances = np.arange(n_steps + 1, dtype=np.float64) * (self.cfg.dt * scenario.speed)
         self.dt_ns = int(round(self.cfg.dt * 1e9))
         self.chunk_steps = max(1, int(round(self.cfg.chunk / self.cfg.dt)))
         self.preview_steps = max(2, int(round(self.cfg.preview / self.cfg.dt)))
         self.published_until = 0  # exclusive step index
+        self._wire = road_wire()  # pre-serialised Path: building 100 PoseStamped objects costs ms
         self.publisher = self.create_publisher(PathMsg, TOPIC_ROAD, ROAD_QOS)
         self.create_subscription(Clock, TOPIC_CLOCK, self._on_clock, CONTROL_QOS)
         self._publish_up_to(self.preview_steps + 1)
@@ -85,9 +86,8 @@ class RoadNode(Node):
         while self.published_until < end:
             first = self.published_until
             last = min(first + self.chunk_steps, self.heights.size)
-            chunk = RoadChunk(first, tuple(k * self.dt_ns for k in range(first, last)),
-                              tuple(self.distances[first:last]), tuple(self.heights[first:last]))
-            self.publisher.publish(road_to_msg(chunk))
+            times = np.arange(first, last, dtype=np.int64) * self.dt_ns
+            self.publisher.publish(self._wire.encode(times, self.distances[first:last], self.heights[first:last]))
             self.published_until = last
 
 

@@ -1,0 +1,70 @@
+"""Process settings for the 1 kHz nodes (plant and controller): scheduling, CPU, GC.
+
+Measured on the three-process prototype behind issue 7 (2 cores, 30 s runs): freezing the
+garbage collector and a 1 ns timer slack took the fresh-command fraction from 99.2 % to
+99.5 %, SCHED_FIFO for plant and controller to 99.85-99.98 %. Each setting is applied
+when the system allows it and reported either way; nothing here is fatal.
+
+Scheduling is applied to every thread the process has when called (the DDS receive
+threads included: they hand over the messages), and threads started later inherit it.
+Call it from an executable's main only, never from a node constructor: a test process
+must not turn real-time.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import gc
+import os
+from pathlib import Path
+
+__all__ = ["apply_process_settings", "collect_young"]
+
+_PR_SET_TIMERSLACK = 29
+
+
+def _threads() -> list[int]:
+    try:
+        return [int(p.name) for p in Path("/proc/self/task").iterdir()]
+    except OSError:
+        return [0]
+
+
+def apply_process_settings(rt_priority: int, cpu: int) -> list[str]:
+    """SCHED_FIFO at ``rt_priority`` (1-99; 0 leaves the scheduler alone), pinned to
+    ``cpu`` (-1: any), timer slack 1 ns, garbage collector frozen and manual.
+    Returns one line per setting saying what was applied or why not."""
+    notes: list[str] = []
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.prctl(_PR_SET_TIMERSLACK, 1, 0, 0, 0) != 0:
+            raise OSError(ctypes.get_errno(), "prctl")
+        notes.append("timer slack 1 ns")
+    except (OSError, AttributeError) as exc:
+        notes.append(f"timer slack unchanged ({exc})")
+    if rt_priority > 0:
+        try:
+            for tid in _threads():
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(rt_priority))
+            notes.append(f"SCHED_FIFO priority {rt_priority}")
+        except (OSError, AttributeError) as exc:
+            notes.append(f"SCHED_FIFO {rt_priority} not allowed here ({exc}): normal scheduling "
+                         "(needs CAP_SYS_NICE or an rtprio limit)")
+    if cpu >= 0:
+        try:
+            for tid in _threads():
+                os.sched_setaffinity(tid, {cpu})
+            notes.append(f"pinned to CPU {cpu}")
+        except (OSError, AttributeError) as exc:
+            notes.append(f"not pinned to CPU {cpu} ({exc})")
+    # Everything built so far is long-lived: freeze it out of the collector's scans, and
+    # collect the young generation in the loop's slack (collect_young) instead of mid-step.
+    gc.freeze()
+    gc.disable()
+    notes.append("garbage collector frozen, collected in the loop's slack")
+    return notes
+
+
+def collect_young() -> None:
+    """A young-generation collection (tens of us): call where a pause does no harm."""
+    gc.collect(0)

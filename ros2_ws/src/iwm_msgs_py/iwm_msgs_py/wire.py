@@ -1,0 +1,247 @@
+"""Pre-serialised messages of a fixed layout, for the 1 kHz topics and the road chunks.
+
+Building a message object and letting rclpy serialise it costs about 25 us a message here,
+deserialising a 100-pose nav_msgs/Path about 4 ms (longer than a plant step). Writing a
+stamp and a few doubles into a CDR buffer laid out once, and reading them back by offsets,
+costs a few microseconds (``python benchmarks/wire_speed.py``). The bytes are those of
+ordinary, self-describing messages (tests deserialise them with rclpy and rosbags), so
+every subscriber, the recorder and any MCAP tool see a plain JointState or Path.
+
+The layout is computed from the CDR rules (little endian; each primitive aligned to its
+size, counted from the end of the 4-byte encapsulation header), and checked by
+deserialising it with rclpy. Decoding compares every significant byte outside the stamp and the
+values (frame id, names, sequence lengths, the fixed pose fields) with the layout's; the
+padding is skipped, as rclpy leaves it uninitialised. Anything else returns None and the
+caller falls back to full deserialisation and the ordinary checks, so the fast path never
+accepts what the slow one would refuse.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+from numpy.typing import NDArray
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+
+__all__ = ["ARRAY_FIELDS", "Decoded", "DecodedPath", "JointStateWire", "PathWire"]
+
+Array = NDArray[np.float64]
+ARRAY_FIELDS = ("position", "velocity", "effort")
+_ENCAPSULATION = b"\x00\x01\x00\x00"  # CDR, little endian
+_STAMP = struct.Struct("<iI")  # builtin_interfaces/Time: int32 sec, uint32 nanosec
+# rclpy's serialisation ends with up to 8 bytes beyond the last field (its size estimate);
+# they carry nothing and are tolerated on decoding
+_TRAILING_MAX = 8
+
+
+class _Layout:
+    """Byte layout of a CDR message built item by item; records named positions and the
+    significant (non-padding) byte ranges."""
+
+    def __init__(self) -> None:
+        self.buffer = bytearray(_ENCAPSULATION)
+        self.fixed: list[tuple[int, int]] = [(0, 4)]
+        self.marks: dict[str, int] = {}
+
+    def _align(self, size: int) -> None:
+        self.buffer.extend(b"\x00" * (-(len(self.buffer) - 4) % size))
+
+    def _put(self, data: bytes, fixed: bool) -> None:
+        start = len(self.buffer)
+        self.buffer.extend(data)
+        if fixed:
+            self.fixed.append((start, len(self.buffer)))
+
+    def stamp(self, mark: str) -> None:
+        self._align(4)
+        self.marks[mark] = len(self.buffer)
+        self._put(_STAMP.pack(0, 0), fixed=False)
+
+    def string(self, text: str) -> None:
+        raw = text.encode() + b"\x00"
+        self._align(4)
+        self._put(struct.pack("<I", len(raw)) + raw, fixed=True)
+
+    def count(self, n: int) -> None:
+        self._align(4)
+        self._put(struct.pack("<I", n), fixed=True)
+
+    def doubles(self, values: list[float], mark: str | None = None) -> None:
+        self._align(8)
+        if mark is not None:
+            self.marks[mark] = len(self.buffer)
+        self._put(struct.pack(f"<{len(values)}d", *values), fixed=mark is None)
+
+    def merged_fixed(self) -> list[tuple[int, int]]:
+        out: list[tuple[int, int]] = []
+        for lo, hi in self.fixed:
+            if out and out[-1][1] == lo:
+                out[-1] = (out[-1][0], hi)
+            else:
+                out.append((lo, hi))
+        return out
+
+
+@dataclass(frozen=True)
+class Decoded:
+    stamp_ns: int
+    arrays: dict[str, Array]  # field name -> values (a read-only view of the received bytes)
+
+
+class JointStateWire:
+    """Encoder and decoder for JointStates with ``names`` and, per array field listed in
+    ``fields``, one value per name (the other array fields empty)."""
+
+    def __init__(self, names: tuple[str, ...], fields: tuple[str, ...], frame_id: str = "") -> None:
+        if set(fields) - set(ARRAY_FIELDS) or not names:
+            raise ValueError(f"JointStateWire: names {names} must be non-empty, fields within {ARRAY_FIELDS}")
+        self.names = names
+        self.fields = tuple(f for f in ARRAY_FIELDS if f in fields)
+        layout = _Layout()
+        layout.stamp("stamp")
+        layout.string(frame_id)
+        layout.count(len(names))
+        for name in names:
+            layout.string(name)
+        for f in ARRAY_FIELDS:
+            n = len(names) if f in self.fields else 0
+            layout.count(n)
+            if n:
+                layout.doubles([0.0] * n, mark=f)
+        reference = JointState(name=list(names))
+        reference.header.frame_id = frame_id
+        for f in self.fields:
+            setattr(reference, f, [0.0] * len(names))
+        if deserialize_message(bytes(layout.buffer), JointState) != reference:
+            raise RuntimeError("JointStateWire: layout disagrees with rclpy's deserialisation")
+        self._buffer = layout.buffer
+        self._stamp_at = layout.marks["stamp"]
+        self.offsets = {f: layout.marks[f] for f in self.fields}
+        self._views = {f: np.frombuffer(self._buffer, np.float64, len(names), off) for f, off in self.offsets.items()}
+        self.template = bytes(self._buffer)
+        self.size = len(self.template)
+        self._fixed = [(lo, hi, self.template[lo:hi]) for lo, hi in layout.merged_fixed()]
+
+    def encode(self, stamp_ns: int, **arrays: Array | list[float] | tuple[float, ...]) -> bytes:
+        """CDR bytes of the message stamped ``stamp_ns`` (ns) with the given arrays (one
+        value per name each; a field not given keeps the values of the last encode)."""
+        sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+        _STAMP.pack_into(self._buffer, self._stamp_at, sec, nanosec)
+        for f, values in arrays.items():
+            self._views[f][:] = values
+        return bytes(self._buffer)
+
+    def decode(self, data: bytes) -> Decoded | None:
+        """The stamp and arrays of ``data``, or None when it is not of this layout."""
+        if not self.size <= len(data) <= self.size + _TRAILING_MAX:
+            return None
+        for lo, hi, expected in self._fixed:
+            if data[lo:hi] != expected:
+                return None
+        sec, nanosec = _STAMP.unpack_from(data, self._stamp_at)
+        n = len(self.names)
+        return Decoded(sec * 1_000_000_000 + nanosec,
+                       {f: np.frombuffer(data, np.float64, n, off) for f, off in self.offsets.items()})
+
+    @staticmethod
+    def to_message(data: bytes) -> JointState:
+        """Full deserialisation, for bytes of another layout (the slow path)."""
+        return deserialize_message(data, JointState)  # type: ignore[no-any-return]
+
+
+@dataclass(frozen=True)
+class DecodedPath:
+    times_ns: NDArray[np.int64]
+    distances: Array  # position.x of each pose (m)
+    heights: Array  # position.z of each pose (m)
+
+
+def _path_layout(frame_id: str, n: int) -> _Layout:
+    layout = _Layout()
+    layout.stamp("stamp")
+    layout.string(frame_id)
+    layout.count(n)
+    for i in range(n):
+        layout.stamp(f"stamp{i}")
+        layout.string(frame_id)
+        layout.doubles([0.0], mark=f"x{i}")
+        layout.doubles([0.0])  # position.y
+        layout.doubles([0.0], mark=f"z{i}")
+        layout.doubles([0.0, 0.0, 0.0, 1.0])  # identity orientation
+    return layout
+
+
+class PathWire:
+    """Encoder and decoder for nav_msgs/Path road chunks: every pose in ``frame_id``, with
+    a stamp, position.x and position.z, the rest of the pose fixed (y = 0, identity
+    orientation)."""
+
+    def __init__(self, frame_id: str = "road") -> None:
+        self.frame_id = frame_id
+        one, two = _path_layout(frame_id, 1), _path_layout(frame_id, 2)
+        self.prefix = one.marks["stamp0"]
+        self.stride = two.marks["stamp1"] - self.prefix
+        if self.stride % 8 or len(two.buffer) != len(one.buffer) + self.stride \
+                or deserialize_message(bytes(two.buffer), Path) != self._reference(2):
+            raise RuntimeError("PathWire: poses of this frame id do not repeat with a fixed stride")
+        self._count_at = self.prefix - 4
+        self._x_at = one.marks["x0"] - self.prefix
+        self._z_at = one.marks["z0"] - self.prefix
+        pose = np.frombuffer(bytes(one.buffer), np.uint8, self.stride, self.prefix)
+        significant = np.zeros(len(one.buffer), dtype=bool)
+        for lo, hi in one.fixed:
+            significant[lo:hi] = True
+        self._pose = pose.copy()
+        self._pose_fixed = np.flatnonzero(significant[self.prefix:self.prefix + self.stride])
+        self._header = bytes(one.buffer[:self._count_at])
+        self._header_fixed = [(lo, hi) for lo, hi in one.merged_fixed() if hi <= self._count_at]
+
+    def _reference(self, n: int) -> Path:
+        msg = Path()
+        msg.header.frame_id = self.frame_id
+        for _ in range(n):
+            pose = PoseStamped()
+            pose.header.frame_id = self.frame_id
+            pose.pose.orientation.w = 1.0
+            msg.poses.append(pose)
+        return msg
+
+    def encode(self, times_ns: NDArray[np.int64], distances: Array, heights: Array) -> bytes:
+        """CDR bytes of a Path with one pose per sample; the Path is stamped with the first."""
+        n = len(times_ns)
+        if n == 0:
+            raise ValueError("PathWire: a chunk needs at least one sample")
+        poses = np.tile(self._pose, (n, 1))
+        sec, nanosec = np.divmod(np.asarray(times_ns, np.int64), 1_000_000_000)
+        poses[:, 0:4] = sec.astype("<i4").view(np.uint8).reshape(n, 4)
+        poses[:, 4:8] = nanosec.astype("<u4").view(np.uint8).reshape(n, 4)
+        poses[:, self._x_at:self._x_at + 8] = np.asarray(distances, "<f8").view(np.uint8).reshape(n, 8)
+        poses[:, self._z_at:self._z_at + 8] = np.asarray(heights, "<f8").view(np.uint8).reshape(n, 8)
+        header = bytearray(self._header)
+        _STAMP.pack_into(header, 4, int(sec[0]), int(nanosec[0]))
+        return bytes(header) + struct.pack("<I", n) + poses.tobytes()
+
+    def decode(self, data: bytes) -> DecodedPath | None:
+        """Times (ns), distances and heights of ``data``, or None when it is not of this layout."""
+        if len(data) <= self.prefix:
+            return None
+        n = struct.unpack_from("<I", data, self._count_at)[0]
+        if not 0 < n * self.stride <= len(data) - self.prefix <= n * self.stride + _TRAILING_MAX:
+            return None
+        for lo, hi in self._header_fixed:
+            if data[lo:hi] != self._header[lo:hi]:
+                return None
+        poses = np.frombuffer(data, np.uint8, n * self.stride, self.prefix).reshape(n, self.stride)
+        if not np.array_equal(poses[:, self._pose_fixed], np.broadcast_to(self._pose[self._pose_fixed],
+                                                                          (n, self._pose_fixed.size))):
+            return None
+        sec = poses[:, 0:4].copy().view("<i4").ravel().astype(np.int64)
+        nanosec = poses[:, 4:8].copy().view("<u4").ravel().astype(np.int64)
+        x = poses[:, self._x_at:self._x_at + 8].copy().view("<f8").ravel()
+        z = poses[:, self._z_at:self._z_at + 8].copy().view("<f8").ravel()
+        return DecodedPath(sec * 1_000_000_000 + nanosec, x, z)

@@ -1,0 +1,112 @@
+"""The plant's loops: start-up wait, the real-time deadline loop, lockstep; and ``main``.
+
+The real-time loop owns the executor on the main thread (the fastest executor measured
+here: EventsExecutor with ``spin_once``): between deadlines it runs callbacks (commands,
+road chunks) with a timeout that ends at the next deadline, t0 + k dt on the steady clock;
+at the deadline it takes the step. When behind, it still drains one ready event per step
+so that commands and road keep flowing, and it catches up step by step (no step is
+skipped, none integrates wall-clock jitter). Diagnostics and the garbage collector's
+young generation run right after a step, in the slack before the next deadline.
+
+Everything else on the executor (other nodes in a test process) is spun by the same loop.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+
+from rclpy.executors import Executor
+from rclpy.node import Node
+
+from iwm_core.errors import ConfigError
+from iwm_msgs_py.process import apply_process_settings, collect_young
+from iwm_msgs_py.spin import run_node
+
+from .plant_node import PlantNode
+
+__all__ = ["main", "spin_lockstep", "spin_plant", "spin_realtime", "wait_until_ready"]
+
+WAIT_LOG_PERIOD = 3.0  # s of wall time between "waiting for ..." lines
+
+
+def _keep_going(node: PlantNode, stop: Callable[[], bool] | None) -> bool:
+    return node.context.ok() and not node.finished and not (stop is not None and stop())
+
+
+def wait_until_ready(executor: Executor, node: PlantNode, stop: Callable[[], bool] | None = None) -> bool:
+    """Spin until the plant has its road, controller and subscribers; say what it waits for
+    every few seconds. False when stopped first."""
+    next_log = time.monotonic() + WAIT_LOG_PERIOD
+    while _keep_going(node, stop):
+        missing = node.waiting_for()
+        if not missing:
+            return True
+        if time.monotonic() >= next_log:
+            node.get_logger().info("waiting for " + "; ".join(missing))
+            next_log += WAIT_LOG_PERIOD
+        executor.spin_once(timeout_sec=0.02)
+    return False
+
+
+def spin_realtime(executor: Executor, node: PlantNode, stop: Callable[[], bool] | None = None) -> None:
+    """Step on the deadlines t0 + k dt of the steady clock until done or stopped."""
+    if not wait_until_ready(executor, node, stop):
+        return
+    dt_ns = node.dt_ns
+    t0 = time.monotonic_ns()
+    node.begin(t0)
+    k = 1
+    while _keep_going(node, stop):
+        deadline = t0 + k * dt_ns
+        now = time.monotonic_ns()
+        if now >= deadline:
+            executor.spin_once(timeout_sec=0.0)  # behind: still let one ready message in
+        while now < deadline:
+            executor.spin_once(timeout_sec=(deadline - now) * 1e-9)
+            now = time.monotonic_ns()
+        node.take_step(time.monotonic_ns(), deadline)
+        k += 1
+        if node.report_due(now):
+            node.publish_diagnostics(now)
+            collect_young()
+    node.publish_final_diagnostics()
+
+
+def spin_lockstep(executor: Executor, node: PlantNode, stop: Callable[[], bool] | None = None) -> None:
+    """Steps are taken by the command callback; this loop only spins and reports."""
+    if not wait_until_ready(executor, node, stop):
+        return
+    node.begin(time.monotonic_ns())
+    while _keep_going(node, stop):
+        executor.spin_once(timeout_sec=0.05)
+        now = time.monotonic_ns()
+        node.step_if_answered(now)
+        if node.report_due(now):
+            node.publish_diagnostics(now)
+            collect_young()
+    node.publish_final_diagnostics()
+
+
+def spin_plant(executor: Executor, node: PlantNode, stop: Callable[[], bool] | None = None) -> None:
+    """The loop of the node's mode."""
+    (spin_realtime if node.cfg.mode == "realtime" else spin_lockstep)(executor, node, stop)
+
+
+def _run(executor: Executor, node: Node) -> None:
+    assert isinstance(node, PlantNode)
+    for note in apply_process_settings(node.cfg.rt_priority, node.cfg.cpu):
+        node.get_logger().info(f"process: {note}")
+    spin_plant(executor, node)
+
+
+def _exit(node: Node) -> int:
+    assert isinstance(node, PlantNode)
+    if node.started:
+        print(node.summary(), file=sys.stderr, flush=True)
+    return 1 if node.failed else 0
+
+
+def main(args: list[str] | None = None) -> None:
+    run_node(PlantNode, "plant_node", args, loop=_run, on_exit=_exit, config_errors=(ConfigError,))

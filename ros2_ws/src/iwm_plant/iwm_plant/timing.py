@@ -1,0 +1,266 @@
+"""Per-step timing of the real-time plant loop, measured inside the plant (pure, no rclpy).
+
+For each step the loop records when it began against its deadline t0 + k dt (steady
+clock), and for the damper command it applied: its age in steps (1 = it answers the state
+published one step before, the fresh case) and its latency (from publishing that state
+to receiving the answer). ``StepTiming`` keeps a window (reset at every report, about 1 Hz)
+and the whole run, in 1 us histograms: bounded memory for a run of any length, exact
+counts, percentiles to 1 us.
+
+Thresholds (``TimingThresholds``; the levels of ``/diagnostics``):
+
+| check                         | OK          | WARN          | ERROR      |
+|-------------------------------|-------------|---------------|------------|
+| real-time factor              | >= 0.999    | >= 0.99       | below      |
+| fresh-command fraction        | >= 99.9 %   | >= 99 %       | below      |
+| command latency p99           | <= 1000 us  | <= 5000 us    | above      |
+| fail-safe steps               | 0           | < 1 %         | >= 1 %     |
+| road holds                    | 0           | < 1 %         | >= 1 %     |
+| stalls (step > 4 ms late)     | 0           | any           | -          |
+
+Histograms end at 20 ms (the last bin holds the rest; the maximum is exact). A step is
+late when it begins more than ``late_us`` (500 us, half a period) after its deadline; it
+is still taken, the physics does not pause.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["Histogram", "Level", "StepTiming", "TimingReport", "TimingThresholds", "assess", "summary_text"]
+
+
+class Level(IntEnum):
+    """diagnostic_msgs/DiagnosticStatus levels."""
+
+    OK = 0
+    WARN = 1
+    ERROR = 2
+
+
+@dataclass(frozen=True)
+class TimingThresholds:
+    rtf_warn: float = 0.999
+    rtf_error: float = 0.99
+    fresh_warn: float = 0.999
+    fresh_error: float = 0.99
+    latency_p99_warn_us: float = 1000.0
+    latency_p99_error_us: float = 5000.0
+    failsafe_error_fraction: float = 0.01
+    road_hold_error_fraction: float = 0.01
+    late_us: float = 500.0
+    stall_us: float = 4000.0
+
+
+class Histogram:
+    """Counts of non-negative values in 1 us bins up to ``limit_us`` (the last bin takes
+    everything above); the exact maximum is kept apart."""
+
+    def __init__(self, limit_us: int = 20_000) -> None:
+        self.counts: NDArray[np.int64] = np.zeros(limit_us + 1, dtype=np.int64)
+        self.count = 0
+        self.max = 0.0
+
+    def add(self, value_us: float) -> None:
+        v = value_us if value_us > 0.0 else 0.0
+        i = int(v)
+        self.counts[i if i < self.counts.size else -1] += 1
+        self.count += 1
+        if v > self.max:
+            self.max = v
+
+    def percentile(self, q: float) -> float:
+        """The ``q`` percentile (0-100), to the bin's upper edge (us); NaN when empty."""
+        if self.count == 0:
+            return float("nan")
+        rank = int(np.ceil(q / 100.0 * self.count))
+        i = int(np.searchsorted(np.cumsum(self.counts), max(rank, 1)))
+        return min(float(i + 1), self.max)
+
+    def merge(self, other: Histogram) -> None:
+        self.counts += other.counts
+        self.count += other.count
+        self.max = max(self.max, other.max)
+
+
+@dataclass
+class _Tally:
+    steps: int = 0
+    late: int = 0
+    stalls: int = 0
+    fresh: int = 0
+    failsafe: int = 0
+    road_holds: int = 0
+    refused: int = 0
+    wall_start_ns: int = 0
+    wall_end_ns: int = 0
+    period: Histogram = field(default_factory=Histogram)
+    lateness: Histogram = field(default_factory=Histogram)
+    latency: Histogram = field(default_factory=Histogram)
+    age: Histogram = field(default_factory=lambda: Histogram(100))
+
+
+@dataclass(frozen=True)
+class TimingReport:
+    """Timing of a window or a whole run. Times in us unless named otherwise."""
+
+    steps: int
+    sim_time: float  # s
+    wall_time: float  # s
+    real_time_factor: float
+    period_p50: float
+    period_p99: float
+    period_max: float
+    lateness_p99: float
+    lateness_max: float
+    latency_p50: float
+    latency_p99: float
+    latency_max: float
+    fresh_fraction: float  # of steps, the command applied answered the previous state
+    age_max: float  # steps
+    late_steps: int
+    stalls: int
+    failsafe_steps: int
+    road_holds: int
+    refused_commands: int
+    level: Level = Level.OK
+    message: str = "ok"
+
+    def key_values(self) -> list[tuple[str, str]]:
+        """Named values with units, for diagnostic_msgs/KeyValue."""
+        return [
+            ("steps", str(self.steps)), ("sim time (s)", f"{self.sim_time:.3f}"),
+            ("wall time (s)", f"{self.wall_time:.3f}"), ("real-time factor", f"{self.real_time_factor:.5f}"),
+            ("period p50 (us)", f"{self.period_p50:.0f}"), ("period p99 (us)", f"{self.period_p99:.0f}"),
+            ("period max (us)", f"{self.period_max:.0f}"), ("lateness p99 (us)", f"{self.lateness_p99:.0f}"),
+            ("lateness max (us)", f"{self.lateness_max:.0f}"),
+            ("command latency p50 (us)", f"{self.latency_p50:.0f}"),
+            ("command latency p99 (us)", f"{self.latency_p99:.0f}"),
+            ("command latency max (us)", f"{self.latency_max:.0f}"),
+            ("fresh-command fraction", f"{self.fresh_fraction:.5f}"),
+            ("command age max (steps)", f"{self.age_max:.0f}"),
+            ("late steps", str(self.late_steps)), ("stalls", str(self.stalls)),
+            ("fail-safe steps", str(self.failsafe_steps)), ("road holds", str(self.road_holds)),
+            ("refused commands", str(self.refused_commands)),
+        ]
+
+
+class StepTiming:
+    """Records every step of the loop; ``report()`` closes a window."""
+
+    def __init__(self, dt: float, thresholds: TimingThresholds | None = None) -> None:
+        self.dt = dt
+        self.thresholds = thresholds or TimingThresholds()
+        self._window = _Tally()
+        self._total = _Tally()
+        self._last_start_ns = 0
+
+    def start(self, t0_ns: int) -> None:
+        """The loop's time origin: step k is due at t0 + k dt."""
+        self._window.wall_start_ns = self._total.wall_start_ns = t0_ns
+        self._window.wall_end_ns = self._total.wall_end_ns = t0_ns
+        self._last_start_ns = t0_ns
+
+    def record_step(self, start_ns: int, deadline_ns: int, age_steps: int, latency_ns: int | None,
+                    failsafe: bool, road_hold: bool) -> None:
+        lateness_us = (start_ns - deadline_ns) * 1e-3
+        period_us = (start_ns - self._last_start_ns) * 1e-3
+        self._last_start_ns = start_ns
+        th = self.thresholds
+        for t in (self._window, self._total):
+            t.steps += 1
+            t.wall_end_ns = start_ns
+            t.period.add(period_us)
+            t.lateness.add(lateness_us)
+            t.age.add(float(age_steps))
+            if latency_ns is not None:
+                t.latency.add(latency_ns * 1e-3)
+            t.late += lateness_us > th.late_us
+            t.stalls += lateness_us > th.stall_us
+            t.fresh += age_steps == 1
+            t.failsafe += failsafe
+            t.road_holds += road_hold
+
+    @property
+    def refused(self) -> int:
+        """Commands refused in the whole run."""
+        return self._total.refused
+
+    def record_refused(self) -> None:
+        self._window.refused += 1
+        self._total.refused += 1
+
+    def report(self, now_ns: int | None = None) -> TimingReport:
+        """The current window's report; a new window starts."""
+        window = self._window
+        report = self._make(window)
+        self._window = _Tally(wall_start_ns=window.wall_end_ns if now_ns is None else now_ns,
+                              wall_end_ns=window.wall_end_ns if now_ns is None else now_ns)
+        return report
+
+    def total(self) -> TimingReport:
+        """The whole run so far."""
+        return self._make(self._total)
+
+    def _make(self, t: _Tally) -> TimingReport:
+        wall = (t.wall_end_ns - t.wall_start_ns) * 1e-9
+        sim = t.steps * self.dt
+        report = TimingReport(
+            steps=t.steps, sim_time=sim, wall_time=wall, real_time_factor=sim / wall if wall > 0 else float("nan"),
+            period_p50=t.period.percentile(50), period_p99=t.period.percentile(99), period_max=t.period.max,
+            lateness_p99=t.lateness.percentile(99), lateness_max=t.lateness.max,
+            latency_p50=t.latency.percentile(50), latency_p99=t.latency.percentile(99), latency_max=t.latency.max,
+            fresh_fraction=t.fresh / t.steps if t.steps else float("nan"), age_max=t.age.max,
+            late_steps=t.late, stalls=t.stalls, failsafe_steps=t.failsafe, road_holds=t.road_holds,
+            refused_commands=t.refused)
+        level, message = assess(report, self.thresholds)
+        return TimingReport(**{**report.__dict__, "level": level, "message": message})
+
+
+def assess(r: TimingReport, th: TimingThresholds) -> tuple[Level, str]:
+    """The worst level of the checks in the module docstring, and what caused it."""
+    if r.steps == 0:
+        return Level.WARN, "no steps taken"
+    findings: list[tuple[Level, str]] = []
+
+    def check(value: float, warn: bool, error: bool, text: str) -> None:
+        if error:
+            findings.append((Level.ERROR, text.format(value)))
+        elif warn:
+            findings.append((Level.WARN, text.format(value)))
+
+    check(r.real_time_factor, r.real_time_factor < th.rtf_warn, r.real_time_factor < th.rtf_error,
+          "real-time factor {:.4f}")
+    check(100 * r.fresh_fraction, r.fresh_fraction < th.fresh_warn, r.fresh_fraction < th.fresh_error,
+          "fresh commands {:.2f} %")
+    lat = r.latency_p99
+    if np.isnan(lat):
+        findings.append((Level.ERROR, "no command received"))
+    else:
+        check(lat, lat > th.latency_p99_warn_us, lat > th.latency_p99_error_us, "command latency p99 {:.0f} us")
+    check(r.failsafe_steps, r.failsafe_steps > 0, r.failsafe_steps >= th.failsafe_error_fraction * r.steps,
+          "{} fail-safe steps")
+    check(r.road_holds, r.road_holds > 0, r.road_holds >= th.road_hold_error_fraction * r.steps, "{} road holds")
+    check(r.stalls, r.stalls > 0, False, "{} stalls (steps over 4 ms late)")
+    if not findings:
+        return Level.OK, "on deadline"
+    return max(level for level, _ in findings), "; ".join(text for _, text in findings)
+
+
+def summary_text(r: TimingReport, title: str = "plant timing") -> str:
+    """A readable multi-line summary (printed when the plant finishes or is stopped)."""
+    return "\n".join([
+        f"{title}: {Level(r.level).name} ({r.message})",
+        f"  steps            {r.steps} ({r.sim_time:.3f} s of sim time in {r.wall_time:.3f} s of wall time, "
+        f"real-time factor {r.real_time_factor:.5f})",
+        f"  period           p50 {r.period_p50:.0f} us, p99 {r.period_p99:.0f} us, max {r.period_max:.0f} us",
+        f"  lateness         p99 {r.lateness_p99:.0f} us, max {r.lateness_max:.0f} us; "
+        f"{r.late_steps} late steps, {r.stalls} stalls",
+        f"  command latency  p50 {r.latency_p50:.0f} us, p99 {r.latency_p99:.0f} us, max {r.latency_max:.0f} us",
+        f"  fresh commands   {100 * r.fresh_fraction:.3f} % (age max {r.age_max:.0f} steps)",
+        f"  fail-safe steps  {r.failsafe_steps}; road holds {r.road_holds}; refused commands {r.refused_commands}",
+    ])
