@@ -92,7 +92,7 @@ def test_realtime_plant_without_controller_falls_back_to_passive(context: Contex
     try:
         run_plant(executor, plant, timeout=20.0)
         assert plant.finished and plant.failed is None
-        total = plant.timing.total()
+        total = plant.timing.close()
         # no command ever: passive from the start, every step counted as a fail-safe step
         assert total.failsafe_steps == total.steps == 300 and total.fresh_fraction == 0.0
     finally:
@@ -108,7 +108,7 @@ def test_realtime_graph_keeps_the_deadlines_and_answers_fresh(context: Context) 
     try:
         run_plant(executor, plant, timeout=30.0)
         assert plant.finished and plant.failed is None
-        total = plant.timing.total()
+        total = plant.timing.close()
     finally:
         for n in nodes:
             n.destroy_node()
@@ -207,7 +207,7 @@ def test_late_road_holds_the_last_height(context: Context) -> None:
             0, tuple(k * 1_000_000 for k in range(10)), tuple(0.01 * k for k in range(10)), (height,) * 10))))
         for _ in range(30):  # 9 steps with road, then 21 with the road late
             plant.take_step(0, 0)
-        assert plant.plant.steps == 30 and plant.timing.total().road_holds == 21
+        assert plant.plant.steps == 30 and plant.timing.close().road_holds == 21
         assert plant.last_road_height == height
         n = plant.model.n_dof
         np.testing.assert_allclose(plant.plant.state[:n], height, atol=1e-12)  # no phantom road step

@@ -147,7 +147,7 @@ class ControllerNode(Node):
         level = 1 if self.refused else 0
         entry = status(f"{self.get_name()}: commands", self.get_fully_qualified_name(), level,
                        f"{self.refused} states refused" if self.refused else "ok",
-                       [("law", self.cfg.controller), ("commands published", str(self.commands)),
+                       [("law", self.cfg.controller), (f"published {self.publisher.topic_name}", str(self.commands)),
                         ("states refused", str(self.refused))])
         self.diagnostics_pub.publish(diagnostic_array(self.get_clock().now().nanoseconds, [entry]))
         collect_young()

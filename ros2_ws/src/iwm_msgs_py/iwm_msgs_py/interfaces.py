@@ -84,7 +84,7 @@ ROAD_FRAME = "road"  # frame_id of the road preview
 # history, because a reliable writer drops for a reader whatever falls out of its history:
 # a reader (the recorder) stalled for less than a second loses nothing (measured in
 # benchmarks/realtime.py: recorded = published on every topic).
-STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
 # The control loop's own readers (controller: states; plant: commands): shallow, a late
 # sample is worth less than the next one and a backlog must not be answered one by one.
 CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4, reliability=ReliabilityPolicy.RELIABLE)

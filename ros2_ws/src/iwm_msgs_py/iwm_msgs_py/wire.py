@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
-__all__ = ["ARRAY_FIELDS", "Decoded", "DecodedPath", "JointStateWire", "PathWire"]
+__all__ = ["ARRAY_FIELDS", "Decoded", "DecodedPath", "JointStateWire", "PathWire", "encode_diagnostic_array"]
 
 Array = NDArray[np.float64]
 ARRAY_FIELDS = ("position", "velocity", "effort")
@@ -245,3 +245,40 @@ class PathWire:
         x = poses[:, self._x_at:self._x_at + 8].copy().view("<f8").ravel()
         z = poses[:, self._z_at:self._z_at + 8].copy().view("<f8").ravel()
         return DecodedPath(sec * 1_000_000_000 + nanosec, x, z)
+
+
+def encode_diagnostic_array(stamp_ns: int,
+                            statuses: list[tuple[int, str, str, str, list[tuple[str, str]]]]) -> bytes:
+    """CDR bytes of a diagnostic_msgs/DiagnosticArray: per status (level, name, message,
+    hardware_id, [(key, value), ...]). Building the message objects costs about 0.3 ms for
+    the plant's two statuses, packing them here under 0.1 ms: the report fits in a
+    period's slack. Only strings, one octet and sequence lengths: 4-byte alignment at most."""
+    parts = [_ENCAPSULATION, _STAMP.pack(*divmod(int(stamp_ns), 1_000_000_000))]
+    size = 8  # payload bytes so far (after the encapsulation header)
+
+    def put_string(text: str) -> None:
+        nonlocal size
+        raw = text.encode() + b"\x00"
+        pad = -size % 4
+        parts.append(b"\x00" * pad + struct.pack("<I", len(raw)) + raw)
+        size += pad + 4 + len(raw)
+
+    def put_count(n: int) -> None:
+        nonlocal size
+        pad = -size % 4
+        parts.append(b"\x00" * pad + struct.pack("<I", n))
+        size += pad + 4
+
+    put_string("")  # header.frame_id
+    put_count(len(statuses))
+    for level, name, message, hardware_id, values in statuses:
+        parts.append(bytes([level]))
+        size += 1
+        put_string(name)
+        put_string(message)
+        put_string(hardware_id)
+        put_count(len(values))
+        for key, value in values:
+            put_string(key)
+            put_string(value)
+    return b"".join(parts)

@@ -6,7 +6,7 @@ road chunks) with a timeout that ends at the next deadline, t0 + k dt on the ste
 at the deadline it takes the step. When behind, it still drains one ready event per step
 so that commands and road keep flowing, and it catches up step by step (no step is
 skipped, none integrates wall-clock jitter). Diagnostics and the garbage collector's
-young generation run right after a step, in the slack before the next deadline.
+young generation run in the slack of a period whose command has already arrived, so they never delay one.
 
 Everything else on the executor (other nodes in a test process) is spun by the same loop.
 """
@@ -29,6 +29,11 @@ from .plant_node import PlantNode
 __all__ = ["main", "spin_lockstep", "spin_plant", "spin_realtime", "wait_until_ready"]
 
 WAIT_LOG_PERIOD = 3.0  # s of wall time between "waiting for ..." lines
+# A /diagnostics report is made in pieces of about 0.1-0.2 ms, each in a period whose
+# command is already in and with at least this much time left before the deadline ...
+REPORT_SLACK_NS = 300_000
+# ... or, when no answer comes (no controller), after this many steps anyway.
+REPORT_WAIT_STEPS = 100
 
 
 def _keep_going(node: PlantNode, stop: Callable[[], bool] | None) -> bool:
@@ -58,19 +63,26 @@ def spin_realtime(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
     t0 = time.monotonic_ns()
     node.begin(t0)
     k = 1
+    report_pending_since = -1  # step at which a report fell due, -1: none due
     while _keep_going(node, stop):
         deadline = t0 + k * dt_ns
         now = time.monotonic_ns()
         if now >= deadline:
             executor.spin_once(timeout_sec=0.0)  # behind: still let one ready message in
         while now < deadline:
-            executor.spin_once(timeout_sec=(deadline - now) * 1e-9)
+            if report_pending_since >= 0 and deadline - now > REPORT_SLACK_NS and (
+                    node.answered() or k - report_pending_since > REPORT_WAIT_STEPS):
+                # the answer is in (or long overdue): the rest of the period is free
+                if node.report_work(now):
+                    collect_young()
+                    report_pending_since = -1
+            else:
+                executor.spin_once(timeout_sec=(deadline - now) * 1e-9)
             now = time.monotonic_ns()
-        node.take_step(time.monotonic_ns(), deadline)
+        node.take_step(now, deadline)
         k += 1
-        if node.report_due(now):
-            node.publish_diagnostics(now)
-            collect_young()
+        if report_pending_since < 0 and node.report_due(now):
+            report_pending_since = k
     node.publish_final_diagnostics()
 
 
@@ -84,7 +96,8 @@ def spin_lockstep(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
         now = time.monotonic_ns()
         node.step_if_answered(now)
         if node.report_due(now):
-            node.publish_diagnostics(now)
+            while not node.report_work(now):
+                pass
             collect_young()
     node.publish_final_diagnostics()
 

@@ -27,6 +27,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path as PathMsg
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from rclpy.node import Node
@@ -38,7 +39,6 @@ from iwm_core.errors import ConfigError, SimulationError
 from iwm_core.metrics import RunningRms
 from iwm_core.plant import Plant
 from iwm_core.scenario import node_plant_config
-from iwm_msgs_py.diagnostics import diagnostic_array, status
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
     DIAGNOSTICS_QOS,
@@ -58,7 +58,7 @@ from iwm_msgs_py.interfaces import (
     state_wire,
 )
 from iwm_msgs_py.params import ranged
-from iwm_msgs_py.wire import DecodedPath, JointStateWire
+from iwm_msgs_py.wire import DecodedPath, JointStateWire, encode_diagnostic_array
 
 from .road_buffer import RoadBuffer, RoadChunkError
 from .timing import StepTiming, TimingReport, summary_text
@@ -67,6 +67,7 @@ __all__ = ["PlantNode", "PlantNodeConfig", "declare_parameters"]
 
 _SENT_RING = 1024  # states whose publish time is kept, for the latency of their answers
 NO_COMMAND_AGE = 99  # steps: the age recorded before any command arrived
+DiagnosticEntry = tuple[int, str, str, str, list[tuple[str, str]]]  # level, name, message, hardware id, values
 
 
 @dataclass(frozen=True)
@@ -142,6 +143,7 @@ class PlantNode(Node):
         self.timeout_steps = int(round(self.cfg.command_timeout / self.cfg.dt))
         self.road = RoadBuffer(self.dt_ns)
         self.road_refused = 0
+        self.states_published = self.outputs_published = self.clocks_published = 0
         self.command = self.passive.copy()
         self.command_step: int | None = None  # the state the command in force answers
         self.command_latency_ns: int | None = None
@@ -154,6 +156,9 @@ class PlantNode(Node):
         self.failed: str | None = None
         self._road_ready = False
         self._next_report_ns = 0
+        self._cpu_start = (0.0, 0)
+        self._pending_window: TimingReport | None = None
+        self._pending_report: list[DiagnosticEntry] | None = None
         n = self.model.n_dof
         self._state_wire = state_wire(self.model.bodies)
         self._outputs_wire = outputs_wire()
@@ -165,8 +170,7 @@ class PlantNode(Node):
         self.clock_pub = self.create_publisher(Clock, TOPIC_CLOCK, STREAM_QOS)
         self.state_pub = self.create_publisher(JointState, TOPIC_STATE, STREAM_QOS)
         self.outputs_pub = self.create_publisher(JointState, TOPIC_OUTPUTS, STREAM_QOS)
-        self.diagnostics_pub = self.create_publisher(type(diagnostic_array(0, [])), TOPIC_DIAGNOSTICS,
-                                                     DIAGNOSTICS_QOS)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, DIAGNOSTICS_QOS)
         self.command_sub = self.create_subscription(JointState, TOPIC_COMMAND, self._on_command, CONTROL_QOS,
                                                     raw=True)
         self.create_subscription(PathMsg, TOPIC_ROAD, self._on_road, ROAD_QOS, raw=True)
@@ -201,6 +205,7 @@ class PlantNode(Node):
         """Time origin of the run (steady clock, ns): state 0 goes out; step k is due at
         now + k dt."""
         self.started = True
+        self._cpu_start = (time.process_time(), now_ns)
         self.timing.start(now_ns)
         self._next_report_ns = now_ns + int(self.cfg.diagnostics_period * 1e9)
         self._publish_state()
@@ -270,6 +275,10 @@ class PlantNode(Node):
         if self.started and self.command_step == self.plant.steps:
             self.take_step(now_ns, now_ns)
 
+    def answered(self) -> bool:
+        """The newest state's answer is in."""
+        return self.command_step == self.plant.steps
+
     def take_step(self, start_ns: int, deadline_ns: int) -> None:
         """Step k -> k+1 (``deadline_ns``: when it was due; lockstep: now)."""
         if self.finished:
@@ -301,6 +310,7 @@ class PlantNode(Node):
         values = (out.sprung_mass_acceleration, out.tyre_deflection, out.suspension_deflection,
                   out.magnetic_gap_deformation)
         self.outputs_pub.publish(self._outputs_wire.encode(k * self.dt_ns, position=values))
+        self.outputs_published += 1
         self.rms.add(*values)
         self.timing.record_step(start_ns, deadline_ns, age, None if failsafe else self.command_latency_ns,
                                 failsafe, road_hold)
@@ -318,33 +328,56 @@ class PlantNode(Node):
         data = self._state_wire.encode(stamp, position=self._position, velocity=self._velocity)
         self._sent_ns[k % _SENT_RING] = time.monotonic_ns()
         self.state_pub.publish(data)
+        self.states_published += 1
         if k % self.cfg.clock_every == 0:
             self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(stamp, 1_000_000_000)
             self.clock_pub.publish(self._clock_msg)
+            self.clocks_published += 1
 
     # -- reporting ----------------------------------------------------------------------
     def report_due(self, now_ns: int) -> bool:
         return self.started and now_ns >= self._next_report_ns
 
-    def publish_diagnostics(self, now_ns: int) -> None:
-        """The last window's and the whole run's timing on /diagnostics."""
-        self._next_report_ns = now_ns + int(self.cfg.diagnostics_period * 1e9)
-        window = self.timing.report(now_ns)
-        self._publish_reports(window, self.timing.total())
+    def report_work(self, now_ns: int) -> bool:
+        """One piece of a due /diagnostics report, each about 0.1 ms: the last window's
+        figures, the whole run's, then the message. True once it is out."""
+        if self._pending_window is None:
+            self._next_report_ns = now_ns + int(self.cfg.diagnostics_period * 1e9)
+            self._pending_window = self.timing.report(now_ns)
+            return False
+        if self._pending_report is None:
+            self._pending_report = self._report_entries(self._pending_window, self.timing.total())
+            return False
+        self._publish_report(self._pending_report)
+        self._pending_window = self._pending_report = None
+        return True
 
     def publish_final_diagnostics(self) -> None:
-        total = self.timing.total()
-        self._publish_reports(total, total)
+        total = self.timing.close()
+        self._publish_report(self._report_entries(total, total))
 
-    def _publish_reports(self, window: TimingReport, total: TimingReport) -> None:
+    def _report_entries(self, window: TimingReport, total: TimingReport) -> list[DiagnosticEntry]:
         name = self.get_fully_qualified_name()
-        entries = [status(f"{self.get_name()}: timing (last report period)", name, int(window.level),
-                          window.message, window.key_values()),
-                   status(f"{self.get_name()}: timing (whole run)", name, int(total.level), total.message,
-                          [*total.key_values(), ("finished", str(self.finished)),
-                           ("failed", self.failed or "")])]
+        return [(int(window.level), f"{self.get_name()}: timing (last report period)", window.message, name,
+                 window.key_values()),
+                (int(total.level), f"{self.get_name()}: timing (whole run)", total.message, name,
+                 [*total.key_values(), ("road chunks refused", str(self.road_refused)),
+                  (f"published {self.state_pub.topic_name}", str(self.states_published)),
+                  (f"published {self.outputs_pub.topic_name}", str(self.outputs_published)),
+                  (f"published {self.clock_pub.topic_name}", str(self.clocks_published)),
+                  ("cpu (% of a core)", f"{self.cpu_percent():.0f}"), ("finished", str(self.finished)),
+                  ("failed", self.failed or "")])]
+
+    def _publish_report(self, entries: list[DiagnosticEntry]) -> None:
         if self.context.ok():
-            self.diagnostics_pub.publish(diagnostic_array(self.plant.steps * self.dt_ns, entries))
+            self.diagnostics_pub.publish(encode_diagnostic_array(self.plant.steps * self.dt_ns, entries))
+
+    def cpu_percent(self) -> float:
+        """CPU time of the process (all threads) since the first step, in % of one core."""
+        cpu, wall_ns = self._cpu_start
+        wall = (time.monotonic_ns() - wall_ns) * 1e-9
+        return 100.0 * (time.process_time() - cpu) / wall if wall > 0 else float("nan")
 
     def summary(self) -> str:
-        return summary_text(self.timing.total(), f"{self.get_name()} ({self.cfg.mode}) timing")
+        return (summary_text(self.timing.close(), f"{self.get_name()} ({self.cfg.mode}) timing")
+                + f"\n  cpu              {self.cpu_percent():.0f} % of a core")

@@ -3,8 +3,8 @@
 For each step the loop records when it began against its deadline t0 + k dt (steady
 clock), and for the damper command it applied: its age in steps (1 = it answers the state
 published one step before, the fresh case) and its latency (from publishing that state
-to receiving the answer). ``StepTiming`` keeps a window (reset at every report, about 1 Hz)
-and the whole run, in 1 us histograms: bounded memory for a run of any length, exact
+to receiving the answer). ``StepTiming`` keeps a window (closed at every report, about 1 Hz,
+and added to the whole run), in 1 us histograms: bounded memory for a run of any length, exact
 counts, percentiles to 1 us.
 
 Thresholds (``TimingThresholds``; the levels of ``/diagnostics``):
@@ -73,18 +73,26 @@ class Histogram:
         if v > self.max:
             self.max = v
 
-    def percentile(self, q: float) -> float:
-        """The ``q`` percentile (0-100), to the bin's upper edge (us); NaN when empty."""
+    def percentiles(self, *qs: float) -> tuple[float, ...]:
+        """The ``qs`` percentiles (0-100), each to its bin's upper edge (us); NaN when empty."""
         if self.count == 0:
-            return float("nan")
-        rank = int(np.ceil(q / 100.0 * self.count))
-        i = int(np.searchsorted(np.cumsum(self.counts), max(rank, 1)))
-        return min(float(i + 1), self.max)
+            return tuple(float("nan") for _ in qs)
+        # only the bins up to the maximum can hold counts: keep the sum short (the loop's slack)
+        top = min(int(self.max), self.counts.size - 1) + 1
+        cumulative = np.cumsum(self.counts[:top])
+        ranks = [max(int(np.ceil(q / 100.0 * self.count)), 1) for q in qs]
+        return tuple(min(float(i + 1), self.max) for i in np.searchsorted(cumulative, ranks).tolist())
 
     def merge(self, other: Histogram) -> None:
-        self.counts += other.counts
+        top = min(int(other.max), self.counts.size - 1) + 1  # the only bins in use
+        self.counts[:top] += other.counts[:top]
         self.count += other.count
         self.max = max(self.max, other.max)
+
+    def clear(self) -> None:
+        self.counts[:min(int(self.max), self.counts.size - 1) + 1] = 0  # the only bins in use
+        self.count = 0
+        self.max = 0.0
 
 
 @dataclass
@@ -102,6 +110,22 @@ class _Tally:
     lateness: Histogram = field(default_factory=Histogram)
     latency: Histogram = field(default_factory=Histogram)
     age: Histogram = field(default_factory=lambda: Histogram(100))
+
+    def merge(self, other: _Tally) -> None:
+        """Add a closed window to this (the whole run's) tally."""
+        for name in ("steps", "late", "stalls", "fresh", "failsafe", "road_holds", "refused"):
+            setattr(self, name, getattr(self, name) + getattr(other, name))
+        self.wall_end_ns = other.wall_end_ns
+        for mine, theirs in ((self.period, other.period), (self.lateness, other.lateness),
+                             (self.latency, other.latency), (self.age, other.age)):
+            mine.merge(theirs)
+
+    def clear(self, start_ns: int) -> None:
+        """Empty, for a new window starting at ``start_ns`` (reuses the histograms' memory)."""
+        self.steps = self.late = self.stalls = self.fresh = self.failsafe = self.road_holds = self.refused = 0
+        self.wall_start_ns = self.wall_end_ns = start_ns
+        for h in (self.period, self.lateness, self.latency, self.age):
+            h.clear()
 
 
 @dataclass(frozen=True)
@@ -150,7 +174,8 @@ class TimingReport:
 
 
 class StepTiming:
-    """Records every step of the loop; ``report()`` closes a window."""
+    """Records every step of the loop into the current window; ``report()`` closes the
+    window and adds it to the whole run (one tally per step keeps the step cheap)."""
 
     def __init__(self, dt: float, thresholds: TimingThresholds | None = None) -> None:
         self.dt = dt
@@ -161,59 +186,64 @@ class StepTiming:
 
     def start(self, t0_ns: int) -> None:
         """The loop's time origin: step k is due at t0 + k dt."""
-        self._window.wall_start_ns = self._total.wall_start_ns = t0_ns
-        self._window.wall_end_ns = self._total.wall_end_ns = t0_ns
+        self._window.clear(t0_ns)
+        self._total.clear(t0_ns)
         self._last_start_ns = t0_ns
 
     def record_step(self, start_ns: int, deadline_ns: int, age_steps: int, latency_ns: int | None,
                     failsafe: bool, road_hold: bool) -> None:
         lateness_us = (start_ns - deadline_ns) * 1e-3
-        period_us = (start_ns - self._last_start_ns) * 1e-3
+        t = self._window
+        t.steps += 1
+        t.wall_end_ns = start_ns
+        t.period.add((start_ns - self._last_start_ns) * 1e-3)
         self._last_start_ns = start_ns
+        t.lateness.add(lateness_us)
+        t.age.add(float(age_steps))
+        if latency_ns is not None:
+            t.latency.add(latency_ns * 1e-3)
         th = self.thresholds
-        for t in (self._window, self._total):
-            t.steps += 1
-            t.wall_end_ns = start_ns
-            t.period.add(period_us)
-            t.lateness.add(lateness_us)
-            t.age.add(float(age_steps))
-            if latency_ns is not None:
-                t.latency.add(latency_ns * 1e-3)
-            t.late += lateness_us > th.late_us
-            t.stalls += lateness_us > th.stall_us
-            t.fresh += age_steps == 1
-            t.failsafe += failsafe
-            t.road_holds += road_hold
+        t.late += lateness_us > th.late_us
+        t.stalls += lateness_us > th.stall_us
+        t.fresh += age_steps == 1
+        t.failsafe += failsafe
+        t.road_holds += road_hold
 
     @property
     def refused(self) -> int:
         """Commands refused in the whole run."""
-        return self._total.refused
+        return self._total.refused + self._window.refused
 
     def record_refused(self) -> None:
         self._window.refused += 1
-        self._total.refused += 1
 
     def report(self, now_ns: int | None = None) -> TimingReport:
-        """The current window's report; a new window starts."""
+        """The current window's report; the window joins the whole run and a new one starts."""
         window = self._window
         report = self._make(window)
-        self._window = _Tally(wall_start_ns=window.wall_end_ns if now_ns is None else now_ns,
-                              wall_end_ns=window.wall_end_ns if now_ns is None else now_ns)
+        self._total.merge(window)
+        window.clear(window.wall_end_ns if now_ns is None else now_ns)
         return report
 
     def total(self) -> TimingReport:
-        """The whole run so far."""
+        """The whole run up to the last closed window."""
         return self._make(self._total)
+
+    def close(self) -> TimingReport:
+        """Close the current window and report the whole run."""
+        self.report()
+        return self.total()
 
     def _make(self, t: _Tally) -> TimingReport:
         wall = (t.wall_end_ns - t.wall_start_ns) * 1e-9
         sim = t.steps * self.dt
+        period, latency = t.period.percentiles(50, 99), t.latency.percentiles(50, 99)
+        lateness = t.lateness.percentiles(99)
         report = TimingReport(
             steps=t.steps, sim_time=sim, wall_time=wall, real_time_factor=sim / wall if wall > 0 else float("nan"),
-            period_p50=t.period.percentile(50), period_p99=t.period.percentile(99), period_max=t.period.max,
-            lateness_p99=t.lateness.percentile(99), lateness_max=t.lateness.max,
-            latency_p50=t.latency.percentile(50), latency_p99=t.latency.percentile(99), latency_max=t.latency.max,
+            period_p50=period[0], period_p99=period[1], period_max=t.period.max,
+            lateness_p99=lateness[0], lateness_max=t.lateness.max,
+            latency_p50=latency[0], latency_p99=latency[1], latency_max=t.latency.max,
             fresh_fraction=t.fresh / t.steps if t.steps else float("nan"), age_max=t.age.max,
             late_steps=t.late, stalls=t.stalls, failsafe_steps=t.failsafe, road_holds=t.road_holds,
             refused_commands=t.refused)

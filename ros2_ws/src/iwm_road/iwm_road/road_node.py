@@ -13,13 +13,25 @@ from dataclasses import dataclass
 import numpy as np
 from nav_msgs.msg import Path as PathMsg
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from iwm_core.errors import ConfigError
 from iwm_core.roads import drive_profile
 from iwm_core.scenario import ROADS, Scenario
-from iwm_msgs_py.interfaces import CONTROL_QOS, ROAD_QOS, TOPIC_CLOCK, TOPIC_ROAD, from_time, road_wire
+from iwm_msgs_py.diagnostics import diagnostic_array, status
+from iwm_msgs_py.interfaces import (
+    CONTROL_QOS,
+    DIAGNOSTICS_QOS,
+    ROAD_QOS,
+    TOPIC_CLOCK,
+    TOPIC_DIAGNOSTICS,
+    TOPIC_ROAD,
+    from_time,
+    road_wire,
+)
 from iwm_msgs_py.params import ranged
 from iwm_msgs_py.spin import run_node
 
@@ -69,17 +81,31 @@ class RoadNode(Node):
         self.chunk_steps = max(1, int(round(self.cfg.chunk / self.cfg.dt)))
         self.preview_steps = max(2, int(round(self.cfg.preview / self.cfg.dt)))
         self.published_until = 0  # exclusive step index
+        self._sim_step = 0  # the plant's, from /clock
         self._wire = road_wire()  # pre-serialised Path: building 100 PoseStamped objects costs ms
+        self.chunks_published = 0
         self.publisher = self.create_publisher(PathMsg, TOPIC_ROAD, ROAD_QOS)
+        self.diagnostics_pub = self.create_publisher(type(diagnostic_array(0, [])), TOPIC_DIAGNOSTICS,
+                                                     DIAGNOSTICS_QOS)
+        self.create_timer(1.0, self._report, clock=RosClock(clock_type=ClockType.STEADY_TIME))
         self.create_subscription(Clock, TOPIC_CLOCK, self._on_clock, CONTROL_QOS)
         self._publish_up_to(self.preview_steps + 1)
         self.get_logger().info(f"road {self.cfg.road}, seed {self.cfg.seed}, {scenario.total_duration:g} s, "
                                f"{self.cfg.speed_kmh:g} km/h")
 
     def _on_clock(self, msg: Clock) -> None:
-        step = from_time(msg.clock) // self.dt_ns
+        step = self._sim_step = from_time(msg.clock) // self.dt_ns
         if self.published_until - step < self.preview_steps:
             self._publish_up_to(step + self.preview_steps + self.chunk_steps)
+
+    def _report(self) -> None:
+        ahead = (self.published_until - self._sim_step) * self.cfg.dt
+        entry = status(f"{self.get_name()}: preview", self.get_fully_qualified_name(), 0, "ok",
+                       [("road", self.cfg.road), ("seed", str(self.cfg.seed)),
+                        (f"published {self.publisher.topic_name}", str(self.chunks_published)),
+                        ("preview until (s)", f"{self.published_until * self.cfg.dt:.3f}"),
+                        ("ahead of sim time (s)", f"{ahead:.3f}")])
+        self.diagnostics_pub.publish(diagnostic_array(self.get_clock().now().nanoseconds, [entry]))
 
     def _publish_up_to(self, end: int) -> None:
         end = min(end, self.heights.size)
@@ -88,6 +114,7 @@ class RoadNode(Node):
             last = min(first + self.chunk_steps, self.heights.size)
             times = np.arange(first, last, dtype=np.int64) * self.dt_ns
             self.publisher.publish(self._wire.encode(times, self.distances[first:last], self.heights[first:last]))
+            self.chunks_published += 1
             self.published_until = last
 
 

@@ -6,3 +6,5 @@ iwm_controller:
     params_file: ""
     speed_kmh: 60.0
     radial_force: true
+    rt_priority: 50          # SCHED_FIFO priority when the system allows; 0 = normal scheduling
+    cpu: -1                  # CPU to pin to; -1 = any

@@ -6,7 +6,12 @@ iwm_plant:
     radial_force: true
     speed_kmh: 60.0
     dt: 0.001                # s, fixed step
-    mode: realtime           # realtime (1 kHz wall timer) or lockstep (deterministic)
+    mode: realtime           # realtime (deadlines t0 + k dt, steady clock) or lockstep (deterministic)
     duration: 30.0           # s of sim time; 0 = until stopped
-    command_timeout: 0.02    # s without a command before the passive fail-safe
+    command_timeout: 0.02    # s without a fresh command before the passive fail-safe
     semi_active: true
+    wait_controller: true    # first step only once a controller is matched
+    wait_subscribers: 0      # ... and this many subscribers of the outputs (1: a recorder)
+    diagnostics_period: 1.0  # s of wall time between /diagnostics reports
+    rt_priority: 50          # SCHED_FIFO priority when the system allows; 0 = normal scheduling
+    cpu: -1                  # CPU to pin to; -1 = any
