@@ -13,6 +13,7 @@ topic, and CPU % of a core per process (utime + stime from /proc over the run's 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import signal
 import subprocess
@@ -22,6 +23,7 @@ import time
 from pathlib import Path
 
 from iwm_core.bag_timing import bag_timing
+from iwm_core.bags import score_bag
 
 TOP = Path(__file__).resolve().parents[1]
 INSTALL = TOP / "ros2_ws" / "install"
@@ -76,8 +78,11 @@ def run(duration: float, load: bool, plant_args: list[str], workdir: Path) -> di
         busy.wait()
     # the plant's CPU: children's times are gone once it exited, so read its own summary instead
     cpu = {name: 100 * (end_cpu[name] - start_cpu[name]) / t_run for name in others}
+    offline = subprocess.run([exe("iwm_plant", "simulate"), "--model", "dva", "--road", "drive", "--duration", segment,
+                              "--seed", "1", "--params", str(DESIGN), "--controller", "hybrid", "--json"],
+                             capture_output=True, text=True, check=True)
     return {"bag": bag, "plant_stderr": plant_err, "plant_status": plant.returncode, "cpu": cpu,
-            "wall": t_run, "load": load}
+            "wall": t_run, "load": load, "offline": json.loads(offline.stdout)}
 
 
 def plant_cpu_percent(stderr: str) -> float:
@@ -97,24 +102,29 @@ def report(result: dict[str, object]) -> None:
     cpu["plant"] = plant_cpu_percent(str(result["plant_stderr"]))
     title = "with one busy-loop process competing" if result["load"] else "quiet machine"
     print(f"\n== {title}: plant exit {result['plant_status']}, {result['wall']:.1f} s wall, bag {bag}")
-    print(f"{'':26}{'plant':>14}{'bag':>14}")
-    print(f"{'real-time factor':26}{plant.get('real-time factor', '?'):>14}{t.real_time_factor:>14.5f}")
-    print(f"{'fresh-command fraction':26}{plant.get('fresh-command fraction', '?'):>14}{t.fresh_fraction:>14.5f}")
+    print(f"{'':40}{'plant':>22}{'bag':>22}")
+    print(f"{'real-time factor':40}{plant.get('real-time factor', '?'):>22}{t.real_time_factor:>22.5f}")
+    print(f"{'fresh-command fraction':40}{plant.get('fresh-command fraction', '?'):>22}{t.fresh_fraction:>22.5f}")
     for label, key, values in (("command latency (us)", "command latency", t.latency_us),
                                ("period (us)", "period", t.period_us)):
-        ours = "/".join(plant.get(f"{key} {q} (us)", "?") for q in ("p50", "p99", "max"))
-        bags = "/".join(f"{v:.0f}" for v in values)
-        print(f"{label + ' p50/p99/max':26}{ours:>14}{bags:>14}")
+        ours = " / ".join(plant.get(f"{key} {q} (us)", "?") for q in ("p50", "p99", "max"))
+        bags = " / ".join(f"{v:.0f}" for v in values)
+        print(f"{label + ' p50 / p99 / max':40}{ours:>22}{bags:>22}")
     for key in ("late steps", "stalls", "fail-safe steps", "road holds", "refused commands"):
-        print(f"{key:26}{plant.get(key, '?'):>14}")
+        print(f"{key:40}{plant.get(key, '?'):>22}")
     print(f"level: {plant.get('level', '?')} ({plant.get('message', '?')})")
     published = {k.removeprefix("published "): v for d in (plant, controller, road) for k, v in d.items()
                  if k.startswith("published ")}
-    print(f"{'topic':26}{'published':>14}{'recorded':>14}")
+    print(f"{'topic':40}{'published':>22}{'recorded':>22}")
     for topic, n in sorted(published.items()):
-        print(f"{topic:26}{n:>14}{t.messages.get(topic, 0):>14}")
+        print(f"{topic:40}{n:>22}{t.messages.get(topic, 0):>22}")
     print("CPU % of a core: " + ", ".join(f"{k} {v:.0f}" for k, v in cpu.items())
           + f"; total {sum(cpu.values()):.0f} of 200")
+    online = score_bag(bag).overall
+    offline = dict(result["offline"])  # type: ignore[call-overload]
+    if online is not None:
+        print("RMS of the bag vs the offline run (same seed, design, law): " + ", ".join(
+            f"{k} {100 * (getattr(online, k) / offline[k] - 1):+.3f} %" for k in ("SMA", "TD", "SD", "MGD")))
 
 
 def main() -> None:

@@ -54,14 +54,16 @@ def run_plant(executor: EventsExecutor, plant: PlantNode, timeout: float) -> Non
 
 
 def _graph(context: Context, plant_params: list[Parameter], controller: str | None, duration: float,
-           road: str = "C") -> tuple[EventsExecutor, PlantNode, list[Node]]:
+           road: str = "C", every_node: tuple[Parameter, ...] = ()) -> tuple[EventsExecutor, PlantNode, list[Node]]:
     executor = EventsExecutor(context=context)
     road_node = RoadNode(context=context, parameter_overrides=[
-        Parameter("road", value=road), Parameter("duration", value=duration), Parameter("seed", value=3)])
-    plant = PlantNode(context=context, parameter_overrides=[Parameter("duration", value=duration), *plant_params])
+        Parameter("road", value=road), Parameter("duration", value=duration), Parameter("seed", value=3), *every_node])
+    plant = PlantNode(context=context, parameter_overrides=[Parameter("duration", value=duration), *plant_params,
+                                                            *every_node])
     nodes: list[Node] = [road_node, plant]
     if controller:
-        nodes.append(ControllerNode(context=context, parameter_overrides=[Parameter("controller", value=controller)]))
+        nodes.append(ControllerNode(context=context, parameter_overrides=[Parameter("controller", value=controller),
+                                                                          *every_node]))
     for n in nodes:
         executor.add_node(n)
     return executor, plant, nodes
@@ -78,12 +80,7 @@ def test_lockstep_graph_reproduces_the_offline_run_exactly(context: Context) -> 
         for n in nodes:
             n.destroy_node()
         executor.shutdown()
-    params = default_parameters("dva")
-    config = PlantConfig(params, load_srm_parameters(), SPEED_KMH / 3.6,
-                         limits=load_damper_limits(("suspension", "absorber")))
-    road = drive_profile((DriveSegment("C", duration),), config.speed, seed=3)
-    offline = run(config, road, duration=duration, control=make_control("hybrid", load_gains(), config))
-    np.testing.assert_allclose(online, offline.overall.as_array(), rtol=1e-12)
+    np.testing.assert_allclose(online, _offline_rms("hybrid", duration), rtol=1e-12)
 
 
 def test_realtime_plant_without_controller_falls_back_to_passive(context: Context) -> None:
@@ -103,12 +100,16 @@ def test_realtime_plant_without_controller_falls_back_to_passive(context: Contex
 
 def test_realtime_graph_keeps_the_deadlines_and_answers_fresh(context: Context) -> None:
     """In one process on a loaded CI machine a short run must still reach these bounds; the
-    strict figures (separate processes, 60 s) are benchmarks/realtime.py's."""
-    executor, plant, nodes = _graph(context, [Parameter("mode", value="realtime")], "hybrid", 3.0)
+    strict figures (separate processes, 60 s) are benchmarks/realtime.py's. use_sim_time on
+    every node must not stall the plant's steady-clock loop."""
+    duration = 3.0
+    executor, plant, nodes = _graph(context, [Parameter("mode", value="realtime")], "hybrid", duration,
+                                    every_node=(Parameter("use_sim_time", value=True),))
     try:
         run_plant(executor, plant, timeout=30.0)
         assert plant.finished and plant.failed is None
         total = plant.timing.close()
+        online = plant.rms.value().as_array()
     finally:
         for n in nodes:
             n.destroy_node()
@@ -118,6 +119,17 @@ def test_realtime_graph_keeps_the_deadlines_and_answers_fresh(context: Context) 
     assert total.fresh_fraction > 0.95  # nearly every step applies the answer to the previous state
     assert total.failsafe_steps < 30
     assert total.latency_p50 < 1000.0  # us
+    # the command of a fresh step is the offline run's: the RMS agree within 1 %
+    np.testing.assert_allclose(online, _offline_rms("hybrid", duration), rtol=0.01)
+
+
+def _offline_rms(controller: str, duration: float) -> np.ndarray:
+    params = default_parameters("dva")
+    config = PlantConfig(params, load_srm_parameters(), SPEED_KMH / 3.6,
+                         limits=load_damper_limits(("suspension", "absorber")))
+    road = drive_profile((DriveSegment("C", duration),), config.speed, seed=3)
+    result = run(config, road, duration=duration, control=make_control(controller, load_gains(), config))
+    return result.overall.as_array()
 
 
 def test_refused_commands_never_override_the_valid_stream(context: Context) -> None:
@@ -161,7 +173,8 @@ def test_recorded_bag_scores_like_the_plant_and_survives_a_kill(context: Context
     from iwm_plant.recorder_node import RecorderNode
 
     bag = tmp_path / "run.mcap"
-    executor, plant, nodes = _graph(context, [Parameter("mode", value="lockstep")], "hybrid", 1.0)
+    lockstep = [Parameter("mode", value="lockstep"), Parameter("wait_subscribers", value=1)]  # waits for the recorder
+    executor, plant, nodes = _graph(context, lockstep, "hybrid", 1.0)
     recorder = RecorderNode(context=context, parameter_overrides=[Parameter("output", value=str(bag)),
                                                                   Parameter("flush_period", value=0.05)])
     executor.add_node(recorder)

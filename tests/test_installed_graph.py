@@ -8,6 +8,7 @@ import subprocess
 import time
 from pathlib import Path
 
+from iwm_core.bag_timing import bag_timing
 from iwm_core.bags import score_bag
 
 TOP = Path(__file__).resolve().parents[1]
@@ -32,10 +33,11 @@ def test_graph_runs_in_realtime_records_and_scores(tmp_path: Path) -> None:
     try:
         time.sleep(3.0)  # discovery; the plant waits for the latched road anyway
         plant = subprocess.run([exe("iwm_plant", "plant_node"), "--ros-args", "-p", "duration:=3.0",
-                                "-p", "wait_subscribers:=1",
+                                "-p", "wait_subscribers:=1", "-p", "use_sim_time:=true",  # must not stall
                                 "-p", "mode:=realtime"], env=env, timeout=120, capture_output=True, text=True)
         assert plant.returncode == 0, plant.stderr
         assert "done: 3000 steps" in plant.stderr
+        assert "fresh commands" in plant.stderr and "TimingReport(" not in plant.stderr  # a readable summary
     finally:
         for p in procs:
             p.send_signal(signal.SIGINT)
@@ -43,8 +45,17 @@ def test_graph_runs_in_realtime_records_and_scores(tmp_path: Path) -> None:
             assert p.wait(timeout=30) == 0
     score = score_bag(bag)
     assert score.complete
-    assert score.messages["/iwm/outputs"] == 3000
-    assert score.messages["/iwm/damper_command"] > 1500  # the controller answered most states
+    assert score.messages["/iwm/outputs"] == score.messages["/iwm/state"] == 3000  # nothing lost
+    assert score.messages["/iwm/damper_command"] == 3000  # every state answered and recorded
+    # The plant's own figures, from its last /diagnostics report in the bag. Bounds a short run
+    # must reach on a loaded CI machine; the strict ones are benchmarks/realtime.py's.
+    timing = bag_timing(bag)
+    plant_report = timing.diagnostics["iwm_plant: timing (whole run)"]
+    assert plant_report["steps"] == "3000" and plant_report["finished"] == "True"
+    assert float(plant_report["real-time factor"]) > 0.995
+    assert float(plant_report["fresh-command fraction"]) > 0.98
+    assert int(plant_report["fail-safe steps"]) == 0
+    assert float(plant_report["command latency p50 (us)"]) < 1000
     assert score.overall is not None and 0.3 < score.overall.SMA < 3.0
     scored = subprocess.run([exe("iwm_plant", "score"), str(bag), "--segment", "1"], capture_output=True,
                             text=True, timeout=60)

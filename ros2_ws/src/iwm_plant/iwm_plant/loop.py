@@ -56,13 +56,17 @@ def wait_until_ready(executor: Executor, node: PlantNode, stop: Callable[[], boo
 
 
 def spin_realtime(executor: Executor, node: PlantNode, stop: Callable[[], bool] | None = None) -> None:
-    """Step on the deadlines t0 + k dt of the steady clock until done or stopped."""
-    if not wait_until_ready(executor, node, stop):
-        return
+    """Step on the deadlines t0 + k dt of the steady clock until done or stopped. Called
+    again after a stop, it resumes: the next step is due one period later."""
     dt_ns = node.dt_ns
-    t0 = time.monotonic_ns()
-    node.begin(t0)
-    k = 1
+    if not node.started:
+        if not wait_until_ready(executor, node, stop):
+            return
+        t0 = time.monotonic_ns()
+        node.begin(t0)
+    else:
+        t0 = node.resume(time.monotonic_ns())
+    k = node.plant.steps + 1
     report_pending_since = -1  # step at which a report fell due, -1: none due
     while _keep_going(node, stop):
         deadline = t0 + k * dt_ns
@@ -88,9 +92,10 @@ def spin_realtime(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
 
 def spin_lockstep(executor: Executor, node: PlantNode, stop: Callable[[], bool] | None = None) -> None:
     """Steps are taken by the command callback; this loop only spins and reports."""
-    if not wait_until_ready(executor, node, stop):
-        return
-    node.begin(time.monotonic_ns())
+    if not node.started:
+        if not wait_until_ready(executor, node, stop):
+            return
+        node.begin(time.monotonic_ns())
     while _keep_going(node, stop):
         executor.spin_once(timeout_sec=0.05)
         now = time.monotonic_ns()
@@ -112,6 +117,8 @@ def _run(executor: Executor, node: Node) -> None:
     for note in apply_process_settings(node.cfg.rt_priority, node.cfg.cpu):
         node.get_logger().info(f"process: {note}")
     spin_plant(executor, node)
+    if node.started and not node.deliver():
+        node.get_logger().warning("some subscriber did not acknowledge the last messages within 2 s")
 
 
 def _exit(node: Node) -> int:

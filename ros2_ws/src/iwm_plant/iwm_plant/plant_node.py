@@ -30,6 +30,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path as PathMsg
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
@@ -210,6 +211,12 @@ class PlantNode(Node):
         self._next_report_ns = now_ns + int(self.cfg.diagnostics_period * 1e9)
         self._publish_state()
 
+    def resume(self, now_ns: int) -> int:
+        """After the loop was left: the time origin that makes the next step due one period
+        from ``now_ns``."""
+        self.timing.resume(now_ns)
+        return now_ns - self.plant.steps * self.dt_ns
+
     # -- inputs -------------------------------------------------------------------------
     def _on_road(self, data: bytes) -> None:
         try:
@@ -371,6 +378,15 @@ class PlantNode(Node):
     def _publish_report(self, entries: list[DiagnosticEntry]) -> None:
         if self.context.ok():
             self.diagnostics_pub.publish(encode_diagnostic_array(self.plant.steps * self.dt_ns, entries))
+
+    def deliver(self, timeout: float = 2.0) -> bool:
+        """Wait until every subscriber has acknowledged what was published (the last
+        outputs and the final report reach the recorder before the process exits)."""
+        if not self.context.ok():
+            return False
+        wait = Duration(nanoseconds=int(timeout * 1e9))
+        return all(p.wait_for_all_acked(wait) for p in (self.state_pub, self.outputs_pub, self.clock_pub,
+                                                          self.diagnostics_pub))
 
     def cpu_percent(self) -> float:
         """CPU time of the process (all threads) since the first step, in % of one core."""

@@ -19,13 +19,23 @@ from mcap.writer import CompressionType, Writer
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.subscription import Subscription
 from rosbags.typesys import Stores, get_typestore
 
-from iwm_msgs_py.interfaces import ALL_TOPICS, message_class, record_qos_for
+from iwm_msgs_py.interfaces import (
+    ALL_TOPICS,
+    TOPIC_COMMAND,
+    TOPIC_OUTPUTS,
+    TOPIC_STATE,
+    message_class,
+    record_qos_for,
+)
 from iwm_msgs_py.params import ranged
 from iwm_msgs_py.spin import run_node
 
 __all__ = ["RecorderNode", "main"]
+
+ANNOUNCE_TIMEOUT = 5.0  # s of wall time
 
 
 def default_output() -> str:
@@ -46,18 +56,40 @@ class RecorderNode(Node):
         self.counts: dict[str, int] = {}
         self._closed = False
         schemas: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        self._recorded: dict[str, Subscription] = {}
         for topic, msgtype in ALL_TOPICS.items():
             if msgtype not in schemas:
                 text, _ = typestore.generate_msgdef(msgtype, ros_version=2)
                 schemas[msgtype] = self.writer.register_schema(msgtype, "ros2msg", text.encode())
-            channel = self.writer.register_channel(topic, "cdr", schemas[msgtype])
+            self._channels[topic] = self.writer.register_channel(topic, "cdr", schemas[msgtype])
             self.counts[topic] = 0
-            self.create_subscription(message_class(msgtype), topic, self._writer_for(topic, channel),
-                                     record_qos_for(topic), raw=True)
+            if topic != TOPIC_OUTPUTS:
+                self._subscribe(topic)
+        # The plant starts when its outputs have a subscriber (wait_subscribers): subscribe to
+        # them only once the state and command streams are matched too, so that a run the plant
+        # starts is recorded from its first message (or after ANNOUNCE_TIMEOUT, for a graph
+        # without a controller).
+        self._announce_deadline = time.monotonic() + ANNOUNCE_TIMEOUT
+        self._announce_timer = self.create_timer(0.02, self._announce, clock=Clock(clock_type=ClockType.STEADY_TIME))
         # steady clock: a recorder with use_sim_time still flushes on wall time
         self.create_timer(self.get_parameter("flush_period").value, self.writer.flush,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording {len(ALL_TOPICS)} topics to {self.path}")
+
+    def _subscribe(self, topic: str) -> None:
+        self._recorded[topic] = self.create_subscription(
+            message_class(ALL_TOPICS[topic]), topic, self._writer_for(topic, self._channels[topic]),
+            record_qos_for(topic), raw=True)
+
+    def _announce(self) -> None:
+        matched = all(self._recorded[t].get_publisher_count() > 0 for t in (TOPIC_STATE, TOPIC_COMMAND))
+        late = time.monotonic() > self._announce_deadline
+        if matched or late:
+            self._announce_timer.cancel()
+            self._subscribe(TOPIC_OUTPUTS)
+            if not matched:
+                self.get_logger().info(f"no controller matched within {ANNOUNCE_TIMEOUT:g} s: recording what comes")
 
     def _writer_for(self, topic: str, channel: int):  # type: ignore[no-untyped-def]
         def write(data: bytes) -> None:

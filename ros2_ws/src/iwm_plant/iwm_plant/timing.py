@@ -190,6 +190,10 @@ class StepTiming:
         self._total.clear(t0_ns)
         self._last_start_ns = t0_ns
 
+    def resume(self, now_ns: int) -> None:
+        """The loop restarts at ``now_ns`` after a pause: the pause is no period."""
+        self._last_start_ns = now_ns
+
     def record_step(self, start_ns: int, deadline_ns: int, age_steps: int, latency_ns: int | None,
                     failsafe: bool, road_hold: bool) -> None:
         lateness_us = (start_ns - deadline_ns) * 1e-3
