@@ -169,6 +169,7 @@ def test_refused_commands_never_override_the_valid_stream(context: Context) -> N
 
 
 def test_recorded_bag_scores_like_the_plant_and_survives_a_kill(context: Context, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from iwm_core.bag_timing import bag_timing
     from iwm_core.bags import score_bag
     from iwm_plant.recorder_node import RecorderNode
 
@@ -197,6 +198,12 @@ def test_recorded_bag_scores_like_the_plant_and_survives_a_kill(context: Context
     assert len(full.segments) == 2 and set(full.mean_coefficients) == {"suspension", "absorber"}
     killed = score_bag(partial)
     assert killed.messages["/iwm/outputs"] >= 900  # at most the last flush period lost
+    # the bag alone tells the run's timing: lockstep answers every state before the next
+    timing = bag_timing(bag)
+    assert timing.fresh_fraction == 1.0 and timing.messages["/iwm/damper_command"] == 1000
+    report = timing.diagnostics["iwm_plant: timing (whole run)"]
+    assert report["steps"] == "1000" and report["fresh-command fraction"] == "1.00000"
+    assert report["published /iwm/outputs"] == "1000" and report["finished"] == "True"
 
 
 def test_plant_node_takes_optimize_output_as_params_file(context: Context, tmp_path) -> None:  # type: ignore[no-untyped-def]

@@ -74,14 +74,14 @@ class Histogram:
             self.max = v
 
     def percentiles(self, *qs: float) -> tuple[float, ...]:
-        """The ``qs`` percentiles (0-100), each to its bin's upper edge (us); NaN when empty."""
+        """The ``qs`` percentiles (0-100), each floored to its 1 us bin; NaN when empty."""
         if self.count == 0:
             return tuple(float("nan") for _ in qs)
         # only the bins up to the maximum can hold counts: keep the sum short (the loop's slack)
         top = min(int(self.max), self.counts.size - 1) + 1
         cumulative = np.cumsum(self.counts[:top])
         ranks = [max(int(np.ceil(q / 100.0 * self.count)), 1) for q in qs]
-        return tuple(min(float(i + 1), self.max) for i in np.searchsorted(cumulative, ranks).tolist())
+        return tuple(min(float(i), self.max) for i in np.searchsorted(cumulative, ranks).tolist())
 
     def merge(self, other: Histogram) -> None:
         top = min(int(other.max), self.counts.size - 1) + 1  # the only bins in use

@@ -1,0 +1,118 @@
+"""Pre-serialised messages: the bytes are ordinary messages, and decoding refuses what
+the full checks would refuse (oracles: rclpy's and rosbags' own deserialisers)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from nav_msgs.msg import Path
+from rclpy.serialization import deserialize_message, serialize_message
+from rosbags.typesys import Stores, get_typestore
+from sensor_msgs.msg import JointState
+
+from iwm_msgs_py.interfaces import (
+    DamperCommand,
+    PlantState,
+    RoadChunk,
+    command_to_msg,
+    command_wire,
+    outputs_wire,
+    road_to_msg,
+    road_wire,
+    state_to_msg,
+    state_wire,
+)
+from iwm_msgs_py.wire import encode_diagnostic_array
+
+BODIES = ("body", "axle", "wheel", "rotor", "stator")
+DAMPERS = ("suspension", "absorber")
+finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
+stamps = st.integers(min_value=0, max_value=2**31 * 10**9 - 1)
+
+
+@settings(max_examples=50, deadline=None)
+@given(stamp=stamps, x=st.lists(finite, min_size=5, max_size=5), v=st.lists(finite, min_size=5, max_size=5),
+       z=finite)
+def test_state_bytes_are_the_joint_state_rclpy_reads(stamp: int, x: list[float], v: list[float], z: float) -> None:
+    wire = state_wire(BODIES)
+    data = wire.encode(stamp, position=[*x, z], velocity=[*v, 0.0])
+    msg = deserialize_message(data, JointState)
+    assert list(msg.name) == [*BODIES, "road"]
+    assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == stamp
+    assert list(msg.position) == [*x, z] and list(msg.velocity) == [*v, 0.0] and list(msg.effort) == []
+    # and what rclpy serialises from the same message decodes to the same values
+    decoded = wire.decode(serialize_message(state_to_msg(PlantState(stamp, BODIES, tuple(x), tuple(v), z))))
+    assert decoded is not None and decoded.stamp_ns == stamp
+    np.testing.assert_array_equal(decoded.arrays["position"], [*x, z])
+
+
+def test_rosbags_reads_the_bytes_as_the_recorder_stores_them() -> None:
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    data = command_wire(DAMPERS).encode(1_234_000_000, effort=[1500.0, 800.0])
+    msg = typestore.deserialize_cdr(data, "sensor_msgs/msg/JointState")
+    assert list(msg.name) == list(DAMPERS) and list(msg.effort) == [1500.0, 800.0]
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1, 234_000_000)
+    out = typestore.deserialize_cdr(outputs_wire().encode(5, position=[1.0, 2.0, 3.0, 4.0]),
+                                    "sensor_msgs/msg/JointState")
+    assert list(out.name) == ["SMA", "TD", "SD", "MGD"] and list(out.position) == [1.0, 2.0, 3.0, 4.0]
+
+
+@pytest.mark.parametrize("command", [
+    DamperCommand(0, ("absorber", "suspension"), (1.0, 2.0)),  # names in another order
+    DamperCommand(0, ("suspension",), (1.0,)),  # one damper
+    DamperCommand(0, ("suspension", "absorber", "extra"), (1.0, 2.0, 3.0)),
+    DamperCommand(0, ("suspensioN", "absorber"), (1.0, 2.0)),  # one letter differs
+])
+def test_decoding_refuses_another_layout(command: DamperCommand) -> None:
+    assert command_wire(DAMPERS).decode(serialize_message(command_to_msg(command))) is None
+
+
+def test_decoding_refuses_bytes_cut_short_or_garbage() -> None:
+    wire = command_wire(DAMPERS)
+    data = wire.encode(7, effort=[1.0, 2.0])
+    assert wire.decode(data) is not None
+    assert wire.decode(data[:-1]) is None
+    assert wire.decode(b"\x00" * len(data)) is None
+    assert wire.decode(b"") is None
+    assert road_wire().decode(data) is None
+
+
+@settings(max_examples=30, deadline=None)
+@given(first=st.integers(min_value=0, max_value=10**6), n=st.integers(min_value=1, max_value=150),
+       seed=st.integers(min_value=0, max_value=1000))
+def test_road_chunk_bytes_round_trip_through_rclpy(first: int, n: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    times = (np.arange(first, first + n, dtype=np.int64)) * 1_000_000
+    x, z = np.cumsum(rng.uniform(0.01, 0.02, n)), rng.normal(0.0, 0.01, n)
+    wire = road_wire()
+    msg = deserialize_message(wire.encode(times, x, z), Path)
+    assert len(msg.poses) == n and msg.header.frame_id == "road"
+    assert [p.pose.position.z for p in msg.poses] == z.tolist()
+    assert [p.header.stamp.sec * 10**9 + p.header.stamp.nanosec for p in msg.poses] == times.tolist()
+    reference = serialize_message(road_to_msg(RoadChunk(first, tuple(times.tolist()), tuple(x), tuple(z))))
+    decoded = wire.decode(reference)
+    assert decoded is not None
+    np.testing.assert_array_equal(decoded.times_ns, times)
+    np.testing.assert_array_equal(decoded.distances, x)
+    np.testing.assert_array_equal(decoded.heights, z)
+
+
+def test_road_decoding_refuses_another_frame_or_a_rotated_pose() -> None:
+    chunk = RoadChunk(0, (0, 1_000_000), (0.0, 0.01), (0.0, 0.001))
+    assert road_wire().decode(serialize_message(road_to_msg(chunk, frame_id="map"))) is None
+    msg = road_to_msg(chunk)
+    msg.poses[1].pose.orientation.z = 0.5
+    assert road_wire().decode(serialize_message(msg)) is None
+
+
+def test_diagnostic_array_bytes() -> None:
+    statuses = [(2, "iwm_plant: timing", "fresh commands 97 %", "/fl/iwm_plant", [("steps", "1000"), ("ü", "µs")]),
+                (0, "other", "", "", [])]
+    msg = deserialize_message(encode_diagnostic_array(3_000_000_001, statuses), DiagnosticArray)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (3, 1)
+    assert [s.level for s in msg.status] == [b"\x02", b"\x00"]
+    assert msg.status[0].hardware_id == "/fl/iwm_plant" and msg.status[0].values[1].value == "µs"
+    assert msg.status[1].values == []
