@@ -43,10 +43,11 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / TICK  # utime + stime
 
 
-def run(duration: float, load: bool, plant_args: list[str], workdir: Path) -> dict[str, object]:
+def run(duration: float, load: bool, plant_args: list[str], workdir: Path, rt: bool = True) -> dict[str, object]:
     bag = workdir / f"realtime_{'load' if load else 'quiet'}_{time.time_ns()}.mcap"
     env = {**os.environ, "ROS_DOMAIN_ID": str(60 + os.getpid() % 40), "ROS_LOCALHOST_ONLY": "1"}
     quiet = ["--log-level", "warn"]
+    no_rt = [] if rt else ["-p", "rt_priority:=0"]
     segment = f"{duration / 3:.6g}"
     segment = segment if "." in segment else segment + ".0"
     busy = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if load else None
@@ -57,10 +58,10 @@ def run(duration: float, load: bool, plant_args: list[str], workdir: Path) -> di
                                   str(INSTALL / "iwm_road/share/iwm_road/config/road.yaml"),
                                   "-p", f"duration:={segment}", *quiet], env=env, cwd=workdir),
         "controller": subprocess.Popen([exe("iwm_controller", "controller_node"), "--ros-args",
-                                        "-p", f"params_file:={DESIGN}", *quiet], env=env, cwd=workdir),
+                                        "-p", f"params_file:={DESIGN}", *no_rt, *quiet], env=env, cwd=workdir),
     }
     plant = subprocess.Popen([exe("iwm_plant", "plant_node"), "--ros-args", "-p", f"duration:={duration}",
-                              "-p", "wait_subscribers:=1", "-p", f"params_file:={DESIGN}", *plant_args],
+                              "-p", "wait_subscribers:=1", "-p", f"params_file:={DESIGN}", *no_rt, *plant_args],
                              env=env, cwd=workdir, stderr=subprocess.PIPE, text=True)
     procs = {"plant": plant, **others}
     start_cpu = {name: cpu_seconds(p.pid) for name, p in procs.items()}
@@ -82,7 +83,7 @@ def run(duration: float, load: bool, plant_args: list[str], workdir: Path) -> di
                               "--seed", "1", "--params", str(DESIGN), "--controller", "hybrid", "--json"],
                              capture_output=True, text=True, check=True)
     return {"bag": bag, "plant_stderr": plant_err, "plant_status": plant.returncode, "cpu": cpu,
-            "wall": t_run, "load": load, "offline": json.loads(offline.stdout)}
+            "wall": t_run, "load": load, "rt": rt, "offline": json.loads(offline.stdout)}
 
 
 def plant_cpu_percent(stderr: str) -> float:
@@ -100,7 +101,8 @@ def report(result: dict[str, object]) -> None:
     road = next((v for k, v in t.diagnostics.items() if k.endswith(": preview")), {})
     cpu = dict(result["cpu"])  # type: ignore[call-overload]
     cpu["plant"] = plant_cpu_percent(str(result["plant_stderr"]))
-    title = "with one busy-loop process competing" if result["load"] else "quiet machine"
+    title = ("with one busy-loop process competing" if result["load"] else "quiet machine") + (
+        "" if result["rt"] else ", normal scheduling (rt_priority 0)")
     print(f"\n== {title}: plant exit {result['plant_status']}, {result['wall']:.1f} s wall, bag {bag}")
     print(f"{'':40}{'plant':>22}{'bag':>22}")
     print(f"{'real-time factor':40}{plant.get('real-time factor', '?'):>22}{t.real_time_factor:>22.5f}")
@@ -133,6 +135,7 @@ def main() -> None:
     p.add_argument("--runs", type=int, default=1, help="runs per condition")
     p.add_argument("--no-load", action="store_true", help="skip the run with a competing busy loop")
     p.add_argument("--load-only", action="store_true", help="only the run with a competing busy loop")
+    p.add_argument("--no-rt", action="store_true", help="plant and controller with rt_priority:=0")
     p.add_argument("--keep", type=Path, default=None, metavar="DIR", help="keep the bags in DIR")
     p.add_argument("--plant-args", nargs=argparse.REMAINDER, default=[], help="extra plant --ros-args")
     args = p.parse_args()
@@ -142,7 +145,7 @@ def main() -> None:
         workdir.mkdir(parents=True, exist_ok=True)
         for load in conditions:
             for _ in range(args.runs):
-                report(run(args.duration, load, args.plant_args, workdir.resolve()))
+                report(run(args.duration, load, args.plant_args, workdir.resolve(), rt=not args.no_rt))
 
 
 if __name__ == "__main__":
