@@ -123,11 +123,11 @@ def test_realtime_graph_keeps_the_deadlines_and_answers_fresh(context: Context) 
     np.testing.assert_allclose(online, _offline_rms("hybrid", duration), rtol=0.01)
 
 
-def _offline_rms(controller: str, duration: float) -> np.ndarray:
+def _offline_rms(controller: str, duration: float, seed: int = 3) -> np.ndarray:
     params = default_parameters("dva")
     config = PlantConfig(params, load_srm_parameters(), SPEED_KMH / 3.6,
                          limits=load_damper_limits(("suspension", "absorber")))
-    road = drive_profile((DriveSegment("C", duration),), config.speed, seed=3)
+    road = drive_profile((DriveSegment("C", duration),), config.speed, seed=seed)
     result = run(config, road, duration=duration, control=make_control(controller, load_gains(), config))
     return result.overall.as_array()
 
@@ -201,7 +201,7 @@ def test_recorded_bag_scores_like_the_plant_and_survives_a_kill(context: Context
     # the bag alone tells the run's timing: lockstep answers every state before the next
     timing = bag_timing(bag)
     assert timing.fresh_fraction == 1.0 and timing.messages["/iwm/damper_command"] == 1000
-    report = timing.diagnostics["iwm_plant: timing (whole run)"]
+    report = timing.diagnostics["/iwm_plant: timing (whole run)"]
     assert report["steps"] == "1000" and report["fresh-command fraction"] == "1.00000"
     assert report["published /iwm/outputs"] == "1000" and report["finished"] == "True"
 
@@ -236,8 +236,73 @@ def test_late_road_holds_the_last_height(context: Context) -> None:
 
 
 def test_scorer_reads_the_topics_the_graph_publishes() -> None:
-    # the scorer is pure (no rclpy) and so keeps its own copy of two topic names
+    # the scorer is pure (no rclpy) and so keeps its own copy of the relative topic names
     from iwm_core import bags
-    from iwm_msgs_py.interfaces import TOPIC_OUTPUTS
+    from iwm_msgs_py.interfaces import TOPIC_OUTPUTS, TOPIC_STATE
 
-    assert (bags.OUTPUTS_TOPIC, bags.COMMAND_TOPIC) == (TOPIC_OUTPUTS, TOPIC_COMMAND)
+    assert (bags.OUTPUTS_TOPIC, bags.COMMAND_TOPIC, bags.STATE_TOPIC) == (TOPIC_OUTPUTS, TOPIC_COMMAND, TOPIC_STATE)
+
+
+def test_two_namespaced_graphs_side_by_side_each_score_like_their_offline_run(context: Context, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """Two wheel corners, /fl and /fr, in lockstep on one executor: different seeds and laws,
+    their traffic apart (relative topic names), each bag named by its namespace."""
+    from iwm_core.bags import score_bag
+    from iwm_plant.recorder_node import RecorderNode
+
+    duration = 0.5
+    corners = {"/fl": (3, "hybrid"), "/fr": (4, "skyhook")}
+    executor = EventsExecutor(context=context)
+    nodes: list[Node] = []
+    plants: dict[str, PlantNode] = {}
+    recorders: dict[str, RecorderNode] = {}
+    for ns, (seed, law) in corners.items():
+        road = RoadNode(context=context, namespace=ns, parameter_overrides=[
+            Parameter("road", value="C"), Parameter("duration", value=duration), Parameter("seed", value=seed)])
+        plant = PlantNode(context=context, namespace=ns, parameter_overrides=[
+            Parameter("duration", value=duration), Parameter("mode", value="lockstep"),
+            Parameter("wait_subscribers", value=1)])
+        controller = ControllerNode(context=context, namespace=ns,
+                                    parameter_overrides=[Parameter("controller", value=law)])
+        recorder = RecorderNode(context=context, namespace=ns, parameter_overrides=[
+            Parameter("output", value=str(tmp_path / f"{ns.strip('/')}.mcap")), Parameter("flush_period", value=0.05)])
+        plants[ns], recorders[ns] = plant, recorder
+        nodes += [road, plant, controller, recorder]
+    for n in nodes:
+        executor.add_node(n)
+    try:
+        assert plants["/fl"].state_pub.topic_name == "/fl/iwm/state"
+        publishers = {f"{e.node_namespace}/{e.node_name}"
+                      for e in plants["/fl"].get_publishers_info_by_topic("/fl/iwm/damper_command")}
+        for plant in plants.values():
+            run_plant(executor, plant, timeout=60.0)
+            assert plant.finished and plant.failed is None
+        spin_until(executor, lambda: all(r.counts[f"{ns}/iwm/outputs"] >= 500 for ns, r in recorders.items()),
+                   timeout=10.0)
+        for r in recorders.values():
+            r.close()
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        executor.shutdown()
+    assert publishers <= {"/fl/iwm_controller"}  # the /fr controller is not commanding /fl
+    for ns, (seed, law) in corners.items():
+        offline = _offline_rms(law, duration, seed=seed)
+        np.testing.assert_allclose(plants[ns].rms.value().as_array(), offline, rtol=1e-12)
+        score = score_bag(tmp_path / f"{ns.strip('/')}.mcap")
+        assert score.namespace == ns and f"{ns}/iwm/outputs" in score.messages
+        assert not any(t.startswith("/fr" if ns == "/fl" else "/fl") for t in score.messages)
+        assert score.overall is not None
+        np.testing.assert_allclose(score.overall.as_array(), offline, rtol=1e-12)
+
+
+def test_a_remapped_topic_is_recorded_under_the_name_subscribed(context: Context, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from iwm_plant.recorder_node import RecorderNode
+
+    bag = tmp_path / "remap.mcap"
+    recorder = RecorderNode(context=context, cli_args=["--ros-args", "-r", "iwm/outputs:=/elsewhere/outputs"],
+                            parameter_overrides=[Parameter("output", value=str(bag))])
+    try:
+        assert "/elsewhere/outputs" in recorder.counts and "/iwm/outputs" not in recorder.counts
+    finally:
+        recorder.close()
+        recorder.destroy_node()

@@ -45,17 +45,17 @@ def test_graph_runs_in_realtime_records_and_scores(tmp_path: Path) -> None:
             assert p.wait(timeout=30) == 0
     score = score_bag(bag)
     assert score.complete
-    assert score.messages["/iwm/outputs"] == score.messages["/iwm/state"] == 3000  # nothing lost
-    assert score.messages["/iwm/damper_command"] == 3000  # every state answered and recorded
+    assert score.messages["/iwm/outputs"] == score.messages["/iwm/state"] == 3000, score.messages  # nothing lost
+    assert score.messages["/iwm/damper_command"] == 3000, score.messages  # every state answered and recorded
     # The plant's own figures, from its last /diagnostics report in the bag. Bounds a short run
     # must reach on a loaded CI machine; the strict ones are benchmarks/realtime.py's.
     timing = bag_timing(bag)
-    plant_report = timing.diagnostics["iwm_plant: timing (whole run)"]
+    plant_report = timing.diagnostics["/iwm_plant: timing (whole run)"]
     assert plant_report["steps"] == "3000" and plant_report["finished"] == "True"
-    assert float(plant_report["real-time factor"]) > 0.995
-    assert float(plant_report["fresh-command fraction"]) > 0.98
-    assert int(plant_report["fail-safe steps"]) == 0
-    assert float(plant_report["command latency p50 (us)"]) < 1000
+    assert float(plant_report["real-time factor"]) > 0.995, plant_report
+    assert float(plant_report["fresh-command fraction"]) > 0.98, plant_report
+    assert int(plant_report["fail-safe steps"]) == 0, plant_report
+    assert float(plant_report["command latency p50 (us)"]) < 1000, plant_report
     assert score.overall is not None and 0.3 < score.overall.SMA < 3.0
     scored = subprocess.run([exe("iwm_plant", "score"), str(bag), "--segment", "1"], capture_output=True,
                             text=True, timeout=60)

@@ -10,21 +10,23 @@ the last one, then its watchdog goes passive). Counters go to /diagnostics at 1 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
-from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import Executor
 from rclpy.node import Node
+from rclpy.parameter import Parameter as RosParameter
 from sensor_msgs.msg import JointState
 
-from iwm_core.control import DEFAULT_GAINS_FILE, load_gains, make_control
+from iwm_core.control import DEFAULT_GAINS_FILE, ControllerGains, load_gains, make_control
 from iwm_core.errors import ConfigError
-from iwm_core.laws import command_coefficients
+from iwm_core.laws import GAIN_NAMES, LAW_IDS, command_coefficients
 from iwm_core.plant import KernelArrays
-from iwm_core.scenario import node_plant_config
+from iwm_core.scenario import MODELS, node_plant_config
 from iwm_msgs_py.diagnostics import diagnostic_array, status
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
@@ -37,12 +39,12 @@ from iwm_msgs_py.interfaces import (
     state_from_msg,
     state_wire,
 )
-from iwm_msgs_py.params import ranged
+from iwm_msgs_py.params import Param, check, declare, help_text
 from iwm_msgs_py.process import apply_process_settings, collect_young
 from iwm_msgs_py.spin import run_node, spin_events
 from iwm_msgs_py.wire import JointStateWire
 
-__all__ = ["ControllerNode", "ControllerNodeConfig", "main"]
+__all__ = ["PARAMETERS", "ControllerNode", "ControllerNodeConfig", "main"]
 
 
 @dataclass(frozen=True)
@@ -57,25 +59,31 @@ class ControllerNodeConfig:
     cpu: int  # CPU to pin to, -1 = any
 
 
+PARAMETERS = (
+    Param("controller", "hybrid", "control law", choices=tuple(LAW_IDS), dynamic=True),
+    Param("gains_file", str(DEFAULT_GAINS_FILE), "flat YAML of the law's gains (tune writes one); the "
+                                                 "c_* parameters start from it"),
+    Param("model", "dva", "suspension model", choices=MODELS),
+    Param("params_file", "", "flat YAML of parameter overrides, as the plant's"),
+    Param("speed_kmh", 60.0, "vehicle speed, for the LQR design (km/h)", range=(1.0, 250.0)),
+    Param("radial_force", True, "SRM radial force in the design model"),
+    Param("rt_priority", 50, "SCHED_FIFO priority of the process when the system allows (0: normal scheduling)",
+          range=(0, 99)),
+    Param("cpu", -1, "CPU to pin the process to (-1: any)", range=(-1, 1023)),
+)
+GAIN_RANGE = (0.0, 1e5)  # N s/m
+
+
+def gain_parameters(gains: ControllerGains) -> tuple[Param, ...]:
+    """One run-time parameter per gain, starting from ``gains`` (the gains file's)."""
+    return tuple(Param(name, float(getattr(gains, name)), f"gain {name} of the law (N s/m); default: gains_file's",
+                       range=GAIN_RANGE, dynamic=True) for name in GAIN_NAMES)
+SUMMARY = ("Controller node: body, stator and axle velocities in, clipped damper coefficients out, by the "
+           "same law as offline runs; law and gains can be changed while it runs.")
+
+
 def declare_parameters(node: Node) -> ControllerNodeConfig:
-    ro = ParameterDescriptor(read_only=True)
-    node.declare_parameter("controller", "hybrid", ParameterDescriptor(
-        description="passive, skyhook, groundhook, hybrid or clipped-optimal", read_only=True))
-    node.declare_parameter("gains_file", str(DEFAULT_GAINS_FILE), ro)  # the tuned, shipped gains
-    node.declare_parameter("model", "dva", ro)
-    node.declare_parameter("params_file", "", ro)
-    node.declare_parameter("speed_kmh", 60.0, ranged(1.0, 250.0, "vehicle speed (km/h), for the LQR design"))
-    node.declare_parameter("radial_force", True, ro)
-    node.declare_parameter("rt_priority", 50, ParameterDescriptor(
-        description="SCHED_FIFO priority of the controller process (0: normal scheduling); applied when allowed",
-        read_only=True, integer_range=[IntegerRange(from_value=0, to_value=99, step=1)]))
-    node.declare_parameter("cpu", -1, ParameterDescriptor(
-        description="CPU to pin the controller process to (-1: any)", read_only=True,
-        integer_range=[IntegerRange(from_value=-1, to_value=1023, step=1)]))
-    p = node.get_parameter
-    return ControllerNodeConfig(p("controller").value, p("gains_file").value, p("model").value,
-                                p("params_file").value, p("speed_kmh").value, p("radial_force").value,
-                                p("rt_priority").value, p("cpu").value)
+    return ControllerNodeConfig(**declare(node, PARAMETERS, extra=GAIN_NAMES))  # type: ignore[arg-type]
 
 
 class ControllerNode(Node):
@@ -85,7 +93,14 @@ class ControllerNode(Node):
         config = node_plant_config(self.cfg.model, self.cfg.params_file, self.cfg.speed_kmh,
                                    self.cfg.radial_force)
         model = config.model
-        self.control = make_control(self.cfg.controller, load_gains(Path(self.cfg.gains_file)), config)
+        self.config = config
+        file_gains = load_gains(Path(self.cfg.gains_file))
+        self.gain_specs = gain_parameters(file_gains)
+        for spec in self.gain_specs:
+            self.declare_parameter(spec.name, spec.default, spec.descriptor())
+        self.file_gains = file_gains
+        self.gain_values = self._gains_from_parameters()
+        self.control = make_control(self.cfg.controller, self.gain_values, config)
         arrays = KernelArrays.from_config(config)
         self.bodies = model.bodies
         self.dampers = model.damper_names
@@ -102,6 +117,9 @@ class ControllerNode(Node):
                              self.c_min, self.c_max, self.out)
         self.commands = 0
         self.refused = 0
+        self.changes = 0  # run-time parameter changes applied
+        self.add_on_set_parameters_callback(self._check_change)
+        self.add_post_set_parameters_callback(self._apply_change)
         self.publisher = self.create_publisher(JointState, TOPIC_COMMAND, STREAM_QOS)
         self.diagnostics_pub = self.create_publisher(type(diagnostic_array(0, [])), TOPIC_DIAGNOSTICS,
                                                      DIAGNOSTICS_QOS)
@@ -143,11 +161,47 @@ class ControllerNode(Node):
         self.publisher.publish(self._command_wire.encode(stamp_ns, effort=self.out))
         self.commands += 1
 
+    # -- run-time parameters: checked all together, applied between two states ------------
+    def _check_change(self, params: list[RosParameter]) -> SetParametersResult:
+        specs = {p.name: p for p in (*PARAMETERS, *self.gain_specs)}
+        for param in params:
+            spec = specs.get(param.name)
+            if spec is None or not spec.dynamic:
+                continue  # rclpy refuses read-only and undeclared parameters itself
+            reason = check(spec, param.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _gains_from_parameters(self) -> ControllerGains:
+        values: dict[str, Any] = {n: float(self.get_parameter(n).value) for n in GAIN_NAMES}
+        return replace(self.file_gains, **values)
+
+    def _apply_change(self, params: list[RosParameter]) -> None:
+        # The executor runs this between two state callbacks: the next state is answered with
+        # the new law and gains (a step boundary). /parameter_events records the change.
+        names = {p.name for p in params}
+        if not names & {"controller", *GAIN_NAMES}:
+            return
+        law = self.get_parameter("controller").value
+        gains = self._gains_from_parameters()
+        control = make_control(law, gains, self.config)
+        old = (self.cfg.controller, self.gain_values.vector())
+        self.control, self.gain_values = control, gains
+        self.cfg = replace(self.cfg, controller=law)
+        self.gains = np.array(control.gains if control.gains else (0.0,), dtype=float)
+        self.changes += 1
+        self.get_logger().info(f"from the next state: law {old[0]} -> {law}, gains {old[1]} -> {gains.vector()} "
+                               f"({', '.join(sorted(names))} changed)")
+
     def _report(self) -> None:
         level = 1 if self.refused else 0
-        entry = status(f"{self.get_name()}: commands", self.get_fully_qualified_name(), level,
+        entry = status(f"{self.get_fully_qualified_name()}: commands", self.get_fully_qualified_name(), level,
                        f"{self.refused} states refused" if self.refused else "ok",
-                       [("law", self.cfg.controller), (f"published {self.publisher.topic_name}", str(self.commands)),
+                       [("law", self.cfg.controller),
+                        *((f"{n} (N s/m)", f"{getattr(self.gain_values, n):g}") for n in GAIN_NAMES),
+                        ("parameter changes", str(self.changes)),
+                        (f"published {self.publisher.topic_name}", str(self.commands)),
                         ("states refused", str(self.refused))])
         self.diagnostics_pub.publish(diagnostic_array(self.get_clock().now().nanoseconds, [entry]))
         collect_young()
@@ -161,4 +215,5 @@ def _run(executor: Executor, node: Node) -> None:
 
 
 def main(args: list[str] | None = None) -> None:
-    run_node(ControllerNode, "controller_node", args, loop=_run, config_errors=(ConfigError,))
+    run_node(ControllerNode, "controller_node", args, loop=_run, config_errors=(ConfigError,),
+             help_text=help_text("controller_node", SUMMARY, (*PARAMETERS, *gain_parameters(load_gains()))))

@@ -23,18 +23,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mcap.exceptions import McapError
-from mcap.records import Channel, Message, Schema
-from mcap.stream_reader import StreamReader
 from rosbags.typesys import Stores, get_typestore
 
+from .bags import COMMAND_TOPIC, OUTPUTS_TOPIC, STATE_TOPIC, graph_topic, iter_messages
 from .errors import ConfigError
 
 __all__ = ["BagTiming", "bag_timing"]
 
-STATE_TOPIC = "/iwm/state"
-COMMAND_TOPIC = "/iwm/damper_command"
-OUTPUTS_TOPIC = "/iwm/outputs"
 DIAGNOSTICS_TOPIC = "/diagnostics"
 _STAMP = struct.Struct("<iI")
 
@@ -62,34 +57,29 @@ def _percentiles(values_ns: np.ndarray) -> tuple[float, float, float]:
     return float(np.percentile(us, 50)), float(np.percentile(us, 99)), float(us.max())
 
 
-def bag_timing(path: Path) -> BagTiming:
-    """Timing figures of the run recorded in ``path``."""
+def bag_timing(path: Path, namespace: str | None = None) -> BagTiming:
+    """Timing figures of the run recorded in ``path`` (of the graph under ``namespace``, or
+    the one graph the bag holds)."""
     if not path.is_file():
-        raise ConfigError(f"bag {path}: not a file")
+        raise ConfigError(f"bag {path}: {'is not a regular file' if path.exists() else 'does not exist'}")
     typestore = get_typestore(Stores.ROS2_JAZZY)
     result = BagTiming()
-    schemas: dict[int, str] = {}
-    channels: dict[int, tuple[str, str]] = {}
-    arrivals: dict[str, list[tuple[int, int]]] = {STATE_TOPIC: [], COMMAND_TOPIC: [], OUTPUTS_TOPIC: []}
-    with open(path, "rb") as stream:
-        try:
-            for record in StreamReader(stream).records:
-                if isinstance(record, Schema):
-                    schemas[record.id] = record.name
-                elif isinstance(record, Channel):
-                    channels[record.id] = (record.topic, schemas.get(record.schema_id, ""))
-                elif isinstance(record, Message) and record.channel_id in channels:
-                    topic, msgtype = channels[record.channel_id]
-                    result.messages[topic] = result.messages.get(topic, 0) + 1
-                    if topic in arrivals:
-                        arrivals[topic].append((_stamp_ns(record.data), record.log_time))
-                    elif topic == DIAGNOSTICS_TOPIC:
-                        msg: Any = typestore.deserialize_cdr(record.data, msgtype)
-                        for s in msg.status:
-                            result.diagnostics[s.name] = {"level": str(s.level), "message": s.message,
-                                                          **{kv.key: kv.value for kv in s.values}}
-        except McapError:
+    by_topic: dict[str, list[tuple[int, int]]] = {}
+    for item in iter_messages(path):
+        if item is None:
             result.complete = False
+            break
+        topic, msgtype, record = item
+        result.messages[topic] = result.messages.get(topic, 0) + 1
+        if any(topic.endswith(f"/{relative}") for relative in (STATE_TOPIC, COMMAND_TOPIC, OUTPUTS_TOPIC)):
+            by_topic.setdefault(topic, []).append((_stamp_ns(record.data), record.log_time))
+        elif topic == DIAGNOSTICS_TOPIC:
+            msg: Any = typestore.deserialize_cdr(record.data, msgtype)
+            for s in msg.status:
+                result.diagnostics[s.name] = {"level": str(s.level), "message": s.message,
+                                              **{kv.key: kv.value for kv in s.values}}
+    arrivals = {relative: by_topic.get(graph_topic(by_topic, relative, namespace, path) or "", [])
+                for relative in (STATE_TOPIC, COMMAND_TOPIC, OUTPUTS_TOPIC)}
     outputs = np.array(arrivals[OUTPUTS_TOPIC], dtype=np.int64).reshape(-1, 2)
     if len(outputs) > 1:
         sim = outputs[:, 0].max() - outputs[:, 0].min()

@@ -7,6 +7,7 @@ Jazzy typestore. No rclpy: bags are scored on machines without ROS.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from itertools import pairwise
 from pathlib import Path
@@ -22,10 +23,13 @@ from .errors import ConfigError
 from .metrics import PerformanceRms, RunningRms
 from .models import OUTPUT_NAMES
 
-__all__ = ["OUTPUTS_TOPIC", "BagScore", "score_bag"]
+__all__ = ["COMMAND_TOPIC", "OUTPUTS_TOPIC", "STATE_TOPIC", "BagScore", "graph_topic", "iter_messages", "score_bag"]
 
-OUTPUTS_TOPIC = "/iwm/outputs"
-COMMAND_TOPIC = "/iwm/damper_command"
+# The graph's topic names relative to its namespace (as iwm_msgs_py.interfaces has them;
+# a test checks they agree): a bag recorded under /fl has /fl/iwm/outputs.
+OUTPUTS_TOPIC = "iwm/outputs"
+COMMAND_TOPIC = "iwm/damper_command"
+STATE_TOPIC = "iwm/state"
 
 
 @dataclass
@@ -37,23 +41,24 @@ class BagScore:
     sim_duration: float = 0.0  # s, from the outputs' stamps
     mean_coefficients: dict[str, float] = field(default_factory=dict)  # N s/m
     complete: bool = True  # False when the file ended early (recorder killed)
+    namespace: str = ""  # of the graph scored ("" for the root namespace)
 
 
-def score_bag(path: Path, segment_seconds: float | None = None) -> BagScore:
-    """RMS of SMA, TD, SD, MGD from /iwm/outputs; segments of ``segment_seconds`` sim time."""
-    if not path.is_file():
-        raise ConfigError(f"bag {path}: does not exist")
-    if segment_seconds is not None and not segment_seconds > 0:
-        raise ConfigError(f"segment = {segment_seconds!r} s: must be > 0")
-    typestore = get_typestore(Stores.ROS2_JAZZY)
-    result = BagScore(path)
-    stamps: list[float] = []
-    values: list[tuple[float, ...]] = []
-    coeff_sum: dict[str, float] = {}
+def graph_topic(topics: Iterable[str], relative: str, namespace: str | None, path: Path) -> str | None:
+    """The one topic of ``topics`` that is ``relative`` under ``namespace`` (any namespace
+    when None); ConfigError when several graphs' topics match."""
+    found = sorted(t for t in topics if _matches(t, relative, namespace))
+    if len(found) > 1:
+        raise ConfigError(f"bag {path}: several graphs recorded ({', '.join(found)}): choose one with --namespace")
+    return found[0] if found else None
+
+
+def iter_messages(path: Path) -> Iterator[tuple[str, str, Message] | None]:
+    """(topic, type, message) in file order, then None when the file ended early (a killed
+    recorder: everything it flushed is still read)."""
     schemas: dict[int, str] = {}
-    channels: dict[int, tuple[str, str]] = {}  # id -> (topic, type)
+    channels: dict[int, tuple[str, str]] = {}
     with open(path, "rb") as stream:
-        # record by record, in file order: what a killed recorder flushed is all readable
         try:
             for record in StreamReader(stream).records:
                 if isinstance(record, Schema):
@@ -61,21 +66,54 @@ def score_bag(path: Path, segment_seconds: float | None = None) -> BagScore:
                 elif isinstance(record, Channel):
                     channels[record.id] = (record.topic, schemas.get(record.schema_id, ""))
                 elif isinstance(record, Message) and record.channel_id in channels:
-                    topic, msgtype = channels[record.channel_id]
-                    result.messages[topic] = result.messages.get(topic, 0) + 1
-                    if topic == OUTPUTS_TOPIC:
-                        msg: Any = typestore.deserialize_cdr(record.data, msgtype)
-                        named = dict(zip(msg.name, msg.position))
-                        stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
-                        values.append(tuple(named[k] for k in OUTPUT_NAMES))
-                    elif topic == COMMAND_TOPIC:
-                        cmd: Any = typestore.deserialize_cdr(record.data, msgtype)
-                        for name, c in zip(cmd.name, cmd.effort):
-                            coeff_sum[name] = coeff_sum.get(name, 0.0) + float(c)
+                    yield (*channels[record.channel_id], record)
         except McapError:
+            yield None
+
+
+def _matches(topic: str, relative: str, namespace: str | None) -> bool:
+    if namespace is None:
+        return topic == f"/{relative}" or topic.endswith(f"/{relative}")
+    return topic == (f"{namespace.rstrip('/')}/{relative}" if namespace.strip("/") else f"/{relative}")
+
+
+def score_bag(path: Path, segment_seconds: float | None = None, namespace: str | None = None) -> BagScore:
+    """RMS of SMA, TD, SD, MGD from the graph's outputs (under ``namespace``, or the one graph
+    the bag holds); segments of ``segment_seconds`` sim time."""
+    if not path.is_file():
+        raise ConfigError(f"bag {path}: {'is not a regular file' if path.exists() else 'does not exist'}")
+    if segment_seconds is not None and not segment_seconds > 0:
+        raise ConfigError(f"segment = {segment_seconds!r} s: must be > 0")
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    result = BagScore(path)
+    outputs: dict[str, tuple[list[float], list[tuple[float, ...]]]] = {}  # per candidate topic
+    coefficients: dict[str, tuple[dict[str, float], list[int]]] = {}
+    for item in iter_messages(path):
+        if item is None:
             result.complete = False
-    if not values:
-        raise ConfigError(f"bag {path}: no {OUTPUTS_TOPIC} messages to score")
+            break
+        topic, msgtype, record = item
+        result.messages[topic] = result.messages.get(topic, 0) + 1
+        if _matches(topic, OUTPUTS_TOPIC, namespace):
+            msg: Any = typestore.deserialize_cdr(record.data, msgtype)
+            named = dict(zip(msg.name, msg.position))
+            stamps, values = outputs.setdefault(topic, ([], []))
+            stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+            values.append(tuple(named[k] for k in OUTPUT_NAMES))
+        elif _matches(topic, COMMAND_TOPIC, namespace):
+            cmd: Any = typestore.deserialize_cdr(record.data, msgtype)
+            sums, count = coefficients.setdefault(topic, ({}, [0]))
+            count[0] += 1
+            for name, c in zip(cmd.name, cmd.effort):
+                sums[name] = sums.get(name, 0.0) + float(c)
+    outputs_topic = graph_topic(outputs, OUTPUTS_TOPIC, namespace, path)
+    if outputs_topic is None:
+        where = f" under namespace {namespace!r}" if namespace is not None else ""
+        raise ConfigError(f"bag {path}: no {OUTPUTS_TOPIC} messages{where} to score")
+    result.namespace = outputs_topic[:-len(OUTPUTS_TOPIC) - 1]
+    stamps, values = outputs[outputs_topic]
+    sums, count = coefficients.get(f"{result.namespace}/{COMMAND_TOPIC}", ({}, [0]))
+    result.mean_coefficients = {k: v / count[0] for k, v in sums.items()} if count[0] else {}
     t = np.array(stamps)
     v = np.array(values)
     order = np.argsort(t, kind="stable")
@@ -85,8 +123,6 @@ def score_bag(path: Path, segment_seconds: float | None = None) -> BagScore:
         acc.add(*row)
     result.overall = acc.value()
     result.sim_duration = float(t[-1] - t[0]) if t.size > 1 else 0.0
-    n_cmd = result.messages.get(COMMAND_TOPIC, 0)
-    result.mean_coefficients = {k: s / n_cmd for k, s in coeff_sum.items()} if n_cmd else {}
     if segment_seconds:
         edges = np.arange(t[0], t[-1] + segment_seconds, segment_seconds)
         for a, b in pairwise(edges):

@@ -3,6 +3,9 @@
 Standard message types only (custom .msg packages do not build against the PyPI wheels),
 each stamped and self-describing through named entries:
 
+Topic names below are those of a graph without a namespace; under ``__ns:=/fl`` the iwm/
+ones become /fl/iwm/...
+
 - /clock (rosgraph_msgs/Clock): sim time, owned by the plant (every ``clock_every`` steps).
 - /iwm/state (sensor_msgs/JointState): name = bodies + "road"; position = x (m);
   velocity = v (m/s); stamp = sim time of the state.
@@ -13,7 +16,10 @@ each stamped and self-describing through named entries:
 - /iwm/road_preview (nav_msgs/Path): poses[k]: stamp = sample time, position.x = distance
   travelled (m), position.z = road height (m).
 - /diagnostics (diagnostic_msgs/DiagnosticArray): each node's status at about 1 Hz (the
-  plant's loop timing, the controller's and road node's counters).
+  plant's loop timing, the controller's and road node's counters), named by the node's
+  fully qualified name.
+- /parameter_events (rcl_interfaces/ParameterEvent): published by every node on a
+  parameter change (the controller's law and gains at run time), recorded like the rest.
 
 The 1 kHz topics are published as pre-serialised bytes of exactly these messages
 (``wire.JointStateWire``; the ``*_wire`` factories below give each topic's layout).
@@ -45,6 +51,7 @@ __all__ = [
     "TOPIC_COMMAND",
     "TOPIC_DIAGNOSTICS",
     "TOPIC_OUTPUTS",
+    "TOPIC_PARAMETER_EVENTS",
     "TOPIC_ROAD",
     "TOPIC_STATE",
     "DamperCommand",
@@ -59,6 +66,7 @@ __all__ = [
     "outputs_wire",
     "record_qos_for",
     "road_from_msg",
+    "road_qos",
     "road_to_msg",
     "road_wire",
     "state_from_msg",
@@ -67,15 +75,20 @@ __all__ = [
     "to_time",
 ]
 
+# Relative names: a graph started under a namespace (``--ros-args -r __ns:=/fl``) keeps its
+# traffic there, and each name can be remapped. Sim time, diagnostics and parameter events
+# are global, as ROS 2 tools expect them.
 TOPIC_CLOCK = "/clock"
-TOPIC_STATE = "/iwm/state"
-TOPIC_OUTPUTS = "/iwm/outputs"
-TOPIC_COMMAND = "/iwm/damper_command"
-TOPIC_ROAD = "/iwm/road_preview"
+TOPIC_STATE = "iwm/state"
+TOPIC_OUTPUTS = "iwm/outputs"
+TOPIC_COMMAND = "iwm/damper_command"
+TOPIC_ROAD = "iwm/road_preview"
 TOPIC_DIAGNOSTICS = "/diagnostics"
+TOPIC_PARAMETER_EVENTS = "/parameter_events"
 ALL_TOPICS = {TOPIC_CLOCK: "rosgraph_msgs/msg/Clock", TOPIC_STATE: "sensor_msgs/msg/JointState",
               TOPIC_OUTPUTS: "sensor_msgs/msg/JointState", TOPIC_COMMAND: "sensor_msgs/msg/JointState",
-              TOPIC_ROAD: "nav_msgs/msg/Path", TOPIC_DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray"}
+              TOPIC_ROAD: "nav_msgs/msg/Path", TOPIC_DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+              TOPIC_PARAMETER_EVENTS: "rcl_interfaces/msg/ParameterEvent"}
 OUTPUT_NAMES = ("SMA", "TD", "SD", "MGD")
 ROAD_ENTRY = "road"
 ROAD_FRAME = "road"  # frame_id of the road preview
@@ -90,8 +103,15 @@ STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=
 CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4, reliability=ReliabilityPolicy.RELIABLE)
 # The recorder's readers: deep, so a burst or a stall of the recorder loses nothing.
 RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE)
-# Road preview: reliable and latched, so a late-joining plant gets the chunks already sent.
-ROAD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
+# Road preview: reliable and latched, so a late-joining plant gets the chunks already sent;
+# the road node keeps its whole profile (road_qos(chunks)), readers take a burst of them.
+ROAD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def road_qos(depth: int) -> QoSProfile:
+    """The road publisher's QoS: latched, keeping ``depth`` chunks."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(depth, 1), reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # /diagnostics as the ROS 2 diagnostics tools publish it (reliable, volatile).
 DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)

@@ -21,10 +21,11 @@ from rclpy.executors import Executor
 from rclpy.node import Node
 
 from iwm_core.errors import ConfigError
+from iwm_msgs_py.params import help_text
 from iwm_msgs_py.process import apply_process_settings, collect_young
 from iwm_msgs_py.spin import run_node
 
-from .plant_node import PlantNode
+from .plant_node import PARAMETERS, SUMMARY, PlantNode
 
 __all__ = ["main", "spin_lockstep", "spin_plant", "spin_realtime", "wait_until_ready"]
 
@@ -129,4 +130,5 @@ def _exit(node: Node) -> int:
 
 
 def main(args: list[str] | None = None) -> None:
-    run_node(PlantNode, "plant_node", args, loop=_run, on_exit=_exit, config_errors=(ConfigError,))
+    run_node(PlantNode, "plant_node", args, loop=_run, on_exit=_exit, config_errors=(ConfigError,),
+             help_text=help_text("plant_node", SUMMARY, PARAMETERS))

@@ -24,22 +24,23 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path as PathMsg
-from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.parameter import Parameter as RosParameter
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from iwm_core.errors import ConfigError, SimulationError
+from iwm_core.errors import SimulationError
 from iwm_core.metrics import RunningRms
 from iwm_core.plant import Plant
-from iwm_core.scenario import node_plant_config
+from iwm_core.scenario import MODELS, node_plant_config
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
     DIAGNOSTICS_QOS,
@@ -58,13 +59,13 @@ from iwm_msgs_py.interfaces import (
     road_wire,
     state_wire,
 )
-from iwm_msgs_py.params import ranged
+from iwm_msgs_py.params import Param, check, declare
 from iwm_msgs_py.wire import DecodedPath, JointStateWire, encode_diagnostic_array
 
 from .road_buffer import RoadBuffer, RoadChunkError
 from .timing import StepTiming, TimingReport, summary_text
 
-__all__ = ["PlantNode", "PlantNodeConfig", "declare_parameters"]
+__all__ = ["PARAMETERS", "PlantNode", "PlantNodeConfig", "declare_parameters"]
 
 _SENT_RING = 1024  # states whose publish time is kept, for the latency of their answers
 NO_COMMAND_AGE = 99  # steps: the age recorded before any command arrived
@@ -90,44 +91,34 @@ class PlantNodeConfig:
     cpu: int  # CPU to pin to, -1 = any
 
 
-def _integer(lo: int, hi: int, text: str) -> ParameterDescriptor:
-    return ParameterDescriptor(description=text, read_only=True,
-                               integer_range=[IntegerRange(from_value=lo, to_value=hi, step=1)])
+PARAMETERS = (
+    Param("model", "dva", "suspension model", choices=MODELS),
+    Param("params_file", "", "flat YAML of parameter overrides (e.g. optimize's best_params.yaml); empty: Table 1"),
+    Param("radial_force", True, "SRM unbalanced radial force between rotor and stator"),
+    Param("speed_kmh", 60.0, "vehicle speed (km/h)", range=(1.0, 250.0)),
+    Param("dt", 0.001, "integrator step (s)", range=(1e-4, 0.01)),
+    Param("mode", "realtime", "realtime (steady-clock deadlines) or lockstep (deterministic)",
+          choices=("realtime", "lockstep")),
+    Param("duration", 0.0, "sim seconds to run, 0 = until stopped (s)", range=(0.0, 1e6)),
+    Param("command_timeout", 0.02, "fail-safe to passive after this long without a fresh command (s of sim time)",
+          range=(0.001, 10.0), dynamic=True),
+    Param("semi_active", True, "damper ranges of dampers.yaml (false: the passive model only)"),
+    Param("wait_subscribers", 0, "start only once the outputs have this many subscribers (1: a recorder)",
+          range=(0, 100)),
+    Param("wait_controller", True, "start only once a controller (publishing commands, subscribed to states) "
+                                   "is matched"),
+    Param("clock_every", 10, "publish /clock every N steps (10: 100 Hz)", range=(1, 1000)),
+    Param("diagnostics_period", 1.0, "wall seconds between /diagnostics reports (s)", range=(0.05, 60.0)),
+    Param("rt_priority", 50, "SCHED_FIFO priority of the process when the system allows (0: normal scheduling)",
+          range=(0, 99)),
+    Param("cpu", -1, "CPU to pin the process to (-1: any)", range=(-1, 1023)),
+)
+SUMMARY = ("Plant node: integrates the IWM-suspension and SRM air-gap dynamics at a fixed step, publishes "
+           "state, outputs, /clock and /diagnostics, applies the damper commands.")
 
 
 def declare_parameters(node: Node) -> PlantNodeConfig:
-    ro = ParameterDescriptor(read_only=True)
-    node.declare_parameter("model", "dva", ParameterDescriptor(description="traditional or dva", read_only=True))
-    node.declare_parameter("params_file", "", ParameterDescriptor(description="flat YAML of overrides",
-                                                                  read_only=True))
-    node.declare_parameter("radial_force", True, ro)
-    node.declare_parameter("speed_kmh", 60.0, ranged(1.0, 250.0, "vehicle speed (km/h)"))
-    node.declare_parameter("dt", 0.001, ranged(1e-4, 0.01, "integrator step (s)"))
-    node.declare_parameter("mode", "realtime", ParameterDescriptor(description="realtime or lockstep",
-                                                                  read_only=True))
-    node.declare_parameter("duration", 0.0, ranged(0.0, 1e6, "sim seconds to run, 0 = until stopped"))
-    node.declare_parameter("command_timeout", 0.02, ranged(0.001, 10.0, "fail-safe after this silence (s)"))
-    node.declare_parameter("semi_active", True, ro)
-    node.declare_parameter("wait_subscribers", 0, _integer(
-        0, 100, "start stepping only once /iwm/outputs has this many subscribers (a recorder)"))
-    node.declare_parameter("wait_controller", True, ParameterDescriptor(
-        description="start stepping only once a controller (publisher of the command topic that "
-                    "subscribes to the state topic) is matched", read_only=True))
-    node.declare_parameter("clock_every", 10, _integer(
-        1, 1000, "publish /clock every N steps (10: 100 Hz); the state carries every step's stamp"))
-    node.declare_parameter("diagnostics_period", 1.0, ranged(0.05, 60.0, "wall seconds between /diagnostics"))
-    node.declare_parameter("rt_priority", 50, _integer(
-        0, 99, "SCHED_FIFO priority of the plant process (0: normal scheduling); applied when allowed"))
-    node.declare_parameter("cpu", -1, _integer(-1, 1023, "CPU to pin the plant process to (-1: any)"))
-    p = node.get_parameter
-    cfg = PlantNodeConfig(p("model").value, p("params_file").value, p("radial_force").value,
-                          p("speed_kmh").value, p("dt").value, p("mode").value, p("duration").value,
-                          p("command_timeout").value, p("semi_active").value, p("clock_every").value,
-                          p("wait_subscribers").value, p("wait_controller").value,
-                          p("diagnostics_period").value, p("rt_priority").value, p("cpu").value)
-    if cfg.mode not in ("realtime", "lockstep"):
-        raise ConfigError(f"mode = {cfg.mode!r}: must be realtime or lockstep")
-    return cfg
+    return PlantNodeConfig(**declare(node, PARAMETERS))  # type: ignore[arg-type]
 
 
 class PlantNode(Node):
@@ -142,6 +133,8 @@ class PlantNode(Node):
         self.passive = self.model.damper_coefficients
         self.dt_ns = int(round(self.cfg.dt * 1e9))
         self.timeout_steps = int(round(self.cfg.command_timeout / self.cfg.dt))
+        self.add_on_set_parameters_callback(self._check_change)
+        self.add_post_set_parameters_callback(self._apply_change)
         self.road = RoadBuffer(self.dt_ns)
         self.road_refused = 0
         self.states_published = self.outputs_published = self.clocks_published = 0
@@ -177,6 +170,29 @@ class PlantNode(Node):
         self.create_subscription(PathMsg, TOPIC_ROAD, self._on_road, ROAD_QOS, raw=True)
         self.get_logger().info(f"plant {self.model.name}, {self.cfg.speed_kmh:g} km/h, dt {self.cfg.dt:g} s, "
                                f"mode {self.cfg.mode}")
+
+    # -- run-time parameters -------------------------------------------------------------
+    def _check_change(self, params: list[RosParameter]) -> SetParametersResult:
+        specs = {p.name: p for p in PARAMETERS}
+        for param in params:
+            spec = specs.get(param.name)
+            if spec is None or not spec.dynamic:
+                continue  # rclpy refuses read-only and undeclared ones itself
+            reason = check(spec, param.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _apply_change(self, params: list[RosParameter]) -> None:
+        # callbacks run between steps on the executor's thread: the change takes effect at
+        # the next step boundary
+        for param in params:
+            if param.name == "command_timeout":
+                old = self.timeout_steps
+                self.timeout_steps = int(round(param.value / self.cfg.dt))
+                self.cfg = replace(self.cfg, command_timeout=param.value)
+                self.get_logger().info(f"command_timeout {old * self.cfg.dt:g} s -> {param.value:g} s "
+                                       f"from step {self.plant.steps}")
 
     # -- start-up -----------------------------------------------------------------------
     def waiting_for(self) -> list[str]:
@@ -365,9 +381,9 @@ class PlantNode(Node):
 
     def _report_entries(self, window: TimingReport, total: TimingReport) -> list[DiagnosticEntry]:
         name = self.get_fully_qualified_name()
-        return [(int(window.level), f"{self.get_name()}: timing (last report period)", window.message, name,
+        return [(int(window.level), f"{name}: timing (last report period)", window.message, name,
                  window.key_values()),
-                (int(total.level), f"{self.get_name()}: timing (whole run)", total.message, name,
+                (int(total.level), f"{name}: timing (whole run)", total.message, name,
                  [*total.key_values(), ("road chunks refused", str(self.road_refused)),
                   (f"published {self.state_pub.topic_name}", str(self.states_published)),
                   (f"published {self.outputs_pub.topic_name}", str(self.outputs_published)),

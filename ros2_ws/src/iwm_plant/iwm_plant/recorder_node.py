@@ -16,9 +16,10 @@ from pathlib import Path
 from typing import BinaryIO
 
 from mcap.writer import CompressionType, Writer
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter as RosParameter
 from rclpy.subscription import Subscription
 from rosbags.typesys import Stores, get_typestore
 
@@ -30,7 +31,7 @@ from iwm_msgs_py.interfaces import (
     message_class,
     record_qos_for,
 )
-from iwm_msgs_py.params import ranged
+from iwm_msgs_py.params import Param, check, declare, help_text
 from iwm_msgs_py.spin import run_node
 
 __all__ = ["RecorderNode", "main"]
@@ -42,18 +43,27 @@ def default_output() -> str:
     return str(Path("bags") / f"iwm_{datetime.now(UTC).strftime('%Y%m%dT%H%M%SZ')}.mcap")
 
 
+PARAMETERS = (
+    Param("output", "", "the MCAP file to write (its folder is made); empty: bags/iwm_<UTC time>.mcap"),
+    Param("flush_period", 0.5, "seconds of wall time between flushes to disk: what a killed recorder loses (s)",
+          range=(0.01, 60.0), dynamic=True),
+)
+SUMMARY = ("Recorder: every topic of the graph (under the recorder's namespace and remappings), as raw CDR, "
+           "into one MCAP file flushed every flush_period.")
+
+
 class RecorderNode(Node):
     def __init__(self, **kwargs: object) -> None:
         super().__init__("iwm_recorder", **kwargs)  # type: ignore[arg-type]
-        self.declare_parameter("output", default_output(), ParameterDescriptor(read_only=True))
-        self.declare_parameter("flush_period", 0.5, ranged(0.01, 60.0, "seconds between flushes to disk"))
-        self.path = Path(self.get_parameter("output").value)
+        values = declare(self, PARAMETERS)
+        self.path = Path(str(values["output"]) or default_output())
+        self.flush_period = float(values["flush_period"])
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._stream: BinaryIO = open(self.path, "wb")
         self.writer = Writer(self._stream, compression=CompressionType.ZSTD)
         self.writer.start(profile="ros2", library="iwm_recorder")
         typestore = get_typestore(Stores.ROS2_JAZZY)
-        self.counts: dict[str, int] = {}
+        self.counts: dict[str, int] = {}  # by the topic names actually subscribed
         self._closed = False
         schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
@@ -62,8 +72,10 @@ class RecorderNode(Node):
             if msgtype not in schemas:
                 text, _ = typestore.generate_msgdef(msgtype, ros_version=2)
                 schemas[msgtype] = self.writer.register_schema(msgtype, "ros2msg", text.encode())
-            self._channels[topic] = self.writer.register_channel(topic, "cdr", schemas[msgtype])
-            self.counts[topic] = 0
+            # the channel carries the name this node resolves (namespace and remaps applied)
+            resolved = self.resolve_topic_name(topic)
+            self._channels[topic] = self.writer.register_channel(resolved, "cdr", schemas[msgtype])
+            self.counts[resolved] = 0
             if topic != TOPIC_OUTPUTS:
                 self._subscribe(topic)
         # The plant starts when its outputs have a subscriber (wait_subscribers): subscribe to
@@ -73,14 +85,34 @@ class RecorderNode(Node):
         self._announce_deadline = time.monotonic() + ANNOUNCE_TIMEOUT
         self._announce_timer = self.create_timer(0.02, self._announce, clock=Clock(clock_type=ClockType.STEADY_TIME))
         # steady clock: a recorder with use_sim_time still flushes on wall time
-        self.create_timer(self.get_parameter("flush_period").value, self.writer.flush,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._flush_timer = self.create_timer(self.flush_period, self.writer.flush,
+                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.add_on_set_parameters_callback(self._check_change)
+        self.add_post_set_parameters_callback(self._apply_change)
         self.get_logger().info(f"recording {len(ALL_TOPICS)} topics to {self.path}")
 
+    def _check_change(self, params: list[RosParameter]) -> SetParametersResult:
+        for param in params:
+            if param.name == "flush_period":
+                reason = check(PARAMETERS[1], param.value)
+                if reason:
+                    return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _apply_change(self, params: list[RosParameter]) -> None:
+        for param in params:
+            if param.name == "flush_period":
+                self._flush_timer.cancel()
+                self.destroy_timer(self._flush_timer)
+                self.flush_period = float(param.value)
+                self._flush_timer = self.create_timer(self.flush_period, self.writer.flush,
+                                                      clock=Clock(clock_type=ClockType.STEADY_TIME))
+                self.get_logger().info(f"flush_period now {self.flush_period:g} s")
+
     def _subscribe(self, topic: str) -> None:
-        self._recorded[topic] = self.create_subscription(
-            message_class(ALL_TOPICS[topic]), topic, self._writer_for(topic, self._channels[topic]),
-            record_qos_for(topic), raw=True)
+        write = self._writer_for(self.resolve_topic_name(topic), self._channels[topic])
+        self._recorded[topic] = self.create_subscription(message_class(ALL_TOPICS[topic]), topic, write,
+                                                         record_qos_for(topic), raw=True)
 
     def _announce(self) -> None:
         matched = all(self._recorded[t].get_publisher_count() > 0 for t in (TOPIC_STATE, TOPIC_COMMAND))
@@ -114,4 +146,5 @@ def _close(node: Node) -> int:
 
 
 def main(args: list[str] | None = None) -> None:
-    run_node(RecorderNode, "recorder", args, on_exit=_close, config_errors=(OSError,))
+    run_node(RecorderNode, "recorder", args, on_exit=_close, config_errors=(OSError,),
+             help_text=help_text("recorder", SUMMARY, PARAMETERS))

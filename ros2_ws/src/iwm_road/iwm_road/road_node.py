@@ -3,7 +3,10 @@
 The profile (a class A-H or the paper's B/C/D drive, seeded) is synthesised once at start.
 Chunks of ``chunk`` seconds are published as nav_msgs/Path (sample time, distance, height)
 so that the published road always runs at least ``preview`` seconds ahead of the plant's
-sim time, read from /clock. The first chunks go out at start, latched.
+sim time, read from /clock (with several plants on one /clock: ahead of the fastest). The
+first chunks go out at start. Every chunk stays latched (transient local, the whole profile
+up to MAX_LATCHED_CHUNKS): a plant started against a running road node receives the road
+from its first sample, and a plant already running drops the repeats it has stepped past.
 """
 
 from __future__ import annotations
@@ -12,7 +15,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from nav_msgs.msg import Path as PathMsg
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
 from rclpy.node import Node
@@ -25,17 +27,17 @@ from iwm_msgs_py.diagnostics import diagnostic_array, status
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
     DIAGNOSTICS_QOS,
-    ROAD_QOS,
     TOPIC_CLOCK,
     TOPIC_DIAGNOSTICS,
     TOPIC_ROAD,
     from_time,
+    road_qos,
     road_wire,
 )
-from iwm_msgs_py.params import ranged
+from iwm_msgs_py.params import Param, ParameterError, declare, help_text
 from iwm_msgs_py.spin import run_node
 
-__all__ = ["RoadNode", "RoadNodeConfig", "main"]
+__all__ = ["PARAMETERS", "RoadNode", "RoadNodeConfig", "main"]
 
 
 @dataclass(frozen=True)
@@ -49,21 +51,28 @@ class RoadNodeConfig:
     chunk: float  # s
 
 
+PARAMETERS = (
+    Param("road", "drive", "ISO 8608 class A..H, or drive: the paper's B, C, D in sequence", choices=ROADS),
+    Param("seed", 1, "random phases of the synthesis", range=(0, 2**31 - 1)),
+    Param("speed_kmh", 60.0, "vehicle speed (km/h)", range=(1.0, 250.0)),
+    Param("duration", 10.0, "seconds of road (per drive segment) (s)", range=(0.1, 1e5)),
+    Param("dt", 0.001, "sample spacing in time, the plant step (s)", range=(1e-4, 0.01)),
+    Param("preview", 0.2, "road published ahead of the plant's sim time (s)", range=(0.002, 10.0)),
+    Param("chunk", 0.1, "seconds of road per message (s)", range=(0.001, 10.0)),
+)
+SUMMARY = ("Road node: synthesises an ISO 8608 profile once and publishes it ahead of the plant as "
+           "latched nav_msgs/Path chunks, the whole profile kept for plants that join later.")
+MAX_SAMPLES = 10_000_000  # a longer road is refused before any allocation (80 MB per array)
+MAX_LATCHED_CHUNKS = 6000  # chunks kept for late-joining plants (10 min of road at 0.1 s chunks)
+
+
 def declare_parameters(node: Node) -> RoadNodeConfig:
-    node.declare_parameter("road", "drive", ParameterDescriptor(description="A..H or drive", read_only=True))
-    node.declare_parameter("seed", 1, ParameterDescriptor(read_only=True))
-    node.declare_parameter("speed_kmh", 60.0, ranged(1.0, 250.0, "vehicle speed (km/h)"))
-    node.declare_parameter("duration", 10.0, ranged(0.1, 1e5, "seconds of road (per drive segment)"))
-    node.declare_parameter("dt", 0.001, ranged(1e-4, 0.01, "sample spacing in time (s), the plant step"))
-    node.declare_parameter("preview", 0.2, ranged(0.002, 10.0, "road published ahead of sim time (s)"))
-    node.declare_parameter("chunk", 0.1, ranged(0.001, 10.0, "seconds of road per message"))
-    p = node.get_parameter
-    cfg = RoadNodeConfig(p("road").value, p("seed").value, p("speed_kmh").value, p("duration").value,
-                         p("dt").value, p("preview").value, p("chunk").value)
-    if cfg.road not in ROADS:
-        raise ConfigError(f"road = {cfg.road!r}: must be one of {', '.join(ROADS)}")
-    if cfg.seed < 0:
-        raise ConfigError(f"seed = {cfg.seed}: must be an integer >= 0")
+    cfg = RoadNodeConfig(**declare(node, PARAMETERS))  # type: ignore[arg-type]
+    segments = 3 if cfg.road == "drive" else 1
+    samples = segments * cfg.duration / cfg.dt
+    if samples > MAX_SAMPLES:
+        raise ParameterError(f"duration = {cfg.duration:g} s at dt = {cfg.dt:g} s: {samples:.3g} road samples, "
+                             f"more than {MAX_SAMPLES:.0e} (shorten duration or lengthen dt)")
     return cfg
 
 
@@ -84,7 +93,15 @@ class RoadNode(Node):
         self._sim_step = 0  # the plant's, from /clock
         self._wire = road_wire()  # pre-serialised Path: building 100 PoseStamped objects costs ms
         self.chunks_published = 0
-        self.publisher = self.create_publisher(PathMsg, TOPIC_ROAD, ROAD_QOS)
+        # Latched: the whole profile (up to MAX_LATCHED_CHUNKS), so that a plant started
+        # against a running road node gets its road from the start.
+        total_chunks = -(-self.heights.size // self.chunk_steps)
+        self.latched_chunks = min(total_chunks, MAX_LATCHED_CHUNKS)
+        self.publisher = self.create_publisher(PathMsg, TOPIC_ROAD, road_qos(self.latched_chunks))
+        if total_chunks > MAX_LATCHED_CHUNKS:
+            self.get_logger().warning(
+                f"the profile has {total_chunks} chunks, {MAX_LATCHED_CHUNKS} are kept: a plant that joins after "
+                f"{MAX_LATCHED_CHUNKS * self.chunk_steps * self.cfg.dt:g} s of road cannot get it from the start")
         self.diagnostics_pub = self.create_publisher(type(diagnostic_array(0, [])), TOPIC_DIAGNOSTICS,
                                                      DIAGNOSTICS_QOS)
         self.create_timer(1.0, self._report, clock=RosClock(clock_type=ClockType.STEADY_TIME))
@@ -100,7 +117,7 @@ class RoadNode(Node):
 
     def _report(self) -> None:
         ahead = (self.published_until - self._sim_step) * self.cfg.dt
-        entry = status(f"{self.get_name()}: preview", self.get_fully_qualified_name(), 0, "ok",
+        entry = status(f"{self.get_fully_qualified_name()}: preview", self.get_fully_qualified_name(), 0, "ok",
                        [("road", self.cfg.road), ("seed", str(self.cfg.seed)),
                         (f"published {self.publisher.topic_name}", str(self.chunks_published)),
                         ("preview until (s)", f"{self.published_until * self.cfg.dt:.3f}"),
@@ -119,4 +136,5 @@ class RoadNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    run_node(RoadNode, "road_node", args, config_errors=(ConfigError,))
+    run_node(RoadNode, "road_node", args, config_errors=(ConfigError,),
+             help_text=help_text("road_node", SUMMARY, PARAMETERS))

@@ -1,5 +1,5 @@
 # Controller node parameters (gains_file defaults to iwm_core's tuned config/gains.yaml)
-iwm_controller:
+/**:  # any node name and namespace: give this file to that one node
   ros__parameters:
     controller: hybrid       # passive, skyhook, groundhook, hybrid, clipped-optimal
     model: dva

@@ -21,14 +21,16 @@ def _main(argv: list[str] | None) -> int:
     p.add_argument("--timing", action="store_true",
                    help="also the run's timing: real-time factor, fresh commands, latency, period (from the "
                         "recorder's arrival times) and the plant's last /diagnostics report")
+    p.add_argument("--namespace", default=None, metavar="NS",
+                   help="the graph to score when the bag holds several (e.g. /fl); default: the one it holds")
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
-    s = score_bag(args.bag, args.segment)
+    s = score_bag(args.bag, args.segment, args.namespace)
     assert s.overall is not None
-    data = {"bag": str(s.path), "complete": s.complete, "sim_duration_s": s.sim_duration,
+    data = {"bag": str(s.path), "namespace": s.namespace or "/", "complete": s.complete, "sim_duration_s": s.sim_duration,
             "messages": s.messages, **s.overall.as_dict(), "mean_coefficients": s.mean_coefficients,
             "segments": [{"t0_s": a, "t1_s": b, **r.as_dict()} for a, b, r in s.segments]}
-    timing = bag_timing(args.bag) if args.timing else None
+    timing = bag_timing(args.bag, args.namespace) if args.timing else None
     if timing is not None:
         data["timing"] = {"real_time_factor": timing.real_time_factor, "fresh_fraction": timing.fresh_fraction,
                           "latency_us_p50_p99_max": timing.latency_us, "period_us_p50_p99_max": timing.period_us,

@@ -1,5 +1,5 @@
 # Plant node parameters (ros2 run iwm_plant plant_node --ros-args --params-file <this>)
-iwm_plant:
+/**:  # any node name and namespace: give this file to that one node
   ros__parameters:
     model: dva
     params_file: ""          # flat YAML of overrides, e.g. optimize's best_params.yaml

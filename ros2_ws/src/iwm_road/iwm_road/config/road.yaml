@@ -1,5 +1,5 @@
 # Road node parameters
-iwm_road:
+/**:  # any node name and namespace: give this file to that one node
   ros__parameters:
     road: drive              # A..H, or drive (the paper's B, C, D)
     seed: 1
