@@ -79,7 +79,7 @@ def run(duration: float, load: bool, plant_args: list[str], workdir: Path, rt: b
         busy.wait()
     # the plant's CPU: children's times are gone once it exited, so read its own summary instead
     cpu = {name: 100 * (end_cpu[name] - start_cpu[name]) / t_run for name in others}
-    offline = subprocess.run([exe("iwm_plant", "simulate"), "--model", "dva", "--road", "drive", "--duration", segment,
+    offline = subprocess.run([exe("iwm_core", "simulate"), "--model", "dva", "--road", "drive", "--duration", segment,
                               "--seed", "1", "--params", str(DESIGN), "--controller", "hybrid", "--json"],
                              capture_output=True, text=True, check=True)
     return {"bag": bag, "plant_stderr": plant_err, "plant_status": plant.returncode, "cpu": cpu,

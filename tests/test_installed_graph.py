@@ -57,7 +57,7 @@ def test_graph_runs_in_realtime_records_and_scores(tmp_path: Path) -> None:
     assert int(plant_report["fail-safe steps"]) == 0, plant_report
     assert float(plant_report["command latency p50 (us)"]) < 1000, plant_report
     assert score.overall is not None and 0.3 < score.overall.SMA < 3.0
-    scored = subprocess.run([exe("iwm_plant", "score"), str(bag), "--segment", "1"], capture_output=True,
+    scored = subprocess.run([exe("iwm_core", "score"), str(bag), "--segment", "1"], capture_output=True,
                             text=True, timeout=60)
     assert scored.returncode == 0 and "all" in scored.stdout
 

@@ -3,13 +3,16 @@
 <package format="3">
   <name>iwm_controller</name>
   <version>0.1.0</version>
-  <description>Semi-active damper controller node and the coefficient tuning command.</description>
+  <description>Semi-active damper controller node: skyhook, groundhook, hybrid and clipped-optimal laws, law and gains changeable at run time.</description>
   <maintainer email="iwm.suspension.team@gmail.com">IWM suspension team</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>iwm_core</exec_depend>
   <exec_depend>iwm_msgs_py</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

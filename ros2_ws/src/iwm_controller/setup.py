@@ -18,7 +18,7 @@ setup(
     zip_safe=True,
     maintainer='IWM suspension team',
     maintainer_email='iwm.suspension.team@gmail.com',
-    description='Semi-active damper controller node and the coefficient tuning command.',
+    description='Semi-active damper controller node: skyhook, groundhook, hybrid and clipped-optimal laws, law and gains changeable at run time.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

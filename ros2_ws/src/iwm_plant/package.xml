@@ -3,7 +3,7 @@
 <package format="3">
   <name>iwm_plant</name>
   <version>0.1.0</version>
-  <description>Plant node (IWM-suspension and SRM air-gap dynamics at 1 kHz) and the offline simulate/optimize commands.</description>
+  <description>Plant node (IWM-suspension and SRM air-gap dynamics at 1 kHz on steady-clock deadlines, or lockstep) and the MCAP recorder.</description>
   <maintainer email="iwm.suspension.team@gmail.com">IWM suspension team</maintainer>
   <license>Apache-2.0</license>
 
@@ -11,10 +11,17 @@
   <exec_depend>iwm_core</exec_depend>
   <exec_depend>iwm_msgs_py</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
+    <!-- imported, but with no rosdep key: installed from PyPI (requirements.lock) -->
+    <pip_requirements>mcap rosbags</pip_requirements>
   </export>
 </package>

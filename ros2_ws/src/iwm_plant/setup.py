@@ -18,16 +18,12 @@ setup(
     zip_safe=True,
     maintainer='IWM suspension team',
     maintainer_email='iwm.suspension.team@gmail.com',
-    description='Plant node (IWM-suspension and SRM air-gap dynamics at 1 kHz) and the offline simulate/optimize commands.',
+    description='Plant node (IWM-suspension and SRM air-gap dynamics at 1 kHz on steady-clock deadlines, or lockstep) and the MCAP recorder.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'simulate = iwm_core.cli.simulate:main',
-            'optimize = iwm_core.cli.optimize:main',
-            'tune = iwm_core.cli.tune:main',
             'plant_node = iwm_plant.loop:main',
             'recorder = iwm_plant.recorder_node:main',
-            'score = iwm_core.cli.score:main',
         ],
     },
 )

@@ -3,13 +3,16 @@
 <package format="3">
   <name>iwm_road</name>
   <version>0.1.0</version>
-  <description>Road node: publishes ISO 8608 road profiles on sim time.</description>
+  <description>Road node: publishes a seeded ISO 8608 road profile ahead of the plant, latched for plants that join later.</description>
   <maintainer email="iwm.suspension.team@gmail.com">IWM suspension team</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>iwm_core</exec_depend>
   <exec_depend>iwm_msgs_py</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -18,7 +18,7 @@ setup(
     zip_safe=True,
     maintainer='IWM suspension team',
     maintainer_email='iwm.suspension.team@gmail.com',
-    description='Road node: publishes ISO 8608 road profiles on sim time.',
+    description='Road node: publishes a seeded ISO 8608 road profile ahead of the plant, latched for plants that join later.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -1,0 +1,154 @@
+"""Run-time parameters through the parameter service, and the start-up rules every node keeps."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.experimental import EventsExecutor
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+
+from iwm_controller.controller_node import ControllerNode
+from iwm_plant.loop import spin_plant
+from iwm_plant.plant_node import PlantNode
+from iwm_road.road_node import RoadNode
+
+from .test_graph import _offline_rms
+from .test_installed_graph import exe
+
+
+@pytest.fixture
+def context() -> Iterator[Context]:
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        yield ctx
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def _set(executor: EventsExecutor, client: AsyncParameterClient, *params: Parameter) -> list[object]:
+    assert client.wait_for_services(timeout_sec=10.0)
+    future = client.set_parameters(list(params))
+    end = time.monotonic() + 10.0
+    while not future.done() and time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.01)
+    assert future.done()
+    return list(future.result().results)  # type: ignore[union-attr]
+
+
+def test_controller_law_and_gains_change_at_the_next_step_and_bad_values_are_refused(context: Context) -> None:
+    executor = EventsExecutor(context=context)
+    road = RoadNode(context=context, parameter_overrides=[Parameter("road", value="C"),
+                                                          Parameter("duration", value=2.0)])
+    plant = PlantNode(context=context, parameter_overrides=[Parameter("mode", value="lockstep"),
+                                                            Parameter("duration", value=2.0)])
+    controller = ControllerNode(context=context)
+    tool = rclpy.create_node("param_tool", context=context)
+    client = AsyncParameterClient(tool, "/iwm_controller")
+    for n in (road, plant, controller, tool):
+        executor.add_node(n)
+    try:
+        spin_plant(executor, plant, stop=lambda: plant.plant.steps >= 200)
+        assert not np.allclose(plant.command, plant.passive)  # the hybrid law is working
+        bad = _set(executor, client, Parameter("c_sky1", value=-5.0))
+        assert not bad[0].successful and "c_sky1" in bad[0].reason  # type: ignore[attr-defined]
+        bad = _set(executor, client, Parameter("controller", value="fuzzy"))
+        assert not bad[0].successful and "must be one of" in bad[0].reason  # type: ignore[attr-defined]
+        assert controller.cfg.controller == "hybrid" and controller.changes == 0  # old values kept
+        ok = _set(executor, client, Parameter("controller", value="passive"))
+        assert ok[0].successful  # type: ignore[attr-defined]
+        step = plant.plant.steps
+        spin_plant(executor, plant, stop=lambda: plant.plant.steps >= step + 1)
+        np.testing.assert_array_equal(plant.command, plant.passive)  # the very next command
+        assert controller.changes == 1
+        _set(executor, client, Parameter("controller", value="skyhook"), Parameter("c_sky1", value=9000.0))
+        step = plant.plant.steps
+        spin_plant(executor, plant, stop=lambda: plant.plant.steps >= step + 1)
+        assert controller.gain_values.c_sky1 == 9000.0 and controller.cfg.controller == "skyhook"
+    finally:
+        for n in (road, plant, controller, tool):
+            n.destroy_node()
+        executor.shutdown()
+
+
+def test_plant_command_timeout_is_a_run_time_parameter(context: Context) -> None:
+    plant = PlantNode(context=context)
+    try:
+        result = plant.set_parameters([Parameter("command_timeout", value=0.005)])[0]
+        assert result.successful and plant.timeout_steps == 5
+        refused = plant.set_parameters([Parameter("command_timeout", value=50.0)])[0]
+        assert not refused.successful and plant.timeout_steps == 5
+        read_only = plant.set_parameters([Parameter("dt", value=0.002)])[0]
+        assert not read_only.successful
+    finally:
+        plant.destroy_node()
+
+
+def test_a_second_plant_against_a_running_road_node_gets_its_road_from_the_start(context: Context) -> None:
+    duration = 0.6
+    executor = EventsExecutor(context=context)
+    road = RoadNode(context=context, parameter_overrides=[Parameter("road", value="C"),
+                                                          Parameter("duration", value=duration),
+                                                          Parameter("seed", value=3)])
+    controller = ControllerNode(context=context)
+    executor.add_node(road)
+    executor.add_node(controller)
+    try:
+        for _ in range(2):  # the second plant starts after the first ran to its end
+            plant = PlantNode(context=context, parameter_overrides=[Parameter("mode", value="lockstep"),
+                                                                    Parameter("duration", value=duration)])
+            executor.add_node(plant)
+            end = time.monotonic() + 60.0
+            spin_plant(executor, plant, stop=lambda: time.monotonic() > end)  # noqa: B023
+            assert plant.finished and plant.failed is None
+            np.testing.assert_allclose(plant.rms.value().as_array(), _offline_rms("hybrid", duration), rtol=1e-12)
+            executor.remove_node(plant)
+            plant.destroy_node()
+    finally:
+        road.destroy_node()
+        controller.destroy_node()
+        executor.shutdown()
+
+
+NODES = [("iwm_plant", "plant_node"), ("iwm_road", "road_node"), ("iwm_controller", "controller_node"),
+         ("iwm_plant", "recorder")]
+
+
+@pytest.mark.parametrize(("package", "name"), NODES)
+def test_help_prints_the_parameters_and_touches_nothing(package: str, name: str, tmp_path: Path) -> None:
+    result = subprocess.run([exe(package, name), "--help"], capture_output=True, text=True, timeout=60,
+                            cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "usage:" in result.stdout and "parameters" in result.stdout
+    assert list(tmp_path.iterdir()) == []  # no bag, no log, nothing
+
+
+@pytest.mark.parametrize(("package", "name", "args", "expected"), [
+    ("iwm_plant", "plant_node", ["-p", "durration:=5.0"], "did you mean duration"),
+    ("iwm_road", "road_node", ["-p", "sed:=4"], "did you mean seed"),
+    ("iwm_controller", "controller_node", ["-p", "c_skyy1:=100.0"], "did you mean c_sky1"),
+    ("iwm_plant", "recorder", ["-p", "outptu:=x.mcap"], "did you mean output"),
+    ("iwm_plant", "plant_node", ["--params-file", "no/such/file.yaml"], "does not exist"),
+    ("iwm_road", "road_node", ["--params-file", "."], "not a regular file"),
+    ("iwm_controller", "controller_node", ["-p", "gains_file:=no/such/gains.yaml"], "gains.yaml"),
+    ("iwm_plant", "plant_node", ["-p", "params_file:=no/such/params.yaml"], "params.yaml"),
+    ("iwm_road", "road_node", ["-p", "duration:=100000.0"], "road samples"),
+])
+def test_start_up_errors_are_one_line_and_status_2_from_any_directory(package: str, name: str, args: list[str],
+                                                                       expected: str, tmp_path: Path) -> None:
+    env = {**os.environ, "ROS_DOMAIN_ID": str(30 + os.getpid() % 50)}
+    result = subprocess.run([exe(package, name), "--ros-args", *args], capture_output=True, text=True, timeout=60,
+                            cwd=tmp_path, env=env)
+    assert result.returncode == 2, result.stderr
+    errors = [line for line in result.stderr.splitlines() if "error" in line.lower()]
+    assert len(errors) == 1 and expected in errors[0], result.stderr
+    assert "Traceback" not in result.stderr
