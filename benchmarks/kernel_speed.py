@@ -47,7 +47,7 @@ def solve_ivp_run(cfg: PlantConfig, road: np.ndarray) -> float:
         z = np.interp(t, times, road)
         force = f_road * z - k @ x - damping @ v
         eps = x[rot] - x[sta]
-        j = int(a.tab_phase0 + a.tab_rate * t) % a.radial_weights.shape[1]
+        j = int(a.tab_rate * t) % a.radial_weights.shape[1]
         pull = float(np.sum(a.radial_weights[:, j] * eps / (a.gap**2 - eps**2 * a.radial_c2)))
         force[rot] += pull
         force[sta] -= pull

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 TOP = Path(__file__).resolve().parents[1]
-INSTALLED = TOP / "ros2_ws" / "install" / "iwm_plant" / "lib" / "iwm_plant" / "simulate"
+INSTALLED = TOP / "ros2_ws" / "install" / "iwm_core" / "lib" / "iwm_core" / "simulate"
 
 
 def _run(*args: str) -> subprocess.CompletedProcess[str]:

@@ -66,7 +66,7 @@ def bag_timing(path: Path, namespace: str | None = None) -> BagTiming:
     result = BagTiming()
     by_topic: dict[str, list[tuple[int, int]]] = {}
     for item in iter_messages(path):
-        if item is None:
+        if isinstance(item, str):
             result.complete = False
             break
         topic, msgtype, record = item

@@ -14,7 +14,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mcap.exceptions import McapError
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 from rosbags.typesys import Stores, get_typestore
@@ -40,7 +39,10 @@ class BagScore:
     segments: list[tuple[float, float, PerformanceRms]] = field(default_factory=list)  # (t0, t1, rms) s
     sim_duration: float = 0.0  # s, from the outputs' stamps
     mean_coefficients: dict[str, float] = field(default_factory=dict)  # N s/m
-    complete: bool = True  # False when the file ended early (recorder killed)
+    complete: bool = True  # the file is whole and the plant's last report says it finished as planned
+    file_complete: bool = True  # False when the file ended early (recorder killed) or is damaged
+    run_finished: bool | None = None  # the plant's last /diagnostics report: finished, not failed
+    damage: str = ""  # why the file could not be read to its end
     namespace: str = ""  # of the graph scored ("" for the root namespace)
 
 
@@ -53,22 +55,34 @@ def graph_topic(topics: Iterable[str], relative: str, namespace: str | None, pat
     return found[0] if found else None
 
 
-def iter_messages(path: Path) -> Iterator[tuple[str, str, Message] | None]:
-    """(topic, type, message) in file order, then None when the file ended early (a killed
-    recorder: everything it flushed is still read)."""
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+MAX_SEGMENTS = 100_000
+DIAGNOSTICS_TOPIC = "/diagnostics"
+
+
+def iter_messages(path: Path) -> Iterator[tuple[str, str, Message] | str]:
+    """(topic, type, message) in file order (chunk CRCs checked), then the reason as a
+    string when the file ended early or is damaged past that point (a killed recorder:
+    everything it flushed is still read)."""
     schemas: dict[int, str] = {}
     channels: dict[int, tuple[str, str]] = {}
     with open(path, "rb") as stream:
+        if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+            raise ConfigError(f"bag {path}: not an MCAP file")
+        stream.seek(0)
         try:
-            for record in StreamReader(stream).records:
+            for record in StreamReader(stream, validate_crcs=True).records:
                 if isinstance(record, Schema):
                     schemas[record.id] = record.name
                 elif isinstance(record, Channel):
                     channels[record.id] = (record.topic, schemas.get(record.schema_id, ""))
                 elif isinstance(record, Message) and record.channel_id in channels:
                     yield (*channels[record.channel_id], record)
-        except McapError:
-            yield None
+        except Exception as exc:
+            # a truncated or damaged file (McapError, a CRC mismatch, zstd or lz4 errors, short
+            # reads, bad lengths: the readers raise all of these): what came before is
+            # scored and the file is marked incomplete
+            yield f"{type(exc).__name__} at byte {stream.tell()}"
 
 
 def _matches(topic: str, relative: str, namespace: str | None) -> bool:
@@ -88,13 +102,19 @@ def score_bag(path: Path, segment_seconds: float | None = None, namespace: str |
     result = BagScore(path)
     outputs: dict[str, tuple[list[float], list[tuple[float, ...]]]] = {}  # per candidate topic
     coefficients: dict[str, tuple[dict[str, float], list[int]]] = {}
+    plant_reports: dict[str, dict[str, str]] = {}
     for item in iter_messages(path):
-        if item is None:
-            result.complete = False
+        if isinstance(item, str):
+            result.file_complete, result.damage = False, item
             break
         topic, msgtype, record = item
         result.messages[topic] = result.messages.get(topic, 0) + 1
-        if _matches(topic, OUTPUTS_TOPIC, namespace):
+        if topic == DIAGNOSTICS_TOPIC:
+            diag: Any = typestore.deserialize_cdr(record.data, msgtype)
+            for s in diag.status:
+                if s.name.endswith(": timing (whole run)"):
+                    plant_reports[s.hardware_id] = {kv.key: kv.value for kv in s.values}
+        elif _matches(topic, OUTPUTS_TOPIC, namespace):
             msg: Any = typestore.deserialize_cdr(record.data, msgtype)
             named = dict(zip(msg.name, msg.position))
             stamps, values = outputs.setdefault(topic, ([], []))
@@ -109,8 +129,13 @@ def score_bag(path: Path, segment_seconds: float | None = None, namespace: str |
     outputs_topic = graph_topic(outputs, OUTPUTS_TOPIC, namespace, path)
     if outputs_topic is None:
         where = f" under namespace {namespace!r}" if namespace is not None else ""
-        raise ConfigError(f"bag {path}: no {OUTPUTS_TOPIC} messages{where} to score")
+        damage = f" (the file ends or is damaged early: {result.damage})" if result.damage else ""
+        raise ConfigError(f"bag {path}: no {OUTPUTS_TOPIC} messages{where} to score{damage}")
     result.namespace = outputs_topic[:-len(OUTPUTS_TOPIC) - 1]
+    report = plant_reports.get(f"{result.namespace}/iwm_plant")
+    if report is not None:
+        result.run_finished = report.get("finished") == "True" and not report.get("failed")
+    result.complete = result.file_complete and result.run_finished is not False
     stamps, values = outputs[outputs_topic]
     sums, count = coefficients.get(f"{result.namespace}/{COMMAND_TOPIC}", ({}, [0]))
     result.mean_coefficients = {k: v / count[0] for k, v in sums.items()} if count[0] else {}
@@ -124,6 +149,9 @@ def score_bag(path: Path, segment_seconds: float | None = None, namespace: str |
     result.overall = acc.value()
     result.sim_duration = float(t[-1] - t[0]) if t.size > 1 else 0.0
     if segment_seconds:
+        if (t[-1] - t[0]) / segment_seconds > MAX_SEGMENTS:
+            raise ConfigError(f"segment = {segment_seconds:g} s: more than {MAX_SEGMENTS} segments in "
+                              f"{t[-1] - t[0]:g} s of sim time")
         edges = np.arange(t[0], t[-1] + segment_seconds, segment_seconds)
         for a, b in pairwise(edges):
             inside = (t >= a - 1e-12) & (t < b - 1e-12)

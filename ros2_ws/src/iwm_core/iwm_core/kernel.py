@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from .indices import AXLE, BODY, ROTOR, STATOR, TYRE
 from .laws import PASSIVE, command_coefficients
 
 __all__ = ["GAP_CLOSED", "NOT_FINITE", "N_OUTPUTS", "OK", "rk4_step", "run_batch", "step_outputs"]
@@ -32,7 +33,7 @@ _FAST = {"contract", "reassoc", "nsz", "arcp"}
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST)
 def _accelerations(w, pos, vel, acc, z, t, coeff, inv_mass, spring_k, spring_ends, damper_ends,
-                   force_limit, idx, radial_weights, radial_c2, gap, tab_rate, tab_phase0):
+                   force_limit, idx, radial_weights, radial_c2, gap, tab_rate):
     """Accelerations (m/s^2) into row ``acc`` of ``w`` from positions/velocities in rows
     ``pos``/``vel``. Rows, not views: a view costs reference counting on every call.
     Element lists, not matrices: a 5-DOF chain has 5 springs, not 25 stiffness entries."""
@@ -60,10 +61,10 @@ def _accelerations(w, pos, vel, acc, z, t, coeff, inv_mass, spring_k, spring_end
     status = OK
     n_tab = radial_weights.shape[1]
     if n_tab > 0:
-        rotor = idx[3]
-        stator = idx[4]
+        rotor = idx[ROTOR]
+        stator = idx[STATOR]
         eps = w[pos, rotor] - w[pos, stator]
-        k_tab = int(tab_phase0 + tab_rate * t) % n_tab
+        k_tab = int(tab_rate * t) % n_tab
         # Eqs. 17-18 summed over phases: the force on the rotor is
         # 2 delta eps sum_k T_k c_k^2 / (l^2 - eps^2 c_k^2), c_k = cos(beta_k); phases are
         # grouped by c_k^2 (the table holds 2 delta sum T_k c_k^2 per group).
@@ -83,12 +84,28 @@ def _accelerations(w, pos, vel, acc, z, t, coeff, inv_mass, spring_k, spring_end
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST)
 def rk4_step(x, v, z0, z1, t, dt, coeff, inv_mass, spring_k, spring_ends, damper_ends,
-             force_limit, idx, radial_weights, radial_c2, gap, tab_rate, tab_phase0, work):
+             force_limit, idx, radial_weights, radial_c2, gap, tab_rate, work):
     """Advance positions ``x`` and velocities ``v`` (n each) in place by ``dt`` (s) from ``t``.
 
-    ``work`` is a (9, n) scratch array; on return row 0 holds the accelerations and row 8
-    the positions at the start of the step (time t), from which ``step_outputs`` forms
-    the outputs at t. Returns a status code.
+    Parameters
+    ----------
+    x, v : (n,) float64, m and m/s, updated in place
+    z0, z1 : road height (m) at t and t + dt; linear in between (first-order hold)
+    t, dt : time (s) at the start of the step, step (s)
+    coeff : (dampers,) damper coefficients (N s/m), held over the step
+    inv_mass : (n,) 1 / mass (1/kg)
+    spring_k, spring_ends : (springs,) stiffness (N/m); (springs, 2) upper and lower body
+        index, lower -1 for the road
+    damper_ends : (dampers, 2) upper and lower body index
+    force_limit : (dampers,) |force| limit (N)
+    idx : (5,) body positions, read with ``indices.BODY`` ... ``indices.STATOR``
+    radial_weights, radial_c2 : SRM radial-force tables (``srm.radial_force_tables``)
+    gap : nominal air gap l_g (m)
+    tab_rate : table samples per second (the rotor's electrical speed)
+    work : (9, n) scratch; on return row 0 holds the accelerations and row 8 the positions
+        at the start of the step (time t), from which ``step_outputs`` forms the outputs at t
+
+    Returns OK, GAP_CLOSED or NOT_FINITE.
     """
     n = inv_mass.shape[0]
     half = 0.5 * dt
@@ -99,25 +116,25 @@ def rk4_step(x, v, z0, z1, t, dt, coeff, inv_mass, spring_k, spring_ends, damper
         work[4, i] = x[i]
         work[5, i] = v[i]
     s = _accelerations(work, 4, 5, 0, z0, t, coeff, inv_mass, spring_k, spring_ends, damper_ends,
-                       force_limit, idx, radial_weights, radial_c2, gap, tab_rate, tab_phase0)
+                       force_limit, idx, radial_weights, radial_c2, gap, tab_rate)
     for i in range(n):
         work[4, i] = x[i] + half * v[i]
         work[6, i] = v[i] + half * work[0, i]
     s |= _accelerations(work, 4, 6, 1, zm, t + half, coeff, inv_mass, spring_k, spring_ends,
                         damper_ends, force_limit, idx, radial_weights, radial_c2, gap,
-                        tab_rate, tab_phase0)
+                        tab_rate)
     for i in range(n):
         work[4, i] = x[i] + half * work[6, i]
         work[7, i] = v[i] + half * work[1, i]
     s |= _accelerations(work, 4, 7, 2, zm, t + half, coeff, inv_mass, spring_k, spring_ends,
                         damper_ends, force_limit, idx, radial_weights, radial_c2, gap,
-                        tab_rate, tab_phase0)
+                        tab_rate)
     for i in range(n):
         work[4, i] = x[i] + dt * work[7, i]
         work[5, i] = v[i] + dt * work[2, i]
     s |= _accelerations(work, 4, 5, 3, z1, t + dt, coeff, inv_mass, spring_k, spring_ends,
                         damper_ends, force_limit, idx, radial_weights, radial_c2, gap,
-                        tab_rate, tab_phase0)
+                        tab_rate)
     sixth = dt / 6.0
     total = 0.0
     for i in range(n):
@@ -132,16 +149,16 @@ def rk4_step(x, v, z0, z1, t, dt, coeff, inv_mass, spring_k, spring_ends, damper
 @njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST)
 def step_outputs(work, z, idx, out):
     """SMA, TD, SD, MGD at the start of the step ``rk4_step`` just took (from ``work``)."""
-    out[0] = work[0, idx[0]]
-    out[1] = work[8, idx[2]] - z
-    out[2] = work[8, idx[0]] - work[8, idx[1]]
-    out[3] = work[8, idx[3]] - work[8, idx[4]]
+    out[0] = work[0, idx[BODY]]  # SMA
+    out[1] = work[8, idx[TYRE]] - z  # TD
+    out[2] = work[8, idx[BODY]] - work[8, idx[AXLE]]  # SD
+    out[3] = work[8, idx[ROTOR]] - work[8, idx[STATOR]]  # MGD
 
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=_FAST)
 def run_batch(state0, road, dt, inv_mass, spring_k, spring_ends, damper_ends, passive,
               coeff_min, coeff_max, force_limit, idx, radial_weights, radial_c2, gap,
-              tab_rate, tab_phase0, law, gains, delay_steps, segment_ends,
+              tab_rate, law, gains, delay_steps, segment_ends,
               sums, record_outputs, record_coeffs, status, steps_done):
     """Run B candidates over ``road`` (len n_steps + 1 samples at spacing dt).
 
@@ -192,7 +209,7 @@ def run_batch(state0, road, dt, inv_mass, spring_k, spring_ends, damper_ends, pa
                                      hi_b, coeff)
             st = rk4_step(x, v, road[k], road[k + 1], k * dt, dt, coeff, m_b, k_b, spring_ends,
                           damper_ends, lim_b, idx, radial_weights, radial_c2, gap, tab_rate,
-                          tab_phase0, work)
+                          work)
             step_outputs(work, road[k], idx, outs)
             while seg < segment_ends.shape[0] - 1 and k >= segment_ends[seg]:
                 seg += 1

@@ -30,6 +30,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .indices import ABSORBER, AXLE, BODY, STATOR, SUSPENSION
+
+S, A = SUSPENSION, ABSORBER  # damper positions, short for the law formulas below
+
 __all__ = [
     "CLIPPED_OPTIMAL",
     "GAIN_NAMES",
@@ -79,7 +83,7 @@ def command_coefficients(law, gains, x, v, z, idx, passive, c_min, c_max, out):
     (m); ``idx`` = (body, axle, tyre, rotor, stator) positions in x.
     """
     n_damp = out.shape[0]
-    vb, va, vs = v[idx[0]], v[idx[1]], v[idx[4]]
+    vb, va, vs = v[idx[BODY]], v[idx[AXLE]], v[idx[STATOR]]
     v_sp, v_dp = vb - va, vs - va
     if law == PASSIVE:
         for d in range(n_damp):
@@ -92,21 +96,21 @@ def command_coefficients(law, gains, x, v, z, idx, passive, c_min, c_max, out):
             force = -gains[row + 2 * n] * z
             for j in range(n):
                 force -= gains[row + j] * x[j] + gains[row + n + j] * v[j]
-            rel = v_sp if d == 0 else v_dp
+            rel = v_sp if d == SUSPENSION else v_dp
             out[d] = equivalent_coefficient(force, rel, c_min[d], c_max[d])
         return
     c_sp, c_dp, c_sky1, c_sky2, c_grd = gains[0], gains[1], gains[2], gains[3], gains[4]
     if law == SKYHOOK:
-        out[0] = _switched(v_sp * vb > 0.0, c_sp * v_sp + c_sky1 * vb, v_sp, c_min[0], c_max[0])
+        out[S] = _switched(v_sp * vb > 0.0, c_sp * v_sp + c_sky1 * vb, v_sp, c_min[S], c_max[S])
         if n_damp > 1:
-            out[1] = _switched(v_dp * vs > 0.0, c_dp * v_dp + c_sky2 * vs, v_dp, c_min[1], c_max[1])
+            out[A] = _switched(v_dp * vs > 0.0, c_dp * v_dp + c_sky2 * vs, v_dp, c_min[A], c_max[A])
     elif law == GROUNDHOOK:
-        out[0] = _switched(-v_sp * va >= 0.0, c_sp * v_sp - c_grd * va, v_sp, c_min[0], c_max[0])
+        out[S] = _switched(-v_sp * va >= 0.0, c_sp * v_sp - c_grd * va, v_sp, c_min[S], c_max[S])
         if n_damp > 1:
-            out[1] = _switched(v_dp * va >= 0.0, c_dp * v_dp + c_grd * va, v_dp, c_min[1], c_max[1])
+            out[A] = _switched(v_dp * va >= 0.0, c_dp * v_dp + c_grd * va, v_dp, c_min[A], c_max[A])
     else:  # HYBRID, eq. 35
-        out[0] = equivalent_coefficient(c_sp * v_sp + c_sky1 * vb - c_grd * va, v_sp, c_min[0], c_max[0])
+        out[S] = equivalent_coefficient(c_sp * v_sp + c_sky1 * vb - c_grd * va, v_sp, c_min[S], c_max[S])
         if n_damp > 1:
-            out[1] = equivalent_coefficient(c_dp * v_dp + c_sky2 * vs + c_grd * va, v_dp,
-                                            c_min[1], c_max[1])
+            out[A] = equivalent_coefficient(c_dp * v_dp + c_sky2 * vs + c_grd * va, v_dp,
+                                            c_min[A], c_max[A])
 

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 from .errors import ConfigError
 from .parameters import CONFIG_DIR, read_annotated_yaml
+from .yaml_files import load_yaml
 
 if TYPE_CHECKING:
     from .plant import DamperLimits
@@ -42,18 +43,23 @@ def load_limits(path: Path | None = None, overrides: dict[str, float] | None = N
 
 def load_damper_limits(damper_names: tuple[str, ...], path: Path | None = None) -> DamperLimits:
     """c_min, c_max (N s/m) and f_max (N) for each named damper, from dampers.yaml."""
-    import yaml
-
     from .plant import DamperLimits as _DamperLimits
 
     file = path or CONFIG_DIR / "dampers.yaml"
-    with open(file, encoding="utf-8") as stream:
-        data = yaml.safe_load(stream)["dampers"]
+    document = load_yaml(file, "damper file")
+    data = document.get("dampers") if isinstance(document, dict) else None
+    if not isinstance(data, dict):
+        raise ConfigError(f"damper file {file}: section 'dampers' is missing")
     rows = []
     for name in damper_names:
         if name not in data:
             raise ConfigError(f"damper {name!r} missing from {file}")
-        entry = {k: float(v["value"]) for k, v in data[name].items()}
+        try:
+            entry = {k: float(v["value"]) for k, v in data[name].items()}
+        except (TypeError, KeyError, ValueError):
+            raise ConfigError(f"damper file {file}: {name} needs c_min, c_max, f_max as {{value: number}}") from None
+        if set(entry) != {"c_min", "c_max", "f_max"}:
+            raise ConfigError(f"damper file {file}: {name} needs exactly c_min, c_max, f_max")
         if not 0 <= entry["c_min"] < entry["c_max"] or entry["f_max"] <= 0:
             raise ConfigError(f"damper {name}: need 0 <= c_min < c_max and f_max > 0")
         rows.append(entry)

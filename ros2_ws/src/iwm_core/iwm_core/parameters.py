@@ -7,9 +7,8 @@ from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from .errors import ConfigError
+from .yaml_files import load_yaml
 
 __all__ = [
     "CONFIG_DIR",
@@ -73,13 +72,7 @@ SuspensionParameters = TraditionalParameters | DvaParameters
 
 
 def _load_yaml(path: Path) -> Any:
-    try:
-        with open(path, encoding="utf-8") as stream:
-            return yaml.safe_load(stream)
-    except FileNotFoundError:
-        raise ConfigError(f"parameter file {path}: does not exist") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"parameter file {path}: not valid YAML ({exc.__class__.__name__})") from None
+    return load_yaml(path, "parameter file")
 
 
 def read_annotated_yaml(path: Path, section: str) -> dict[str, Any]:

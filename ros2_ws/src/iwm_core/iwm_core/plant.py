@@ -84,7 +84,6 @@ class KernelArrays:
     radial_c2: Array
     gap: float  # l_g (m)
     tab_rate: float  # table samples per second (rotor speed)
-    tab_phase0: float  # table position at t = 0 (samples)
     stiffness_summary: StiffnessSummary | None = field(default=None, compare=False)
 
     @staticmethod
@@ -110,7 +109,7 @@ class KernelArrays:
             c_max=np.array(limits.c_max, float),
             force_limit=np.array(limits.f_max, float),
             idx=np.array(model.output_indices(), dtype=np.int64),
-            radial_weights=weights, radial_c2=c2, gap=gap, tab_rate=rate, tab_phase0=0.0,
+            radial_weights=weights, radial_c2=c2, gap=gap, tab_rate=rate,
             stiffness_summary=summary,
         )
         arrays.check_step_stability(model, config.dt)
@@ -149,9 +148,6 @@ class PlantOutputs:
     tyre_deflection: float  # m
     suspension_deflection: float  # m
     magnetic_gap_deformation: float  # m
-    body_velocity: float  # m/s
-    stator_velocity: float  # m/s
-    axle_velocity: float  # m/s
 
 
 class Plant:
@@ -195,21 +191,16 @@ class Plant:
         a = self.arrays
         coeff = np.clip(np.asarray(coefficients, float), a.c_min, a.c_max)
         before = self.state.copy()
-        n = a.inv_mass.size
         t = self.time
         status = kernel.rk4_step(self._x, self._v, road_now, road_next, t, self.config.dt, coeff,
                                  a.inv_mass, a.spring_k, a.spring_ends, a.damper_ends,
                                  a.force_limit, a.idx, a.radial_weights, a.radial_c2, a.gap,
-                                 a.tab_rate, a.tab_phase0, self._work)
+                                 a.tab_rate, self._work)
         if status != kernel.OK:
             self.state[:] = before
             reason = "air gap closed" if status == kernel.GAP_CLOSED else "state not finite"
             raise SimulationError(f"plant step at t = {t:.3f} s failed: {reason}")
         kernel.step_outputs(self._work, road_now, a.idx, self._outs)
         self.steps += 1
-        v = before[n:]
         sma, td, sd, mgd = (float(o) for o in self._outs)
-        return PlantOutputs(t, sma, td, sd, mgd,
-                            body_velocity=float(v[a.idx[0]]),
-                            stator_velocity=float(v[a.idx[4]]),
-                            axle_velocity=float(v[a.idx[1]]))
+        return PlantOutputs(t, sma, td, sd, mgd)

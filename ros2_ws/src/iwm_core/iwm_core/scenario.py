@@ -87,11 +87,32 @@ def node_plant_config(model: str, params_file: str, speed_kmh: float, radial_for
     return with_damper_limits(built.config) if semi_active else built.config
 
 
+MAX_SPEED_KMH = 250.0  # the nodes' range too
+MAX_STEPS = 5_000_000  # a recorded run keeps about 50 bytes per step: 250 MB at this bound
+MIN_DT = 1e-5  # s
+
+
+def check_size(scenario: Scenario) -> None:
+    """Refuse, before any allocation, a scenario whose arrays would not fit (every value in
+    range on its own, but together asking for gigabytes)."""
+    if not 0 < scenario.speed_kmh <= MAX_SPEED_KMH:
+        raise ConfigError(f"speed = {scenario.speed_kmh:g} km/h: must be in (0, {MAX_SPEED_KMH:g}]")
+    if not MIN_DT <= scenario.dt <= 0.01:
+        raise ConfigError(f"dt = {scenario.dt:g} s: must be in [{MIN_DT:g}, 0.01]")
+    steps = scenario.total_duration / scenario.dt
+    if steps > MAX_STEPS:
+        raise ConfigError(f"duration {scenario.total_duration:g} s at dt = {scenario.dt:g} s is {steps:.3g} steps, "
+                          f"more than {MAX_STEPS:.0e}: shorten the run or lengthen dt")
+    if steps < 1:
+        raise ConfigError(f"duration {scenario.total_duration:g} s is shorter than one step of {scenario.dt:g} s")
+
+
 def build_scenario(scenario: Scenario, overrides: dict[str, float] | None = None
                    ) -> BuiltScenario:
     """Parameters, motor, road and segments for a scenario; every input validated."""
     if scenario.model not in MODELS:
         raise ConfigError(f"model = {scenario.model!r}: must be one of {', '.join(MODELS)}")
+    check_size(scenario)
     susp, srm_over, lim_over = split_overrides(scenario.model, overrides or {})
     params: SuspensionParameters = apply_overrides(default_parameters(scenario.model), susp)
     srm: SrmParameters | None = load_srm_parameters(overrides=srm_over) if scenario.radial_force else None

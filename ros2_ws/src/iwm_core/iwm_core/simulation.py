@@ -127,7 +127,7 @@ def _execute(arrays: Sequence[KernelArrays], road: Array, dt: float,
                      first.spring_ends, first.damper_ends, stacked["passive"],
                      stacked["c_min"], stacked["c_max"], stacked["force_limit"], first.idx,
                      first.radial_weights, first.radial_c2, first.gap, first.tab_rate,
-                     first.tab_phase0, laws.pop(), gains, delays.pop(), ends, sums, rec_out,
+                     laws.pop(), gains, delays.pop(), ends, sums, rec_out,
                      rec_c, status, steps_done)
     lengths = np.array([s.end - s.start for s in segments], float)
     seg_rms = np.sqrt(sums / lengths[None, :, None])

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 from ..bag_timing import bag_timing
 from ..bags import score_bag
@@ -27,7 +28,9 @@ def _main(argv: list[str] | None) -> int:
     args = p.parse_args(argv)
     s = score_bag(args.bag, args.segment, args.namespace)
     assert s.overall is not None
-    data = {"bag": str(s.path), "namespace": s.namespace or "/", "complete": s.complete, "sim_duration_s": s.sim_duration,
+    data: dict[str, Any] = {"bag": str(s.path), "namespace": s.namespace or "/", "complete": s.complete,
+            "file_complete": s.file_complete, "run_finished": s.run_finished,
+            "sim_duration_s": s.sim_duration,
             "messages": s.messages, **s.overall.as_dict(), "mean_coefficients": s.mean_coefficients,
             "segments": [{"t0_s": a, "t1_s": b, **r.as_dict()} for a, b, r in s.segments]}
     timing = bag_timing(args.bag, args.namespace) if args.timing else None
@@ -39,7 +42,9 @@ def _main(argv: list[str] | None) -> int:
         print(json.dumps(jsonable(data), indent=2))
     else:
         print(f"{s.path}: {s.sim_duration:.3f} s of sim time, {sum(s.messages.values())} messages"
-              + ("" if s.complete else " (file ended early: scored up to its last complete chunk)"))
+              + ("" if s.file_complete else f" (the file ends early or is damaged, {s.damage}: scored up to there)")
+              + (" (the plant did not finish as planned: killed, stopped or failed)" if s.run_finished is False
+                 else ""))
         print(f"{'segment':<16}{'SMA m/s^2':>12}{'TD m':>12}{'SD m':>12}{'MGD m':>12}")
         rows = [(f"{a:.1f}-{b:.1f} s", r) for a, b, r in s.segments] + [("all", s.overall)]
         for label, r in rows:

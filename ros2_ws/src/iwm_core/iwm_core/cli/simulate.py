@@ -134,8 +134,8 @@ def _main(argv: list[str] | None) -> int:
     if semi_active:
         passive = run(built.config, built.road, duration=scenario.total_duration,
                       segments=built.segments, record=False)
-        data["gains"] = dict(zip(GAIN_NAMES, control.gains)) if len(control.gains) == len(GAIN_NAMES) \
-            else {"lqr": asdict(gains.lqr)}
+        data["gains"] = {"lqr": asdict(gains.lqr)} if args.controller == "clipped-optimal" \
+            else dict(zip(GAIN_NAMES, control.gains))
         data["passive"] = passive.overall.as_dict()
         data["improvement_percent"] = improvement_percent(result.overall, passive.overall)
         for seg, base in zip(data["segments"], passive.segment_rms):

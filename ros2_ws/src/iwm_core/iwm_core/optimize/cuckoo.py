@@ -62,8 +62,6 @@ class CuckooSettings:
                   ("alpha", 0.0 < self.alpha <= 10.0, "in (0, 10]"),  # type: ignore[operator]
                   ("beta", 1.0 <= self.beta <= 2.0, "in [1, 2]"),
                   ("seed", self.seed >= 0, "an integer >= 0")]
-        if self.step_scale not in ("span", "best"):
-            raise ConfigError(f"cuckoo search step_scale = {self.step_scale!r}: must be span or best")
         for name, ok, allowed in checks:
             value = getattr(self, name)
             if not ok or not np.isfinite(value):
