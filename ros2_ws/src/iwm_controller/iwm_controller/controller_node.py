@@ -111,13 +111,14 @@ class ControllerNode(Node):
         n = len(self.bodies)
         self._x, self._v = np.zeros(n), np.zeros(n)
         self._state_wire = state_wire(self.bodies)
-        self._command_wire = command_wire(self.dampers)
+        self._command_wire = command_wire(self.dampers, source=self.get_fully_qualified_name())
         # load the compiled law now, not on the first state (hundreds of ms)
         command_coefficients(self.control.law, self.gains, self._x, self._v, 0.0, self.idx, self.passive,
                              self.c_min, self.c_max, self.out)
         self.commands = 0
         self.refused = 0
         self.changes = 0  # run-time parameter changes applied
+        self._reports = 0
         self.add_on_set_parameters_callback(self._check_change)
         self.add_post_set_parameters_callback(self._apply_change)
         self.publisher = self.create_publisher(JointState, TOPIC_COMMAND, STREAM_QOS)
@@ -195,6 +196,9 @@ class ControllerNode(Node):
                                f"({', '.join(sorted(names))} changed)")
 
     def _report(self) -> None:
+        self._reports += 1
+        if self.commands == 0 and self._reports % 3 == 0:
+            self.get_logger().info(f"waiting for states on {self.resolve_topic_name(TOPIC_STATE)}")
         level = 1 if self.refused else 0
         entry = status(f"{self.get_fully_qualified_name()}: commands", self.get_fully_qualified_name(), level,
                        f"{self.refused} states refused" if self.refused else "ok",

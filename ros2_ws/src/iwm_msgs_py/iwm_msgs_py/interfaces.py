@@ -12,7 +12,8 @@ ones become /fl/iwm/...
 - /iwm/outputs (sensor_msgs/JointState): name = SMA, TD, SD, MGD; position = value
   (m/s^2, m, m, m).
 - /iwm/damper_command (sensor_msgs/JointState): name = dampers; effort = damping
-  coefficient (N s/m); stamp = that of the state it answers.
+  coefficient (N s/m); stamp = that of the state it answers; frame_id = the sending
+  controller's fully qualified node name (the plant accepts only the one it is bound to).
 - /iwm/road_preview (nav_msgs/Path): poses[k]: stamp = sample time, position.x = distance
   travelled (m), position.z = road height (m).
 - /diagnostics (diagnostic_msgs/DiagnosticArray): each node's status at about 1 Hz (the
@@ -151,6 +152,7 @@ class DamperCommand:
     stamp_ns: int  # the state this command answers
     dampers: tuple[str, ...]
     coefficients: tuple[float, ...]  # N s/m
+    source: str = ""  # header.frame_id: the sending controller's fully qualified name
 
 
 @dataclass(frozen=True)
@@ -178,9 +180,10 @@ def state_from_msg(msg: JointState) -> PlantState:
                       tuple(msg.velocity[:-1]), float(msg.position[-1]))
 
 
-def command_to_msg(command: DamperCommand) -> JointState:
+def command_to_msg(command: DamperCommand, source: str = "") -> JointState:
     msg = JointState()
     msg.header.stamp = to_time(command.stamp_ns)
+    msg.header.frame_id = source
     msg.name = list(command.dampers)
     msg.effort = [float(c) for c in command.coefficients]
     return msg
@@ -189,7 +192,8 @@ def command_to_msg(command: DamperCommand) -> JointState:
 def command_from_msg(msg: JointState) -> DamperCommand:
     if len(msg.effort) != len(msg.name):
         raise ValueError(f"{TOPIC_COMMAND}: one coefficient per damper name, got {len(msg.effort)} for {msg.name}")
-    return DamperCommand(from_time(msg.header.stamp), tuple(msg.name), tuple(float(c) for c in msg.effort))
+    return DamperCommand(from_time(msg.header.stamp), tuple(msg.name), tuple(float(c) for c in msg.effort),
+                         msg.header.frame_id)
 
 
 def outputs_to_msg(stamp_ns: int, values: tuple[float, float, float, float]) -> JointState:
@@ -205,9 +209,10 @@ def state_wire(bodies: tuple[str, ...]) -> JointStateWire:
     return JointStateWire((*bodies, ROAD_ENTRY), ("position", "velocity"))
 
 
-def command_wire(dampers: tuple[str, ...]) -> JointStateWire:
-    """The pre-serialised layout of /iwm/damper_command for these dampers."""
-    return JointStateWire(dampers, ("effort",))
+def command_wire(dampers: tuple[str, ...], source: str = "") -> JointStateWire:
+    """The pre-serialised layout of /iwm/damper_command for these dampers; ``source`` (the
+    header's frame_id) names the controller that sends it, its fully qualified node name."""
+    return JointStateWire(dampers, ("effort",), frame_id=source)
 
 
 def outputs_wire() -> JointStateWire:

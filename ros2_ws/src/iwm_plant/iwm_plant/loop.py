@@ -35,6 +35,8 @@ WAIT_LOG_PERIOD = 3.0  # s of wall time between "waiting for ..." lines
 REPORT_SLACK_NS = 300_000
 # ... or, when no answer comes (no controller), after this many steps anyway.
 REPORT_WAIT_STEPS = 100
+# Lockstep: an answer this overdue (wall time) gets its state published again.
+REOFFER_NS = 50_000_000
 
 
 def _keep_going(node: PlantNode, stop: Callable[[], bool] | None) -> bool:
@@ -98,9 +100,10 @@ def spin_lockstep(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
             return
         node.begin(time.monotonic_ns())
     while _keep_going(node, stop):
-        executor.spin_once(timeout_sec=0.05)
+        executor.spin_once(timeout_sec=0.01)
         now = time.monotonic_ns()
         node.step_if_answered(now)
+        node.check_lockstep_progress(now, REOFFER_NS)
         if node.report_due(now):
             while not node.report_work(now):
                 pass
@@ -126,7 +129,12 @@ def _exit(node: Node) -> int:
     assert isinstance(node, PlantNode)
     if node.started:
         print(node.summary(), file=sys.stderr, flush=True)
-    return 1 if node.failed else 0
+    if node.failed:
+        return 1  # the physics left its valid region (air gap closed)
+    if node.lost:
+        print(f"plant_node: error: {node.lost}", file=sys.stderr, flush=True)
+        return 4  # an input was lost: road, controller or recording
+    return 0
 
 
 def main(args: list[str] | None = None) -> None:

@@ -87,6 +87,8 @@ class PlantNodeConfig:
     wait_subscribers: int  # outputs subscribers needed before the first step
     wait_controller: bool  # start only once a controller is matched
     diagnostics_period: float  # s of wall time between /diagnostics reports
+    stall_timeout: float  # s of wall time
+    road_timeout: float  # s of sim time
     rt_priority: int  # SCHED_FIFO priority, 0 = normal scheduling
     cpu: int  # CPU to pin to, -1 = any
 
@@ -109,6 +111,10 @@ PARAMETERS = (
                                    "is matched"),
     Param("clock_every", 10, "publish /clock every N steps (10: 100 Hz)", range=(1, 1000)),
     Param("diagnostics_period", 1.0, "wall seconds between /diagnostics reports (s)", range=(0.05, 60.0)),
+    Param("stall_timeout", 10.0, "a run without progress (lockstep) or on the fail-safe (realtime) this long "
+                                 "stops with status 4 (s of wall time)", range=(0.1, 3600.0), dynamic=True),
+    Param("road_timeout", 0.5, "realtime: holding the last road height this long stops the run with status 4 "
+                               "(s of sim time)", range=(0.01, 3600.0), dynamic=True),
     Param("rt_priority", 50, "SCHED_FIFO priority of the process when the system allows (0: normal scheduling)",
           range=(0, 99)),
     Param("cpu", -1, "CPU to pin the process to (-1: any)", range=(-1, 1023)),
@@ -149,6 +155,15 @@ class PlantNode(Node):
         self.started = False
         self.failed: str | None = None
         self._road_ready = False
+        self.bound_controller: str | None = None  # the controller commands are accepted from
+        self.foreign_publishers: set[str] = set()  # other nodes seen publishing commands
+        self.lost: str | None = None  # an input (road, controller, recording) lost: exit status 4
+        self.reoffers = 0  # lockstep: states published again because no answer came
+        self.reoffers_this_step = 0
+        self._progress_ns = 0  # steady-clock time of the last step taken
+        self._road_hold_steps = 0  # consecutive road holds
+        self._failsafe_since_ns = 0  # steady-clock time the current fail-safe stretch began
+        self._last_state = b""
         self._next_report_ns = 0
         self._cpu_start = (0.0, 0)
         self._pending_window: TimingReport | None = None
@@ -187,6 +202,9 @@ class PlantNode(Node):
         # callbacks run between steps on the executor's thread: the change takes effect at
         # the next step boundary
         for param in params:
+            if param.name in ("stall_timeout", "road_timeout"):
+                self.cfg = replace(self.cfg, **{param.name: param.value})
+                self.get_logger().info(f"{param.name} now {param.value:g} s")
             if param.name == "command_timeout":
                 old = self.timeout_steps
                 self.timeout_steps = int(round(param.value / self.cfg.dt))
@@ -209,19 +227,33 @@ class PlantNode(Node):
                            f"(a recorder; {have} so far)")
         return missing
 
+    def _command_publishers(self) -> set[str]:
+        """Fully qualified names of the nodes publishing on the command topic."""
+        return {f"{e.node_namespace.rstrip('/')}/{e.node_name}"
+                for e in self.get_publishers_info_by_topic(self.command_sub.topic_name)}
+
     def _controller_matched(self) -> bool:
+        """A controller is a node that publishes commands and subscribes to states; the
+        plant binds to it (the first by name if several) and accepts commands from it only."""
         if self.command_sub.get_publisher_count() < 1 or self.state_pub.get_subscription_count() < 1:
             return False
-        commanders = {(e.node_namespace, e.node_name)
-                      for e in self.get_publishers_info_by_topic(self.command_sub.topic_name)}
-        listeners = {(e.node_namespace, e.node_name)
+        listeners = {f"{e.node_namespace.rstrip('/')}/{e.node_name}"
                      for e in self.get_subscriptions_info_by_topic(self.state_pub.topic_name)}
-        return bool(commanders & listeners)
+        controllers = sorted(self._command_publishers() & listeners)
+        if not controllers:
+            return False
+        if self.bound_controller != controllers[0]:
+            self.bound_controller = controllers[0]
+            self._command_wire = command_wire(self.model.damper_names, source=self.bound_controller)
+            if len(controllers) > 1:
+                self.get_logger().warning(f"several controllers {controllers}: bound to {controllers[0]}")
+        return True
 
     def begin(self, now_ns: int) -> None:
         """Time origin of the run (steady clock, ns): state 0 goes out; step k is due at
         now + k dt."""
         self.started = True
+        self._progress_ns = now_ns
         self._cpu_start = (time.process_time(), now_ns)
         self.timing.start(now_ns)
         self._next_report_ns = now_ns + int(self.cfg.diagnostics_period * 1e9)
@@ -264,6 +296,9 @@ class PlantNode(Node):
             raise ValueError(str(exc)) from None
         if command.dampers != self.model.damper_names:
             raise ValueError(f"dampers {command.dampers}, expected {self.model.damper_names}")
+        if self.bound_controller is not None and command.source != self.bound_controller:
+            raise ValueError(f"from {command.source or 'an unnamed source'!r}, not the bound controller "
+                             f"{self.bound_controller}")
         return command.stamp_ns, np.array(command.coefficients)
 
     def _on_command(self, data: bytes) -> None:
@@ -313,10 +348,24 @@ class PlantNode(Node):
                 return  # wait for the road; the next chunk resumes the step
             road_hold = True
             z0 = z1 = self.road.get(k, self.last_road_height)
+            self._road_hold_steps += 1
+            if self._road_hold_steps * self.cfg.dt > self.cfg.road_timeout:
+                self._lose(f"road lost: no road sample for {self._road_hold_steps * self.cfg.dt:.3f} s of sim time "
+                           f"up to t = {k * self.cfg.dt:.3f} s")
+                return
         else:
             z0, z1 = self.road[k], self.road[k + 1]
+            self._road_hold_steps = 0
         age = k + 1 - self.command_step if self.command_step is not None else NO_COMMAND_AGE
         failsafe = age - 1 > self.timeout_steps
+        if not failsafe:
+            self._failsafe_since_ns = 0
+        elif not self._failsafe_since_ns:
+            self._failsafe_since_ns = start_ns
+        elif start_ns - self._failsafe_since_ns > self.cfg.stall_timeout * 1e9:
+            self._lose(f"controller lost: no fresh command for {self.cfg.stall_timeout:g} s (passive since "
+                       f"t = {k * self.cfg.dt:.3f} s)")
+            return
         coefficients = self.passive if failsafe else self.command
         try:
             out = self.plant.step(z0, z1, coefficients)
@@ -327,6 +376,8 @@ class PlantNode(Node):
             return
         self.road.pop(k)
         self.last_road_height = z1
+        self._progress_ns = start_ns
+        self.reoffers_this_step = 0
         done = bool(self.cfg.duration) and self.plant.time >= self.cfg.duration - 1e-12
         if not done:
             self._publish_state()  # first: the controller is waiting for it
@@ -348,14 +399,57 @@ class PlantNode(Node):
         self._position[:n] = self.plant.state[:n]
         self._position[n] = self.road.get(k, math.nan)
         self._velocity[:n] = self.plant.state[n:]
-        data = self._state_wire.encode(stamp, position=self._position, velocity=self._velocity)
+        data = self._last_state = self._state_wire.encode(stamp, position=self._position, velocity=self._velocity)
         self._sent_ns[k % _SENT_RING] = time.monotonic_ns()
         self.state_pub.publish(data)
         self.states_published += 1
         if k % self.cfg.clock_every == 0:
-            self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(stamp, 1_000_000_000)
-            self.clock_pub.publish(self._clock_msg)
-            self.clocks_published += 1
+            self._publish_clock(k)
+
+    def _publish_clock(self, k: int) -> None:
+        self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(k * self.dt_ns, 1_000_000_000)
+        self.clock_pub.publish(self._clock_msg)
+        self.clocks_published += 1
+
+    # -- faults -------------------------------------------------------------------------
+    def _lose(self, why: str) -> None:
+        """An input is gone for good: stop, say why, exit with status 4."""
+        self.lost = self.lost or why
+        self.finished = True
+        self.get_logger().error(f"{why}; plant stopped")
+
+    def check_lockstep_progress(self, now_ns: int, reoffer_ns: int) -> None:
+        """Lockstep: publish the pending state again when its answer is overdue (a lost
+        message, a controller restarted), or /clock when the road is what is missing (a
+        restarted road node serves from the clock); stop after ``stall_timeout`` without a step."""
+        if not self.started or self.finished:
+            return
+        idle = now_ns - self._progress_ns
+        if idle > self.cfg.stall_timeout * 1e9:
+            k = self.plant.steps
+            waiting = (f"the road at step {k}" if self.answered() else
+                       f"the answer to state {k} from {self.bound_controller or 'a controller'}")
+            self._lose(f"stalled at step {k} for {idle * 1e-9:.1f} s waiting for {waiting}")
+        elif idle > reoffer_ns * (self.reoffers_this_step + 1):
+            if self.answered():  # waiting for the road: tell a (restarted) road node where we are
+                self._publish_clock(self.plant.steps)
+            else:
+                self.state_pub.publish(self._last_state)
+                self.reoffers += 1
+            self.reoffers_this_step += 1
+
+    def check_inputs(self) -> None:
+        """At each report: other command publishers (refused, reported) and a lost recorder."""
+        if self.bound_controller is not None:
+            others = self._command_publishers() - {self.bound_controller}
+            if others - self.foreign_publishers:
+                self.get_logger().warning(f"other publishers on {self.command_sub.topic_name}: {sorted(others)}; "
+                                          f"only {self.bound_controller} commands the dampers")
+            self.foreign_publishers |= others
+        if self.cfg.wait_subscribers and self.outputs_pub.get_subscription_count() < self.cfg.wait_subscribers \
+                and not self.lost:
+            self.lost = f"recording lost at t = {self.plant.time:.3f} s (outputs subscribers below wait_subscribers)"
+            self.get_logger().error(f"{self.lost}; the run goes on, its exit status will be 4")
 
     # -- reporting ----------------------------------------------------------------------
     def report_due(self, now_ns: int) -> bool:
@@ -367,6 +461,7 @@ class PlantNode(Node):
         if self._pending_window is None:
             self._next_report_ns = now_ns + int(self.cfg.diagnostics_period * 1e9)
             self._pending_window = self.timing.report(now_ns)
+            self.check_inputs()
             return False
         if self._pending_report is None:
             self._pending_report = self._report_entries(self._pending_window, self.timing.total())
@@ -389,7 +484,10 @@ class PlantNode(Node):
                   (f"published {self.outputs_pub.topic_name}", str(self.outputs_published)),
                   (f"published {self.clock_pub.topic_name}", str(self.clocks_published)),
                   ("cpu (% of a core)", f"{self.cpu_percent():.0f}"), ("finished", str(self.finished)),
-                  ("failed", self.failed or "")])]
+                  ("failed", self.failed or self.lost or ""),
+                  ("bound controller", self.bound_controller or ""),
+                  ("foreign command publishers", " ".join(sorted(self.foreign_publishers))),
+                  ("state re-offers", str(self.reoffers))])]
 
     def _publish_report(self, entries: list[DiagnosticEntry]) -> None:
         if self.context.ok():

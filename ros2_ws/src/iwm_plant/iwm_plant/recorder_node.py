@@ -10,6 +10,7 @@ recorder busy for less than that loses nothing.
 
 from __future__ import annotations
 
+import sys
 import time
 from datetime import UTC, datetime
 from pathlib import Path
@@ -85,7 +86,8 @@ class RecorderNode(Node):
         self._announce_deadline = time.monotonic() + ANNOUNCE_TIMEOUT
         self._announce_timer = self.create_timer(0.02, self._announce, clock=Clock(clock_type=ClockType.STEADY_TIME))
         # steady clock: a recorder with use_sim_time still flushes on wall time
-        self._flush_timer = self.create_timer(self.flush_period, self.writer.flush,
+        self.write_error: str | None = None  # the first failed write: the recorder stops, status 3
+        self._flush_timer = self.create_timer(self.flush_period, self._flush,
                                               clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(self._check_change)
         self.add_post_set_parameters_callback(self._apply_change)
@@ -105,7 +107,7 @@ class RecorderNode(Node):
                 self._flush_timer.cancel()
                 self.destroy_timer(self._flush_timer)
                 self.flush_period = float(param.value)
-                self._flush_timer = self.create_timer(self.flush_period, self.writer.flush,
+                self._flush_timer = self.create_timer(self.flush_period, self._flush,
                                                       clock=Clock(clock_type=ClockType.STEADY_TIME))
                 self.get_logger().info(f"flush_period now {self.flush_period:g} s")
 
@@ -123,28 +125,55 @@ class RecorderNode(Node):
             if not matched:
                 self.get_logger().info(f"no controller matched within {ANNOUNCE_TIMEOUT:g} s: recording what comes")
 
+    def _failed(self, exc: OSError) -> None:
+        if self.write_error is None:
+            self.write_error = f"cannot write {self.path}: {exc.strerror or exc}"
+            self.get_logger().error(f"{self.write_error}; recording stopped")
+
+    def _flush(self) -> None:
+        if self.write_error is None:
+            try:
+                self.writer.flush()
+            except OSError as exc:
+                self._failed(exc)
+
     def _writer_for(self, topic: str, channel: int):  # type: ignore[no-untyped-def]
         def write(data: bytes) -> None:
+            if self.write_error is not None:
+                return
             now = time.time_ns()
-            self.writer.add_message(channel, log_time=now, data=data, publish_time=now,
-                                    sequence=self.counts[topic])
+            try:
+                self.writer.add_message(channel, log_time=now, data=data, publish_time=now,
+                                        sequence=self.counts[topic])
+            except OSError as exc:
+                self._failed(exc)
+                return
             self.counts[topic] += 1
         return write
 
     def close(self) -> None:
-        """Finish the file (summary and footer); idempotent."""
+        """Finish the file (summary and footer); idempotent; a failing disk is reported,
+        not raised."""
         if not self._closed:
             self._closed = True
-            self.writer.finish()
-            self._stream.close()
+            try:
+                if self.write_error is None:
+                    self.writer.finish()
+                self._stream.close()
+            except OSError as exc:
+                self._failed(exc)
 
 
 def _close(node: Node) -> int:
     assert isinstance(node, RecorderNode)
     node.close()
+    if node.write_error is not None:
+        print(f"recorder: error: {node.write_error}", file=sys.stderr, flush=True)
+        return 3
     return 0
 
 
 def main(args: list[str] | None = None) -> None:
     run_node(RecorderNode, "recorder", args, on_exit=_close, config_errors=(OSError,),
+             done=lambda node: node.write_error is not None,  # type: ignore[attr-defined]
              help_text=help_text("recorder", SUMMARY, PARAMETERS))

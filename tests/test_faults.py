@@ -1,0 +1,260 @@
+"""Fault injection on the node graph (one process, private context): each case asserts
+what the graph does. Lockstep cases also assert the result still equals the offline run,
+since a recovered lockstep run must be the same run."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterator
+
+import numpy as np
+import pytest
+import rclpy
+from nav_msgs.msg import Path as PathMsg
+from rclpy.context import Context
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import JointState
+
+from iwm_controller.controller_node import ControllerNode
+from iwm_msgs_py.interfaces import (
+    CONTROL_QOS,
+    ROAD_QOS,
+    STREAM_QOS,
+    TOPIC_COMMAND,
+    TOPIC_ROAD,
+    TOPIC_STATE,
+    DamperCommand,
+    PlantState,
+    RoadChunk,
+    command_to_msg,
+    road_to_msg,
+    state_to_msg,
+)
+from iwm_plant.loop import spin_plant
+from iwm_plant.plant_node import PlantNode
+from iwm_road.road_node import RoadNode
+
+from .test_graph import _offline_rms
+
+DURATION = 0.6  # s of sim time per case
+
+
+@pytest.fixture
+def context() -> Iterator[Context]:
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        yield ctx
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+class Graph:
+    """Nodes on one executor; created and destroyed by the test, torn down at the end."""
+
+    def __init__(self, context: Context) -> None:
+        self.context = context
+        self.executor = EventsExecutor(context=context)
+        self.nodes: list[Node] = []
+
+    def add(self, node: Node) -> Node:
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def remove(self, node: Node) -> None:
+        """The node is gone (a killed process): off the executor first, so that no event
+        still queued for it runs against its destroyed handles."""
+        self.nodes.remove(node)
+        self.executor.remove_node(node)
+        for _ in range(5):
+            self.executor.spin_once(timeout_sec=0.01)
+        node.destroy_node()
+
+    def road(self, seed: int = 3, duration: float = DURATION) -> RoadNode:
+        return self.add(RoadNode(context=self.context, parameter_overrides=[
+            Parameter("road", value="C"), Parameter("duration", value=duration), Parameter("seed", value=seed)]))  # type: ignore[return-value]
+
+    def plant(self, mode: str = "lockstep", *extra: Parameter) -> PlantNode:
+        return self.add(PlantNode(context=self.context, parameter_overrides=[
+            Parameter("mode", value=mode), Parameter("duration", value=DURATION), *extra]))  # type: ignore[return-value]
+
+    def controller(self) -> ControllerNode:
+        return self.add(ControllerNode(context=self.context))  # type: ignore[return-value]
+
+    def spin(self, plant: PlantNode, until: Callable[[], bool] = lambda: False, timeout: float = 30.0) -> None:
+        end = time.monotonic() + timeout
+        spin_plant(self.executor, plant, stop=lambda: until() or time.monotonic() > end)
+
+    def close(self) -> None:
+        for n in list(self.nodes):
+            self.remove(n)
+        self.executor.shutdown()
+
+
+@pytest.fixture
+def graph(context: Context) -> Iterator[Graph]:
+    g = Graph(context)
+    try:
+        yield g
+    finally:
+        g.close()
+
+
+def assert_offline(plant: PlantNode) -> None:
+    assert plant.finished and plant.failed is None and plant.lost is None, plant.lost
+    np.testing.assert_allclose(plant.rms.value().as_array(), _offline_rms("hybrid", DURATION), rtol=1e-12)
+
+
+def test_lockstep_plant_first_controller_last(graph: Graph) -> None:
+    plant = graph.plant()
+    graph.road()
+    graph.spin(plant, timeout=1.0)  # waits: no controller yet
+    assert not plant.started and any("controller" in w for w in plant.waiting_for())
+    graph.controller()
+    graph.spin(plant, until=lambda: plant.finished)
+    assert_offline(plant)
+
+
+class LossyController(ControllerNode):
+    """A controller whose network loses the first answer to state ``lose_at``."""
+
+    lose_at = 100
+
+    def __init__(self, **kwargs: object) -> None:
+        self.dropped = 0
+        super().__init__(**kwargs)
+
+    def _on_state(self, data: bytes) -> None:
+        decoded = self._state_wire.decode(data)
+        if decoded is not None and decoded.stamp_ns == self.lose_at * 1_000_000 and not self.dropped:
+            self.dropped += 1
+            return
+        super()._on_state(data)
+
+
+def test_lockstep_re_offers_a_state_whose_answer_was_lost(graph: Graph) -> None:
+    plant, _ = graph.plant(), graph.road()
+    controller = graph.add(LossyController(context=graph.context))
+    graph.spin(plant, until=lambda: plant.finished)
+    assert controller.dropped == 1 and plant.reoffers >= 1  # type: ignore[attr-defined]
+    assert_offline(plant)
+
+
+def test_lockstep_resumes_when_the_controller_restarts(graph: Graph) -> None:
+    plant, _, controller = graph.plant(), graph.road(), graph.controller()
+    graph.spin(plant, until=lambda: plant.plant.steps >= 200)
+    graph.remove(controller)  # killed mid-run
+    graph.spin(plant, timeout=0.3)
+    stuck_at = plant.plant.steps
+    graph.controller()  # restarted under the same name
+    graph.spin(plant, until=lambda: plant.finished)
+    assert 200 <= stuck_at < 600 and plant.reoffers >= 1
+    assert_offline(plant)
+
+
+def test_lockstep_resumes_when_the_road_node_restarts(graph: Graph) -> None:
+    plant, road, _ = graph.plant(), graph.road(), graph.controller()
+    graph.spin(plant, until=lambda: plant.plant.steps >= 150)
+    graph.remove(road)
+    graph.spin(plant, timeout=0.5)
+    graph.road()  # the same profile again, latched from its start
+    graph.spin(plant, until=lambda: plant.finished)
+    assert_offline(plant)
+
+
+def test_lockstep_without_its_controller_stops_with_the_reason(graph: Graph) -> None:
+    plant, _, controller = graph.plant("lockstep", Parameter("stall_timeout", value=0.5)), graph.road(), \
+        graph.controller()
+    graph.spin(plant, until=lambda: plant.plant.steps >= 100)
+    graph.remove(controller)
+    graph.spin(plant, until=lambda: plant.finished, timeout=10.0)
+    assert plant.finished and plant.lost is not None and "stalled at step" in plant.lost
+    assert "/iwm_controller" in plant.lost
+
+
+def _rogue(graph: Graph, answer_states: bool) -> tuple[Node, list[int]]:
+    """A node publishing minimum coefficients, correctly stamped, on the command topic."""
+    rogue = graph.add(rclpy.create_node("rogue", context=graph.context))
+    pub = rogue.create_publisher(JointState, TOPIC_COMMAND, STREAM_QOS)
+    sent: list[int] = []
+
+    def on_state(msg: JointState) -> None:
+        stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        pub.publish(command_to_msg(DamperCommand(stamp, ("suspension", "absorber"), (0.0, 0.0)), source="/rogue"))
+        sent.append(stamp)
+
+    if answer_states:
+        rogue.create_subscription(JointState, TOPIC_STATE, on_state, CONTROL_QOS)
+    return rogue, sent
+
+
+def test_a_second_command_publisher_never_commands_the_dampers(graph: Graph) -> None:
+    plant, _, _ = graph.plant(), graph.road(), graph.controller()
+    _, sent = _rogue(graph, answer_states=True)
+    graph.spin(plant, until=lambda: plant.finished)
+    assert len(sent) > 100 and plant.timing.refused >= len(sent) // 2
+    plant.check_inputs()  # what each 1 Hz report does (a fast run may end before the first)
+    assert plant.bound_controller == "/iwm_controller" and plant.foreign_publishers == {"/rogue"}
+    assert_offline(plant)  # the valid stream alone commanded every step
+
+
+def test_realtime_road_lost_stops_the_run_with_the_reason(graph: Graph) -> None:
+    plant = graph.plant("realtime", Parameter("duration", value=5.0), Parameter("road_timeout", value=0.1))
+    road, _ = graph.road(duration=0.3), graph.controller()  # a road that ends before the run
+    graph.spin(plant, until=lambda: plant.finished, timeout=20.0)
+    assert plant.lost is not None and "road lost" in plant.lost
+    assert 300 <= plant.plant.steps < 600  # stopped within road_timeout (+ the preview it had)
+    del road
+
+
+def test_realtime_controller_lost_stops_the_run_after_stall_timeout(graph: Graph) -> None:
+    plant = graph.plant("realtime", Parameter("duration", value=5.0), Parameter("stall_timeout", value=0.3))
+    _, controller = graph.road(duration=5.0), graph.controller()
+    graph.spin(plant, until=lambda: plant.plant.steps >= 200)
+    graph.remove(controller)
+    graph.spin(plant, until=lambda: plant.finished, timeout=20.0)
+    assert plant.lost is not None and "controller lost" in plant.lost
+    total = plant.timing.close()
+    assert total.failsafe_steps >= 250  # counted as fail-safe until it stopped
+
+
+@pytest.mark.parametrize(("chunk", "reason"), [
+    (PathMsg(), "empty"),
+    (road_to_msg(RoadChunk(0, (0, 1_000_000), (0.0, 0.01), (0.0, float("nan")))), "non-finite"),
+    (road_to_msg(RoadChunk(0, (0, 1_000_000), (0.0, 0.01), (0.0, 1000.0))), "height"),
+    (road_to_msg(RoadChunk(0, (2_000_000, 1_000_000), (0.02, 0.01), (0.0, 0.0))), "order"),
+])
+def test_bad_road_chunks_are_refused_and_the_run_goes_on(graph: Graph, chunk: PathMsg, reason: str) -> None:
+    plant, _, _ = graph.plant(), graph.road(), graph.controller()
+    bad = graph.add(rclpy.create_node("bad_road", context=graph.context))
+    pub = bad.create_publisher(PathMsg, TOPIC_ROAD, ROAD_QOS)
+    graph.spin(plant, until=lambda: plant.plant.steps >= 50)
+    refused = plant.road_refused
+    pub.publish(chunk)
+    graph.spin(plant, until=lambda: plant.finished)
+    assert plant.road_refused == refused + 1
+    assert_offline(plant)
+
+
+def test_a_nan_state_is_refused_by_the_controller_with_a_count(graph: Graph) -> None:
+    controller = graph.controller()
+    probe = graph.add(rclpy.create_node("probe", context=graph.context))
+    pub = probe.create_publisher(JointState, TOPIC_STATE, STREAM_QOS)
+    answers: list[bytes] = []
+    probe.create_subscription(JointState, TOPIC_COMMAND, answers.append, CONTROL_QOS, raw=True)
+    bodies = controller.bodies
+    nan_state = PlantState(0, bodies, (float("nan"),) * len(bodies), (0.0,) * len(bodies), 0.0)
+    good_state = PlantState(1_000_000, bodies, (0.0,) * len(bodies), (0.1,) * len(bodies), 0.0)
+    end = time.monotonic() + 5.0
+    while pub.get_subscription_count() < 1 and time.monotonic() < end:
+        graph.executor.spin_once(timeout_sec=0.01)
+    pub.publish(serialize_message(state_to_msg(nan_state)))
+    pub.publish(serialize_message(state_to_msg(good_state)))
+    end = time.monotonic() + 5.0
+    while not answers and time.monotonic() < end:
+        graph.executor.spin_once(timeout_sec=0.01)
+    assert controller.refused == 1 and controller.commands == 1 and len(answers) == 1
