@@ -34,6 +34,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
 from rclpy.serialization import deserialize_message
+from rclpy.topic_endpoint_info import TopicEndpointInfo
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -125,6 +126,13 @@ SUMMARY = ("Plant node: integrates the IWM-suspension and SRM air-gap dynamics a
 
 def declare_parameters(node: Node) -> PlantNodeConfig:
     return PlantNodeConfig(**declare(node, PARAMETERS))  # type: ignore[arg-type]
+
+
+def _named(endpoints: list[TopicEndpointInfo]) -> set[str]:
+    """Fully qualified node names of ``endpoints``; an endpoint discovered before its node's
+    name ("_NODE_NAME_UNKNOWN_") is left out until the name is known."""
+    return {f"{e.node_namespace.rstrip('/')}/{e.node_name}" for e in endpoints
+            if "_UNKNOWN_" not in e.node_name and "_UNKNOWN_" not in e.node_namespace}
 
 
 class PlantNode(Node):
@@ -229,16 +237,14 @@ class PlantNode(Node):
 
     def _command_publishers(self) -> set[str]:
         """Fully qualified names of the nodes publishing on the command topic."""
-        return {f"{e.node_namespace.rstrip('/')}/{e.node_name}"
-                for e in self.get_publishers_info_by_topic(self.command_sub.topic_name)}
+        return _named(self.get_publishers_info_by_topic(self.command_sub.topic_name))
 
     def _controller_matched(self) -> bool:
         """A controller is a node that publishes commands and subscribes to states; the
         plant binds to it (the first by name if several) and accepts commands from it only."""
         if self.command_sub.get_publisher_count() < 1 or self.state_pub.get_subscription_count() < 1:
             return False
-        listeners = {f"{e.node_namespace.rstrip('/')}/{e.node_name}"
-                     for e in self.get_subscriptions_info_by_topic(self.state_pub.topic_name)}
+        listeners = _named(self.get_subscriptions_info_by_topic(self.state_pub.topic_name))
         controllers = sorted(self._command_publishers() & listeners)
         if not controllers:
             return False
