@@ -13,7 +13,7 @@ import csv
 import json
 import sys
 import time
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +24,7 @@ from .. import paper
 from ..errors import ConfigError
 from ..limits import load_limits
 from ..optimize.baseline import DeResult, run_differential_evolution
-from ..optimize.cuckoo import CuckooSettings, Generation, cuckoo_search
+from ..optimize.cuckoo import CuckooResult, CuckooSettings, Generation, cuckoo_search
 from ..optimize.matching import EVALUATORS, VARIABLES, MatchingProblem
 from ..parameters import DvaParameters, default_parameters
 from ..plant import PlantConfig
@@ -33,7 +33,7 @@ from ..simulation import run_batch, segments_for
 from ..srm import load_srm_parameters
 from .common import CommandParser, jsonable, non_negative_int, positive_float, run_command
 
-__all__ = ["build_parser", "main"]
+__all__ = ["OptimizeRun", "build_parser", "compute", "main", "summarise", "write_outputs"]
 
 
 def _positive_int(text: str) -> int:
@@ -135,21 +135,27 @@ def _markdown(res: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _main(argv: list[str] | None) -> int:
-    args = build_parser().parse_args(argv)
+@dataclass(frozen=True)
+class OptimizeRun:
+    """What one ``optimize`` run computed."""
+
+    problem: MatchingProblem
+    settings: CuckooSettings
+    base: DvaParameters
+    result: CuckooResult
+    de: DeResult | None
+    wall: float  # s
+
+
+def compute(args: argparse.Namespace) -> OptimizeRun:
+    """Cuckoo search (and, unless --no-compare, DE on the same budget) for the parsed options."""
     settings = CuckooSettings(nests=args.nests, iterations=args.iterations, pa=args.pa,
                               alpha=args.alpha, beta=args.beta, seed=args.seed, step_scale=args.step_scale)
-    limits = load_limits()
-    stroke = args.stroke_limit or limits.stroke_limit
+    stroke = args.stroke_limit or load_limits().stroke_limit
     srm = None if args.no_radial_force else load_srm_parameters()
     base = default_parameters("dva")
     assert isinstance(base, DvaParameters)
-    problem = MatchingProblem(base, srm, args.speed / 3.6, stroke, evaluator=args.evaluator,
-                              seed=args.seed)
-    try:
-        args.out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(f"--out {args.out}: cannot create the folder ({exc.strerror})") from None
+    problem = MatchingProblem(base, srm, args.speed / 3.6, stroke, evaluator=args.evaluator, seed=args.seed)
     start = time.perf_counter()
 
     def progress(g: Generation) -> None:
@@ -161,7 +167,6 @@ def _main(argv: list[str] | None) -> int:
 
     result = cuckoo_search(problem, problem.lower, problem.upper, settings, progress)
     wall = time.perf_counter() - start
-    after = problem.params_of(result.best_x)
     de = None
     if not args.no_compare:
         if not args.quiet:
@@ -170,37 +175,59 @@ def _main(argv: list[str] | None) -> int:
         de = run_differential_evolution(problem, problem.lower, problem.upper,
                                         evaluations=result.evaluations, population=settings.nests,
                                         seed=args.seed)
+    return OptimizeRun(problem, settings, base, result, de, wall)
+
+
+def summarise(run: OptimizeRun, evaluator: str, seed: int) -> dict[str, Any]:
+    """The run as a JSON-ready dict (results.json)."""
+    problem, result, de = run.problem, run.result, run.de
+    after = problem.params_of(result.best_x)
     paper_objective = float(problem.evaluate(np.array([[paper.TABLE3[v] for v in VARIABLES]])).objective[0])
-    res: dict[str, Any] = {
-        "evaluator": args.evaluator, "settings": asdict(settings), "wall_time_s": wall,
+    return {
+        "evaluator": evaluator, "settings": asdict(run.settings), "wall_time_s": run.wall,
         "evaluations": result.evaluations, "objective": result.best_objective,
-        "violation": result.best_violation, "stroke_limit_m": stroke,
-        "before": {v: getattr(base, v) for v in VARIABLES},
+        "violation": result.best_violation, "stroke_limit_m": problem.stroke_limit,
+        "before": {v: getattr(run.base, v) for v in VARIABLES},
         "after": {v: getattr(after, v) for v in VARIABLES},
         "paper_objective": paper_objective,
-        "verification": _verify(problem, base, after, args.seed),
+        "verification": _verify(problem, run.base, after, seed),
         "differential_evolution": None if de is None else {
             "best_score": de.best_score, "evaluations": de.evaluations,
             "best_x": dict(zip(VARIABLES, map(float, de.best_x)))},
     }
-    with open(args.out / "convergence.csv", "w", newline="", encoding="utf-8") as f:
+
+
+def write_outputs(out: Path, run: OptimizeRun, res: dict[str, Any]) -> None:
+    """convergence.csv (and _de.csv), convergence.png, best_params.yaml, results.json/.md."""
+    with open(out / "convergence.csv", "w", newline="", encoding="utf-8") as f:
         writer = csv.writer(f)
         writer.writerow(["generation", "evaluations", "best_objective", "best_violation", "mean_objective"])
-        for g in result.history:
+        for g in run.result.history:
             writer.writerow([g.index, g.evaluations, g.best_objective, g.best_violation, g.mean_objective])
-    if de is not None:
-        with open(args.out / "convergence_de.csv", "w", newline="", encoding="utf-8") as f:
+    if run.de is not None:
+        with open(out / "convergence_de.csv", "w", newline="", encoding="utf-8") as f:
             writer = csv.writer(f)
             writer.writerow(["de_generation", "evaluations", "best_score"])
-            for i, score in enumerate(de.history, start=1):
-                writer.writerow([i, (i + 1) * de.population, score])
-    _plot(args.out / "convergence.png", result.history, de)
-    (args.out / "best_params.yaml").write_text(
+            for i, score in enumerate(run.de.history, start=1):
+                writer.writerow([i, (i + 1) * run.de.population, score])
+    _plot(out / "convergence.png", run.result.history, run.de)
+    (out / "best_params.yaml").write_text(
         "# optimize: cuckoo-search optimum (N/m, N s/m); use with simulate --params\n"
-        + yaml.safe_dump({v: round(float(getattr(after, v)), 3) for v in VARIABLES}, sort_keys=False),
+        + yaml.safe_dump({v: round(float(res["after"][v]), 3) for v in VARIABLES}, sort_keys=False),
         encoding="utf-8")
-    (args.out / "results.json").write_text(json.dumps(jsonable(res), indent=2), encoding="utf-8")
-    (args.out / "results.md").write_text(_markdown(res), encoding="utf-8")
+    (out / "results.json").write_text(json.dumps(jsonable(res), indent=2), encoding="utf-8")
+    (out / "results.md").write_text(_markdown(res), encoding="utf-8")
+
+
+def _main(argv: list[str] | None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"--out {args.out}: cannot create the folder ({exc.strerror})") from None
+    run = compute(args)
+    res = summarise(run, args.evaluator, args.seed)
+    write_outputs(args.out, run, res)
     print(_markdown(res))
     return 0
 

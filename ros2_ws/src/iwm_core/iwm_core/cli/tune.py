@@ -8,10 +8,12 @@ time_response.png (like Fig. 7), results.md and results.json (Table 5 beside the
 
 from __future__ import annotations
 
+import argparse
 import csv
 import json
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -22,19 +24,19 @@ from .. import paper
 from ..control import LQR_KEYS
 from ..errors import ConfigError
 from ..laws import GAIN_NAMES, HYBRID
-from ..limits import load_limits
+from ..limits import Limits, load_limits
 from ..lqr import LqrWeights
 from ..metrics import welch_psd
 from ..parameters import apply_overrides, default_parameters, read_flat_overrides
 from ..plant import PlantConfig
-from ..roads import iso8608_profile
+from ..roads import RoadProfile, iso8608_profile
 from ..scenario import with_damper_limits
 from ..simulation import Control, run
 from ..srm import load_srm_parameters
 from ..tuning import ParetoFront, TuningProblem, best_all_round, choose_design, lqr_front, tune_hybrid
 from .common import CommandParser, jsonable, non_negative_int, positive_float, run_command
 
-__all__ = ["build_parser", "main"]
+__all__ = ["TuneRun", "build_parser", "compute", "main", "summarise", "write_outputs"]
 KEYS = paper.OUTPUTS
 
 
@@ -135,22 +137,41 @@ def _table5(res: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def _main(argv: list[str] | None) -> int:
-    args = build_parser().parse_args(argv)
+@dataclass(frozen=True)
+class TuneRun:
+    """What one ``tune`` run computed."""
+
+    config: PlantConfig
+    road: RoadProfile
+    duration: float  # s of the tuning road
+    design: dict[str, float]
+    passive: np.ndarray
+    front: ParetoFront
+    lqr: ParetoFront
+    chosen: int
+    improvement: np.ndarray
+    all_round_gains: np.ndarray
+    all_round: np.ndarray
+    check_seeds: list[int]
+    check_improvement: np.ndarray
+    limits: Limits
+    wall: float  # s
+
+    @property
+    def gains(self) -> dict[str, float]:
+        return dict(zip(GAIN_NAMES, map(float, self.front.gains[self.chosen])))
+
+
+def compute(args: argparse.Namespace) -> TuneRun:
+    """NSGA-II front, LQR front, the chosen design and its check on fresh roads."""
     if args.population < 4 or args.generations < 1:
         raise ConfigError("--population must be >= 4 and --generations >= 1")
-    base = default_parameters("dva")
     design = read_flat_overrides(args.params) if args.params else paper.TABLE3
-    params = apply_overrides(base, design)
-    srm = load_srm_parameters()
+    params = apply_overrides(default_parameters("dva"), design)
     limits = load_limits()
-    config = with_damper_limits(PlantConfig(params, srm, args.speed / 3.6))
+    config = with_damper_limits(PlantConfig(params, load_srm_parameters(), args.speed / 3.6))
     road = iso8608_profile("C", args.duration * config.speed, seed=args.seed)
     problem = TuningProblem(config, road, args.duration, limits)
-    try:
-        args.out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(f"--out {args.out}: cannot create the folder ({exc.strerror})") from None
     start = time.perf_counter()
 
     def progress(gen: int, total: int, front_size: int) -> None:
@@ -166,54 +187,84 @@ def _main(argv: list[str] | None) -> int:
     lqr = lqr_front(problem, np.geomspace(0.05, 20, 14), LqrWeights(rho_mgd=2.0))
     chosen, improvement = choose_design(front, passive)
     all_round_gains, all_round = best_all_round(problem, passive, seed=args.seed)
-    gains = dict(zip(GAIN_NAMES, map(float, front.gains[chosen])))
-    # the chosen design on fresh roads (10 s each, seeds not used in tuning)
     seeds = [args.seed + 1000 + i for i in range(args.check_seeds)]
+    check_imp = _check_on_fresh_roads(config, tuple(map(float, front.gains[chosen])), seeds)
+    return TuneRun(config, road, args.duration, design, passive, front, lqr, chosen, improvement, all_round_gains,
+                   all_round, seeds, check_imp, limits, time.perf_counter() - start)
+
+
+def _check_on_fresh_roads(config: PlantConfig, gains: tuple[float, ...], seeds: list[int]) -> np.ndarray:
+    """Improvement (%) of the chosen gains over passive on fresh 10 s C roads (seeds not tuned on)."""
+    if not seeds:
+        return np.full(4, np.nan)
     check: dict[str, list[np.ndarray]] = {"passive": [], "hybrid": []}
     for s in seeds:
         r = iso8608_profile("C", 10 * config.speed, seed=s)
         check["passive"].append(run(config, r, duration=10.0, record=False).overall.as_array())
         check["hybrid"].append(run(config, r, duration=10.0, record=False,
-                                   control=Control(HYBRID, tuple(gains.values()))).overall.as_array())
+                                   control=Control(HYBRID, gains)).overall.as_array())
     ms = {k: np.sqrt(np.mean(np.square(v), axis=0)) for k, v in check.items()}
-    check_imp = 100 * (1 - ms["hybrid"] / ms["passive"]) if seeds else np.full(4, np.nan)
-    wall = time.perf_counter() - start
-    res: dict[str, Any] = {
-        "passive_design": design, "gains": gains, "rule": "max over the feasible front of the smallest "
-        "improvement among SMA, TD, SD, MGD", "wall_time_s": wall,
-        "passive": dict(zip(KEYS, map(float, passive))),
-        "hybrid": dict(zip(KEYS, map(float, front.rms[chosen]))),
-        "improvement": dict(zip(KEYS, map(float, improvement))),
-        "check_seeds": seeds, "check_improvement": dict(zip(KEYS, map(float, check_imp))),
-        "limits": {"stroke_limit_m": limits.stroke_limit, "gap_limit_m": limits.gap_limit},
-        "constraints_met": bool(front.feasible[chosen]),
+    return 100 * (1 - ms["hybrid"] / ms["passive"])  # type: ignore[no-any-return]
+
+
+def summarise(t: TuneRun) -> dict[str, Any]:
+    """The run as a JSON-ready dict (results.json)."""
+    front, lqr = t.front, t.lqr
+    return {
+        "passive_design": t.design, "gains": t.gains, "rule": "max over the feasible front of the smallest "
+        "improvement among SMA, TD, SD, MGD", "wall_time_s": t.wall,
+        "passive": dict(zip(KEYS, map(float, t.passive))),
+        "hybrid": dict(zip(KEYS, map(float, front.rms[t.chosen]))),
+        "improvement": dict(zip(KEYS, map(float, t.improvement))),
+        "check_seeds": t.check_seeds, "check_improvement": dict(zip(KEYS, map(float, t.check_improvement))),
+        "limits": {"stroke_limit_m": t.limits.stroke_limit, "gap_limit_m": t.limits.gap_limit},
+        "constraints_met": bool(front.feasible[t.chosen]),
         "paper_improvement": paper.TABLE5_IMPROVEMENT,
-        "best_all_round": {"gains": dict(zip(GAIN_NAMES, map(float, all_round_gains))),
-                           "improvement": dict(zip(KEYS, map(float, all_round)))},
+        "best_all_round": {"gains": dict(zip(GAIN_NAMES, map(float, t.all_round_gains))),
+                           "improvement": dict(zip(KEYS, map(float, t.all_round)))},
         "lqr_front": [{"rho_td": float(w), **dict(zip(KEYS, map(float, r))), "feasible": bool(f)}
                       for w, r, f in zip(lqr.gains, lqr.rms, lqr.feasible)],
     }
-    with open(args.out / "pareto.csv", "w", newline="", encoding="utf-8") as f:
+
+
+def _markdown(t: TuneRun, res: dict[str, Any]) -> str:
+    return (f"# Hybrid tuning results\n\nChosen by: {res['rule']}. Constraints met: {res['constraints_met']}. "
+            f"{len(t.front.rms)} front points; {t.wall:.1f} s.\n\nGains (N s/m): "
+            + ", ".join(f"{k} = {v:.0f}" for k, v in t.gains.items()) + "\n\n" + _table5(res) + "\n\n"
+            "Best all-round hybrid design by a direct search (maximise the worst of the four improvements): "
+            + ", ".join(f"{k} {v:.1f} %" for k, v in res["best_all_round"]["improvement"].items()) + "\n")
+
+
+def write_outputs(out: Path, t: TuneRun, res: dict[str, Any]) -> None:
+    """pareto.csv/png, psd.png, time_response.png, gains.yaml, results.json/.md."""
+    with open(out / "pareto.csv", "w", newline="", encoding="utf-8") as f:
         writer = csv.writer(f)
         writer.writerow(["law", *GAIN_NAMES, "lqr_rho_td", *KEYS, "feasible", "chosen"])
-        for i, (g, r) in enumerate(zip(front.gains, front.rms)):
-            writer.writerow(["hybrid", *g, "", *r, True, i == chosen])
-        for w, r, ok in zip(lqr.gains, lqr.rms, lqr.feasible):
+        for i, (g, r) in enumerate(zip(t.front.gains, t.front.rms)):
+            writer.writerow(["hybrid", *g, "", *r, True, i == t.chosen])
+        for w, r, ok in zip(t.lqr.gains, t.lqr.rms, t.lqr.feasible):
             writer.writerow(["clipped-optimal", *[""] * 5, w, *r, ok, False])
-    _plot_front(args.out / "pareto.png", front, lqr, passive, chosen)
+    _plot_front(out / "pareto.png", t.front, t.lqr, t.passive, t.chosen)
+    config = t.config
     t10 = int(round(10.0 / config.dt))
-    rec_p = run(config, road, duration=args.duration).outputs
-    rec_h = run(config, road, duration=args.duration, control=Control(HYBRID, tuple(gains.values()))).outputs
-    _plot_responses(args.out, np.arange(t10) * config.dt, rec_p[:t10], rec_h[:t10], config.dt)
-    _write_gains(args.out / "gains.yaml", gains, res)
-    (args.out / "results.json").write_text(json.dumps(jsonable(res), indent=2), encoding="utf-8")
-    md = (f"# Hybrid tuning results\n\nChosen by: {res['rule']}. Constraints met: {res['constraints_met']}. "
-          f"{len(front.rms)} front points; {wall:.1f} s.\n\nGains (N s/m): "
-          + ", ".join(f"{k} = {v:.0f}" for k, v in gains.items()) + "\n\n" + _table5(res) + "\n\n"
-          "Best all-round hybrid design by a direct search (maximise the worst of the four improvements): "
-          + ", ".join(f"{k} {v:.1f} %" for k, v in res["best_all_round"]["improvement"].items()) + "\n")
-    (args.out / "results.md").write_text(md, encoding="utf-8")
-    print(md)
+    rec_p = run(config, t.road, duration=t.duration).outputs
+    rec_h = run(config, t.road, duration=t.duration, control=Control(HYBRID, tuple(t.gains.values()))).outputs
+    _plot_responses(out, np.arange(t10) * config.dt, rec_p[:t10], rec_h[:t10], config.dt)
+    _write_gains(out / "gains.yaml", t.gains, res)
+    (out / "results.json").write_text(json.dumps(jsonable(res), indent=2), encoding="utf-8")
+    (out / "results.md").write_text(_markdown(t, res), encoding="utf-8")
+
+
+def _main(argv: list[str] | None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"--out {args.out}: cannot create the folder ({exc.strerror})") from None
+    t = compute(args)
+    res = summarise(t)
+    write_outputs(args.out, t, res)
+    print(_markdown(t, res))
     return 0
 
 
