@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import pytest
 
 from iwm_core.parameters import DvaParameters, apply_overrides, default_parameters
@@ -26,3 +28,17 @@ def dva_table3(dva: DvaParameters) -> DvaParameters:
 @pytest.fixture(scope="session")
 def srm() -> SrmParameters:
     return load_srm_parameters()
+
+
+@pytest.fixture
+def context() -> Iterator[object]:
+    """A private rclpy context per test, shut down after it (rclpy's own tests do this)."""
+    import rclpy
+    from rclpy.context import Context
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        yield ctx
+    finally:
+        rclpy.try_shutdown(context=ctx)

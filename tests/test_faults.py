@@ -42,16 +42,6 @@ from .test_graph import _offline_rms
 DURATION = 0.6  # s of sim time per case
 
 
-@pytest.fixture
-def context() -> Iterator[Context]:
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
-        yield ctx
-    finally:
-        rclpy.try_shutdown(context=ctx)
-
-
 class Graph:
     """Nodes on one executor; created and destroyed by the test, torn down at the end."""
 

@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 
 import numpy as np
-import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
@@ -29,16 +28,6 @@ from iwm_plant.plant_node import PlantNode
 from iwm_road.road_node import RoadNode
 
 SPEED_KMH = 60.0
-
-
-@pytest.fixture
-def context() -> Iterator[Context]:
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
-        yield ctx
-    finally:
-        rclpy.try_shutdown(context=ctx)
 
 
 def spin_until(executor: EventsExecutor, done: Callable[[], bool], timeout: float) -> None:

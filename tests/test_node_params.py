@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 import subprocess
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -23,16 +22,6 @@ from iwm_road.road_node import RoadNode
 
 from .test_graph import _offline_rms
 from .test_installed_graph import exe
-
-
-@pytest.fixture
-def context() -> Iterator[Context]:
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
-        yield ctx
-    finally:
-        rclpy.try_shutdown(context=ctx)
 
 
 def _set(executor: EventsExecutor, client: AsyncParameterClient, *params: Parameter) -> list[object]:

@@ -15,7 +15,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import Executor
 from rclpy.node import Node
@@ -39,7 +38,7 @@ from iwm_msgs_py.interfaces import (
     state_from_msg,
     state_wire,
 )
-from iwm_msgs_py.params import Param, check, declare, help_text
+from iwm_msgs_py.params import Param, change_checker, declare, help_text
 from iwm_msgs_py.process import apply_process_settings, collect_young
 from iwm_msgs_py.spin import run_node, spin_events
 from iwm_msgs_py.wire import JointStateWire
@@ -119,7 +118,7 @@ class ControllerNode(Node):
         self.refused = 0
         self.changes = 0  # run-time parameter changes applied
         self._reports = 0
-        self.add_on_set_parameters_callback(self._check_change)
+        self.add_on_set_parameters_callback(change_checker(lambda: (*PARAMETERS, *self.gain_specs)))
         self.add_post_set_parameters_callback(self._apply_change)
         self.publisher = self.create_publisher(JointState, TOPIC_COMMAND, STREAM_QOS)
         self.diagnostics_pub = self.create_publisher(type(diagnostic_array(0, [])), TOPIC_DIAGNOSTICS,
@@ -163,17 +162,6 @@ class ControllerNode(Node):
         self.commands += 1
 
     # -- run-time parameters: checked all together, applied between two states ------------
-    def _check_change(self, params: list[RosParameter]) -> SetParametersResult:
-        specs = {p.name: p for p in (*PARAMETERS, *self.gain_specs)}
-        for param in params:
-            spec = specs.get(param.name)
-            if spec is None or not spec.dynamic:
-                continue  # rclpy refuses read-only and undeclared parameters itself
-            reason = check(spec, param.value)
-            if reason:
-                return SetParametersResult(successful=False, reason=reason)
-        return SetParametersResult(successful=True)
-
     def _gains_from_parameters(self) -> ControllerGains:
         values: dict[str, Any] = {n: float(self.get_parameter(n).value) for n in GAIN_NAMES}
         return replace(self.file_gains, **values)

@@ -39,9 +39,10 @@ class BagScore:
     segments: list[tuple[float, float, PerformanceRms]] = field(default_factory=list)  # (t0, t1, rms) s
     sim_duration: float = 0.0  # s, from the outputs' stamps
     mean_coefficients: dict[str, float] = field(default_factory=dict)  # N s/m
-    complete: bool = True  # the file is whole and the plant's last report says it finished as planned
+    complete: bool = True  # the file is whole and the plant's final report says it finished as planned
     file_complete: bool = True  # False when the file ended early (recorder killed) or is damaged
     run_finished: bool | None = None  # the plant's last /diagnostics report: finished, not failed
+    # (None: the bag holds no report of the plant)
     damage: str = ""  # why the file could not be read to its end
     namespace: str = ""  # of the graph scored ("" for the root namespace)
 
@@ -135,7 +136,7 @@ def score_bag(path: Path, segment_seconds: float | None = None, namespace: str |
     report = plant_reports.get(f"{result.namespace}/iwm_plant")
     if report is not None:
         result.run_finished = report.get("finished") == "True" and not report.get("failed")
-    result.complete = result.file_complete and result.run_finished is not False
+    result.complete = result.file_complete and result.run_finished is True
     stamps, values = outputs[outputs_topic]
     sums, count = coefficients.get(f"{result.namespace}/{COMMAND_TOPIC}", ({}, [0]))
     result.mean_coefficients = {k: v / count[0] for k, v in sums.items()} if count[0] else {}

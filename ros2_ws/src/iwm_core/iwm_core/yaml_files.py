@@ -3,7 +3,7 @@
 Checked at the boundary, each with one line naming the file and what is wrong: the path is
 a regular file, at most MAX_BYTES, UTF-8 text, valid YAML, nested at most MAX_DEPTH deep,
 with no key twice in a mapping (PyYAML keeps the last silently) and numbers written in
-decimal (PyYAML's YAML 1.1 reads ``0x10`` as 16, ``0o17`` as 15, ``1_000`` as 1000 and
+decimal (PyYAML's YAML 1.1 reads ``0x10`` as 16, ``017`` as 15, ``1_000`` as 1000 and
 ``1:20`` as 80).
 """
 
@@ -21,7 +21,8 @@ __all__ = ["MAX_BYTES", "MAX_DEPTH", "load_yaml"]
 
 MAX_BYTES = 1 << 20
 MAX_DEPTH = 16
-_DECIMAL = re.compile(r"^[-+]?(\d+(\.\d*)?|\.\d+)([eE][-+]?\d+)?$|^[-+]?\.(inf|Inf|INF)$|^\.(nan|NaN|NAN)$")
+# decimal only: no leading zeros (YAML 1.1 reads 017 as octal 15), no 0x, 0b, _ or sexagesimal
+_DECIMAL = re.compile(r"^[-+]?((0|[1-9]\d*)(\.\d*)?|\.\d+)([eE][-+]?\d+)?$|^[-+]?\.(inf|Inf|INF)$|^\.(nan|NaN|NAN)$")
 
 
 class _StrictLoader(yaml.SafeLoader):

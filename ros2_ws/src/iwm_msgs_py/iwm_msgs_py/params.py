@@ -15,13 +15,15 @@ from __future__ import annotations
 
 import difflib
 import math
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
-__all__ = ["AUTOMATIC", "Param", "ParameterError", "check", "declare", "help_text", "ranged"]
+__all__ = ["AUTOMATIC", "Param", "ParameterError", "change_checker", "check", "declare", "help_text", "ranged"]
 
 ParamValue = bool | int | float | str
 # parameters rclpy declares on every node
@@ -87,6 +89,21 @@ def check(spec: Param, value: Any) -> str | None:
     if spec.choices and value not in spec.choices:
         return f"{spec.name} = {value!r}: must be one of {', '.join(spec.choices)}"
     return None
+
+
+def change_checker(specs: Callable[[], Iterable[Param]]) -> Callable[[list[Parameter]], SetParametersResult]:
+    """A set-parameters callback refusing, with the reason, any run-time change that
+    ``check`` refuses (read-only and undeclared parameters rclpy refuses itself)."""
+    def check_change(params: list[Parameter]) -> SetParametersResult:
+        table = {p.name: p for p in specs()}
+        for param in params:
+            spec = table.get(param.name)
+            if spec is not None and spec.dynamic:
+                reason = check(spec, param.value)
+                if reason:
+                    return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+    return check_change
 
 
 def declare(node: Node, table: tuple[Param, ...], extra: tuple[str, ...] = ()) -> dict[str, ParamValue]:

@@ -29,7 +29,6 @@ from dataclasses import dataclass, replace
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path as PathMsg
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
@@ -60,7 +59,7 @@ from iwm_msgs_py.interfaces import (
     road_wire,
     state_wire,
 )
-from iwm_msgs_py.params import Param, check, declare
+from iwm_msgs_py.params import Param, change_checker, declare
 from iwm_msgs_py.wire import DecodedPath, JointStateWire, encode_diagnostic_array
 
 from .road_buffer import RoadBuffer, RoadChunkError
@@ -147,7 +146,7 @@ class PlantNode(Node):
         self.passive = self.model.damper_coefficients
         self.dt_ns = int(round(self.cfg.dt * 1e9))
         self.timeout_steps = int(round(self.cfg.command_timeout / self.cfg.dt))
-        self.add_on_set_parameters_callback(self._check_change)
+        self.add_on_set_parameters_callback(change_checker(lambda: PARAMETERS))
         self.add_post_set_parameters_callback(self._apply_change)
         self.road = RoadBuffer(self.dt_ns)
         self.road_refused = 0
@@ -195,17 +194,6 @@ class PlantNode(Node):
                                f"mode {self.cfg.mode}")
 
     # -- run-time parameters -------------------------------------------------------------
-    def _check_change(self, params: list[RosParameter]) -> SetParametersResult:
-        specs = {p.name: p for p in PARAMETERS}
-        for param in params:
-            spec = specs.get(param.name)
-            if spec is None or not spec.dynamic:
-                continue  # rclpy refuses read-only and undeclared ones itself
-            reason = check(spec, param.value)
-            if reason:
-                return SetParametersResult(successful=False, reason=reason)
-        return SetParametersResult(successful=True)
-
     def _apply_change(self, params: list[RosParameter]) -> None:
         # callbacks run between steps on the executor's thread: the change takes effect at
         # the next step boundary

@@ -17,7 +17,6 @@ from pathlib import Path
 from typing import BinaryIO
 
 from mcap.writer import CompressionType, Writer
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
@@ -32,7 +31,7 @@ from iwm_msgs_py.interfaces import (
     message_class,
     record_qos_for,
 )
-from iwm_msgs_py.params import Param, check, declare, help_text
+from iwm_msgs_py.params import Param, change_checker, declare, help_text
 from iwm_msgs_py.spin import run_node
 
 __all__ = ["RecorderNode", "main"]
@@ -89,17 +88,9 @@ class RecorderNode(Node):
         self.write_error: str | None = None  # the first failed write: the recorder stops, status 3
         self._flush_timer = self.create_timer(self.flush_period, self._flush,
                                               clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.add_on_set_parameters_callback(self._check_change)
+        self.add_on_set_parameters_callback(change_checker(lambda: PARAMETERS))
         self.add_post_set_parameters_callback(self._apply_change)
         self.get_logger().info(f"recording {len(ALL_TOPICS)} topics to {self.path}")
-
-    def _check_change(self, params: list[RosParameter]) -> SetParametersResult:
-        for param in params:
-            if param.name == "flush_period":
-                reason = check(PARAMETERS[1], param.value)
-                if reason:
-                    return SetParametersResult(successful=False, reason=reason)
-        return SetParametersResult(successful=True)
 
     def _apply_change(self, params: list[RosParameter]) -> None:
         for param in params:

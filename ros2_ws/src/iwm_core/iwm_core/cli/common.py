@@ -7,6 +7,7 @@ import math
 import os
 import sys
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, NoReturn
 
 from ..errors import ConfigError, SimulationError
@@ -46,6 +47,14 @@ def non_negative_int(text: str) -> int:
 def finite_or_none(value: float) -> float | None:
     """JSON has no Inf or NaN: a failed value is written as null."""
     return value if math.isfinite(value) else None
+
+
+def make_out_dir(path: Path) -> None:
+    """Create ``--out`` (and its parents), or say why not in one line."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"--out {path}: cannot create the folder ({exc.strerror})") from None
 
 
 def run_command(prog: str, body: Callable[[], int]) -> int:

@@ -21,7 +21,6 @@ import numpy as np
 import yaml
 
 from .. import paper
-from ..errors import ConfigError
 from ..limits import load_limits
 from ..optimize.baseline import DeResult, run_differential_evolution
 from ..optimize.cuckoo import CuckooResult, CuckooSettings, Generation, cuckoo_search
@@ -31,7 +30,7 @@ from ..plant import PlantConfig
 from ..roads import PAPER_DRIVE, drive_profile
 from ..simulation import run_batch, segments_for
 from ..srm import load_srm_parameters
-from .common import CommandParser, jsonable, non_negative_int, positive_float, run_command
+from .common import CommandParser, jsonable, make_out_dir, non_negative_int, positive_float, run_command
 
 __all__ = ["OptimizeRun", "build_parser", "compute", "main", "summarise", "write_outputs"]
 
@@ -221,10 +220,7 @@ def write_outputs(out: Path, run: OptimizeRun, res: dict[str, Any]) -> None:
 
 def _main(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
-    try:
-        args.out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(f"--out {args.out}: cannot create the folder ({exc.strerror})") from None
+    make_out_dir(args.out)
     run = compute(args)
     res = summarise(run, args.evaluator, args.seed)
     write_outputs(args.out, run, res)

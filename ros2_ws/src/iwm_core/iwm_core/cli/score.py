@@ -44,6 +44,7 @@ def _main(argv: list[str] | None) -> int:
         print(f"{s.path}: {s.sim_duration:.3f} s of sim time, {sum(s.messages.values())} messages"
               + ("" if s.file_complete else f" (the file ends early or is damaged, {s.damage}: scored up to there)")
               + (" (the plant did not finish as planned: killed, stopped or failed)" if s.run_finished is False
+                 else " (no final report of the plant: not known to have finished)" if s.run_finished is None
                  else ""))
         print(f"{'segment':<16}{'SMA m/s^2':>12}{'TD m':>12}{'SD m':>12}{'MGD m':>12}")
         rows = [(f"{a:.1f}-{b:.1f} s", r) for a, b, r in s.segments] + [("all", s.overall)]

@@ -34,7 +34,7 @@ from ..scenario import with_damper_limits
 from ..simulation import Control, run
 from ..srm import load_srm_parameters
 from ..tuning import ParetoFront, TuningProblem, best_all_round, choose_design, lqr_front, tune_hybrid
-from .common import CommandParser, jsonable, non_negative_int, positive_float, run_command
+from .common import CommandParser, jsonable, make_out_dir, non_negative_int, positive_float, run_command
 
 __all__ = ["TuneRun", "build_parser", "compute", "main", "summarise", "write_outputs"]
 KEYS = paper.OUTPUTS
@@ -257,10 +257,7 @@ def write_outputs(out: Path, t: TuneRun, res: dict[str, Any]) -> None:
 
 def _main(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
-    try:
-        args.out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(f"--out {args.out}: cannot create the folder ({exc.strerror})") from None
+    make_out_dir(args.out)
     t = compute(args)
     res = summarise(t)
     write_outputs(args.out, t, res)
