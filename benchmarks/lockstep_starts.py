@@ -5,7 +5,8 @@
 Each run starts the installed road node, controller and plant (lockstep) as separate
 processes in a rotating order (plant first and controller last among them, the fair
 case of issue 8), waits for the plant to finish its run, and checks its exit status and
-its "done" line. Prints one line per run that went wrong and a summary: runs, stuck (the
+its "done" line; with ``--record`` a recorder joins each run and the bag must hold every
+message its publishers report. Prints one line per run that went wrong and a summary: runs, stuck (the
 plant did not finish within the timeout), wrong exit status, seconds per run.
 """
 
@@ -17,6 +18,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -28,7 +30,8 @@ def exe(package: str, name: str) -> str:
     return str(INSTALL / package / "lib" / package / name)
 
 
-def one_run(order: tuple[str, ...], duration: float, timeout: float, domain: int) -> tuple[str, float]:
+def one_run(order: tuple[str, ...], duration: float, timeout: float, domain: int,
+            bag: Path | None = None) -> tuple[str, float]:
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "ROS_LOCALHOST_ONLY": "1"}
     quiet = ["--log-level", "warn"]
     commands = {
@@ -37,6 +40,10 @@ def one_run(order: tuple[str, ...], duration: float, timeout: float, domain: int
         "road": [exe("iwm_road", "road_node"), "--ros-args", "-p", "road:=C", "-p", "duration:=1.0", *quiet],
         "controller": [exe("iwm_controller", "controller_node"), "--ros-args", *quiet],
     }
+    if bag is not None:
+        order = (*order, "recorder")
+        commands["recorder"] = [exe("iwm_plant", "recorder"), "--ros-args", "-p", f"output:={bag}", *quiet]
+        commands["plant"] += ["-p", "wait_subscribers:=1"]
     procs: dict[str, subprocess.Popen[str]] = {}
     start = time.monotonic()
     try:
@@ -52,6 +59,13 @@ def one_run(order: tuple[str, ...], duration: float, timeout: float, domain: int
         status = procs["plant"].returncode
         if status != 0 or "done:" not in err:
             return f"exit {status}: {err.strip().splitlines()[-1] if err.strip() else ''}", time.monotonic() - start
+        if bag is not None:
+            time.sleep(1.5)  # the controller's next report
+            procs["recorder"].send_signal(signal.SIGINT)
+            procs["recorder"].wait(timeout=10)
+            lost = _lost(bag)
+            if lost:
+                return f"recorded fewer than published: {lost}", time.monotonic() - start
         return "ok", time.monotonic() - start
     finally:
         for p in procs.values():
@@ -64,17 +78,31 @@ def one_run(order: tuple[str, ...], duration: float, timeout: float, domain: int
                 p.kill()
 
 
+def _lost(bag: Path) -> dict[str, tuple[int, int]]:
+    """Topics whose recorded count differs from the count their publisher reports."""
+    from iwm_core.bag_timing import bag_timing
+
+    t = bag_timing(bag)
+    published = {k.removeprefix("published "): int(v) for d in t.diagnostics.values() for k, v in d.items()
+                 if k.startswith("published ") and k != "published until (s)"}
+    return {topic: (t.messages.get(topic, 0), n) for topic, n in published.items()
+            if topic != "/iwm/road_preview" and t.messages.get(topic, 0) != n}
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--runs", type=int, default=100)
     p.add_argument("--duration", type=float, default=0.3, help="s of sim time per run")
     p.add_argument("--timeout", type=float, default=60.0, help="s of wall time before a run counts as stuck")
+    p.add_argument("--record", action="store_true",
+                   help="add a recorder to each run and check recorded = published on every topic")
     args = p.parse_args()
     outcomes: dict[str, int] = {}
     times = []
     for i in range(args.runs):
         order = ORDERS[i % len(ORDERS)]
-        outcome, seconds = one_run(order, args.duration, args.timeout, domain=70 + (os.getpid() + i) % 30)
+        bag = Path(tempfile.gettempdir()) / f"lockstep_start_{os.getpid()}.mcap" if args.record else None
+        outcome, seconds = one_run(order, args.duration, args.timeout, domain=70 + (os.getpid() + i) % 30, bag=bag)
         times.append(seconds)
         key = "ok" if outcome == "ok" else ("stuck" if outcome == "stuck" else "wrong exit")
         outcomes[key] = outcomes.get(key, 0) + 1

@@ -62,6 +62,36 @@ def test_graph_runs_in_realtime_records_and_scores(tmp_path: Path) -> None:
     assert scored.returncode == 0 and "all" in scored.stdout
 
 
+def test_lockstep_across_processes_records_everything_published(tmp_path: Path) -> None:
+    """Lockstep runs in bursts faster than 1 kHz: the recorder must still lose nothing."""
+    bag = tmp_path / "lockstep.mcap"
+    env = {**os.environ, "ROS_DOMAIN_ID": str(140 + os.getpid() % 90), "ROS_LOCALHOST_ONLY": "1"}
+    common = ["--ros-args", "--log-level", "warn"]
+    procs = [
+        subprocess.Popen([exe("iwm_plant", "plant_node"), *common, "-p", "mode:=lockstep", "-p", "duration:=2.0",
+                          "-p", "wait_subscribers:=1"], env=env, stderr=subprocess.PIPE, text=True),
+        subprocess.Popen([exe("iwm_controller", "controller_node"), *common], env=env),
+        subprocess.Popen([exe("iwm_road", "road_node"), *common, "-p", "road:=C"], env=env),
+        subprocess.Popen([exe("iwm_plant", "recorder"), *common, "-p", f"output:={bag}"], env=env),
+    ]
+    try:
+        _, err = procs[0].communicate(timeout=120)
+        assert procs[0].returncode == 0, err
+        time.sleep(1.5)  # the controller's next report
+    finally:
+        for p in procs[1:]:
+            p.send_signal(signal.SIGINT)
+        for p in procs[1:]:
+            assert p.wait(timeout=30) == 0
+    timing = bag_timing(bag)
+    plant = timing.diagnostics["/iwm_plant: timing (whole run)"]
+    controller = timing.diagnostics["/iwm_controller: commands"]
+    for topic in ("/iwm/state", "/iwm/outputs", "/clock"):
+        assert timing.messages[topic] == int(plant[f"published {topic}"]), (topic, timing.messages, plant)
+    assert timing.messages["/iwm/damper_command"] == int(controller["published /iwm/damper_command"]) == 2000
+    assert score_bag(bag).complete
+
+
 def test_bad_node_parameters_give_one_line_and_status_2() -> None:
     for args, field in ((["-p", "speed_kmh:=-5.0"], "speed_kmh"), (["-p", "mode:=fast"], "mode"),
                         (["-p", "duration:=12"], "duration")):

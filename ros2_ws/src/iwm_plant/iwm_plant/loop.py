@@ -118,7 +118,12 @@ def spin_plant(executor: Executor, node: PlantNode, stop: Callable[[], bool] | N
 
 def _run(executor: Executor, node: Node) -> None:
     assert isinstance(node, PlantNode)
-    for note in apply_process_settings(node.cfg.rt_priority, node.cfg.cpu):
+    # Lockstep runs flat out: as a SCHED_FIFO process it would take the CPU from the
+    # recorder (RT throttling leaves normal processes 5 % of a busy core) and lose messages.
+    priority = node.cfg.rt_priority if node.cfg.mode == "realtime" else 0
+    if priority != node.cfg.rt_priority:
+        node.get_logger().info("process: lockstep runs with normal scheduling (rt_priority is for realtime)")
+    for note in apply_process_settings(priority, node.cfg.cpu):
         node.get_logger().info(f"process: {note}")
     spin_plant(executor, node)
     if node.started and not node.deliver():

@@ -37,6 +37,7 @@ from iwm_msgs_py.spin import run_node
 __all__ = ["RecorderNode", "main"]
 
 ANNOUNCE_TIMEOUT = 5.0  # s of wall time
+ANNOUNCE_SETTLE = 0.5  # s of wall time between matching the streams and announcing
 
 
 def default_output() -> str:
@@ -83,6 +84,7 @@ class RecorderNode(Node):
         # starts is recorded from its first message (or after ANNOUNCE_TIMEOUT, for a graph
         # without a controller).
         self._announce_deadline = time.monotonic() + ANNOUNCE_TIMEOUT
+        self._matched_at = 0.0
         self._announce_timer = self.create_timer(0.02, self._announce, clock=Clock(clock_type=ClockType.STEADY_TIME))
         # steady clock: a recorder with use_sim_time still flushes on wall time
         self.write_error: str | None = None  # the first failed write: the recorder stops, status 3
@@ -108,9 +110,15 @@ class RecorderNode(Node):
                                                          record_qos_for(topic), raw=True)
 
     def _announce(self) -> None:
+        now = time.monotonic()
         matched = all(self._recorded[t].get_publisher_count() > 0 for t in (TOPIC_STATE, TOPIC_COMMAND))
-        late = time.monotonic() > self._announce_deadline
-        if matched or late:
+        if matched and not self._matched_at:
+            self._matched_at = now
+        late = now > self._announce_deadline
+        # DDS discovery is asymmetric: our readers see the writers before the writers have
+        # matched our readers, and a volatile writer sends nothing to a reader it has not
+        # matched. Measured: up to 140 commands lost at a lockstep start without the wait.
+        if (matched and now - self._matched_at > ANNOUNCE_SETTLE) or late:
             self._announce_timer.cancel()
             self._subscribe(TOPIC_OUTPUTS)
             if not matched:
