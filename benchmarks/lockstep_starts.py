@@ -37,7 +37,8 @@ def one_run(order: tuple[str, ...], duration: float, timeout: float, domain: int
     commands = {
         "plant": [exe("iwm_plant", "plant_node"), "--ros-args", "-p", "mode:=lockstep",
                   "-p", f"duration:={duration}", "-p", "stall_timeout:=20.0", "--log-level", "info"],
-        "road": [exe("iwm_road", "road_node"), "--ros-args", "-p", "road:=C", "-p", "duration:=1.0", *quiet],
+        "road": [exe("iwm_road", "road_node"), "--ros-args", "-p", "road:=C", "-p", f"duration:={duration + 0.5}",
+                 *quiet],
         "controller": [exe("iwm_controller", "controller_node"), "--ros-args", *quiet],
     }
     if bag is not None:
@@ -65,7 +66,7 @@ def one_run(order: tuple[str, ...], duration: float, timeout: float, domain: int
             procs["recorder"].wait(timeout=10)
             lost = _lost(bag)
             if lost:
-                return f"recorded fewer than published: {lost}", time.monotonic() - start
+                return f"recorded != published (recorded, published): {lost}", time.monotonic() - start
         return "ok", time.monotonic() - start
     finally:
         for p in procs.values():

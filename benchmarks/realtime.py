@@ -43,7 +43,8 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / TICK  # utime + stime
 
 
-def run(duration: float, load: bool, plant_args: list[str], workdir: Path, rt: bool = True) -> dict[str, object]:
+def run(duration: float, load: bool, plant_args: list[str], workdir: Path, rt: bool = True,
+        rogue: bool = False) -> dict[str, object]:
     bag = workdir / f"realtime_{'load' if load else 'quiet'}_{time.time_ns()}.mcap"
     env = {**os.environ, "ROS_DOMAIN_ID": str(60 + os.getpid() % 40), "ROS_LOCALHOST_ONLY": "1"}
     quiet = ["--log-level", "warn"]
@@ -51,6 +52,8 @@ def run(duration: float, load: bool, plant_args: list[str], workdir: Path, rt: b
     segment = f"{duration / 3:.6g}"
     segment = segment if "." in segment else segment + ".0"
     busy = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if load else None
+    hostile = subprocess.Popen([sys.executable, str(Path(__file__).with_name("rogue.py"))], env=env,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) if rogue else None
     others = {
         "recorder": subprocess.Popen([exe("iwm_plant", "recorder"), "--ros-args", "-p", f"output:={bag}", *quiet],
                                      env=env, cwd=workdir),
@@ -74,16 +77,17 @@ def run(duration: float, load: bool, plant_args: list[str], workdir: Path, rt: b
         p.send_signal(signal.SIGINT)
     for p in others.values():
         p.wait(timeout=30)
-    if busy is not None:
-        busy.kill()
-        busy.wait()
+    for extra in (busy, hostile):
+        if extra is not None:
+            extra.kill()
+            extra.wait()
     # the plant's CPU: children's times are gone once it exited, so read its own summary instead
     cpu = {name: 100 * (end_cpu[name] - start_cpu[name]) / t_run for name in others}
     offline = subprocess.run([exe("iwm_core", "simulate"), "--model", "dva", "--road", "drive", "--duration", segment,
                               "--seed", "1", "--params", str(DESIGN), "--controller", "hybrid", "--json"],
                              capture_output=True, text=True, check=True)
     return {"bag": bag, "plant_stderr": plant_err, "plant_status": plant.returncode, "cpu": cpu,
-            "wall": t_run, "load": load, "rt": rt, "offline": json.loads(offline.stdout)}
+            "wall": t_run, "load": load, "rt": rt, "rogue": rogue, "offline": json.loads(offline.stdout)}
 
 
 def plant_cpu_percent(stderr: str) -> float:
@@ -102,7 +106,8 @@ def report(result: dict[str, object]) -> None:
     cpu = dict(result["cpu"])  # type: ignore[call-overload]
     cpu["plant"] = plant_cpu_percent(str(result["plant_stderr"]))
     title = ("with one busy-loop process competing" if result["load"] else "quiet machine") + (
-        "" if result["rt"] else ", normal scheduling (rt_priority 0)")
+        "" if result["rt"] else ", normal scheduling (rt_priority 0)") + (
+        ", a 1 kHz hostile command publisher" if result["rogue"] else "")
     print(f"\n== {title}: plant exit {result['plant_status']}, {result['wall']:.1f} s wall, bag {bag}")
     print(f"{'':40}{'plant':>22}{'bag':>22}")
     print(f"{'real-time factor':40}{plant.get('real-time factor', '?'):>22}{t.real_time_factor:>22.5f}")
@@ -136,6 +141,7 @@ def main() -> None:
     p.add_argument("--no-load", action="store_true", help="skip the run with a competing busy loop")
     p.add_argument("--load-only", action="store_true", help="only the run with a competing busy loop")
     p.add_argument("--no-rt", action="store_true", help="plant and controller with rt_priority:=0")
+    p.add_argument("--rogue", action="store_true", help="also run benchmarks/rogue.py: 1 kHz hostile commands")
     p.add_argument("--keep", type=Path, default=None, metavar="DIR", help="keep the bags in DIR")
     p.add_argument("--plant-args", nargs=argparse.REMAINDER, default=[], help="extra plant --ros-args")
     args = p.parse_args()
@@ -145,7 +151,8 @@ def main() -> None:
         workdir.mkdir(parents=True, exist_ok=True)
         for load in conditions:
             for _ in range(args.runs):
-                report(run(args.duration, load, args.plant_args, workdir.resolve(), rt=not args.no_rt))
+                report(run(args.duration, load, args.plant_args, workdir.resolve(), rt=not args.no_rt,
+                           rogue=args.rogue))
 
 
 if __name__ == "__main__":

@@ -25,7 +25,8 @@ from iwm_msgs_py.params import help_text
 from iwm_msgs_py.process import apply_process_settings, collect_young
 from iwm_msgs_py.spin import run_node
 
-from .plant_node import PARAMETERS, SUMMARY, PlantNode
+from .plant_node import PlantNode
+from .plant_params import PARAMETERS, SUMMARY
 
 __all__ = ["main", "spin_lockstep", "spin_plant", "spin_realtime", "wait_until_ready"]
 

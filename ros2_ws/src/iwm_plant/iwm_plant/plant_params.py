@@ -1,0 +1,67 @@
+"""The plant node's parameters: one declaration table, the frozen config built from it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from rclpy.node import Node
+
+from iwm_core.scenario import MODELS
+from iwm_msgs_py.params import Param, declare
+
+__all__ = ["PARAMETERS", "SUMMARY", "PlantNodeConfig", "declare_parameters"]
+
+
+@dataclass(frozen=True)
+class PlantNodeConfig:
+    model: str
+    params_file: str
+    radial_force: bool
+    speed_kmh: float
+    dt: float
+    mode: str
+    duration: float  # s of sim time, 0 = run until stopped
+    command_timeout: float  # s of sim time
+    semi_active: bool  # damper ranges of dampers.yaml (else the passive model only)
+    clock_every: int  # steps between /clock messages
+    wait_subscribers: int  # outputs subscribers needed before the first step
+    wait_controller: bool  # start only once a controller is matched
+    diagnostics_period: float  # s of wall time between /diagnostics reports
+    stall_timeout: float  # s of wall time
+    road_timeout: float  # s of sim time
+    rt_priority: int  # SCHED_FIFO priority, 0 = normal scheduling
+    cpu: int  # CPU to pin to, -1 = any
+
+
+PARAMETERS = (
+    Param("model", "dva", "suspension model", choices=MODELS),
+    Param("params_file", "", "flat YAML of parameter overrides (e.g. optimize's best_params.yaml); empty: Table 1"),
+    Param("radial_force", True, "SRM unbalanced radial force between rotor and stator"),
+    Param("speed_kmh", 60.0, "vehicle speed (km/h)", range=(1.0, 250.0)),
+    Param("dt", 0.001, "integrator step (s)", range=(1e-4, 0.01)),
+    Param("mode", "realtime", "realtime (steady-clock deadlines) or lockstep (deterministic)",
+          choices=("realtime", "lockstep")),
+    Param("duration", 0.0, "sim seconds to run, 0 = until stopped (s)", range=(0.0, 1e6)),
+    Param("command_timeout", 0.02, "fail-safe to passive after this long without a fresh command (s of sim time)",
+          range=(0.001, 10.0), dynamic=True),
+    Param("semi_active", True, "damper ranges of dampers.yaml (false: the passive model only)"),
+    Param("wait_subscribers", 0, "start only once the outputs have this many subscribers (1: a recorder)",
+          range=(0, 100)),
+    Param("wait_controller", True, "start only once a controller (publishing commands, subscribed to states) "
+                                   "is matched"),
+    Param("clock_every", 10, "publish /clock every N steps (10: 100 Hz)", range=(1, 1000)),
+    Param("diagnostics_period", 1.0, "wall seconds between /diagnostics reports (s)", range=(0.05, 60.0)),
+    Param("stall_timeout", 10.0, "a run without progress (lockstep) or on the fail-safe (realtime) this long "
+                                 "stops with status 4 (s of wall time)", range=(0.1, 3600.0), dynamic=True),
+    Param("road_timeout", 0.5, "realtime: holding the last road height this long stops the run with status 4 "
+                               "(s of sim time)", range=(0.01, 3600.0), dynamic=True),
+    Param("rt_priority", 50, "SCHED_FIFO priority of the process when the system allows (0: normal scheduling)",
+          range=(0, 99)),
+    Param("cpu", -1, "CPU to pin the process to (-1: any)", range=(-1, 1023)),
+)
+SUMMARY = ("Plant node: integrates the IWM-suspension and SRM air-gap dynamics at a fixed step, publishes "
+           "state, outputs, /clock and /diagnostics, applies the damper commands.")
+
+
+def declare_parameters(node: Node) -> PlantNodeConfig:
+    return PlantNodeConfig(**declare(node, PARAMETERS))  # type: ignore[arg-type]
