@@ -16,7 +16,6 @@ import time
 
 import rclpy
 from rclpy.experimental import EventsExecutor
-from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
 from iwm_msgs_py.interfaces import CONTROL_QOS, STREAM_QOS, TOPIC_COMMAND, TOPIC_STATE, DamperCommand, command_to_msg
@@ -48,7 +47,7 @@ def main() -> None:
 
     def tick() -> None:
         command = kinds[sent[0] % len(kinds)]()
-        pub.publish(serialize_message(command_to_msg(command, source=command.source)))
+        pub.publish(command_to_msg(command, source=command.source))
         sent[0] += 1
 
     node.create_timer(1.0 / args.rate, tick)

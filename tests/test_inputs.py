@@ -146,9 +146,16 @@ def test_segments_bomb_is_refused(recorded_bag: Path) -> None:
 
 
 def test_damaged_bags_are_scored_up_to_the_damage_or_refused(recorded_bag: Path, tmp_path: Path) -> None:
+    from mcap.reader import make_reader
+
+    with open(recorded_bag, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None and len(summary.chunk_indexes) >= 2
+    second = summary.chunk_indexes[1]  # damage inside the second chunk's compressed records
+    at = second.chunk_start_offset + second.chunk_length // 2
     data = bytearray(recorded_bag.read_bytes())
+    data[at:at + 8] = b"\xff" * 8
     damaged = tmp_path / "damaged.mcap"
-    data[len(data) // 2:len(data) // 2 + 8] = b"\xff" * 8
     damaged.write_bytes(bytes(data))
     try:
         score = score_bag(damaged)
@@ -180,18 +187,18 @@ def test_a_bag_whose_plant_did_not_finish_is_not_complete(recorded_bag: Path, tm
         channel_ids = {c.id: writer.register_channel(c.topic, c.message_encoding, schema_ids[c.schema_id])
                        for c in summary.channels.values()}
         for schema, channel, message in reader.iter_messages(log_time_order=False):
-            del schema
-            if channel.topic == "/diagnostics" and message.log_time >= _last_diagnostics_time(recorded_bag):
-                continue  # the final report never came
+            if channel.topic == "/diagnostics" and _says_finished(schema.name, message.data):
+                continue  # the plant's final report never came
             writer.add_message(channel_ids[channel.id], message.log_time, message.data, message.publish_time)
         writer.finish()
     score = score_bag(cut)
     assert score.file_complete and score.run_finished is not True and not score.complete
 
 
-def _last_diagnostics_time(bag: Path) -> int:
-    from mcap.reader import make_reader
+def _says_finished(msgtype: str, data: bytes) -> bool:
+    from rosbags.typesys import Stores, get_typestore
 
-    with open(bag, "rb") as f:
-        return max(m.log_time for _, c, m in make_reader(f).iter_messages(topics=["/diagnostics"]))
+    msg = get_typestore(Stores.ROS2_JAZZY).deserialize_cdr(data, msgtype)
+    return any(s.name.endswith("timing (whole run)") and {kv.key: kv.value for kv in s.values}["finished"] == "True"
+               for s in msg.status)
 

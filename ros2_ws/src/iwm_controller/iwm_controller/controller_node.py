@@ -41,6 +41,7 @@ from iwm_msgs_py.interfaces import (
 from iwm_msgs_py.params import Param, change_checker, declare, help_text
 from iwm_msgs_py.process import apply_process_settings, collect_young
 from iwm_msgs_py.spin import run_node, spin_events
+from iwm_msgs_py.throttled import ThrottledWarning
 from iwm_msgs_py.wire import JointStateWire
 
 __all__ = ["PARAMETERS", "ControllerNode", "ControllerNodeConfig", "main"]
@@ -118,6 +119,7 @@ class ControllerNode(Node):
         self.refused = 0
         self.changes = 0  # run-time parameter changes applied
         self._reports = 0
+        self._warn_state = ThrottledWarning(self.get_logger())
         self.add_on_set_parameters_callback(change_checker(lambda: (*PARAMETERS, *self.gain_specs)))
         self.add_post_set_parameters_callback(self._apply_change)
         self.publisher = self.create_publisher(JointState, TOPIC_COMMAND, STREAM_QOS)
@@ -153,7 +155,7 @@ class ControllerNode(Node):
             stamp_ns, z = self._read_state(data)
         except ValueError as exc:
             self.refused += 1
-            self.get_logger().warning(f"state refused: {exc}", throttle_duration_sec=1.0)
+            self._warn_state(f"state refused: {exc}")
             return
         z = z if np.isfinite(z) else 0.0  # the plant sends NaN when it has no road sample
         command_coefficients(self.control.law, self.gains, self._x, self._v, z, self.idx, self.passive,

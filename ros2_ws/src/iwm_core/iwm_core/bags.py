@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
+from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
 
 from .errors import ConfigError
@@ -44,6 +45,7 @@ class BagScore:
     run_finished: bool | None = None  # the plant's last /diagnostics report: finished, not failed
     # (None: the bag holds no report of the plant)
     damage: str = ""  # why the file could not be read to its end
+    unreadable: dict[str, int] = field(default_factory=dict)  # per topic: messages not of its type
     namespace: str = ""  # of the graph scored ("" for the root namespace)
 
 
@@ -102,7 +104,7 @@ def score_bag(path: Path, segment_seconds: float | None = None, namespace: str |
     typestore = get_typestore(Stores.ROS2_JAZZY)
     result = BagScore(path)
     outputs: dict[str, tuple[list[float], list[tuple[float, ...]]]] = {}  # per candidate topic
-    coefficients: dict[str, tuple[dict[str, float], list[int]]] = {}
+    coefficients: dict[tuple[str, str], tuple[dict[str, float], list[int]]] = {}  # (topic, source)
     plant_reports: dict[str, dict[str, str]] = {}
     for item in iter_messages(path):
         if isinstance(item, str):
@@ -110,23 +112,30 @@ def score_bag(path: Path, segment_seconds: float | None = None, namespace: str |
             break
         topic, msgtype, record = item
         result.messages[topic] = result.messages.get(topic, 0) + 1
-        if topic == DIAGNOSTICS_TOPIC:
-            diag: Any = typestore.deserialize_cdr(record.data, msgtype)
-            for s in diag.status:
-                if s.name.endswith(": timing (whole run)"):
-                    plant_reports[s.hardware_id] = {kv.key: kv.value for kv in s.values}
-        elif _matches(topic, OUTPUTS_TOPIC, namespace):
+        wanted = topic == DIAGNOSTICS_TOPIC or _matches(topic, OUTPUTS_TOPIC, namespace) \
+            or _matches(topic, COMMAND_TOPIC, namespace)
+        if not wanted:
+            continue
+        try:
             msg: Any = typestore.deserialize_cdr(record.data, msgtype)
-            named = dict(zip(msg.name, msg.position))
-            stamps, values = outputs.setdefault(topic, ([], []))
-            stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
-            values.append(tuple(named[k] for k in OUTPUT_NAMES))
-        elif _matches(topic, COMMAND_TOPIC, namespace):
-            cmd: Any = typestore.deserialize_cdr(record.data, msgtype)
-            sums, count = coefficients.setdefault(topic, ({}, [0]))
-            count[0] += 1
-            for name, c in zip(cmd.name, cmd.effort):
-                sums[name] = sums.get(name, 0.0) + float(c)
+            if topic == DIAGNOSTICS_TOPIC:
+                for s in msg.status:
+                    if s.name.endswith(": timing (whole run)"):
+                        plant_reports[s.hardware_id] = {kv.key: kv.value for kv in s.values}
+            elif _matches(topic, OUTPUTS_TOPIC, namespace):
+                named = dict(zip(msg.name, msg.position))
+                row = tuple(float(named[k]) for k in OUTPUT_NAMES)
+                stamps, values = outputs.setdefault(topic, ([], []))
+                stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+                values.append(row)
+            else:
+                sums, count = coefficients.setdefault((topic, msg.header.frame_id), ({}, [0]))
+                count[0] += 1
+                for name, c in zip(msg.name, msg.effort):
+                    sums[name] = sums.get(name, 0.0) + float(c)
+        except (SerdeError, KeyError, ValueError, TypeError):
+            # a message that is not what its topic carries (another publisher's): counted, skipped
+            result.unreadable[topic] = result.unreadable.get(topic, 0) + 1
     outputs_topic = graph_topic(outputs, OUTPUTS_TOPIC, namespace, path)
     if outputs_topic is None:
         where = f" under namespace {namespace!r}" if namespace is not None else ""
@@ -134,12 +143,21 @@ def score_bag(path: Path, segment_seconds: float | None = None, namespace: str |
         raise ConfigError(f"bag {path}: no {OUTPUTS_TOPIC} messages{where} to score{damage}")
     result.namespace = outputs_topic[:-len(OUTPUTS_TOPIC) - 1]
     report = plant_reports.get(f"{result.namespace}/iwm_plant")
+    # the mean coefficients of the controller the plant was bound to (others were refused)
+    bound = (report or {}).get("bound controller", "")
+    command_topic = f"{result.namespace}/{COMMAND_TOPIC}"
+    totals: dict[str, float] = {}
+    n_commands = 0
+    for (topic, source), (sums, count) in coefficients.items():
+        if topic == command_topic and (not bound or source == bound):
+            for name, value in sums.items():
+                totals[name] = totals.get(name, 0.0) + value
+            n_commands += count[0]
     if report is not None:
         result.run_finished = report.get("finished") == "True" and not report.get("failed")
     result.complete = result.file_complete and result.run_finished is True
     stamps, values = outputs[outputs_topic]
-    sums, count = coefficients.get(f"{result.namespace}/{COMMAND_TOPIC}", ({}, [0]))
-    result.mean_coefficients = {k: v / count[0] for k, v in sums.items()} if count[0] else {}
+    result.mean_coefficients = {k: v / n_commands for k, v in totals.items()} if n_commands else {}
     t = np.array(stamps)
     v = np.array(values)
     order = np.argsort(t, kind="stable")

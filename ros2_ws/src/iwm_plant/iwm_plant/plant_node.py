@@ -60,6 +60,7 @@ from iwm_msgs_py.interfaces import (
     state_wire,
 )
 from iwm_msgs_py.params import change_checker
+from iwm_msgs_py.throttled import ThrottledWarning
 from iwm_msgs_py.wire import DecodedPath, JointStateWire, encode_diagnostic_array
 
 from .plant_params import PARAMETERS, declare_parameters
@@ -117,6 +118,8 @@ class PlantNode(Node):
         self._road_hold_steps = 0  # consecutive road holds
         self._failsafe_since_ns = 0  # steady-clock time the current fail-safe stretch began
         self._last_state = b""
+        self._warn_command = ThrottledWarning(self.get_logger())
+        self._warn_road = ThrottledWarning(self.get_logger())
         self._next_report_ns = 0
         self._cpu_start = (0.0, 0)
         self._pending_window: TimingReport | None = None
@@ -219,7 +222,7 @@ class PlantNode(Node):
             self.road.add(decoded.times_ns, decoded.distances, decoded.heights)
         except RoadChunkError as exc:
             self.road_refused += 1
-            self.get_logger().warning(f"road chunk refused: {exc}", throttle_duration_sec=1.0)
+            self._warn_road(f"road chunk refused: {exc}")
             return
         if not self._road_ready and 0 in self.road:
             self.plant.reset(self.road[0])
@@ -257,7 +260,7 @@ class PlantNode(Node):
                 raise ValueError("non-finite coefficient")
         except ValueError as exc:
             self.timing.record_refused()
-            self.get_logger().warning(f"damper command refused: {exc}", throttle_duration_sec=1.0)
+            self._warn_command(f"damper command refused: {exc}")
             return
         if self.command_step is not None and step <= self.command_step:
             return  # a repeat or an older answer than the one in force

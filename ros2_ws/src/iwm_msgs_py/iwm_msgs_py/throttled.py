@@ -1,0 +1,35 @@
+"""A throttled warning that costs nothing when it stays silent.
+
+rclpy's ``logger.warning(..., throttle_duration_sec=1.0)`` costs about 0.5 ms a call here
+even when it prints nothing (it inspects the caller's frame first): at 1 kHz of refused
+messages that alone took the plant to 99 % of a core and its fresh-command fraction to
+31 % (``benchmarks/realtime.py --rogue``). This checks the clock first and says how many
+it held back.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+__all__ = ["ThrottledWarning"]
+
+
+class ThrottledWarning:
+    """At most one warning per ``period`` seconds of wall time through ``logger``."""
+
+    def __init__(self, logger: Any, period: float = 1.0) -> None:
+        self._logger = logger
+        self._period_ns = int(period * 1e9)
+        self._next_ns = 0
+        self._held = 0
+
+    def __call__(self, text: str) -> None:
+        now = time.monotonic_ns()
+        if now < self._next_ns:
+            self._held += 1
+            return
+        more = f" (and {self._held} more since the last report)" if self._held else ""
+        self._logger.warning(text + more)
+        self._held = 0
+        self._next_ns = now + self._period_ns
