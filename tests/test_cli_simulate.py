@@ -94,3 +94,12 @@ def test_core_imports_no_rclpy() -> None:
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
                             env={**os.environ, "PYTHONPATH": str(TOP / "ros2_ws" / "src" / "iwm_core")})
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_a_closed_air_gap_is_a_simulation_error_status_3(capsys) -> None:  # type: ignore[no-untyped-def]
+    from iwm_core.cli.simulate import main
+
+    # the traditional model's 1 mm gap closes on the D road (README: choices)
+    assert main(["--model", "traditional", "--road", "D"]) == 3
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "gap closed" in err and "Traceback" not in err

@@ -8,4 +8,9 @@ class ConfigError(ValueError):
 
 
 class SimulationError(RuntimeError):
-    """A run left the model's valid region (air gap closed, state not finite)."""
+    """A run left the model's valid region (air gap closed, state not finite).
+
+    Raised by ``Plant.step`` (the node stops, status 1) and by ``simulate`` once it has
+    printed what was computed up to then (status 3). Whole runs and batches
+    (``simulation.run``, ``run_batch``) return ``status`` instead, so that an optimiser can
+    rank a failed candidate and a caller can report the partial result."""

@@ -10,6 +10,7 @@ from typing import Any
 
 from .. import kernel
 from ..control import load_gains, make_control
+from ..errors import SimulationError
 from ..laws import GAIN_NAMES, LAW_IDS
 from ..metrics import PerformanceRms, improvement_percent
 from ..parameters import read_flat_overrides
@@ -146,9 +147,8 @@ def _main(argv: list[str] | None) -> int:
     else:
         print(format_table(data))
     if result.status != kernel.OK:
-        print(f"simulate: error: {data['status'].replace('_', ' ')} at t = "
-              f"{result.failure_time:.3f} s; results up to then are not scored", file=sys.stderr)
-        return 3
+        raise SimulationError(f"{data['status'].replace('_', ' ')} at t = {result.failure_time:.3f} s; "
+                              "results up to then are not scored")
     return 0
 
 
