@@ -37,6 +37,8 @@ from nav_msgs.msg import Path
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
+from iwm_core.models import OUTPUT_NAMES  # one list of the four output names, the core's
+
 from .wire import JointStateWire, PathWire
 
 __all__ = [
@@ -90,7 +92,6 @@ ALL_TOPICS = {TOPIC_CLOCK: "rosgraph_msgs/msg/Clock", TOPIC_STATE: "sensor_msgs/
               TOPIC_OUTPUTS: "sensor_msgs/msg/JointState", TOPIC_COMMAND: "sensor_msgs/msg/JointState",
               TOPIC_ROAD: "nav_msgs/msg/Path", TOPIC_DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
               TOPIC_PARAMETER_EVENTS: "rcl_interfaces/msg/ParameterEvent"}
-OUTPUT_NAMES = ("SMA", "TD", "SD", "MGD")
 ROAD_ENTRY = "road"
 ROAD_FRAME = "road"  # frame_id of the road preview
 
