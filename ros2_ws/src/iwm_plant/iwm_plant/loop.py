@@ -127,8 +127,9 @@ def _run(executor: Executor, node: Node) -> None:
     for note in apply_process_settings(priority, node.cfg.cpu):
         node.get_logger().info(f"process: {note}")
     spin_plant(executor, node)
-    if node.started and not node.deliver():
-        node.get_logger().warning("some subscriber did not acknowledge the last messages within 2 s")
+    unacknowledged = node.deliver() if node.started else []
+    if unacknowledged:
+        node.get_logger().warning(f"not acknowledged within 2 s by every subscriber: {', '.join(unacknowledged)}")
 
 
 def _exit(node: Node) -> int:

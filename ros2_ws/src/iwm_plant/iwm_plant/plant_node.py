@@ -436,14 +436,17 @@ class PlantNode(Node):
         if self.context.ok():
             self.diagnostics_pub.publish(encode_diagnostic_array(self.plant.steps * self.dt_ns, entries))
 
-    def deliver(self, timeout: float = 2.0) -> bool:
+    def deliver(self, timeout: float = 2.0) -> list[str]:
         """Wait until every subscriber has acknowledged what was published (the last
-        outputs and the final report reach the recorder before the process exits)."""
+        outputs and the final report reach the recorder before the process exits).
+        Returns the topics still unacknowledged. /diagnostics is not waited for: a 1 Hz
+        writer is acknowledged at the reliable writer's 3 s heartbeat, while its final report
+        has already gone out (the installed-graph test finds it in the bag)."""
         if not self.context.ok():
-            return False
+            return ["(context shut down)"]
         wait = Duration(nanoseconds=int(timeout * 1e9))
-        return all(p.wait_for_all_acked(wait) for p in (self.state_pub, self.outputs_pub, self.clock_pub,
-                                                          self.diagnostics_pub))
+        return [p.topic_name for p in (self.outputs_pub, self.state_pub, self.clock_pub)
+                if not p.wait_for_all_acked(wait)]
 
     def cpu_percent(self) -> float:
         """CPU time of the process (all threads) since the first step, in % of one core."""
