@@ -162,7 +162,7 @@ class PlantNode(Node):
         """What the plant still waits for before its first step (empty: ready)."""
         missing = []
         if not self._road_ready:
-            missing.append(f"the road's first chunk on {TOPIC_ROAD}")
+            missing.append(f"the road's first chunk on {self.resolve_topic_name(TOPIC_ROAD)}")
         if self.cfg.wait_controller and not self._controller_matched():
             missing.append(f"a controller (publishing {self.command_sub.topic_name}, subscribed to "
                            f"{self.state_pub.topic_name})")
