@@ -34,7 +34,10 @@ def _set(executor: EventsExecutor, client: AsyncParameterClient, *params: Parame
     return list(future.result().results)  # type: ignore[union-attr]
 
 
-def test_controller_law_and_gains_change_at_the_next_step_and_bad_values_are_refused(context: Context) -> None:
+def test_controller_law_and_gains_change_at_the_next_step_and_bad_values_are_refused(context: Context,
+                                                                                      tmp_path: Path) -> None:
+    from iwm_plant.recorder_node import RecorderNode
+
     executor = EventsExecutor(context=context)
     road = RoadNode(context=context, parameter_overrides=[Parameter("road", value="C"),
                                                           Parameter("duration", value=2.0)])
@@ -43,7 +46,8 @@ def test_controller_law_and_gains_change_at_the_next_step_and_bad_values_are_ref
     controller = ControllerNode(context=context)
     tool = rclpy.create_node("param_tool", context=context)
     client = AsyncParameterClient(tool, "/iwm_controller")
-    for n in (road, plant, controller, tool):
+    recorder = RecorderNode(context=context, parameter_overrides=[Parameter("output", value=str(tmp_path / "p.mcap"))])
+    for n in (road, plant, controller, tool, recorder):
         executor.add_node(n)
     try:
         spin_plant(executor, plant, stop=lambda: plant.plant.steps >= 200)
@@ -63,8 +67,13 @@ def test_controller_law_and_gains_change_at_the_next_step_and_bad_values_are_ref
         step = plant.plant.steps
         spin_plant(executor, plant, stop=lambda: plant.plant.steps >= step + 1)
         assert controller.gain_values.c_sky1 == 9000.0 and controller.cfg.controller == "skyhook"
+        end = time.monotonic() + 5.0
+        while recorder.counts["/parameter_events"] < 2 and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.01)
+        assert recorder.counts["/parameter_events"] >= 2  # the bag shows when the law and gains changed
     finally:
-        for n in (road, plant, controller, tool):
+        recorder.close()
+        for n in (road, plant, controller, tool, recorder):
             n.destroy_node()
         executor.shutdown()
 
