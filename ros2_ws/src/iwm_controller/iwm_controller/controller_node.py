@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import Executor
 from rclpy.node import Node
@@ -26,7 +27,6 @@ from iwm_core.errors import ConfigError
 from iwm_core.laws import GAIN_NAMES, LAW_IDS, command_coefficients
 from iwm_core.plant import KernelArrays
 from iwm_core.scenario import MODELS, node_plant_config
-from iwm_msgs_py.diagnostics import diagnostic_array, status
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
     DIAGNOSTICS_QOS,
@@ -42,7 +42,7 @@ from iwm_msgs_py.params import Param, change_checker, declare, help_text
 from iwm_msgs_py.process import apply_process_settings, collect_young
 from iwm_msgs_py.spin import run_node, spin_events
 from iwm_msgs_py.throttled import ThrottledWarning
-from iwm_msgs_py.wire import JointStateWire
+from iwm_msgs_py.wire import JointStateWire, encode_diagnostic_array
 
 __all__ = ["PARAMETERS", "ControllerNode", "ControllerNodeConfig", "main"]
 
@@ -123,7 +123,7 @@ class ControllerNode(Node):
         self.add_on_set_parameters_callback(change_checker(lambda: (*PARAMETERS, *self.gain_specs)))
         self.add_post_set_parameters_callback(self._apply_change)
         self.publisher = self.create_publisher(JointState, TOPIC_COMMAND, STREAM_QOS)
-        self.diagnostics_pub = self.create_publisher(type(diagnostic_array(0, [])), TOPIC_DIAGNOSTICS,
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS,
                                                      DIAGNOSTICS_QOS)
         self.create_subscription(JointState, TOPIC_STATE, self._on_state, CONTROL_QOS, raw=True)
         self.create_timer(1.0, self._report, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -189,15 +189,14 @@ class ControllerNode(Node):
         self._reports += 1
         if self.commands == 0 and self._reports % 3 == 0:
             self.get_logger().info(f"waiting for states on {self.resolve_topic_name(TOPIC_STATE)}")
-        level = 1 if self.refused else 0
-        entry = status(f"{self.get_fully_qualified_name()}: commands", self.get_fully_qualified_name(), level,
-                       f"{self.refused} states refused" if self.refused else "ok",
-                       [("law", self.cfg.controller),
-                        *((f"{n} (N s/m)", f"{getattr(self.gain_values, n):g}") for n in GAIN_NAMES),
-                        ("parameter changes", str(self.changes)),
-                        (f"published {self.publisher.topic_name}", str(self.commands)),
-                        ("states refused", str(self.refused))])
-        self.diagnostics_pub.publish(diagnostic_array(self.get_clock().now().nanoseconds, [entry]))
+        name = self.get_fully_qualified_name()
+        entry = (1 if self.refused else 0, f"{name}: commands", f"{self.refused} states refused" if self.refused
+                 else "ok", name, [("law", self.cfg.controller),
+                                   *((f"{n} (N s/m)", f"{getattr(self.gain_values, n):g}") for n in GAIN_NAMES),
+                                   ("parameter changes", str(self.changes)),
+                                   (f"published {self.publisher.topic_name}", str(self.commands)),
+                                   ("states refused", str(self.refused))])
+        self.diagnostics_pub.publish(encode_diagnostic_array(self.get_clock().now().nanoseconds, [entry]))
         collect_young()
 
 

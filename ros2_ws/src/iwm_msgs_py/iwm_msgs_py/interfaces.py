@@ -65,7 +65,6 @@ __all__ = [
     "command_wire",
     "from_time",
     "message_class",
-    "outputs_to_msg",
     "outputs_wire",
     "record_qos_for",
     "road_from_msg",
@@ -196,13 +195,6 @@ def command_from_msg(msg: JointState) -> DamperCommand:
     return DamperCommand(from_time(msg.header.stamp), tuple(msg.name), tuple(float(c) for c in msg.effort),
                          msg.header.frame_id)
 
-
-def outputs_to_msg(stamp_ns: int, values: tuple[float, float, float, float]) -> JointState:
-    msg = JointState()
-    msg.header.stamp = to_time(stamp_ns)
-    msg.name = list(OUTPUT_NAMES)
-    msg.position = [float(v) for v in values]
-    return msg
 
 
 def state_wire(bodies: tuple[str, ...]) -> JointStateWire:

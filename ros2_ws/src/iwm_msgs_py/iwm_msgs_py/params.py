@@ -23,7 +23,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-__all__ = ["AUTOMATIC", "Param", "ParameterError", "change_checker", "check", "declare", "help_text", "ranged"]
+__all__ = ["AUTOMATIC", "Param", "ParameterError", "change_checker", "check", "declare", "help_text"]
 
 ParamValue = bool | int | float | str
 # parameters rclpy declares on every node
@@ -68,11 +68,6 @@ class Param:
             return "{" + ", ".join(self.choices) + "}"
         return ""
 
-
-def ranged(lo: float, hi: float, text: str, read_only: bool = True) -> ParameterDescriptor:
-    """A float parameter in [lo, hi] (read-only unless said otherwise: physical settings)."""
-    return ParameterDescriptor(description=text, read_only=read_only,
-                               floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi)])
 
 
 def check(spec: Param, value: Any) -> str | None:

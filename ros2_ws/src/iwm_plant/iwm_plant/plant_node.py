@@ -266,14 +266,16 @@ class PlantNode(Node):
             return  # a repeat or an older answer than the one in force
         self.command[:] = values  # the plant clips to [c_min, c_max]
         self.command_step = step
-        self.command_latency_ns = received_ns - self._sent_ns[step % _SENT_RING]
+        # an answer older than the ring (a long command_timeout) has no publish time left
+        self.command_latency_ns = received_ns - self._sent_ns[step % _SENT_RING] if latest - step < _SENT_RING \
+            else None
         if self.cfg.mode == "lockstep" and step == latest:
             self.take_step(received_ns, received_ns)
 
     # -- stepping -----------------------------------------------------------------------
     def step_if_answered(self, now_ns: int) -> None:
         """Lockstep: take the step whose answer is in but which waited (for the road)."""
-        if self.started and self.command_step == self.plant.steps:
+        if self.started and self.answered():
             self.take_step(now_ns, now_ns)
 
     def answered(self) -> bool:

@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path as PathMsg
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
@@ -23,7 +24,6 @@ from rosgraph_msgs.msg import Clock
 from iwm_core.errors import ConfigError
 from iwm_core.roads import drive_profile
 from iwm_core.scenario import ROADS, Scenario
-from iwm_msgs_py.diagnostics import diagnostic_array, status
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
     DIAGNOSTICS_QOS,
@@ -36,6 +36,7 @@ from iwm_msgs_py.interfaces import (
 )
 from iwm_msgs_py.params import Param, ParameterError, declare, help_text
 from iwm_msgs_py.spin import run_node
+from iwm_msgs_py.wire import encode_diagnostic_array
 
 __all__ = ["PARAMETERS", "RoadNode", "RoadNodeConfig", "main"]
 
@@ -102,7 +103,7 @@ class RoadNode(Node):
             self.get_logger().warning(
                 f"the profile has {total_chunks} chunks, {MAX_LATCHED_CHUNKS} are kept: a plant that joins after "
                 f"{MAX_LATCHED_CHUNKS * self.chunk_steps * self.cfg.dt:g} s of road cannot get it from the start")
-        self.diagnostics_pub = self.create_publisher(type(diagnostic_array(0, [])), TOPIC_DIAGNOSTICS,
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS,
                                                      DIAGNOSTICS_QOS)
         self.create_timer(1.0, self._report, clock=RosClock(clock_type=ClockType.STEADY_TIME))
         self.create_subscription(Clock, TOPIC_CLOCK, self._on_clock, CONTROL_QOS)
@@ -117,12 +118,13 @@ class RoadNode(Node):
 
     def _report(self) -> None:
         ahead = (self.published_until - self._sim_step) * self.cfg.dt
-        entry = status(f"{self.get_fully_qualified_name()}: preview", self.get_fully_qualified_name(), 0, "ok",
-                       [("road", self.cfg.road), ("seed", str(self.cfg.seed)),
-                        (f"published {self.publisher.topic_name}", str(self.chunks_published)),
-                        ("preview until (s)", f"{self.published_until * self.cfg.dt:.3f}"),
-                        ("ahead of sim time (s)", f"{ahead:.3f}")])
-        self.diagnostics_pub.publish(diagnostic_array(self.get_clock().now().nanoseconds, [entry]))
+        name = self.get_fully_qualified_name()
+        entry = (0, f"{name}: preview", "ok", name,
+                 [("road", self.cfg.road), ("seed", str(self.cfg.seed)),
+                  (f"published {self.publisher.topic_name}", str(self.chunks_published)),
+                  ("preview until (s)", f"{self.published_until * self.cfg.dt:.3f}"),
+                  ("ahead of sim time (s)", f"{ahead:.3f}")])
+        self.diagnostics_pub.publish(encode_diagnostic_array(self.get_clock().now().nanoseconds, [entry]))
 
     def _publish_up_to(self, end: int) -> None:
         end = min(end, self.heights.size)
