@@ -26,6 +26,7 @@ setup(
             'optimize = iwm_core.cli.optimize:main',
             'tune = iwm_core.cli.tune:main',
             'score = iwm_core.cli.score:main',
+            'recover = iwm_core.cli.recover:main',
         ],
     },
 )

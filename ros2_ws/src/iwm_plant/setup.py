@@ -24,6 +24,7 @@ setup(
         'console_scripts': [
             'plant_node = iwm_plant.loop:main',
             'recorder = iwm_plant.recorder_node:main',
+            'replay = iwm_plant.replay_node:main',
         ],
     },
 )

@@ -26,7 +26,8 @@ from iwm_core.control import DEFAULT_GAINS_FILE, ControllerGains, load_gains, ma
 from iwm_core.errors import ConfigError
 from iwm_core.laws import GAIN_NAMES, LAW_IDS, command_coefficients
 from iwm_core.plant import KernelArrays
-from iwm_core.scenario import MODELS, node_plant_config
+from iwm_core.scenario import MODELS, design_values, node_plant_config
+from iwm_msgs_py.configuration import ConfigurationPublisher
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
     DIAGNOSTICS_QOS,
@@ -127,6 +128,9 @@ class ControllerNode(Node):
                                                      DIAGNOSTICS_QOS)
         self.create_subscription(JointState, TOPIC_STATE, self._on_state, CONTROL_QOS, raw=True)
         self.create_timer(1.0, self._report, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.configuration = ConfigurationPublisher(self, lambda: {
+            "model.name": model.name, "law.in_force": self.cfg.controller,
+            **{f"gains.{n}": getattr(self.gain_values, n) for n in GAIN_NAMES}, **design_values(config)})
         self.get_logger().info(f"controller {self.cfg.controller} for {model.name}, dampers {self.dampers}")
 
     def _read_state(self, data: bytes) -> tuple[int, float]:

@@ -1,8 +1,11 @@
-"""Offline scoring of recorded MCAP bags: the RMS of the plant's outputs, per segment.
+"""Recorded bags read back: one pass over the file, the run's series and what it says of itself.
 
-Reads with ``mcap`` (sequentially, so a bag whose recorder was killed before writing its
-summary still scores up to its last complete chunk) and deserialises CDR with rosbags'
-Jazzy typestore. No rclpy: bags are scored on machines without ROS.
+A bag is a rosbag2 folder (``metadata.yaml`` beside ``<name>_0.mcap``, as the recorder and
+``ros2 bag record`` write it) or a bare ``.mcap`` file; a folder without ``metadata.yaml``
+(a recorder killed before closing) is read from its one ``.mcap`` file. Files are read
+sequentially with ``mcap`` (chunk CRCs checked), so a file cut short still gives everything
+up to its last complete chunk; CDR is deserialised with rosbags' Jazzy typestore. No rclpy:
+bags are analysed on machines without ROS.
 """
 
 from __future__ import annotations
@@ -14,22 +17,293 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mcap.records import Channel, Message, Schema
+from mcap.reader import make_reader
+from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
+from numpy.typing import NDArray
 from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
 
 from .errors import ConfigError
-from .metrics import PerformanceRms, RunningRms
+from .metrics import PerformanceRms
 from .models import OUTPUT_NAMES
+from .yaml_files import load_yaml
 
-__all__ = ["COMMAND_TOPIC", "OUTPUTS_TOPIC", "STATE_TOPIC", "BagScore", "graph_topic", "iter_messages", "score_bag"]
+__all__ = ["APPLIED_TOPIC", "COMMAND_TOPIC", "CONFIG_TOPIC", "OUTPUTS_TOPIC", "STATE_TOPIC", "BagRun",
+           "BagScore", "bag_channels", "bag_files", "graph_topic", "iter_messages", "read_bag", "score_bag", "score_run"]
 
 # The graph's topic names relative to its namespace (as iwm_msgs_py.interfaces has them;
 # a test checks they agree): a bag recorded under /fl has /fl/iwm/outputs.
 OUTPUTS_TOPIC = "iwm/outputs"
 COMMAND_TOPIC = "iwm/damper_command"
 STATE_TOPIC = "iwm/state"
+APPLIED_TOPIC = "iwm/applied"
+CONFIG_TOPIC = "iwm/config"
+APPLIED_TIMING_ENTRIES = ("command_age", "fail_safe", "lateness")
+CONFIGURATION_SUFFIX = ": configuration"
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+MAX_SEGMENTS = 100_000
+DIAGNOSTICS_TOPIC = "/diagnostics"
+Array = NDArray[np.float64]
+
+
+def bag_files(path: Path) -> list[Path]:
+    """The MCAP files of a bag: a folder's (as its metadata.yaml lists them, or its one
+    .mcap), or the file itself. ConfigError naming the path when there are none."""
+    if path.is_dir():
+        meta = path / "metadata.yaml"
+        if meta.is_file():
+            info = load_yaml(meta, "bag metadata")
+            files = (info or {}).get("rosbag2_bagfile_information", {}).get("relative_file_paths") \
+                if isinstance(info, dict) else None
+            if not isinstance(files, list) or not files:
+                raise ConfigError(f"bag {path}: metadata.yaml lists no files (rosbag2_bagfile_information."
+                                  "relative_file_paths)")
+            found = [path / str(f) for f in files]
+            missing = [str(f) for f in found if not f.is_file()]
+            if missing:
+                raise ConfigError(f"bag {path}: metadata.yaml lists {', '.join(missing)}, which do not exist")
+            return found
+        mcaps = sorted(path.glob("*.mcap"))
+        if len(mcaps) != 1:
+            raise ConfigError(f"bag {path}: a folder without metadata.yaml must hold one .mcap file, it holds "
+                              f"{len(mcaps)}")
+        return mcaps
+    if not path.is_file():
+        raise ConfigError(f"bag {path}: {'is not a regular file or folder' if path.exists() else 'does not exist'}")
+    return [path]
+
+
+def bag_channels(path: Path) -> dict[str, tuple[str, str]]:
+    """Topic -> (message type, offered_qos_profiles YAML as recorded, "" when none), from
+    the file's summary or, for a file without one, from the records as they come."""
+    found: dict[str, tuple[str, str]] = {}
+    for file in bag_files(path):
+        schemas: dict[int, str] = {}
+        with open(file, "rb") as stream:
+            if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+                raise ConfigError(f"bag {file}: not an MCAP file")
+            stream.seek(0)
+            try:
+                summary = make_reader(stream).get_summary()
+            except Exception:  # no summary, or a damaged one: read the records
+                summary = None
+            if summary is not None:
+                for channel in summary.channels.values():
+                    schema = summary.schemas.get(channel.schema_id)
+                    found.setdefault(channel.topic, (schema.name if schema else "",
+                                                     channel.metadata.get("offered_qos_profiles", "")))
+                continue
+            stream.seek(0)
+            try:
+                for record in StreamReader(stream, validate_crcs=True).records:
+                    if isinstance(record, Schema):
+                        schemas[record.id] = record.name
+                    elif isinstance(record, Channel) and record.topic not in found:
+                        found[record.topic] = (schemas.get(record.schema_id, ""),
+                                               record.metadata.get("offered_qos_profiles", ""))
+            except Exception:  # a damaged tail: the channels before it are what can be replayed
+                pass
+    return found
+
+
+def graph_topic(topics: Iterable[str], relative: str, namespace: str | None, path: Path) -> str | None:
+    """The one topic of ``topics`` that is ``relative`` under ``namespace`` (any namespace
+    when None); ConfigError when several graphs' topics match."""
+    found = sorted(t for t in topics if _matches(t, relative, namespace))
+    if len(found) > 1:
+        raise ConfigError(f"bag {path}: several graphs recorded ({', '.join(found)}): choose one with --namespace")
+    return found[0] if found else None
+
+
+def iter_messages(path: Path) -> Iterator[tuple[str, str, Message] | Metadata | str]:
+    """(topic, type, message) in file order (chunk CRCs checked) and the MCAP metadata
+    records, then the reason as a string when a file ended early or is damaged past that
+    point (a killed recorder: everything it flushed is still read)."""
+    for file in bag_files(path):
+        schemas: dict[int, str] = {}
+        channels: dict[int, tuple[str, str]] = {}
+        with open(file, "rb") as stream:
+            if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+                raise ConfigError(f"bag {file}: not an MCAP file")
+            stream.seek(0)
+            try:
+                for record in StreamReader(stream, validate_crcs=True).records:
+                    if isinstance(record, Schema):
+                        schemas[record.id] = record.name
+                    elif isinstance(record, Channel):
+                        channels[record.id] = (record.topic, schemas.get(record.schema_id, ""))
+                    elif isinstance(record, Message) and record.channel_id in channels:
+                        yield (*channels[record.channel_id], record)
+                    elif isinstance(record, Metadata):
+                        yield record
+            except Exception as exc:
+                # a truncated or damaged file (McapError, a CRC mismatch, zstd or lz4 errors, short
+                # reads, bad lengths: the readers raise all of these): what came before is
+                # kept and the run is marked incomplete
+                yield f"{type(exc).__name__} at byte {stream.tell()} of {file.name}"
+                return
+
+
+def _matches(topic: str, relative: str, namespace: str | None) -> bool:
+    if namespace is None:
+        return topic == f"/{relative}" or topic.endswith(f"/{relative}")
+    return topic == (f"{namespace.rstrip('/')}/{relative}" if namespace.strip("/") else f"/{relative}")
+
+
+@dataclass
+class BagRun:
+    """What one graph recorded in a bag: series by sim time (s), arrivals by the recorder's
+    clock (ns), and the configurations and reports the nodes published."""
+
+    path: Path
+    namespace: str = ""  # of the graph ("" for the root namespace)
+    messages: dict[str, int] = field(default_factory=dict)
+    unreadable: dict[str, int] = field(default_factory=dict)  # per topic: messages not of its type
+    file_complete: bool = True  # False when a file ended early (recorder killed) or is damaged
+    damage: str = ""  # why the file could not be read to its end
+    log_span_ns: tuple[int, int] = (0, 0)  # first and last log time of any message
+    t: Array = field(default_factory=lambda: np.zeros(0))  # s, sim time of each output sample
+    outputs: Array = field(default_factory=lambda: np.zeros((0, 4)))  # SMA, TD, SD, MGD (SI)
+    applied_t: Array = field(default_factory=lambda: np.zeros(0))  # s
+    dampers: tuple[str, ...] = ()
+    coefficients: Array = field(default_factory=lambda: np.zeros((0, 0)))  # N s/m, applied by the plant
+    damper_velocities: Array = field(default_factory=lambda: np.zeros((0, 0)))  # m/s
+    damper_forces: Array = field(default_factory=lambda: np.zeros((0, 0)))  # N
+    command_age: Array = field(default_factory=lambda: np.zeros(0))  # steps
+    fail_safe: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, bool))
+    lateness: Array = field(default_factory=lambda: np.zeros(0))  # s
+    arrivals: dict[str, NDArray[np.int64]] = field(default_factory=dict)  # relative topic -> (stamp, log) ns
+    commands_by_source: dict[str, tuple[int, dict[str, float]]] = field(default_factory=dict)  # count, sums
+    configurations: dict[str, dict[str, str]] = field(default_factory=dict)  # node -> entries
+    diagnostics: dict[str, dict[str, str]] = field(default_factory=dict)  # last status per name
+    plant_report: dict[str, str] | None = None  # the plant's last whole-run report
+
+    @property
+    def run_finished(self) -> bool | None:
+        """The plant's last report says it finished, not failed (None: no report in the bag)."""
+        if self.plant_report is None:
+            return None
+        return self.plant_report.get("finished") == "True" and not self.plant_report.get("failed")
+
+    @property
+    def complete(self) -> bool:
+        return self.file_complete and self.run_finished is True
+
+    @property
+    def sim_duration(self) -> float:
+        return float(self.t[-1] - self.t[0]) if self.t.size > 1 else 0.0
+
+    def configuration(self, node: str) -> dict[str, str]:
+        """The configuration of the graph's node named ``node`` (e.g. "iwm_controller")."""
+        return self.configurations.get(f"{self.namespace}/{node}", {})
+
+
+def _stamp(msg: Any) -> float:
+    return float(msg.header.stamp.sec) + 1e-9 * float(msg.header.stamp.nanosec)
+
+
+def _stamp_ns(data: bytes) -> int:
+    # the header stamp is the first field after the 4-byte encapsulation header
+    return int.from_bytes(data[4:8], "little", signed=True) * 1_000_000_000 + int.from_bytes(data[8:12], "little")
+
+
+def read_bag(path: Path, namespace: str | None = None) -> BagRun:
+    """Everything the analysis tools need of the graph under ``namespace`` (or the one graph
+    the bag holds), in one pass over the file."""
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    run = BagRun(path)
+    outputs: dict[str, tuple[list[float], list[tuple[float, ...]]]] = {}
+    applied: dict[str, list[Any]] = {}
+    arrivals: dict[str, list[tuple[int, int]]] = {}
+    commands: dict[tuple[str, str], list[Any]] = {}
+    plant_reports: dict[str, dict[str, str]] = {}
+    first_log = last_log = None
+    relatives = (STATE_TOPIC, COMMAND_TOPIC, OUTPUTS_TOPIC)
+    for item in iter_messages(path):
+        if isinstance(item, str):
+            run.file_complete, run.damage = False, item
+            break
+        if isinstance(item, Metadata):
+            if item.name.startswith("configuration "):
+                run.configurations.setdefault(item.name.removeprefix("configuration "), dict(item.metadata))
+            continue
+        topic, msgtype, record = item
+        run.messages[topic] = run.messages.get(topic, 0) + 1
+        first_log = record.log_time if first_log is None else first_log
+        last_log = record.log_time
+        is_diag = topic == DIAGNOSTICS_TOPIC
+        kind = next((r for r in (*relatives, APPLIED_TOPIC, CONFIG_TOPIC) if _matches(topic, r, namespace)), None)
+        if kind is None and not is_diag:
+            continue
+        try:
+            if kind in relatives:
+                arrivals.setdefault(topic, []).append((_stamp_ns(record.data), record.log_time))
+            if kind == STATE_TOPIC:
+                continue
+            msg: Any = typestore.deserialize_cdr(record.data, msgtype)
+            if is_diag:
+                for s in msg.status:
+                    values = {kv.key: kv.value for kv in s.values}
+                    run.diagnostics[s.name] = {"level": str(s.level), "message": s.message, **values}
+                    if s.name.endswith(": timing (whole run)"):
+                        plant_reports[s.hardware_id] = values
+            elif kind == CONFIG_TOPIC:
+                for s in msg.status:
+                    if s.name.endswith(CONFIGURATION_SUFFIX):
+                        run.configurations[s.hardware_id] = {kv.key: kv.value for kv in s.values}
+            elif kind == OUTPUTS_TOPIC:
+                named = dict(zip(msg.name, msg.position))
+                stamps, rows = outputs.setdefault(topic, ([], []))
+                rows.append(tuple(float(named[k]) for k in OUTPUT_NAMES))
+                stamps.append(_stamp(msg))
+            elif kind == APPLIED_TOPIC:
+                n = len(msg.name) - len(APPLIED_TIMING_ENTRIES)
+                if n < 1 or tuple(msg.name[n:]) != APPLIED_TIMING_ENTRIES:
+                    raise ValueError(f"{topic}: unexpected names {list(msg.name)}")
+                applied.setdefault(topic, []).append((_stamp(msg), tuple(msg.name[:n]), np.array(msg.position),
+                                                      np.array(msg.velocity[:n]), np.array(msg.effort[:n])))
+            else:  # commands
+                commands.setdefault((topic, msg.header.frame_id), []).append((tuple(msg.name), tuple(msg.effort)))
+        except (SerdeError, KeyError, ValueError, TypeError, IndexError):
+            # a message that is not what its topic carries (another publisher's): counted, skipped
+            run.unreadable[topic] = run.unreadable.get(topic, 0) + 1
+    run.log_span_ns = (first_log or 0, last_log or 0)
+    outputs_topic = graph_topic(outputs, OUTPUTS_TOPIC, namespace, path)
+    if outputs_topic is None:
+        where = f" under namespace {namespace!r}" if namespace is not None else ""
+        damage = f" (the file ends or is damaged early: {run.damage})" if run.damage else ""
+        raise ConfigError(f"bag {path}: no {OUTPUTS_TOPIC} messages{where} to score{damage}")
+    run.namespace = outputs_topic[:-len(OUTPUTS_TOPIC) - 1]
+    run.plant_report = plant_reports.get(f"{run.namespace}/iwm_plant")
+    stamps, rows = outputs[outputs_topic]
+    t, v = np.array(stamps), np.array(rows, float).reshape(-1, 4)
+    order = np.argsort(t, kind="stable")
+    run.t, run.outputs = t[order], v[order]
+    for relative in relatives:
+        name = f"{run.namespace}/{relative}"
+        run.arrivals[relative] = np.array(arrivals.get(name, []), dtype=np.int64).reshape(-1, 2)
+    rows_applied = applied.get(f"{run.namespace}/{APPLIED_TOPIC}", [])
+    if rows_applied:
+        rows_applied.sort(key=lambda r: r[0])
+        n = len(rows_applied[0][1])
+        run.dampers = rows_applied[0][1]
+        run.applied_t = np.array([r[0] for r in rows_applied])
+        position = np.array([r[2] for r in rows_applied])
+        run.coefficients = position[:, :n]
+        run.command_age, run.lateness = position[:, n], position[:, n + 2]
+        run.fail_safe = position[:, n + 1] > 0.5
+        run.damper_velocities = np.array([r[3] for r in rows_applied])
+        run.damper_forces = np.array([r[4] for r in rows_applied])
+    for (topic, source), entries in commands.items():
+        if topic == f"{run.namespace}/{COMMAND_TOPIC}":
+            sums: dict[str, float] = {}
+            for names, efforts in entries:
+                for name, c in zip(names, efforts):
+                    sums[name] = sums.get(name, 0.0) + float(c)
+            run.commands_by_source[source] = (len(entries), sums)
+    return run
 
 
 @dataclass
@@ -47,126 +321,36 @@ class BagScore:
     damage: str = ""  # why the file could not be read to its end
     unreadable: dict[str, int] = field(default_factory=dict)  # per topic: messages not of its type
     namespace: str = ""  # of the graph scored ("" for the root namespace)
+    run: BagRun | None = field(default=None, repr=False)
 
 
-def graph_topic(topics: Iterable[str], relative: str, namespace: str | None, path: Path) -> str | None:
-    """The one topic of ``topics`` that is ``relative`` under ``namespace`` (any namespace
-    when None); ConfigError when several graphs' topics match."""
-    found = sorted(t for t in topics if _matches(t, relative, namespace))
-    if len(found) > 1:
-        raise ConfigError(f"bag {path}: several graphs recorded ({', '.join(found)}): choose one with --namespace")
-    return found[0] if found else None
+def _rms(values: Array) -> PerformanceRms:
+    return PerformanceRms.from_array(np.sqrt(np.mean(values ** 2, axis=0)) if len(values) else [np.nan] * 4)
 
 
-MCAP_MAGIC = b"\x89MCAP0\r\n"
-MAX_SEGMENTS = 100_000
-DIAGNOSTICS_TOPIC = "/diagnostics"
-
-
-def iter_messages(path: Path) -> Iterator[tuple[str, str, Message] | str]:
-    """(topic, type, message) in file order (chunk CRCs checked), then the reason as a
-    string when the file ended early or is damaged past that point (a killed recorder:
-    everything it flushed is still read)."""
-    schemas: dict[int, str] = {}
-    channels: dict[int, tuple[str, str]] = {}
-    with open(path, "rb") as stream:
-        if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
-            raise ConfigError(f"bag {path}: not an MCAP file")
-        stream.seek(0)
-        try:
-            for record in StreamReader(stream, validate_crcs=True).records:
-                if isinstance(record, Schema):
-                    schemas[record.id] = record.name
-                elif isinstance(record, Channel):
-                    channels[record.id] = (record.topic, schemas.get(record.schema_id, ""))
-                elif isinstance(record, Message) and record.channel_id in channels:
-                    yield (*channels[record.channel_id], record)
-        except Exception as exc:
-            # a truncated or damaged file (McapError, a CRC mismatch, zstd or lz4 errors, short
-            # reads, bad lengths: the readers raise all of these): what came before is
-            # scored and the file is marked incomplete
-            yield f"{type(exc).__name__} at byte {stream.tell()}"
-
-
-def _matches(topic: str, relative: str, namespace: str | None) -> bool:
-    if namespace is None:
-        return topic == f"/{relative}" or topic.endswith(f"/{relative}")
-    return topic == (f"{namespace.rstrip('/')}/{relative}" if namespace.strip("/") else f"/{relative}")
-
-
-def score_bag(path: Path, segment_seconds: float | None = None, namespace: str | None = None) -> BagScore:
-    """RMS of SMA, TD, SD, MGD from the graph's outputs (under ``namespace``, or the one graph
-    the bag holds); segments of ``segment_seconds`` sim time."""
-    if not path.is_file():
-        raise ConfigError(f"bag {path}: {'is not a regular file' if path.exists() else 'does not exist'}")
+def score_run(run: BagRun, segment_seconds: float | None = None) -> BagScore:
+    """RMS of SMA, TD, SD, MGD of a read bag, overall and per ``segment_seconds`` of sim time."""
     if segment_seconds is not None and not segment_seconds > 0:
         raise ConfigError(f"segment = {segment_seconds!r} s: must be > 0")
-    typestore = get_typestore(Stores.ROS2_JAZZY)
-    result = BagScore(path)
-    outputs: dict[str, tuple[list[float], list[tuple[float, ...]]]] = {}  # per candidate topic
-    coefficients: dict[tuple[str, str], tuple[dict[str, float], list[int]]] = {}  # (topic, source)
-    plant_reports: dict[str, dict[str, str]] = {}
-    for item in iter_messages(path):
-        if isinstance(item, str):
-            result.file_complete, result.damage = False, item
-            break
-        topic, msgtype, record = item
-        result.messages[topic] = result.messages.get(topic, 0) + 1
-        wanted = topic == DIAGNOSTICS_TOPIC or _matches(topic, OUTPUTS_TOPIC, namespace) \
-            or _matches(topic, COMMAND_TOPIC, namespace)
-        if not wanted:
-            continue
-        try:
-            msg: Any = typestore.deserialize_cdr(record.data, msgtype)
-            if topic == DIAGNOSTICS_TOPIC:
-                for s in msg.status:
-                    if s.name.endswith(": timing (whole run)"):
-                        plant_reports[s.hardware_id] = {kv.key: kv.value for kv in s.values}
-            elif _matches(topic, OUTPUTS_TOPIC, namespace):
-                named = dict(zip(msg.name, msg.position))
-                row = tuple(float(named[k]) for k in OUTPUT_NAMES)
-                stamps, values = outputs.setdefault(topic, ([], []))
-                stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
-                values.append(row)
-            else:
-                sums, count = coefficients.setdefault((topic, msg.header.frame_id), ({}, [0]))
-                count[0] += 1
-                for name, c in zip(msg.name, msg.effort):
-                    sums[name] = sums.get(name, 0.0) + float(c)
-        except (SerdeError, KeyError, ValueError, TypeError):
-            # a message that is not what its topic carries (another publisher's): counted, skipped
-            result.unreadable[topic] = result.unreadable.get(topic, 0) + 1
-    outputs_topic = graph_topic(outputs, OUTPUTS_TOPIC, namespace, path)
-    if outputs_topic is None:
-        where = f" under namespace {namespace!r}" if namespace is not None else ""
-        damage = f" (the file ends or is damaged early: {result.damage})" if result.damage else ""
-        raise ConfigError(f"bag {path}: no {OUTPUTS_TOPIC} messages{where} to score{damage}")
-    result.namespace = outputs_topic[:-len(OUTPUTS_TOPIC) - 1]
-    report = plant_reports.get(f"{result.namespace}/iwm_plant")
-    # the mean coefficients of the controller the plant was bound to (others were refused)
-    bound = (report or {}).get("bound controller", "")
-    command_topic = f"{result.namespace}/{COMMAND_TOPIC}"
-    totals: dict[str, float] = {}
-    n_commands = 0
-    for (topic, source), (sums, count) in coefficients.items():
-        if topic == command_topic and (not bound or source == bound):
-            for name, value in sums.items():
-                totals[name] = totals.get(name, 0.0) + value
-            n_commands += count[0]
-    if report is not None:
-        result.run_finished = report.get("finished") == "True" and not report.get("failed")
-    result.complete = result.file_complete and result.run_finished is True
-    stamps, values = outputs[outputs_topic]
-    result.mean_coefficients = {k: v / n_commands for k, v in totals.items()} if n_commands else {}
-    t = np.array(stamps)
-    v = np.array(values)
-    order = np.argsort(t, kind="stable")
-    t, v = t[order], v[order]
-    acc = RunningRms()
-    for row in v:
-        acc.add(*row)
-    result.overall = acc.value()
-    result.sim_duration = float(t[-1] - t[0]) if t.size > 1 else 0.0
+    result = BagScore(run.path, messages=run.messages, file_complete=run.file_complete, damage=run.damage,
+                      unreadable=run.unreadable, namespace=run.namespace, run_finished=run.run_finished,
+                      complete=run.complete, sim_duration=run.sim_duration, run=run)
+    # the mean coefficients the plant applied; from the commands of the controller it was
+    # bound to (others were refused) when the bag has no /iwm/applied
+    if run.coefficients.size:
+        result.mean_coefficients = dict(zip(run.dampers, map(float, run.coefficients.mean(axis=0))))
+    else:
+        bound = (run.plant_report or {}).get("bound controller", "")
+        totals: dict[str, float] = {}
+        n_commands = 0
+        for source, (count, sums) in run.commands_by_source.items():
+            if not bound or source == bound:
+                for name, value in sums.items():
+                    totals[name] = totals.get(name, 0.0) + value
+                n_commands += count
+        result.mean_coefficients = {k: v / n_commands for k, v in totals.items()} if n_commands else {}
+    t, v = run.t, run.outputs
+    result.overall = _rms(v)
     if segment_seconds:
         if (t[-1] - t[0]) / segment_seconds > MAX_SEGMENTS:
             raise ConfigError(f"segment = {segment_seconds:g} s: more than {MAX_SEGMENTS} segments in "
@@ -175,6 +359,13 @@ def score_bag(path: Path, segment_seconds: float | None = None, namespace: str |
         for a, b in pairwise(edges):
             inside = (t >= a - 1e-12) & (t < b - 1e-12)
             if inside.any():
-                rms = PerformanceRms.from_array(np.sqrt(np.mean(v[inside] ** 2, axis=0)))
-                result.segments.append((float(a), float(b), rms))
+                result.segments.append((float(a), float(b), _rms(v[inside])))
     return result
+
+
+def score_bag(path: Path, segment_seconds: float | None = None, namespace: str | None = None) -> BagScore:
+    """RMS of SMA, TD, SD, MGD from the graph's outputs (under ``namespace``, or the one graph
+    the bag holds); segments of ``segment_seconds`` sim time."""
+    if segment_seconds is not None and not segment_seconds > 0:
+        raise ConfigError(f"segment = {segment_seconds!r} s: must be > 0")
+    return score_run(read_bag(path, namespace), segment_seconds)

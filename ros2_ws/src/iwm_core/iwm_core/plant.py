@@ -19,7 +19,7 @@ from .models import LumpedModel, bearing_stiffness, build_model
 from .parameters import SuspensionParameters
 from .srm import SrmParameters, StiffnessSummary, check_bearing_margin, radial_force_tables
 
-__all__ = ["DamperLimits", "KernelArrays", "Plant", "PlantConfig", "PlantOutputs"]
+__all__ = ["DamperLimits", "DamperStep", "KernelArrays", "Plant", "PlantConfig", "PlantOutputs"]
 
 Array = NDArray[np.float64]
 RK4_STABILITY_FRACTION = 2.5  # |lambda| dt must stay below this (RK4's boundary is ~2.8)
@@ -150,6 +150,17 @@ class PlantOutputs:
     magnetic_gap_deformation: float  # m
 
 
+@dataclass(frozen=True)
+class DamperStep:
+    """What the dampers did over one step (one entry per damper): the coefficient applied
+    after clipping to [c_min, c_max] (N s/m), the relative velocity at the step's start
+    (m/s, upper end minus lower end) and the force there, limited to f_max (N)."""
+
+    coefficients: Array
+    velocities: Array
+    forces: Array
+
+
 class Plant:
     """Stateful wrapper around ``kernel.rk4_step`` for a node ticking at ``config.dt``."""
 
@@ -168,10 +179,20 @@ class Plant:
         self.state[:n] = road_height
         self._x, self._v = self.state[:n], self.state[n:]  # views: the kernel updates state
         self.steps = 0
+        self.applied = self.arrays.passive.copy()  # N s/m, the coefficients of the last step
+        self._before = self.state.copy()
 
     @property
     def time(self) -> float:
         return self.steps * self.config.dt
+
+    def damper_step(self) -> DamperStep:
+        """The dampers' coefficient, relative velocity and force of the step just taken, at
+        its start (where the outputs are too)."""
+        a = self.arrays
+        v = self._before[a.inv_mass.size:]
+        rel = v[a.damper_ends[:, 0]] - v[a.damper_ends[:, 1]]
+        return DamperStep(self.applied, rel, np.clip(self.applied * rel, -a.force_limit, a.force_limit))
 
     def warm_up(self) -> None:
         """One step thrown away, so that loading the compiled kernel (hundreds of ms) happens
@@ -201,6 +222,7 @@ class Plant:
             reason = "air gap closed" if status == kernel.GAP_CLOSED else "state not finite"
             raise SimulationError(f"plant step at t = {t:.3f} s failed: {reason}")
         kernel.step_outputs(self._work, road_now, a.idx, self._outs)
+        self.applied, self._before = coeff, before
         self.steps += 1
         sma, td, sd, mgd = (float(o) for o in self._outs)
         return PlantOutputs(t, sma, td, sd, mgd)

@@ -13,7 +13,7 @@ from .roads import PAPER_DRIVE, ROAD_CLASSES, DriveSegment, RoadProfile, drive_p
 from .simulation import Segment, segments_for
 from .srm import SRM_OVERRIDE_KEYS, SrmParameters, load_srm_parameters
 
-__all__ = ["MODELS", "ROADS", "BuiltScenario", "Scenario", "build_scenario", "split_overrides"]
+__all__ = ["MODELS", "ROADS", "BuiltScenario", "Scenario", "build_scenario", "design_values", "split_overrides"]
 
 MODELS = ("traditional", "dva")
 ROADS = (*ROAD_CLASSES, "drive")
@@ -85,6 +85,20 @@ def node_plant_config(model: str, params_file: str, speed_kmh: float, radial_for
     overrides = read_flat_overrides(Path(params_file)) if params_file else {}
     built = build_scenario(Scenario(model=model, speed_kmh=speed_kmh, dt=dt, radial_force=radial_force), overrides)
     return with_damper_limits(built.config) if semi_active else built.config
+
+
+def design_values(config: PlantConfig) -> dict[str, float]:
+    """The resolved design a run uses, by the paper's symbols (``design.k_s``, N/m ...) and
+    the dampers' ranges (``dampers.c_s.c_min``, N s/m ...): what a bag records of it."""
+    values = {f"design.{f.name}": float(getattr(config.params, f.name)) for f in fields(config.params)}  # type: ignore[arg-type]
+    limits = config.damper_limits
+    for i, name in enumerate(config.model.damper_names):
+        values |= {f"dampers.{name}.c_min": limits.c_min[i], f"dampers.{name}.c_max": limits.c_max[i],
+                   f"dampers.{name}.f_max": limits.f_max[i]}
+    if config.srm is not None:
+        values |= {f"motor.{key}": float(getattr(config.srm, key)) for key in SRM_OVERRIDE_KEYS
+                   if hasattr(config.srm, key)}
+    return values
 
 
 MAX_SPEED_KMH = 250.0  # the nodes' range too

@@ -16,6 +16,16 @@ ones become /fl/iwm/...
   controller's fully qualified node name (the plant accepts only the one it is bound to).
 - /iwm/road_preview (nav_msgs/Path): poses[k]: stamp = sample time, position.x = distance
   travelled (m), position.z = road height (m).
+- /iwm/applied (sensor_msgs/JointState), every plant step: name = dampers, then
+  "command_age", "fail_safe", "lateness"; for a damper, position = the coefficient applied
+  (after clipping and the fail-safe, N s/m), velocity = its relative velocity (m/s),
+  effort = its force (N, limited to f_max); for the three timing entries, position = the
+  age of the command applied (steps; 99 before any), 1.0 when the fail-safe applied the
+  passive coefficients, the step's lateness against its deadline (s, 0 in lockstep).
+  Stamp = that of the outputs of the same step.
+- /iwm/config (diagnostic_msgs/DiagnosticArray), latched, once per node and after each
+  parameter change: the node's resolved parameters and derived values
+  (``configuration.py``).
 - /diagnostics (diagnostic_msgs/DiagnosticArray): each node's status at about 1 Hz (the
   plant's loop timing, the controller's and road node's counters), named by the node's
   fully qualified name.
@@ -43,6 +53,8 @@ from .wire import JointStateWire, PathWire
 
 __all__ = [
     "ALL_TOPICS",
+    "APPLIED_TIMING_ENTRIES",
+    "CONFIG_QOS",
     "CONTROL_QOS",
     "DIAGNOSTICS_QOS",
     "OUTPUT_NAMES",
@@ -50,7 +62,9 @@ __all__ = [
     "ROAD_ENTRY",
     "ROAD_QOS",
     "STREAM_QOS",
+    "TOPIC_APPLIED",
     "TOPIC_CLOCK",
+    "TOPIC_CONFIG",
     "TOPIC_COMMAND",
     "TOPIC_DIAGNOSTICS",
     "TOPIC_OUTPUTS",
@@ -60,6 +74,7 @@ __all__ = [
     "DamperCommand",
     "PlantState",
     "RoadChunk",
+    "applied_wire",
     "command_from_msg",
     "command_to_msg",
     "command_wire",
@@ -85,13 +100,17 @@ TOPIC_STATE = "iwm/state"
 TOPIC_OUTPUTS = "iwm/outputs"
 TOPIC_COMMAND = "iwm/damper_command"
 TOPIC_ROAD = "iwm/road_preview"
+TOPIC_APPLIED = "iwm/applied"
+TOPIC_CONFIG = "iwm/config"
 TOPIC_DIAGNOSTICS = "/diagnostics"
 TOPIC_PARAMETER_EVENTS = "/parameter_events"
 ALL_TOPICS = {TOPIC_CLOCK: "rosgraph_msgs/msg/Clock", TOPIC_STATE: "sensor_msgs/msg/JointState",
               TOPIC_OUTPUTS: "sensor_msgs/msg/JointState", TOPIC_COMMAND: "sensor_msgs/msg/JointState",
-              TOPIC_ROAD: "nav_msgs/msg/Path", TOPIC_DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+              TOPIC_ROAD: "nav_msgs/msg/Path", TOPIC_APPLIED: "sensor_msgs/msg/JointState",
+              TOPIC_CONFIG: "diagnostic_msgs/msg/DiagnosticArray", TOPIC_DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
               TOPIC_PARAMETER_EVENTS: "rcl_interfaces/msg/ParameterEvent"}
 ROAD_ENTRY = "road"
+APPLIED_TIMING_ENTRIES = ("command_age", "fail_safe", "lateness")  # after the dampers on /iwm/applied
 ROAD_FRAME = "road"  # frame_id of the road preview
 
 # 1 kHz streams (state, outputs, commands, clock), publisher side: reliable with a 1 s
@@ -114,6 +133,9 @@ def road_qos(depth: int) -> QoSProfile:
     """The road publisher's QoS: latched, keeping ``depth`` chunks."""
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(depth, 1), reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# Configuration: latched, the last sample per node is the configuration in force.
+CONFIG_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # /diagnostics as the ROS 2 diagnostics tools publish it (reliable, volatile).
 DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -125,9 +147,9 @@ def message_class(msgtype: str) -> type:
 
 
 def record_qos_for(topic: str) -> QoSProfile:
-    """The recorder's QoS for a topic: latched for the road (to get what was sent before
-    it started), deep for everything else."""
-    return ROAD_QOS if topic == TOPIC_ROAD else RECORD_QOS
+    """The recorder's QoS for a topic: latched for the road and the configurations (to get
+    what was sent before it started), deep for everything else."""
+    return ROAD_QOS if topic in (TOPIC_ROAD, TOPIC_CONFIG) else RECORD_QOS
 
 
 def to_time(nanoseconds: int) -> Time:
@@ -211,6 +233,11 @@ def command_wire(dampers: tuple[str, ...], source: str = "") -> JointStateWire:
 def outputs_wire() -> JointStateWire:
     """The pre-serialised layout of /iwm/outputs."""
     return JointStateWire(OUTPUT_NAMES, ("position",))
+
+
+def applied_wire(dampers: tuple[str, ...]) -> JointStateWire:
+    """The pre-serialised layout of /iwm/applied for these dampers."""
+    return JointStateWire((*dampers, *APPLIED_TIMING_ENTRIES), ("position", "velocity", "effort"))
 
 
 def road_wire() -> PathWire:

@@ -40,18 +40,21 @@ from sensor_msgs.msg import JointState
 from iwm_core.errors import SimulationError
 from iwm_core.metrics import RunningRms
 from iwm_core.plant import Plant
-from iwm_core.scenario import node_plant_config
+from iwm_core.scenario import design_values, node_plant_config
+from iwm_msgs_py.configuration import ConfigurationPublisher
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
     DIAGNOSTICS_QOS,
     ROAD_QOS,
     STREAM_QOS,
+    TOPIC_APPLIED,
     TOPIC_CLOCK,
     TOPIC_COMMAND,
     TOPIC_DIAGNOSTICS,
     TOPIC_OUTPUTS,
     TOPIC_ROAD,
     TOPIC_STATE,
+    applied_wire,
     command_from_msg,
     command_wire,
     outputs_wire,
@@ -97,7 +100,7 @@ class PlantNode(Node):
         self.add_post_set_parameters_callback(self._apply_change)
         self.road = RoadBuffer(self.dt_ns)
         self.road_refused = 0
-        self.states_published = self.outputs_published = self.clocks_published = 0
+        self.states_published = self.outputs_published = self.clocks_published = self.applied_published = 0
         self.command = self.passive.copy()
         self.command_step: int | None = None  # the state the command in force answers
         self.command_latency_ns: int | None = None
@@ -129,16 +132,22 @@ class PlantNode(Node):
         self._outputs_wire = outputs_wire()
         self._command_wire = command_wire(self.model.damper_names)
         self._road_wire = road_wire()
+        self._applied_wire = applied_wire(self.model.damper_names)
+        n_applied = len(self._applied_wire.names)
+        self._applied = {f: np.zeros(n_applied) for f in ("position", "velocity", "effort")}
         self._position = np.zeros(n + 1)
         self._velocity = np.zeros(n + 1)
         self._clock_msg = Clock()
         self.clock_pub = self.create_publisher(Clock, TOPIC_CLOCK, STREAM_QOS)
         self.state_pub = self.create_publisher(JointState, TOPIC_STATE, STREAM_QOS)
         self.outputs_pub = self.create_publisher(JointState, TOPIC_OUTPUTS, STREAM_QOS)
+        self.applied_pub = self.create_publisher(JointState, TOPIC_APPLIED, STREAM_QOS)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, DIAGNOSTICS_QOS)
         self.command_sub = self.create_subscription(JointState, TOPIC_COMMAND, self._on_command, CONTROL_QOS,
                                                     raw=True)
         self.create_subscription(PathMsg, TOPIC_ROAD, self._on_road, ROAD_QOS, raw=True)
+        self.configuration = ConfigurationPublisher(self, lambda: {"model.name": self.model.name,
+                                                                   **design_values(config)})
         self.get_logger().info(f"plant {self.model.name}, {self.cfg.speed_kmh:g} km/h, dt {self.cfg.dt:g} s, "
                                f"mode {self.cfg.mode}")
 
@@ -330,12 +339,27 @@ class PlantNode(Node):
                   out.magnetic_gap_deformation)
         self.outputs_pub.publish(self._outputs_wire.encode(k * self.dt_ns, position=values))
         self.outputs_published += 1
+        self._publish_applied(k, age, failsafe, start_ns - deadline_ns)
         self.rms.add(*values)
         self.timing.record_step(start_ns, deadline_ns, age, None if failsafe else self.command_latency_ns,
                                 failsafe, road_hold)
         if done:
             self.finished = True
             self.get_logger().info(f"done: {self.plant.steps} steps, RMS {self.rms.value()}")
+
+    def _publish_applied(self, k: int, age: int, failsafe: bool, lateness_ns: int) -> None:
+        """The dampers' step (coefficient applied, relative velocity, force) and the step's
+        timing (command age, fail-safe, lateness), on /iwm/applied."""
+        dampers = self.plant.damper_step()
+        n = dampers.coefficients.size
+        position, velocity, effort = self._applied["position"], self._applied["velocity"], self._applied["effort"]
+        position[:n] = dampers.coefficients
+        position[n:] = (age, 1.0 if failsafe else 0.0, max(lateness_ns, 0) * 1e-9)
+        velocity[:n] = dampers.velocities
+        effort[:n] = dampers.forces
+        self.applied_pub.publish(self._applied_wire.encode(k * self.dt_ns, position=position, velocity=velocity,
+                                                           effort=effort))
+        self.applied_published += 1
 
     def _publish_state(self) -> None:
         k = self.plant.steps
@@ -428,6 +452,7 @@ class PlantNode(Node):
                   (f"published {self.state_pub.topic_name}", str(self.states_published)),
                   (f"published {self.outputs_pub.topic_name}", str(self.outputs_published)),
                   (f"published {self.clock_pub.topic_name}", str(self.clocks_published)),
+                  (f"published {self.applied_pub.topic_name}", str(self.applied_published)),
                   ("cpu (% of a core)", f"{self.cpu_percent():.0f}"), ("finished", str(self.finished)),
                   ("failed", self.failed or self.lost or ""),
                   ("bound controller", self.bound_controller or ""),
@@ -447,7 +472,7 @@ class PlantNode(Node):
         if not self.context.ok():
             return ["(context shut down)"]
         wait = Duration(nanoseconds=int(timeout * 1e9))
-        return [p.topic_name for p in (self.outputs_pub, self.state_pub, self.clock_pub)
+        return [p.topic_name for p in (self.outputs_pub, self.applied_pub, self.state_pub, self.clock_pub)
                 if not p.wait_for_all_acked(wait)]
 
     def cpu_percent(self) -> float:

@@ -34,6 +34,7 @@ from iwm_msgs_py.interfaces import (
     road_qos,
     road_wire,
 )
+from iwm_msgs_py.configuration import ConfigurationPublisher
 from iwm_msgs_py.params import Param, ParameterError, declare, help_text
 from iwm_msgs_py.spin import run_node
 from iwm_msgs_py.wire import encode_diagnostic_array
@@ -108,6 +109,10 @@ class RoadNode(Node):
         self.create_timer(1.0, self._report, clock=RosClock(clock_type=ClockType.STEADY_TIME))
         self.create_subscription(Clock, TOPIC_CLOCK, self._on_clock, CONTROL_QOS)
         self._publish_up_to(self.preview_steps + 1)
+        segments = scenario.drive()
+        self.configuration = ConfigurationPublisher(self, lambda: {
+            "road.segments": ", ".join(f"{s.road_class} {s.duration:g} s" for s in segments),
+            "road.samples": int(self.heights.size), "road.rms_height": float(np.sqrt(np.mean(self.heights ** 2)))})
         self.get_logger().info(f"road {self.cfg.road}, seed {self.cfg.seed}, {scenario.total_duration:g} s, "
                                f"{self.cfg.speed_kmh:g} km/h")
 

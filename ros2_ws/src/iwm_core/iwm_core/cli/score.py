@@ -1,4 +1,4 @@
-"""``score``: RMS of SMA, TD, SD, MGD from a recorded MCAP bag (offline, no ROS needed)."""
+"""``score``: RMS of SMA, TD, SD, MGD from recorded bags, compared (offline, no ROS needed)."""
 
 from __future__ import annotations
 
@@ -7,60 +7,198 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..bag_timing import bag_timing
-from ..bags import score_bag
+from ..bag_timing import BagTiming, timing_of
+from ..bags import BagScore, read_bag, score_run
+from ..errors import ConfigError
+from ..limits import load_limits
+from ..metrics import improvement_percent
+from ..models import OUTPUT_NAMES
+from ..plots import Trace, plot_psd, plot_time_series, write_series_csv
 from .common import CommandParser, jsonable, positive_float, run_command
 
 __all__ = ["main"]
 
+UNITS = {"SMA": "m/s^2", "TD": "m", "SD": "m", "MGD": "m"}
+# what a bag says it ran, for the header of its table: (node, configuration key, label)
+_DESCRIBE = (("iwm_road", "road", "road"), ("iwm_road", "road.segments", "segments"), ("iwm_road", "seed", "seed"),
+             ("iwm_road", "speed_kmh", "km/h"), ("iwm_controller", "law.in_force", "law"),
+             ("iwm_controller", "gains_file", "gains"), ("iwm_plant", "mode", "mode"),
+             ("iwm_plant", "model", "model"), ("iwm_plant", "params_file", "design"))
 
-def _main(argv: list[str] | None) -> int:
+
+def build_parser() -> CommandParser:
     p = CommandParser(prog="score", description=__doc__.splitlines()[0])
-    p.add_argument("bag", type=Path, help="an .mcap file written by the recorder")
+    p.add_argument("bags", type=Path, nargs="+", metavar="BAG",
+                   help="bag folders (rosbag2 layout) or .mcap files; improvements are against the first")
     p.add_argument("--segment", type=positive_float("s"), default=None, metavar="S",
                    help="also score consecutive segments of S seconds of sim time (10 for the paper's drive)")
     p.add_argument("--timing", action="store_true",
-                   help="also the run's timing: real-time factor, fresh commands, latency, period (from the "
-                        "recorder's arrival times) and the plant's last /diagnostics report")
+                   help="also the run's timing from the bag alone: real-time factor, command latency (from the "
+                        "recorder's arrival times), command age, late and fail-safe steps (the plant's per-step "
+                        "record) and the plant's last /diagnostics report")
     p.add_argument("--namespace", default=None, metavar="NS",
-                   help="the graph to score when the bag holds several (e.g. /fl); default: the one it holds")
-    p.add_argument("--json", action="store_true")
-    args = p.parse_args(argv)
-    s = score_bag(args.bag, args.segment, args.namespace)
-    assert s.overall is not None
-    data: dict[str, Any] = {"bag": str(s.path), "namespace": s.namespace or "/", "complete": s.complete,
-            "file_complete": s.file_complete, "run_finished": s.run_finished,
-            "sim_duration_s": s.sim_duration,
-            "messages": s.messages, **s.overall.as_dict(), "mean_coefficients": s.mean_coefficients,
-            "segments": [{"t0_s": a, "t1_s": b, **r.as_dict()} for a, b, r in s.segments]}
-    timing = bag_timing(args.bag, args.namespace) if args.timing else None
+                   help="the graph to score when a bag holds several (e.g. /fl); default: the one it holds")
+    p.add_argument("--plot", type=Path, default=None, metavar="DIR",
+                   help="write time_series.png, psd.png and one <bag>.csv per bag into DIR (made if needed)")
+    p.add_argument("--window", type=float, nargs=2, default=None, metavar=("T0", "T1"),
+                   help="sim-time window of the time-series plot in s (default: 3 s in the middle)")
+    out = p.add_mutually_exclusive_group()
+    out.add_argument("--json", action="store_true", help="print one JSON object")
+    out.add_argument("--markdown", action="store_true", help="print the tables as Markdown")
+    return p
+
+
+def _label(path: Path, taken: set[str]) -> str:
+    name = path.stem if path.suffix == ".mcap" else path.name
+    label, n = name, 2
+    while label in taken:
+        label, n = f"{name} ({n})", n + 1
+    taken.add(label)
+    return label
+
+
+def _describe(score: BagScore) -> dict[str, str]:
+    assert score.run is not None
+    found = {}
+    for node, key, label in _DESCRIBE:
+        value = score.run.configuration(node).get(key)
+        if value is not None:
+            value = value.strip("'")
+            found[label] = Path(value).name if label in ("gains", "design") and value else value or "-"
+    return found
+
+
+def _bag_data(label: str, s: BagScore, timing: BagTiming | None, limits: Any) -> dict[str, Any]:
+    assert s.overall is not None and s.run is not None
+    data: dict[str, Any] = {
+        "label": label, "bag": str(s.path), "namespace": s.namespace or "/", "complete": s.complete,
+        "file_complete": s.file_complete, "run_finished": s.run_finished, "damage": s.damage,
+        "sim_duration_s": s.sim_duration, "messages": s.messages, "unreadable": s.unreadable,
+        **s.overall.as_dict(), "units": UNITS,
+        "stroke_ok": limits.stroke_ok(s.overall.SD), "gap_ok": limits.gap_ok(s.overall.MGD),
+        "mean_coefficients": s.mean_coefficients, "ran": _describe(s),
+        "configurations": s.run.configurations,
+        "segments": [{"t0_s": a, "t1_s": b, **r.as_dict(), "stroke_ok": limits.stroke_ok(r.SD),
+                      "gap_ok": limits.gap_ok(r.MGD)} for a, b, r in s.segments]}
     if timing is not None:
-        data["timing"] = {"real_time_factor": timing.real_time_factor, "fresh_fraction": timing.fresh_fraction,
-                          "latency_us_p50_p99_max": timing.latency_us, "period_us_p50_p99_max": timing.period_us,
-                          "diagnostics": timing.diagnostics}
+        data["timing"] = {
+            "real_time_factor": timing.real_time_factor, "fresh_fraction": timing.fresh_fraction,
+            "latency_us_p50_p99_max": timing.latency_us, "period_us_p50_p99_max": timing.period_us,
+            "steps": timing.steps, "command_age_steps_counts": timing.command_age_counts,
+            "late_steps": timing.late_steps, "fail_safe_steps": timing.fail_safe_steps,
+            "lateness_us_p50_p99_max": timing.lateness_us,
+            "plant_report": s.run.plant_report or {}}
+    return data
+
+
+def _improvements(reference: BagScore, other: BagScore) -> dict[str, Any]:
+    assert reference.overall is not None and other.overall is not None
+    result: dict[str, Any] = {"all": improvement_percent(other.overall, reference.overall)}
+    for (a, b, ref), (_, _, rms) in zip(reference.segments, other.segments):
+        result[f"{a:.1f}-{b:.1f} s"] = improvement_percent(rms, ref)
+    return result
+
+
+def _status(d: dict[str, Any]) -> str:
+    if not d["file_complete"]:
+        return f"the file ends early or is damaged ({d['damage']}): scored up to there"
+    if d["run_finished"] is False:
+        return "the plant did not finish as planned (killed, stopped or failed)"
+    if d["run_finished"] is None:
+        return "no final report of the plant: not known to have finished"
+    return "complete"
+
+
+def _table(data: dict[str, Any], markdown: bool, limits: Any) -> str:
+    lines = []
+    for d in data["bags"]:
+        ran = ", ".join(f"{k} {v}" for k, v in d["ran"].items()) or "no configuration recorded"
+        head = (f"{d['label']}: {d['sim_duration_s']:.3f} s of sim time, {sum(d['messages'].values())} messages, "
+                f"{_status(d)}; {ran}")
+        lines.append(f"**{head}**\n" if markdown else head)
+        cols = ["segment", "SMA m/s^2", "TD m", "SD m", "MGD m", f"3 rms(SD) <= {limits.stroke_limit:g} m",
+                f"3 rms(MGD) <= {limits.gap_limit:g} m"]
+        rows = [(f"{s['t0_s']:.1f}-{s['t1_s']:.1f} s", s) for s in d["segments"]] + [("all", d)]
+        body = [[label, *(f"{r[k]:.4g}" for k in OUTPUT_NAMES), "yes" if r["stroke_ok"] else "NO",
+                 "yes" if r["gap_ok"] else "NO"] for label, r in rows]
+        lines += _format(cols, body, markdown)
+        if d["mean_coefficients"]:
+            lines.append("mean coefficients applied: " + ", ".join(f"{k} {v:.0f} N s/m"
+                                                                    for k, v in d["mean_coefficients"].items()))
+        if "timing" in d:
+            t = d["timing"]
+            age = t["command_age_steps_counts"]
+            ages = ", ".join(f"{a}: {n}" for a, n in sorted(age.items())[:6]) + (" ..." if len(age) > 6 else "")
+            lines.append(f"timing: real-time factor {t['real_time_factor']:.5f}, fresh commands "
+                         f"{100 * t['fresh_fraction']:.3f} %, command latency p50/p99/max "
+                         f"{'/'.join(f'{v:.0f}' for v in t['latency_us_p50_p99_max'])} us (recorder arrivals); "
+                         f"plant steps {t['steps']}, late {t['late_steps']}, fail-safe {t['fail_safe_steps']}, "
+                         f"lateness p50/p99/max {'/'.join(f'{v:.0f}' for v in t['lateness_us_p50_p99_max'])} us, "
+                         f"command age (steps: count) {ages or 'not recorded'}")
+        lines.append("")
+    if len(data["bags"]) > 1:
+        ref = data["bags"][0]["label"]
+        lines.append(f"**improvement against {ref}, % (positive = better)**\n" if markdown
+                     else f"improvement against {ref}, % (positive = better)")
+        body = []
+        for d in data["bags"][1:]:
+            for segment, imp in d["improvement_percent"].items():
+                body.append([d["label"], segment, *(f"{imp[k]:+.2f}" for k in OUTPUT_NAMES)])
+        lines += _format(["bag", "segment", *OUTPUT_NAMES], body, markdown)
+    return "\n".join(lines).rstrip()
+
+
+def _format(cols: list[str], body: list[list[str]], markdown: bool) -> list[str]:
+    if markdown:
+        return ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|",
+                *("| " + " | ".join(row) + " |" for row in body), ""]
+    widths = [max(len(c), *(len(r[i]) for r in body)) if body else len(c) for i, c in enumerate(cols)]
+    fmt = "  ".join(f"{{:<{w}}}" if i < 1 else f"{{:>{w}}}" for i, w in enumerate(widths))
+    return [fmt.format(*cols), *(fmt.format(*row) for row in body)]
+
+
+def _plot(out: Path, labels: list[str], scores: list[BagScore], window: tuple[float, float] | None) -> list[Path]:
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"--plot {out}: cannot make the folder: {exc.strerror or exc}") from None
+    traces = []
+    for label, s in zip(labels, scores):
+        r = s.run
+        assert r is not None
+        traces.append(Trace(label, r.t, r.outputs, r.applied_t, r.coefficients, r.dampers))
+    written = [plot_time_series(traces, out / "time_series.png", window, "Time responses from the bags "
+                                "(cf. paper Fig. 7)"),
+               plot_psd(traces, out / "psd.png", "PSD of the responses from the bags (cf. paper Fig. 8)")]
+    written += [write_series_csv(tr, out / f"{tr.label}.csv") for tr in traces]
+    return written
+
+
+def _main(argv: list[str] | None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.window is not None and not args.window[0] < args.window[1]:
+        raise ConfigError(f"--window {args.window[0]:g} {args.window[1]:g}: T0 must be below T1 (s)")
+    limits = load_limits()
+    taken: set[str] = set()
+    labels, scores, timings = [], [], []
+    for bag in args.bags:
+        run = read_bag(bag, args.namespace)
+        labels.append(_label(bag, taken))
+        scores.append(score_run(run, args.segment))
+        timings.append(timing_of(run) if args.timing else None)
+    bags = [_bag_data(label, s, t, limits) for label, s, t in zip(labels, scores, timings)]
+    for d, s in zip(bags[1:], scores[1:]):
+        d["improvement_percent"] = _improvements(scores[0], s)
+    data: dict[str, Any] = {"bags": bags, "reference": labels[0],
+                            "limits_m": {"stroke": limits.stroke_limit, "gap": limits.gap_limit}}
+    if args.plot is not None:
+        data["plots"] = [str(p) for p in _plot(args.plot, labels, scores, tuple(args.window) if args.window else None)]
     if args.json:
         print(json.dumps(jsonable(data), indent=2))
     else:
-        print(f"{s.path}: {s.sim_duration:.3f} s of sim time, {sum(s.messages.values())} messages"
-              + ("" if s.file_complete else f" (the file ends early or is damaged, {s.damage}: scored up to there)")
-              + (" (the plant did not finish as planned: killed, stopped or failed)" if s.run_finished is False
-                 else " (no final report of the plant: not known to have finished)" if s.run_finished is None
-                 else ""))
-        print(f"{'segment':<16}{'SMA m/s^2':>12}{'TD m':>12}{'SD m':>12}{'MGD m':>12}")
-        rows = [(f"{a:.1f}-{b:.1f} s", r) for a, b, r in s.segments] + [("all", s.overall)]
-        for label, r in rows:
-            print(f"{label:<16}{r.SMA:>12.4g}{r.TD:>12.4g}{r.SD:>12.4g}{r.MGD:>12.4g}")
-        if timing is not None:
-            print(f"timing (recorder arrivals): real-time factor {timing.real_time_factor:.5f}, fresh commands "
-                  f"{100 * timing.fresh_fraction:.3f} %, command latency p50/p99/max "
-                  f"{'/'.join(f'{v:.0f}' for v in timing.latency_us)} us, state period p50/p99/max "
-                  f"{'/'.join(f'{v:.0f}' for v in timing.period_us)} us")
-            for name, values in sorted(timing.diagnostics.items()):
-                if name.endswith("(whole run)"):
-                    print(f"{name}: level {values.get('level')} ({values.get('message')}); "
-                          + ", ".join(f"{k} {values[k]}" for k in ("real-time factor", "fresh-command fraction",
-                                                                    "command latency p99 (us)", "fail-safe steps",
-                                                                    "late steps") if k in values))
+        print(_table(data, args.markdown, limits))
+        if args.plot is not None:
+            print(f"plots and CSV: {', '.join(data['plots'])}")
     return 0
 
 

@@ -1,0 +1,157 @@
+"""Figures of runs (cf. the paper's Fig. 7 and 8): time series and Welch PSD of the four
+outputs, and the damper coefficients applied; one CSV per run. Shared by ``score --plot``,
+``simulate --out`` and ``tune``, so a bag, an offline run and a tuning result look alike.
+
+Deflections are drawn in mm (labelled), accelerations in m/s²; no offset notation; the
+legend sits above the axes, never over the data.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .metrics import welch_psd
+from .models import OUTPUT_NAMES
+
+__all__ = ["Trace", "default_window", "plot_psd", "plot_time_series", "write_series_csv"]
+
+Array = NDArray[np.float64]
+# (name, scale to the drawn unit, unit drawn, PSD unit)
+_OUTPUTS = (("SMA", "sprung-mass acceleration", 1.0, "m/s²", "(m/s²)²/Hz"),
+            ("TD", "tyre deflection", 1e3, "mm", "m²/Hz"),
+            ("SD", "suspension deflection", 1e3, "mm", "m²/Hz"),
+            ("MGD", "magnetic gap deformation", 1e3, "mm", "m²/Hz"))
+# the road band ends at 2.83 cycles/m (47 Hz at 60 km/h): show the band, not the roll-off
+PSD_BAND_HZ = (0.5, 40.0)
+
+
+@dataclass
+class Trace:
+    """One run to draw: outputs by sim time (SMA m/s², TD, SD, MGD m) and optionally the
+    damper coefficients applied (N s/m) by their own sim times."""
+
+    label: str
+    t: Array
+    outputs: Array
+    coeff_t: Array = field(default_factory=lambda: np.zeros(0))
+    coefficients: Array = field(default_factory=lambda: np.zeros((0, 0)))
+    dampers: tuple[str, ...] = ()
+
+
+def _pyplot():  # type: ignore[no-untyped-def]
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def default_window(traces: list[Trace], seconds: float = 3.0) -> tuple[float, float]:
+    """A ``seconds`` window in the middle of the shortest run: 1 kHz traces over a whole
+    drive are a solid band, a few seconds show the waveforms."""
+    end = min(float(tr.t[-1]) for tr in traces if tr.t.size)
+    start = max(min(float(tr.t[0]) for tr in traces if tr.t.size), end / 2 - seconds / 2)
+    return start, min(end, start + seconds)
+
+
+def plot_time_series(traces: list[Trace], path: Path, window: tuple[float, float] | None = None,
+                     title: str = "Time responses") -> Path:
+    """The four outputs (and the coefficients, when a trace has them) against sim time."""
+    plt = _pyplot()
+    t0, t1 = window or default_window(traces)
+    with_coeff = [tr for tr in traces if tr.coefficients.size]
+    dampers = with_coeff[0].dampers if with_coeff else ()
+    rows = 4 + len(dampers)
+    fig, axes = plt.subplots(rows, 1, figsize=(8, 1.9 * rows + 0.8), sharex=True)
+    lines = []
+    for o, (name, long, scale, unit, _) in enumerate(_OUTPUTS):
+        ax = axes[o]
+        for tr in traces:
+            inside = (tr.t >= t0) & (tr.t <= t1)
+            (line,) = ax.plot(tr.t[inside], tr.outputs[inside, o] * scale, lw=0.8, label=tr.label)
+            if o == 0:
+                lines.append(line)
+        ax.set_ylabel(f"{name} ({unit})")
+        ax.set_title(long, fontsize=9, loc="left")
+    for d, damper in enumerate(dampers):
+        ax = axes[4 + d]
+        for tr, line in zip(traces, lines):
+            if tr.coefficients.size and damper in tr.dampers:
+                inside = (tr.coeff_t >= t0) & (tr.coeff_t <= t1)
+                ax.step(tr.coeff_t[inside], tr.coefficients[inside, tr.dampers.index(damper)], where="post",
+                        lw=0.8, color=line.get_color())
+        ax.set_ylabel("c (N s/m)")
+        ax.set_title(f"{damper} damper: coefficient applied", fontsize=9, loc="left")
+    for ax in axes:
+        ax.ticklabel_format(axis="both", useOffset=False, style="plain")
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("sim time (s)")
+    axes[-1].set_xlim(t0, t1)
+    fig.suptitle(title)
+    fig.legend(handles=lines, loc="upper center", ncol=max(1, len(lines)), bbox_to_anchor=(0.5, 0.975),
+               frameon=False)
+    fig.tight_layout(rect=(0, 0, 1, 0.955))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_psd(traces: list[Trace], path: Path, title: str = "PSD of the responses") -> Path:
+    """One-sided Welch PSD (Hann, 4 s segments, 50 % overlap) of the four outputs, in SI."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 2, figsize=(9, 6.8))
+    lines = []
+    lo, hi = PSD_BAND_HZ
+    for o, (name, long, _, _, psd_unit) in enumerate(_OUTPUTS):
+        ax = axes.flat[o]
+        shown = []
+        for tr in traces:
+            if tr.t.size < 16:
+                continue
+            rate = 1.0 / float(np.median(np.diff(tr.t)))
+            f, p = welch_psd(tr.outputs[:, o], rate)
+            band = (f >= lo) & (f <= hi)
+            (line,) = ax.loglog(f[band], p[band], lw=0.9, label=tr.label)
+            shown.append(p[band])
+            if o == 0:
+                lines.append(line)
+        if shown and all(s.size for s in shown):
+            ax.set_ylim(min(float(np.min(s)) for s in shown) / 3, max(float(np.max(s)) for s in shown) * 3)
+        ax.set_xlim(lo, hi)
+        ax.set_title(f"{name}: {long}", fontsize=9, loc="left")
+        ax.set_ylabel(f"PSD ({psd_unit})")
+        ax.set_xlabel("frequency (Hz)")
+        ax.grid(alpha=0.3, which="both")
+    fig.suptitle(title)
+    fig.legend(handles=lines, loc="upper center", ncol=max(1, len(lines)), bbox_to_anchor=(0.5, 0.965),
+               frameon=False)
+    fig.tight_layout(rect=(0, 0, 1, 0.94))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write_series_csv(trace: Trace, path: Path) -> Path:
+    """The run's outputs (and the coefficients applied at the same sim times, when known)
+    as CSV, one row per sample, SI units in the header."""
+    coeff = None
+    if trace.coefficients.size:
+        index = np.clip(np.searchsorted(trace.coeff_t, trace.t - 1e-12), 0, len(trace.coeff_t) - 1)
+        coeff = trace.coefficients[index]
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        writer = csv.writer(f)
+        units = {"SMA": "m/s^2", "TD": "m", "SD": "m", "MGD": "m"}
+        writer.writerow(["t_s", *(f"{n}_{units[n].replace('/', '_per_').replace('^2', '2')}" for n in OUTPUT_NAMES),
+                         *(f"c_{d}_Ns_per_m" for d in (trace.dampers if coeff is not None else ()))])
+        for i in range(trace.t.size):
+            row = [f"{trace.t[i]:.6f}", *(f"{v:.9g}" for v in trace.outputs[i])]
+            if coeff is not None:
+                row += [f"{v:.9g}" for v in coeff[i]]
+            writer.writerow(row)
+    return path

@@ -1,0 +1,66 @@
+"""Each node's resolved configuration, published once and latched on ``iwm/config``.
+
+A bag then says what was run (road, seed, speed, law, gains, the design's values, every
+parameter) in a standard message any ROS tool shows: a ``diagnostic_msgs/DiagnosticArray``
+with one status named "<node>: configuration", its values the node's parameters by name,
+then the derived values the node adds (``design.k_s``, ``gains.c_sky``, ...), each as the
+text of a YAML scalar. Republished on every accepted parameter change, so the latched
+sample is the configuration in force; the change itself is on /parameter_events.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from rclpy.parameter import Parameter as RosParameter
+from rclpy.publisher import Publisher
+
+from .interfaces import CONFIG_QOS, TOPIC_CONFIG
+from .wire import encode_diagnostic_array
+
+__all__ = ["CONFIGURATION_SUFFIX", "ConfigurationPublisher", "scalar_text"]
+
+CONFIGURATION_SUFFIX = ": configuration"
+
+
+def scalar_text(value: object) -> str:
+    """A parameter value as YAML scalar text that reads back to the same value (floats by
+    repr, booleans as true/false, lists in flow style)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(scalar_text(v) for v in value) + "]"
+    if isinstance(value, str):
+        return repr(value) if value == "" or value.strip() != value or ":" in value or "#" in value else value
+    return str(value)
+
+
+class ConfigurationPublisher:
+    """Publishes ``node``'s parameters and ``derived()`` on ``iwm/config`` now and after
+    every accepted parameter change."""
+
+    def __init__(self, node: Node, derived: Callable[[], Mapping[str, object]] = dict) -> None:
+        self.node = node
+        self.derived = derived
+        self.publisher: Publisher = node.create_publisher(DiagnosticArray, TOPIC_CONFIG, CONFIG_QOS)
+        node.add_post_set_parameters_callback(self._changed)
+        self.publish()
+
+    def entries(self) -> list[tuple[str, str]]:
+        params = self.node.get_parameters(sorted(self.node._parameters))  # the declared ones, in order
+        values = [(p.name, scalar_text(p.value)) for p in params]
+        return values + [(k, scalar_text(v)) for k, v in self.derived().items()]
+
+    def publish(self) -> None:
+        name = self.node.get_fully_qualified_name()
+        status = (0, f"{name}{CONFIGURATION_SUFFIX}", "resolved parameters", name, self.entries())
+        self.publisher.publish(encode_diagnostic_array(time.time_ns(), [status]))
+
+    def _changed(self, _params: list[RosParameter]) -> None:
+        if self.node.context.ok():
+            self.publish()

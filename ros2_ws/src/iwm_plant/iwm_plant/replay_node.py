@@ -1,0 +1,232 @@
+"""``replay``: publish a recorded bag's topics again, with their recorded timing and QoS.
+
+    replay BAG [--topics T [T ...]] [--rate R] [--answers TOPIC] [--wait-subscribers N] [--ros-args ...]
+
+Each chosen topic is published as the raw CDR recorded (no deserialisation), with the QoS
+its publishers offered when it was recorded (a latched topic, the road preview, is latched
+again); message i goes out (log_i - log_0) / R after the first (R = 1: as recorded; R = 0:
+no delay). ``--answers TOPIC`` paces the replay by a node that answers it, as the plant's
+lockstep does: each stamped message waits for the message on TOPIC that carries its
+header stamp (a controller's command answering a state), so a rerun loses nothing and
+goes as fast as the subscriber takes them. Without it a subscriber with a shallow queue
+(the controller keeps 4 states) can drop samples of a burst: a lockstep run's recorded
+timing (about 2 kHz) measured 69 of 3000 states dropped that way. /clock is replayed with
+the chosen topics whenever the bag holds it, so nodes on ``use_sim_time`` follow the
+recorded sim time (``--no-clock`` leaves it out).
+
+The use case it is built for: rerun a controller, with the same or another law and gains,
+against the states a run recorded, and record its commands::
+
+    recorder --ros-args -p output:=bags/rerun
+    controller_node --ros-args -p c_sky1:=1500.0
+    replay bags/run --topics /iwm/state --answers /iwm/damper_command --rate 0 --wait-subscribers 2
+
+Exit status: 0 done (or Ctrl-C), 2 a bad argument or bag, 4 subscribers not there in time
+or an answer that did not come (after one re-offer).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from rclpy.duration import Duration
+from rclpy.executors import Executor
+from rclpy.node import Node
+from rclpy.publisher import Publisher
+from rclpy.qos import QoSProfile
+from rosbags.rosbag2.metadata import parse_qos
+
+from iwm_core.bags import bag_channels, iter_messages
+from iwm_core.errors import ConfigError
+from iwm_msgs_py.bag_qos import from_bag_qos
+from iwm_msgs_py.interfaces import ALL_TOPICS, RECORD_QOS, TOPIC_CLOCK, TOPIC_PARAMETER_EVENTS, message_class
+from iwm_msgs_py.spin import run_node
+
+__all__ = ["ReplayNode", "build_parser", "main"]
+
+DEFAULT_QOS = QoSProfile(depth=100)  # reliable, volatile: for a bag that recorded no QoS
+SKIPPED = (TOPIC_PARAMETER_EVENTS,)  # every node publishes its own; replayed ones would be false
+ANSWER_TIMEOUT = 1.0  # s: an answer not in after this is asked for again, once
+
+
+class ReplayError(ConfigError):
+    pass
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="replay", description=__doc__.splitlines()[0],
+                                epilog="ROS arguments (remapping, namespace) go after --ros-args.")
+    p.add_argument("bag", type=Path, help="a bag folder (rosbag2 layout) or an .mcap file")
+    p.add_argument("--topics", nargs="+", metavar="T", default=None,
+                   help="topics to publish, as recorded (default: all but /parameter_events)")
+    p.add_argument("--rate", type=float, default=1.0, metavar="R",
+                   help="speed factor on the recorded timing; 0: as fast as the subscribers take them (default 1)")
+    p.add_argument("--answers", default=None, metavar="TOPIC",
+                   help="wait, after each stamped message, for the message on TOPIC with the same header stamp "
+                        "(e.g. /iwm/damper_command: a controller's answer to each state)")
+    p.add_argument("--no-clock", action="store_true", help="do not replay /clock with the chosen topics")
+    p.add_argument("--wait-subscribers", type=int, default=0, metavar="N",
+                   help="before the first message, wait until every chosen topic but /clock has N subscribers")
+    p.add_argument("--wait-timeout", type=float, default=30.0, metavar="S",
+                   help="give up (status 4) after S s of waiting for subscribers (default 30)")
+    p.add_argument("--settle", type=float, default=0.5, metavar="S",
+                   help="wait S s after the subscribers matched, so that their own writers match their readers "
+                        "(DDS discovery is asymmetric; default 0.5)")
+    return p
+
+
+def parse_options(argv: list[str]) -> argparse.Namespace:
+    own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    args = build_parser().parse_args(own)
+    if not 0 <= args.rate <= 1000 or args.rate != args.rate:
+        raise ReplayError(f"--rate {args.rate:g}: must be in [0, 1000] (0: as fast as subscribers take them)")
+    if args.wait_subscribers < 0:
+        raise ReplayError(f"--wait-subscribers {args.wait_subscribers}: must be >= 0")
+    if not args.wait_timeout > 0 or not args.settle >= 0:
+        raise ReplayError("--wait-timeout must be > 0 s and --settle >= 0 s")
+    return args
+
+
+class ReplayNode(Node):
+    def __init__(self, options: argparse.Namespace, **kwargs: object) -> None:
+        super().__init__("iwm_replay", **kwargs)  # type: ignore[arg-type]
+        self.options = options
+        channels = bag_channels(options.bag)
+        wanted = list(options.topics) if options.topics else [t for t in channels if t not in SKIPPED]
+        missing = [t for t in wanted if t not in channels]
+        if missing:
+            raise ReplayError(f"bag {options.bag}: no topic {', '.join(missing)}; it holds {', '.join(sorted(channels))}")
+        if not options.no_clock and TOPIC_CLOCK in channels and TOPIC_CLOCK not in wanted:
+            wanted.append(TOPIC_CLOCK)
+        self.publishers_by_topic: dict[str, Publisher] = {}
+        for topic in wanted:
+            msgtype, qos_text = channels[topic]
+            try:
+                cls = message_class(msgtype)
+            except (ImportError, AttributeError, ValueError):
+                raise ReplayError(f"bag {options.bag}: topic {topic} has type {msgtype!r}, not installed here") from None
+            try:
+                qos = from_bag_qos(parse_qos(qos_text), DEFAULT_QOS) if qos_text else DEFAULT_QOS
+            except Exception:
+                qos = DEFAULT_QOS
+            # a deep history: replayed faster than recorded, a burst must not drop samples
+            qos.depth = max(qos.depth, RECORD_QOS.depth) if topic != TOPIC_CLOCK else qos.depth
+            self.publishers_by_topic[topic] = self.create_publisher(cls, topic, qos)
+        self.published = dict.fromkeys(self.publishers_by_topic, 0)
+        self.answered: set[int] = set()  # header stamps (ns) answered on --answers
+        self.answers = 0
+        if options.answers:
+            msgtype = channels.get(options.answers, (ALL_TOPICS.get(options.answers.lstrip("/"), ""), ""))[0] \
+                or "sensor_msgs/msg/JointState"
+            self.create_subscription(message_class(msgtype), options.answers, self._on_answer, RECORD_QOS, raw=True)
+        self.failed: str | None = None
+        self.get_logger().info(f"replaying {', '.join(self.publishers_by_topic)} from {options.bag} at rate "
+                               f"{options.rate:g}")
+
+    def _on_answer(self, data: bytes) -> None:
+        self.answered.add(_stamp_ns(data))
+        self.answers += 1
+
+    def _await_answer(self, executor: Executor, publisher: Publisher, data: bytes, stamp: int) -> bool:
+        for attempt in range(2):
+            deadline = time.monotonic() + ANSWER_TIMEOUT
+            while stamp not in self.answered:
+                if time.monotonic() > deadline:
+                    break
+                executor.spin_once(timeout_sec=0.001)
+            else:
+                self.answered.discard(stamp)
+                return True
+            if attempt == 0:
+                publisher.publish(data)  # lost on the way, or the answering node restarted: once more
+        self.failed = (f"no answer on {self.options.answers} to the message stamped {stamp * 1e-9:.3f} s within "
+                       f"{2 * ANSWER_TIMEOUT:g} s")
+        return False
+
+    def wait_for_subscribers(self, executor: Executor) -> bool:
+        n = self.options.wait_subscribers
+        if n <= 0:
+            return True
+        deadline = time.monotonic() + self.options.wait_timeout
+        matched_at = None
+        while time.monotonic() < deadline:
+            short = [t for t, p in self.publishers_by_topic.items()
+                     if t != TOPIC_CLOCK and p.get_subscription_count() < n]
+            if not short:
+                matched_at = matched_at or time.monotonic()
+                if time.monotonic() - matched_at >= self.options.settle:
+                    return True
+            else:
+                matched_at = None
+            executor.spin_once(timeout_sec=0.02)
+        self.failed = (f"no {n} subscriber(s) within {self.options.wait_timeout:g} s on "
+                       + ", ".join(f"{t} ({p.get_subscription_count()})" for t, p in self.publishers_by_topic.items()
+                                   if t != TOPIC_CLOCK and p.get_subscription_count() < n))
+        return False
+
+    def replay(self, executor: Executor) -> None:
+        rate = self.options.rate
+        first_log: int | None = None
+        start = time.monotonic_ns()
+        for n, item in enumerate(iter_messages(self.options.bag)):
+            if isinstance(item, str):
+                self.get_logger().warning(f"the bag ends early ({item}): replayed up to there")
+                break
+            if not isinstance(item, tuple):
+                continue
+            topic, _, record = item
+            publisher = self.publishers_by_topic.get(topic)
+            if publisher is None:
+                continue
+            first_log = record.log_time if first_log is None else first_log
+            if rate > 0:
+                due = start + int((record.log_time - first_log) / rate)
+                wait = due - time.monotonic_ns()
+                if wait > 0:
+                    time.sleep(wait * 1e-9)
+            publisher.publish(record.data)
+            self.published[topic] += 1
+            if self.options.answers and topic != TOPIC_CLOCK:
+                if not self._await_answer(executor, publisher, record.data, _stamp_ns(record.data)):
+                    break
+            elif n % 256 == 0:
+                executor.spin_once(timeout_sec=0.0)
+        for publisher in self.publishers_by_topic.values():
+            publisher.wait_for_all_acked(Duration(seconds=2.0))
+
+    def summary(self) -> str:
+        return "replay: published " + ", ".join(f"{t} {n}" for t, n in self.published.items()) + (
+            f"; {self.answers} answers on {self.options.answers}" if self.options.answers else "")
+
+
+def _stamp_ns(data: bytes) -> int:
+    """The header stamp of a stamped message's CDR (the first field after the 4-byte encapsulation)."""
+    return int.from_bytes(data[4:8], "little", signed=True) * 1_000_000_000 + int.from_bytes(data[8:12], "little")
+
+
+def _loop(executor: Executor, node: Node) -> None:
+    assert isinstance(node, ReplayNode)
+    if node.wait_for_subscribers(executor):
+        node.replay(executor)
+
+
+def _exit(node: Node) -> int:
+    assert isinstance(node, ReplayNode)
+    print(node.summary(), file=sys.stderr, flush=True)
+    if node.failed:
+        print(f"replay: error: {node.failed}", file=sys.stderr, flush=True)
+        return 4
+    return 0
+
+
+def main(args: list[str] | None = None) -> None:
+    argv = list(sys.argv if args is None else args)
+    try:
+        options = parse_options(argv)
+    except ConfigError as exc:
+        print(f"replay: error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    run_node(lambda: ReplayNode(options), "replay", argv, loop=_loop, on_exit=_exit, config_errors=(ConfigError,))
