@@ -162,7 +162,9 @@ def test_recorded_bag_scores_like_the_plant_and_survives_a_kill(context: Context
     from iwm_core.bags import score_bag
     from iwm_plant.recorder_node import RecorderNode
 
-    bag = tmp_path / "run.mcap"
+    from iwm_core.bag_writer import bag_file
+
+    bag = tmp_path / "run"
     lockstep = [Parameter("mode", value="lockstep"), Parameter("wait_subscribers", value=1)]  # waits for the recorder
     executor, plant, nodes = _graph(context, lockstep, "hybrid", 1.0)
     recorder = RecorderNode(context=context, parameter_overrides=[Parameter("output", value=str(bag)),
@@ -174,7 +176,7 @@ def test_recorded_bag_scores_like_the_plant_and_survives_a_kill(context: Context
         spin_until(executor, lambda: False, timeout=0.1)  # one more flush period
         # a copy taken before finish() is what a killed recorder leaves behind
         partial = tmp_path / "killed.mcap"
-        partial.write_bytes(bag.read_bytes())
+        partial.write_bytes(bag_file(bag).read_bytes())
         recorder.close()
     finally:
         for n in [*nodes, recorder]:
@@ -253,7 +255,7 @@ def test_two_namespaced_graphs_side_by_side_each_score_like_their_offline_run(co
         controller = ControllerNode(context=context, namespace=ns,
                                     parameter_overrides=[Parameter("controller", value=law)])
         recorder = RecorderNode(context=context, namespace=ns, parameter_overrides=[
-            Parameter("output", value=str(tmp_path / f"{ns.strip('/')}.mcap")), Parameter("flush_period", value=0.05)])
+            Parameter("output", value=str(tmp_path / ns.strip('/'))), Parameter("flush_period", value=0.05)])
         plants[ns], recorders[ns] = plant, recorder
         nodes += [road, plant, controller, recorder]
     for n in nodes:
@@ -277,7 +279,7 @@ def test_two_namespaced_graphs_side_by_side_each_score_like_their_offline_run(co
     for ns, (seed, law) in corners.items():
         offline = _offline_rms(law, duration, seed=seed)
         np.testing.assert_allclose(plants[ns].rms.value().as_array(), offline, rtol=1e-12)
-        score = score_bag(tmp_path / f"{ns.strip('/')}.mcap")
+        score = score_bag(tmp_path / ns.strip('/'))
         assert score.namespace == ns and f"{ns}/iwm/outputs" in score.messages
         assert not any(t.startswith("/fr" if ns == "/fl" else "/fl") for t in score.messages)
         assert score.overall is not None
@@ -287,7 +289,7 @@ def test_two_namespaced_graphs_side_by_side_each_score_like_their_offline_run(co
 def test_a_remapped_topic_is_recorded_under_the_name_subscribed(context: Context, tmp_path) -> None:  # type: ignore[no-untyped-def]
     from iwm_plant.recorder_node import RecorderNode
 
-    bag = tmp_path / "remap.mcap"
+    bag = tmp_path / "remap"
     recorder = RecorderNode(context=context, cli_args=["--ros-args", "-r", "iwm/outputs:=/elsewhere/outputs"],
                             parameter_overrides=[Parameter("output", value=str(bag))])
     try:

@@ -110,13 +110,13 @@ def recorded_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
     from .test_graph import _graph, run_plant
 
-    bag = tmp_path_factory.mktemp("bag") / "run.mcap"
+    folder = tmp_path_factory.mktemp("bag") / "run"
     ctx = Context()
     rclpy.init(context=ctx)
     try:
         executor, plant, nodes = _graph(ctx, [Parameter("mode", value="lockstep"),
                                               Parameter("wait_subscribers", value=1)], "hybrid", 0.5)
-        recorder = RecorderNode(context=ctx, parameter_overrides=[Parameter("output", value=str(bag)),
+        recorder = RecorderNode(context=ctx, parameter_overrides=[Parameter("output", value=str(folder)),
                                                                   Parameter("flush_period", value=0.05)])
         executor.add_node(recorder)
         run_plant(executor, plant, timeout=60.0)
@@ -132,7 +132,9 @@ def recorded_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
         executor.shutdown()
     finally:
         rclpy.try_shutdown(context=ctx)
-    return bag
+    from iwm_core.bag_writer import bag_file
+
+    return bag_file(folder)  # the .mcap file itself: these tests cut and damage it
 
 
 def test_a_clean_bag_is_complete(recorded_bag: Path) -> None:
@@ -167,8 +169,10 @@ def test_damaged_bags_are_scored_up_to_the_damage_or_refused(recorded_bag: Path,
     noise.write_bytes(bytes(range(256)) * 4)
     with pytest.raises(ConfigError, match="not an MCAP file"):
         score_bag(noise)
-    with pytest.raises(ConfigError, match="not a regular file"):
-        score_bag(tmp_path)
+    with pytest.raises(ConfigError, match="must hold one .mcap file, it holds 2"):
+        score_bag(tmp_path)  # a folder without metadata.yaml is a bag only with one .mcap in it
+    with pytest.raises(ConfigError, match="does not exist"):
+        score_bag(tmp_path / "nothing")
 
 
 def test_a_bag_whose_plant_did_not_finish_is_not_complete(recorded_bag: Path, tmp_path: Path) -> None:

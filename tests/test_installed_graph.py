@@ -22,7 +22,7 @@ def exe(package: str, name: str) -> str:
 
 
 def test_graph_runs_in_realtime_records_and_scores(tmp_path: Path) -> None:
-    bag = tmp_path / "graph.mcap"
+    bag = tmp_path / "graph"
     env = {**os.environ, "ROS_DOMAIN_ID": str(40 + os.getpid() % 100), "ROS_LOCALHOST_ONLY": "1"}
     common = ["--ros-args", "--log-level", "warn"]
     procs = [
@@ -64,7 +64,7 @@ def test_graph_runs_in_realtime_records_and_scores(tmp_path: Path) -> None:
 
 def test_lockstep_across_processes_records_everything_published(tmp_path: Path) -> None:
     """Lockstep runs in bursts faster than 1 kHz: the recorder must still lose nothing."""
-    bag = tmp_path / "lockstep.mcap"
+    bag = tmp_path / "lockstep"
     env = {**os.environ, "ROS_DOMAIN_ID": str(140 + os.getpid() % 90), "ROS_LOCALHOST_ONLY": "1"}
     common = ["--ros-args", "--log-level", "warn"]
     procs = [

@@ -46,7 +46,7 @@ def test_controller_law_and_gains_change_at_the_next_step_and_bad_values_are_ref
     controller = ControllerNode(context=context)
     tool = rclpy.create_node("param_tool", context=context)
     client = AsyncParameterClient(tool, "/iwm_controller")
-    recorder = RecorderNode(context=context, parameter_overrides=[Parameter("output", value=str(tmp_path / "p.mcap"))])
+    recorder = RecorderNode(context=context, parameter_overrides=[Parameter("output", value=str(tmp_path / "p"))])
     for n in (road, plant, controller, tool, recorder):
         executor.add_node(n)
     try:

@@ -1,0 +1,310 @@
+"""Bags as the analysis workflow: self-describing recordings, replay, comparison, recovery."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rclpy.context import Context
+from rclpy.parameter import Parameter
+
+from iwm_controller.controller_node import ControllerNode
+from iwm_core.bag_writer import bag_file
+from iwm_core.bags import bag_channels, iter_messages, read_bag, score_bag
+from iwm_core.cli import score as score_cli
+from iwm_core.cli import simulate as simulate_cli
+from iwm_core.control import load_gains, make_control
+from iwm_core.errors import ConfigError
+from iwm_core.laws import command_coefficients
+from iwm_core.plant import KernelArrays
+from iwm_core.recovery import recover
+from iwm_core.scenario import node_plant_config
+from iwm_plant.recorder_node import RecorderNode
+from iwm_plant.replay_node import ReplayNode, parse_options
+
+from .test_graph import _graph, run_plant, spin_until
+from .test_installed_graph import exe
+
+DURATION = 1.0  # s of sim time per recorded run
+
+
+def _record(context: Context, folder: Path, law: str, duration: float = DURATION) -> Path:
+    """A lockstep graph run with ``law``, recorded into the bag ``folder``."""
+    lockstep = [Parameter("mode", value="lockstep"), Parameter("wait_subscribers", value=1)]
+    executor, plant, nodes = _graph(context, lockstep, law, duration)
+    recorder = RecorderNode(context=context, parameter_overrides=[Parameter("output", value=str(folder)),
+                                                                  Parameter("flush_period", value=0.05)])
+    executor.add_node(recorder)
+    try:
+        run_plant(executor, plant, timeout=60.0)
+        assert plant.finished and plant.failed is None
+        spin_until(executor, lambda: recorder.counts["/iwm/applied"] >= plant.plant.steps, timeout=5.0)
+        spin_until(executor, lambda: False, timeout=0.2)  # the final report
+        recorder.close()
+    finally:
+        for n in [*nodes, recorder]:
+            n.destroy_node()
+        executor.shutdown()
+    return folder
+
+
+@pytest.fixture(scope="module")
+def hybrid_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    import rclpy
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        return _record(ctx, tmp_path_factory.mktemp("bags") / "hybrid", "hybrid")
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def _commands(bag: Path) -> dict[int, tuple[float, ...]]:
+    from rosbags.typesys import Stores, get_typestore
+
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    found = {}
+    for item in iter_messages(bag):
+        if isinstance(item, tuple) and item[0] == "/iwm/damper_command":
+            msg = typestore.deserialize_cdr(item[2].data, item[1])
+            found[msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec] = tuple(msg.effort)
+    return found
+
+
+def _states(bag: Path) -> dict[int, tuple[np.ndarray, np.ndarray, float]]:
+    from rosbags.typesys import Stores, get_typestore
+
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    found = {}
+    for item in iter_messages(bag):
+        if isinstance(item, tuple) and item[0] == "/iwm/state":
+            msg = typestore.deserialize_cdr(item[2].data, item[1])
+            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            found[stamp] = (np.array(msg.position[:-1]), np.array(msg.velocity[:-1]), float(msg.position[-1]))
+    return found
+
+
+def test_a_bag_says_what_was_run_and_what_the_dampers_did(hybrid_bag: Path) -> None:
+    from rosbags.rosbag2 import Reader
+
+    run = read_bag(hybrid_bag)
+    # every node's configuration, on the latched topic and as MCAP metadata
+    assert {"/iwm_plant", "/iwm_controller", "/iwm_road", "/iwm_recorder"} <= set(run.configurations)
+    assert run.configuration("iwm_road")["road"] == "C" and run.configuration("iwm_road")["seed"] == "3"
+    assert run.configuration("iwm_controller")["law.in_force"] == "hybrid"
+    assert float(run.configuration("iwm_plant")["design.k_s"]) == 24000.0  # Table 1 (no params_file)
+    # the plant's per-step record: coefficients in their ranges, forces = clip(c v, f_max)
+    assert run.dampers == ("suspension", "absorber") and run.coefficients.shape == (1000, 2)
+    limits = node_plant_config("dva", "", 60.0, True).damper_limits
+    assert np.all(run.coefficients >= np.array(limits.c_min)) and np.all(run.coefficients <= np.array(limits.c_max))
+    np.testing.assert_allclose(run.damper_forces, np.clip(run.coefficients * run.damper_velocities,
+                                                          -np.array(limits.f_max), np.array(limits.f_max)))
+    assert np.all(run.command_age == 1) and not run.fail_safe.any() and np.all(run.lateness == 0.0)  # lockstep
+    # rosbag2 layout: metadata.yaml, counts, offered QoS (the road preview latched)
+    with Reader(hybrid_bag) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        qos = {c.topic: c.ext.offered_qos_profiles for c in reader.connections}  # type: ignore[union-attr]
+    assert counts["/iwm/outputs"] == counts["/iwm/applied"] == 1000 and counts == run.messages
+    assert qos["/iwm/road_preview"][0].durability.name == "TRANSIENT_LOCAL"
+    # DDS discovery does not carry history and depth: rosbag2 records them as unknown / 0 too
+    assert qos["/iwm/state"][0].reliability.name == "RELIABLE" and qos["/iwm/state"][0].durability.name == "VOLATILE"
+    assert "durability: transient_local" in bag_channels(hybrid_bag)["/iwm/config"][1]  # in the MCAP channel too
+
+
+def _rerun(context: Context, bag: Path, out: Path, gains: dict[str, float]) -> ReplayNode:
+    """Replay ``bag``'s states into a fresh controller with ``gains``, recording into ``out``."""
+    from rclpy.experimental import EventsExecutor
+
+    executor = EventsExecutor(context=context)
+    controller = ControllerNode(context=context, parameter_overrides=[
+        Parameter("controller", value="hybrid"), *(Parameter(k, value=v) for k, v in gains.items())])
+    recorder = RecorderNode(context=context, parameter_overrides=[Parameter("output", value=str(out)),
+                                                                  Parameter("flush_period", value=0.05)])
+    options = parse_options(["replay", str(bag), "--topics", "/iwm/state", "--answers", "/iwm/damper_command",
+                             "--rate", "0", "--wait-subscribers", "2", "--settle", "0.5"])
+    replay = ReplayNode(options, context=context)
+    for n in (controller, recorder, replay):
+        executor.add_node(n)
+    try:
+        assert replay.wait_for_subscribers(executor)
+        replay.replay(executor)
+        assert replay.failed is None
+        spin_until(executor, lambda: recorder.counts["/iwm/damper_command"] >= replay.published["/iwm/state"],
+                   timeout=5.0)
+        recorder.close()
+    finally:
+        for n in (controller, recorder, replay):
+            n.destroy_node()
+        executor.shutdown()
+    return replay
+
+
+def test_replayed_states_into_a_fresh_controller_give_the_recorded_commands(context: Context, hybrid_bag: Path,
+                                                                             tmp_path: Path) -> None:
+    original = _commands(hybrid_bag)
+    shipped = load_gains()
+    replay = _rerun(context, hybrid_bag, tmp_path / "same", {})
+    recorded_states = read_bag(hybrid_bag).messages["/iwm/state"]
+    assert replay.published["/iwm/state"] == recorded_states == replay.answers
+    again = _commands(tmp_path / "same")
+    assert len(original) == 1000 and again == original  # step by step, bit for bit
+    # other gains: the commands differ, exactly as the law computes them from the recorded states
+    other = {"c_sky1": 2 * shipped.c_sky1 + 500.0, "c_grd": 0.5 * shipped.c_grd}
+    _rerun(context, hybrid_bag, tmp_path / "other", other)
+    changed = _commands(tmp_path / "other")
+    config = node_plant_config("dva", "", 60.0, True)
+    arrays = KernelArrays.from_config(config)
+    from dataclasses import replace
+
+    control = make_control("hybrid", replace(shipped, **other), config)
+    gains = np.array(control.gains)
+    out = np.zeros(2)
+    states = _states(hybrid_bag)
+    differ = 0
+    for stamp, (x, v, z) in states.items():
+        command_coefficients(control.law, gains, x, v, z if np.isfinite(z) else 0.0, arrays.idx, arrays.passive,
+                             arrays.c_min, arrays.c_max, out)
+        assert changed[stamp] == tuple(out), stamp
+        differ += changed[stamp] != original[stamp]
+    assert differ > 100
+
+
+def test_score_of_passive_and_hybrid_bags_equals_simulate(context: Context, hybrid_bag: Path, tmp_path: Path,
+                                                          capfd: pytest.CaptureFixture[str]) -> None:
+    passive = _record(context, tmp_path / "passive", "passive")
+    assert score_cli.main([str(passive), str(hybrid_bag), "--json", "--segment", "0.5"]) == 0
+    scored = json.loads(capfd.readouterr().out)
+    assert simulate_cli.main(["--road", "C", "--duration", str(DURATION), "--seed", "3", "--controller", "hybrid",
+                              "--json"]) == 0
+    offline = json.loads(capfd.readouterr().out)
+    improvement = scored["bags"][1]["improvement_percent"]["all"]
+    for key in ("SMA", "TD", "SD", "MGD"):
+        assert improvement[key] == pytest.approx(offline["improvement_percent"][key], abs=1e-9), key
+    assert scored["bags"][0]["ran"]["law"] == "passive" and scored["bags"][1]["ran"]["law"] == "hybrid"
+    assert len(scored["bags"][1]["improvement_percent"]) == 3  # all and two segments
+    # the Markdown table and the plots
+    assert score_cli.main([str(passive), str(hybrid_bag), "--markdown", "--plot", str(tmp_path / "plots"),
+                           "--timing"]) == 0
+    text = capfd.readouterr().out
+    assert "| segment | SMA m/s^2 |" in text and "improvement against passive" in text
+    assert "command age (steps: count) 1: 1000" in text
+    for name in ("time_series.png", "psd.png", "passive.csv", "hybrid.csv"):
+        assert (tmp_path / "plots" / name).stat().st_size > 1000, name
+    header = (tmp_path / "plots" / "hybrid.csv").read_text().splitlines()[0]
+    assert header.startswith("t_s,SMA_m_per_s2,TD_m,SD_m,MGD_m,c_suspension_Ns_per_m")
+
+
+def test_a_bag_written_by_rosbags_own_writer_scores_the_same(hybrid_bag: Path, tmp_path: Path) -> None:
+    from rosbags.rosbag2 import Writer
+    from rosbags.rosbag2.enums import StoragePlugin
+    from rosbags.typesys import Stores, get_typestore
+
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    other = tmp_path / "by_rosbags"
+    channels = bag_channels(hybrid_bag)
+    with Writer(other, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connections = {t: writer.add_connection(t, msgtype, typestore=typestore) for t, (msgtype, _) in channels.items()}
+        for item in iter_messages(hybrid_bag):
+            if isinstance(item, tuple):
+                writer.write(connections[item[0]], item[2].log_time, item[2].data)
+    mine, theirs = score_bag(hybrid_bag, 0.5), score_bag(other, 0.5)
+    assert mine.overall == theirs.overall and mine.segments == theirs.segments and mine.messages == theirs.messages
+    assert theirs.complete and theirs.mean_coefficients == mine.mean_coefficients
+
+
+def test_recover_keeps_a_damaged_bag_up_to_the_damage(hybrid_bag: Path, tmp_path: Path) -> None:
+    from mcap.reader import make_reader
+
+    data = bytearray(bag_file(hybrid_bag).read_bytes())
+    with open(bag_file(hybrid_bag), "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None and len(summary.chunk_indexes) >= 4
+    middle = summary.chunk_indexes[len(summary.chunk_indexes) // 2]
+    data[middle.chunk_start_offset + middle.chunk_length // 2] ^= 0x01  # one flipped bit
+    damaged = tmp_path / "damaged.mcap"
+    damaged.write_bytes(bytes(data))
+    result = recover(damaged)
+    assert result.damage and "Error" in result.damage and result.output == tmp_path / "damaged_recovered"
+    kept = read_bag(result.output)
+    assert kept.file_complete and 0 < kept.messages["/iwm/outputs"] < 1000
+    # what is kept is exactly the start of the run, nothing guessed
+    original = read_bag(hybrid_bag)
+    n = kept.t.size
+    np.testing.assert_array_equal(kept.outputs, original.outputs[:n])
+    with pytest.raises(ConfigError, match="exists already"):
+        recover(damaged)
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="kill -9 of a process")
+def test_kill_9_of_the_recorder_then_recover(tmp_path: Path) -> None:
+    """Installed processes in real time; the recorder killed mid-run loses at most its
+    last flush period, and ``recover`` makes the file a complete bag again."""
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+
+    bag = tmp_path / "killed"
+    env = {**os.environ, "ROS_DOMAIN_ID": str(60 + os.getpid() % 90), "ROS_LOCALHOST_ONLY": "1"}
+    common = ["--ros-args", "--log-level", "warn"]
+    flush = 0.2
+    recorder = subprocess.Popen([exe("iwm_plant", "recorder"), *common, "-p", f"output:={bag}",
+                                 "-p", f"flush_period:={flush}"], env=env)
+    others = [subprocess.Popen([exe("iwm_road", "road_node"), *common, "-p", "road:=C", "-p", "duration:=8.0"], env=env),
+              subprocess.Popen([exe("iwm_controller", "controller_node"), *common], env=env)]
+    plant = subprocess.Popen([exe("iwm_plant", "plant_node"), *common, "-p", "duration:=8.0",
+                              "-p", "wait_subscribers:=1"], env=env)
+    try:
+        # kill the recorder once it has flushed 2 s of the run (the plant starts once it sees
+        # the recorder): read the file as it grows
+        deadline = time.monotonic() + 60
+        while _flushed_states(bag) < 2000 and time.monotonic() < deadline:
+            time.sleep(0.2)
+        killed_at = time.time_ns()
+        recorder.send_signal(signal.SIGKILL)
+        recorder.wait(timeout=10)
+        # 4 when the plant notices the lost recorder; DDS notices a killed process only when
+        # its lease runs out (Fast DDS: 20 s), after this 8 s run: then 0
+        assert plant.wait(timeout=60) in (0, 4)
+    finally:
+        for p in [*others, plant, recorder]:
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for p in [*others, plant]:
+            p.wait(timeout=20)
+    assert not (bag / "metadata.yaml").exists()  # the recorder never closed the bag
+    assert plant.returncode is not None
+    result = recover(bag)
+    assert not result.damage or "at byte" in result.damage
+    recovered = result.output
+    with AnyReader([recovered]) as reader:
+        counted = {c.topic: c.msgcount for c in reader.connections}
+        assert counted.get("/iwm/state", 0) > 2000, counted
+        states = sorted(reader.deserialize(raw, c.msgtype).header.stamp.nanosec // 1_000_000
+                        + reader.deserialize(raw, c.msgtype).header.stamp.sec * 1000
+                        for c, _, raw in reader.messages([c for c in reader.connections if c.topic == "/iwm/state"]))
+    with open(bag_file(recovered), "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None and summary.statistics is not None
+    assert summary.statistics.message_count == sum(counted.values()) == sum(result.messages.values())
+    # every state from the first up to the last kept, none missing
+    assert states == list(range(states[0], states[0] + len(states)))
+    # the bound: nothing recorded before the last flush is lost (flush period + delivery slack)
+    last_log = result.log_span_ns[1]
+    assert killed_at - last_log < (flush + 0.3) * 1e9, (killed_at - last_log) * 1e-9
+    assert len(states) > 500
+
+
+def _flushed_states(bag: Path) -> int:
+    if not bag_file(bag).exists():
+        return 0
+    try:
+        return sum(1 for item in iter_messages(bag) if isinstance(item, tuple) and item[0] == "/iwm/state")
+    except ConfigError:  # not even the magic flushed yet
+        return 0
