@@ -211,7 +211,8 @@ def test_a_bag_written_by_rosbags_own_writer_scores_the_same(hybrid_bag: Path, t
     other = tmp_path / "by_rosbags"
     channels = bag_channels(hybrid_bag)
     with Writer(other, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        connections = {t: writer.add_connection(t, msgtype, typestore=typestore) for t, (msgtype, _) in channels.items()}
+        connections = {t: writer.add_connection(t, msgtype, typestore=typestore)
+                       for t, (msgtype, _) in channels.items()}
         for item in iter_messages(hybrid_bag):
             if isinstance(item, tuple):
                 writer.write(connections[item[0]], item[2].log_time, item[2].data)
@@ -256,7 +257,8 @@ def test_kill_9_of_the_recorder_then_recover(tmp_path: Path) -> None:
     flush = 0.2
     recorder = subprocess.Popen([exe("iwm_plant", "recorder"), *common, "-p", f"output:={bag}",
                                  "-p", f"flush_period:={flush}"], env=env)
-    others = [subprocess.Popen([exe("iwm_road", "road_node"), *common, "-p", "road:=C", "-p", "duration:=8.0"], env=env),
+    others = [subprocess.Popen([exe("iwm_road", "road_node"), *common, "-p", "road:=C", "-p", "duration:=8.0"],
+                               env=env),
               subprocess.Popen([exe("iwm_controller", "controller_node"), *common], env=env)]
     plant = subprocess.Popen([exe("iwm_plant", "plant_node"), *common, "-p", "duration:=8.0",
                               "-p", "wait_subscribers:=1"], env=env)

@@ -103,3 +103,23 @@ def test_a_closed_air_gap_is_a_simulation_error_status_3(capsys) -> None:  # typ
     assert main(["--model", "traditional", "--road", "D"]) == 3
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "gap closed" in err and "Traceback" not in err
+
+
+def test_out_writes_plots_csv_and_json_for_any_design_and_law(tmp_path: Path) -> None:
+    design = tmp_path / "design.yaml"
+    design.write_text("k_s: 23192.0\nc_s: 1680.0\n")
+    out = tmp_path / "out"
+    result = _run("--road", "C", "--duration", "4", "--controller", "skyhook", "--params", str(design),
+                  "--out", str(out), "--json")
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)
+    for name in ("time_series.png", "psd.png", "skyhook.csv", "passive.csv", "results.json"):
+        assert (out / name).stat().st_size > 1000, name
+    rows = (out / "skyhook.csv").read_text().splitlines()
+    assert rows[0] == "t_s,SMA_m_per_s2,TD_m,SD_m,MGD_m,c_suspension_Ns_per_m,c_absorber_Ns_per_m"
+    assert len(rows) == 1 + 4000
+    # the CSV is the run: its RMS is the reported one
+    values = [[float(v) for v in r.split(",")] for r in rows[1:]]
+    sma = (sum(v[1] ** 2 for v in values) / len(values)) ** 0.5
+    assert abs(sma - data["SMA"]) < 1e-6 * data["SMA"]
+    assert json.loads((out / "results.json").read_text())["parameters"]["k_s"] == 23192.0

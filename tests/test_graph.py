@@ -159,10 +159,9 @@ def test_refused_commands_never_override_the_valid_stream(context: Context) -> N
 
 def test_recorded_bag_scores_like_the_plant_and_survives_a_kill(context: Context, tmp_path) -> None:  # type: ignore[no-untyped-def]
     from iwm_core.bag_timing import bag_timing
+    from iwm_core.bag_writer import bag_file
     from iwm_core.bags import score_bag
     from iwm_plant.recorder_node import RecorderNode
-
-    from iwm_core.bag_writer import bag_file
 
     bag = tmp_path / "run"
     lockstep = [Parameter("mode", value="lockstep"), Parameter("wait_subscribers", value=1)]  # waits for the recorder

@@ -169,7 +169,7 @@ def test_damaged_bags_are_scored_up_to_the_damage_or_refused(recorded_bag: Path,
     noise.write_bytes(bytes(range(256)) * 4)
     with pytest.raises(ConfigError, match="not an MCAP file"):
         score_bag(noise)
-    with pytest.raises(ConfigError, match="must hold one .mcap file, it holds 2"):
+    with pytest.raises(ConfigError, match=r"must hold one \.mcap file, it holds 2"):
         score_bag(tmp_path)  # a folder without metadata.yaml is a bag only with one .mcap in it
     with pytest.raises(ConfigError, match="does not exist"):
         score_bag(tmp_path / "nothing")

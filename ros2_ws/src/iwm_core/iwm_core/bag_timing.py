@@ -74,7 +74,7 @@ def timing_of(run: BagRun) -> BagTiming:
             answers.setdefault(int(stamp), int(arrived))  # the first answer to each state
         got = np.array([answers.get(int(s), -1) for s in states[:, 0]], dtype=np.int64)
         answered = got >= 0
-        result.latencies_us = (got - states[:, 1])[answered] * 1e-3
+        result.latencies_us = ((got - states[:, 1])[answered] * 1e-3).astype(np.float64)
         result.latency_us = _percentiles(result.latencies_us)
         # fresh: the answer to state k came before state k+1 (the last state has no successor)
         before_next = answered[:-1] & (got[:-1] < states[1:, 1])

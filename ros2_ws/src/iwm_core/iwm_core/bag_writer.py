@@ -13,6 +13,7 @@ and writes it out: a killed recorder loses what came after its last flush, no mo
 from __future__ import annotations
 
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any, BinaryIO
 
 from mcap.writer import CompressionType
@@ -80,7 +81,7 @@ class BagWriter(Writer):
     """A rosbag2 bag (version 9, MCAP storage, zstd chunks) that can be flushed and carry
     MCAP metadata records. Raises rosbags' WriterError when the folder exists."""
 
-    STORAGE_PLUGINS = {StoragePlugin.MCAP: FlushingMcapStorage}  # type: ignore[dict-item]
+    STORAGE_PLUGINS = MappingProxyType({StoragePlugin.MCAP: FlushingMcapStorage})  # type: ignore[misc,dict-item]
 
     def __init__(self, folder: Path) -> None:
         super().__init__(folder, version=9, storage_plugin=StoragePlugin.MCAP)

@@ -29,8 +29,9 @@ from .metrics import PerformanceRms
 from .models import OUTPUT_NAMES
 from .yaml_files import load_yaml
 
-__all__ = ["APPLIED_TOPIC", "COMMAND_TOPIC", "CONFIG_TOPIC", "OUTPUTS_TOPIC", "STATE_TOPIC", "BagRun",
-           "BagScore", "bag_channels", "bag_files", "graph_topic", "iter_messages", "read_bag", "score_bag", "score_run"]
+__all__ = ["APPLIED_TOPIC", "COMMAND_TOPIC", "CONFIG_TOPIC", "OUTPUTS_TOPIC", "STATE_TOPIC",
+           "BagRun", "BagScore", "bag_channels", "bag_files", "graph_topic", "iter_messages", "read_bag",
+           "score_bag", "score_run"]
 
 # The graph's topic names relative to its namespace (as iwm_msgs_py.interfaces has them;
 # a test checks they agree): a bag recorded under /fl has /fl/iwm/outputs.

@@ -64,8 +64,8 @@ __all__ = [
     "STREAM_QOS",
     "TOPIC_APPLIED",
     "TOPIC_CLOCK",
-    "TOPIC_CONFIG",
     "TOPIC_COMMAND",
+    "TOPIC_CONFIG",
     "TOPIC_DIAGNOSTICS",
     "TOPIC_OUTPUTS",
     "TOPIC_PARAMETER_EVENTS",
@@ -107,7 +107,8 @@ TOPIC_PARAMETER_EVENTS = "/parameter_events"
 ALL_TOPICS = {TOPIC_CLOCK: "rosgraph_msgs/msg/Clock", TOPIC_STATE: "sensor_msgs/msg/JointState",
               TOPIC_OUTPUTS: "sensor_msgs/msg/JointState", TOPIC_COMMAND: "sensor_msgs/msg/JointState",
               TOPIC_ROAD: "nav_msgs/msg/Path", TOPIC_APPLIED: "sensor_msgs/msg/JointState",
-              TOPIC_CONFIG: "diagnostic_msgs/msg/DiagnosticArray", TOPIC_DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+              TOPIC_CONFIG: "diagnostic_msgs/msg/DiagnosticArray",
+              TOPIC_DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
               TOPIC_PARAMETER_EVENTS: "rcl_interfaces/msg/ParameterEvent"}
 ROAD_ENTRY = "road"
 APPLIED_TIMING_ENTRIES = ("command_age", "fail_safe", "lateness")  # after the dampers on /iwm/applied

@@ -98,7 +98,8 @@ class ReplayNode(Node):
         wanted = list(options.topics) if options.topics else [t for t in channels if t not in SKIPPED]
         missing = [t for t in wanted if t not in channels]
         if missing:
-            raise ReplayError(f"bag {options.bag}: no topic {', '.join(missing)}; it holds {', '.join(sorted(channels))}")
+            raise ReplayError(f"bag {options.bag}: no topic {', '.join(missing)}; it holds "
+                              f"{', '.join(sorted(channels))}")
         if not options.no_clock and TOPIC_CLOCK in channels and TOPIC_CLOCK not in wanted:
             wanted.append(TOPIC_CLOCK)
         self.publishers_by_topic: dict[str, Publisher] = {}
@@ -107,7 +108,8 @@ class ReplayNode(Node):
             try:
                 cls = message_class(msgtype)
             except (ImportError, AttributeError, ValueError):
-                raise ReplayError(f"bag {options.bag}: topic {topic} has type {msgtype!r}, not installed here") from None
+                raise ReplayError(f"bag {options.bag}: topic {topic} has type {msgtype!r}, "
+                                  "not installed here") from None
             try:
                 qos = from_bag_qos(parse_qos(qos_text), DEFAULT_QOS) if qos_text else DEFAULT_QOS
             except Exception:

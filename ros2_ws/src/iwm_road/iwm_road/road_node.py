@@ -24,6 +24,7 @@ from rosgraph_msgs.msg import Clock
 from iwm_core.errors import ConfigError
 from iwm_core.roads import drive_profile
 from iwm_core.scenario import ROADS, Scenario
+from iwm_msgs_py.configuration import ConfigurationPublisher
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
     DIAGNOSTICS_QOS,
@@ -34,7 +35,6 @@ from iwm_msgs_py.interfaces import (
     road_qos,
     road_wire,
 )
-from iwm_msgs_py.configuration import ConfigurationPublisher
 from iwm_msgs_py.params import Param, ParameterError, declare, help_text
 from iwm_msgs_py.spin import run_node
 from iwm_msgs_py.wire import encode_diagnostic_array

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 from dataclasses import asdict, replace
@@ -10,13 +11,14 @@ from typing import Any
 
 from .. import kernel
 from ..control import load_gains, make_control
-from ..errors import SimulationError
+from ..errors import ConfigError, SimulationError
 from ..laws import GAIN_NAMES, LAW_IDS
 from ..metrics import PerformanceRms, improvement_percent
 from ..parameters import read_flat_overrides
+from ..plots import Trace, plot_psd, plot_time_series, write_series_csv
 from ..scenario import MODELS, ROADS, BuiltScenario, Scenario, build_scenario, with_damper_limits
 from ..simulation import RunResult, run
-from .common import CommandParser, jsonable, non_negative_int, positive_float, run_command
+from .common import CommandParser, jsonable, make_out_dir, non_negative_int, positive_float, run_command
 
 __all__ = ["build_parser", "main", "summarise"]
 
@@ -51,6 +53,11 @@ def build_parser() -> CommandParser:
     parser.add_argument("--gains", type=Path, metavar="FILE",
                         help="gains YAML as written by tune (default: the shipped tuned gains)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--out", type=Path, metavar="DIR",
+                        help="also write time_series.png, psd.png (cf. the paper's Fig. 7 and 8), <controller>.csv "
+                             "(and passive.csv with a semi-active controller) and results.json into DIR")
+    parser.add_argument("--window", type=float, nargs=2, default=None, metavar=("T0", "T1"),
+                        help="sim-time window of the time-series plot in s (default: 3 s in the middle)")
     return parser
 
 
@@ -116,8 +123,28 @@ def format_table(data: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _write_out(args: argparse.Namespace, built: BuiltScenario, result: RunResult, passive: RunResult | None,
+               data: dict[str, Any]) -> list[Path]:
+    """The run's plots, CSV and JSON (the passive run beside a semi-active one)."""
+    make_out_dir(args.out)
+    dampers = built.config.model.damper_names
+    traces = [Trace(args.controller, result.times, result.outputs, result.times, result.coefficients, dampers)]
+    if passive is not None:
+        traces.insert(0, Trace("passive", passive.times, passive.outputs, passive.times, passive.coefficients,
+                               dampers))
+    where = f"{args.model}, road {args.road}, {args.speed:g} km/h, seed {args.seed}"
+    files = [plot_time_series(traces, args.out / "time_series.png", tuple(args.window) if args.window else None,
+                              f"Time responses, {where} (cf. paper Fig. 7)"),
+             plot_psd(traces, args.out / "psd.png", f"PSD of the responses, {where} (cf. paper Fig. 8)")]
+    files += [write_series_csv(tr, args.out / f"{tr.label}.csv") for tr in traces]
+    (args.out / "results.json").write_text(json.dumps(jsonable(data), indent=2), encoding="utf-8")
+    return [*files, args.out / "results.json"]
+
+
 def _main(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
+    if args.window is not None and not args.window[0] < args.window[1]:
+        raise ConfigError(f"--window {args.window[0]:g} {args.window[1]:g}: T0 must be below T1 (s)")
     overrides = read_flat_overrides(args.params) if args.params else {}
     scenario = Scenario(model=args.model, road=args.road, speed_kmh=args.speed,
                         duration=args.duration, seed=args.seed, dt=args.dt,
@@ -132,9 +159,10 @@ def _main(argv: list[str] | None) -> int:
                  segments=built.segments, control=control)
     data = summarise(built, result)
     data["controller"] = args.controller
+    passive = None
     if semi_active:
         passive = run(built.config, built.road, duration=scenario.total_duration,
-                      segments=built.segments, record=False)
+                      segments=built.segments, record=args.out is not None)
         data["gains"] = {"lqr": asdict(gains.lqr)} if args.controller == "clipped-optimal" \
             else dict(zip(GAIN_NAMES, control.gains))
         data["passive"] = passive.overall.as_dict()
@@ -142,10 +170,14 @@ def _main(argv: list[str] | None) -> int:
         for seg, base in zip(data["segments"], passive.segment_rms):
             controlled = PerformanceRms(seg["SMA"], seg["TD"], seg["SD"], seg["MGD"])
             seg["improvement_percent"] = improvement_percent(controlled, base)
+    if args.out is not None:
+        data["files"] = [str(f) for f in _write_out(args, built, result, passive, data)]
     if args.json:
         print(json.dumps(jsonable(data), indent=2))
     else:
         print(format_table(data))
+        if args.out is not None:
+            print(f"written: {', '.join(data['files'])}")
     if result.status != kernel.OK:
         raise SimulationError(f"{data['status'].replace('_', ' ')} at t = {result.failure_time:.3f} s; "
                               "results up to then are not scored")

@@ -26,9 +26,9 @@ from ..errors import ConfigError
 from ..laws import GAIN_NAMES, HYBRID
 from ..limits import Limits, load_limits
 from ..lqr import LqrWeights
-from ..metrics import welch_psd
 from ..parameters import apply_overrides, default_parameters, read_flat_overrides
 from ..plant import PlantConfig
+from ..plots import Trace, plot_psd, plot_time_series
 from ..roads import RoadProfile, iso8608_profile
 from ..scenario import with_damper_limits
 from ..simulation import Control, run
@@ -84,46 +84,6 @@ def _plot_front(path: Path, hybrid: ParetoFront, lqr: ParetoFront, passive: np.n
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
-def _plot_responses(out: Path, t: np.ndarray, passive: np.ndarray, hybrid: np.ndarray, dt: float) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    labels = ("SMA (m/s²)", "TD (m)", "SD (m)", "MGD (m)")
-    fig, axes = plt.subplots(4, 1, figsize=(7, 8), sharex=True)
-    for o, ax in enumerate(axes):
-        ax.plot(t, passive[:, o], lw=0.7, label="passive")
-        ax.plot(t, hybrid[:, o], lw=0.7, label="hybrid")
-        ax.set_ylabel(labels[o])
-        ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right")
-    axes[-1].set_xlabel("time (s)")
-    fig.suptitle("Time responses, C road 60 km/h (cf. paper Fig. 7)")
-    fig.tight_layout()
-    fig.savefig(out / "time_response.png", dpi=110)
-    plt.close(fig)
-    fig, axes = plt.subplots(3, 1, figsize=(7, 8))
-    for ax, o in zip(axes, (0, 1, 3)):
-        shown = []
-        for sig, name in ((passive, "passive"), (hybrid, "hybrid")):
-            f, p = welch_psd(sig[:, o], 1 / dt)
-            ax.loglog(f[1:], p[1:], lw=0.8, label=name)
-            shown.append(p[(f >= 0.5) & (f <= 40)])
-        # the road band ends at 2.83 cycle/m (47 Hz at 60 km/h): show the band, not the roll-off
-        ax.set_xlim(0.5, 40)
-        ax.set_ylim(min(map(np.min, shown)) / 3, max(map(np.max, shown)) * 3)
-        ax.set_ylabel(f"PSD {labels[o]}²/Hz")
-        ax.grid(alpha=0.3, which="both")
-    axes[0].legend()
-    axes[-1].set_xlabel("frequency (Hz)")
-    fig.suptitle("PSD of the responses (cf. paper Fig. 8)")
-    fig.tight_layout()
-    fig.savefig(out / "psd.png", dpi=110)
     plt.close(fig)
 
 
@@ -246,10 +206,13 @@ def write_outputs(out: Path, t: TuneRun, res: dict[str, Any]) -> None:
             writer.writerow(["clipped-optimal", *[""] * 5, w, *r, ok, False])
     _plot_front(out / "pareto.png", t.front, t.lqr, t.passive, t.chosen)
     config = t.config
-    t10 = int(round(10.0 / config.dt))
-    rec_p = run(config, t.road, duration=t.duration).outputs
-    rec_h = run(config, t.road, duration=t.duration, control=Control(HYBRID, tuple(t.gains.values()))).outputs
-    _plot_responses(out, np.arange(t10) * config.dt, rec_p[:t10], rec_h[:t10], config.dt)
+    dampers = config.model.damper_names
+    traces = []
+    for label, control in (("passive", Control()), ("hybrid", Control(HYBRID, tuple(t.gains.values())))):
+        r = run(config, t.road, duration=t.duration, control=control)
+        traces.append(Trace(label, r.times, r.outputs, r.times, r.coefficients, dampers))
+    plot_time_series(traces, out / "time_response.png", title="Time responses, tuning road (cf. paper Fig. 7)")
+    plot_psd(traces, out / "psd.png", title="PSD of the responses, tuning road (cf. paper Fig. 8)")
     _write_gains(out / "gains.yaml", t.gains, res)
     (out / "results.json").write_text(json.dumps(jsonable(res), indent=2), encoding="utf-8")
     (out / "results.md").write_text(_markdown(t, res), encoding="utf-8")
