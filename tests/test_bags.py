@@ -299,6 +299,8 @@ def test_kill_9_of_the_recorder_then_recover(tmp_path: Path) -> None:
     assert states == list(range(states[0], states[0] + len(states)))
     # the bound: nothing recorded before the last flush is lost (flush period + delivery slack)
     last_log = result.log_span_ns[1]
+    print(f"kill -9 of the recorder: last message kept {(killed_at - last_log) * 1e-3:.0f} us before the kill "
+          f"(flush period {flush * 1e6:.0f} us), {sum(result.messages.values())} messages kept")
     assert killed_at - last_log < (flush + 0.3) * 1e9, (killed_at - last_log) * 1e-9
     assert len(states) > 500
 
