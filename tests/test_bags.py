@@ -196,7 +196,7 @@ def test_score_of_passive_and_hybrid_bags_equals_simulate(context: Context, hybr
     text = capfd.readouterr().out
     assert "| segment | SMA m/s^2 |" in text and "improvement against passive" in text
     assert "command age (steps: count) 1: 1000" in text
-    for name in ("time_series.png", "psd.png", "passive.csv", "hybrid.csv"):
+    for name in ("time_series.png", "psd.png", "timing.png", "passive.csv", "hybrid.csv"):
         assert (tmp_path / "plots" / name).stat().st_size > 1000, name
     header = (tmp_path / "plots" / "hybrid.csv").read_text().splitlines()[0]
     assert header.startswith("t_s,SMA_m_per_s2,TD_m,SD_m,MGD_m,c_suspension_Ns_per_m")

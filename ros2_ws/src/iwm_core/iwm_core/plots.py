@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from .metrics import welch_psd
 from .models import OUTPUT_NAMES
 
-__all__ = ["Trace", "default_window", "plot_psd", "plot_time_series", "write_series_csv"]
+__all__ = ["Trace", "default_window", "plot_psd", "plot_time_series", "plot_timing", "write_series_csv"]
 
 Array = NDArray[np.float64]
 # (name, scale to the drawn unit, unit drawn, PSD unit)
@@ -132,6 +132,44 @@ def plot_psd(traces: list[Trace], path: Path, title: str = "PSD of the responses
     fig.legend(handles=lines, loc="upper center", ncol=max(1, len(lines)), bbox_to_anchor=(0.5, 0.965),
                frameon=False)
     fig.tight_layout(rect=(0, 0, 1, 0.94))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_timing(labels: list[str], latencies_us: list[Array], ages: list[dict[int, int]], path: Path) -> Path:
+    """Histograms of the command latency (us, from the recorder's arrival times) and of the
+    age of the command the plant applied (steps), one series per run."""
+    plt = _pyplot()
+    from matplotlib.ticker import MaxNLocator
+
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
+    top = max([float(np.percentile(x, 99.9)) for x in latencies_us if x.size] or [1000.0])
+    bins = np.linspace(0.0, max(top, 1.0), 80)
+    handles = []
+    for label, lat in zip(labels, latencies_us):
+        if lat.size:
+            _, _, patches = left.hist(np.minimum(lat, bins[-1]), bins=bins, histtype="step", lw=1.0, label=label)
+            handles.append(patches[0])
+    left.set_yscale("log")
+    left.set_xlabel("command latency (µs; the last bin holds everything above)")
+    left.set_ylabel("states")
+    left.set_title("state published to its answer arriving (recorder clock)", fontsize=9, loc="left")
+    width = 0.8 / max(len(labels), 1)
+    for i, (label, counts) in enumerate(zip(labels, ages)):
+        if counts:
+            keys = sorted(counts)
+            right.bar(np.array(keys) + (i - (len(labels) - 1) / 2) * width, [counts[k] for k in keys], width,
+                      label=label)
+    right.set_yscale("log")
+    right.xaxis.set_major_locator(MaxNLocator(integer=True))
+    right.set_xlabel("age of the command applied (steps of 1 ms)")
+    right.set_ylabel("plant steps")
+    right.set_title("the plant's per-step record (/iwm/applied)", fontsize=9, loc="left")
+    for ax in (left, right):
+        ax.grid(alpha=0.3)
+    fig.legend(handles=handles or None, labels=labels, loc="upper center", ncol=max(1, len(labels)), frameon=False)
+    fig.tight_layout(rect=(0, 0, 1, 0.92))
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

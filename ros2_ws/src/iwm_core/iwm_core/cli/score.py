@@ -13,7 +13,7 @@ from ..errors import ConfigError
 from ..limits import load_limits
 from ..metrics import improvement_percent
 from ..models import OUTPUT_NAMES
-from ..plots import Trace, plot_psd, plot_time_series, write_series_csv
+from ..plots import Trace, plot_psd, plot_time_series, plot_timing, write_series_csv
 from .common import CommandParser, jsonable, positive_float, run_command
 
 __all__ = ["main"]
@@ -39,7 +39,8 @@ def build_parser() -> CommandParser:
     p.add_argument("--namespace", default=None, metavar="NS",
                    help="the graph to score when a bag holds several (e.g. /fl); default: the one it holds")
     p.add_argument("--plot", type=Path, default=None, metavar="DIR",
-                   help="write time_series.png, psd.png and one <bag>.csv per bag into DIR (made if needed)")
+                   help="write time_series.png, psd.png (with --timing also timing.png: latency and command-age "
+                        "histograms) and one <bag>.csv per bag into DIR (made if needed)")
     p.add_argument("--window", type=float, nargs=2, default=None, metavar=("T0", "T1"),
                    help="sim-time window of the time-series plot in s (default: 3 s in the middle)")
     out = p.add_mutually_exclusive_group()
@@ -157,7 +158,8 @@ def _format(cols: list[str], body: list[list[str]], markdown: bool) -> list[str]
     return [fmt.format(*cols), *(fmt.format(*row) for row in body)]
 
 
-def _plot(out: Path, labels: list[str], scores: list[BagScore], window: tuple[float, float] | None) -> list[Path]:
+def _plot(out: Path, labels: list[str], scores: list[BagScore], window: tuple[float, float] | None,
+          timings: list[BagTiming | None]) -> list[Path]:
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -171,6 +173,9 @@ def _plot(out: Path, labels: list[str], scores: list[BagScore], window: tuple[fl
                                 "(cf. paper Fig. 7)"),
                plot_psd(traces, out / "psd.png", "PSD of the responses from the bags (cf. paper Fig. 8)")]
     written += [write_series_csv(tr, out / f"{tr.label}.csv") for tr in traces]
+    if all(t is not None for t in timings):
+        written.append(plot_timing(labels, [t.latencies_us for t in timings if t is not None],
+                                   [t.command_age_counts for t in timings if t is not None], out / "timing.png"))
     return written
 
 
@@ -192,7 +197,8 @@ def _main(argv: list[str] | None) -> int:
     data: dict[str, Any] = {"bags": bags, "reference": labels[0],
                             "limits_m": {"stroke": limits.stroke_limit, "gap": limits.gap_limit}}
     if args.plot is not None:
-        data["plots"] = [str(p) for p in _plot(args.plot, labels, scores, tuple(args.window) if args.window else None)]
+        data["plots"] = [str(p) for p in _plot(args.plot, labels, scores,
+                                                   tuple(args.window) if args.window else None, timings)]
     if args.json:
         print(json.dumps(jsonable(data), indent=2))
     else:
