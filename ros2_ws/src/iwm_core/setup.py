@@ -27,6 +27,7 @@ setup(
             'tune = iwm_core.cli.tune:main',
             'score = iwm_core.cli.score:main',
             'recover = iwm_core.cli.recover:main',
+            'sweep = iwm_core.cli.sweep:main',
         ],
     },
 )

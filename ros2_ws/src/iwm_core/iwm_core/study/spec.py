@@ -1,0 +1,225 @@
+"""A study spec (YAML) turned into validated runs, grouped into kernel batches.
+
+Keys are named as in ``simulate --json``'s output; each is a value or a list, and the study
+is their product::
+
+    model: dva                     # traditional | dva
+    road: [B, C, D]                # A..H | drive (the paper's B, C, D)
+    speed_kmh: [40.0, 60.0, 80.0]  # (0, 250]
+    seed: {count: 8}               # a seed, a list, or {count: N[, first: S]}: S, S+1, ...
+    duration: 10.0                 # s (for drive: per segment)
+    params: [null, paper_table3.yaml, {k_s: 23192.0}]   # Table 1, a design file, overrides
+    controller: [passive, hybrid]  # the laws of simulate --controller
+    gains: null                    # the shipped gains, a gains file, or {c_sky1: 1500.0, ...}
+
+Files are relative to the spec's folder. Every entry is checked before any work: a bad one
+is one line naming the key and what is allowed. Runs that share a road (model, road, speed,
+seed, duration) and a law form one batch through the kernel (designs and gains vary within
+it), each run as ``simulate`` would run it (passive: no damper ranges; semi-active: those
+of dampers.yaml).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from ..control import ControllerGains, load_gains
+from ..errors import ConfigError
+from ..laws import GAIN_NAMES, LAW_IDS
+from ..parameters import read_flat_overrides
+from ..scenario import MAX_SPEED_KMH, MODELS, ROADS, Scenario, check_size, split_overrides
+from ..yaml_files import load_yaml
+
+__all__ = ["KEYS", "Case", "Group", "StudySpec", "load_spec", "parse_spec"]
+
+KEYS = ("model", "road", "speed_kmh", "seed", "duration", "params", "controller", "gains")
+DEFAULTS: dict[str, Any] = {"model": "dva", "road": "drive", "speed_kmh": 60.0, "seed": 1, "duration": 10.0,
+                            "params": None, "controller": "passive", "gains": None}
+MAX_RUNS = 100_000
+MAX_SEEDS = 10_000
+
+
+@dataclass(frozen=True)
+class Choice:
+    """A design or a gains set: its label in the results, and its values."""
+
+    label: str  # "" for the default (Table 1 / the shipped gains)
+    values: tuple[tuple[str, float], ...]
+
+
+@dataclass(frozen=True)
+class Case:
+    """One run of the study, by its inputs."""
+
+    model: str
+    road: str
+    speed_kmh: float
+    seed: int
+    duration: float
+    params: Choice
+    controller: str
+    gains: Choice
+
+    @property
+    def semi_active(self) -> bool:
+        return self.controller != "passive"
+
+    def scenario(self) -> Scenario:
+        return Scenario(model=self.model, road=self.road, speed_kmh=self.speed_kmh, duration=self.duration,
+                        seed=self.seed)
+
+    def controller_gains(self) -> ControllerGains:
+        return replace(load_gains(), **dict(self.gains.values)) if self.gains.values else load_gains()
+
+    def inputs(self) -> dict[str, Any]:
+        """The run's inputs under the spec's names, as the results table has them."""
+        return {"model": self.model, "road": self.road, "speed_kmh": self.speed_kmh, "seed": self.seed,
+                "duration": self.duration, "params": self.params.label, "controller": self.controller,
+                "gains": self.gains.label}
+
+
+@dataclass(frozen=True)
+class Group:
+    """Runs that share one road and one law: one kernel batch."""
+
+    index: int
+    cases: tuple[Case, ...]
+
+
+@dataclass(frozen=True)
+class StudySpec:
+    values: Mapping[str, tuple[Any, ...]]  # per key, the validated values
+    cases: tuple[Case, ...]
+
+    def groups(self) -> tuple[Group, ...]:
+        by_key: dict[tuple[Any, ...], list[Case]] = {}
+        for case in self.cases:
+            srm_keys = tuple(sorted(split_overrides(case.model, dict(case.params.values))[1].items()))
+            # the kernel runs one law per batch (gains and designs vary within it)
+            key = (case.model, case.road, case.speed_kmh, case.seed, case.duration, case.controller, srm_keys)
+            by_key.setdefault(key, []).append(case)
+        return tuple(Group(i, tuple(cases)) for i, cases in enumerate(by_key.values()))
+
+
+def _as_list(spec: Mapping[str, Any], key: str) -> list[Any]:
+    value = spec.get(key, DEFAULTS[key])
+    items = list(value) if isinstance(value, list) else [value]
+    if not items:
+        raise ConfigError(f"spec: {key} is an empty list; give a value or a list of values")
+    return items
+
+
+def _number(key: str, value: Any, low: float, high: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or not low < value <= high:
+        raise ConfigError(f"spec: {key} = {value!r}: must be a number in ({low:g}, {high:g}]")
+    return float(value)
+
+
+def _seeds(value: Any) -> list[int]:
+    if isinstance(value, dict):
+        if set(value) - {"count", "first"} or "count" not in value:
+            raise ConfigError(f"spec: seed = {value!r}: a count is {{count: N}} or {{count: N, first: S}}")
+        count, first = value["count"], value.get("first", 1)
+        if not isinstance(count, int) or isinstance(count, bool) or not 1 <= count <= MAX_SEEDS:
+            raise ConfigError(f"spec: seed count = {count!r}: must be an integer in [1, {MAX_SEEDS}]")
+        if not isinstance(first, int) or isinstance(first, bool) or first < 0:
+            raise ConfigError(f"spec: seed first = {first!r}: must be an integer >= 0")
+        return list(range(first, first + count))
+    items = value if isinstance(value, list) else [value]
+    for s in items:
+        if not isinstance(s, int) or isinstance(s, bool) or s < 0:
+            raise ConfigError(f"spec: seed = {s!r}: must be an integer >= 0, a list of them, or {{count: N}}")
+    if not items:
+        raise ConfigError("spec: seed is an empty list")
+    return list(items)
+
+
+def _design(value: Any, base: Path, model: str) -> Choice:
+    if value is None:
+        return Choice("", ())
+    if isinstance(value, str):
+        path = (base / value) if not Path(value).is_absolute() else Path(value)
+        overrides = read_flat_overrides(path)
+        label = value
+    elif isinstance(value, dict):
+        overrides = {}
+        for k, v in value.items():
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ConfigError(f"spec: params {k} = {v!r}: must be a finite number")
+            overrides[str(k)] = float(v)
+        label = ",".join(f"{k}={v:g}" for k, v in overrides.items())
+    else:
+        raise ConfigError(f"spec: params = {value!r}: must be null (Table 1), a design file or a mapping "
+                          "symbol: number")
+    split_overrides(model, overrides)  # unknown symbols refused, naming the allowed ones
+    return Choice(label, tuple(overrides.items()))
+
+
+def _gains(value: Any, base: Path) -> Choice:
+    if value is None:
+        return Choice("", ())
+    if isinstance(value, str):
+        path = (base / value) if not Path(value).is_absolute() else Path(value)
+        gains = load_gains(path)
+        return Choice(value, tuple(zip(GAIN_NAMES, gains.vector())))
+    if isinstance(value, dict):
+        unknown = sorted(set(value) - set(GAIN_NAMES))
+        if unknown:
+            raise ConfigError(f"spec: gains key {unknown[0]!r}: allowed are {', '.join(GAIN_NAMES)}")
+        values = tuple((k, _number(f"gains {k}", v, -1e-300, 1e6)) for k, v in value.items())
+        replace(load_gains(), **dict(values))  # range checks of the gains themselves
+        return Choice(",".join(f"{k}={v:g}" for k, v in values), values)
+    raise ConfigError(f"spec: gains = {value!r}: must be null (the shipped gains), a gains file or a mapping")
+
+
+def parse_spec(spec: Any, base: Path = Path(".")) -> StudySpec:
+    """Validate a spec mapping (files relative to ``base``) into its runs."""
+    if not isinstance(spec, dict):
+        raise ConfigError(f"spec: must be a mapping of {', '.join(KEYS)}")
+    unknown = sorted(set(spec) - set(KEYS))
+    if unknown:
+        raise ConfigError(f"spec: unknown key {unknown[0]!r}: allowed are {', '.join(KEYS)}")
+    models = _as_list(spec, "model")
+    for m in models:
+        if m not in MODELS:
+            raise ConfigError(f"spec: model = {m!r}: must be one of {', '.join(MODELS)}")
+    roads = _as_list(spec, "road")
+    for r in roads:
+        if r not in ROADS:
+            raise ConfigError(f"spec: road = {r!r}: must be one of {', '.join(ROADS)}")
+    speeds = [_number("speed_kmh", v, 0.0, MAX_SPEED_KMH) for v in _as_list(spec, "speed_kmh")]
+    durations = [_number("duration", v, 0.0, 3600.0) for v in _as_list(spec, "duration")]
+    seeds = _seeds(spec.get("seed", DEFAULTS["seed"]))
+    controllers = _as_list(spec, "controller")
+    for c in controllers:
+        if c not in LAW_IDS:
+            raise ConfigError(f"spec: controller = {c!r}: must be one of {', '.join(LAW_IDS)}")
+    gains = [_gains(v, base) for v in _as_list(spec, "gains")]
+    designs = {m: [_design(v, base, m) for v in _as_list(spec, "params")] for m in models}
+    total = len(models) * len(roads) * len(speeds) * len(seeds) * len(durations) * len(designs[models[0]]) \
+        * len(controllers) * len(gains)
+    if total > MAX_RUNS:
+        raise ConfigError(f"spec: {total} runs, more than {MAX_RUNS}: split the study")
+    for road, speed, duration in itertools.product(roads, speeds, durations):
+        check_size(Scenario(road=road, speed_kmh=speed, duration=duration))
+    cases = []
+    for model, road, speed, seed, duration in itertools.product(models, roads, speeds, seeds, durations):
+        for design, controller in itertools.product(designs[model], controllers):
+            # the gains matter to semi-active laws only: a passive run is not repeated per gains set
+            for g in (gains if controller != "passive" else gains[:1]):
+                cases.append(Case(model, road, speed, seed, duration, design, controller,
+                                  g if controller != "passive" else Choice("", ())))
+    values = {"model": tuple(models), "road": tuple(roads), "speed_kmh": tuple(speeds), "seed": tuple(seeds),
+              "duration": tuple(durations), "params": tuple(d.label for d in designs[models[0]]),
+              "controller": tuple(controllers), "gains": tuple(g.label for g in gains)}
+    return StudySpec(values, tuple(cases))
+
+
+def load_spec(path: Path) -> StudySpec:
+    return parse_spec(load_yaml(path, "study spec"), path.parent)
