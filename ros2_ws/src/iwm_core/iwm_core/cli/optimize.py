@@ -21,6 +21,7 @@ import numpy as np
 import yaml
 
 from .. import paper
+from ..errors import ConfigError
 from ..limits import load_limits
 from ..optimize.baseline import DeResult, run_differential_evolution
 from ..optimize.cuckoo import CuckooResult, CuckooSettings, Generation, cuckoo_search
@@ -30,6 +31,8 @@ from ..plant import PlantConfig
 from ..roads import PAPER_DRIVE, drive_profile
 from ..simulation import run_batch, segments_for
 from ..srm import load_srm_parameters
+from ..study.batches import EngineBatches
+from ..study.engine import Engine
 from .common import CommandParser, jsonable, make_out_dir, non_negative_int, positive_float, run_command
 
 __all__ = ["OptimizeRun", "build_parser", "compute", "main", "summarise", "write_outputs"]
@@ -65,6 +68,11 @@ def build_parser() -> CommandParser:
     p.add_argument("--no-compare", action="store_true",
                    help="skip differential evolution on the same budget")
     p.add_argument("--quiet", action="store_true", help="no per-generation progress")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="with --evaluator time: a running Dask scheduler (tcp://host:8786) that evaluates each "
+                        "generation's candidates; 'local': a local cluster (--workers); default: in this process")
+    p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+                   help="worker processes of --scheduler local (default: one per CPU)")
     return p
 
 
@@ -154,7 +162,26 @@ def compute(args: argparse.Namespace) -> OptimizeRun:
     srm = None if args.no_radial_force else load_srm_parameters()
     base = default_parameters("dva")
     assert isinstance(base, DvaParameters)
-    problem = MatchingProblem(base, srm, args.speed / 3.6, stroke, evaluator=args.evaluator, seed=args.seed)
+    engine = None
+    if args.scheduler is not None or args.workers is not None:
+        if args.evaluator != "time":
+            raise ConfigError("--scheduler and --workers spread the time evaluator: give --evaluator time "
+                              "(the spectral one takes seconds in process)")
+        engine = Engine(None if args.scheduler in (None, "local") else args.scheduler, args.workers,
+                        quiet=True)
+        if not args.quiet:
+            print(f"optimize: candidates evaluated on {engine.where}", file=sys.stderr, flush=True)
+    problem = MatchingProblem(base, srm, args.speed / 3.6, stroke, evaluator=args.evaluator, seed=args.seed,
+                              batches=EngineBatches(engine) if engine is not None else None)
+    try:
+        return _search(args, settings, problem, base)
+    finally:
+        if engine is not None:
+            engine.close()
+
+
+def _search(args: argparse.Namespace, settings: CuckooSettings, problem: MatchingProblem,
+            base: DvaParameters) -> OptimizeRun:
     start = time.perf_counter()
 
     def progress(g: Generation) -> None:

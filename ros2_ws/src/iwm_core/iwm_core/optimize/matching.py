@@ -20,6 +20,7 @@ Evaluators, both batched over a whole population:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
@@ -68,6 +69,9 @@ class MatchingProblem:
     seed: int = 1  # road seed (time evaluator)
     lower: Array = field(default_factory=lambda: DEFAULT_LOWER.copy())
     upper: Array = field(default_factory=lambda: DEFAULT_UPPER.copy())
+    # the time evaluator's runner of candidate batches (a Dask engine's, say); None: run_batch here
+    batches: Callable[[PlantConfig, list[DvaParameters], Array, float, tuple[Segment, ...]], Array] | None = \
+        field(default=None, compare=False, repr=False)
     baseline: Array = field(init=False, repr=False)  # (roads, 4) RMS of the base design
 
     def __post_init__(self) -> None:
@@ -98,8 +102,10 @@ class MatchingProblem:
             scale = np.sqrt([class_psd_level(r) / class_psd_level(ref) for r in self.roads])
             return unit[:, None, :] * scale[None, :, None]
         config, road, segs = self._drive
-        return run_batch(config, candidates, road, duration=self.segment_duration * len(self.roads),
-                         segments=segs).segment_rms
+        duration = self.segment_duration * len(self.roads)
+        if self.batches is not None:
+            return self.batches(config, candidates, road, duration, segs)
+        return run_batch(config, candidates, road, duration=duration, segments=segs).segment_rms
 
     @cached_property
     def _drive(self) -> tuple[PlantConfig, Array, tuple[Segment, ...]]:

@@ -74,7 +74,7 @@ class Case:
                         seed=self.seed)
 
     def controller_gains(self) -> ControllerGains:
-        return replace(load_gains(), **dict(self.gains.values)) if self.gains.values else load_gains()
+        return replace(load_gains(), **dict(self.gains.values)) if self.gains.values else load_gains()  # type: ignore[arg-type]
 
     def inputs(self) -> dict[str, Any]:
         """The run's inputs under the spec's names, as the results table has them."""
@@ -173,7 +173,7 @@ def _gains(value: Any, base: Path) -> Choice:
         if unknown:
             raise ConfigError(f"spec: gains key {unknown[0]!r}: allowed are {', '.join(GAIN_NAMES)}")
         values = tuple((k, _number(f"gains {k}", v, -1e-300, 1e6)) for k, v in value.items())
-        replace(load_gains(), **dict(values))  # range checks of the gains themselves
+        replace(load_gains(), **dict(values))  # type: ignore[arg-type]  # range checks of the gains themselves
         return Choice(",".join(f"{k}={v:g}" for k, v in values), values)
     raise ConfigError(f"spec: gains = {value!r}: must be null (the shipped gains), a gains file or a mapping")
 

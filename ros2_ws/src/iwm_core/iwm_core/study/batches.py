@@ -1,0 +1,48 @@
+"""Kernel batches split over an engine's workers: the optimiser's time-domain evaluator on Dask.
+
+Each generation's candidates are cut into one contiguous chunk per worker; every chunk is
+one ``run_batch`` on a worker; the RMS come back in candidate order. A candidate's result
+does not depend on the chunk it ran in (the kernel advances candidates independently), so
+the optimiser follows the same path as the serial one for the same seed (tested).
+"""
+
+from __future__ import annotations
+
+from itertools import pairwise
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..parameters import DvaParameters
+from ..plant import PlantConfig
+from ..simulation import Segment, run_batch
+from .engine import Engine
+
+__all__ = ["EngineBatches"]
+
+Array = NDArray[np.float64]
+
+
+def _chunk_rms(task: tuple[PlantConfig, list[DvaParameters], Array, float, tuple[Segment, ...]]) -> Array:
+    config, candidates, road, duration, segments = task
+    return run_batch(config, candidates, road, duration=duration, segments=segments).segment_rms
+
+
+class EngineBatches:
+    """A ``MatchingProblem.batches`` runner on ``engine``, ``chunks_per_worker`` chunks each."""
+
+    def __init__(self, engine: Engine, chunks_per_worker: int = 1) -> None:
+        self.engine = engine
+        self.chunks_per_worker = chunks_per_worker
+        self.calls = 0
+
+    def __call__(self, config: PlantConfig, candidates: list[DvaParameters], road: Array, duration: float,
+                 segments: tuple[Segment, ...]) -> Array:
+        n = max(1, min(len(candidates), self.engine.workers * self.chunks_per_worker))
+        bounds = np.linspace(0, len(candidates), n + 1).astype(int)
+        tasks: list[Any] = [(config, candidates[a:b], road, duration, segments) for a, b in pairwise(bounds.tolist())
+                            if b > a]
+        self.calls += 1
+        parts = self.engine.map(_chunk_rms, tasks, label="optimize: batches")
+        return np.concatenate(parts, axis=0)
