@@ -18,6 +18,6 @@
   <export>
     <build_type>ament_python</build_type>
     <!-- imported, but with no rosdep key: installed from PyPI (requirements.lock) -->
-    <pip_requirements>mcap rosbags pymoo</pip_requirements>
+    <pip_requirements>mcap rosbags pymoo distributed pyarrow</pip_requirements>
   </export>
 </package>

@@ -1,0 +1,164 @@
+"""Parameter studies on Dask: the same rows serially, in process and on two processes, and
+each run what ``simulate`` computes for it."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from iwm_core.cli import simulate as simulate_cli
+from iwm_core.cli import sweep as sweep_cli
+from iwm_core.errors import ConfigError
+from iwm_core.optimize.matching import MatchingProblem
+from iwm_core.parameters import default_parameters
+from iwm_core.study.batches import EngineBatches
+from iwm_core.study.engine import Engine
+from iwm_core.study.runs import run_study
+from iwm_core.study.spec import load_spec, parse_spec
+
+TABLE3 = {"k_s": 23192.0, "c_s": 1680.0, "k_d": 43179.0, "c_d": 1440.0}
+
+
+@pytest.fixture(scope="module")
+def spec_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("study")
+    (folder / "table3.yaml").write_text(yaml.safe_dump(TABLE3))
+    spec = {"road": ["C", "drive"], "speed_kmh": [50.0, 70.0], "seed": {"count": 2, "first": 4}, "duration": 2.0,
+            "params": [None, "table3.yaml"], "controller": ["passive", "hybrid"],
+            "gains": [None, {"c_sky1": 1500.0}]}
+    (folder / "spec.yaml").write_text(yaml.safe_dump(spec))
+    return folder / "spec.yaml"
+
+
+@pytest.fixture(scope="module")
+def serial_rows(spec_file: Path) -> list[dict[str, object]]:
+    with Engine("none", quiet=True) as engine:
+        return run_study(load_spec(spec_file), engine)
+
+
+def _same(a: list[dict[str, object]], b: list[dict[str, object]]) -> bool:
+    def key(v: object) -> object:
+        return "nan" if isinstance(v, float) and math.isnan(v) else v
+    return [{k: key(v) for k, v in r.items()} for r in a] == [{k: key(v) for k, v in r.items()} for r in b]
+
+
+def test_the_study_is_the_product_of_the_spec(serial_rows: list[dict[str, object]], spec_file: Path) -> None:
+    spec = load_spec(spec_file)
+    # 2 roads x 2 speeds x 2 seeds x 2 designs x (passive + hybrid with 2 gains sets)
+    assert len(spec.cases) == 2 * 2 * 2 * 2 * 3
+    # rows: C runs have "all" only, drive runs their three segments and "all"
+    assert len(serial_rows) == 24 * 1 + 24 * 4
+    assert {r["seed"] for r in serial_rows} == {4, 5}
+    drive = [r for r in serial_rows if r["road"] == "drive"]
+    assert {r["segment"] for r in drive} == {"B", "C", "D", "all"}
+
+
+def test_in_process_and_two_process_clusters_give_exactly_the_serial_rows(
+        serial_rows: list[dict[str, object]], spec_file: Path) -> None:
+    with Engine.in_process(2) as engine:
+        assert engine.workers == 2
+        threads = run_study(load_spec(spec_file), engine)
+    with Engine(None, 2, quiet=True) as engine:
+        assert "2 single-threaded worker process" in engine.where
+        processes = run_study(load_spec(spec_file), engine)
+    assert _same(threads, serial_rows) and _same(processes, serial_rows)
+
+
+@pytest.mark.parametrize("controller,params,gains", [("passive", None, None), ("hybrid", "table3.yaml", None),
+                                                     ("hybrid", None, {"c_sky1": 1500.0})])
+def test_each_run_is_what_simulate_computes(serial_rows: list[dict[str, object]], spec_file: Path,
+                                            capfd: pytest.CaptureFixture[str], controller: str,
+                                            params: str | None, gains: dict[str, float] | None) -> None:
+    args = ["--road", "drive", "--speed", "70", "--duration", "2", "--seed", "5", "--controller", controller, "--json"]
+    if params:
+        args += ["--params", str(spec_file.parent / params)]
+    if gains:
+        gains_file = spec_file.parent / "gains.yaml"
+        from iwm_core.control import load_gains
+
+        shipped = load_gains()
+        gains_file.write_text(yaml.safe_dump({**dict(zip(("c_sp", "c_dp", "c_sky1", "c_sky2", "c_grd"),
+                                                         shipped.vector())), **gains}))
+        args += ["--gains", str(gains_file)]
+    assert simulate_cli.main(args) == 0
+    offline = json.loads(capfd.readouterr().out)
+    label = "c_sky1=1500" if gains else ""
+    rows = {r["segment"]: r for r in serial_rows if r["road"] == "drive" and r["speed_kmh"] == 70.0
+            and r["seed"] == 5 and r["controller"] == controller and r["params"] == (params or "")
+            and r["gains"] == label}
+    assert set(rows) == {"B", "C", "D", "all"}
+    for key in ("SMA", "TD", "SD", "MGD"):
+        assert rows["all"][key] == offline[key], key
+        for seg in offline["segments"]:
+            assert rows[seg["road"]][key] == seg[key]
+        if controller != "passive":
+            assert rows["all"][f"{key}_improvement_pct"] == pytest.approx(offline["improvement_percent"][key],
+                                                                          rel=1e-12)
+    assert rows["all"]["stroke_ok"] is True and rows["all"]["status"] == "ok"
+
+
+def test_sweep_writes_the_table_and_plots(spec_file: Path, tmp_path: Path, serial_rows: list[dict[str, object]]) -> None:
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+
+    out = tmp_path / "out"
+    assert sweep_cli.main([str(spec_file), "--out", str(out), "--scheduler", "none", "--quiet"]) == 0
+    assert _same(pq.read_table(out / "results.parquet").to_pylist(), serial_rows)
+    assert pacsv.read_csv(out / "results.csv").num_rows == len(serial_rows)
+    for name in ("rms_vs_speed.png", "improvement.png", "seed_spread.png"):
+        assert (out / name).stat().st_size > 5000, name
+    assert json.loads((out / "study.json").read_text())["runs"] == 48
+
+
+@pytest.mark.parametrize("spec,field", [
+    ({"raod": "C"}, "unknown key 'raod'"),
+    ({"road": "Q"}, "road = 'Q'"),
+    ({"speed_kmh": [60.0, -1.0]}, "speed_kmh = -1.0"),
+    ({"seed": {"count": 0}}, "seed count = 0"),
+    ({"seed": [1, "two"]}, "seed = 'two'"),
+    ({"params": {"k_x": 1.0}}, "unknown parameter 'k_x'"),
+    ({"params": "missing.yaml"}, "missing.yaml"),
+    ({"controller": "fuzzy"}, "controller = 'fuzzy'"),
+    ({"gains": {"c_up": 1.0}}, "gains key 'c_up'"),
+    ({"duration": 1e9}, "duration = 1000000000.0"),
+    ({"road": []}, "road is an empty list"),
+    ({"seed": {"count": 10000}, "speed_kmh": [10.0, 20.0, 30.0, 40.0, 50.0, 60.0], "controller": ["passive", "hybrid"]},
+     "more than 100000"),
+])
+def test_bad_spec_entries_are_one_line_naming_the_key_before_any_work(tmp_path: Path, spec: dict[str, object],
+                                                                      field: str,
+                                                                      capfd: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    out = tmp_path / "out"
+    assert sweep_cli.main([str(path), "--out", str(out), "--scheduler", "none"]) == 2
+    err = capfd.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and field in err and err.startswith("sweep: error:"), err
+    assert not out.exists()  # nothing done
+    with pytest.raises(ConfigError):
+        parse_spec(spec, tmp_path)
+
+
+def test_time_domain_optimiser_on_the_engine_matches_the_serial_path() -> None:
+    from iwm_core.optimize.cuckoo import CuckooSettings, cuckoo_search
+    from iwm_core.srm import load_srm_parameters
+
+    base = default_parameters("dva")
+    srm = load_srm_parameters()
+    settings = CuckooSettings(nests=8, iterations=3, seed=2)
+    kwargs = {"evaluator": "time", "seed": 2, "segment_duration": 1.0}
+    serial = MatchingProblem(base, srm, 60 / 3.6, 0.056, **kwargs)  # type: ignore[arg-type]
+    with Engine.in_process(2) as engine:
+        batches = EngineBatches(engine)
+        spread = MatchingProblem(base, srm, 60 / 3.6, 0.056, batches=batches, **kwargs)  # type: ignore[arg-type]
+        np.testing.assert_array_equal(spread.baseline, serial.baseline)
+        a = cuckoo_search(serial, serial.lower, serial.upper, settings)
+        b = cuckoo_search(spread, spread.lower, spread.upper, settings)
+        assert batches.calls > 3
+    np.testing.assert_array_equal(a.best_x, b.best_x)
+    assert a.best_objective == b.best_objective and a.evaluations == b.evaluations
