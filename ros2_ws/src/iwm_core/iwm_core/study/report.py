@@ -46,22 +46,31 @@ def plot_summary(rows: list[dict[str, Any]], out: Path) -> list[Path]:
     groups: dict[tuple[str, str], dict[float, list[list[float]]]] = defaultdict(lambda: defaultdict(list))
     for r in whole:
         groups[(r["road"], r["controller"])][r["speed_kmh"]].append([r[k] for k in OUTPUT_KEYS])
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7))
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7.4))
+    laws = sorted({law for _, law in groups})
+    roads = sorted({road for road, _ in groups})
+    colours = {law: f"C{i % 10}" for i, law in enumerate(laws)}  # colour: the law
+    styles = {road: ("-", "--", ":", "-.")[i % 4] for i, road in enumerate(roads)}  # line style: the road
+    markers = {road: "osD^v<>"[i % 7] for i, road in enumerate(roads)}
     for (road, law), by_speed in sorted(groups.items()):
         speeds = sorted(by_speed)
         means = np.array([np.mean(by_speed[s], axis=0) for s in speeds])
         for o, ax in enumerate(axes.flat):
-            ax.plot(speeds, means[:, o], marker="o", lw=1, label=f"road {road}, {law}")
+            ax.plot(speeds, means[:, o], color=colours[law], ls=styles[road], marker=markers[road], ms=4, lw=1.1)
     for o, ax in enumerate(axes.flat):
         ax.set_title(OUTPUT_KEYS[o], fontsize=9, loc="left")
         ax.set_xlabel("speed (km/h)")
         ax.set_ylabel(f"RMS ({_UNITS[OUTPUT_KEYS[o]]})")
         ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 3), useOffset=False)
         ax.grid(alpha=0.3)
-    handles, labels = axes.flat[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="upper center", ncol=min(4, max(1, len(labels))), frameon=False, fontsize=8)
-    fig.suptitle("RMS against speed (mean over seeds and designs; simulated)", y=0.995)
-    fig.tight_layout(rect=(0, 0, 1, 0.9))
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color=colours[law], lw=2, label=law) for law in laws] + \
+        [Line2D([], [], color="0.3", ls=styles[r], marker=markers[r], ms=4, label=f"road {r}") for r in roads]
+    fig.suptitle("RMS against speed (mean over seeds and designs; simulated)", y=0.99)
+    fig.legend(handles=handles, loc="upper center", ncol=len(handles), frameon=False, fontsize=8,
+               bbox_to_anchor=(0.5, 0.955))
+    fig.tight_layout(rect=(0, 0, 1, 0.92))
     written.append(out / "rms_vs_speed.png")
     fig.savefig(written[-1], dpi=110)
     plt.close(fig)
