@@ -35,12 +35,14 @@ from .test_installed_graph import exe
 DURATION = 1.0  # s of sim time per recorded run
 
 
-def _record(context: Context, folder: Path, law: str, duration: float = DURATION) -> Path:
+def _record(context: Context, folder: Path, law: str, duration: float = DURATION,
+            recorder_params: tuple[Parameter, ...] = ()) -> Path:
     """A lockstep graph run with ``law``, recorded into the bag ``folder``."""
     lockstep = [Parameter("mode", value="lockstep"), Parameter("wait_subscribers", value=1)]
     executor, plant, nodes = _graph(context, lockstep, law, duration)
     recorder = RecorderNode(context=context, parameter_overrides=[Parameter("output", value=str(folder)),
-                                                                  Parameter("flush_period", value=0.05)])
+                                                                  Parameter("flush_period", value=0.05),
+                                                                  *recorder_params])
     executor.add_node(recorder)
     try:
         run_plant(executor, plant, timeout=60.0)
@@ -117,6 +119,16 @@ def test_a_bag_says_what_was_run_and_what_the_dampers_did(hybrid_bag: Path) -> N
     # DDS discovery does not carry history and depth: rosbag2 records them as unknown / 0 too
     assert qos["/iwm/state"][0].reliability.name == "RELIABLE" and qos["/iwm/state"][0].durability.name == "VOLATILE"
     assert "durability: transient_local" in bag_channels(hybrid_bag)["/iwm/config"][1]  # in the MCAP channel too
+
+
+def test_log_time_is_the_recorders_clock_wall_or_sim(context: Context, hybrid_bag: Path, tmp_path: Path) -> None:
+    wall = read_bag(hybrid_bag).arrivals["iwm/outputs"][:, 1]
+    assert abs(wall[0] * 1e-9 - time.time()) < 3600  # wall time
+    sim = _record(context, tmp_path / "sim", "hybrid", 0.5, (Parameter("use_sim_time", value=True),))
+    arrivals = read_bag(sim).arrivals["iwm/outputs"]
+    # under use_sim_time the log time is the plant's /clock (100 Hz): within 10 ms of the stamp
+    gap_ns = np.abs(arrivals[:, 1] - arrivals[:, 0])
+    assert np.all(gap_ns <= 10_000_000 + 1), gap_ns.max()
 
 
 def _rerun(context: Context, bag: Path, out: Path, gains: dict[str, float]) -> ReplayNode:

@@ -102,7 +102,8 @@ def test_each_run_is_what_simulate_computes(serial_rows: list[dict[str, object]]
     assert rows["all"]["stroke_ok"] is True and rows["all"]["status"] == "ok"
 
 
-def test_sweep_writes_the_table_and_plots(spec_file: Path, tmp_path: Path, serial_rows: list[dict[str, object]]) -> None:
+def test_sweep_writes_the_table_and_plots(spec_file: Path, tmp_path: Path,
+                                          serial_rows: list[dict[str, object]]) -> None:
     import pyarrow.csv as pacsv
     import pyarrow.parquet as pq
 

@@ -6,7 +6,8 @@ The bag is a folder in the layout ``ros2 bag`` expects: ``<name>_0.mcap`` and
 the ROS 2 message definitions of rosbags' Jazzy typestore; a topic's channel is made when
 its first message arrives, with the QoS profiles its publishers offer (as rosbag2 records
 them: a replay of the road preview is latched again). Log time = arrival time on the
-recorder's wall clock, as rosbag2 records it; the header stamps carry sim time. Each
+recorder's clock, as rosbag2 records it (wall time; the /clock time under ``use_sim_time``);
+the header stamps carry sim time. Each
 node's configuration (``iwm/config``) is also written as an MCAP metadata record.
 
 The file is flushed every ``flush_period`` seconds of wall time: a process killed mid-run
@@ -91,6 +92,10 @@ class RecorderNode(Node):
         except WriterError as exc:
             raise ParameterError(f"output = {str(values['output'])!r}: {exc}") from None
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
+        # log time = arrival on the recorder's clock, as rosbag2 records it: wall time, or
+        # the ROS clock (the plant's /clock) under use_sim_time
+        sim_time = bool(self.get_parameter("use_sim_time").value)
+        self._now = (lambda: self.get_clock().now().nanoseconds) if sim_time else time.time_ns
         self.counts: dict[str, int] = {}  # by the topic names actually subscribed
         self._closed = False
         self._connections: dict[str, Connection] = {}  # made at a topic's first message
@@ -172,7 +177,7 @@ class RecorderNode(Node):
         def write(data: bytes) -> None:
             if self.write_error is not None:
                 return
-            now = time.time_ns()
+            now = self._now()
             try:
                 connection = self._connections.get(topic) or self._connection(topic, msgtype)
                 self.writer.write(connection, now, data)
