@@ -82,7 +82,7 @@ def parse_options(argv: list[str]) -> argparse.Namespace:
     own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
     args = build_parser().parse_args(own)
     if not 0 <= args.rate <= 1000 or args.rate != args.rate:
-        raise ReplayError(f"--rate {args.rate:g}: must be in [0, 1000] (0: as fast as subscribers take them)")
+        raise ReplayError(f"--rate {args.rate:g}: must be in [0, 1000] (0: no delay)")
     if args.wait_subscribers < 0:
         raise ReplayError(f"--wait-subscribers {args.wait_subscribers}: must be >= 0")
     if not args.wait_timeout > 0 or not args.settle >= 0:
