@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from . import paper
 from .control import lqr_vector
 from .laws import CLIPPED_OPTIMAL, GAIN_NAMES, HYBRID
 from .limits import Limits
@@ -27,11 +28,15 @@ from .simulation import Control, run_batch
 __all__ = [
     "GAIN_LOWER",
     "GAIN_UPPER",
+    "PAPER_TARGET",
+    "RULES",
     "ParetoFront",
     "TuningProblem",
     "best_all_round",
     "choose_design",
+    "clipped_optimal_sweep",
     "lqr_front",
+    "rule_score",
     "tune_hybrid",
 ]
 
@@ -84,8 +89,12 @@ def _nondominated(f: Array) -> NDArray[np.bool_]:
 
 
 def tune_hybrid(problem: TuningProblem, *, population: int = 60, generations: int = 40, seed: int = 1,
-                progress: Callable[[int, int, int], None] | None = None) -> ParetoFront:
-    """NSGA-II over the hybrid gains; returns the final feasible non-dominated set."""
+                progress: Callable[[int, int, int], None] | None = None, objectives: int = 4) -> ParetoFront:
+    """NSGA-II over the hybrid gains; returns the final feasible non-dominated set.
+    ``objectives`` = 2: eq. 36 (rms SMA and TD); 4: all of SMA, TD, SD, MGD, so that a
+    choice among the four improvements is made on the real front."""
+    if objectives not in (2, 4):
+        raise ValueError(f"objectives = {objectives}: must be 2 (eq. 36) or 4")
     from pymoo.algorithms.moo.nsga2 import NSGA2
     from pymoo.core.callback import Callback
     from pymoo.core.problem import Problem
@@ -95,14 +104,15 @@ def tune_hybrid(problem: TuningProblem, *, population: int = 60, generations: in
 
     class _Eq36(Problem):  # type: ignore[misc]
         def __init__(self) -> None:
-            super().__init__(n_var=len(GAIN_NAMES), n_obj=2, n_ieq_constr=2, xl=GAIN_LOWER, xu=GAIN_UPPER)
+            super().__init__(n_var=len(GAIN_NAMES), n_obj=objectives, n_ieq_constr=2, xl=GAIN_LOWER,
+                             xu=GAIN_UPPER)
 
         def _evaluate(self, x: Array, out: dict[str, Array], *args: object, **kwargs: object) -> None:
             rms = problem.hybrid(x)
             evaluated.append(rms)
             bad = ~np.all(np.isfinite(rms), axis=1)
             rms = np.where(bad[:, None], 1e3, rms)
-            out["F"] = rms[:, :2]
+            out["F"] = rms[:, :objectives]
             out["G"] = problem.constraints(rms)
 
     class _Progress(Callback):  # type: ignore[misc]
@@ -118,7 +128,7 @@ def tune_hybrid(problem: TuningProblem, *, population: int = 60, generations: in
     rms = problem.hybrid(x)
     feasible = np.all(problem.constraints(rms) <= 0, axis=1)
     candidates = np.flatnonzero(feasible)
-    front = candidates[_nondominated(rms[candidates][:, :2])]
+    front = candidates[_nondominated(rms[candidates][:, :objectives])]
     order = front[np.argsort(rms[front, 0])]
     return ParetoFront(x[order], rms[order], feasible[order], np.concatenate(evaluated))
 
@@ -132,28 +142,57 @@ def lqr_front(problem: TuningProblem, rho_td: Array, base: LqrWeights | None = N
     return ParetoFront(np.asarray(rho_td, float), rms, feasible, rms)
 
 
-def choose_design(front: ParetoFront, passive: Array) -> tuple[int, Array]:
-    """The rule: the feasible front point whose worst improvement over SMA, TD, SD and MGD
-    (in % against passive) is largest, i.e. the point closest to improving all four at once.
-    Returns its index and its four improvements (%)."""
+RULES = {"closest": "the largest worst ratio of improvement to the paper's Table 5 improvement over SMA, TD, "
+                    "SD and MGD (the point closest to Table 5)",
+         "max-min": "the largest worst improvement over SMA, TD, SD and MGD (the point closest to improving "
+                    "all four at once)"}
+PAPER_TARGET = np.array([paper.TABLE5_IMPROVEMENT[k] for k in ("SMA", "TD", "SD", "MGD")])  # %, Table 5
+
+
+def rule_score(improvement: Array, rule: str) -> Array:
+    """(B,) the rule's score of improvements (B, 4) in % (larger is better)."""
+    if rule not in RULES:
+        raise ValueError(f"rule = {rule!r}: must be one of {', '.join(RULES)}")
+    imp = np.atleast_2d(improvement)
+    score = np.min(imp / PAPER_TARGET[None], axis=1) if rule == "closest" else np.min(imp, axis=1)
+    return np.where(np.isfinite(score), score, -np.inf)
+
+
+def choose_design(front: ParetoFront, passive: Array, rule: str = "closest") -> tuple[int, Array]:
+    """The feasible front point with the best ``rule`` score (RULES). Returns its index and
+    its four improvements (%)."""
     improvement = 100 * (1 - front.rms / passive[None, :])
-    score = np.where(front.feasible, improvement.min(axis=1), -np.inf)
+    score = np.where(front.feasible, rule_score(improvement, rule), -np.inf)
     best = int(np.argmax(score))
     return best, improvement[best]
 
 
-def best_all_round(problem: TuningProblem, passive: Array, *, evaluations: int = 2400, seed: int = 1
-                   ) -> tuple[Array, Array]:
-    """Directly maximise the worst of the four improvements (a question eq. 36's two
-    objectives do not ask): differential evolution over the gains, infeasible points
-    ranked below all feasible ones. Returns the gains and their improvements (%)."""
+def clipped_optimal_sweep(problem: TuningProblem, samples: int = 120, seed: int = 1) -> ParetoFront:
+    """The clipped-optimal law over random LQR weights (rho_td, rho_mgd, rho_sd log-uniform in
+    [1e-2, 1e2], r in [1e-5, 1e-1]); ``gains`` holds the weights (D, 4)."""
+    rng = np.random.default_rng(seed)
+    logs = np.column_stack([rng.uniform(-2, 2, (samples, 3)), rng.uniform(-5, -1, samples)])
+    weights = 10.0 ** logs
+    controls = [Control(CLIPPED_OPTIMAL, tuple(lqr_vector(problem.config, LqrWeights(rho_td=w[0], rho_mgd=w[1],
+                                                                                       rho_sd=w[2], r=w[3]))))
+                for w in weights]
+    rms = problem.simulate(controls)
+    feasible = np.all(problem.constraints(rms) <= 0, axis=1) & np.all(np.isfinite(rms), axis=1)
+    return ParetoFront(weights, rms, feasible, rms)
+
+
+def best_all_round(problem: TuningProblem, passive: Array, *, evaluations: int = 2400, seed: int = 1,
+                   rule: str = "max-min") -> tuple[Array, Array]:
+    """Directly maximise the ``rule``'s score (RULES; a question eq. 36's two objectives do
+    not ask): differential evolution over the gains, infeasible points ranked below all
+    feasible ones. Returns the gains and their improvements (%)."""
     from scipy.optimize import differential_evolution
 
     def score(columns: Array) -> Array:
         rms = problem.hybrid(np.atleast_2d(columns.T))
-        worst = np.min(100 * (1 - rms / passive[None, :]), axis=1)
-        infeasible = np.any(problem.constraints(rms) > 0, axis=1) | ~np.isfinite(worst)
-        return np.where(infeasible, 1e3, -worst)
+        value = rule_score(100 * (1 - rms / passive[None, :]), rule)
+        infeasible = np.any(problem.constraints(rms) > 0, axis=1) | ~np.isfinite(value)
+        return np.where(infeasible, 1e3, -value)
 
     d = GAIN_LOWER.size
     popsize = 8

@@ -3,7 +3,14 @@
 Writes into ``--out`` (default: the current directory): pareto.csv and pareto.png (like
 Fig. 5, with the clipped-optimal LQR front and the paper's point), gains.yaml (the chosen
 design, loadable by ``simulate --gains`` and the controller node), psd.png (like Fig. 8),
-time_response.png (like Fig. 7), results.md and results.json (Table 5 beside the paper).
+time_response.png (like Fig. 7), bound.png (the hybrid and clipped-optimal designs against
+the active H2 bound and the paper's point), results.md and results.json (Table 5 beside the
+paper, the bound, the sensitivity to the damper ranges and the passive baseline).
+
+The design chosen (``--rule``): "closest" (default), the largest worst ratio of improvement
+to the paper's Table 5 improvement over the four indices; "max-min", the largest worst
+improvement. It is the better, by the rule, of the four-objective NSGA-II front's best point
+and a direct search of the rule (differential evolution).
 """
 
 from __future__ import annotations
@@ -13,7 +20,7 @@ import csv
 import json
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -21,19 +28,31 @@ import numpy as np
 import yaml
 
 from .. import paper
+from ..active_bound import active_model, refine_closest, sweep_active
 from ..control import LQR_KEYS
 from ..errors import ConfigError
 from ..laws import GAIN_NAMES, HYBRID
 from ..limits import Limits, load_limits
 from ..lqr import LqrWeights
 from ..parameters import apply_overrides, default_parameters, read_flat_overrides
-from ..plant import PlantConfig
+from ..plant import DamperLimits, PlantConfig
 from ..plots import Trace, plot_psd, plot_time_series
 from ..roads import RoadProfile, iso8608_profile
 from ..scenario import with_damper_limits
 from ..simulation import Control, run
 from ..srm import load_srm_parameters
-from ..tuning import ParetoFront, TuningProblem, best_all_round, choose_design, lqr_front, tune_hybrid
+from ..tuning import (
+    PAPER_TARGET,
+    RULES,
+    ParetoFront,
+    TuningProblem,
+    best_all_round,
+    choose_design,
+    clipped_optimal_sweep,
+    lqr_front,
+    rule_score,
+    tune_hybrid,
+)
 from .common import CommandParser, jsonable, make_out_dir, non_negative_int, positive_float, run_command
 
 __all__ = ["TuneRun", "build_parser", "compute", "main", "summarise", "write_outputs"]
@@ -52,12 +71,18 @@ def build_parser() -> CommandParser:
     p.add_argument("--speed", type=positive_float("km/h"), default=60.0, metavar="KMH")
     p.add_argument("--seed", type=non_negative_int, default=1, help="road and NSGA-II seed")
     p.add_argument("--check-seeds", type=non_negative_int, default=8,
-                   help="fresh road seeds the chosen design is re-checked on (10 s each)")
+                   help="fresh road seeds the chosen design is re-checked on")
+    p.add_argument("--check-duration", type=positive_float("s"), default=60.0, metavar="S",
+                   help="seconds of C road per fresh-seed check (default 60, the check of record)")
+    p.add_argument("--rule", choices=tuple(RULES), default="closest",
+                   help="how the design is chosen: closest (to Table 5, default) or max-min")
+    p.add_argument("--objectives", type=int, choices=(2, 4), default=4,
+                   help="NSGA-II objectives: 4 (SMA, TD, SD, MGD; default) or 2 (eq. 36: SMA, TD)")
     p.add_argument("--quiet", action="store_true")
     return p
 
 
-def _plot_front(path: Path, hybrid: ParetoFront, lqr: ParetoFront, passive: np.ndarray, chosen: int) -> None:
+def _plot_front(path: Path, hybrid: ParetoFront, lqr: ParetoFront, passive: np.ndarray, chosen: np.ndarray) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -73,7 +98,7 @@ def _plot_front(path: Path, hybrid: ParetoFront, lqr: ParetoFront, passive: np.n
     ax.plot(h[:, 0], h[:, 1], "o-", ms=3, label="hybrid Pareto front (NSGA-II)")
     q = imp(lqr.rms)
     ax.plot(q[lqr.feasible, 0], q[lqr.feasible, 1], "s--", ms=3, label="clipped-optimal (LQR) front")
-    ax.plot(h[chosen, 0], h[chosen, 1], "r*", ms=14, label="chosen: max of the worst improvement")
+    ax.plot(chosen[0], chosen[1], "r*", ms=14, label="chosen")
     ax.plot(paper.TABLE5_IMPROVEMENT["SMA"], paper.TABLE5_IMPROVEMENT["TD"], "kx", ms=10, mew=2,
             label="paper Table 5")
     ax.plot(0, 0, "k+", ms=10, label="passive (optimised)")
@@ -84,6 +109,49 @@ def _plot_front(path: Path, hybrid: ParetoFront, lqr: ParetoFront, passive: np.n
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _plot_bound(path: Path, t: TuneRun) -> None:
+    """Improvements of the hybrid front, the clipped-optimal sweep and the active H2 bound,
+    with the paper's point, in two projections of the four indices."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    def imp(rms: np.ndarray) -> np.ndarray:
+        return np.asarray(100 * (1 - rms / t.passive[None, :]))
+
+    active = np.asarray(t.active.get("sweep_improvement", np.zeros((0, 4))))
+    active = active[np.all(np.isfinite(active), axis=1)]
+    hybrid = imp(t.front.rms)
+    clipped = imp(t.clipped.rms[t.clipped.feasible]) if t.clipped is not None else np.zeros((0, 4))
+    closest = np.array([t.active["closest_improvement"][k] for k in KEYS]) if t.active else None
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5))
+    for ax, (i, j) in zip(axes, ((0, 3), (1, 2))):
+        ax.scatter(active[:, i], active[:, j], s=4, c="0.75", label="active H2 bound: LQR, ideal actuators "
+                   "(weights swept; linearised plant)")
+        ax.scatter(clipped[:, i], clipped[:, j], s=10, marker="s", c="C1", label="clipped-optimal, LQR weights "
+                   "swept (nonlinear plant)")
+        ax.scatter(hybrid[:, i], hybrid[:, j], s=10, c="C0", label="hybrid front, four objectives (nonlinear plant)")
+        ax.plot(t.improvement[i], t.improvement[j], "r*", ms=15, label="hybrid, chosen")
+        if closest is not None:
+            ax.plot(closest[i], closest[j], "kD", ms=7, label="active bound: closest to Table 5")
+        ax.plot(PAPER_TARGET[i], PAPER_TARGET[j], "kx", ms=11, mew=2.5, label="paper Table 5")
+        ax.axvline(PAPER_TARGET[i], color="k", lw=0.6, ls=":")
+        ax.axhline(PAPER_TARGET[j], color="k", lw=0.6, ls=":")
+        ax.set_xlim(-20, 100)
+        ax.set_ylim(-20, 100)
+        ax.set_xlabel(f"{KEYS[i]} improvement over passive (%)")
+        ax.set_ylabel(f"{KEYS[j]} improvement over passive (%)")
+        ax.grid(alpha=0.3)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=3, frameon=False, fontsize=8)
+    fig.suptitle("C road, 60 km/h: what the semi-active laws reach, and what any controller at the dampers can "
+                 "(simulated)", y=0.995, fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 0.86))
+    fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
@@ -108,18 +176,26 @@ class TuneRun:
     passive: np.ndarray
     front: ParetoFront
     lqr: ParetoFront
-    chosen: int
-    improvement: np.ndarray
-    all_round_gains: np.ndarray
-    all_round: np.ndarray
+    chosen: int  # the front's best point by the rule
+    improvement: np.ndarray  # of the design chosen (%)
+    all_round_gains: np.ndarray  # the direct search's gains
+    all_round: np.ndarray  # and improvements (%)
     check_seeds: list[int]
     check_improvement: np.ndarray
     limits: Limits
     wall: float  # s
+    rule: str = "closest"
+    chosen_gains: np.ndarray = field(default_factory=lambda: np.zeros(5))
+    chosen_from: str = "front"  # or "direct search"
+    clipped: ParetoFront | None = None  # clipped-optimal over random LQR weights
+    active: dict[str, Any] = field(default_factory=dict)  # the active H2 bound
+    sensitivity: list[dict[str, Any]] = field(default_factory=list)
+    check_duration: float = 60.0
+    objectives: int = 4
 
     @property
     def gains(self) -> dict[str, float]:
-        return dict(zip(GAIN_NAMES, map(float, self.front.gains[self.chosen])))
+        return dict(zip(GAIN_NAMES, map(float, self.chosen_gains)))
 
 
 def compute(args: argparse.Namespace) -> TuneRun:
@@ -141,27 +217,73 @@ def compute(args: argparse.Namespace) -> TuneRun:
 
     passive = problem.passive()
     front = tune_hybrid(problem, population=args.population, generations=args.generations, seed=args.seed,
-                        progress=progress)
+                        progress=progress, objectives=args.objectives)
     if len(front.rms) == 0:
         raise ConfigError("no feasible hybrid design found: relax the limits or widen the search")
     lqr = lqr_front(problem, np.geomspace(0.05, 20, 14), LqrWeights(rho_mgd=2.0))
-    chosen, improvement = choose_design(front, passive)
-    all_round_gains, all_round = best_all_round(problem, passive, seed=args.seed)
+    clipped = clipped_optimal_sweep(problem, seed=args.seed)
+    chosen, improvement = choose_design(front, passive, args.rule)
+    all_round_gains, all_round = best_all_round(problem, passive, seed=args.seed, rule=args.rule)
+    chosen_gains, chosen_from = front.gains[chosen], "front"
+    if rule_score(all_round, args.rule)[0] > rule_score(improvement, args.rule)[0]:
+        chosen_gains, improvement, chosen_from = all_round_gains, all_round, "direct search"
+    if not args.quiet:
+        print(f"tune: chosen from the {chosen_from}; the active bound and the sensitivity table",
+              file=sys.stderr, flush=True)
     seeds = [args.seed + 1000 + i for i in range(args.check_seeds)]
-    check_imp = _check_on_fresh_roads(config, tuple(map(float, front.gains[chosen])), seeds)
+    check_imp = _check_on_fresh_roads(config, tuple(map(float, chosen_gains)), seeds, args.check_duration)
+    active = _active_bound(config, args.seed)
+    sensitivity = _sensitivity(problem, tuple(map(float, chosen_gains)))
     return TuneRun(config, road, args.duration, design, passive, front, lqr, chosen, improvement, all_round_gains,
-                   all_round, seeds, check_imp, limits, time.perf_counter() - start)
+                   all_round, seeds, check_imp, limits, time.perf_counter() - start, args.rule, chosen_gains,
+                   chosen_from, clipped, active, sensitivity, args.check_duration, args.objectives)
 
 
-def _check_on_fresh_roads(config: PlantConfig, gains: tuple[float, ...], seeds: list[int]) -> np.ndarray:
-    """Improvement (%) of the chosen gains over passive on fresh 10 s C roads (seeds not tuned on)."""
+def _active_bound(config: PlantConfig, seed: int) -> dict[str, Any]:
+    """The active H2 bound on the linearised plant: its sweep and its point closest to Table 5."""
+    model = active_model(config.params, config.srm, config.speed, "C")
+    sweep = sweep_active(model, samples=1500, seed=seed)
+    weights, improvement, ratio = refine_closest(model, sweep, PAPER_TARGET)
+    return {"sweep_improvement": sweep.improvement, "closest_weights": dict(zip(("rho_td", "rho_sd", "rho_mgd", "r"),
+                                                                                map(float, weights))),
+            "closest_improvement": dict(zip(KEYS, map(float, improvement))), "closest_ratio": ratio,
+            "paper_inside": ratio >= 1.0}
+
+
+def _sensitivity(problem: TuningProblem, gains: tuple[float, ...]) -> list[dict[str, Any]]:
+    """The chosen gains' improvements when what the paper left open changes: the damper
+    ranges and the passive design the improvement is measured against."""
+    config = problem.config
+    limits = config.damper_limits
+    inf = (np.inf,) * len(limits.c_min)
+    variants = [("shipped ranges (dampers.yaml)", limits, None),
+                ("c_min = 0", replace(limits, c_min=(0.0,) * len(limits.c_min)), None),
+                ("c_max x 1.5", replace(limits, c_max=tuple(1.5 * c for c in limits.c_max)), None),
+                ("c_max x 0.75", replace(limits, c_max=tuple(0.75 * c for c in limits.c_max)), None),
+                ("no force limit (f_max = inf)", replace(limits, f_max=inf), None),
+                ("baseline: Table 1 passive design", limits, default_parameters("dva"))]
+    rows = []
+    for label, lim, baseline in variants:
+        cfg = replace(config, limits=DamperLimits(tuple(lim.c_min), tuple(lim.c_max), tuple(lim.f_max)))
+        hybrid = run(cfg, problem.road, duration=problem.duration, record=False,
+                     control=Control(HYBRID, gains)).overall.as_array()
+        base_cfg = replace(config, params=baseline) if baseline is not None else config
+        passive = run(base_cfg, problem.road, duration=problem.duration, record=False).overall.as_array()
+        rows.append({"variant": label, **dict(zip(KEYS, map(float, 100 * (1 - hybrid / passive))))})
+    return rows
+
+
+def _check_on_fresh_roads(config: PlantConfig, gains: tuple[float, ...], seeds: list[int],
+                          duration: float = 60.0) -> np.ndarray:
+    """Improvement (%) of the chosen gains over passive on fresh C roads of ``duration`` s
+    (seeds not tuned on), from the mean square over the seeds."""
     if not seeds:
         return np.full(4, np.nan)
     check: dict[str, list[np.ndarray]] = {"passive": [], "hybrid": []}
     for s in seeds:
-        r = iso8608_profile("C", 10 * config.speed, seed=s)
-        check["passive"].append(run(config, r, duration=10.0, record=False).overall.as_array())
-        check["hybrid"].append(run(config, r, duration=10.0, record=False,
+        r = iso8608_profile("C", duration * config.speed, seed=s)
+        check["passive"].append(run(config, r, duration=duration, record=False).overall.as_array())
+        check["hybrid"].append(run(config, r, duration=duration, record=False,
                                    control=Control(HYBRID, gains)).overall.as_array())
     ms = {k: np.sqrt(np.mean(np.square(v), axis=0)) for k, v in check.items()}
     return 100 * (1 - ms["hybrid"] / ms["passive"])  # type: ignore[no-any-return]
@@ -169,16 +291,36 @@ def _check_on_fresh_roads(config: PlantConfig, gains: tuple[float, ...], seeds: 
 
 def summarise(t: TuneRun) -> dict[str, Any]:
     """The run as a JSON-ready dict (results.json)."""
-    front, lqr = t.front, t.lqr
+    lqr = t.lqr
+
+    def ratio(improvement: Any) -> float:
+        return float(rule_score(np.array([improvement[k] for k in KEYS]), "closest")[0])
+
+    closest_clipped = None
+    if t.clipped is not None and t.clipped.feasible.any():
+        imp = 100 * (1 - t.clipped.rms / t.passive[None])
+        score = np.where(t.clipped.feasible, rule_score(imp, "closest"), -np.inf)
+        i = int(np.argmax(score))
+        closest_clipped = {"weights": dict(zip(("rho_td", "rho_mgd", "rho_sd", "r"), map(float, t.clipped.gains[i]))),
+                           "improvement": dict(zip(KEYS, map(float, imp[i]))), "ratio": float(score[i])}
+    improvement = dict(zip(KEYS, map(float, t.improvement)))
+    hybrid_rms = t.passive * (1 - t.improvement / 100)
     return {
-        "passive_design": t.design, "gains": t.gains, "rule": "max over the feasible front of the smallest "
-        "improvement among SMA, TD, SD, MGD", "wall_time_s": t.wall,
+        "passive_design": t.design, "gains": t.gains, "rule": RULES[t.rule], "rule_id": t.rule,
+        "chosen_from": t.chosen_from, "wall_time_s": t.wall,
+        "ratio_to_paper": {"chosen": ratio(improvement),
+                           "chosen_fresh_seeds": ratio(dict(zip(KEYS, map(float, t.check_improvement)))),
+                           "clipped_optimal": closest_clipped["ratio"] if closest_clipped else None,
+                           "active_bound": t.active.get("closest_ratio")},
+        "clipped_optimal_closest": closest_clipped,
+        "active_bound": {k: v for k, v in t.active.items() if k != "sweep_improvement"},
+        "sensitivity": t.sensitivity, "check_duration_s": t.check_duration,
         "passive": dict(zip(KEYS, map(float, t.passive))),
-        "hybrid": dict(zip(KEYS, map(float, front.rms[t.chosen]))),
-        "improvement": dict(zip(KEYS, map(float, t.improvement))),
+        "improvement": improvement,
+        "hybrid": dict(zip(KEYS, map(float, hybrid_rms))),
         "check_seeds": t.check_seeds, "check_improvement": dict(zip(KEYS, map(float, t.check_improvement))),
         "limits": {"stroke_limit_m": t.limits.stroke_limit, "gap_limit_m": t.limits.gap_limit},
-        "constraints_met": bool(front.feasible[t.chosen]),
+        "constraints_met": bool(t.limits.stroke_ok(hybrid_rms[2]) and t.limits.gap_ok(hybrid_rms[3])),
         "paper_improvement": paper.TABLE5_IMPROVEMENT,
         "best_all_round": {"gains": dict(zip(GAIN_NAMES, map(float, t.all_round_gains))),
                            "improvement": dict(zip(KEYS, map(float, t.all_round)))},
@@ -188,11 +330,33 @@ def summarise(t: TuneRun) -> dict[str, Any]:
 
 
 def _markdown(t: TuneRun, res: dict[str, Any]) -> str:
-    return (f"# Hybrid tuning results\n\nChosen by: {res['rule']}. Constraints met: {res['constraints_met']}. "
-            f"{len(t.front.rms)} front points; {t.wall:.1f} s.\n\nGains (N s/m): "
-            + ", ".join(f"{k} = {v:.0f}" for k, v in t.gains.items()) + "\n\n" + _table5(res) + "\n\n"
-            "Best all-round hybrid design by a direct search (maximise the worst of the four improvements): "
-            + ", ".join(f"{k} {v:.1f} %" for k, v in res["best_all_round"]["improvement"].items()) + "\n")
+    r = res["ratio_to_paper"]
+    active = res["active_bound"]
+    lines = [f"# Hybrid tuning results\n\nChosen by: {res['rule']} (from the {res['chosen_from']}). "
+             f"Constraints met: {res['constraints_met']}. {len(t.front.rms)} front points "
+             f"({'four' if t.objectives == 4 else 'two'} objectives); {t.wall:.1f} s.\n",
+             "Gains (N s/m): " + ", ".join(f"{k} = {v:.0f}" for k, v in t.gains.items()) + "\n", _table5(res), "",
+             f"Fresh seeds: {len(t.check_seeds)} C roads of {t.check_duration:g} s (seeds "
+             f"{', '.join(map(str, t.check_seeds)) or '-'}), improvement from the mean square over the seeds.\n",
+             "Worst ratio of improvement to the paper's improvement over the four indices (1 = Table 5 reached "
+             "in every index at once):\n", "| design | ratio |", "|---|---|",
+             f"| hybrid, chosen (tuning road) | {r['chosen']:.3f} |",
+             f"| hybrid, chosen (fresh seeds) | {r['chosen_fresh_seeds']:.3f} |"]
+    if r["clipped_optimal"] is not None:
+        lines.append(f"| clipped-optimal, best of the LQR-weight sweep (tuning road) | {r['clipped_optimal']:.3f} |")
+    if active:
+        lines.append(f"| active H2 bound, ideal actuators, linearised plant | {active['closest_ratio']:.3f} |")
+        lines.append("\nThe active bound's point closest to Table 5: "
+                     + ", ".join(f"{k} {v:.1f} %" for k, v in active["closest_improvement"].items())
+                     + (". The paper's point lies inside the bound: a controller acting at the two damper "
+                        "locations can reach it on this model." if active["paper_inside"] else
+                        ". The paper's point lies outside the bound: no controller acting at the two damper "
+                        "locations reaches it on this model."))
+    lines += ["\nSensitivity of the chosen gains' improvement (tuning road, %) to what the paper left open:\n",
+              "| variant | SMA | TD | SD | MGD |", "|---|---|---|---|---|"]
+    lines += [f"| {row['variant']} | " + " | ".join(f"{row[k]:+.1f}" for k in KEYS) + " |"
+              for row in res["sensitivity"]]
+    return "\n".join(lines) + "\n"
 
 
 def write_outputs(out: Path, t: TuneRun, res: dict[str, Any]) -> None:
@@ -204,7 +368,8 @@ def write_outputs(out: Path, t: TuneRun, res: dict[str, Any]) -> None:
             writer.writerow(["hybrid", *g, "", *r, True, i == t.chosen])
         for w, r, ok in zip(t.lqr.gains, t.lqr.rms, t.lqr.feasible):
             writer.writerow(["clipped-optimal", *[""] * 5, w, *r, ok, False])
-    _plot_front(out / "pareto.png", t.front, t.lqr, t.passive, t.chosen)
+    _plot_front(out / "pareto.png", t.front, t.lqr, t.passive, t.improvement)
+    _plot_bound(out / "bound.png", t)
     config = t.config
     dampers = config.model.damper_names
     traces = []
