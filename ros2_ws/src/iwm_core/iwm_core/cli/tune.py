@@ -128,10 +128,17 @@ def _plot_bound(path: Path, t: TuneRun) -> None:
     hybrid = imp(t.front.rms)
     clipped = imp(t.clipped.rms[t.clipped.feasible]) if t.clipped is not None else np.zeros((0, 4))
     closest = np.array([t.active["closest_improvement"][k] for k in KEYS]) if t.active else None
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5.6))
     for ax, (i, j) in zip(axes, ((0, 3), (1, 2))):
-        ax.scatter(active[:, i], active[:, j], s=4, c="0.75", label="active H2 bound: LQR, ideal actuators "
-                   "(weights swept; linearised plant)")
+        # the 4-D active set seen in two indices: its points that also reach the paper in the
+        # other two are dark; the paper's point is inside the bound if one of them lies above
+        # and to the right of it
+        others = [k for k in range(4) if k not in (i, j)]
+        meets = np.all(active[:, others] >= PAPER_TARGET[others][None], axis=1)
+        ax.scatter(active[~meets, i], active[~meets, j], s=3, c="0.85",
+                   label="active H2 bound: LQR, ideal actuators, weights swept (linearised plant)")
+        ax.scatter(active[meets, i], active[meets, j], s=5, c="0.35",
+                   label="... of those, reaching the paper in the other two indices")
         ax.scatter(clipped[:, i], clipped[:, j], s=10, marker="s", c="C1", label="clipped-optimal, LQR weights "
                    "swept (nonlinear plant)")
         ax.scatter(hybrid[:, i], hybrid[:, j], s=10, c="C0", label="hybrid front, four objectives (nonlinear plant)")
@@ -145,12 +152,14 @@ def _plot_bound(path: Path, t: TuneRun) -> None:
         ax.set_ylim(-20, 100)
         ax.set_xlabel(f"{KEYS[i]} improvement over passive (%)")
         ax.set_ylabel(f"{KEYS[j]} improvement over passive (%)")
+        ax.set_title(f"dark grey: {KEYS[others[0]]} and {KEYS[others[1]]} also at least the paper's", fontsize=8,
+                     loc="left")
         ax.grid(alpha=0.3)
     handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="upper center", ncol=3, frameon=False, fontsize=8)
     fig.suptitle("C road, 60 km/h: what the semi-active laws reach, and what any controller at the dampers can "
-                 "(simulated)", y=0.995, fontsize=10)
-    fig.tight_layout(rect=(0, 0, 1, 0.86))
+                 "(simulated)", y=0.99, fontsize=10)
+    fig.legend(handles, labels, loc="upper center", ncol=3, frameon=False, fontsize=8, bbox_to_anchor=(0.5, 0.955))
+    fig.tight_layout(rect=(0, 0, 1, 0.84))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -397,9 +406,12 @@ def _write_gains(path: Path, gains: dict[str, float], res: dict[str, Any]) -> No
     lqr = LqrWeights(rho_mgd=2.0)
     body = {**{k: round(v, 1) for k, v in gains.items()},
             **dict(zip(LQR_KEYS, (1.0, lqr.rho_mgd, lqr.rho_sd, lqr.r)))}
-    header = ("# tune: hybrid gains (N s/m) chosen on the Pareto front by the rule:\n"
+    header = (f"# tune: hybrid gains (N s/m) chosen (from the {res['chosen_from']}) by the rule:\n"
               f"#   {res['rule']}\n"
-              "# improvements against passive (%): " + ", ".join(f"{k} {v:.1f}" for k, v in res["improvement"].items())
+              "# improvements against passive (%), tuning road: "
+              + ", ".join(f"{k} {v:.1f}" for k, v in res["improvement"].items())
+              + f"\n#   fresh seeds ({len(res['check_seeds'])} C roads of {res['check_duration_s']:g} s): "
+              + ", ".join(f"{k} {v:.1f}" for k, v in res["check_improvement"].items())
               + "\n# lqr_*: weights of the clipped-optimal reference law\n")
     path.write_text(header + yaml.safe_dump(body, sort_keys=False), encoding="utf-8")
 
