@@ -28,8 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import linalg
 
-from .errors import ConfigError
-from .models import ROAD, LumpedModel, Spring, build_model
+from .models import LumpedModel, build_model
 from .parameters import SuspensionParameters
 from .roads import REFERENCE_FREQUENCY, WAVINESS, class_psd_level
 from .spectral import frequency_grid, linearised_radial_stiffness
@@ -106,18 +105,7 @@ def active_model(params: SuspensionParameters, srm: SrmParameters | None, speed:
                  road_class: str = "C") -> ActiveModel:
     model = _with_bearing(build_model(params), linearised_radial_stiffness(params, srm))
     n = model.n_dof
-    springs: tuple[Spring, ...] = model.springs
-    if len(springs) != n:
-        raise ConfigError(f"the active model needs the springs to form a tree: {len(springs)} springs, {n} bodies")
-    e = np.zeros((n, n))
-    r_road = np.zeros(n)
-    for i, s in enumerate(springs):
-        e[i, model.index(s.upper)] = 1.0
-        if s.lower == ROAD:
-            r_road[i] = 1.0
-        else:
-            e[i, model.index(s.lower)] = -1.0
-    rates = np.array([s.stiffness for s in springs], float)
+    e, r_road, rates = model.spring_tree()
     minv = np.diag(1.0 / model.mass_vector)
     inc = model.damper_incidence
     a = np.zeros((2 * n, 2 * n))

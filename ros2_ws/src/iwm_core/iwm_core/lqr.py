@@ -21,8 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import linalg
 
-from .errors import ConfigError
-from .models import ROAD, LumpedModel
+from .models import LumpedModel
 
 __all__ = ["LqrWeights", "lqr_gains"]
 
@@ -69,18 +68,7 @@ def lqr_gains(model: LumpedModel, passive_rms: Array, weights: LqrWeights | None
         k_b = next(s.stiffness for s in full.springs if {s.upper, s.lower} == {full.rotor, full.stator})
         compliance *= k_b / (k_b - negative_stiffness)
     n = model.n_dof
-    springs = model.springs
-    if len(springs) != n:
-        raise ConfigError(f"LQR design needs the springs to form a tree: {len(springs)} springs, {n} bodies")
-    e = np.zeros((n, n))  # q = E x - r z
-    r_road = np.zeros(n)
-    rates = np.array([s.stiffness for s in springs], float)
-    for i, s in enumerate(springs):
-        e[i, model.index(s.upper)] = 1.0
-        if s.lower == ROAD:
-            r_road[i] = 1.0
-        else:
-            e[i, model.index(s.lower)] = -1.0
+    e, r_road, rates = model.spring_tree()  # q = E x - r z
     minv = np.diag(1.0 / model.mass_vector)
     inc = model.damper_incidence  # (nd, n)
     nd = inc.shape[0]

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .errors import ConfigError
 from .parameters import DvaParameters, SuspensionParameters, TraditionalParameters
 
 __all__ = [
@@ -117,6 +118,22 @@ class LumpedModel:
         """(upper, lower) body index per spring; lower = -1 for the road."""
         return np.array([(self.index(s.upper), -1 if s.lower == ROAD else self.index(s.lower))
                          for s in self.springs], dtype=np.int64)
+
+    def spring_tree(self) -> tuple[Array, Array, Array]:
+        """(E, r, k) of springs forming a spanning tree (one per body): the stretches are
+        q = E x - r z (z the road height), k their rates (N/m). ConfigError otherwise."""
+        n = self.n_dof
+        if len(self.springs) != n:
+            raise ConfigError(f"the springs must form a tree: {len(self.springs)} springs, {n} bodies")
+        e = np.zeros((n, n))
+        r_road = np.zeros(n)
+        for i, s in enumerate(self.springs):
+            e[i, self.index(s.upper)] = 1.0
+            if s.lower == ROAD:
+                r_road[i] = 1.0
+            else:
+                e[i, self.index(s.lower)] = -1.0
+        return e, r_road, np.array([s.stiffness for s in self.springs], float)
 
     @property
     def damper_ends(self) -> NDArray[np.int64]:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -50,6 +51,17 @@ def _pyplot():  # type: ignore[no-untyped-def]
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def _finish(plt: Any, fig: Any, path: Path, title: str, lines: list[Any], legend_at: float, top: float) -> Path:
+    """Title, the legend in a row above the axes (never over the data), saved and closed."""
+    fig.suptitle(title)
+    fig.legend(handles=lines, loc="upper center", ncol=max(1, len(lines)), bbox_to_anchor=(0.5, legend_at),
+               frameon=False)
+    fig.tight_layout(rect=(0, 0, 1, top))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def default_window(traces: list[Trace], seconds: float = 3.0) -> tuple[float, float]:
@@ -93,13 +105,7 @@ def plot_time_series(traces: list[Trace], path: Path, window: tuple[float, float
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("sim time (s)")
     axes[-1].set_xlim(t0, t1)
-    fig.suptitle(title)
-    fig.legend(handles=lines, loc="upper center", ncol=max(1, len(lines)), bbox_to_anchor=(0.5, 0.975),
-               frameon=False)
-    fig.tight_layout(rect=(0, 0, 1, 0.955))
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _finish(plt, fig, path, title, lines, legend_at=0.975, top=0.955)
 
 
 def plot_psd(traces: list[Trace], path: Path, title: str = "PSD of the responses") -> Path:
@@ -128,13 +134,7 @@ def plot_psd(traces: list[Trace], path: Path, title: str = "PSD of the responses
         ax.set_ylabel(f"PSD ({psd_unit})")
         ax.set_xlabel("frequency (Hz)")
         ax.grid(alpha=0.3, which="both")
-    fig.suptitle(title)
-    fig.legend(handles=lines, loc="upper center", ncol=max(1, len(lines)), bbox_to_anchor=(0.5, 0.965),
-               frameon=False)
-    fig.tight_layout(rect=(0, 0, 1, 0.94))
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _finish(plt, fig, path, title, lines, legend_at=0.965, top=0.94)
 
 
 def plot_timing(labels: list[str], latencies_us: list[Array], ages: list[dict[int, int]], path: Path) -> Path:
