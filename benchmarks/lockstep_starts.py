@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -65,6 +66,7 @@ def one_run(order: tuple[str, ...], duration: float, timeout: float, domain: int
             procs["recorder"].send_signal(signal.SIGINT)
             procs["recorder"].wait(timeout=10)
             lost = _lost(bag)
+            shutil.rmtree(bag, ignore_errors=True)
             if lost:
                 return f"recorded != published (recorded, published): {lost}", time.monotonic() - start
         return "ok", time.monotonic() - start
@@ -102,7 +104,7 @@ def main() -> None:
     times = []
     for i in range(args.runs):
         order = ORDERS[i % len(ORDERS)]
-        bag = Path(tempfile.gettempdir()) / f"lockstep_start_{os.getpid()}.mcap" if args.record else None
+        bag = Path(tempfile.gettempdir()) / f"lockstep_start_{os.getpid()}_{i}" if args.record else None
         outcome, seconds = one_run(order, args.duration, args.timeout, domain=70 + (os.getpid() + i) % 30, bag=bag)
         times.append(seconds)
         key = "ok" if outcome == "ok" else ("stuck" if outcome == "stuck" else "wrong exit")

@@ -45,7 +45,7 @@ def cpu_seconds(pid: int) -> float:
 
 def run(duration: float, load: bool, plant_args: list[str], workdir: Path, rt: bool = True,
         rogue: bool = False) -> dict[str, object]:
-    bag = workdir / f"realtime_{'load' if load else 'quiet'}_{time.time_ns()}.mcap"
+    bag = workdir / f"realtime_{'load' if load else 'quiet'}_{time.time_ns()}"  # a bag folder
     env = {**os.environ, "ROS_DOMAIN_ID": str(60 + os.getpid() % 40), "ROS_LOCALHOST_ONLY": "1"}
     quiet = ["--log-level", "warn"]
     no_rt = [] if rt else ["-p", "rt_priority:=0"]
