@@ -228,9 +228,12 @@ def test_late_road_holds_the_last_height(context: Context) -> None:
 def test_scorer_reads_the_topics_the_graph_publishes() -> None:
     # the scorer is pure (no rclpy) and so keeps its own copy of the relative topic names
     from iwm_core import bags
-    from iwm_msgs_py.interfaces import TOPIC_OUTPUTS, TOPIC_STATE
+    from iwm_msgs_py.configuration import CONFIGURATION_SUFFIX
+    from iwm_msgs_py.interfaces import APPLIED_TIMING_ENTRIES, TOPIC_APPLIED, TOPIC_CONFIG, TOPIC_OUTPUTS, TOPIC_STATE
 
     assert (bags.OUTPUTS_TOPIC, bags.COMMAND_TOPIC, bags.STATE_TOPIC) == (TOPIC_OUTPUTS, TOPIC_COMMAND, TOPIC_STATE)
+    assert (bags.APPLIED_TOPIC, bags.CONFIG_TOPIC) == (TOPIC_APPLIED, TOPIC_CONFIG)
+    assert bags.APPLIED_TIMING_ENTRIES == APPLIED_TIMING_ENTRIES and bags.CONFIGURATION_SUFFIX == CONFIGURATION_SUFFIX
 
 
 def test_two_namespaced_graphs_side_by_side_each_score_like_their_offline_run(context: Context, tmp_path) -> None:  # type: ignore[no-untyped-def]

@@ -31,7 +31,7 @@ from .yaml_files import load_yaml
 
 __all__ = ["APPLIED_TOPIC", "COMMAND_TOPIC", "CONFIG_TOPIC", "OUTPUTS_TOPIC", "STATE_TOPIC",
            "BagRun", "BagScore", "bag_channels", "bag_files", "graph_topic", "iter_messages", "read_bag",
-           "score_bag", "score_run"]
+           "score_bag", "score_run", "stamp_ns"]
 
 # The graph's topic names relative to its namespace (as iwm_msgs_py.interfaces has them;
 # a test checks they agree): a bag recorded under /fl has /fl/iwm/outputs.
@@ -205,8 +205,9 @@ def _stamp(msg: Any) -> float:
     return float(msg.header.stamp.sec) + 1e-9 * float(msg.header.stamp.nanosec)
 
 
-def _stamp_ns(data: bytes) -> int:
-    # the header stamp is the first field after the 4-byte encapsulation header
+def stamp_ns(data: bytes) -> int:
+    """The header stamp (ns) of a stamped message's CDR: its first field, after the 4-byte
+    encapsulation header (read without deserialising)."""
     return int.from_bytes(data[4:8], "little", signed=True) * 1_000_000_000 + int.from_bytes(data[8:12], "little")
 
 
@@ -240,7 +241,7 @@ def read_bag(path: Path, namespace: str | None = None) -> BagRun:
             continue
         try:
             if kind in relatives:
-                arrivals.setdefault(topic, []).append((_stamp_ns(record.data), record.log_time))
+                arrivals.setdefault(topic, []).append((stamp_ns(record.data), record.log_time))
             if kind == STATE_TOPIC:
                 continue
             msg: Any = typestore.deserialize_cdr(record.data, msgtype)

@@ -39,7 +39,7 @@ from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
 from rosbags.rosbag2.metadata import parse_qos
 
-from iwm_core.bags import bag_channels, iter_messages
+from iwm_core.bags import bag_channels, iter_messages, stamp_ns
 from iwm_core.errors import ConfigError
 from iwm_msgs_py.bag_qos import from_bag_qos
 from iwm_msgs_py.interfaces import ALL_TOPICS, RECORD_QOS, TOPIC_CLOCK, TOPIC_PARAMETER_EVENTS, message_class
@@ -129,7 +129,7 @@ class ReplayNode(Node):
                                f"{options.rate:g}")
 
     def _on_answer(self, data: bytes) -> None:
-        self.answered.add(_stamp_ns(data))
+        self.answered.add(stamp_ns(data))
         self.answers += 1
 
     def _await_answer(self, executor: Executor, publisher: Publisher, data: bytes, stamp: int) -> bool:
@@ -192,7 +192,7 @@ class ReplayNode(Node):
             publisher.publish(record.data)
             self.published[topic] += 1
             if self.options.answers and topic != TOPIC_CLOCK:
-                if not self._await_answer(executor, publisher, record.data, _stamp_ns(record.data)):
+                if not self._await_answer(executor, publisher, record.data, stamp_ns(record.data)):
                     break
             elif n % 256 == 0:
                 executor.spin_once(timeout_sec=0.0)
@@ -203,10 +203,6 @@ class ReplayNode(Node):
         return "replay: published " + ", ".join(f"{t} {n}" for t, n in self.published.items()) + (
             f"; {self.answers} answers on {self.options.answers}" if self.options.answers else "")
 
-
-def _stamp_ns(data: bytes) -> int:
-    """The header stamp of a stamped message's CDR (the first field after the 4-byte encapsulation)."""
-    return int.from_bytes(data[4:8], "little", signed=True) * 1_000_000_000 + int.from_bytes(data[8:12], "little")
 
 
 def _loop(executor: Executor, node: Node) -> None:
