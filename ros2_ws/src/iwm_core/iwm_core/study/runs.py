@@ -71,14 +71,11 @@ def run_study(spec: StudySpec, engine: Engine) -> list[dict[str, Any]]:
     """Every run of the study, on ``engine``, as rows in the spec's order."""
     groups = spec.groups()
     per_group = engine.map(run_group, groups, label=f"sweep: {len(spec.cases)} runs in {len(groups)} batches")
-    order = {case: i for i, case in enumerate(spec.cases)}
-    rows = [row for rows in per_group for row in rows]
-    position = {}
-    for g, group_rows in zip(groups, per_group):
-        n = len(group_rows) // len(g.cases)
-        for i, case in enumerate(g.cases):
-            for j in range(n):
-                position[id(group_rows[i * n + j])] = (order[case], j)
-    rows.sort(key=lambda r: position[id(r)])
+    by_case = {}
+    for group, group_rows in zip(groups, per_group):
+        n = len(group_rows) // len(group.cases)  # rows per run: its segments and "all"
+        for i, case in enumerate(group.cases):
+            by_case[case] = group_rows[i * n:(i + 1) * n]
+    rows = [row for case in spec.cases for row in by_case[case]]
     _add_improvements(rows)
     return rows
