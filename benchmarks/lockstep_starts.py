@@ -23,6 +23,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from iwm_msgs_py.environment import graph_environment
+
 INSTALL = Path(__file__).resolve().parents[1] / "ros2_ws" / "install"
 ORDERS = list(itertools.permutations(("plant", "road", "controller")))
 
@@ -33,7 +35,7 @@ def exe(package: str, name: str) -> str:
 
 def one_run(order: tuple[str, ...], duration: float, timeout: float, domain: int,
             bag: Path | None = None) -> tuple[str, float]:
-    env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "ROS_LOCALHOST_ONLY": "1"}
+    env = {**graph_environment(), "ROS_DOMAIN_ID": str(domain)}
     quiet = ["--log-level", "warn"]
     commands = {
         "plant": [exe("iwm_plant", "plant_node"), "--ros-args", "-p", "mode:=lockstep",

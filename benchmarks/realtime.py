@@ -24,6 +24,7 @@ from pathlib import Path
 
 from iwm_core.bag_timing import bag_timing
 from iwm_core.bags import score_bag
+from iwm_msgs_py.environment import graph_environment
 
 TOP = Path(__file__).resolve().parents[1]
 INSTALL = TOP / "ros2_ws" / "install"
@@ -46,7 +47,7 @@ def cpu_seconds(pid: int) -> float:
 def run(duration: float, load: bool, plant_args: list[str], workdir: Path, rt: bool = True,
         rogue: bool = False) -> dict[str, object]:
     bag = workdir / f"realtime_{'load' if load else 'quiet'}_{time.time_ns()}"  # a bag folder
-    env = {**os.environ, "ROS_DOMAIN_ID": str(60 + os.getpid() % 40), "ROS_LOCALHOST_ONLY": "1"}
+    env = graph_environment(60)
     quiet = ["--log-level", "warn"]
     no_rt = [] if rt else ["-p", "rt_priority:=0"]
     segment = f"{duration / 3:.6g}"

@@ -96,16 +96,18 @@ def main() -> None:
     rows += [("publish object + take raw, 1 reader", per_call_us(lambda: publish_and_take(msg), n=500)),
              ("publish bytes + take raw, 1 reader", per_call_us(lambda: publish_and_take(data), n=500))]
     plant = PlantNode(parameter_overrides=[Parameter("wait_controller", value=False)])
-    road = rw.encode(np.arange(20_000, dtype=np.int64) * 1_000_000, np.arange(20_000) * 0.0167, np.zeros(20_000))
+    road = road_wire(source=plant.road_peer.name).encode(np.arange(20_000, dtype=np.int64) * 1_000_000,
+                                                          np.arange(20_000) * 0.0167, np.zeros(20_000))
     plant._on_road(road)
-    plant.begin(time.monotonic_ns())
+    plant.begin()
+    plant.start_clock(time.monotonic_ns())
     coefficients = plant.passive.copy()
     rows += [
         ("physics: Plant.step (RK4, radial force)", per_call_us(lambda: plant.plant.step(0.0, 0.0, coefficients))),
         ("timing: record_step", per_call_us(lambda: plant.timing.record_step(1, 1, 1, 300_000, False, False))),
     ]
     plant.plant.reset()
-    plant.road.consumed = 0
+    plant.policy.road.consumed = 0
     rows.append(("whole plant step (step, publish state/outputs, record)",
                  per_call_us(lambda: plant.take_step(time.monotonic_ns(), time.monotonic_ns()), n=1000, repeats=3)))
     width = max(len(r[0]) for r in rows)

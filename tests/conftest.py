@@ -1,10 +1,16 @@
-"""Shared fixtures: the paper's default parameter sets and scenarios."""
+"""Shared fixtures: the paper's default parameter sets and scenarios; the test process's own
+ROS environment (discovery on this machine, a domain of its own unless the user gave one)."""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
 
 import pytest
+
+from iwm_msgs_py.environment import graph_environment
+
+os.environ.update(graph_environment(offset=0))  # the in-process graphs' contexts read it at init
 
 from iwm_core.parameters import DvaParameters, apply_overrides, default_parameters
 from iwm_core.srm import SrmParameters, load_srm_parameters

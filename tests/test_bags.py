@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -26,6 +25,8 @@ from iwm_core.laws import command_coefficients
 from iwm_core.plant import KernelArrays
 from iwm_core.recovery import recover
 from iwm_core.scenario import node_plant_config
+from iwm_msgs_py.environment import graph_environment
+from iwm_msgs_py.spin import StopRequest
 from iwm_plant.recorder_node import RecorderNode
 from iwm_plant.replay_node import ReplayNode, parse_options
 
@@ -147,7 +148,7 @@ def _rerun(context: Context, bag: Path, out: Path, gains: dict[str, float]) -> R
         executor.add_node(n)
     try:
         assert replay.wait_for_subscribers(executor)
-        replay.replay(executor)
+        replay.replay(executor, StopRequest())
         assert replay.failed is None
         spin_until(executor, lambda: recorder.counts["/iwm/damper_command"] >= replay.published["/iwm/state"],
                    timeout=5.0)
@@ -264,7 +265,7 @@ def test_kill_9_of_the_recorder_then_recover(tmp_path: Path) -> None:
     from rosbags.highlevel import AnyReader
 
     bag = tmp_path / "killed"
-    env = {**os.environ, "ROS_DOMAIN_ID": str(60 + os.getpid() % 90), "ROS_LOCALHOST_ONLY": "1"}
+    env = graph_environment(60)
     common = ["--ros-args", "--log-level", "warn"]
     flush = 0.2
     recorder = subprocess.Popen([exe("iwm_plant", "recorder"), *common, "-p", f"output:={bag}",

@@ -130,7 +130,7 @@ def test_lockstep_re_offers_a_state_whose_answer_was_lost(graph: Graph) -> None:
     plant, _ = graph.plant(), graph.road()
     controller = graph.add(LossyController(context=graph.context))
     graph.spin(plant, until=lambda: plant.finished)
-    assert controller.dropped == 1 and plant.reoffers >= 1  # type: ignore[attr-defined]
+    assert controller.dropped == 1 and plant.counts.reoffers >= 1  # type: ignore[attr-defined]
     assert_offline(plant)
 
 
@@ -142,7 +142,7 @@ def test_lockstep_resumes_when_the_controller_restarts(graph: Graph) -> None:
     stuck_at = plant.plant.steps
     graph.controller()  # restarted under the same name
     graph.spin(plant, until=lambda: plant.finished)
-    assert 200 <= stuck_at < 600 and plant.reoffers >= 1
+    assert 200 <= stuck_at < 600 and plant.counts.reoffers >= 1
     assert_offline(plant)
 
 
@@ -187,9 +187,63 @@ def test_a_second_command_publisher_never_commands_the_dampers(graph: Graph) -> 
     _, sent = _rogue(graph, answer_states=True)
     graph.spin(plant, until=lambda: plant.finished)
     assert len(sent) > 100 and plant.timing.refused >= len(sent) // 2
-    plant.check_inputs()  # what each 1 Hz report does (a fast run may end before the first)
-    assert plant.bound_controller == "/iwm_controller" and plant.foreign_publishers == {"/rogue"}
+    assert plant.counts.refused_by_source["/rogue"] == plant.timing.refused  # refused by its name
+    plant.check_inputs(time.monotonic_ns())  # what each 1 Hz report does (a fast run may end before the first)
+    assert plant.controller.name == "/iwm_controller" and plant.controller.others == {"/rogue"}
     assert_offline(plant)  # the valid stream alone commanded every step
+
+
+@pytest.mark.parametrize("name", ["aaa_controller", "a"])
+def test_a_node_that_sorts_first_never_takes_the_dampers(graph: Graph, name: str) -> None:
+    """The plant takes its controller by the name it is given, not the first by name: a
+    node answering every state with its own name, full-hard, before the real one starts."""
+    rogue = graph.add(rclpy.create_node(name, context=graph.context))
+    pub = rogue.create_publisher(JointState, TOPIC_COMMAND, STREAM_QOS)
+    rogue.create_subscription(JointState, TOPIC_STATE, lambda msg: pub.publish(command_to_msg(DamperCommand(
+        msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec, ("suspension", "absorber"), (6000.0, 4000.0)),
+        source=rogue.get_fully_qualified_name())), CONTROL_QOS)
+    plant, _ = graph.plant(), graph.road()
+    graph.spin(plant, timeout=1.0)
+    assert not plant.started and any("/iwm_controller" in w for w in plant.waiting_for())  # not bound to the rogue
+    graph.controller()
+    graph.spin(plant, until=lambda: plant.finished)
+    assert plant.counts.refused_by_source.get(f"/{name}", 0) > 100
+    assert_offline(plant)
+
+
+def test_a_second_node_under_the_controllers_name_is_reported(graph: Graph) -> None:
+    plant, _, _ = graph.plant(), graph.road(), graph.controller()
+    graph.add(ControllerNode(context=graph.context))  # started by mistake under the same name
+    graph.spin(plant, until=lambda: plant.plant.steps >= 50)
+    end = time.monotonic() + 5.0
+    while not plant.controller.conflict and time.monotonic() < end:
+        graph.executor.spin_once(timeout_sec=0.05)
+        plant.check_inputs(time.monotonic_ns())
+    assert plant.controller.conflict == 2 and plant.counts.conflicts == ("/iwm_controller",)
+
+
+def test_a_rogue_road_ahead_of_the_real_one_is_refused(graph: Graph) -> None:
+    """A valid flat profile for steps 500-599 from another node, published before the real road."""
+    rogue = graph.add(rclpy.create_node("rogue_road", context=graph.context))
+    pub = rogue.create_publisher(PathMsg, TOPIC_ROAD, ROAD_QOS)
+    times = tuple(range(500 * 1_000_000, 600 * 1_000_000, 1_000_000))
+    pub.publish(road_to_msg(RoadChunk(500, times, tuple(0.0167 * k for k in range(500, 600)), (0.0,) * 100,
+                                      source="/rogue_road")))
+    plant = graph.plant()
+    graph.spin(plant, timeout=0.5)
+    assert plant.counts.road_refused >= 1 and 500 not in plant.policy.road  # refused by its sender's name
+    graph.road(), graph.controller()
+    graph.spin(plant, until=lambda: plant.finished)
+    assert_offline(plant)
+
+
+def test_a_peer_running_another_design_stops_the_start_naming_it(graph: Graph) -> None:
+    plant = graph.plant()
+    graph.road()
+    graph.add(ControllerNode(context=graph.context, parameter_overrides=[Parameter("speed_kmh", value=80.0)]))
+    graph.spin(plant, timeout=5.0)
+    assert not plant.started and plant.refused_to_start is not None
+    assert "/iwm_controller runs speed_kmh = 80.0, the plant 60.0" in plant.refused_to_start
 
 
 def test_realtime_road_lost_stops_the_run_with_the_reason(graph: Graph) -> None:
@@ -223,10 +277,11 @@ def test_bad_road_chunks_are_refused_and_the_run_goes_on(graph: Graph, chunk: Pa
     bad = graph.add(rclpy.create_node("bad_road", context=graph.context))
     pub = bad.create_publisher(PathMsg, TOPIC_ROAD, ROAD_QOS)
     graph.spin(plant, until=lambda: plant.plant.steps >= 50)
-    refused = plant.road_refused
+    refused = plant.counts.road_refused
+    chunk.header.frame_id = "/iwm_road"  # under the road node's name: the content is what is refused
     pub.publish(chunk)
     graph.spin(plant, until=lambda: plant.finished)
-    assert plant.road_refused == refused + 1
+    assert plant.counts.road_refused == refused + 1
     assert_offline(plant)
 
 
@@ -237,14 +292,17 @@ def test_a_nan_state_is_refused_by_the_controller_with_a_count(graph: Graph) -> 
     answers: list[bytes] = []
     probe.create_subscription(JointState, TOPIC_COMMAND, answers.append, CONTROL_QOS, raw=True)
     bodies = controller.bodies
-    nan_state = PlantState(0, bodies, (float("nan"),) * len(bodies), (0.0,) * len(bodies), 0.0)
-    good_state = PlantState(1_000_000, bodies, (0.0,) * len(bodies), (0.1,) * len(bodies), 0.0)
+    nan_state = PlantState(0, bodies, (float("nan"),) * len(bodies), (0.0,) * len(bodies), 0.0, "/iwm_plant")
+    good_state = PlantState(1_000_000, bodies, (0.0,) * len(bodies), (0.1,) * len(bodies), 0.0, "/iwm_plant")
+    foreign = PlantState(2_000_000, bodies, (0.0,) * len(bodies), (0.1,) * len(bodies), 0.0, "/probe")
     end = time.monotonic() + 5.0
     while pub.get_subscription_count() < 1 and time.monotonic() < end:
         graph.executor.spin_once(timeout_sec=0.01)
     pub.publish(serialize_message(state_to_msg(nan_state)))
     pub.publish(serialize_message(state_to_msg(good_state)))
+    pub.publish(serialize_message(state_to_msg(foreign)))  # not the plant's: refused by its sender's name
     end = time.monotonic() + 5.0
-    while not answers and time.monotonic() < end:
+    while (not answers or controller.refused < 2) and time.monotonic() < end:
         graph.executor.spin_once(timeout_sec=0.01)
-    assert controller.refused == 1 and controller.commands == 1 and len(answers) == 1
+    assert controller.refused == 2 and controller.commands == 1 and len(answers) == 1
+    assert controller.refused_by_source == {"/probe": 1}

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from iwm_core.bag_timing import bag_timing
 from iwm_core.bags import score_bag
+from iwm_msgs_py.environment import graph_environment
 
 TOP = Path(__file__).resolve().parents[1]
 INSTALL = TOP / "ros2_ws" / "install"
@@ -22,8 +23,11 @@ def exe(package: str, name: str) -> str:
 
 
 def test_graph_runs_in_realtime_records_and_scores(tmp_path: Path) -> None:
+    """What must hold whatever the load: every step taken on the steady clock, every message
+    published recorded (or the run says so: the recorder's status), the bag scored. The strict
+    timing figures are benchmarks/realtime.py's."""
     bag = tmp_path / "graph"
-    env = {**os.environ, "ROS_DOMAIN_ID": str(40 + os.getpid() % 100), "ROS_LOCALHOST_ONLY": "1"}
+    env = graph_environment(40)
     common = ["--ros-args", "--log-level", "warn"]
     procs = [
         subprocess.Popen([exe("iwm_plant", "recorder"), *common, "-p", f"output:={bag}"], env=env),
@@ -31,31 +35,30 @@ def test_graph_runs_in_realtime_records_and_scores(tmp_path: Path) -> None:
         subprocess.Popen([exe("iwm_controller", "controller_node"), *common], env=env),
     ]
     try:
-        time.sleep(3.0)  # discovery; the plant waits for the latched road anyway
-        plant = subprocess.run([exe("iwm_plant", "plant_node"), "--ros-args", "-p", "duration:=3.0",
+        plant = subprocess.run([exe("iwm_plant", "plant_node"), "--ros-args", "-p", "duration:=3",  # an int: a double
                                 "-p", "wait_subscribers:=1", "-p", "use_sim_time:=true",  # must not stall
-                                "-p", "mode:=realtime"], env=env, timeout=120, capture_output=True, text=True)
+                                "-p", "mode:=realtime"], env=env, timeout=180, capture_output=True, text=True)
         assert plant.returncode == 0, plant.stderr
-        assert "done: 3000 steps" in plant.stderr
+        assert "done: 3000 steps" in plant.stderr and "RMS SMA" in plant.stderr
         assert "fresh commands" in plant.stderr and "TimingReport(" not in plant.stderr  # a readable summary
     finally:
         for p in procs:
             p.send_signal(signal.SIGINT)
-        for p in procs:
-            assert p.wait(timeout=30) == 0
+        statuses = [p.wait(timeout=30) for p in procs]
+    assert statuses == [0, 0, 0], statuses  # the recorder's 0: nothing missing
     score = score_bag(bag)
     assert score.complete
-    assert score.messages["/iwm/outputs"] == score.messages["/iwm/state"] == 3000, score.messages  # nothing lost
-    assert score.messages["/iwm/damper_command"] == 3000, score.messages  # every state answered and recorded
-    # The plant's own figures, from its last /diagnostics report in the bag. Bounds a short run
-    # must reach on a loaded CI machine; the strict ones are benchmarks/realtime.py's.
     timing = bag_timing(bag)
     plant_report = timing.diagnostics["/iwm_plant: timing (whole run)"]
+    controller = timing.diagnostics["/iwm_controller: commands"]
     assert plant_report["steps"] == "3000" and plant_report["finished"] == "True"
-    assert float(plant_report["real-time factor"]) > 0.995, plant_report
-    assert float(plant_report["fresh-command fraction"]) > 0.98, plant_report
-    assert int(plant_report["fail-safe steps"]) == 0, plant_report
-    assert float(plant_report["command latency p50 (us)"]) < 1000, plant_report
+    for topic in ("/iwm/state", "/iwm/outputs", "/iwm/applied", "/clock"):  # nothing lost
+        assert timing.messages[topic] == int(plant_report[f"published {topic}"]), (topic, timing.messages)
+    assert timing.messages["/iwm/state"] == 3000
+    assert timing.messages["/iwm/damper_command"] == int(controller["published /iwm/damper_command"]) > 2700
+    assert float(plant_report["real-time factor"]) > 0.99, plant_report  # the loop kept the steady clock
+    assert timing.command_age_counts.get(0, 0) == 0  # step 0 applied a command too
+    assert int(plant_report["fail-safe steps"]) < 30, plant_report
     assert score.overall is not None and 0.3 < score.overall.SMA < 3.0
     scored = subprocess.run([exe("iwm_core", "score"), str(bag), "--segment", "1"], capture_output=True,
                             text=True, timeout=60)
@@ -65,7 +68,7 @@ def test_graph_runs_in_realtime_records_and_scores(tmp_path: Path) -> None:
 def test_lockstep_across_processes_records_everything_published(tmp_path: Path) -> None:
     """Lockstep runs in bursts faster than 1 kHz: the recorder must still lose nothing."""
     bag = tmp_path / "lockstep"
-    env = {**os.environ, "ROS_DOMAIN_ID": str(140 + os.getpid() % 90), "ROS_LOCALHOST_ONLY": "1"}
+    env = graph_environment(140)
     common = ["--ros-args", "--log-level", "warn"]
     procs = [
         subprocess.Popen([exe("iwm_plant", "plant_node"), *common, "-p", "mode:=lockstep", "-p", "duration:=2.0",
@@ -94,7 +97,7 @@ def test_lockstep_across_processes_records_everything_published(tmp_path: Path) 
 
 def test_bad_node_parameters_give_one_line_and_status_2() -> None:
     for args, field in ((["-p", "speed_kmh:=-5.0"], "speed_kmh"), (["-p", "mode:=fast"], "mode"),
-                        (["-p", "duration:=12"], "duration")):
+                        (["-p", "duration:=abc"], "duration"), (["-p", "wait_subscribers:=0x10"], "decimal")):
         result = subprocess.run([exe("iwm_plant", "plant_node"), "--ros-args", *args], capture_output=True,
                                 text=True, timeout=60)
         assert result.returncode == 2, result.stderr

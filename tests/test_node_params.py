@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import subprocess
 import time
 from pathlib import Path
@@ -16,6 +15,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
 from iwm_controller.controller_node import ControllerNode
+from iwm_msgs_py.environment import graph_environment
 from iwm_plant.loop import spin_plant
 from iwm_plant.plant_node import PlantNode
 from iwm_road.road_node import RoadNode
@@ -82,9 +82,9 @@ def test_plant_command_timeout_is_a_run_time_parameter(context: Context) -> None
     plant = PlantNode(context=context)
     try:
         result = plant.set_parameters([Parameter("command_timeout", value=0.005)])[0]
-        assert result.successful and plant.timeout_steps == 5
+        assert result.successful and plant.policy.config.command_timeout_steps == 5
         refused = plant.set_parameters([Parameter("command_timeout", value=50.0)])[0]
-        assert not refused.successful and plant.timeout_steps == 5
+        assert not refused.successful and plant.policy.config.command_timeout_steps == 5
         read_only = plant.set_parameters([Parameter("dt", value=0.002)])[0]
         assert not read_only.successful
     finally:
@@ -143,7 +143,7 @@ def test_help_prints_the_parameters_and_touches_nothing(package: str, name: str,
 ])
 def test_start_up_errors_are_one_line_and_status_2_from_any_directory(package: str, name: str, args: list[str],
                                                                        expected: str, tmp_path: Path) -> None:
-    env = {**os.environ, "ROS_DOMAIN_ID": str(30 + os.getpid() % 50)}
+    env = graph_environment(30)
     result = subprocess.run([exe(package, name), "--ros-args", *args], capture_output=True, text=True, timeout=60,
                             cwd=tmp_path, env=env)
     assert result.returncode == 2, result.stderr

@@ -8,8 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from iwm_plant.road_buffer import RoadBuffer, RoadChunkError
-from iwm_plant.timing import Histogram, Level, StepTiming, summary_text
+from iwm_core.loop.road_buffer import RoadBuffer, RoadChunkError
+from iwm_core.loop.timing import Histogram, Level, StepTiming, summary_text
 
 DT_NS = 1_000_000
 

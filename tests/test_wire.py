@@ -25,7 +25,7 @@ from iwm_msgs_py.interfaces import (
     state_to_msg,
     state_wire,
 )
-from iwm_msgs_py.wire import encode_diagnostic_array
+from iwm_msgs_py.wire import encode_diagnostic_array, frame_id_of
 
 BODIES = ("body", "axle", "wheel", "rotor", "stator")
 DAMPERS = ("suspension", "absorber")
@@ -80,19 +80,24 @@ def test_decoding_refuses_bytes_cut_short_or_garbage() -> None:
     assert road_wire().decode(data) is None
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(first=st.integers(min_value=0, max_value=10**6), n=st.integers(min_value=1, max_value=150),
-       seed=st.integers(min_value=0, max_value=1000))
-def test_road_chunk_bytes_round_trip_through_rclpy(first: int, n: int, seed: int) -> None:
+       seed=st.integers(min_value=0, max_value=1000),
+       source=st.text(st.characters(codec="ascii", categories=("L", "N"), include_characters="/_"), max_size=40))
+def test_road_chunk_bytes_round_trip_through_rclpy(first: int, n: int, seed: int, source: str) -> None:
+    """Any sender name (its length decides the first pose's padding) and any chunk length."""
     rng = np.random.default_rng(seed)
     times = (np.arange(first, first + n, dtype=np.int64)) * 1_000_000
     x, z = np.cumsum(rng.uniform(0.01, 0.02, n)), rng.normal(0.0, 0.01, n)
-    wire = road_wire()
+    wire = road_wire(source)
     msg = deserialize_message(wire.encode(times, x, z), Path)
-    assert len(msg.poses) == n and msg.header.frame_id == "road"
+    assert len(msg.poses) == n and msg.header.frame_id == source
+    assert all(p.header.frame_id == "road" for p in msg.poses)
     assert [p.pose.position.z for p in msg.poses] == z.tolist()
     assert [p.header.stamp.sec * 10**9 + p.header.stamp.nanosec for p in msg.poses] == times.tolist()
-    reference = serialize_message(road_to_msg(RoadChunk(first, tuple(times.tolist()), tuple(x), tuple(z))))
+    reference = serialize_message(road_to_msg(RoadChunk(first, tuple(times.tolist()), tuple(x), tuple(z), source)))
+    assert frame_id_of(reference) == source
+    assert road_wire(source + "x").decode(reference) is None  # another sender's chunk
     decoded = wire.decode(reference)
     assert decoded is not None
     np.testing.assert_array_equal(decoded.times_ns, times)

@@ -1,11 +1,18 @@
 """Controller node: body, stator and axle velocities (and, for the LQR law, the full state)
 in; clipped damper coefficients out, computed by the same law function as offline runs.
 
-Each command carries the stamp of the state it answers. States and commands travel as
-pre-serialised JointStates (``iwm_msgs_py.wire``): a state of the expected layout is read
-by offsets, any other is deserialised and checked in full. A malformed or non-finite state
-is refused with a throttled warning and counted (no command answers it: the plant holds
-the last one, then its watchdog goes passive). Counters go to /diagnostics at 1 Hz.
+Each command carries the stamp of the state it answers and the controller's name. States
+and commands travel as pre-serialised JointStates (``iwm_msgs_py.wire``): a state of the
+expected layout is read by offsets; one from another sender than the plant named by
+``plant_node`` is refused by that name before it is deserialised (a flood of them is
+reported by sender); any other layout is deserialised and checked in full. A malformed or
+non-finite state is refused with a throttled warning and counted (no command answers it:
+the plant holds the last one, then its watchdog goes passive). Counters go to
+/diagnostics at 1 Hz and once more when the node stops.
+
+Run-time changes of the law and gains are taken together: the parameters of one request
+(or of a burst of requests) are applied as one change, before the next state is answered,
+and the configuration on ``iwm/config`` is published once it is in force.
 """
 
 from __future__ import annotations
@@ -16,13 +23,14 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy._rclpy_pybind11 import InvalidHandle
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
 from sensor_msgs.msg import JointState
 
-from iwm_core.control import DEFAULT_GAINS_FILE, ControllerGains, load_gains, make_control
+from iwm_core.control import DEFAULT_GAINS_FILE, GAIN_RANGE, ControllerGains, load_gains, make_control
 from iwm_core.errors import ConfigError
 from iwm_core.laws import GAIN_NAMES, LAW_IDS, command_coefficients
 from iwm_core.plant import KernelArrays
@@ -39,11 +47,19 @@ from iwm_msgs_py.interfaces import (
     state_from_msg,
     state_wire,
 )
-from iwm_msgs_py.params import Param, change_checker, declare, help_text
+from iwm_msgs_py.params import (
+    Param,
+    accept_integers,
+    change_checker,
+    declare,
+    declare_one,
+    help_text,
+    parameter_types,
+)
 from iwm_msgs_py.process import apply_process_settings, collect_young
-from iwm_msgs_py.spin import run_node, spin_events
+from iwm_msgs_py.spin import StopRequest, run_node, spin_events
 from iwm_msgs_py.throttled import ThrottledWarning
-from iwm_msgs_py.wire import JointStateWire, encode_diagnostic_array
+from iwm_msgs_py.wire import JointStateWire, encode_diagnostic_array, frame_id_of
 
 __all__ = ["PARAMETERS", "ControllerNode", "ControllerNodeConfig", "main"]
 
@@ -58,6 +74,7 @@ class ControllerNodeConfig:
     radial_force: bool
     rt_priority: int  # SCHED_FIFO priority, 0 = normal scheduling
     cpu: int  # CPU to pin to, -1 = any
+    plant_node: str  # the node whose states are answered (resolved in the controller's namespace)
 
 
 PARAMETERS = (
@@ -71,8 +88,10 @@ PARAMETERS = (
     Param("rt_priority", 50, "SCHED_FIFO priority of the process when the system allows (0: normal scheduling)",
           range=(0, 99)),
     Param("cpu", -1, "CPU to pin the process to (-1: any)", range=(-1, 1023)),
+    Param("plant_node", "iwm_plant", "the node whose states are answered (its name, resolved in the controller's "
+                                     "namespace); states from any other sender are refused and reported"),
 )
-GAIN_RANGE = (0.0, 1e5)  # N s/m
+FLOOD_PER_S = 100.0  # refused states per second from one sender reported as a flood
 
 
 def gain_parameters(gains: ControllerGains) -> tuple[Param, ...]:
@@ -98,7 +117,8 @@ class ControllerNode(Node):
         file_gains = load_gains(Path(self.cfg.gains_file))
         self.gain_specs = gain_parameters(file_gains)
         for spec in self.gain_specs:
-            self.declare_parameter(spec.name, spec.default, spec.descriptor())
+            declare_one(self, spec)
+        accept_integers(self, lambda: (*PARAMETERS, *self.gain_specs))
         self.file_gains = file_gains
         self.gain_values = self._gains_from_parameters()
         self.control = make_control(self.cfg.controller, self.gain_values, config)
@@ -111,18 +131,29 @@ class ControllerNode(Node):
         self.out = np.zeros(len(self.dampers))
         n = len(self.bodies)
         self._x, self._v = np.zeros(n), np.zeros(n)
-        self._state_wire = state_wire(self.bodies)
+        self.plant_name = self.cfg.plant_node if self.cfg.plant_node.startswith("/") else \
+            f"{self.get_namespace().rstrip('/')}/{self.cfg.plant_node}"
+        self._state_wire = state_wire(self.bodies, source=self.plant_name)
         self._command_wire = command_wire(self.dampers, source=self.get_fully_qualified_name())
         # load the compiled law now, not on the first state (hundreds of ms)
         command_coefficients(self.control.law, self.gains, self._x, self._v, 0.0, self.idx, self.passive,
                              self.c_min, self.c_max, self.out)
         self.commands = 0
         self.refused = 0
+        self.refused_by_source: dict[str, int] = {}
+        self._flood_mark: dict[str, int] = {}
+        self.flood = ""
         self.changes = 0  # run-time parameter changes applied
+        self._pending_change: set[str] = set()  # names set since the last change was applied
         self._reports = 0
         self._warn_state = ThrottledWarning(self.get_logger())
         self.add_on_set_parameters_callback(change_checker(lambda: (*PARAMETERS, *self.gain_specs)))
-        self.add_post_set_parameters_callback(self._apply_change)
+        self.add_post_set_parameters_callback(self._note_change)
+        # applied after the request that set them (a timer armed by the set-parameters callback
+        # runs after the service's callback; the EventsExecutor has no guard conditions), so
+        # the parameters of one request are one change
+        self._change_timer = self.create_timer(0.001, self._apply_change, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._change_timer.cancel()
         self.publisher = self.create_publisher(JointState, TOPIC_COMMAND, STREAM_QOS)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS,
                                                      DIAGNOSTICS_QOS)
@@ -141,7 +172,11 @@ class ControllerNode(Node):
             position, velocity = decoded.arrays["position"], decoded.arrays["velocity"]
             self._x[:], self._v[:] = position[:n], velocity[:n]
             stamp_ns, z = decoded.stamp_ns, float(position[n])
-        else:  # another layout: the full message, checked field by field
+        else:  # another sender (refused by its name, not deserialised), or another layout
+            source = frame_id_of(data)
+            if source != self.plant_name:
+                self.refused_by_source[source or ""] = self.refused_by_source.get(source or "", 0) + 1
+                raise ValueError(f"from {source or 'an unnamed sender'!r}, not the plant {self.plant_name}")
             try:
                 state = state_from_msg(JointStateWire.to_message(data))
             except (ValueError, RuntimeError) as exc:
@@ -155,6 +190,8 @@ class ControllerNode(Node):
         return stamp_ns, z
 
     def _on_state(self, data: bytes) -> None:
+        if self._pending_change:
+            self._apply_change()  # a change set since the last state is in force from this one
         try:
             stamp_ns, z = self._read_state(data)
         except ValueError as exc:
@@ -164,7 +201,10 @@ class ControllerNode(Node):
         z = z if np.isfinite(z) else 0.0  # the plant sends NaN when it has no road sample
         command_coefficients(self.control.law, self.gains, self._x, self._v, z, self.idx, self.passive,
                              self.c_min, self.c_max, self.out)
-        self.publisher.publish(self._command_wire.encode(stamp_ns, effort=self.out))
+        try:
+            self.publisher.publish(self._command_wire.encode(stamp_ns, effort=self.out))
+        except InvalidHandle:  # the EventsExecutor may still deliver a state to a node it destroyed
+            return
         self.commands += 1
 
     # -- run-time parameters: checked all together, applied between two states ------------
@@ -172,12 +212,20 @@ class ControllerNode(Node):
         values: dict[str, Any] = {n: float(self.get_parameter(n).value) for n in GAIN_NAMES}
         return replace(self.file_gains, **values)
 
-    def _apply_change(self, params: list[RosParameter]) -> None:
-        # The executor runs this between two state callbacks: the next state is answered with
-        # the new law and gains (a step boundary). /parameter_events records the change.
-        names = {p.name for p in params}
-        if not names & {"controller", *GAIN_NAMES}:
-            return
+    def _note_change(self, params: list[RosParameter]) -> None:
+        names = {p.name for p in params} & {"controller", *GAIN_NAMES}
+        if names:
+            self._pending_change |= names
+            self._change_timer.reset()
+
+    def _apply_change(self) -> None:
+        # Runs between two state callbacks: the next state is answered with the new law and
+        # gains (a step boundary). /parameter_events records each parameter set.
+        self._change_timer.cancel()
+        names = self._pending_change
+        if not names:
+            return  # a burst of requests: taken with the first
+        self._pending_change = set()
         law = self.get_parameter("controller").value
         gains = self._gains_from_parameters()
         control = make_control(law, gains, self.config)
@@ -188,29 +236,55 @@ class ControllerNode(Node):
         self.changes += 1
         self.get_logger().info(f"from the next state: law {old[0]} -> {law}, gains {old[1]} -> {gains.vector()} "
                                f"({', '.join(sorted(names))} changed)")
+        self.configuration.publish()
 
     def _report(self) -> None:
         self._reports += 1
         if self.commands == 0 and self._reports % 3 == 0:
-            self.get_logger().info(f"waiting for states on {self.resolve_topic_name(TOPIC_STATE)}")
-        name = self.get_fully_qualified_name()
-        entry = (1 if self.refused else 0, f"{name}: commands", f"{self.refused} states refused" if self.refused
-                 else "ok", name, [("law", self.cfg.controller),
-                                   *((f"{n} (N s/m)", f"{getattr(self.gain_values, n):g}") for n in GAIN_NAMES),
-                                   ("parameter changes", str(self.changes)),
-                                   (f"published {self.publisher.topic_name}", str(self.commands)),
-                                   ("states refused", str(self.refused))])
-        self.diagnostics_pub.publish(encode_diagnostic_array(self.get_clock().now().nanoseconds, [entry]))
+            self.get_logger().info(f"waiting for states on {self.resolve_topic_name(TOPIC_STATE)} from "
+                                   f"{self.plant_name}")
+        floods = [f"{n - self._flood_mark.get(s, 0)} refused states/s from {s or '(unnamed)'}"
+                  for s, n in self.refused_by_source.items() if n - self._flood_mark.get(s, 0) > FLOOD_PER_S]
+        self._flood_mark = dict(self.refused_by_source)
+        if floods and not self.flood:
+            self.get_logger().warning("flood on " + self.resolve_topic_name(TOPIC_STATE) + ": " + ", ".join(floods))
+        self.flood = ("flood: " + ", ".join(floods)) if floods else ""
+        self.publish_report()
         collect_young()
 
+    def publish_report(self) -> None:
+        """The controller's counters on /diagnostics (each second, and when it stops)."""
+        if not self.context.ok():
+            return
+        name = self.get_fully_qualified_name()
+        message = "; ".join(m for m in (f"{self.refused} states refused" if self.refused else "", self.flood) if m)
+        entry = (1 if self.refused else 0, f"{name}: commands", message or "ok", name, [
+            ("law", self.cfg.controller), *((f"{n} (N s/m)", f"{getattr(self.gain_values, n):g}") for n in GAIN_NAMES),
+            ("parameter changes", str(self.changes)), ("bound plant", self.plant_name),
+            (f"published {self.publisher.topic_name}", str(self.commands)), ("states refused", str(self.refused)),
+            ("refused states by sender", ", ".join(f"{s or '(unnamed)'} {n}"
+                                                   for s, n in sorted(self.refused_by_source.items())))])
+        self.diagnostics_pub.publish(encode_diagnostic_array(self.get_clock().now().nanoseconds, [entry]))
 
-def _run(executor: Executor, node: Node) -> None:
+
+def _run(executor: Executor, node: Node, stop: StopRequest) -> None:
     assert isinstance(node, ControllerNode)
     for note in apply_process_settings(node.cfg.rt_priority, node.cfg.cpu):
         node.get_logger().info(f"process: {note}")
-    spin_events(executor, node)
+    spin_events(executor, node, stop)
+
+
+def _exit(node: Node, _stop: StopRequest) -> int:
+    assert isinstance(node, ControllerNode)
+    node.publish_report()  # the final count, for the recorder's check
+    return 0
+
+
+def _types() -> dict[str, type]:
+    return parameter_types(PARAMETERS, gain_parameters(load_gains()))
 
 
 def main(args: list[str] | None = None) -> None:
-    run_node(ControllerNode, "controller_node", args, loop=_run, config_errors=(ConfigError,),
-             help_text=help_text("controller_node", SUMMARY, (*PARAMETERS, *gain_parameters(load_gains()))))
+    run_node(ControllerNode, "controller_node", args, loop=_run, on_exit=_exit, config_errors=(ConfigError,),
+             help_text=lambda: help_text("controller_node", SUMMARY, (*PARAMETERS, *gain_parameters(load_gains()))),
+             parameter_types=_types, node_name="iwm_controller")

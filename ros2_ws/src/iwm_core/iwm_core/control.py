@@ -23,10 +23,13 @@ from .simulation import Control
 from .spectral import stationary_rms
 from .srm import stiffness_summary
 
-__all__ = ["DEFAULT_GAINS_FILE", "LQR_KEYS", "ControllerGains", "load_gains", "make_control"]
+__all__ = ["DEFAULT_GAINS_FILE", "GAIN_RANGE", "LQR_KEYS", "ControllerGains", "load_gains", "make_control"]
 
 DEFAULT_GAINS_FILE = CONFIG_DIR / "gains.yaml"
 LQR_KEYS = ("lqr_rho_td", "lqr_rho_mgd", "lqr_rho_sd", "lqr_r")
+
+
+GAIN_RANGE = (0.0, 1e5)  # N s/m: every gain, offline and in the controller node (a damper's c_max is 6,000)
 
 
 @dataclass(frozen=True)
@@ -39,10 +42,11 @@ class ControllerGains:
     lqr: LqrWeights = field(default_factory=LqrWeights)
 
     def __post_init__(self) -> None:
+        lo, hi = GAIN_RANGE
         for name in GAIN_NAMES:
             value = getattr(self, name)
-            if not math.isfinite(value) or value < 0:
-                raise ConfigError(f"gain {name} = {value!r}: must be a finite number >= 0 N s/m")
+            if not (math.isfinite(value) and lo <= value <= hi):
+                raise ConfigError(f"gain {name} = {value:g}: must be in [{lo:g}, {hi:g}] N s/m")
 
     def vector(self) -> tuple[float, ...]:
         return tuple(float(getattr(self, name)) for name in GAIN_NAMES)

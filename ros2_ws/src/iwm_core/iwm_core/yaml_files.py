@@ -1,14 +1,18 @@
-"""The one YAML loader of every configuration file (parameters, gains, motor, limits, dampers).
+"""The one YAML loader of every configuration file (parameters, gains, motor, limits, dampers,
+study specs, ROS parameter files, a bag's metadata.yaml).
 
-Checked at the boundary, each with one line naming the file and what is wrong: the path is
-a regular file, at most MAX_BYTES, UTF-8 text, valid YAML, nested at most MAX_DEPTH deep,
-with no key twice in a mapping (PyYAML keeps the last silently) and numbers written in
-decimal (PyYAML's YAML 1.1 reads ``0x10`` as 16, ``017`` as 15, ``1_000`` as 1000 and
-``1:20`` as 80).
+Checked at the boundary, each with one line naming the file and what is wrong (never its
+contents): the path is a regular file, at most MAX_BYTES, UTF-8 text, valid YAML, nested at
+most MAX_DEPTH deep, with no anchors or aliases (an alias bomb expands a few hundred bytes
+into billions of nodes: PyYAML builds it, and any walk over it hangs), no key twice in a
+mapping (PyYAML keeps the last silently), numbers written in decimal (PyYAML's YAML 1.1
+reads ``0x10`` as 16, ``017`` as 15, ``1_000`` as 1000 and ``1:20`` as 80), integers within
+int64 and floats within a double's range, each at most MAX_NUMBER_CHARS characters.
 """
 
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 from typing import Any
@@ -17,10 +21,12 @@ import yaml
 
 from .errors import ConfigError
 
-__all__ = ["MAX_BYTES", "MAX_DEPTH", "load_yaml"]
+__all__ = ["MAX_BYTES", "MAX_DEPTH", "MAX_NUMBER_CHARS", "load_yaml", "loads_yaml"]
 
 MAX_BYTES = 1 << 20
 MAX_DEPTH = 16
+MAX_NUMBER_CHARS = 64  # a double needs 24; more is a mistake or an attack (int() of 10**5 digits raises)
+INT64 = 1 << 63
 # decimal only: no leading zeros (YAML 1.1 reads 017 as octal 15), no 0x, 0b, _ or sexagesimal
 _DECIMAL = re.compile(r"^[-+]?((0|[1-9]\d*)(\.\d*)?|\.\d+)([eE][-+]?\d+)?$|^[-+]?\.(inf|Inf|INF)$|^\.(nan|NaN|NAN)$")
 
@@ -38,20 +44,33 @@ class _StrictLoader(yaml.SafeLoader):
         return super().construct_mapping(node, deep=deep)
 
     def _decimal(self, node: yaml.ScalarNode) -> None:
+        line = node.start_mark.line + 1
+        if len(str(node.value)) > MAX_NUMBER_CHARS:
+            raise ConfigError(f"a number of more than {MAX_NUMBER_CHARS} characters (line {line})")
         if not _DECIMAL.match(str(node.value)):
-            raise ConfigError(f"{node.value!r} (line {node.start_mark.line + 1}): write numbers in decimal")
+            raise ConfigError(f"a number not written in decimal (line {line}): write e.g. 16, 0.5 or 1.5e3")
 
 
 def _int(loader: _StrictLoader, node: yaml.ScalarNode) -> int:
     loader._decimal(node)
-    return int(node.value)
+    value = int(node.value)
+    if not -INT64 <= value < INT64:
+        raise ConfigError(f"an integer beyond the 64-bit range (line {node.start_mark.line + 1})")
+    return value
 
 
 def _float(loader: _StrictLoader, node: yaml.ScalarNode) -> float:
     loader._decimal(node)
-    return loader.construct_yaml_float(node)  # type: ignore[no-any-return, no-untyped-call]
+    value: float = loader.construct_yaml_float(node)  # type: ignore[no-untyped-call]
+    if math.isinf(value) and "inf" not in str(node.value).lower():
+        raise ConfigError(f"a number beyond a double's range (line {node.start_mark.line + 1})")
+    return value
 
 
+# YAML 1.2 floats too: 1e5 and 1e400 are numbers (YAML 1.1 reads them as text, so a huge
+# exponent would slip past the range check as a string)
+_StrictLoader.add_implicit_resolver("tag:yaml.org,2002:float", re.compile(r"^[-+]?(\d+(\.\d*)?|\.\d+)[eE][-+]?\d+$"),
+                                    list("-+0123456789."))
 _StrictLoader.add_constructor("tag:yaml.org,2002:int", _int)
 _StrictLoader.add_constructor("tag:yaml.org,2002:float", _float)
 
@@ -68,6 +87,33 @@ def _depth(node: yaml.Node) -> int:
     return deepest
 
 
+def _no_anchors(text: str) -> None:
+    """Refuse anchors and aliases before anything is built (one linear pass of events)."""
+    for event in yaml.parse(text, Loader=yaml.SafeLoader):
+        if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None):
+            line = event.start_mark.line + 1 if event.start_mark is not None else "?"
+            raise ConfigError(f"anchors and aliases (&, *) are not allowed (line {line})")
+
+
+def loads_yaml(text: str, what: str = "parameter file") -> Any:
+    """The document in ``text``, checked as ``load_yaml`` checks a file; ConfigError naming
+    ``what`` otherwise."""
+    try:
+        _no_anchors(text)
+        node = yaml.compose(text, Loader=_StrictLoader)
+        if node is not None and _depth(node) > MAX_DEPTH:
+            raise ConfigError(f"nested deeper than {MAX_DEPTH} levels")
+        return _StrictLoader(text).get_single_data() if node is not None else None  # type: ignore[no-untyped-call]
+    except ConfigError as exc:
+        raise ConfigError(f"{what}: {exc}") from None
+    except RecursionError:
+        raise ConfigError(f"{what}: nested deeper than {MAX_DEPTH} levels") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise ConfigError(f"{what}: not valid YAML{where}") from None
+
+
 def load_yaml(path: Path, what: str = "parameter file") -> Any:
     """The document in ``path``; ConfigError naming ``what`` and the file otherwise."""
     path = Path(path)
@@ -79,21 +125,13 @@ def load_yaml(path: Path, what: str = "parameter file") -> Any:
     if size > MAX_BYTES:
         raise ConfigError(f"{what} {path}: {size} bytes, more than {MAX_BYTES}")
     try:
-        text = path.read_bytes().decode("utf-8")
+        with path.open("rb") as stream:  # a /proc or device file may say 0 bytes and give more
+            data = stream.read(MAX_BYTES + 1)
+        if len(data) > MAX_BYTES:
+            raise ConfigError(f"{what} {path}: more than {MAX_BYTES} bytes")
+        text = data.decode("utf-8")
     except UnicodeDecodeError:
         raise ConfigError(f"{what} {path}: not UTF-8 text") from None
     except OSError as exc:
         raise ConfigError(f"{what} {path}: cannot be read ({exc.strerror})") from None
-    try:
-        node = yaml.compose(text, Loader=_StrictLoader)
-        if node is not None and _depth(node) > MAX_DEPTH:
-            raise ConfigError(f"nested deeper than {MAX_DEPTH} levels")
-        return _StrictLoader(text).get_single_data() if node is not None else None  # type: ignore[no-untyped-call]
-    except ConfigError as exc:
-        raise ConfigError(f"{what} {path}: {exc}") from None
-    except RecursionError:
-        raise ConfigError(f"{what} {path}: nested deeper than {MAX_DEPTH} levels") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ConfigError(f"{what} {path}: not valid YAML{where}") from None
+    return loads_yaml(text, f"{what} {path}")

@@ -4,8 +4,9 @@ A bag then says what was run (road, seed, speed, law, gains, the design's values
 parameter) in a standard message any ROS tool shows: a ``diagnostic_msgs/DiagnosticArray``
 with one status named "<node>: configuration", its values the node's parameters by name,
 then the derived values the node adds (``design.k_s``, ``gains.c_sky``, ...), each as the
-text of a YAML scalar. Republished on every accepted parameter change, so the latched
-sample is the configuration in force; the change itself is on /parameter_events.
+text of a YAML scalar. The node publishes it again once an accepted parameter change is in
+force (``publish`` after applying it), so the latched sample is the configuration in
+force; the change itself is on /parameter_events.
 """
 
 from __future__ import annotations
@@ -15,13 +16,12 @@ from collections.abc import Callable, Mapping
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from rclpy.parameter import Parameter as RosParameter
 from rclpy.publisher import Publisher
 
 from .interfaces import CONFIG_QOS, TOPIC_CONFIG
 from .wire import encode_diagnostic_array
 
-__all__ = ["CONFIGURATION_SUFFIX", "ConfigurationPublisher", "scalar_text"]
+__all__ = ["CONFIGURATION_SUFFIX", "ConfigurationPublisher", "configurations_of", "scalar_text"]
 
 CONFIGURATION_SUFFIX = ": configuration"
 
@@ -41,14 +41,15 @@ def scalar_text(value: object) -> str:
 
 
 class ConfigurationPublisher:
-    """Publishes ``node``'s parameters and ``derived()`` on ``iwm/config`` now and after
-    every accepted parameter change."""
+    """Publishes ``node``'s parameters and ``derived()`` on ``iwm/config`` now; the node calls
+    ``publish`` again once a change is in force (rclpy runs the post-set callbacks
+    newest-first, so a callback of this class's own would publish before the node applied
+    the change: one change behind)."""
 
     def __init__(self, node: Node, derived: Callable[[], Mapping[str, object]] = dict) -> None:
         self.node = node
         self.derived = derived
         self.publisher: Publisher = node.create_publisher(DiagnosticArray, TOPIC_CONFIG, CONFIG_QOS)
-        node.add_post_set_parameters_callback(self._changed)
         self.publish()
 
     def entries(self) -> list[tuple[str, str]]:
@@ -57,10 +58,14 @@ class ConfigurationPublisher:
         return values + [(k, scalar_text(v)) for k, v in self.derived().items()]
 
     def publish(self) -> None:
+        if not self.node.context.ok():
+            return
         name = self.node.get_fully_qualified_name()
         status = (0, f"{name}{CONFIGURATION_SUFFIX}", "resolved parameters", name, self.entries())
         self.publisher.publish(encode_diagnostic_array(time.time_ns(), [status]))
 
-    def _changed(self, _params: list[RosParameter]) -> None:
-        if self.node.context.ok():
-            self.publish()
+
+def configurations_of(msg: DiagnosticArray) -> dict[str, dict[str, str]]:
+    """Node (fully qualified name) -> its configuration entries, of an ``iwm/config`` message."""
+    return {s.hardware_id: {kv.key: kv.value for kv in s.values} for s in msg.status
+            if s.name.endswith(CONFIGURATION_SUFFIX)}

@@ -7,15 +7,19 @@ Topic names below are those of a graph without a namespace; under ``__ns:=/fl`` 
 ones become /fl/iwm/...
 
 - /clock (rosgraph_msgs/Clock): sim time, owned by the plant (every ``clock_every`` steps).
+  A relative name: under ``__ns:=/fl`` it is /fl/clock, so two graphs side by side keep
+  separate time (a node under /fl on ``use_sim_time`` takes ``-r /clock:=/fl/clock``).
 - /iwm/state (sensor_msgs/JointState): name = bodies + "road"; position = x (m);
-  velocity = v (m/s); stamp = sim time of the state.
+  velocity = v (m/s); stamp = sim time of the state; frame_id = the plant's fully
+  qualified node name (a controller answers only the plant it is bound to).
 - /iwm/outputs (sensor_msgs/JointState): name = SMA, TD, SD, MGD; position = value
   (m/s^2, m, m, m).
 - /iwm/damper_command (sensor_msgs/JointState): name = dampers; effort = damping
   coefficient (N s/m); stamp = that of the state it answers; frame_id = the sending
   controller's fully qualified node name (the plant accepts only the one it is bound to).
-- /iwm/road_preview (nav_msgs/Path): poses[k]: stamp = sample time, position.x = distance
-  travelled (m), position.z = road height (m).
+- /iwm/road_preview (nav_msgs/Path): header.frame_id = the road node's fully qualified
+  name (the plant takes its road from the one it is bound to); poses[k]: frame "road",
+  stamp = sample time, position.x = distance travelled (m), position.z = road height (m).
 - /iwm/applied (sensor_msgs/JointState), every plant step: name = dampers, then
   "command_age", "fail_safe", "lateness"; for a damper, position = the coefficient applied
   (after clipping and the fail-safe, N s/m), velocity = its relative velocity (m/s),
@@ -58,9 +62,11 @@ __all__ = [
     "CONTROL_QOS",
     "DIAGNOSTICS_QOS",
     "OUTPUT_NAMES",
+    "RECORD_DEPTH",
     "RECORD_QOS",
     "ROAD_ENTRY",
     "ROAD_QOS",
+    "STREAM_DEPTH",
     "STREAM_QOS",
     "TOPIC_APPLIED",
     "TOPIC_CLOCK",
@@ -93,9 +99,10 @@ __all__ = [
 ]
 
 # Relative names: a graph started under a namespace (``--ros-args -r __ns:=/fl``) keeps its
-# traffic there, and each name can be remapped. Sim time, diagnostics and parameter events
-# are global, as ROS 2 tools expect them.
-TOPIC_CLOCK = "/clock"
+# traffic there, and each name can be remapped; sim time too (in the root namespace it is
+# /clock, where ROS 2 tools expect it). Diagnostics and parameter events are global, as ROS 2
+# tools expect them; the recorder keeps only its own namespace's.
+TOPIC_CLOCK = "clock"
 TOPIC_STATE = "iwm/state"
 TOPIC_OUTPUTS = "iwm/outputs"
 TOPIC_COMMAND = "iwm/damper_command"
@@ -114,16 +121,28 @@ ROAD_ENTRY = "road"
 APPLIED_TIMING_ENTRIES = ("command_age", "fail_safe", "lateness")  # after the dampers on /iwm/applied
 ROAD_FRAME = "road"  # frame_id of the road preview
 
-# 1 kHz streams (state, outputs, commands, clock), publisher side: reliable with a 1 s
-# history, because a reliable writer drops for a reader whatever falls out of its history:
-# a reader (the recorder) stalled for less than a second loses nothing (measured in
-# benchmarks/realtime.py: recorded = published on every topic).
-STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
-# The control loop's own readers (controller: states; plant: commands): shallow, a late
-# sample is worth less than the next one and a backlog must not be answered one by one.
+# 1 kHz streams (state, outputs, applied, commands, clock), publisher side: reliable, keeping
+# STREAM_DEPTH samples. A reliable writer drops for a reader whatever falls out of its
+# history, so the depth is what a reader (the recorder) may fall behind by without loss:
+# 100 ms at 1 kHz, against the recorder's longest stall measured under load
+# (benchmarks/realtime.py), at about 30 kB per topic. A deeper history costs the loop: every
+# acknowledgement is processed over the whole history under the writer's lock (measured:
+# publishes over 1 ms went from 1 to 22 in 16 s at depth 1,000, and to 157 with KEEP_ALL,
+# whose writes block for 100 ms and then fail once 5,000 samples are unacknowledged). A sample
+# lost all the same is reported to the reader by DDS (message-lost event): the recorder
+# counts it. Volatile, as rosbag2 expects a stream: a latched (transient local) reader cannot
+# match a volatile writer, so the recorder's readers must be volatile to record every node.
+STREAM_DEPTH = 100
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+# The control loop's own readers (controller: states; plant: commands): volatile (a restarted
+# node must not act on an old history) and shallow: a late sample is worth less than the next
+# one, and a backlog must not be answered one by one (measured: with 32, an in-process graph
+# that fell behind answered 25-90 steps late for the rest of the run, 6 % fresh). Another
+# node's samples share the 4 places; each is dropped by its sender's name for a few us.
 CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4, reliability=ReliabilityPolicy.RELIABLE)
 # The recorder's readers: deep, so a burst or a stall of the recorder loses nothing.
-RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE)
+RECORD_DEPTH = 10000
+RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=RECORD_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
 # Road preview: reliable and latched, so a late-joining plant gets the chunks already sent;
 # the road node keeps its whole profile (road_qos(chunks)), readers take a burst of them.
 ROAD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE,
@@ -168,6 +187,7 @@ class PlantState:
     positions: tuple[float, ...]  # m
     velocities: tuple[float, ...]  # m/s
     road_height: float  # m
+    source: str = ""  # header.frame_id: the sending plant's fully qualified name
 
 
 @dataclass(frozen=True)
@@ -184,11 +204,13 @@ class RoadChunk:
     times_ns: tuple[int, ...]
     distances: tuple[float, ...]  # m
     heights: tuple[float, ...]  # m
+    source: str = ""  # the Path's header.frame_id: the sending road node's fully qualified name
 
 
 def state_to_msg(state: PlantState) -> JointState:
     msg = JointState()
     msg.header.stamp = to_time(state.stamp_ns)
+    msg.header.frame_id = state.source
     msg.name = [*state.bodies, ROAD_ENTRY]
     msg.position = [*map(float, state.positions), float(state.road_height)]
     msg.velocity = [*map(float, state.velocities), 0.0]
@@ -200,7 +222,7 @@ def state_from_msg(msg: JointState) -> PlantState:
     if not names or names[-1] != ROAD_ENTRY or len(msg.position) != len(names) or len(msg.velocity) != len(names):
         raise ValueError(f"{TOPIC_STATE}: expected named bodies then '{ROAD_ENTRY}', got {names}")
     return PlantState(from_time(msg.header.stamp), tuple(names[:-1]), tuple(msg.position[:-1]),
-                      tuple(msg.velocity[:-1]), float(msg.position[-1]))
+                      tuple(msg.velocity[:-1]), float(msg.position[-1]), msg.header.frame_id)
 
 
 def command_to_msg(command: DamperCommand, source: str = "") -> JointState:
@@ -220,9 +242,10 @@ def command_from_msg(msg: JointState) -> DamperCommand:
 
 
 
-def state_wire(bodies: tuple[str, ...]) -> JointStateWire:
-    """The pre-serialised layout of /iwm/state for these bodies (see ``state_to_msg``)."""
-    return JointStateWire((*bodies, ROAD_ENTRY), ("position", "velocity"))
+def state_wire(bodies: tuple[str, ...], source: str = "") -> JointStateWire:
+    """The pre-serialised layout of /iwm/state for these bodies (see ``state_to_msg``);
+    ``source`` names the plant that sends it, its fully qualified node name."""
+    return JointStateWire((*bodies, ROAD_ENTRY), ("position", "velocity"), frame_id=source)
 
 
 def command_wire(dampers: tuple[str, ...], source: str = "") -> JointStateWire:
@@ -241,14 +264,15 @@ def applied_wire(dampers: tuple[str, ...]) -> JointStateWire:
     return JointStateWire((*dampers, *APPLIED_TIMING_ENTRIES), ("position", "velocity", "effort"))
 
 
-def road_wire() -> PathWire:
-    """The pre-serialised layout of /iwm/road_preview (see ``road_to_msg``)."""
-    return PathWire(ROAD_FRAME)
+def road_wire(source: str = "") -> PathWire:
+    """The pre-serialised layout of /iwm/road_preview sent by the road node ``source`` (see
+    ``road_to_msg``)."""
+    return PathWire(ROAD_FRAME, source=source)
 
 
 def road_to_msg(chunk: RoadChunk, frame_id: str = ROAD_FRAME) -> Path:
     msg = Path()
-    msg.header.frame_id = frame_id
+    msg.header.frame_id = chunk.source
     msg.header.stamp = to_time(chunk.times_ns[0])
     for t, s, z in zip(chunk.times_ns, chunk.distances, chunk.heights):
         pose = PoseStamped()
@@ -268,4 +292,4 @@ def road_from_msg(msg: Path, dt_ns: int) -> RoadChunk:
     times = tuple(from_time(p.header.stamp) for p in msg.poses)
     first = times[0] // dt_ns
     return RoadChunk(int(first), times, tuple(p.pose.position.x for p in msg.poses),
-                     tuple(p.pose.position.z for p in msg.poses))
+                     tuple(p.pose.position.z for p in msg.poses), msg.header.frame_id)

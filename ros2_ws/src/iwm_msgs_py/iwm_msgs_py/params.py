@@ -8,26 +8,38 @@ range or choices, run-time or read-only). From that table:
   does not have, with one line naming it and its close matches (rclpy ignores those
   silently: a misspelt ``durration:=5.0`` would run the plant until stopped);
 - ``check`` validates a run-time change (the set-parameters callback's reason);
-- ``help_text`` is what ``--help`` prints: name, type, default, range, description.
+- ``help_text`` is what ``--help`` prints: name, type, default, range, description;
+- ``params_file_problem`` and ``override_problem`` check a ``--params-file`` and each
+  ``-p NAME:=VALUE`` before rcl reads them, with the project's strict YAML rules (no
+  aliases, decimal numbers, no key twice) and the table's types.
+
+ROS habits are accepted: an integer where a double is declared (``-p duration:=5``, a
+file's ``c_sky1: 3000``, a parameter client setting 3000) is that double.
 """
 
 from __future__ import annotations
 
 import difflib
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-__all__ = ["AUTOMATIC", "Param", "ParameterError", "change_checker", "check", "declare", "help_text"]
+from iwm_core.errors import ConfigError
+from iwm_core.yaml_files import load_yaml, loads_yaml
+
+__all__ = ["AUTOMATIC", "Param", "ParameterError", "accept_integers", "as_declared", "change_checker", "check",
+           "declare", "declare_one", "help_text", "override_problem", "parameter_types", "params_file_problem"]
 
 ParamValue = bool | int | float | str
 # parameters rclpy declares on every node
 AUTOMATIC = ("use_sim_time", "start_type_description_service")
+_TYPE_NAMES = {bool: "bool", int: "int", float: "float", str: "str"}
 
 
 class ParameterError(ValueError):
@@ -70,11 +82,104 @@ class Param:
 
 
 
+def parameter_types(*tables: Iterable[Param]) -> dict[str, type]:
+    """Name -> Python type of every parameter of ``tables`` and the automatic ones."""
+    types: dict[str, type] = dict.fromkeys(AUTOMATIC, bool)
+    for table in tables:
+        types.update({p.name: type(p.default) for p in table})
+    return types
+
+
+def _type_problem(name: str, value: Any, types: Mapping[str, type], where: str) -> str | None:
+    """Why ``value`` cannot be parameter ``name`` (unknown, or of the wrong type)."""
+    if name.startswith("qos_overrides."):
+        return None
+    expected = types.get(name)
+    if expected is None:
+        close = difflib.get_close_matches(name, sorted(types), n=3)
+        hint = f"; did you mean {', '.join(close)}?" if close else f"; parameters are {', '.join(sorted(types))}"
+        return f"{where}: unknown parameter {name!r}{hint}"
+    ok = type(value) is expected or (expected is float and type(value) is int)
+    if not ok:
+        got = "a list" if isinstance(value, list) else "empty" if value is None else \
+            f"a {_TYPE_NAMES.get(type(value), type(value).__name__)}"
+        return f"{where}: {name} must be a {_TYPE_NAMES[expected]}, got {got}"
+    return None
+
+
+def _applies(key: str, node_name: str) -> bool:
+    """A parameter file's top-level key names this node (wildcards, any namespace)."""
+    last = key.strip("/").split("/")[-1]
+    return last in ("**", "*", node_name)
+
+
+def _flatten(values: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    flat: dict[str, Any] = {}
+    for k, v in values.items():
+        name = f"{prefix}{k}"
+        if isinstance(v, dict):
+            flat.update(_flatten(v, f"{name}."))
+        else:
+            flat[name] = v
+    return flat
+
+
+def params_file_problem(path: Path, types: Mapping[str, type] | None, node_name: str = "") -> str | None:
+    """What is wrong with a ``--params-file`` (strict YAML; with ``types``: every parameter
+    given to this node known and of its type), or None."""
+    where = f"--params-file {path}"
+    try:
+        document = load_yaml(path, "--params-file")
+    except ConfigError as exc:
+        return str(exc)
+    if document is None:
+        return None
+    if not isinstance(document, dict):
+        return f"{where}: must map node names to ros__parameters"
+    for key, section in document.items():
+        if not isinstance(section, dict) or not isinstance(section.get("ros__parameters", {}), dict):
+            return f"{where}: {str(key)[:40]!r} must hold a ros__parameters mapping"
+        if types is None or not _applies(str(key), node_name):
+            continue
+        for name, value in _flatten(section.get("ros__parameters") or {}).items():
+            problem = _type_problem(name, value, types, where)
+            if problem:
+                return problem
+    return None
+
+
+def override_problem(argv: list[str], types: Mapping[str, type] | None) -> str | None:
+    """What is wrong with a ``-p NAME:=VALUE`` of the ROS arguments (strict YAML value of the
+    declared type), or None."""
+    ros = argv[argv.index("--ros-args") + 1:] if "--ros-args" in argv else []
+    for i, arg in enumerate(ros):
+        if arg not in ("-p", "--param"):
+            continue
+        if i + 1 >= len(ros) or ":=" not in ros[i + 1]:
+            return f"{arg} needs NAME:=VALUE"
+        name, _, text = ros[i + 1].partition(":=")
+        try:
+            value = loads_yaml(text, f"-p {name}")
+        except ConfigError as exc:
+            return str(exc)
+        if types is not None:
+            problem = _type_problem(name, value, types, f"-p {name}:={text[:40]}")
+            if problem:
+                return problem
+    return None
+
+
+def as_declared(spec: Param, value: Any) -> Any:
+    """``value`` as ``spec``'s type where a ROS user means the same: an integer for a double."""
+    if isinstance(spec.default, float) and type(value) is int:
+        return float(value)
+    return value
+
+
 def check(spec: Param, value: Any) -> str | None:
     """Why ``value`` is not allowed for ``spec``, or None when it is."""
     expected = type(spec.default)
-    if expected is float and isinstance(value, int) and not isinstance(value, bool):
-        value = float(value)
+    value = as_declared(spec, value)
     if type(value) is not expected:
         return f"{spec.name} = {value!r}: must be a {spec.type_name}"
     if spec.range is not None and isinstance(value, int | float):
@@ -115,15 +220,32 @@ def declare(node: Node, table: tuple[Param, ...], extra: tuple[str, ...] = ()) -
         close = difflib.get_close_matches(name, sorted(known), n=3)
         hint = f"; did you mean {', '.join(close)}?" if close else f"; parameters are {', '.join(sorted(known))}"
         raise ParameterError(f"unknown parameter {name!r} for {node.get_name()}{hint}")
-    values: dict[str, ParamValue] = {}
-    for spec in table:
-        node.declare_parameter(spec.name, spec.default, spec.descriptor())
-        value = node.get_parameter(spec.name).value
-        reason = check(spec, value)
-        if reason:
-            raise ParameterError(reason)
-        values[spec.name] = value
-    return values
+    return {spec.name: declare_one(node, spec) for spec in table}
+
+
+def declare_one(node: Node, spec: Param) -> ParamValue:
+    """Declare ``spec`` on ``node`` (an integer override of a double taken as that double)
+    and return its value; ParameterError when the value is not allowed."""
+    overrides = getattr(node, "_parameter_overrides", {})
+    given = overrides.get(spec.name)
+    if given is not None and as_declared(spec, given.value) is not given.value:
+        overrides[spec.name] = Parameter(spec.name, Parameter.Type.DOUBLE, float(given.value))
+    node.declare_parameter(spec.name, spec.default, spec.descriptor())
+    value = node.get_parameter(spec.name).value
+    reason = check(spec, value)
+    if reason:
+        raise ParameterError(reason)
+    return value  # type: ignore[no-any-return]
+
+
+def accept_integers(node: Node, specs: Callable[[], Iterable[Param]]) -> None:
+    """Run-time changes through the parameter service: an integer for a declared double is
+    that double (rclpy would refuse it as 'expected Type.DOUBLE')."""
+    def convert(params: list[Parameter]) -> list[Parameter]:
+        table = {p.name: p for p in specs()}
+        return [Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+                if p.name in table and as_declared(table[p.name], p.value) is not p.value else p for p in params]
+    node.add_pre_set_parameters_callback(convert)
 
 
 def help_text(prog: str, summary: str, table: tuple[Param, ...]) -> str:

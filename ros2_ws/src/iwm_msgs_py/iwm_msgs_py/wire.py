@@ -28,7 +28,8 @@ from numpy.typing import NDArray
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
-__all__ = ["ARRAY_FIELDS", "Decoded", "DecodedPath", "JointStateWire", "PathWire", "encode_diagnostic_array"]
+__all__ = ["ARRAY_FIELDS", "Decoded", "DecodedPath", "JointStateWire", "PathWire", "encode_diagnostic_array",
+           "frame_id_of"]
 
 Array = NDArray[np.float64]
 ARRAY_FIELDS = ("position", "velocity", "effort")
@@ -85,6 +86,21 @@ class _Layout:
             else:
                 out.append((lo, hi))
         return out
+
+
+def frame_id_of(data: bytes, limit: int = 256) -> str | None:
+    """The ``header.frame_id`` of a stamped message's CDR (its second field, after the 4-byte
+    encapsulation header and the 8-byte stamp), read without deserialising: how a sender is
+    told apart for a few microseconds. None when the bytes cannot hold one."""
+    if len(data) < 16:
+        return None
+    n = int.from_bytes(data[12:16], "little")
+    if not 1 <= n <= limit or len(data) < 16 + n or data[15 + n] != 0:
+        return None
+    try:
+        return data[16:15 + n].decode()
+    except UnicodeDecodeError:
+        return None
 
 
 @dataclass(frozen=True)
@@ -161,10 +177,10 @@ class DecodedPath:
     heights: Array  # position.z of each pose (m)
 
 
-def _path_layout(frame_id: str, n: int) -> _Layout:
+def _path_layout(source: str, frame_id: str, n: int) -> _Layout:
     layout = _Layout()
     layout.stamp("stamp")
-    layout.string(frame_id)
+    layout.string(source)
     layout.count(n)
     for i in range(n):
         layout.stamp(f"stamp{i}")
@@ -176,34 +192,51 @@ def _path_layout(frame_id: str, n: int) -> _Layout:
     return layout
 
 
-class PathWire:
-    """Encoder and decoder for nav_msgs/Path road chunks: every pose in ``frame_id``, with
-    a stamp, position.x and position.z, the rest of the pose fixed (y = 0, identity
-    orientation)."""
+class _PoseLayout:
+    """One pose's bytes in a Path at a given alignment: template, significant bytes, the
+    offsets of its stamp, position.x and position.z."""
 
-    def __init__(self, frame_id: str = "road") -> None:
+    def __init__(self, buffer: bytes, significant: NDArray[np.bool_], start: int, end: int, x_at: int,
+                 z_at: int) -> None:
+        self.size = end - start
+        self.template = np.frombuffer(buffer, np.uint8, self.size, start).copy()
+        self.fixed = np.flatnonzero(significant[start:end])
+        self.x_at, self.z_at = x_at - start, z_at - start
+
+
+class PathWire:
+    """Encoder and decoder for nav_msgs/Path road chunks: the Path's ``header.frame_id`` is
+    ``source`` (the sending node's name), every pose is in ``frame_id`` with a stamp,
+    position.x and position.z, the rest of the pose fixed (y = 0, identity orientation).
+
+    The poses after the first repeat with a fixed stride; the first may differ in its
+    padding (the header's length decides its alignment), so it has a layout of its own."""
+
+    def __init__(self, frame_id: str = "road", source: str | None = None) -> None:
         self.frame_id = frame_id
-        one, two = _path_layout(frame_id, 1), _path_layout(frame_id, 2)
-        self.prefix = one.marks["stamp0"]
-        self.stride = two.marks["stamp1"] - self.prefix
-        if self.stride % 8 or len(two.buffer) != len(one.buffer) + self.stride \
-                or deserialize_message(bytes(two.buffer), Path) != self._reference(2):
+        self.source = frame_id if source is None else source
+        one, two, three = (_path_layout(self.source, frame_id, n) for n in (1, 2, 3))
+        p0, p1, p2 = one.marks["stamp0"], two.marks["stamp1"], three.marks["stamp2"]
+        self.stride = p2 - p1
+        if self.stride % 8 or len(three.buffer) != len(two.buffer) + self.stride \
+                or len(two.buffer) != len(one.buffer) + (p2 - p1) \
+                or deserialize_message(bytes(three.buffer), Path) != self._reference(3):
             raise RuntimeError("PathWire: poses of this frame id do not repeat with a fixed stride")
-        self._count_at = self.prefix - 4
-        self._x_at = one.marks["x0"] - self.prefix
-        self._z_at = one.marks["z0"] - self.prefix
-        pose = np.frombuffer(bytes(one.buffer), np.uint8, self.stride, self.prefix)
-        significant = np.zeros(len(one.buffer), dtype=bool)
-        for lo, hi in one.fixed:
+        significant = np.zeros(len(three.buffer), dtype=bool)
+        for lo, hi in three.fixed:
             significant[lo:hi] = True
-        self._pose = pose.copy()
-        self._pose_fixed = np.flatnonzero(significant[self.prefix:self.prefix + self.stride])
+        buffer = bytes(three.buffer)
+        self._first = _PoseLayout(buffer, significant, p0, p1, three.marks["x0"], three.marks["z0"])
+        self._rest = _PoseLayout(buffer, significant, p1, p2, three.marks["x1"], three.marks["z1"])
+        self.prefix = p0
+        self._count_at = p0 - 4
         self._header = bytes(one.buffer[:self._count_at])
-        self._header_fixed = [(lo, hi) for lo, hi in one.merged_fixed() if hi <= self._count_at]
+        # every significant header byte up to the pose count (the sender's name with its length)
+        self._header_fixed = [(lo, min(hi, self._count_at)) for lo, hi in one.merged_fixed() if lo < self._count_at]
 
     def _reference(self, n: int) -> Path:
         msg = Path()
-        msg.header.frame_id = self.frame_id
+        msg.header.frame_id = self.source
         for _ in range(n):
             pose = PoseStamped()
             pose.header.frame_id = self.frame_id
@@ -211,40 +244,60 @@ class PathWire:
             msg.poses.append(pose)
         return msg
 
+    @staticmethod
+    def _fill(poses: NDArray[np.uint8], layout: _PoseLayout, times_ns: NDArray[np.int64], distances: Array,
+              heights: Array) -> None:
+        n = len(times_ns)
+        sec, nanosec = np.divmod(np.asarray(times_ns, np.int64), 1_000_000_000)
+        poses[:, 0:4] = sec.astype("<i4").view(np.uint8).reshape(n, 4)
+        poses[:, 4:8] = nanosec.astype("<u4").view(np.uint8).reshape(n, 4)
+        poses[:, layout.x_at:layout.x_at + 8] = np.asarray(distances, "<f8").view(np.uint8).reshape(n, 8)
+        poses[:, layout.z_at:layout.z_at + 8] = np.asarray(heights, "<f8").view(np.uint8).reshape(n, 8)
+
     def encode(self, times_ns: NDArray[np.int64], distances: Array, heights: Array) -> bytes:
         """CDR bytes of a Path with one pose per sample; the Path is stamped with the first."""
         n = len(times_ns)
         if n == 0:
             raise ValueError("PathWire: a chunk needs at least one sample")
-        poses = np.tile(self._pose, (n, 1))
-        sec, nanosec = np.divmod(np.asarray(times_ns, np.int64), 1_000_000_000)
-        poses[:, 0:4] = sec.astype("<i4").view(np.uint8).reshape(n, 4)
-        poses[:, 4:8] = nanosec.astype("<u4").view(np.uint8).reshape(n, 4)
-        poses[:, self._x_at:self._x_at + 8] = np.asarray(distances, "<f8").view(np.uint8).reshape(n, 8)
-        poses[:, self._z_at:self._z_at + 8] = np.asarray(heights, "<f8").view(np.uint8).reshape(n, 8)
+        first = self._first.template.reshape(1, -1).copy()
+        self._fill(first, self._first, times_ns[:1], distances[:1], heights[:1])
+        rest = np.tile(self._rest.template, (n - 1, 1))
+        if n > 1:
+            self._fill(rest, self._rest, times_ns[1:], distances[1:], heights[1:])
         header = bytearray(self._header)
-        _STAMP.pack_into(header, 4, int(sec[0]), int(nanosec[0]))
-        return bytes(header) + struct.pack("<I", n) + poses.tobytes()
+        sec, nanosec = divmod(int(times_ns[0]), 1_000_000_000)
+        _STAMP.pack_into(header, 4, sec, nanosec)
+        return bytes(header) + struct.pack("<I", n) + first.tobytes() + rest.tobytes()
+
+    @staticmethod
+    def _read(poses: NDArray[np.uint8], layout: _PoseLayout) -> tuple[NDArray[np.int64], Array, Array] | None:
+        n = len(poses)
+        if not np.array_equal(poses[:, layout.fixed], np.broadcast_to(layout.template[layout.fixed],
+                                                                      (n, layout.fixed.size))):
+            return None
+        sec = poses[:, 0:4].copy().view("<i4").ravel().astype(np.int64)
+        nanosec = poses[:, 4:8].copy().view("<u4").ravel().astype(np.int64)
+        x = poses[:, layout.x_at:layout.x_at + 8].copy().view("<f8").ravel()
+        z = poses[:, layout.z_at:layout.z_at + 8].copy().view("<f8").ravel()
+        return sec * 1_000_000_000 + nanosec, x, z
 
     def decode(self, data: bytes) -> DecodedPath | None:
         """Times (ns), distances and heights of ``data``, or None when it is not of this layout."""
         if len(data) <= self.prefix:
             return None
         n = struct.unpack_from("<I", data, self._count_at)[0]
-        if not 0 < n * self.stride <= len(data) - self.prefix <= n * self.stride + _TRAILING_MAX:
+        size = self._first.size + (n - 1) * self.stride
+        if not 0 < n or not size <= len(data) - self.prefix <= size + _TRAILING_MAX:
             return None
         for lo, hi in self._header_fixed:
             if data[lo:hi] != self._header[lo:hi]:
                 return None
-        poses = np.frombuffer(data, np.uint8, n * self.stride, self.prefix).reshape(n, self.stride)
-        if not np.array_equal(poses[:, self._pose_fixed], np.broadcast_to(self._pose[self._pose_fixed],
-                                                                          (n, self._pose_fixed.size))):
+        first = self._read(np.frombuffer(data, np.uint8, self._first.size, self.prefix).reshape(1, -1), self._first)
+        rest = self._read(np.frombuffer(data, np.uint8, (n - 1) * self.stride, self.prefix + self._first.size)
+                          .reshape(n - 1, self.stride), self._rest)
+        if first is None or rest is None:
             return None
-        sec = poses[:, 0:4].copy().view("<i4").ravel().astype(np.int64)
-        nanosec = poses[:, 4:8].copy().view("<u4").ravel().astype(np.int64)
-        x = poses[:, self._x_at:self._x_at + 8].copy().view("<f8").ravel()
-        z = poses[:, self._z_at:self._z_at + 8].copy().view("<f8").ravel()
-        return DecodedPath(sec * 1_000_000_000 + nanosec, x, z)
+        return DecodedPath(*(np.concatenate(pair) for pair in zip(first, rest)))
 
 
 def encode_diagnostic_array(stamp_ns: int,

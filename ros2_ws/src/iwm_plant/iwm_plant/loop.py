@@ -1,5 +1,11 @@
 """The plant's loops: start-up wait, the real-time deadline loop, lockstep; and ``main``.
 
+Start-up: the plant waits for its road, its controller and ``wait_subscribers`` recorders
+(saying what it waits for every few seconds), checks that its peers run what it runs, and
+publishes state 0. In real time it then waits for the answer to state 0 (offering the state
+again every REOFFER_NS) and starts its clock when it arrives: step 0 applies a command
+like every other step, none is a fail-safe step for want of a first answer.
+
 The real-time loop owns the executor on the main thread (the fastest executor measured
 here: EventsExecutor with ``spin_once``): between deadlines it runs callbacks (commands,
 road chunks) with a timeout that ends at the next deadline, t0 + k dt on the steady clock;
@@ -21,14 +27,14 @@ from rclpy.executors import Executor
 from rclpy.node import Node
 
 from iwm_core.errors import ConfigError
-from iwm_msgs_py.params import help_text
+from iwm_msgs_py.params import help_text, parameter_types
 from iwm_msgs_py.process import apply_process_settings, collect_young
-from iwm_msgs_py.spin import run_node
+from iwm_msgs_py.spin import StopRequest, run_node
 
-from .plant_node import PlantNode
+from .plant_node import DELIVER_TIMEOUT, PlantNode
 from .plant_params import PARAMETERS, SUMMARY
 
-__all__ = ["main", "spin_lockstep", "spin_plant", "spin_realtime", "wait_until_ready"]
+__all__ = ["main", "spin_lockstep", "spin_plant", "spin_realtime", "wait_for_first_answer", "wait_until_ready"]
 
 WAIT_LOG_PERIOD = 3.0  # s of wall time between "waiting for ..." lines
 # A /diagnostics report is made in pieces of about 0.1-0.2 ms, each in a period whose
@@ -36,6 +42,8 @@ WAIT_LOG_PERIOD = 3.0  # s of wall time between "waiting for ..." lines
 REPORT_SLACK_NS = 300_000
 # ... or, when no answer comes (no controller), after this many steps anyway.
 REPORT_WAIT_STEPS = 100
+# Real time, behind its deadline: ready events taken before the step, at most (none is waited for).
+LATE_EVENTS = 3
 # Lockstep: an answer this overdue (wall time) gets its state published again.
 REOFFER_NS = 50_000_000
 
@@ -46,16 +54,43 @@ def _keep_going(node: PlantNode, stop: Callable[[], bool] | None) -> bool:
 
 def wait_until_ready(executor: Executor, node: PlantNode, stop: Callable[[], bool] | None = None) -> bool:
     """Spin until the plant has its road, controller and subscribers; say what it waits for
-    every few seconds. False when stopped first."""
+    every few seconds. False when stopped first, or when a peer runs something else
+    (``node.refused_to_start``)."""
     next_log = time.monotonic() + WAIT_LOG_PERIOD
     while _keep_going(node, stop):
         missing = node.waiting_for()
+        if node.refused_to_start:
+            node.get_logger().error(f"not started: {node.refused_to_start}")
+            return False
         if not missing:
             return True
         if time.monotonic() >= next_log:
             node.get_logger().info("waiting for " + "; ".join(missing))
             next_log += WAIT_LOG_PERIOD
         executor.spin_once(timeout_sec=0.02)
+    return False
+
+
+def wait_for_first_answer(executor: Executor, node: PlantNode, stop: Callable[[], bool] | None = None) -> bool:
+    """Real time: after state 0 went out, spin until its answer is in (state 0 offered again
+    every REOFFER_NS); False when stopped, or after ``stall_timeout`` without it (lost)."""
+    if not node.cfg.wait_controller:
+        return True
+    start = last = time.monotonic_ns()
+    while _keep_going(node, stop):
+        if node.answered():
+            return True
+        now = time.monotonic_ns()
+        if now - start > node.cfg.stall_timeout * 1e9:
+            node.lost = (f"controller lost: no answer to state 0 from {node.controller.name} within "
+                         f"{node.cfg.stall_timeout:g} s of its publication")
+            node.finished = True
+            node.get_logger().error(f"{node.lost}; plant stopped")
+            return False
+        if now - last > REOFFER_NS:
+            node.reoffer_state()
+            last = now
+        executor.spin_once(timeout_sec=0.005)
     return False
 
 
@@ -66,8 +101,14 @@ def spin_realtime(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
     if not node.started:
         if not wait_until_ready(executor, node, stop):
             return
+        node.begin()
+    if not node.clock_started:
+        if not wait_for_first_answer(executor, node, stop):
+            if node.lost:
+                node.publish_final_diagnostics()
+            return
         t0 = time.monotonic_ns()
-        node.begin(t0)
+        node.start_clock(t0)
     else:
         t0 = node.resume(time.monotonic_ns())
     k = node.plant.steps + 1
@@ -76,7 +117,14 @@ def spin_realtime(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
         deadline = t0 + k * dt_ns
         now = time.monotonic_ns()
         if now >= deadline:
-            executor.spin_once(timeout_sec=0.0)  # behind: still let one ready message in
+            # behind: still let in what is ready (never wait), up to the answer to the state
+            # just published (in one process that takes two events: the controller's state,
+            # then our command)
+            for _ in range(LATE_EVENTS):
+                executor.spin_once(timeout_sec=0.0)
+                if node.answered():
+                    break
+            now = time.monotonic_ns()
         while now < deadline:
             if report_pending_since >= 0 and deadline - now > REPORT_SLACK_NS and (
                     node.answered() or k - report_pending_since > REPORT_WAIT_STEPS):
@@ -99,7 +147,8 @@ def spin_lockstep(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
     if not node.started:
         if not wait_until_ready(executor, node, stop):
             return
-        node.begin(time.monotonic_ns())
+        node.start_clock(time.monotonic_ns())
+        node.begin()
     while _keep_going(node, stop):
         executor.spin_once(timeout_sec=0.01)
         now = time.monotonic_ns()
@@ -117,7 +166,7 @@ def spin_plant(executor: Executor, node: PlantNode, stop: Callable[[], bool] | N
     (spin_realtime if node.cfg.mode == "realtime" else spin_lockstep)(executor, node, stop)
 
 
-def _run(executor: Executor, node: Node) -> None:
+def _run(executor: Executor, node: Node, stop: StopRequest) -> None:
     assert isinstance(node, PlantNode)
     # Lockstep runs flat out: as a SCHED_FIFO process it would take the CPU from the
     # recorder (RT throttling leaves normal processes 5 % of a busy core) and lose messages.
@@ -126,24 +175,38 @@ def _run(executor: Executor, node: Node) -> None:
         node.get_logger().info("process: lockstep runs with normal scheduling (rt_priority is for realtime)")
     for note in apply_process_settings(priority, node.cfg.cpu):
         node.get_logger().info(f"process: {note}")
-    spin_plant(executor, node)
+    spin_plant(executor, node, stop)
     unacknowledged = node.deliver() if node.started else []
-    if unacknowledged:
-        node.get_logger().warning(f"not acknowledged within 2 s by every subscriber: {', '.join(unacknowledged)}")
+    recorded_only = [t for t in unacknowledged if t in (node.outputs_pub.topic_name, node.applied_pub.topic_name)]
+    if recorded_only and node.cfg.wait_subscribers and not node.lost:
+        # a recorder that died (kill -9 as much as Ctrl-C) never acknowledges the last samples
+        node.lost = (f"recording lost: {', '.join(recorded_only)} not acknowledged by every subscriber within "
+                     f"{DELIVER_TIMEOUT:g} s of the end")
+    elif unacknowledged:
+        node.get_logger().warning(f"not acknowledged within {DELIVER_TIMEOUT:g} s by every subscriber: "
+                                  f"{', '.join(unacknowledged)}")
 
 
-def _exit(node: Node) -> int:
+def _exit(node: Node, stop: StopRequest) -> int:
     assert isinstance(node, PlantNode)
     if node.started:
         print(node.summary(), file=sys.stderr, flush=True)
+    if node.refused_to_start:
+        print(f"plant_node: error: not started: {node.refused_to_start}", file=sys.stderr, flush=True)
+        return 2  # a peer runs another speed, model or design
     if node.failed:
         return 1  # the physics left its valid region (air gap closed)
     if node.lost:
         print(f"plant_node: error: {node.lost}", file=sys.stderr, flush=True)
         return 4  # an input was lost: road, controller or recording
+    if stop() and node.started and not node.finished:
+        # the user's stop: the bag's final report says the run did not finish
+        print(f"plant_node: stopped at step {node.plant.steps} (t = {node.plant.time:.3f} s), before the end of "
+              "the run", file=sys.stderr, flush=True)
     return 0
 
 
 def main(args: list[str] | None = None) -> None:
     run_node(PlantNode, "plant_node", args, loop=_run, on_exit=_exit, config_errors=(ConfigError,),
-             help_text=help_text("plant_node", SUMMARY, PARAMETERS))
+             help_text=lambda: help_text("plant_node", SUMMARY, PARAMETERS),
+             parameter_types=lambda: parameter_types(PARAMETERS), node_name="iwm_plant")

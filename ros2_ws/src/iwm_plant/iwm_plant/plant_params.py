@@ -31,6 +31,8 @@ class PlantNodeConfig:
     road_timeout: float  # s of sim time
     rt_priority: int  # SCHED_FIFO priority, 0 = normal scheduling
     cpu: int  # CPU to pin to, -1 = any
+    controller_node: str  # the node commands are taken from (resolved in the plant's namespace)
+    road_node: str  # the node the road is taken from
 
 
 PARAMETERS = (
@@ -58,6 +60,9 @@ PARAMETERS = (
     Param("rt_priority", 50, "SCHED_FIFO priority of the process when the system allows (0: normal scheduling)",
           range=(0, 99)),
     Param("cpu", -1, "CPU to pin the process to (-1: any)", range=(-1, 1023)),
+    Param("controller_node", "iwm_controller", "the node whose damper commands are applied (its name, resolved in "
+                                               "the plant's namespace); any other sender is refused and reported"),
+    Param("road_node", "iwm_road", "the node whose road preview is stepped on (resolved in the plant's namespace)"),
 )
 SUMMARY = ("Plant node: integrates the IWM-suspension and SRM air-gap dynamics at a fixed step, publishes "
            "state, outputs, /clock and /diagnostics, applies the damper commands.")

@@ -1,4 +1,5 @@
-"""Recorder node: every topic of the graph, as serialized CDR, into one rosbag2 bag.
+"""Recorder node: every topic of the graph, as serialized CDR, into one rosbag2 bag, and a
+word when anything is missing.
 
 The bag is a folder in the layout ``ros2 bag`` expects: ``<name>_0.mcap`` and
 ``metadata.yaml``, written by rosbags' rosbag2 writer on the official ``mcap`` writer
@@ -7,24 +8,44 @@ the ROS 2 message definitions of rosbags' Jazzy typestore; a topic's channel is 
 its first message arrives, with the QoS profiles its publishers offer (as rosbag2 records
 them: a replay of the road preview is latched again). Log time = arrival time on the
 recorder's clock, as rosbag2 records it (wall time; the /clock time under ``use_sim_time``);
-the header stamps carry sim time. Each
-node's configuration (``iwm/config``) is also written as an MCAP metadata record.
+the header stamps carry sim time. Each node's configuration (``iwm/config``) is also written
+as an MCAP metadata record. Of the global topics (``/diagnostics``, ``/parameter_events``)
+only what the nodes of the recorder's own namespace publish is kept: two graphs side by
+side do not mix in each other's bag.
+
+Nothing is lost without a word:
+- the recorder runs at SCHED_FIFO ``rt_priority`` (below the control loop's), so ordinary
+  load on the machine cannot starve it; the file is written by a thread of its own, so a
+  stalled disk cannot stop it taking messages;
+- the 1 kHz publishers keep ``STREAM_DEPTH`` samples, the readers ``RECORD_DEPTH``; a sample
+  that falls out of a publisher's history before it arrived is reported by DDS (message-lost
+  event) and counted; the outputs are subscribed only once the state and command streams
+  are matched (the plant starts when they have a subscriber), so a run is recorded from its
+  first message;
+- when stopped (Ctrl-C, SIGTERM) it takes what is still in flight (until the graph has been
+  quiet for ``DRAIN_QUIET`` s, at most ``DRAIN_MAX`` s) before it closes the bag;
+- at the end it compares what it received with what the plant and the controller say they
+  published (their last reports, recorded), writes the result into the bag (MCAP metadata
+  record ``recording``) and exits with status 4 when anything is missing, naming it.
 
 The file is flushed every ``flush_period`` seconds of wall time: a process killed mid-run
 loses at most that much, the file is readable without its summary and ``recover`` makes
-it a complete bag again. Its readers are deep (``RECORD_QOS``) and the publishers keep
-100 samples, so a recorder busy for less than that loses nothing.
+it a complete bag again.
 """
 
 from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from datetime import UTC, datetime
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import ParameterEvent
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
+from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
 from rclpy.serialization import deserialize_message
@@ -38,20 +59,31 @@ from iwm_msgs_py.bag_qos import to_bag_qos
 from iwm_msgs_py.configuration import CONFIGURATION_SUFFIX, ConfigurationPublisher
 from iwm_msgs_py.interfaces import (
     ALL_TOPICS,
+    DIAGNOSTICS_QOS,
     TOPIC_COMMAND,
     TOPIC_CONFIG,
+    TOPIC_DIAGNOSTICS,
     TOPIC_OUTPUTS,
+    TOPIC_PARAMETER_EVENTS,
     TOPIC_STATE,
     message_class,
     record_qos_for,
 )
-from iwm_msgs_py.params import Param, ParameterError, change_checker, declare, help_text
-from iwm_msgs_py.spin import run_node
+from iwm_msgs_py.params import Param, ParameterError, accept_integers, change_checker, declare, help_text
+from iwm_msgs_py.process import apply_process_settings, collect_young
+from iwm_msgs_py.spin import StopRequest, run_node, spin_events
+from iwm_msgs_py.wire import encode_diagnostic_array
 
-__all__ = ["RecorderNode", "main"]
+__all__ = ["PARAMETERS", "RecorderNode", "main"]
 
 ANNOUNCE_TIMEOUT = 5.0  # s of wall time
 ANNOUNCE_SETTLE = 0.5  # s of wall time between matching the streams and announcing
+DRAIN_QUIET = 0.3  # s of wall time without a message: nothing more is in flight ...
+# ... unless a final report says more was published: a sample dropped on the way (a full
+# shared-memory queue in a burst) is sent again at the writer's next heartbeat, 3 s apart
+DRAIN_MAX = 5.0  # s of wall time at most for the drain
+WHOLE_RUN = ": timing (whole run)"  # the plant's final report (iwm_plant.plant_node)
+CONTROLLER_REPORT = ": commands"  # the controller's report
 
 
 def default_output() -> str:
@@ -74,15 +106,26 @@ PARAMETERS = (
                         "parent is made); empty: bags/iwm_<UTC time>"),
     Param("flush_period", 0.5, "seconds of wall time between flushes to disk: what a killed recorder loses (s)",
           range=(0.01, 60.0), dynamic=True),
+    Param("rt_priority", 40, "SCHED_FIFO priority of the process when the system allows, below the control "
+                             "loop's 50 (0: normal scheduling)", range=(0, 99)),
+    Param("cpu", -1, "CPU to pin the process to (-1: any)", range=(-1, 1023)),
 )
 SUMMARY = ("Recorder: every topic of the graph (under the recorder's namespace and remappings), as raw CDR, "
-           "into one rosbag2 bag (MCAP storage) flushed every flush_period.")
+           "into one rosbag2 bag (MCAP storage) flushed every flush_period; reports and refuses to be silent "
+           "about any message lost (exit status 4).")
+
+
+def _in_namespace(name: str, namespace: str) -> bool:
+    """A fully qualified node name ``name`` is a node of ``namespace`` itself."""
+    return name.rsplit("/", 1)[0] == namespace.rstrip("/")
 
 
 class RecorderNode(Node):
     def __init__(self, **kwargs: object) -> None:
         super().__init__("iwm_recorder", **kwargs)  # type: ignore[arg-type]
         values = declare(self, PARAMETERS)
+        accept_integers(self, lambda: PARAMETERS)
+        self.rt_priority, self.cpu = int(values["rt_priority"]), int(values["cpu"])
         self.path = bag_folder(str(values["output"]))
         self.flush_period = float(values["flush_period"])
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -96,7 +139,14 @@ class RecorderNode(Node):
         # the ROS clock (the plant's /clock) under use_sim_time
         sim_time = bool(self.get_parameter("use_sim_time").value)
         self._now = (lambda: self.get_clock().now().nanoseconds) if sim_time else time.time_ns
-        self.counts: dict[str, int] = {}  # by the topic names actually subscribed
+        self.namespace = self.get_namespace()
+        self.counts: dict[str, int] = {}  # received and written, by the topic names actually subscribed
+        self.lost: dict[str, int] = {}  # samples DDS reports lost before they arrived
+        self.foreign: dict[str, int] = {}  # of global topics: another namespace's, not recorded
+        self.callback_seconds = 0.0  # time spent taking and writing messages (what the recorder costs)
+        self.flush_seconds = 0.0  # time spent closing chunks (compression) and handing them to the disk
+        self.last_arrival = time.monotonic()
+        self.reports: dict[str, dict[str, str]] = {}  # the last status per name, of this namespace's nodes
         self._closed = False
         self._connections: dict[str, Connection] = {}  # made at a topic's first message
         self._recorded: dict[str, Subscription] = {}
@@ -110,11 +160,12 @@ class RecorderNode(Node):
         # without a controller).
         self._announce_deadline = time.monotonic() + ANNOUNCE_TIMEOUT
         self._matched_at = 0.0
-        self._announce_timer = self.create_timer(0.02, self._announce, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        # steady clock: a recorder with use_sim_time still flushes on wall time
+        steady = Clock(clock_type=ClockType.STEADY_TIME)  # a recorder with use_sim_time still works on wall time
+        self._announce_timer = self.create_timer(0.02, self._announce, clock=steady)
         self.write_error: str | None = None  # the first failed write: the recorder stops, status 3
-        self._flush_timer = self.create_timer(self.flush_period, self._flush,
-                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._flush_timer = self.create_timer(self.flush_period, self._flush, clock=steady)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, DIAGNOSTICS_QOS)
+        self.create_timer(1.0, self._report, clock=steady)
         self.add_on_set_parameters_callback(change_checker(lambda: PARAMETERS))
         self.add_post_set_parameters_callback(self._apply_change)
         self.configuration = ConfigurationPublisher(self, lambda: {"bag.folder": str(self.path.resolve())})
@@ -129,11 +180,22 @@ class RecorderNode(Node):
                 self._flush_timer = self.create_timer(self.flush_period, self._flush,
                                                       clock=Clock(clock_type=ClockType.STEADY_TIME))
                 self.get_logger().info(f"flush_period now {self.flush_period:g} s")
+        self.configuration.publish()
 
     def _subscribe(self, topic: str) -> None:
-        write = self._writer_for(self.resolve_topic_name(topic), ALL_TOPICS[topic])
-        self._recorded[topic] = self.create_subscription(message_class(ALL_TOPICS[topic]), topic, write,
-                                                         record_qos_for(topic), raw=True)
+        name = self.resolve_topic_name(topic)
+        self.lost[name] = 0
+        events = SubscriptionEventCallbacks(message_lost=self._lost_handler(name))
+        self._recorded[topic] = self.create_subscription(
+            message_class(ALL_TOPICS[topic]), topic, self._writer_for(topic, name, ALL_TOPICS[topic]),
+            record_qos_for(topic), raw=True, event_callbacks=events)
+
+    def _lost_handler(self, topic: str) -> Callable[[QoSMessageLostInfo], None]:
+        def on_lost(info: QoSMessageLostInfo) -> None:
+            self.lost[topic] += info.total_count_change
+            self.get_logger().error(f"{info.total_count_change} messages of {topic} lost before they reached the "
+                                    f"recorder ({self.lost[topic]} in all): the publisher's history was overrun")
+        return on_lost
 
     def _announce(self) -> None:
         now = time.monotonic()
@@ -157,10 +219,13 @@ class RecorderNode(Node):
 
     def _flush(self) -> None:
         if self.write_error is None:
+            start = time.monotonic()
             try:
                 self.writer.flush()
             except OSError as exc:
                 self._failed(exc)
+            self.flush_seconds += time.monotonic() - start
+        collect_young()
 
     def _connection(self, topic: str, msgtype: str) -> Connection:
         """The bag connection of ``topic``, made at its first message with the QoS profiles
@@ -171,22 +236,41 @@ class RecorderNode(Node):
         self._connections[topic] = connection
         return connection
 
-    def _writer_for(self, topic: str, msgtype: str):  # type: ignore[no-untyped-def]
-        configuration = topic == self.resolve_topic_name(TOPIC_CONFIG)
+    def _keep(self, relative: str, data: bytes) -> bool:
+        """Of the global topics, only this namespace's nodes' messages are kept; the reports
+        of this namespace's nodes are remembered for the final check."""
+        if relative == TOPIC_DIAGNOSTICS:
+            msg = deserialize_message(data, DiagnosticArray)
+            ours = [s for s in msg.status if _in_namespace(s.hardware_id, self.namespace)]
+            for s in ours:
+                self.reports[s.name] = {kv.key: kv.value for kv in s.values}
+            return bool(ours) or not msg.status
+        if relative == TOPIC_PARAMETER_EVENTS:
+            return _in_namespace(deserialize_message(data, ParameterEvent).node, self.namespace)
+        return True
+
+    def _writer_for(self, relative: str, topic: str, msgtype: str) -> Callable[[bytes], None]:
+        configuration = relative == TOPIC_CONFIG
+        filtered = relative in (TOPIC_DIAGNOSTICS, TOPIC_PARAMETER_EVENTS)
 
         def write(data: bytes) -> None:
             if self.write_error is not None:
                 return
-            now = self._now()
+            start = time.monotonic()
+            self.last_arrival = start
+            if filtered and not self._keep(relative, data):
+                self.foreign[topic] = self.foreign.get(topic, 0) + 1
+                return
             try:
                 connection = self._connections.get(topic) or self._connection(topic, msgtype)
-                self.writer.write(connection, now, data)
+                self.writer.write(connection, self._now(), data)
                 if configuration:
                     self._write_configuration(data)
             except OSError as exc:
                 self._failed(exc)
                 return
             self.counts[topic] += 1
+            self.callback_seconds += time.monotonic() - start
         return write
 
     def _write_configuration(self, data: bytes) -> None:
@@ -197,13 +281,73 @@ class RecorderNode(Node):
                 self.writer.add_metadata(f"configuration {status.hardware_id}",
                                          {kv.key: kv.value for kv in status.values})
 
+    # -- what is missing ---------------------------------------------------------------
+    def missing(self, final: bool = True) -> dict[str, str]:
+        """Per topic, what did not reach the bag: lost samples DDS reported, and (``final``:
+        once nothing is in flight any more) fewer received than the plant's and the
+        controller's last reports say they published."""
+        found: dict[str, str] = {}
+        for topic, n in self.lost.items():
+            if n:
+                found[topic] = f"{n} lost in transit"
+        for name, values in self.reports.items() if final else ():
+            if not (name.endswith(WHOLE_RUN) or name.endswith(CONTROLLER_REPORT)):
+                continue
+            for key, value in values.items():
+                topic = key.removeprefix("published ")
+                if key.startswith("published ") and topic in self.counts and value.isdigit():
+                    short = int(value) - self.counts[topic]
+                    if short > 0:
+                        found[topic] = (f"{found[topic]}; " if topic in found else "") + \
+                            f"{self.counts[topic]} of {value} published"
+        return found
+
+    def plant_finished(self) -> bool | None:
+        """The plant's last report says it finished (None: no final report received)."""
+        report = next((v for k, v in self.reports.items() if k.endswith(WHOLE_RUN)), None)
+        return None if report is None else report.get("finished") == "True"
+
+    def _report(self) -> None:
+        name = self.get_fully_qualified_name()
+        missing = self.missing(final=False)
+        disk = self.writer.mcap_storage.file if self.write_error is None and not self._closed else None
+        values = [*((f"received {t}", str(n)) for t, n in self.counts.items()),
+                  *((f"lost {t}", str(n)) for t, n in self.lost.items() if n),
+                  ("callbacks (s)", f"{self.callback_seconds:.3f}"), ("flushes (s)", f"{self.flush_seconds:.3f}"),
+                  ("disk writes (s)", f"{disk.disk_seconds:.3f}" if disk else ""),
+                  ("longest disk write (s)", f"{disk.longest_write:.3f}" if disk else ""),
+                  ("waiting for the disk (bytes)", str(disk.pending_bytes) if disk else "")]
+        level, message = (2, self.write_error) if self.write_error else \
+            (2, "missing: " + "; ".join(f"{t} {w}" for t, w in missing.items())) if missing else (0, "ok")
+        if self.context.ok():
+            self.diagnostics_pub.publish(encode_diagnostic_array(self.get_clock().now().nanoseconds,
+                                                                 [(level, f"{name}: recording", message, name,
+                                                                   values)]))
+
+    def drain(self, executor: Executor) -> None:
+        """Take what is still in flight: until the graph has been quiet for DRAIN_QUIET s and
+        nothing the final reports count is missing, at most DRAIN_MAX s (a second signal ends
+        it at once: KeyboardInterrupt)."""
+        end = time.monotonic() + DRAIN_MAX
+        while self.context.ok() and time.monotonic() < end and (
+                time.monotonic() - self.last_arrival < DRAIN_QUIET or self.missing()):
+            executor.spin_once(timeout_sec=0.02)
+
     def close(self) -> None:
-        """Finish the bag (MCAP summary and footer, metadata.yaml); idempotent; a failing
-        disk is reported, not raised."""
+        """Finish the bag (the check of what is missing as metadata record ``recording``,
+        MCAP summary and footer, metadata.yaml); idempotent; a failing disk is reported,
+        not raised."""
         if not self._closed:
             self._closed = True
             try:
                 if self.write_error is None:
+                    missing = self.missing()
+                    self.writer.add_metadata("recording", {
+                        **{f"received {t}": str(n) for t, n in self.counts.items()},
+                        **{f"lost {t}": str(n) for t, n in self.lost.items()},
+                        **{f"missing {t}": why for t, why in missing.items()},
+                        "plant finished": str(self.plant_finished()),
+                        "complete": str(not missing and self.plant_finished() is True)})
                     self.writer.close()
                 else:
                     self.writer.abort()
@@ -211,16 +355,32 @@ class RecorderNode(Node):
                 self._failed(exc)
 
 
-def _close(node: Node) -> int:
+def _run(executor: Executor, node: Node, stop: StopRequest) -> None:
+    assert isinstance(node, RecorderNode)
+    for note in apply_process_settings(node.rt_priority, node.cpu):
+        node.get_logger().info(f"process: {note}")
+    spin_events(executor, node, stop, done=lambda n: n.write_error is not None)  # type: ignore[attr-defined]
+    if node.write_error is None:
+        node.drain(executor)
+
+
+def _close(node: Node, _stop: StopRequest) -> int:
     assert isinstance(node, RecorderNode)
     node.close()
     if node.write_error is not None:
         print(f"recorder: error: {node.write_error}", file=sys.stderr, flush=True)
         return 3
+    missing = node.missing()
+    if missing:
+        for topic, why in missing.items():
+            print(f"recorder: error: {topic}: {why}; the bag {node.path} is incomplete", file=sys.stderr, flush=True)
+        return 4
     return 0
 
 
 def main(args: list[str] | None = None) -> None:
-    run_node(RecorderNode, "recorder", args, on_exit=_close, config_errors=(OSError, ParameterError),
-             done=lambda node: node.write_error is not None,  # type: ignore[attr-defined]
-             help_text=help_text("recorder", SUMMARY, PARAMETERS))
+    from iwm_msgs_py.params import parameter_types
+
+    run_node(RecorderNode, "recorder", args, loop=_run, on_exit=_close, config_errors=(OSError, ParameterError),
+             help_text=lambda: help_text("recorder", SUMMARY, PARAMETERS),
+             parameter_types=lambda: parameter_types(PARAMETERS), node_name="iwm_recorder")

@@ -42,12 +42,14 @@ from rosbags.rosbag2.metadata import parse_qos
 from iwm_core.bags import bag_channels, iter_messages, stamp_ns
 from iwm_core.errors import ConfigError
 from iwm_msgs_py.bag_qos import from_bag_qos
-from iwm_msgs_py.interfaces import ALL_TOPICS, RECORD_QOS, TOPIC_CLOCK, TOPIC_PARAMETER_EVENTS, message_class
-from iwm_msgs_py.spin import run_node
+from iwm_msgs_py.interfaces import ALL_TOPICS, RECORD_DEPTH, TOPIC_CLOCK, TOPIC_PARAMETER_EVENTS, message_class
+from iwm_msgs_py.spin import StopRequest, run_node
 
 __all__ = ["ReplayNode", "build_parser", "main"]
 
 DEFAULT_QOS = QoSProfile(depth=100)  # reliable, volatile: for a bag that recorded no QoS
+# answers: deep, volatile (a latched history of the answering node's earlier commands is no answer)
+ANSWER_QOS = QoSProfile(depth=RECORD_DEPTH)
 SKIPPED = (TOPIC_PARAMETER_EVENTS,)  # every node publishes its own; replayed ones would be false
 ANSWER_TIMEOUT = 1.0  # s: an answer not in after this is asked for again, once
 
@@ -100,8 +102,12 @@ class ReplayNode(Node):
         if missing:
             raise ReplayError(f"bag {options.bag}: no topic {', '.join(missing)}; it holds "
                               f"{', '.join(sorted(channels))}")
-        if not options.no_clock and TOPIC_CLOCK in channels and TOPIC_CLOCK not in wanted:
-            wanted.append(TOPIC_CLOCK)
+        # each graph's sim time is its namespace's clock: the clocks of the replayed topics' graphs
+        clocks = {f"{t.rsplit('/iwm/', 1)[0]}/{TOPIC_CLOCK}" for t in wanted if "/iwm/" in t}
+        clocks = {c if c.startswith("/") else f"/{c}" for c in clocks}
+        if not options.no_clock:
+            wanted += sorted(c for c in clocks if c in channels and c not in wanted)
+        self.clock_topics = {t for t in wanted if t.rsplit("/", 1)[-1] == TOPIC_CLOCK}
         self.publishers_by_topic: dict[str, Publisher] = {}
         for topic in wanted:
             msgtype, qos_text = channels[topic]
@@ -115,7 +121,7 @@ class ReplayNode(Node):
             except Exception:
                 qos = DEFAULT_QOS
             # a deep history: replayed faster than recorded, a burst must not drop samples
-            qos.depth = max(qos.depth, RECORD_QOS.depth) if topic != TOPIC_CLOCK else qos.depth
+            qos.depth = max(qos.depth, RECORD_DEPTH) if topic not in self.clock_topics else qos.depth
             self.publishers_by_topic[topic] = self.create_publisher(cls, topic, qos)
         self.published = dict.fromkeys(self.publishers_by_topic, 0)
         self.answered: set[int] = set()  # header stamps (ns) answered on --answers
@@ -123,7 +129,7 @@ class ReplayNode(Node):
         if options.answers:
             msgtype = channels.get(options.answers, (ALL_TOPICS.get(options.answers.lstrip("/"), ""), ""))[0] \
                 or "sensor_msgs/msg/JointState"
-            self.create_subscription(message_class(msgtype), options.answers, self._on_answer, RECORD_QOS, raw=True)
+            self.create_subscription(message_class(msgtype), options.answers, self._on_answer, ANSWER_QOS, raw=True)
         self.failed: str | None = None
         self.get_logger().info(f"replaying {', '.join(self.publishers_by_topic)} from {options.bag} at rate "
                                f"{options.rate:g}")
@@ -156,7 +162,7 @@ class ReplayNode(Node):
         matched_at = None
         while time.monotonic() < deadline:
             short = [t for t, p in self.publishers_by_topic.items()
-                     if t != TOPIC_CLOCK and p.get_subscription_count() < n]
+                     if t not in self.clock_topics and p.get_subscription_count() < n]
             if not short:
                 matched_at = matched_at or time.monotonic()
                 if time.monotonic() - matched_at >= self.options.settle:
@@ -166,10 +172,10 @@ class ReplayNode(Node):
             executor.spin_once(timeout_sec=0.02)
         self.failed = (f"no {n} subscriber(s) within {self.options.wait_timeout:g} s on "
                        + ", ".join(f"{t} ({p.get_subscription_count()})" for t, p in self.publishers_by_topic.items()
-                                   if t != TOPIC_CLOCK and p.get_subscription_count() < n))
+                                   if t not in self.clock_topics and p.get_subscription_count() < n))
         return False
 
-    def replay(self, executor: Executor) -> None:
+    def replay(self, executor: Executor, stop: StopRequest) -> None:
         rate = self.options.rate
         first_log: int | None = None
         start = time.monotonic_ns()
@@ -179,6 +185,8 @@ class ReplayNode(Node):
                 break
             if not isinstance(item, tuple):
                 continue
+            if stop():
+                break
             topic, _, record = item
             publisher = self.publishers_by_topic.get(topic)
             if publisher is None:
@@ -191,7 +199,7 @@ class ReplayNode(Node):
                     time.sleep(wait * 1e-9)
             publisher.publish(record.data)
             self.published[topic] += 1
-            if self.options.answers and topic != TOPIC_CLOCK:
+            if self.options.answers and topic not in self.clock_topics:
                 if not self._await_answer(executor, publisher, record.data, stamp_ns(record.data)):
                     break
             elif n % 256 == 0:
@@ -205,13 +213,13 @@ class ReplayNode(Node):
 
 
 
-def _loop(executor: Executor, node: Node) -> None:
+def _loop(executor: Executor, node: Node, stop: StopRequest) -> None:
     assert isinstance(node, ReplayNode)
     if node.wait_for_subscribers(executor):
-        node.replay(executor)
+        node.replay(executor, stop)
 
 
-def _exit(node: Node) -> int:
+def _exit(node: Node, _stop: StopRequest) -> int:
     assert isinstance(node, ReplayNode)
     print(node.summary(), file=sys.stderr, flush=True)
     if node.failed:

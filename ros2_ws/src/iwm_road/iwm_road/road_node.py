@@ -1,10 +1,14 @@
 """Road node: publishes the ISO 8608 profile ahead of the plant as preview chunks.
 
 The profile (a class A-H or the paper's B/C/D drive, seeded) is synthesised once at start.
-Chunks of ``chunk`` seconds are published as nav_msgs/Path (sample time, distance, height)
-so that the published road always runs at least ``preview`` seconds ahead of the plant's
-sim time, read from /clock (with several plants on one /clock: ahead of the fastest). The
-first chunks go out at start. Every chunk stays latched (transient local, the whole profile
+Chunks of ``chunk`` seconds are published as nav_msgs/Path (sample time, distance, height;
+the Path's frame_id names this node, the plant takes its road from the road node it is
+bound to) so that the published road always runs at least ``preview`` seconds ahead of the
+plant's sim time, read from its clock (with several plants on one clock: ahead of the
+fastest). The first ``preview`` seconds go out at start: the whole profile of a run is
+known then, and a road node starved of the CPU for seconds (a loaded machine, the plant and
+controller at real-time priority) must not starve the plant; ``road_timeout`` is for a
+road node that really stopped. Every chunk stays latched (transient local, the whole profile
 up to MAX_LATCHED_CHUNKS): a plant started against a running road node receives the road
 from its first sample, and a plant already running drops the repeats it has stepped past.
 """
@@ -35,8 +39,8 @@ from iwm_msgs_py.interfaces import (
     road_qos,
     road_wire,
 )
-from iwm_msgs_py.params import Param, ParameterError, declare, help_text
-from iwm_msgs_py.spin import run_node
+from iwm_msgs_py.params import Param, ParameterError, accept_integers, declare, help_text, parameter_types
+from iwm_msgs_py.spin import StopRequest, run_node
 from iwm_msgs_py.wire import encode_diagnostic_array
 
 __all__ = ["PARAMETERS", "RoadNode", "RoadNodeConfig", "main"]
@@ -59,7 +63,7 @@ PARAMETERS = (
     Param("speed_kmh", 60.0, "vehicle speed (km/h)", range=(1.0, 250.0)),
     Param("duration", 10.0, "seconds of road (per drive segment) (s)", range=(0.1, 1e5)),
     Param("dt", 0.001, "sample spacing in time, the plant step (s)", range=(1e-4, 0.01)),
-    Param("preview", 0.2, "road published ahead of the plant's sim time (s)", range=(0.002, 10.0)),
+    Param("preview", 10.0, "road published ahead of the plant's sim time (s)", range=(0.002, 3600.0)),
     Param("chunk", 0.1, "seconds of road per message (s)", range=(0.001, 10.0)),
 )
 SUMMARY = ("Road node: synthesises an ISO 8608 profile once and publishes it ahead of the plant as "
@@ -82,6 +86,7 @@ class RoadNode(Node):
     def __init__(self, **kwargs: object) -> None:
         super().__init__("iwm_road", **kwargs)  # type: ignore[arg-type]
         self.cfg = declare_parameters(self)
+        accept_integers(self, lambda: PARAMETERS)
         scenario = Scenario(road=self.cfg.road, speed_kmh=self.cfg.speed_kmh, duration=self.cfg.duration,
                             seed=self.cfg.seed, dt=self.cfg.dt)
         n_steps = int(round(scenario.total_duration / self.cfg.dt))
@@ -93,7 +98,7 @@ class RoadNode(Node):
         self.preview_steps = max(2, int(round(self.cfg.preview / self.cfg.dt)))
         self.published_until = 0  # exclusive step index
         self._sim_step = 0  # the plant's, from /clock
-        self._wire = road_wire()  # pre-serialised Path: building 100 PoseStamped objects costs ms
+        self._wire = road_wire(source=self.get_fully_qualified_name())  # building 100 PoseStamped objects costs ms
         self.chunks_published = 0
         # Latched: the whole profile (up to MAX_LATCHED_CHUNKS), so that a plant started
         # against a running road node gets its road from the start.
@@ -122,6 +127,8 @@ class RoadNode(Node):
             self._publish_up_to(step + self.preview_steps + self.chunk_steps)
 
     def _report(self) -> None:
+        if not self.context.ok():
+            return
         ahead = (self.published_until - self._sim_step) * self.cfg.dt
         name = self.get_fully_qualified_name()
         entry = (0, f"{name}: preview", "ok", name,
@@ -142,6 +149,13 @@ class RoadNode(Node):
             self.published_until = last
 
 
+def _exit(node: Node, _stop: StopRequest) -> int:
+    assert isinstance(node, RoadNode)
+    node._report()  # the final count, for the recorder
+    return 0
+
+
 def main(args: list[str] | None = None) -> None:
-    run_node(RoadNode, "road_node", args, config_errors=(ConfigError,),
-             help_text=help_text("road_node", SUMMARY, PARAMETERS))
+    run_node(RoadNode, "road_node", args, config_errors=(ConfigError,), on_exit=_exit,
+             help_text=lambda: help_text("road_node", SUMMARY, PARAMETERS),
+             parameter_types=lambda: parameter_types(PARAMETERS), node_name="iwm_road")

@@ -1,13 +1,15 @@
-"""Per-step timing of the real-time plant loop, measured inside the plant (pure, no rclpy).
+"""Per-step timing of the plant loop, measured inside the plant (pure, no rclpy).
 
 For each step the loop records when it began against its deadline t0 + k dt (steady
 clock), and for the damper command it applied: its age in steps (1 = it answers the state
-published one step before, the fresh case) and its latency (from publishing that state
-to receiving the answer). ``StepTiming`` keeps a window (closed at every report, about 1 Hz,
-and added to the whole run), in 1 us histograms: bounded memory for a run of any length, exact
-counts, percentiles to 1 us.
+published one step before, the fresh case; 0 = no command has arrived yet) and its latency
+(from publishing that state to receiving the answer). ``StepTiming`` keeps a window (closed
+at every report, about 1 Hz, and added to the whole run), in 1 us histograms: bounded memory
+for a run of any length, exact counts, percentiles to 1 us. These are the definitions every
+report uses: the plant's summary, its ``/diagnostics`` and ``score --timing`` on a bag
+(``iwm_core.bag_timing``, from the plant's per-step record).
 
-Thresholds (``TimingThresholds``; the levels of ``/diagnostics``):
+Thresholds (``TimingThresholds``; the levels of ``/diagnostics``), real time:
 
 | check                         | OK          | WARN          | ERROR      |
 |-------------------------------|-------------|---------------|------------|
@@ -17,6 +19,11 @@ Thresholds (``TimingThresholds``; the levels of ``/diagnostics``):
 | fail-safe steps               | 0           | < 1 %         | >= 1 %     |
 | road holds                    | 0           | < 1 %         | >= 1 %     |
 | stalls (step > 4 ms late)     | 0           | any           | -          |
+
+Lockstep promises something else: every step applies the answer to the state before it
+(the run equals the offline run bit for bit), as fast as the graph goes. It is judged on
+that: a step with any other command is an ERROR, a state published again because its
+answer was overdue a WARN; speed and latency are reported, not judged.
 
 Histograms end at 20 ms (the last bin holds the rest; the maximum is exact). A step is
 late when it begins more than ``late_us`` (500 us, half a period) after its deadline; it
@@ -31,7 +38,8 @@ from enum import IntEnum
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Histogram", "Level", "StepTiming", "TimingReport", "TimingThresholds", "assess", "summary_text"]
+__all__ = ["Histogram", "Level", "StepTiming", "TimingReport", "TimingThresholds", "assess", "assess_lockstep",
+           "summary_text"]
 
 
 class Level(IntEnum):
@@ -177,9 +185,11 @@ class StepTiming:
     """Records every step of the loop into the current window; ``report()`` closes the
     window and adds it to the whole run (one tally per step keeps the step cheap)."""
 
-    def __init__(self, dt: float, thresholds: TimingThresholds | None = None) -> None:
+    def __init__(self, dt: float, thresholds: TimingThresholds | None = None, lockstep: bool = False) -> None:
         self.dt = dt
         self.thresholds = thresholds or TimingThresholds()
+        self.lockstep = lockstep
+        self.reoffers = 0  # lockstep: states published again (whole run)
         self._window = _Tally()
         self._total = _Tally()
         self._last_start_ns = 0
@@ -212,6 +222,12 @@ class StepTiming:
         t.fresh += age_steps == 1
         t.failsafe += failsafe
         t.road_holds += road_hold
+
+    def age_counts(self) -> dict[int, int]:
+        """Steps per command age (steps; 0: no command yet) over the whole run so far, the
+        last age bin holding the rest."""
+        counts = self._total.age.counts + self._window.age.counts
+        return {int(age): int(n) for age, n in enumerate(counts) if n}
 
     @property
     def refused(self) -> int:
@@ -251,14 +267,16 @@ class StepTiming:
             fresh_fraction=t.fresh / t.steps if t.steps else float("nan"), age_max=t.age.max,
             late_steps=t.late, stalls=t.stalls, failsafe_steps=t.failsafe, road_holds=t.road_holds,
             refused_commands=t.refused)
-        level, message = assess(report, self.thresholds)
+        level, message = assess(report, self.thresholds, self.lockstep, self.reoffers)
         return TimingReport(**{**report.__dict__, "level": level, "message": message})
 
 
-def assess(r: TimingReport, th: TimingThresholds) -> tuple[Level, str]:
+def assess(r: TimingReport, th: TimingThresholds, lockstep: bool = False, reoffers: int = 0) -> tuple[Level, str]:
     """The worst level of the checks in the module docstring, and what caused it."""
     if r.steps == 0:
         return Level.WARN, "no steps taken"
+    if lockstep:
+        return assess_lockstep(r, reoffers)
     findings: list[tuple[Level, str]] = []
 
     def check(value: float, warn: bool, error: bool, text: str) -> None:
@@ -285,6 +303,16 @@ def assess(r: TimingReport, th: TimingThresholds) -> tuple[Level, str]:
     return max(level for level, _ in findings), "; ".join(text for _, text in findings)
 
 
+def assess_lockstep(r: TimingReport, reoffers: int) -> tuple[Level, str]:
+    """Lockstep's promise: every step applied the answer to the state before it."""
+    other = r.steps - round(r.fresh_fraction * r.steps)
+    if other or r.failsafe_steps or r.road_holds:
+        return Level.ERROR, f"{other} steps did not apply the answer to the state before them"
+    if reoffers:
+        return Level.WARN, f"every step answered; {reoffers} states published again (an answer was overdue)"
+    return Level.OK, "every step answered"
+
+
 def summary_text(r: TimingReport, title: str = "plant timing") -> str:
     """A readable multi-line summary (printed when the plant finishes or is stopped)."""
     return "\n".join([
@@ -295,6 +323,7 @@ def summary_text(r: TimingReport, title: str = "plant timing") -> str:
         f"  lateness         p99 {r.lateness_p99:.0f} us, max {r.lateness_max:.0f} us; "
         f"{r.late_steps} late steps, {r.stalls} stalls",
         f"  command latency  p50 {r.latency_p50:.0f} us, p99 {r.latency_p99:.0f} us, max {r.latency_max:.0f} us",
-        f"  fresh commands   {100 * r.fresh_fraction:.3f} % (age max {r.age_max:.0f} steps)",
+        f"  fresh commands   {100 * r.fresh_fraction:.3f} % of steps applied the answer to the state before "
+        f"(age max {r.age_max:.0f} steps)",
         f"  fail-safe steps  {r.failsafe_steps}; road holds {r.road_holds}; refused commands {r.refused_commands}",
     ])

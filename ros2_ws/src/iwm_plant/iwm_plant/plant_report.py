@@ -1,0 +1,70 @@
+"""The plant's reports: ``/diagnostics`` entries (last period, whole run) and the summary
+printed when it ends. The figures are ``StepTiming``'s; the counts are the node's."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from iwm_core.loop.timing import Level, TimingReport, summary_text
+from iwm_core.metrics import PerformanceRms
+from iwm_core.models import OUTPUT_NAMES
+
+__all__ = ["DiagnosticEntry", "PlantCounts", "done_table", "report_entries"]
+
+DiagnosticEntry = tuple[int, str, str, str, list[tuple[str, str]]]  # level, name, message, hardware id, values
+UNITS = {"SMA": "m/s^2", "TD": "m", "SD": "m", "MGD": "m"}
+
+
+@dataclass
+class PlantCounts:
+    """What the plant did besides its timing: messages published per topic (resolved name),
+    refusals by reason and sender, its peers."""
+
+    published: dict[str, int] = field(default_factory=dict)
+    road_refused: int = 0
+    refused_by_source: dict[str, int] = field(default_factory=dict)  # commands refused, by sender
+    reoffers: int = 0
+    controller: str = ""
+    road: str = ""
+    foreign: tuple[str, ...] = ()
+    conflicts: tuple[str, ...] = ()
+    flood: str = ""  # the last window's flood of refused commands, by sender ("" for none)
+
+    def refuse(self, source: str) -> None:
+        self.refused_by_source[source] = self.refused_by_source.get(source, 0) + 1
+
+
+def report_entries(name: str, window: TimingReport, total: TimingReport, counts: PlantCounts, cpu: float,
+                   finished: bool, failed: str) -> list[DiagnosticEntry]:
+    """The two statuses of a report: the last period's timing, the whole run's with counts."""
+    findings = [*(f"two nodes named {c}" for c in counts.conflicts), *([counts.flood] if counts.flood else [])]
+    level = max(int(total.level), int(Level.WARN) if findings else 0)
+    message = "; ".join([total.message, *findings])
+    return [(int(window.level), f"{name}: timing (last report period)", window.message, name, window.key_values()),
+            (level, f"{name}: timing (whole run)", message, name,
+             [*total.key_values(), ("road chunks refused", str(counts.road_refused)),
+              *((f"published {topic}", str(n)) for topic, n in counts.published.items()),
+              ("cpu (% of a core)", f"{cpu:.0f}"), ("finished", str(finished)), ("failed", failed),
+              ("bound controller", counts.controller), ("bound road node", counts.road),
+              ("foreign command publishers", " ".join(counts.foreign)),
+              ("refused commands by sender", ", ".join(f"{s or '(unnamed)'} {n}"
+                                                       for s, n in sorted(counts.refused_by_source.items()))),
+              ("name conflicts", " ".join(counts.conflicts)),
+              ("state re-offers", str(counts.reoffers))])]
+
+
+def done_table(steps: int, sim_time: float, rms: PerformanceRms) -> str:
+    """The plant's last line of a finished run: the RMS of the four outputs, readable."""
+    values = rms.as_dict()
+    cells = "  ".join(f"{k} {values[k]:.4g} {UNITS[k]}" for k in OUTPUT_NAMES)
+    return f"done: {steps} steps ({sim_time:.3f} s of sim time); RMS {cells}"
+
+
+def summary(total: TimingReport, title: str, cpu: float, counts: PlantCounts) -> str:
+    """The readable timing summary printed when the plant ends (also on Ctrl-C)."""
+    lines = [summary_text(total, title), f"  cpu              {cpu:.0f} % of a core",
+             "  published        " + ", ".join(f"{t} {n}" for t, n in counts.published.items())]
+    if counts.refused_by_source:
+        lines.append("  refused from     " + ", ".join(f"{s or '(unnamed)'} {n}"
+                                                      for s, n in sorted(counts.refused_by_source.items())))
+    return "\n".join(lines)
