@@ -1,13 +1,17 @@
 """Real-time graph benchmark: the four processes as the README's separate terminals start
 them, DURATION s of sim time (default 60), figures from the plant's own counters and from
-the bag; then the same once more with one busy-loop process competing for a core.
+the bag; quiet, and beside a load of normal-priority busy processes (and a disk writer).
 
-    python benchmarks/realtime.py [--duration 60] [--runs 1] [--no-load] [--plant-args ...]
+    python benchmarks/realtime.py [--duration 60] [--runs 1] [--load 0 4 8] [--no-disk] [--plant-args ...]
 
-Prints, per run: real-time factor, fresh-command fraction, command latency and period
-p50/p99/max, late steps, stalls, fail-safe steps (plant: /diagnostics, last whole-run
-report in the bag; bag: recorder arrival times), messages published vs recorded per
-topic, and CPU % of a core per process (utime + stime from /proc over the run's wall time).
+Each ``--load N`` is one condition: N busy processes (``benchmarks/load.py``), plus a process
+writing to disk unless ``--no-disk`` (N = 0: a quiet machine). Prints, per run: real-time
+factor, fresh-command fraction, command latency and period p50/p99/max, late steps, stalls,
+fail-safe steps (plant: /diagnostics, last whole-run report in the bag; bag: recorder arrival
+times), messages published vs recorded per topic with the recorder's verdict and exit status
+(a loss must be reported: "reported" when the recorder exited 4 naming it, "SILENT" when it
+did not), and CPU % of a core per process (utime + stime from /proc over the run's wall time).
+The last lines sum up every run per condition.
 """
 
 from __future__ import annotations
@@ -25,6 +29,9 @@ from pathlib import Path
 from iwm_core.bag_timing import bag_timing
 from iwm_core.bags import score_bag
 from iwm_msgs_py.environment import graph_environment
+
+sys.path.insert(0, str(Path(__file__).parent))
+from load import DISK_RATE, Load  # noqa: E402  (a script beside this one)
 
 TOP = Path(__file__).resolve().parents[1]
 INSTALL = TOP / "ros2_ws" / "install"
@@ -44,17 +51,22 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / TICK  # utime + stime
 
 
-def run(duration: float, load: bool, plant_args: list[str], workdir: Path, rt: bool = True,
-        rogue: bool = False) -> dict[str, object]:
-    bag = workdir / f"realtime_{'load' if load else 'quiet'}_{time.time_ns()}"  # a bag folder
-    env = graph_environment(60)
+def run(duration: float, load: int, disk: bool, plant_args: list[str], workdir: Path, rt: bool = True,
+        rogue: list[str] | None = None, disk_rate: float = DISK_RATE) -> dict[str, object]:
+    bag = workdir / f"realtime_load{load}_{time.time_ns()}"  # a bag folder
+    env = graph_environment(60 + load)
     quiet = ["--log-level", "warn"]
     no_rt = [] if rt else ["-p", "rt_priority:=0"]
     segment = f"{duration / 3:.6g}"
-    segment = segment if "." in segment else segment + ".0"
-    busy = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if load else None
-    hostile = subprocess.Popen([sys.executable, str(Path(__file__).with_name("rogue.py"))], env=env,
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) if rogue else None
+    with Load(load, disk and load > 0, disk_rate) as running:
+        result = _run(duration, load, bag, env, quiet, no_rt, segment, plant_args, workdir, rt, rogue)
+    return {**result, "disk": disk and load > 0, "load_text": running.describe()}
+
+
+def _run(duration: float, load: int, bag: Path, env: dict[str, str], quiet: list[str], no_rt: list[str],
+         segment: str, plant_args: list[str], workdir: Path, rt: bool, rogue: list[str] | None) -> dict[str, object]:
+    hostile = subprocess.Popen([sys.executable, str(Path(__file__).with_name("rogue.py")), *rogue], env=env,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) if rogue is not None else None
     others = {
         "recorder": subprocess.Popen([exe("iwm_plant", "recorder"), "--ros-args", "-p", f"output:={bag}", *quiet],
                                      env=env, cwd=workdir),
@@ -76,19 +88,18 @@ def run(duration: float, load: bool, plant_args: list[str], workdir: Path, rt: b
     time.sleep(1.5)  # the controller's and road node's next 1 Hz report, recorded
     for p in others.values():
         p.send_signal(signal.SIGINT)
-    for p in others.values():
-        p.wait(timeout=30)
-    for extra in (busy, hostile):
-        if extra is not None:
-            extra.kill()
-            extra.wait()
+    statuses = {name: p.wait(timeout=30) for name, p in others.items()}
+    if hostile is not None:
+        hostile.kill()
+        hostile.wait()
     # the plant's CPU: children's times are gone once it exited, so read its own summary instead
     cpu = {name: 100 * (end_cpu[name] - start_cpu[name]) / t_run for name in others}
     offline = subprocess.run([exe("iwm_core", "simulate"), "--model", "dva", "--road", "drive", "--duration", segment,
                               "--seed", "1", "--params", str(DESIGN), "--controller", "hybrid", "--json"],
                              capture_output=True, text=True, check=True)
     return {"bag": bag, "plant_stderr": plant_err, "plant_status": plant.returncode, "cpu": cpu,
-            "wall": t_run, "load": load, "rt": rt, "rogue": rogue, "offline": json.loads(offline.stdout)}
+            "wall": t_run, "load": load, "rt": rt, "rogue": rogue, "offline": json.loads(offline.stdout),
+            "statuses": statuses}
 
 
 def plant_cpu_percent(stderr: str) -> float:
@@ -98,7 +109,8 @@ def plant_cpu_percent(stderr: str) -> float:
     return float("nan")
 
 
-def report(result: dict[str, object]) -> None:
+def report(result: dict[str, object]) -> dict[str, object]:
+    """Print one run's figures; returns the ones the summary needs."""
     bag = Path(str(result["bag"]))
     t = bag_timing(bag)
     plant = next((v for k, v in t.diagnostics.items() if k.endswith("timing (whole run)")), {})
@@ -106,10 +118,12 @@ def report(result: dict[str, object]) -> None:
     road = next((v for k, v in t.diagnostics.items() if k.endswith(": preview")), {})
     cpu = dict(result["cpu"])  # type: ignore[call-overload]
     cpu["plant"] = plant_cpu_percent(str(result["plant_stderr"]))
-    title = ("with one busy-loop process competing" if result["load"] else "quiet machine") + (
+    statuses = dict(result["statuses"])  # type: ignore[call-overload]
+    title = (f"beside {result['load_text']}" if result["load"] else "quiet machine") + (
         "" if result["rt"] else ", normal scheduling (rt_priority 0)") + (
-        ", a 1 kHz hostile command publisher" if result["rogue"] else "")
-    print(f"\n== {title}: plant exit {result['plant_status']}, {result['wall']:.1f} s wall, bag {bag}")
+        f", hostile publisher ({' '.join(result['rogue']) or 'mixed'})" if result["rogue"] is not None else "")
+    print(f"\n== {title}: plant exit {result['plant_status']}, recorder exit {statuses['recorder']}, "
+          f"{result['wall']:.1f} s wall, bag {bag}")
     print(f"{'':40}{'plant':>22}{'bag':>22}")
     print(f"{'real-time factor':40}{plant.get('real-time factor', '?'):>22}{t.real_time_factor:>22.5f}")
     print(f"{'fresh-command fraction':40}{plant.get('fresh-command fraction', '?'):>22}{t.fresh_fraction:>22.5f}")
@@ -118,14 +132,24 @@ def report(result: dict[str, object]) -> None:
         ours = " / ".join(plant.get(f"{key} {q} (us)", "?") for q in ("p50", "p99", "max"))
         bags = " / ".join(f"{v:.0f}" for v in values)
         print(f"{label + ' p50 / p99 / max':40}{ours:>22}{bags:>22}")
-    for key in ("late steps", "stalls", "fail-safe steps", "road holds", "refused commands"):
+    for key in ("lateness p99 (us)", "late steps", "stalls", "fail-safe steps", "road holds", "refused commands"):
         print(f"{key:40}{plant.get(key, '?'):>22}")
     print(f"level: {plant.get('level', '?')} ({plant.get('message', '?')})")
     published = {k.removeprefix("published "): v for d in (plant, controller, road) for k, v in d.items()
                  if k.startswith("published ")}
     print(f"{'topic':40}{'published':>22}{'recorded':>22}")
+    lost = 0
     for topic, n in sorted(published.items()):
         print(f"{topic:40}{n:>22}{t.messages.get(topic, 0):>22}")
+        lost += max(int(n) - t.messages.get(topic, 0), 0)
+    verdict = "0 lost" if not lost else f"{lost} lost, " + (
+        "reported (recorder exit 4)" if statuses["recorder"] == 4 else "SILENT")
+    print(f"recording: {verdict}; the longest gap between two states arriving at the recorder: "
+          f"{t.period_us[2] / 1000:.1f} ms")
+    recording = next((v for k, v in t.diagnostics.items() if k.endswith(": recording")), {})
+    if recording:
+        print("recorder's time (s): " + ", ".join(f"{k} {recording.get(k, '?')}" for k in (
+            "callbacks (s)", "flushes (s)", "disk writes (s)", "longest disk write (s)")))
     print("CPU % of a core: " + ", ".join(f"{k} {v:.0f}" for k, v in cpu.items())
           + f"; total {sum(cpu.values()):.0f} of 200")
     online = score_bag(bag).overall
@@ -133,27 +157,50 @@ def report(result: dict[str, object]) -> None:
     if online is not None:
         print("RMS of the bag vs the offline run (same seed, design, law): " + ", ".join(
             f"{k} {100 * (getattr(online, k) / offline[k] - 1):+.3f} %" for k in ("SMA", "TD", "SD", "MGD")))
+    return {"load": result["load"], "factor": float(plant.get("real-time factor", "nan")),
+            "fresh": float(plant.get("fresh-command fraction", "nan")),
+            "latency_p99": float(plant.get("command latency p99 (us)", "nan")), "lost": lost, "verdict": verdict,
+            "plant_status": result["plant_status"], "recorder_status": statuses["recorder"]}
+
+
+def summary(rows: list[dict[str, object]]) -> None:
+    print("\n== summary (per condition: runs; real-time factor min; fresh min-max; latency p99 max; runs that lost "
+          "data: reported / silent)")
+    for load in sorted({int(r["load"]) for r in rows}):  # type: ignore[call-overload]
+        these = [r for r in rows if r["load"] == load]
+        fresh = [float(r["fresh"]) for r in these]  # type: ignore[arg-type]
+        lossy = [r for r in these if r["lost"]]
+        silent = [r for r in lossy if r["recorder_status"] != 4]
+        print(f"load {load:2}: {len(these)} runs; factor >= {min(float(r['factor']) for r in these):.5f}; "  # type: ignore[arg-type]
+              f"fresh {100 * min(fresh):.3f}-{100 * max(fresh):.3f} %; latency p99 <= "
+              f"{max(float(r['latency_p99']) for r in these):.0f} us; lossy {len(lossy) - len(silent)} reported / "  # type: ignore[arg-type]
+              f"{len(silent)} silent; plant exits {sorted({r['plant_status'] for r in these})}")  # type: ignore[type-var]
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--duration", type=float, default=60.0, help="s of sim time per run")
     p.add_argument("--runs", type=int, default=1, help="runs per condition")
-    p.add_argument("--no-load", action="store_true", help="skip the run with a competing busy loop")
-    p.add_argument("--load-only", action="store_true", help="only the run with a competing busy loop")
+    p.add_argument("--load", type=int, nargs="+", default=[0, 4, 8], metavar="N",
+                   help="busy processes beside the graph, one condition each (0: quiet; default 0 4 8)")
+    p.add_argument("--no-disk", action="store_true", help="no disk writer beside the busy processes")
+    p.add_argument("--disk-rate", type=float, default=DISK_RATE, metavar="MBPS",
+                   help=f"the disk writer's rate (default {DISK_RATE:g} MB/s; 0: flat out)")
     p.add_argument("--no-rt", action="store_true", help="plant and controller with rt_priority:=0")
-    p.add_argument("--rogue", action="store_true", help="also run benchmarks/rogue.py: 1 kHz hostile commands")
+    p.add_argument("--rogue", nargs="*", default=None, metavar="ARG",
+                   help="also run benchmarks/rogue.py with these arguments (none: its mixed 1 kHz commands)")
     p.add_argument("--keep", type=Path, default=None, metavar="DIR", help="keep the bags in DIR")
     p.add_argument("--plant-args", nargs=argparse.REMAINDER, default=[], help="extra plant --ros-args")
     args = p.parse_args()
-    conditions = [c for c in (False, True) if not (c and args.no_load) and not (not c and args.load_only)]
+    rows = []
     with tempfile.TemporaryDirectory(prefix="iwm_realtime_") as tmp:
         workdir = args.keep or Path(tmp)
         workdir.mkdir(parents=True, exist_ok=True)
-        for load in conditions:
+        for load in args.load:
             for _ in range(args.runs):
-                report(run(args.duration, load, args.plant_args, workdir.resolve(), rt=not args.no_rt,
-                           rogue=args.rogue))
+                rows.append(report(run(args.duration, load, not args.no_disk, args.plant_args, workdir.resolve(),
+                                       rt=not args.no_rt, rogue=args.rogue, disk_rate=args.disk_rate)))
+    summary(rows)
 
 
 if __name__ == "__main__":
