@@ -31,7 +31,7 @@ from iwm_core.bags import score_bag
 from iwm_msgs_py.environment import graph_environment
 
 sys.path.insert(0, str(Path(__file__).parent))
-from load import DISK_RATE, Load  # noqa: E402  (a script beside this one)
+from load import DISK_RATE, Load
 
 TOP = Path(__file__).resolve().parents[1]
 INSTALL = TOP / "ros2_ws" / "install"
