@@ -6,13 +6,13 @@ state and command messages carry the sim time of the state (their header stamp).
 - real-time factor: sim time spanned by the outputs over the wall time they took to arrive;
 - state period: intervals between the arrivals of consecutive states (p50/p99/max, us);
 - command latency: arrival of the command answering state k minus arrival of state k;
-- fresh fraction: states whose answer arrived before the next state did (what the plant
-  needs to apply the answer to the previous state at the next step).
+- answered before the next: states whose answer reached the recorder before the next state
+  did (a bound on what the plant sees, through the recorder's own delivery delay).
 
-The recorder's arrival times include its own delivery delay, so these figures bound the
-plant's own. The plant's own per-step figures are in the bag too (``/iwm/applied``): the age
-of the command applied at each step, fail-safe steps, and each step's lateness against its
-deadline; and its whole-run report on ``/diagnostics``.
+The fresh-command fraction is the plant's definition, the same as in its summary and on
+``/diagnostics`` (``iwm_core.loop.timing``): steps whose applied command answers the state
+just before (age 1), from the plant's per-step record (``/iwm/applied``), with the age of the
+command applied at each step, fail-safe steps, and each step's lateness against its deadline.
 """
 
 from __future__ import annotations
@@ -36,7 +36,8 @@ class BagTiming:
     real_time_factor: float = float("nan")
     period_us: tuple[float, float, float] = (float("nan"),) * 3  # p50, p99, max
     latency_us: tuple[float, float, float] = (float("nan"),) * 3
-    fresh_fraction: float = float("nan")
+    fresh_fraction: float = float("nan")  # of steps, the applied command answered the state before (the plant's)
+    answered_before_next: float = float("nan")  # of states, answered before the next arrived (recorder)
     diagnostics: dict[str, dict[str, str]] = field(default_factory=dict)  # last status per name
     complete: bool = True
     latencies_us: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0), repr=False)  # per answered state
@@ -78,11 +79,12 @@ def timing_of(run: BagRun) -> BagTiming:
         result.latency_us = _percentiles(result.latencies_us)
         # fresh: the answer to state k came before state k+1 (the last state has no successor)
         before_next = answered[:-1] & (got[:-1] < states[1:, 1])
-        result.fresh_fraction = float(before_next.mean())
+        result.answered_before_next = float(before_next.mean())
     if run.command_age.size:
         result.steps = int(run.command_age.size)
         ages, counts = np.unique(run.command_age.astype(np.int64), return_counts=True)
         result.command_age_counts = {int(a): int(c) for a, c in zip(ages, counts)}
+        result.fresh_fraction = result.command_age_counts.get(1, 0) / result.steps
         result.fail_safe_steps = int(run.fail_safe.sum())
         result.late_steps = int((run.lateness > LATE_S).sum())
         result.lateness_us = _percentiles(run.lateness * 1e6)

@@ -180,6 +180,9 @@ class BagRun:
     configurations: dict[str, dict[str, str]] = field(default_factory=dict)  # node -> entries
     diagnostics: dict[str, dict[str, str]] = field(default_factory=dict)  # last status per name
     plant_report: dict[str, str] | None = None  # the plant's last whole-run report
+    recording: dict[str, str] | None = None  # the recorder's own check (MCAP metadata "recording")
+    law_stretches: list[tuple[float, str]] = field(default_factory=list)  # (from sim time s, law) as it changed
+    missing: dict[str, str] = field(default_factory=dict)  # per topic: what the bag lacks, in words
 
     @property
     def run_finished(self) -> bool | None:
@@ -190,7 +193,7 @@ class BagRun:
 
     @property
     def complete(self) -> bool:
-        return self.file_complete and self.run_finished is True
+        return self.file_complete and self.run_finished is True and not self.missing
 
     @property
     def sim_duration(self) -> float:
@@ -221,6 +224,7 @@ def read_bag(path: Path, namespace: str | None = None) -> BagRun:
     arrivals: dict[str, list[tuple[int, int]]] = {}
     commands: dict[tuple[str, str], list[Any]] = {}
     plant_reports: dict[str, dict[str, str]] = {}
+    laws: dict[str, list[tuple[int, str]]] = {}  # controller -> (log time ns, law) per configuration
     first_log = last_log = None
     relatives = (STATE_TOPIC, COMMAND_TOPIC, OUTPUTS_TOPIC)
     for item in iter_messages(path):
@@ -230,6 +234,8 @@ def read_bag(path: Path, namespace: str | None = None) -> BagRun:
         if isinstance(item, Metadata):
             if item.name.startswith("configuration "):
                 run.configurations.setdefault(item.name.removeprefix("configuration "), dict(item.metadata))
+            elif item.name == "recording":
+                run.recording = dict(item.metadata)
             continue
         topic, msgtype, record = item
         run.messages[topic] = run.messages.get(topic, 0) + 1
@@ -254,7 +260,11 @@ def read_bag(path: Path, namespace: str | None = None) -> BagRun:
             elif kind == CONFIG_TOPIC:
                 for s in msg.status:
                     if s.name.endswith(CONFIGURATION_SUFFIX):
-                        run.configurations[s.hardware_id] = {kv.key: kv.value for kv in s.values}
+                        configuration = {kv.key: kv.value for kv in s.values}
+                        run.configurations[s.hardware_id] = configuration
+                        if "law.in_force" in configuration:
+                            laws.setdefault(s.hardware_id, []).append((record.log_time,
+                                                                       configuration["law.in_force"]))
             elif kind == OUTPUTS_TOPIC:
                 named = dict(zip(msg.name, msg.position))
                 stamps, rows = outputs.setdefault(topic, ([], []))
@@ -298,6 +308,10 @@ def read_bag(path: Path, namespace: str | None = None) -> BagRun:
         run.fail_safe = position[:, n + 1] > 0.5
         run.damper_velocities = np.array([r[3] for r in rows_applied])
         run.damper_forces = np.array([r[4] for r in rows_applied])
+    run.law_stretches = _law_stretches(laws.get(f"{run.namespace}/iwm_controller", []),
+                                       arrivals.get(outputs_topic, []))
+    run.missing = _missing(run, {topic: np.array(sorted(stamp for stamp, _ in pairs), dtype=np.int64)
+                                 for topic, pairs in arrivals.items()})
     for (topic, source), entries in commands.items():
         if topic == f"{run.namespace}/{COMMAND_TOPIC}":
             sums: dict[str, float] = {}
@@ -306,6 +320,54 @@ def read_bag(path: Path, namespace: str | None = None) -> BagRun:
                     sums[name] = sums.get(name, 0.0) + float(c)
             run.commands_by_source[source] = (len(entries), sums)
     return run
+
+
+def _law_stretches(changes: list[tuple[int, str]], outputs: list[tuple[int, int]]) -> list[tuple[float, str]]:
+    """The law in force from each sim time on: each configuration's arrival (log time) placed
+    at the sim time of the first output that arrived after it; repeats of the same law merged."""
+    if not changes:
+        return []
+    log = np.array([lg for _, lg in outputs], dtype=np.int64)
+    sim = np.array([st for st, _ in outputs], dtype=np.int64) * 1e-9
+    order = np.argsort(log, kind="stable")
+    log, sim = log[order], sim[order]
+    stretches: list[tuple[float, str]] = []
+    for at, law in sorted(changes):
+        i = int(np.searchsorted(log, at))
+        t = float(sim[i]) if i < sim.size else (float(sim[-1]) if sim.size else 0.0)
+        t = 0.0 if not stretches else t
+        if not stretches or stretches[-1][1] != law:
+            stretches.append((t, law))
+    return stretches
+
+
+def _missing(run: BagRun, stamps: dict[str, NDArray[np.int64]]) -> dict[str, str]:
+    """What the bag lacks, per topic: gaps in the plant's step grid (state, outputs: one per
+    step from the first), fewer than the plant's and the controller's last reports say they
+    published, what the recorder itself found missing."""
+    found: dict[str, list[str]] = {}
+    dt_ns = int(round(float(run.configuration("iwm_plant").get("dt", "0.001")) * 1e9)) or 1_000_000
+    for relative in (STATE_TOPIC, OUTPUTS_TOPIC):
+        topic = f"{run.namespace}/{relative}"
+        steps = np.unique(stamps.get(topic, np.zeros(0, np.int64)) // dt_ns)
+        if steps.size:
+            expected = int(steps[-1]) + 1  # from step 0
+            if steps.size < expected:
+                where = np.flatnonzero(np.diff(np.concatenate(([-1], steps))) > 1)
+                first = (int(steps[where[0] - 1]) + 1 if where[0] else 0) * dt_ns * 1e-9
+                found.setdefault(topic, []).append(f"{expected - steps.size} of {expected} steps missing "
+                                                   f"(the first at t = {first:.3f} s)")
+    reports = [v for k, v in run.diagnostics.items() if k.startswith(f"{run.namespace}/")
+               and (k.endswith(": timing (whole run)") or k.endswith(": commands"))]
+    for report in reports:
+        for key, value in report.items():
+            topic = key.removeprefix("published ")
+            if key.startswith("published ") and value.isdigit() and int(value) > run.messages.get(topic, 0):
+                found.setdefault(topic, []).append(f"{run.messages.get(topic, 0)} of {value} published recorded")
+    for key, why in (run.recording or {}).items():
+        if key.startswith("missing ") and not found.get(key.removeprefix("missing ")):
+            found.setdefault(key.removeprefix("missing "), []).append(f"the recorder: {why}")
+    return {topic: "; ".join(why) for topic, why in sorted(found.items())}
 
 
 @dataclass
@@ -323,6 +385,7 @@ class BagScore:
     damage: str = ""  # why the file could not be read to its end
     unreadable: dict[str, int] = field(default_factory=dict)  # per topic: messages not of its type
     namespace: str = ""  # of the graph scored ("" for the root namespace)
+    missing: dict[str, str] = field(default_factory=dict)  # per topic: what the bag lacks, in words
     run: BagRun | None = field(default=None, repr=False)
 
 
@@ -336,7 +399,7 @@ def score_run(run: BagRun, segment_seconds: float | None = None) -> BagScore:
         raise ConfigError(f"segment = {segment_seconds!r} s: must be > 0")
     result = BagScore(run.path, messages=run.messages, file_complete=run.file_complete, damage=run.damage,
                       unreadable=run.unreadable, namespace=run.namespace, run_finished=run.run_finished,
-                      complete=run.complete, sim_duration=run.sim_duration, run=run)
+                      complete=run.complete, sim_duration=run.sim_duration, missing=run.missing, run=run)
     # the mean coefficients the plant applied; from the commands of the controller it was
     # bound to (others were refused) when the bag has no /iwm/applied
     if run.coefficients.size:

@@ -18,10 +18,12 @@ Nothing is lost without a word:
   load on the machine cannot starve it; the file is written by a thread of its own, so a
   stalled disk cannot stop it taking messages;
 - the 1 kHz publishers keep ``STREAM_DEPTH`` samples, the readers ``RECORD_DEPTH``; a sample
-  that falls out of a publisher's history before it arrived is reported by DDS (message-lost
-  event) and counted; the outputs are subscribed only once the state and command streams
-  are matched (the plant starts when they have a subscriber), so a run is recorded from its
-  first message;
+  that fell out of a publisher's history before it arrived shows as a gap in the plant's
+  step grid (state, outputs, applied: one per step), counted as it happens; the outputs are
+  subscribed only once the state and command streams are matched (the plant starts when
+  they have a subscriber), so a run is recorded from its first message. (DDS's own
+  message-lost event is not used: with the EventsExecutor it deadlocks the reader under real
+  loss in this rmw_fastrtps, ros2/rmw_fastrtps#890, seen here as a recorder that never ends);
 - when stopped (Ctrl-C, SIGTERM) it takes what is still in flight (until the graph has been
   quiet for ``DRAIN_QUIET`` s, at most ``DRAIN_MAX`` s) before it closes the bag;
 - at the end it compares what it received with what the plant and the controller say they
@@ -44,7 +46,6 @@ from pathlib import Path
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
 from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
@@ -55,11 +56,13 @@ from rosbags.rosbag2 import WriterError
 from rosbags.typesys import Stores, get_typestore
 
 from iwm_core.bag_writer import BagWriter, bag_file
+from iwm_core.bags import stamp_ns
 from iwm_msgs_py.bag_qos import to_bag_qos
 from iwm_msgs_py.configuration import CONFIGURATION_SUFFIX, ConfigurationPublisher
 from iwm_msgs_py.interfaces import (
     ALL_TOPICS,
     DIAGNOSTICS_QOS,
+    TOPIC_APPLIED,
     TOPIC_COMMAND,
     TOPIC_CONFIG,
     TOPIC_DIAGNOSTICS,
@@ -83,6 +86,7 @@ DRAIN_QUIET = 0.3  # s of wall time without a message: nothing more is in flight
 # shared-memory queue in a burst) is sent again at the writer's next heartbeat, 3 s apart
 DRAIN_MAX = 5.0  # s of wall time at most for the drain
 WHOLE_RUN = ": timing (whole run)"  # the plant's final report (iwm_plant.plant_node)
+GRID_TOPICS = (TOPIC_STATE, TOPIC_OUTPUTS, TOPIC_APPLIED)  # one message per plant step
 CONTROLLER_REPORT = ": commands"  # the controller's report
 
 
@@ -141,7 +145,10 @@ class RecorderNode(Node):
         self._now = (lambda: self.get_clock().now().nanoseconds) if sim_time else time.time_ns
         self.namespace = self.get_namespace()
         self.counts: dict[str, int] = {}  # received and written, by the topic names actually subscribed
-        self.lost: dict[str, int] = {}  # samples DDS reports lost before they arrived
+        self.lost: dict[str, int] = {}  # steps missing in the grid of the 1 kHz streams, as they arrive
+        self.first_gap: dict[str, float] = {}  # s of sim time: where each stream's first gap began
+        self._last_stamp: dict[str, int] = {}
+        self.dt_ns = 1_000_000  # the plant's step, from its configuration once it arrives
         self.foreign: dict[str, int] = {}  # of global topics: another namespace's, not recorded
         self.callback_seconds = 0.0  # time spent taking and writing messages (what the recorder costs)
         self.flush_seconds = 0.0  # time spent closing chunks (compression) and handing them to the disk
@@ -185,17 +192,21 @@ class RecorderNode(Node):
     def _subscribe(self, topic: str) -> None:
         name = self.resolve_topic_name(topic)
         self.lost[name] = 0
-        events = SubscriptionEventCallbacks(message_lost=self._lost_handler(name))
         self._recorded[topic] = self.create_subscription(
             message_class(ALL_TOPICS[topic]), topic, self._writer_for(topic, name, ALL_TOPICS[topic]),
-            record_qos_for(topic), raw=True, event_callbacks=events)
+            record_qos_for(topic), raw=True)
 
-    def _lost_handler(self, topic: str) -> Callable[[QoSMessageLostInfo], None]:
-        def on_lost(info: QoSMessageLostInfo) -> None:
-            self.lost[topic] += info.total_count_change
-            self.get_logger().error(f"{info.total_count_change} messages of {topic} lost before they reached the "
-                                    f"recorder ({self.lost[topic]} in all): the publisher's history was overrun")
-        return on_lost
+    def _check_grid(self, topic: str, data: bytes) -> None:
+        """A step missing between two messages of a 1 kHz stream: counted, said at once."""
+        stamp = stamp_ns(data)
+        last = self._last_stamp.get(topic)
+        self._last_stamp[topic] = stamp if last is None else max(stamp, last)
+        if last is not None and stamp > last + self.dt_ns:
+            gap = (stamp - last) // self.dt_ns - 1
+            self.lost[topic] += gap
+            self.first_gap.setdefault(topic, (last + self.dt_ns) * 1e-9)
+            self.get_logger().error(f"{gap} messages of {topic} missing after t = {last * 1e-9:.3f} s "
+                                    f"({self.lost[topic]} in all): a publisher's history was overrun")
 
     def _announce(self) -> None:
         now = time.monotonic()
@@ -252,6 +263,7 @@ class RecorderNode(Node):
     def _writer_for(self, relative: str, topic: str, msgtype: str) -> Callable[[bytes], None]:
         configuration = relative == TOPIC_CONFIG
         filtered = relative in (TOPIC_DIAGNOSTICS, TOPIC_PARAMETER_EVENTS)
+        grid = relative in GRID_TOPICS
 
         def write(data: bytes) -> None:
             if self.write_error is not None:
@@ -261,6 +273,8 @@ class RecorderNode(Node):
             if filtered and not self._keep(relative, data):
                 self.foreign[topic] = self.foreign.get(topic, 0) + 1
                 return
+            if grid:
+                self._check_grid(topic, data)
             try:
                 connection = self._connections.get(topic) or self._connection(topic, msgtype)
                 self.writer.write(connection, self._now(), data)
@@ -274,22 +288,28 @@ class RecorderNode(Node):
         return write
 
     def _write_configuration(self, data: bytes) -> None:
-        """A node's configuration as an MCAP metadata record named after the node."""
+        """A node's configuration as an MCAP metadata record named after the node; the
+        plant's step for the grid check."""
         msg = deserialize_message(data, DiagnosticArray)
         for status in msg.status:
             if status.name.endswith(CONFIGURATION_SUFFIX):
-                self.writer.add_metadata(f"configuration {status.hardware_id}",
-                                         {kv.key: kv.value for kv in status.values})
+                values = {kv.key: kv.value for kv in status.values}
+                self.writer.add_metadata(f"configuration {status.hardware_id}", values)
+                if status.hardware_id == f"{self.namespace.rstrip('/')}/iwm_plant" and "dt" in values:
+                    try:
+                        self.dt_ns = max(int(round(float(values["dt"]) * 1e9)), 1)
+                    except ValueError:
+                        pass
 
     # -- what is missing ---------------------------------------------------------------
     def missing(self, final: bool = True) -> dict[str, str]:
-        """Per topic, what did not reach the bag: lost samples DDS reported, and (``final``:
+        """Per topic, what did not reach the bag: gaps in the step grid as they came, and (``final``:
         once nothing is in flight any more) fewer received than the plant's and the
         controller's last reports say they published."""
         found: dict[str, str] = {}
         for topic, n in self.lost.items():
             if n:
-                found[topic] = f"{n} lost in transit"
+                found[topic] = f"{n} steps missing (the first at t = {self.first_gap[topic]:.3f} s)"
         for name, values in self.reports.items() if final else ():
             if not (name.endswith(WHOLE_RUN) or name.endswith(CONTROLLER_REPORT)):
                 continue
@@ -312,7 +332,7 @@ class RecorderNode(Node):
         missing = self.missing(final=False)
         disk = self.writer.mcap_storage.file if self.write_error is None and not self._closed else None
         values = [*((f"received {t}", str(n)) for t, n in self.counts.items()),
-                  *((f"lost {t}", str(n)) for t, n in self.lost.items() if n),
+                  *((f"steps missing {t}", str(n)) for t, n in self.lost.items() if n),
                   ("callbacks (s)", f"{self.callback_seconds:.3f}"), ("flushes (s)", f"{self.flush_seconds:.3f}"),
                   ("disk writes (s)", f"{disk.disk_seconds:.3f}" if disk else ""),
                   ("longest disk write (s)", f"{disk.longest_write:.3f}" if disk else ""),
@@ -344,7 +364,7 @@ class RecorderNode(Node):
                     missing = self.missing()
                     self.writer.add_metadata("recording", {
                         **{f"received {t}": str(n) for t, n in self.counts.items()},
-                        **{f"lost {t}": str(n) for t, n in self.lost.items()},
+                        **{f"steps missing {t}": str(n) for t, n in self.lost.items()},
                         **{f"missing {t}": why for t, why in missing.items()},
                         "plant finished": str(self.plant_finished()),
                         "complete": str(not missing and self.plant_finished() is True)})

@@ -40,6 +40,7 @@ from rclpy.qos import QoSProfile
 from rosbags.rosbag2.metadata import parse_qos
 
 from iwm_core.bags import bag_channels, iter_messages, stamp_ns
+from iwm_core.cli.common import CommandParser
 from iwm_core.errors import ConfigError
 from iwm_msgs_py.bag_qos import from_bag_qos
 from iwm_msgs_py.interfaces import ALL_TOPICS, RECORD_DEPTH, TOPIC_CLOCK, TOPIC_PARAMETER_EVENTS, message_class
@@ -52,6 +53,7 @@ DEFAULT_QOS = QoSProfile(depth=100)  # reliable, volatile: for a bag that record
 ANSWER_QOS = QoSProfile(depth=RECORD_DEPTH)
 SKIPPED = (TOPIC_PARAMETER_EVENTS,)  # every node publishes its own; replayed ones would be false
 ANSWER_TIMEOUT = 1.0  # s: an answer not in after this is asked for again, once
+MIN_RATE = 1e-3  # a slower replay of a 60 s bag would take 17 hours
 
 
 class ReplayError(ConfigError):
@@ -59,7 +61,7 @@ class ReplayError(ConfigError):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="replay", description=__doc__.splitlines()[0],
+    p = CommandParser(prog="replay", description=__doc__.splitlines()[0],
                                 epilog="ROS arguments (remapping, namespace) go after --ros-args.")
     p.add_argument("bag", type=Path, help="a bag folder (rosbag2 layout) or an .mcap file")
     p.add_argument("--topics", nargs="+", metavar="T", default=None,
@@ -83,12 +85,12 @@ def build_parser() -> argparse.ArgumentParser:
 def parse_options(argv: list[str]) -> argparse.Namespace:
     own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
     args = build_parser().parse_args(own)
-    if not 0 <= args.rate <= 1000 or args.rate != args.rate:
-        raise ReplayError(f"--rate {args.rate:g}: must be in [0, 1000] (0: no delay)")
-    if args.wait_subscribers < 0:
-        raise ReplayError(f"--wait-subscribers {args.wait_subscribers}: must be >= 0")
-    if not args.wait_timeout > 0 or not args.settle >= 0:
-        raise ReplayError("--wait-timeout must be > 0 s and --settle >= 0 s")
+    if not (args.rate == 0 or MIN_RATE <= args.rate <= 1000):
+        raise ReplayError(f"--rate {args.rate:g}: must be 0 (no delay) or in [{MIN_RATE:g}, 1000]")
+    if not 0 <= args.wait_subscribers <= 100:
+        raise ReplayError(f"--wait-subscribers {args.wait_subscribers}: must be in [0, 100]")
+    if not 0 < args.wait_timeout <= 3600 or not 0 <= args.settle <= 60:
+        raise ReplayError("--wait-timeout must be in (0, 3600] s and --settle in [0, 60] s")
     return args
 
 
@@ -194,9 +196,8 @@ class ReplayNode(Node):
             first_log = record.log_time if first_log is None else first_log
             if rate > 0:
                 due = start + int((record.log_time - first_log) / rate)
-                wait = due - time.monotonic_ns()
-                if wait > 0:
-                    time.sleep(wait * 1e-9)
+                while (wait := due - time.monotonic_ns()) > 0 and not stop():
+                    time.sleep(min(wait * 1e-9, 0.1))  # Ctrl-C is heard within 0.1 s
             publisher.publish(record.data)
             self.published[topic] += 1
             if self.options.answers and topic not in self.clock_topics:

@@ -12,7 +12,15 @@ from typing import Any, NoReturn
 
 from ..errors import ConfigError, SimulationError
 
-__all__ = ["CommandParser", "finite_or_none", "non_negative_int", "positive_float", "run_command"]
+__all__ = ["CommandParser", "bounded_float", "bounded_int", "finite_or_none", "non_negative_int", "positive_float",
+           "run_command"]
+
+# Bounds of the counts and sizes every command takes, checked before any allocation: each
+# keeps one run within memory and within hours on this machine (a larger study is several
+# runs, or a cluster); the message names the bound.
+MAX_SPEED_KMH = 250.0
+MAX_WORKERS = 256
+MAX_SEED = 2**32 - 1
 
 
 class CommandParser(argparse.ArgumentParser):
@@ -27,21 +35,43 @@ def positive_float(unit: str) -> Callable[[str], float]:
         try:
             value = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number (must be > 0 {unit})") from None
+            raise argparse.ArgumentTypeError(f"{text[:40]!r} is not a number (must be > 0 {unit})") from None
         if not math.isfinite(value) or value <= 0:
-            raise argparse.ArgumentTypeError(f"{text!r}: must be a finite number > 0 {unit}")
+            raise argparse.ArgumentTypeError(f"{text[:40]!r}: must be a finite number > 0 {unit}")
+        return value
+    return parse
+
+
+def bounded_float(lo: float, hi: float, unit: str, *, open_low: bool = False) -> Callable[[str], float]:
+    """A finite number in [lo, hi] (``open_low``: (lo, hi]), in ``unit``."""
+    span = f"{'(' if open_low else '['}{lo:g}, {hi:g}] {unit}".rstrip()
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text[:40]!r} is not a number (must be in {span})") from None
+        if not (math.isfinite(value) and (lo < value if open_low else lo <= value) and value <= hi):
+            raise argparse.ArgumentTypeError(f"{text[:40]!r}: must be in {span}")
+        return value
+    return parse
+
+
+def bounded_int(lo: int, hi: int) -> Callable[[str], int]:
+    """A decimal integer in [lo, hi]."""
+    def parse(text: str) -> int:
+        if len(text) > 20 or not text.strip().lstrip("+-").isdigit():
+            raise argparse.ArgumentTypeError(f"{text[:40]!r}: must be an integer in [{lo}, {hi}]")
+        value = int(text)
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"{text[:40]!r}: must be an integer in [{lo}, {hi}]")
         return value
     return parse
 
 
 def non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: must be an integer >= 0") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: must be an integer >= 0")
-    return value
+    """A seed or a count without its own bound: [0, 2**32 - 1]."""
+    return bounded_int(0, MAX_SEED)(text)
 
 
 def finite_or_none(value: float) -> float | None:

@@ -33,27 +33,30 @@ from ..simulation import run_batch, segments_for
 from ..srm import load_srm_parameters
 from ..study.batches import EngineBatches
 from ..study.engine import Engine
-from .common import CommandParser, jsonable, make_out_dir, non_negative_int, positive_float, run_command
+from .common import (
+    MAX_SPEED_KMH,
+    MAX_WORKERS,
+    CommandParser,
+    bounded_float,
+    bounded_int,
+    jsonable,
+    make_out_dir,
+    non_negative_int,
+    run_command,
+)
 
 __all__ = ["OptimizeRun", "build_parser", "compute", "main", "summarise", "write_outputs"]
-
-
-def _positive_int(text: str) -> int:
-    value = non_negative_int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: must be an integer >= 1")
-    return value
 
 
 def build_parser() -> CommandParser:
     p = CommandParser(prog="optimize", description=__doc__.splitlines()[0])
     p.add_argument("--out", type=Path, default=Path("."), metavar="DIR", help="output folder")
-    p.add_argument("--nests", type=_positive_int, default=200, metavar="N")
-    p.add_argument("--iterations", type=_positive_int, default=100, metavar="N")
-    p.add_argument("--pa", type=float, default=0.25, help="discovery probability p_a in [0, 1]")
-    p.add_argument("--alpha", type=float, default=None,
-                   help="Lévy step factor (default 1.0 with --step-scale best, 0.01 with span)")
-    p.add_argument("--beta", type=float, default=1.5, help="Lévy exponent in [1, 2]")
+    p.add_argument("--nests", type=bounded_int(2, 10_000), default=200, metavar="N", help="in [2, 10000]")
+    p.add_argument("--iterations", type=bounded_int(1, 10_000), default=100, metavar="N", help="in [1, 10000]")
+    p.add_argument("--pa", type=bounded_float(0.0, 1.0, ""), default=0.25, help="discovery probability p_a in [0, 1]")
+    p.add_argument("--alpha", type=bounded_float(0.0, 100.0, "", open_low=True), default=None,
+                   help="Lévy step factor in (0, 100] (default 1.0 with --step-scale best, 0.01 with span)")
+    p.add_argument("--beta", type=bounded_float(1.0, 2.0, ""), default=1.5, help="Lévy exponent in [1, 2]")
     p.add_argument("--step-scale", choices=("span", "best"), default="best",
                    help="best: Yang and Deb's reference step alpha x L x (X - X_best) (default); "
                         "span: a fixed step alpha x L x the bounds' span")
@@ -61,8 +64,9 @@ def build_parser() -> CommandParser:
     p.add_argument("--evaluator", choices=EVALUATORS, default="spectral",
                    help="spectral: exact stationary RMS (default); time: the 30 s drive through "
                         "the nonlinear plant")
-    p.add_argument("--speed", type=positive_float("km/h"), default=60.0, metavar="KMH")
-    p.add_argument("--stroke-limit", type=positive_float("m"), default=None, metavar="M",
+    p.add_argument("--speed", type=bounded_float(0.0, MAX_SPEED_KMH, "km/h", open_low=True), default=60.0,
+                   metavar="KMH")
+    p.add_argument("--stroke-limit", type=bounded_float(0.0, 1.0, "m", open_low=True), default=None, metavar="M",
                    help="maximum suspension stroke f_sd (default: limits.yaml)")
     p.add_argument("--no-radial-force", action="store_true")
     p.add_argument("--no-compare", action="store_true",
@@ -71,7 +75,7 @@ def build_parser() -> CommandParser:
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="with --evaluator time: a running Dask scheduler (tcp://host:8786) that evaluates each "
                         "generation's candidates; 'local': a local cluster (--workers); default: in this process")
-    p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+    p.add_argument("--workers", type=bounded_int(1, MAX_WORKERS), default=None, metavar="N",
                    help="worker processes of --scheduler local (default: one per CPU)")
     return p
 

@@ -43,6 +43,9 @@ def build_parser() -> CommandParser:
                         "histograms) and one <bag>.csv per bag into DIR (made if needed)")
     p.add_argument("--window", type=float, nargs=2, default=None, metavar=("T0", "T1"),
                    help="sim-time window of the time-series plot in s (default: 3 s in the middle)")
+    p.add_argument("--strict", action="store_true",
+                   help="refuse (status 4) a bag that lacks anything: a gap in the step grid, fewer messages than "
+                        "the plant or the controller published, a file cut short, a run that did not finish")
     out = p.add_mutually_exclusive_group()
     out.add_argument("--json", action="store_true", help="print one JSON object")
     out.add_argument("--markdown", action="store_true", help="print the tables as Markdown")
@@ -74,16 +77,19 @@ def _bag_data(label: str, s: BagScore, timing: BagTiming | None, limits: Any) ->
     data: dict[str, Any] = {
         "label": label, "bag": str(s.path), "namespace": s.namespace or "/", "complete": s.complete,
         "file_complete": s.file_complete, "run_finished": s.run_finished, "damage": s.damage,
+        "plant_failed": (s.run.plant_report or {}).get("failed", ""),
         "sim_duration_s": s.sim_duration, "messages": s.messages, "unreadable": s.unreadable,
         **s.overall.as_dict(), "units": UNITS,
         "stroke_ok": limits.stroke_ok(s.overall.SD), "gap_ok": limits.gap_ok(s.overall.MGD),
-        "mean_coefficients": s.mean_coefficients, "ran": _describe(s),
+        "mean_coefficients": s.mean_coefficients, "ran": _describe(s), "missing": s.missing,
+        "law_stretches": [{"from_s": t, "law": law} for t, law in s.run.law_stretches],
         "configurations": s.run.configurations,
         "segments": [{"t0_s": a, "t1_s": b, **r.as_dict(), "stroke_ok": limits.stroke_ok(r.SD),
                       "gap_ok": limits.gap_ok(r.MGD)} for a, b, r in s.segments]}
     if timing is not None:
         data["timing"] = {
             "real_time_factor": timing.real_time_factor, "fresh_fraction": timing.fresh_fraction,
+            "answered_before_next": timing.answered_before_next,
             "latency_us_p50_p99_max": timing.latency_us, "period_us_p50_p99_max": timing.period_us,
             "steps": timing.steps, "command_age_steps_counts": timing.command_age_counts,
             "late_steps": timing.late_steps, "fail_safe_steps": timing.fail_safe_steps,
@@ -104,15 +110,44 @@ def _status(d: dict[str, Any]) -> str:
     if not d["file_complete"]:
         return f"the file ends early or is damaged ({d['damage']}): scored up to there"
     if d["run_finished"] is False:
-        return "the plant did not finish as planned (killed, stopped or failed)"
+        report = d.get("plant_failed") or "killed, stopped or failed"
+        return f"the plant did not finish as planned ({report})"
     if d["run_finished"] is None:
         return "no final report of the plant: not known to have finished"
     return "complete"
 
 
+def _missing_line(d: dict[str, Any]) -> str:
+    """The first line of a bag that lacks messages: what, and how much."""
+    return f"{d['label']}: INCOMPLETE, scored on what it holds: " + "; ".join(
+        f"{topic}: {why}" for topic, why in d["missing"].items())
+
+
+def _run_of(s: BagScore) -> dict[str, str]:
+    """What decides the road a bag ran (the road node's configuration)."""
+    assert s.run is not None
+    road = s.run.configuration("iwm_road")
+    return {k: road[k] for k in ("road", "seed", "speed_kmh", "duration", "road.segments") if k in road}
+
+
+def _road_warning(labels: list[str], scores: list[BagScore]) -> str:
+    """A warning when the bags compared ran different roads (class, seed, speed, length)."""
+    runs = [_run_of(s) for s in scores]
+    if all(r == runs[0] for r in runs) or not all(runs):
+        return ""
+    keys = sorted({k for r in runs for k, v in r.items() if any(o.get(k) != v for o in runs)})
+    return ("warning: the bags ran different roads, so the comparison mixes road and control: "
+            + "; ".join(f"{label} " + ", ".join(f"{k} {r.get(k, '?')}" for k in keys)
+                        for label, r in zip(labels, runs)))
+
+
 def _table(data: dict[str, Any], markdown: bool, limits: Any) -> str:
-    lines = []
+    lines = [line for line in [data.get("road_warning", "")] if line]
+    lines += [_missing_line(d) for d in data["bags"] if d["missing"]]
     for d in data["bags"]:
+        stretches = d["law_stretches"]
+        if len(stretches) > 1:  # the law changed during the run: each stretch by its start
+            d["ran"]["law"] = ", ".join(f"{st['law']} from {st['from_s']:.3f} s" for st in stretches)
         ran = ", ".join(f"{k} {v}" for k, v in d["ran"].items()) or "no configuration recorded"
         head = (f"{d['label']}: {d['sim_duration_s']:.3f} s of sim time, {sum(d['messages'].values())} messages, "
                 f"{_status(d)}; {ran}")
@@ -131,7 +166,8 @@ def _table(data: dict[str, Any], markdown: bool, limits: Any) -> str:
             age = t["command_age_steps_counts"]
             ages = ", ".join(f"{a}: {n}" for a, n in sorted(age.items())[:6]) + (" ..." if len(age) > 6 else "")
             lines.append(f"timing: real-time factor {t['real_time_factor']:.5f}, fresh commands "
-                         f"{100 * t['fresh_fraction']:.3f} %, command latency p50/p99/max "
+                         f"{100 * t['fresh_fraction']:.3f} % (steps applying the answer to the state before), "
+                         f"command latency p50/p99/max "
                          f"{'/'.join(f'{v:.0f}' for v in t['latency_us_p50_p99_max'])} us (recorder arrivals); "
                          f"plant steps {t['steps']}, late {t['late_steps']}, fail-safe {t['fail_safe_steps']}, "
                          f"lateness p50/p99/max {'/'.join(f'{v:.0f}' for v in t['lateness_us_p50_p99_max'])} us, "
@@ -195,7 +231,8 @@ def _main(argv: list[str] | None) -> int:
     for d, s in zip(bags[1:], scores[1:]):
         d["improvement_percent"] = _improvements(scores[0], s)
     data: dict[str, Any] = {"bags": bags, "reference": labels[0],
-                            "limits_m": {"stroke": limits.stroke_limit, "gap": limits.gap_limit}}
+                            "limits_m": {"stroke": limits.stroke_limit, "gap": limits.gap_limit},
+                            "road_warning": _road_warning(labels, scores)}
     if args.plot is not None:
         data["plots"] = [str(p) for p in _plot(args.plot, labels, scores,
                                                    tuple(args.window) if args.window else None, timings)]
@@ -205,6 +242,12 @@ def _main(argv: list[str] | None) -> int:
         print(_table(data, args.markdown, limits))
         if args.plot is not None:
             print(f"plots and CSV: {', '.join(data['plots'])}")
+    incomplete = [d for d in bags if not d["complete"]]
+    if args.strict and incomplete:
+        for d in incomplete:
+            why = _missing_line(d) if d["missing"] else f"{d['label']}: {_status(d)}"
+            print(f"score: error: --strict: {why}", file=sys.stderr)
+        return 4
     return 0
 
 

@@ -18,7 +18,16 @@ from ..parameters import read_flat_overrides
 from ..plots import Trace, plot_psd, plot_time_series, write_series_csv
 from ..scenario import MODELS, ROADS, BuiltScenario, Scenario, build_scenario, with_damper_limits
 from ..simulation import RunResult, run
-from .common import CommandParser, jsonable, make_out_dir, non_negative_int, positive_float, run_command
+from .common import (
+    MAX_SPEED_KMH,
+    CommandParser,
+    bounded_float,
+    jsonable,
+    make_out_dir,
+    non_negative_int,
+    positive_float,
+    run_command,
+)
 
 __all__ = ["build_parser", "main", "summarise"]
 
@@ -35,7 +44,8 @@ def build_parser() -> CommandParser:
                         help="traditional 3-DOF (eq. 19) or DVA 5-DOF (eq. 20); default dva")
     parser.add_argument("--road", choices=ROADS, default="drive", metavar="{A..H,drive}",
                         help="ISO 8608 class, or drive: the paper's B, C, D sequence (default)")
-    parser.add_argument("--speed", type=positive_float("km/h"), default=60.0, metavar="KMH",
+    parser.add_argument("--speed", type=bounded_float(0.0, MAX_SPEED_KMH, "km/h", open_low=True), default=60.0,
+                        metavar="KMH",
                         help="vehicle speed in km/h (default 60)")
     parser.add_argument("--duration", type=positive_float("s"), default=10.0, metavar="S",
                         help="seconds of road (for drive: per segment); default 10")

@@ -11,19 +11,9 @@ from ..study.engine import Engine
 from ..study.report import plot_summary, write_table
 from ..study.runs import run_study
 from ..study.spec import KEYS, load_spec
-from .common import CommandParser, jsonable, make_out_dir, run_command
+from .common import MAX_WORKERS, CommandParser, bounded_int, jsonable, make_out_dir, run_command
 
 __all__ = ["main"]
-
-
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise ValueError(text)
-    return value
 
 
 def _main(argv: list[str] | None) -> int:
@@ -36,7 +26,7 @@ def _main(argv: list[str] | None) -> int:
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="a running Dask scheduler (tcp://host:8786); 'none': serially in this process; "
                         "default: a local cluster sized to the machine")
-    p.add_argument("--workers", type=_positive, default=None, metavar="N",
+    p.add_argument("--workers", type=bounded_int(1, MAX_WORKERS), default=None, metavar="N",
                    help="worker processes of the local cluster (default: one per CPU)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     args = p.parse_args(argv)

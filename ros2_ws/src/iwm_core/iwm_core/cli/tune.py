@@ -53,7 +53,16 @@ from ..tuning import (
     rule_score,
     tune_hybrid,
 )
-from .common import CommandParser, jsonable, make_out_dir, non_negative_int, positive_float, run_command
+from .common import (
+    MAX_SPEED_KMH,
+    CommandParser,
+    bounded_float,
+    bounded_int,
+    jsonable,
+    make_out_dir,
+    non_negative_int,
+    run_command,
+)
 
 __all__ = ["TuneRun", "build_parser", "compute", "main", "summarise", "write_outputs"]
 KEYS = paper.OUTPUTS
@@ -64,16 +73,18 @@ def build_parser() -> CommandParser:
     p.add_argument("--out", type=Path, default=Path("."), metavar="DIR")
     p.add_argument("--params", type=Path, metavar="FILE",
                    help="passive design (flat YAML); default: the paper's Table 3 optimum")
-    p.add_argument("--population", type=non_negative_int, default=60)
-    p.add_argument("--generations", type=non_negative_int, default=40)
-    p.add_argument("--duration", type=positive_float("s"), default=30.0, metavar="S",
-                   help="seconds of C road per evaluation (default 30)")
-    p.add_argument("--speed", type=positive_float("km/h"), default=60.0, metavar="KMH")
+    p.add_argument("--population", type=bounded_int(0, 2000), default=60, help="in [0, 2000]")
+    p.add_argument("--generations", type=bounded_int(0, 10_000), default=40, help="in [0, 10000]")
+    p.add_argument("--duration", type=bounded_float(0.0, 600.0, "s", open_low=True), default=30.0, metavar="S",
+                   help="seconds of C road per evaluation, in (0, 600] (default 30)")
+    p.add_argument("--speed", type=bounded_float(0.0, MAX_SPEED_KMH, "km/h", open_low=True), default=60.0,
+                   metavar="KMH")
     p.add_argument("--seed", type=non_negative_int, default=1, help="road and NSGA-II seed")
-    p.add_argument("--check-seeds", type=non_negative_int, default=8,
-                   help="fresh road seeds the chosen design is re-checked on")
-    p.add_argument("--check-duration", type=positive_float("s"), default=60.0, metavar="S",
-                   help="seconds of C road per fresh-seed check (default 60, the check of record)")
+    p.add_argument("--check-seeds", type=bounded_int(0, 1000), default=8,
+                   help="fresh road seeds the chosen design is re-checked on, in [0, 1000]")
+    p.add_argument("--check-duration", type=bounded_float(0.0, 3600.0, "s", open_low=True), default=60.0,
+                   metavar="S", help="seconds of C road per fresh-seed check, in (0, 3600] (default 60, the check "
+                                     "of record)")
     p.add_argument("--rule", choices=tuple(RULES), default="closest",
                    help="how the design is chosen: closest (to Table 5, default) or max-min")
     p.add_argument("--objectives", type=int, choices=(2, 4), default=4,
