@@ -88,7 +88,14 @@ def _run(duration: float, load: int, bag: Path, env: dict[str, str], quiet: list
     time.sleep(1.5)  # the controller's and road node's next 1 Hz report, recorded
     for p in others.values():
         p.send_signal(signal.SIGINT)
-    statuses = {name: p.wait(timeout=30) for name, p in others.items()}
+    statuses = {}
+    for name, p in others.items():
+        try:
+            statuses[name] = p.wait(timeout=30)
+        except subprocess.TimeoutExpired:  # did not end on Ctrl-C: that is a finding too
+            p.kill()
+            p.wait()
+            statuses[name] = "hung"
     if hostile is not None:
         hostile.kill()
         hostile.wait()
@@ -178,6 +185,7 @@ def summary(rows: list[dict[str, object]]) -> None:
 
 
 def main() -> None:
+    sys.stdout.reconfigure(line_buffering=True)  # type: ignore[attr-defined]
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--duration", type=float, default=60.0, help="s of sim time per run")
     p.add_argument("--runs", type=int, default=1, help="runs per condition")

@@ -124,15 +124,18 @@ ROAD_FRAME = "road"  # frame_id of the road preview
 # 1 kHz streams (state, outputs, applied, commands, clock), publisher side: reliable, keeping
 # STREAM_DEPTH samples. A reliable writer drops for a reader whatever falls out of its
 # history, so the depth is what a reader (the recorder) may fall behind by without loss:
-# 100 ms at 1 kHz, against the recorder's longest stall measured under load
-# (benchmarks/realtime.py), at about 30 kB per topic. A deeper history costs the loop: every
-# acknowledgement is processed over the whole history under the writer's lock (measured:
-# publishes over 1 ms went from 1 to 22 in 16 s at depth 1,000, and to 157 with KEEP_ALL,
-# whose writes block for 100 ms and then fail once 5,000 samples are unacknowledged). A sample
-# lost all the same is reported to the reader by DDS (message-lost event): the recorder
-# counts it. Volatile, as rosbag2 expects a stream: a latched (transient local) reader cannot
-# match a volatile writer, so the recorder's readers must be volatile to record every node.
-STREAM_DEPTH = 100
+# 1 s at 1 kHz, about 250 kB per topic (four streams of the plant, one of the controller).
+# Measured (benchmarks/realtime.py, 21 s runs, quiet and beside 8 busy processes and a disk
+# writer, alternating): with 100 (0.1 s) one run in four lost 8-7,400 messages to a recorder
+# starved for 0.5-0.6 s; with 1,000 none of four lost any and the fresh-command fraction was
+# the same within the runs' spread. Deeper costs the loop: acknowledgements are processed
+# over the whole history under the writer's lock (publishes over 1 ms: 1 in 16 s at depth
+# 100, 22 at 1,000, 157 with KEEP_ALL, whose writes also block for 100 ms and then fail once
+# 5,000 samples are unacknowledged). A gap all the same is seen by the recorder (the step
+# grid) and reported. Volatile, as rosbag2 expects a stream: a latched (transient local)
+# reader cannot match a volatile writer, so the recorder's readers are volatile to record
+# every node.
+STREAM_DEPTH = 1000
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
 # The control loop's own readers (controller: states; plant: commands): volatile (a restarted
 # node must not act on an old history) and shallow: a late sample is worth less than the next
