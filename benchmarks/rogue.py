@@ -1,12 +1,19 @@
-"""A hostile publisher on the damper-command topic, for the benchmarks and by hand.
+"""A hostile participant beside the graph, for the benchmarks and by hand.
 
-    python benchmarks/rogue.py [--rate 1000] [--kind mixed]
+    python benchmarks/rogue.py [--kind mixed|name|states] [--rate 1000] [--name rogue] [--duration S]
 
-At ``--rate`` Hz it publishes, in turn: a command correctly stamped for the newest state
-but from another source (minimum coefficients), one with a NaN coefficient, one with
-wrong damper names, and one stamped in the future. Every one of them must be refused by
-the plant, counted, and leave the valid stream and the loop's timing alone. Runs until
-Ctrl-C (or ``--duration`` seconds).
+- ``mixed`` (default): at ``--rate`` Hz, in turn: a command correctly stamped for the newest
+  state but from another sender (minimum coefficients), one with a NaN coefficient, one
+  with wrong damper names, one stamped in the future (the last three under the controller's
+  name: refused by their content).
+- ``name``: a node named ``--name`` (e.g. ``aaa_controller``, which sorts before the real one)
+  that answers every state, with its stamp and its own name, full-hard, and also sends the
+  same at ``--rate`` Hz: refused by its name, whatever it sorts like.
+- ``states``: floods the state topic at ``--rate`` Hz with valid-looking states under its own
+  name: the controller refuses them by name and reports the flood.
+
+Every message must be refused and counted, and leave the valid stream and the loop's timing
+alone. Runs until Ctrl-C (or ``--duration`` seconds).
 """
 
 from __future__ import annotations
@@ -14,41 +21,77 @@ from __future__ import annotations
 import argparse
 import time
 
+import numpy as np
 import rclpy
 from rclpy.experimental import EventsExecutor
 from sensor_msgs.msg import JointState
 
-from iwm_msgs_py.interfaces import CONTROL_QOS, STREAM_QOS, TOPIC_COMMAND, TOPIC_STATE, DamperCommand, command_to_msg
+from iwm_msgs_py.interfaces import (
+    CONTROL_QOS,
+    STREAM_QOS,
+    TOPIC_COMMAND,
+    TOPIC_STATE,
+    DamperCommand,
+    command_to_msg,
+    command_wire,
+    state_wire,
+)
 
 DAMPERS = ("suspension", "absorber")
+BODIES = ("body", "rotor", "stator", "axle", "wheel")
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--rate", type=float, default=1000.0, help="messages per second")
+    p.add_argument("--kind", choices=("mixed", "name", "states"), default="mixed")
+    p.add_argument("--rate", type=float, default=1000.0, help="messages per second (in (0, 20000])")
+    p.add_argument("--name", default="rogue", help="the rogue node's name")
     p.add_argument("--duration", type=float, default=0.0, help="s to run, 0 = until Ctrl-C")
     args = p.parse_args()
+    if not 0 < args.rate <= 20_000:
+        p.error(f"--rate {args.rate:g}: must be in (0, 20000]")
     rclpy.init()
-    node = rclpy.create_node("rogue")
-    pub = node.create_publisher(JointState, TOPIC_COMMAND, STREAM_QOS)
+    node = rclpy.create_node(args.name)
+    me = node.get_fully_qualified_name()
     newest = [0]
+    sent = [0]
 
     def on_state(msg: JointState) -> None:
         newest[0] = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
     node.create_subscription(JointState, TOPIC_STATE, on_state, CONTROL_QOS)
-    kinds = [
-        lambda: DamperCommand(newest[0], DAMPERS, (0.0, 0.0), "/rogue"),  # another source
-        lambda: DamperCommand(newest[0], DAMPERS, (float("nan"), 1000.0), "/iwm_controller"),  # NaN
-        lambda: DamperCommand(newest[0], ("spring",), (1000.0,), "/iwm_controller"),  # wrong names
-        lambda: DamperCommand(newest[0] + 10**9, DAMPERS, (900.0, 900.0), "/iwm_controller"),  # future
-    ]
-    sent = [0]
+    if args.kind == "states":
+        pub = node.create_publisher(JointState, TOPIC_STATE, STREAM_QOS)
+        wire = state_wire(BODIES, source=me)
+        zeros = np.zeros(len(BODIES) + 1)
 
-    def tick() -> None:
-        command = kinds[sent[0] % len(kinds)]()
-        pub.publish(command_to_msg(command, source=command.source))
-        sent[0] += 1
+        def tick() -> None:
+            pub.publish(wire.encode(newest[0] + 1_000_000, position=zeros, velocity=zeros))
+            sent[0] += 1
+    else:
+        pub = node.create_publisher(JointState, TOPIC_COMMAND, STREAM_QOS)
+        hard = command_wire(DAMPERS, source=me)
+        kinds = [
+            lambda: DamperCommand(newest[0], DAMPERS, (0.0, 0.0), me),  # another sender
+            lambda: DamperCommand(newest[0], DAMPERS, (float("nan"), 1000.0), "/iwm_controller"),  # NaN
+            lambda: DamperCommand(newest[0], ("spring",), (1000.0,), "/iwm_controller"),  # wrong names
+            lambda: DamperCommand(newest[0] + 10**9, DAMPERS, (900.0, 900.0), "/iwm_controller"),  # future
+        ]
+
+        def tick() -> None:
+            if args.kind == "name":
+                pub.publish(hard.encode(newest[0], effort=(6000.0, 4000.0)))
+            else:
+                command = kinds[sent[0] % len(kinds)]()
+                pub.publish(command_to_msg(command, source=command.source))
+            sent[0] += 1
+
+        if args.kind == "name":  # and an answer to every state, as a controller would
+            def answer(msg: JointState) -> None:
+                on_state(msg)
+                pub.publish(hard.encode(newest[0], effort=(6000.0, 4000.0)))
+                sent[0] += 1
+            node.create_subscription(JointState, TOPIC_STATE, answer, CONTROL_QOS)
 
     node.create_timer(1.0 / args.rate, tick)
     executor = EventsExecutor()
@@ -60,7 +103,7 @@ def main() -> None:
     except KeyboardInterrupt:
         pass
     finally:
-        print(f"rogue: {sent[0]} hostile commands published")
+        print(f"rogue {me} ({args.kind}): {sent[0]} hostile messages published")
         node.destroy_node()
         rclpy.try_shutdown()
 

@@ -284,9 +284,8 @@ def test_kill_9_of_the_recorder_then_recover(tmp_path: Path) -> None:
         killed_at = time.time_ns()
         recorder.send_signal(signal.SIGKILL)
         recorder.wait(timeout=10)
-        # 4 when the plant notices the lost recorder; DDS notices a killed process only when
-        # its lease runs out (Fast DDS: 20 s), after this 8 s run: then 0
-        assert plant.wait(timeout=60) in (0, 4)
+        # 4: a recorder gone, however it died (here its last samples are never acknowledged)
+        assert plant.wait(timeout=60) == 4
     finally:
         for p in [*others, plant, recorder]:
             if p.poll() is None:

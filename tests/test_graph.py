@@ -304,6 +304,9 @@ def test_two_namespaced_graphs_side_by_side_each_score_like_their_offline_run(co
         score = score_bag(tmp_path / ns.strip('/'))
         assert score.namespace == ns and f"{ns}/iwm/outputs" in score.messages
         assert not any(t.startswith("/fr" if ns == "/fl" else "/fl") for t in score.messages)
+        # a clock per corner, and only this corner's reports: no time going backwards
+        assert score.messages[f"{ns}/clock"] == 50 and "/clock" not in score.messages
+        assert score.run is not None and all(name.startswith(f"{ns}/") for name in score.run.diagnostics)
         assert score.overall is not None
         np.testing.assert_allclose(score.overall.as_array(), offline, rtol=1e-12)
 

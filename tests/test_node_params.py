@@ -42,7 +42,8 @@ def test_controller_law_and_gains_change_at_the_next_step_and_bad_values_are_ref
     road = RoadNode(context=context, parameter_overrides=[Parameter("road", value="C"),
                                                           Parameter("duration", value=2.0)])
     plant = PlantNode(context=context, parameter_overrides=[Parameter("mode", value="lockstep"),
-                                                            Parameter("duration", value=2.0)])
+                                                            Parameter("duration", value=2.0),
+                                                            Parameter("wait_subscribers", value=1)])
     controller = ControllerNode(context=context)
     tool = rclpy.create_node("param_tool", context=context)
     client = AsyncParameterClient(tool, "/iwm_controller")
@@ -63,19 +64,38 @@ def test_controller_law_and_gains_change_at_the_next_step_and_bad_values_are_ref
         spin_plant(executor, plant, stop=lambda: plant.plant.steps >= step + 1)
         np.testing.assert_array_equal(plant.command, plant.passive)  # the very next command
         assert controller.changes == 1
-        _set(executor, client, Parameter("controller", value="skyhook"), Parameter("c_sky1", value=9000.0))
+        # one request of two parameters is one change; an integer is taken for a double gain
+        _set(executor, client, Parameter("controller", value="skyhook"), Parameter("c_sky1", value=9000))
         step = plant.plant.steps
         spin_plant(executor, plant, stop=lambda: plant.plant.steps >= step + 1)
         assert controller.gain_values.c_sky1 == 9000.0 and controller.cfg.controller == "skyhook"
+        assert controller.changes == 2
+        # a burst of requests (as many as the parameter service queues: 10, rclpy's default;
+        # DDS drops the rest) is taken as the changes between two states, not one by one
+        futures = [client.set_parameters([Parameter("c_sky2", value=float(100 + i))]) for i in range(10)]
+        end = time.monotonic() + 30.0
+        while not all(f.done() for f in futures) and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.001)
+        spin_plant(executor, plant, stop=lambda: plant.plant.steps >= step + 50)
+        assert all(f.done() for f in futures), sum(f.done() for f in futures)
+        assert controller.gain_values.c_sky2 == 109.0
+        assert controller.changes < 2 + 10 and not plant.lost  # coalesced; the loop went on
         end = time.monotonic() + 5.0
-        while recorder.counts["/parameter_events"] < 2 and time.monotonic() < end:
+        while recorder.counts["/parameter_events"] < 3 and time.monotonic() < end:
             executor.spin_once(timeout_sec=0.01)
-        assert recorder.counts["/parameter_events"] >= 2  # the bag shows when the law and gains changed
+        assert recorder.counts["/parameter_events"] >= 3  # the bag shows when the law and gains changed
     finally:
         recorder.close()
         for n in (road, plant, controller, tool, recorder):
             n.destroy_node()
         executor.shutdown()
+    from iwm_core.bags import read_bag
+
+    run = read_bag(tmp_path / "p")
+    latest = run.configuration("iwm_controller")  # the configuration in force, not one change behind
+    assert latest["law.in_force"] == "skyhook" and float(latest["gains.c_sky1"]) == 9000.0
+    assert float(latest["gains.c_sky2"]) == 109.0
+    assert [law for _, law in run.law_stretches] == ["hybrid", "passive", "skyhook"]
 
 
 def test_plant_command_timeout_is_a_run_time_parameter(context: Context) -> None:

@@ -22,7 +22,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'controller_node = iwm_controller.controller_node:main',
+            'controller_node = iwm_controller.entry:controller_node',
         ],
     },
 )

@@ -22,9 +22,9 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'plant_node = iwm_plant.loop:main',
-            'recorder = iwm_plant.recorder_node:main',
-            'replay = iwm_plant.replay_node:main',
+            'plant_node = iwm_plant.entry:plant_node',
+            'recorder = iwm_plant.entry:recorder',
+            'replay = iwm_plant.entry:replay',
         ],
     },
 )

@@ -22,7 +22,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'road_node = iwm_road.road_node:main',
+            'road_node = iwm_road.entry:road_node',
         ],
     },
 )

@@ -14,7 +14,7 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from itertools import pairwise
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 from mcap.reader import make_reader
@@ -82,10 +82,8 @@ def bag_channels(path: Path) -> dict[str, tuple[str, str]]:
     found: dict[str, tuple[str, str]] = {}
     for file in bag_files(path):
         schemas: dict[int, str] = {}
-        with open(file, "rb") as stream:
-            if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
-                raise ConfigError(f"bag {file}: not an MCAP file")
-            stream.seek(0)
+        with _open(file) as stream:
+            _magic(stream, file)
             try:
                 summary = make_reader(stream).get_summary()
             except Exception:  # no summary, or a damaged one: read the records
@@ -118,6 +116,26 @@ def graph_topic(topics: Iterable[str], relative: str, namespace: str | None, pat
     return found[0] if found else None
 
 
+def _open(file: Path) -> BinaryIO:
+    """``file`` opened for reading, or ConfigError naming it (a device, /proc, no permission)."""
+    try:
+        stream = open(file, "rb")
+        stream.read(0)
+        return stream
+    except OSError as exc:
+        raise ConfigError(f"bag {file}: cannot be read ({exc.strerror or exc})") from None
+
+
+def _magic(stream: BinaryIO, file: Path) -> None:
+    try:
+        head = stream.read(len(MCAP_MAGIC))
+    except OSError as exc:
+        raise ConfigError(f"bag {file}: cannot be read ({exc.strerror or exc})") from None
+    if head != MCAP_MAGIC:
+        raise ConfigError(f"bag {file}: not an MCAP file")
+    stream.seek(0)
+
+
 def iter_messages(path: Path) -> Iterator[tuple[str, str, Message] | Metadata | str]:
     """(topic, type, message) in file order (chunk CRCs checked) and the MCAP metadata
     records, then the reason as a string when a file ended early or is damaged past that
@@ -125,10 +143,8 @@ def iter_messages(path: Path) -> Iterator[tuple[str, str, Message] | Metadata | 
     for file in bag_files(path):
         schemas: dict[int, str] = {}
         channels: dict[int, tuple[str, str]] = {}
-        with open(file, "rb") as stream:
-            if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
-                raise ConfigError(f"bag {file}: not an MCAP file")
-            stream.seek(0)
+        with _open(file) as stream:
+            _magic(stream, file)
             try:
                 for record in StreamReader(stream, validate_crcs=True).records:
                     if isinstance(record, Schema):
@@ -278,14 +294,19 @@ def read_bag(path: Path, namespace: str | None = None) -> BagRun:
                                                       np.array(msg.velocity[:n]), np.array(msg.effort[:n])))
             else:  # commands
                 commands.setdefault((topic, msg.header.frame_id), []).append((tuple(msg.name), tuple(msg.effort)))
-        except (SerdeError, KeyError, ValueError, TypeError, IndexError):
-            # a message that is not what its topic carries (another publisher's): counted, skipped
+        except (SerdeError, KeyError, ValueError, TypeError, IndexError, AttributeError):
+            # a message that is not what its topic carries (another publisher's, or another type
+            # under the graph's name): counted, skipped
             run.unreadable[topic] = run.unreadable.get(topic, 0) + 1
     run.log_span_ns = (first_log or 0, last_log or 0)
     outputs_topic = graph_topic(outputs, OUTPUTS_TOPIC, namespace, path)
     if outputs_topic is None:
         where = f" under namespace {namespace!r}" if namespace is not None else ""
         damage = f" (the file ends or is damaged early: {run.damage})" if run.damage else ""
+        unreadable = {t: n for t, n in run.unreadable.items() if _matches(t, OUTPUTS_TOPIC, namespace)}
+        if unreadable:
+            damage += "; " + ", ".join(f"{t}: {n} messages that are not sensor_msgs/JointState outputs"
+                                       for t, n in sorted(unreadable.items()))
         raise ConfigError(f"bag {path}: no {OUTPUTS_TOPIC} messages{where} to score{damage}")
     run.namespace = outputs_topic[:-len(OUTPUTS_TOPIC) - 1]
     run.plant_report = plant_reports.get(f"{run.namespace}/iwm_plant")

@@ -7,7 +7,6 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import signal
 
 __all__ = ["PerformanceRms", "RunningRms", "improvement_percent", "welch_psd"]
 
@@ -61,6 +60,8 @@ class RunningRms:
 def welch_psd(x: ArrayLike, sample_rate: float, segment_seconds: float = 4.0
               ) -> tuple[Array, Array]:
     """One-sided Welch PSD: frequencies (Hz) and density (unit^2/Hz), Hann, 50 % overlap."""
+    from scipy import signal  # here, not at import: scipy.signal costs 2-3 s to load, the nodes never use it
+
     data = np.asarray(x, float)
     nperseg = min(data.size, max(16, int(round(segment_seconds * sample_rate))))
     f, p = signal.welch(data, fs=sample_rate, nperseg=nperseg, detrend="constant")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -60,7 +61,7 @@ def bounded_float(lo: float, hi: float, unit: str, *, open_low: bool = False) ->
 def bounded_int(lo: int, hi: int) -> Callable[[str], int]:
     """A decimal integer in [lo, hi]."""
     def parse(text: str) -> int:
-        if len(text) > 20 or not text.strip().lstrip("+-").isdigit():
+        if len(text) > 20 or not re.fullmatch(r"[+-]?[0-9]+", text.strip()):
             raise argparse.ArgumentTypeError(f"{text[:40]!r}: must be an integer in [{lo}, {hi}]")
         value = int(text)
         if not lo <= value <= hi:
@@ -91,6 +92,8 @@ def run_command(prog: str, body: Callable[[], int]) -> int:
     """Run a command body; configuration errors become one line on stderr and status 2."""
     try:
         return body()
+    except SystemExit as exc:  # argparse's own exit (--help, a bad argument): its status, for callers in-process
+        return exc.code if isinstance(exc.code, int) else 2
     except ConfigError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2

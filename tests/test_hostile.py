@@ -1,0 +1,268 @@
+"""Hostile input, second pass: every command and node entry against a corpus of bombs and
+bad values (YAML alias bombs, numbers of 100,000 digits, resource bombs, wrong types, files
+that are not what they say), and property tests of every bounded option. Each case must end
+in one line naming what is wrong and the allowed range, with status 2, within seconds:
+never a traceback, a hang or a silent acceptance. Commands run in this process (their
+``main``); the node executables' checks run as they do before rclpy reads anything."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from iwm_core.cli import optimize, recover, score, simulate, sweep, tune
+from iwm_core.cli.common import bounded_float, bounded_int
+from iwm_msgs_py.environment import graph_environment
+from iwm_msgs_py.params import override_problem, parameter_types, params_file_problem
+from iwm_msgs_py.spin import _ros_args_problem
+
+from .test_installed_graph import exe
+
+ALIAS_BOMB = ('a: &a ["x","x","x","x","x","x","x","x","x"]\nb: &b [*a,*a,*a,*a,*a,*a,*a,*a,*a]\n'
+              'c: &c [*b,*b,*b,*b,*b,*b,*b,*b,*b]\nd: &d [*c,*c,*c,*c,*c,*c,*c,*c,*c]\n'
+              'e: &e [*d,*d,*d,*d,*d,*d,*d,*d,*d]\nf: [*e,*e,*e,*e,*e,*e,*e,*e,*e]\n')
+HUGE_NUMBER = "k_s: " + "9" * 100_000 + "\n"
+SECRET = "root:$6$secret-hash-that-must-not-be-echoed:19000:0:99999:7:::"
+
+
+def run_cli(main: Callable[[list[str]], int], argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str]:
+    """A command's status and stderr, run in this process; it must end within 10 s."""
+    start = time.monotonic()
+    try:
+        status = main(argv)
+    except SystemExit as exc:
+        status = int(exc.code or 0)
+    assert time.monotonic() - start < 10.0, f"{argv} took {time.monotonic() - start:.1f} s"
+    return status, capsys.readouterr().err
+
+
+def one_line(status: int, err: str, *words: str) -> None:
+    assert status == 2, (status, err)
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and "Traceback" not in err, err
+    for word in words:
+        assert word in lines[0], (word, lines[0])
+
+
+@pytest.fixture
+def files(tmp_path: Path) -> dict[str, Path]:
+    made = {"bomb": tmp_path / "bomb.yaml", "huge": tmp_path / "huge.yaml", "secret": tmp_path / "shadow",
+            "dup": tmp_path / "dup.yaml"}
+    made["bomb"].write_text(ALIAS_BOMB)
+    made["huge"].write_text(HUGE_NUMBER)
+    made["secret"].write_text(SECRET + "\nbin:x:1:1::/bin:/usr/sbin/nologin\n")
+    made["dup"].write_text("k_s: 1.0\nk_s: 2.0\n")
+    return made
+
+
+@pytest.mark.parametrize(("command", "argv", "words"), [
+    (simulate.main, ["--params", "{bomb}"], ["aliases"]),
+    (simulate.main, ["--gains", "{bomb}"], ["aliases"]),
+    (simulate.main, ["--params", "{huge}"], ["more than 64 characters"]),
+    (simulate.main, ["--params", "{dup}"], ["twice"]),
+    (simulate.main, ["--params", "{secret}"], ["parameter file"]),
+    (tune.main, ["--params", "{bomb}"], ["aliases"]),
+    (sweep.main, ["{bomb}", "--out", "{tmp}/s"], ["aliases"]),
+    (score.main, ["/proc/self/mem"], ["cannot be read"]),
+    (recover.main, ["/proc/self/mem"], ["cannot be read"]),
+])
+def test_files_that_are_bombs_or_not_what_they_say(command: Callable[[list[str]], int], argv: list[str],
+                                                    words: list[str], files: dict[str, Path], tmp_path: Path,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    argv = [a.format(tmp=tmp_path, **files) for a in argv]
+    status, err = run_cli(command, argv, capsys)
+    one_line(status, err, *words)
+    assert "secret-hash" not in err  # a file's contents are never echoed
+
+
+def test_a_bags_metadata_that_is_a_bomb(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    (bag / "metadata.yaml").write_text(ALIAS_BOMB)
+    (bag / "bag_0.mcap").write_bytes(b"\x89MCAP0\r\n")
+    for command, extra in ((score.main, ["--timing"]), (recover.main, [])):
+        status, err = run_cli(command, [str(bag), *extra], capsys)
+        one_line(status, err, "aliases")
+
+
+@pytest.mark.parametrize(("command", "argv", "words"), [
+    (optimize.main, ["--speed", "1e9"], ["--speed", "250"]),
+    (optimize.main, ["--nests", "100000000"], ["--nests", "10000"]),
+    (optimize.main, ["--iterations", "1000000000"], ["--iterations", "10000"]),
+    (optimize.main, ["--workers", "10000"], ["--workers", "256"]),
+    (optimize.main, ["--pa", "nan"], ["--pa"]),
+    (tune.main, ["--duration", "1e9"], ["--duration", "600"]),
+    (tune.main, ["--check-duration", "1e9"], ["--check-duration", "3600"]),
+    (tune.main, ["--population", "100000000"], ["--population", "2000"]),
+    (tune.main, ["--check-seeds", "100000000"], ["--check-seeds", "1000"]),
+    (tune.main, ["--seed", "9" * 5000], ["--seed"]),
+    (sweep.main, ["spec.yaml", "--out", "x", "--workers", "10000"], ["--workers", "256"]),
+    (simulate.main, ["--speed", "1e9"], ["--speed", "250"]),
+    (simulate.main, ["--duration", "1e6"], ["steps"]),
+])
+def test_resource_bombs_are_one_line_before_any_work(command: Callable[[list[str]], int], argv: list[str],
+                                                     words: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    status, err = run_cli(command, argv, capsys)
+    one_line(status, err, *words)
+
+
+def test_gains_beyond_the_range_are_refused_offline_as_by_the_node(tmp_path: Path,
+                                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    gains = tmp_path / "gains.yaml"
+    gains.write_text("c_sp: 1.0e300\nc_dp: 500.0\nc_sky1: 1.0\nc_sky2: 1.0\nc_grd: 1.0\n")
+    status, err = run_cli(simulate.main, ["--controller", "hybrid", "--gains", str(gains)], capsys)
+    one_line(status, err, "c_sp", "100000")
+
+
+def test_replay_refuses_a_rate_that_would_wait_forever(tmp_path: Path) -> None:
+    from iwm_core.errors import ConfigError
+    from iwm_plant.replay_node import parse_options
+
+    with pytest.raises(ConfigError, match=r"--rate 1e-09: must be 0 \(no delay\) or in \[0.001, 1000\]"):
+        parse_options(["replay", str(tmp_path), "--rate", "1e-9"])
+
+
+# -- the node executables' arguments, checked before rcl reads them ---------------------
+PLANT_TYPES = {"duration": float, "wait_subscribers": int, "radial_force": bool, "mode": str,
+               "use_sim_time": bool}
+
+
+@pytest.mark.parametrize(("arg", "words"), [
+    ("duration:=abc", ["duration must be a float, got a str"]),
+    ("wait_subscribers:=abc", ["wait_subscribers must be a int, got a str"]),
+    ("radial_force:=maybe", ["radial_force must be a bool, got a str"]),
+    ("radial_force:=1", ["radial_force must be a bool, got a int"]),
+    ("duration:=[1.0,2.0]", ["duration must be a float, got a list"]),
+    ("wait_subscribers:=0x10", ["decimal"]),
+    ("duration:=" + "9" * 100_000, ["more than 64 characters"]),
+    ("durration:=5.0", ["unknown parameter 'durration'", "did you mean duration"]),
+])
+def test_bad_node_overrides_are_refused_naming_the_parameter(arg: str, words: list[str]) -> None:
+    problem = override_problem(["plant_node", "--ros-args", "-p", arg], PLANT_TYPES)
+    assert problem is not None
+    for word in words:
+        assert word in problem, problem
+    assert override_problem(["plant_node", "--ros-args", "-p", "duration:=5"], PLANT_TYPES) is None  # an int: a double
+
+
+@pytest.mark.parametrize(("text", "words"), [
+    ("/**:\n  ros__parameters:\n    duration: 1.0\n    duration: 2.0\n", ["twice"]),
+    ("/**:\n  ros__parameters:\n    wait_subscribers: 0x10\n", ["decimal"]),
+    ("/**:\n  ros__parameters:\n    duration: \"five\"\n", ["duration must be a float"]),
+    (ALIAS_BOMB, ["aliases"]),
+    ("/**:\n  ros__parameters:\n    durration: 5.0\n", ["unknown parameter 'durration'"]),
+    ("- 1\n- 2\n", ["must map node names"]),
+])
+def test_bad_params_files_are_refused_before_rcl_reads_them(tmp_path: Path, text: str, words: list[str]) -> None:
+    path = tmp_path / "p.yaml"
+    path.write_text(text)
+    problem = params_file_problem(path, PLANT_TYPES, "iwm_plant")
+    assert problem is not None
+    for word in words:
+        assert word in problem, problem
+    # a second file that sets a value the first set right is still checked (not dropped)
+    good = tmp_path / "good.yaml"
+    good.write_text("/**:\n  ros__parameters:\n    duration: 3\n")
+    assert _ros_args_problem(["x", "--ros-args", "--params-file", str(good)], lambda: PLANT_TYPES, "iwm_plant") is None
+    assert _ros_args_problem(["x", "--ros-args", "--params-file", str(good), "--params-file", str(path)],
+                             lambda: PLANT_TYPES, "iwm_plant") is not None
+
+
+def test_another_nodes_section_of_a_shared_params_file_is_left_to_that_node(tmp_path: Path) -> None:
+    path = tmp_path / "all.yaml"
+    path.write_text("iwm_road:\n  ros__parameters:\n    road: C\niwm_plant:\n  ros__parameters:\n    duration: 3.0\n")
+    assert params_file_problem(path, PLANT_TYPES, "iwm_plant") is None
+
+
+# -- properties: every bounded option accepts exactly its range --------------------------
+@settings(max_examples=200, deadline=None)
+@given(st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**30, 10**30).map(float),
+                 st.text(max_size=30)))
+def test_a_bounded_float_accepts_exactly_its_range(value: object) -> None:
+    import argparse
+    import math
+
+    parse = bounded_float(0.0, 250.0, "km/h", open_low=True)
+    text = repr(value) if isinstance(value, float) else str(value)
+    try:
+        number = float(text)
+    except ValueError:
+        number = math.nan
+    expected = math.isfinite(number) and 0.0 < number <= 250.0
+    try:
+        got = parse(text)
+    except argparse.ArgumentTypeError as exc:
+        assert not expected and "(0, 250] km/h" in str(exc) and len(str(exc)) < 400  # the text cut to 40
+    else:
+        assert expected and got == number
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.one_of(st.integers(-10**6, 10**6).map(str), st.text(max_size=25), st.integers(0, 10**40).map(str)))
+def test_a_bounded_int_accepts_exactly_its_range(text: str) -> None:
+    import argparse
+
+    parse = bounded_int(2, 10_000)
+    try:
+        expected = 2 <= int(text) <= 10_000 and len(text) <= 20
+    except ValueError:
+        expected = False
+    try:
+        got = parse(text)
+    except argparse.ArgumentTypeError as exc:
+        assert not expected and "[2, 10000]" in str(exc)
+    else:
+        assert expected and got == int(text)
+
+
+def _node_tables() -> list[tuple[str, dict[str, type]]]:
+    from iwm_controller.controller_node import PARAMETERS as controller
+    from iwm_plant.plant_params import PARAMETERS as plant
+    from iwm_plant.recorder_node import PARAMETERS as recorder
+    from iwm_road.road_node import PARAMETERS as road
+
+    return [(name, parameter_types(table)) for name, table in (("plant", plant), ("road", road),
+                                                               ("controller", controller), ("recorder", recorder))]
+
+
+@settings(max_examples=150, deadline=None)
+@given(table=st.sampled_from(_node_tables()), data=st.data())
+def test_any_override_of_any_node_parameter_is_taken_or_refused_by_its_type(table: tuple[str, dict[str, type]],
+                                                                            data: st.DataObject) -> None:
+    _, types = table
+    name = data.draw(st.sampled_from(sorted(types)))
+    value = data.draw(st.one_of(st.booleans(), st.integers(-10**6, 10**6), st.floats(-1e6, 1e6, allow_nan=False),
+                                st.text(st.characters(codec="ascii", categories=("L", "N")), max_size=8)))
+    text = ("true" if value else "false") if isinstance(value, bool) else repr(value) if isinstance(value, float) \
+        else str(value)
+    problem = override_problem(["node", "--ros-args", "-p", f"{name}:={text}"], types)
+    from iwm_core.yaml_files import loads_yaml
+
+    parsed = loads_yaml(text) if text else None
+    ok = type(parsed) is types[name] or (types[name] is float and type(parsed) is int)
+    assert (problem is None) == ok, (name, text, problem)
+
+
+# -- processes: Ctrl-C honoured during start-up, one line, no traceback --------------------
+@pytest.mark.parametrize(("package", "name"), [("iwm_plant", "plant_node"), ("iwm_controller", "controller_node"),
+                                               ("iwm_road", "road_node"), ("iwm_plant", "recorder")])
+def test_ctrl_c_during_start_up_ends_the_node_at_once(package: str, name: str, tmp_path: Path) -> None:
+    args = ["-p", f"output:={tmp_path / 'bag'}"] if name == "recorder" else []
+    proc = subprocess.Popen([exe(package, name), "--ros-args", "--log-level", "warn", *args],
+                            env=graph_environment(90), cwd=tmp_path, stderr=subprocess.PIPE, text=True)
+    time.sleep(1.0)  # imports, the node's construction (numba, DDS discovery)
+    proc.send_signal(signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=15)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        pytest.fail(f"{name} did not end within 15 s of Ctrl-C during start-up")
+    assert proc.returncode == 0 and "Traceback" not in err and "RCLError" not in err, err
