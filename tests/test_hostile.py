@@ -223,13 +223,12 @@ def test_a_bounded_int_accepts_exactly_its_range(text: str) -> None:
 
 
 def _node_tables() -> list[tuple[str, dict[str, type]]]:
-    from iwm_controller.controller_node import PARAMETERS as controller
-    from iwm_plant.plant_params import PARAMETERS as plant
-    from iwm_plant.recorder_node import PARAMETERS as recorder
-    from iwm_road.road_node import PARAMETERS as road
+    from iwm_controller import controller_node
+    from iwm_plant import plant_params, recorder_node
+    from iwm_road import road_node
 
-    return [(name, parameter_types(table)) for name, table in (("plant", plant), ("road", road),
-                                                               ("controller", controller), ("recorder", recorder))]
+    return [(module.__name__, parameter_types(module.PARAMETERS))
+            for module in (plant_params, road_node, controller_node, recorder_node)]
 
 
 @settings(max_examples=150, deadline=None)
