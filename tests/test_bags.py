@@ -270,10 +270,10 @@ def test_kill_9_of_the_recorder_then_recover(tmp_path: Path) -> None:
     flush = 0.2
     recorder = subprocess.Popen([exe("iwm_plant", "recorder"), *common, "-p", f"output:={bag}",
                                  "-p", f"flush_period:={flush}"], env=env)
-    others = [subprocess.Popen([exe("iwm_road", "road_node"), *common, "-p", "road:=C", "-p", "duration:=8.0"],
+    others = [subprocess.Popen([exe("iwm_road", "road_node"), *common, "-p", "road:=C", "-p", "duration:=12.0"],
                                env=env),
               subprocess.Popen([exe("iwm_controller", "controller_node"), *common], env=env)]
-    plant = subprocess.Popen([exe("iwm_plant", "plant_node"), *common, "-p", "duration:=8.0",
+    plant = subprocess.Popen([exe("iwm_plant", "plant_node"), *common, "-p", "duration:=12.0",
                               "-p", "wait_subscribers:=1"], env=env)
     try:
         # kill the recorder once it has flushed 2 s of the run (the plant starts once it sees
@@ -282,10 +282,12 @@ def test_kill_9_of_the_recorder_then_recover(tmp_path: Path) -> None:
         while _flushed_states(bag) < 2000 and time.monotonic() < deadline:
             time.sleep(0.2)
         killed_at = time.time_ns()
+        running_at_kill = plant.poll() is None
         recorder.send_signal(signal.SIGKILL)
         recorder.wait(timeout=10)
         # 4: a recorder gone, however it died (here its last samples are never acknowledged)
-        assert plant.wait(timeout=60) == 4
+        assert plant.wait(timeout=60) == (4 if running_at_kill else 0)
+        assert running_at_kill, "the run ended before the kill: make it longer"
     finally:
         for p in [*others, plant, recorder]:
             if p.poll() is None:

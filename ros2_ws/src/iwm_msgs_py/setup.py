@@ -7,9 +7,11 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
+    package_data={package_name: ['config/*.xml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', ['iwm_msgs_py/config/fastdds.xml']),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

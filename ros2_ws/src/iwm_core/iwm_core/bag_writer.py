@@ -186,12 +186,20 @@ class FlushingMcapStorage:
 
     def close(self, version: int, metadata: str) -> None:
         del version
-        self.mcap.add_metadata("rosbag2", {"serialized_metadata": metadata})
+        self.mcap.add_metadata("rosbag2", {"serialized_metadata": jazzy(metadata)})
         self.mcap.finish()
         self._stream.close()
 
     def abort(self) -> None:
         self._stream.abort()
+
+
+ROS_DISTRO = "jazzy"  # the distribution the graph runs; rosbags' writer puts its own name here
+
+
+def jazzy(metadata: str) -> str:
+    """rosbag2 metadata text naming the ROS distribution the bag was recorded on."""
+    return metadata.replace("ros_distro: rosbags", f"ros_distro: {ROS_DISTRO}")
 
 
 class BagWriter(Writer):
@@ -212,6 +220,10 @@ class BagWriter(Writer):
 
     def flush(self) -> None:
         self.mcap_storage.flush()
+
+    def close(self) -> None:
+        super().close()
+        self.metapath.write_text(jazzy(self.metapath.read_text("utf8")), "utf8")
 
     def add_metadata(self, name: str, values: dict[str, str]) -> None:
         self.mcap_storage.add_metadata(name, values)

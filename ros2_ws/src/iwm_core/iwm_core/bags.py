@@ -272,7 +272,7 @@ def read_bag(path: Path, namespace: str | None = None) -> BagRun:
                     values = {kv.key: kv.value for kv in s.values}
                     run.diagnostics[s.name] = {"level": str(s.level), "message": s.message, **values}
                     if s.name.endswith(": timing (whole run)"):
-                        plant_reports[s.hardware_id] = values
+                        plant_reports[s.hardware_id] = run.diagnostics[s.name]
             elif kind == CONFIG_TOPIC:
                 for s in msg.status:
                     if s.name.endswith(CONFIGURATION_SUFFIX):

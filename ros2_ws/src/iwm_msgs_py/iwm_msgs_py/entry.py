@@ -14,6 +14,8 @@ import signal
 import sys
 from types import FrameType
 
+from .environment import use_dds_profile
+
 __all__ = ["launch"]
 
 
@@ -25,6 +27,7 @@ def launch(target: str) -> None:
     """Run ``module:function`` as the process's main, Ctrl-C honoured during the imports."""
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _interrupt)
+    use_dds_profile()
     module, _, function = target.partition(":")
     try:
         main = getattr(importlib.import_module(module), function)

@@ -16,10 +16,11 @@ __all__ = ["ThrottledWarning"]
 
 
 class ThrottledWarning:
-    """At most one warning per ``period`` seconds of wall time through ``logger``."""
+    """At most one warning (or ``level``: "error") per ``period`` seconds of wall time through
+    ``logger``."""
 
-    def __init__(self, logger: Any, period: float = 1.0) -> None:
-        self._logger = logger
+    def __init__(self, logger: Any, period: float = 1.0, level: str = "warning") -> None:
+        self._log = getattr(logger, level)
         self._period_ns = int(period * 1e9)
         self._next_ns = 0
         self._held = 0
@@ -30,6 +31,6 @@ class ThrottledWarning:
             self._held += 1
             return
         more = f" (and {self._held} more since the last report)" if self._held else ""
-        self._logger.warning(text + more)
+        self._log(text + more)
         self._held = 0
         self._next_ns = now + self._period_ns

@@ -75,6 +75,7 @@ from iwm_msgs_py.interfaces import (
 from iwm_msgs_py.params import Param, ParameterError, accept_integers, change_checker, declare, help_text
 from iwm_msgs_py.process import apply_process_settings, collect_young
 from iwm_msgs_py.spin import StopRequest, run_node, spin_events
+from iwm_msgs_py.throttled import ThrottledWarning
 from iwm_msgs_py.wire import encode_diagnostic_array
 
 __all__ = ["PARAMETERS", "RecorderNode", "main"]
@@ -148,6 +149,7 @@ class RecorderNode(Node):
         self.lost: dict[str, int] = {}  # steps missing in the grid of the 1 kHz streams, as they arrive
         self.first_gap: dict[str, float] = {}  # s of sim time: where each stream's first gap began
         self._last_stamp: dict[str, int] = {}
+        self._error_gap = ThrottledWarning(self.get_logger(), level="error")  # a flood of lines would slow it more
         self.dt_ns = 1_000_000  # the plant's step, from its configuration once it arrives
         self.foreign: dict[str, int] = {}  # of global topics: another namespace's, not recorded
         self.callback_seconds = 0.0  # time spent taking and writing messages (what the recorder costs)
@@ -170,7 +172,10 @@ class RecorderNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)  # a recorder with use_sim_time still works on wall time
         self._announce_timer = self.create_timer(0.02, self._announce, clock=steady)
         self.write_error: str | None = None  # the first failed write: the recorder stops, status 3
+        # flushed by the timer when the graph is idle, and by the message that finds the period
+        # over when it is busy: a timer's event waits behind every message queued before it
         self._flush_timer = self.create_timer(self.flush_period, self._flush, clock=steady)
+        self._next_flush = time.monotonic() + self.flush_period
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, DIAGNOSTICS_QOS)
         self.create_timer(1.0, self._report, clock=steady)
         self.add_on_set_parameters_callback(change_checker(lambda: PARAMETERS))
@@ -205,8 +210,9 @@ class RecorderNode(Node):
             gap = (stamp - last) // self.dt_ns - 1
             self.lost[topic] += gap
             self.first_gap.setdefault(topic, (last + self.dt_ns) * 1e-9)
-            self.get_logger().error(f"{gap} messages of {topic} missing after t = {last * 1e-9:.3f} s "
-                                    f"({self.lost[topic]} in all): a publisher's history was overrun")
+            self._error_gap(f"{gap} messages of {topic} missing after t = {last * 1e-9:.3f} s "
+                            f"({self.lost[topic]} in all): a publisher's history was overrun, the recorder fell "
+                            "behind it")
 
     def _announce(self) -> None:
         now = time.monotonic()
@@ -229,6 +235,7 @@ class RecorderNode(Node):
             self.get_logger().error(f"{self.write_error}; recording stopped")
 
     def _flush(self) -> None:
+        self._next_flush = time.monotonic() + self.flush_period
         if self.write_error is None:
             start = time.monotonic()
             try:
@@ -285,6 +292,8 @@ class RecorderNode(Node):
                 return
             self.counts[topic] += 1
             self.callback_seconds += time.monotonic() - start
+            if start > self._next_flush:
+                self._flush()
         return write
 
     def _write_configuration(self, data: bytes) -> None:

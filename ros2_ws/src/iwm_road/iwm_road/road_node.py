@@ -25,6 +25,7 @@ from rclpy.clock import ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
+from iwm_core.bags import stamp_ns
 from iwm_core.errors import ConfigError
 from iwm_core.roads import drive_profile
 from iwm_core.scenario import ROADS, Scenario
@@ -35,7 +36,6 @@ from iwm_msgs_py.interfaces import (
     TOPIC_CLOCK,
     TOPIC_DIAGNOSTICS,
     TOPIC_ROAD,
-    from_time,
     road_qos,
     road_wire,
 )
@@ -112,7 +112,7 @@ class RoadNode(Node):
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS,
                                                      DIAGNOSTICS_QOS)
         self.create_timer(1.0, self._report, clock=RosClock(clock_type=ClockType.STEADY_TIME))
-        self.create_subscription(Clock, TOPIC_CLOCK, self._on_clock, CONTROL_QOS)
+        self.create_subscription(Clock, TOPIC_CLOCK, self._on_clock, CONTROL_QOS, raw=True)
         self._publish_up_to(self.preview_steps + 1)
         segments = scenario.drive()
         self.configuration = ConfigurationPublisher(self, lambda: {
@@ -121,8 +121,9 @@ class RoadNode(Node):
         self.get_logger().info(f"road {self.cfg.road}, seed {self.cfg.seed}, {scenario.total_duration:g} s, "
                                f"{self.cfg.speed_kmh:g} km/h")
 
-    def _on_clock(self, msg: Clock) -> None:
-        step = self._sim_step = from_time(msg.clock) // self.dt_ns
+    def _on_clock(self, data: bytes) -> None:
+        # raw: a rosgraph_msgs/Clock is its stamp, read without building a message (100 Hz)
+        step = self._sim_step = stamp_ns(data) // self.dt_ns
         if self.published_until - step < self.preview_steps:
             self._publish_up_to(step + self.preview_steps + self.chunk_steps)
 

@@ -84,7 +84,8 @@ def _bag_data(label: str, s: BagScore, timing: BagTiming | None, limits: Any) ->
         "mean_coefficients": s.mean_coefficients, "ran": _describe(s), "missing": s.missing,
         "law_stretches": [{"from_s": t, "law": law} for t, law in s.run.law_stretches],
         "configurations": s.run.configurations,
-        "segments": [{"t0_s": a, "t1_s": b, **r.as_dict(), "stroke_ok": limits.stroke_ok(r.SD),
+        "segments": [{"t0_s": a, "t1_s": b, "road": _road_class(s, a, b), **r.as_dict(),
+                      "stroke_ok": limits.stroke_ok(r.SD),
                       "gap_ok": limits.gap_ok(r.MGD)} for a, b, r in s.segments]}
     if timing is not None:
         data["timing"] = {
@@ -98,11 +99,40 @@ def _bag_data(label: str, s: BagScore, timing: BagTiming | None, limits: Any) ->
     return data
 
 
-def _improvements(reference: BagScore, other: BagScore) -> dict[str, Any]:
+def _road_class(s: BagScore, t0: float, t1: float) -> str:
+    """The road class of the bag's road node's segments ("B 10 s, C 10 s, ...") at the middle
+    of [t0, t1) s of sim time; "" when the bag does not say."""
+    assert s.run is not None
+    text = s.run.configuration("iwm_road").get("road.segments", "")
+    end = 0.0
+    for part in text.split(","):
+        fields = part.split()
+        try:
+            road, seconds = fields[0], float(fields[1])
+        except (IndexError, ValueError):
+            return ""
+        end += seconds
+        if (t0 + t1) / 2 < end:
+            return road
+    return ""
+
+
+def segment_label(segment: dict[str, Any]) -> str:
+    road = f"{segment['road']}, " if segment.get("road") else ""
+    return f"{road}{segment['t0_s']:.1f}-{segment['t1_s']:.1f} s"
+
+
+CONSTRAINTS = ("3 rms(SD) <= stroke: the paper's stroke constraint (sec. 3.1), the suspension's 3-sigma "
+               "deflection within its travel; 3 rms(MGD) <= gap: the air gap's 3-sigma deformation within the limit "
+               "(assumed, 10 % of the 1 mm gap; iwm_core/config/limits.yaml). NO: the run breaks it (the limits are "
+               "set for the C road at 60 km/h: a D road or a higher speed exceeds them)")
+
+
+def _improvements(reference: BagScore, other: BagScore, data: dict[str, Any]) -> dict[str, Any]:
     assert reference.overall is not None and other.overall is not None
     result: dict[str, Any] = {"all": improvement_percent(other.overall, reference.overall)}
-    for (a, b, ref), (_, _, rms) in zip(reference.segments, other.segments):
-        result[f"{a:.1f}-{b:.1f} s"] = improvement_percent(rms, ref)
+    for segment, (_, _, ref), (_, _, rms) in zip(data["segments"], reference.segments, other.segments):
+        result[segment_label(segment)] = improvement_percent(rms, ref)
     return result
 
 
@@ -154,7 +184,7 @@ def _table(data: dict[str, Any], markdown: bool, limits: Any) -> str:
         lines.append(f"**{head}**\n" if markdown else head)
         cols = ["segment", "SMA m/s^2", "TD m", "SD m", "MGD m", f"3 rms(SD) <= {limits.stroke_limit:g} m",
                 f"3 rms(MGD) <= {limits.gap_limit:g} m"]
-        rows = [(f"{s['t0_s']:.1f}-{s['t1_s']:.1f} s", s) for s in d["segments"]] + [("all", d)]
+        rows = [(segment_label(s), s) for s in d["segments"]] + [("all", d)]
         body = [[label, *(f"{r[k]:.4g}" for k in OUTPUT_NAMES), "yes" if r["stroke_ok"] else "NO",
                  "yes" if r["gap_ok"] else "NO"] for label, r in rows]
         lines += _format(cols, body, markdown)
@@ -163,6 +193,10 @@ def _table(data: dict[str, Any], markdown: bool, limits: Any) -> str:
                                                                     for k, v in d["mean_coefficients"].items()))
         if "timing" in d:
             t = d["timing"]
+            report = t["plant_report"]
+            if report:
+                level = {"0": "OK", "1": "WARN", "2": "ERROR"}.get(report.get("level", ""), "?")
+                lines.append(f"the plant's last report: {level} ({report.get('message', '')})")
             age = t["command_age_steps_counts"]
             ages = ", ".join(f"{a}: {n}" for a, n in sorted(age.items())[:6]) + (" ..." if len(age) > 6 else "")
             lines.append(f"timing: real-time factor {t['real_time_factor']:.5f}, fresh commands "
@@ -173,6 +207,8 @@ def _table(data: dict[str, Any], markdown: bool, limits: Any) -> str:
                          f"lateness p50/p99/max {'/'.join(f'{v:.0f}' for v in t['lateness_us_p50_p99_max'])} us, "
                          f"command age (steps: count) {ages or 'not recorded'}")
         lines.append("")
+    lines.append(f"({CONSTRAINTS})")
+    lines.append("")
     if len(data["bags"]) > 1:
         ref = data["bags"][0]["label"]
         lines.append(f"**improvement against {ref}, % (positive = better)**\n" if markdown
@@ -229,7 +265,7 @@ def _main(argv: list[str] | None) -> int:
         timings.append(timing_of(run) if args.timing else None)
     bags = [_bag_data(label, s, t, limits) for label, s, t in zip(labels, scores, timings)]
     for d, s in zip(bags[1:], scores[1:]):
-        d["improvement_percent"] = _improvements(scores[0], s)
+        d["improvement_percent"] = _improvements(scores[0], s, bags[0])
     data: dict[str, Any] = {"bags": bags, "reference": labels[0],
                             "limits_m": {"stroke": limits.stroke_limit, "gap": limits.gap_limit},
                             "road_warning": _road_warning(labels, scores)}

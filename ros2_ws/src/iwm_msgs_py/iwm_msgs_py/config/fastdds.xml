@@ -1,0 +1,22 @@
+<?xml version="1.0" encoding="UTF-8" ?>
+<!--
+  Fast DDS settings of the IWM graph's processes (used unless FASTRTPS_DEFAULT_PROFILES_FILE
+  names another file). Why: a process that dies without saying goodbye (kill -9, a crash)
+  stays "matched" until its participant lease runs out, and until then every reliable writer
+  keeps resending to its readers: measured here, a recorder killed with -9 took the plant's
+  1 kHz loop to a real-time factor of 0.52-0.60 for the rest of a 12 s run with Fast DDS's
+  default lease (20 s). With a 3 s lease announced every 0.5 s the plant drops the dead
+  reader within 3 s, keeps time, and reports the lost recording (exit status 4).
+-->
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <participant profile_name="iwm_participant" is_default_profile="true">
+    <rtps>
+      <builtin>
+        <discovery_config>
+          <leaseDuration><sec>3</sec></leaseDuration>
+          <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
+        </discovery_config>
+      </builtin>
+    </rtps>
+  </participant>
+</profiles>
