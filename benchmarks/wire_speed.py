@@ -5,7 +5,9 @@
 Times, per call (us, median of repeated batches, one process): building each message as
 an object vs writing it into its CDR layout; rclpy's (de)serialisation vs the layout's
 encode/decode; publishing with 0 and 1 matched readers (objects vs bytes); the physics
-step; the timing record; a whole plant step as the real-time loop takes it.
+step; the timing record; a whole plant step as the real-time loop takes it; what foreign
+traffic costs the loop: a command refused by its sender's name, a valid one, a refused state
+at the controller, and one run-time parameter change of the controller (checked, applied).
 """
 
 from __future__ import annotations
@@ -46,6 +48,32 @@ def per_call_us(f: Callable[[], object], n: int = 2000, repeats: int = 5) -> flo
             f()
         times.append((time.perf_counter() - t) / n * 1e6)
     return statistics.median(times)
+
+
+def _refusals(plant: PlantNode) -> list[tuple[str, float]]:
+    """The loop's cost of foreign traffic, per message, and of a parameter change."""
+    from rclpy.parameter import Parameter as RosParameter
+
+    from iwm_controller.controller_node import ControllerNode
+    from iwm_msgs_py.interfaces import DamperCommand, command_to_msg, command_wire
+
+    dampers = plant.model.damper_names
+    plant.policy.command_step = None
+    foreign = serialize_message(command_to_msg(DamperCommand(0, dampers, (0.0, 0.0)), "/aaa_controller"))
+    valid = command_wire(dampers, source=plant.controller.name).encode(0, effort=(1000.0, 800.0))
+    controller = ControllerNode(parameter_overrides=[Parameter("plant_node", value="iwm_plant")])
+    n = len(controller.bodies)
+    rogue_state = state_wire(controller.bodies, source="/rogue").encode(0, position=np.zeros(n + 1),
+                                                                        velocity=np.zeros(n + 1))
+    gains = iter(range(10**9))
+    rows = [("refused command (another sender), plant", per_call_us(lambda: plant._on_command(foreign))),
+            ("accepted command (the controller's), plant", per_call_us(lambda: plant._on_command(valid))),
+            ("refused state (another sender), controller", per_call_us(lambda: controller._on_state(rogue_state))),
+            ("parameter change c_sky1 (check, apply), controller",
+             per_call_us(lambda: (controller.set_parameters([RosParameter("c_sky1", value=float(next(gains) % 5000))]),
+                                  controller._apply_change()), n=200))]
+    controller.destroy_node()
+    return rows
 
 
 def main() -> None:
@@ -110,6 +138,7 @@ def main() -> None:
     plant.policy.road.consumed = 0
     rows.append(("whole plant step (step, publish state/outputs, record)",
                  per_call_us(lambda: plant.take_step(time.monotonic_ns(), time.monotonic_ns()), n=1000, repeats=3)))
+    rows += _refusals(plant)
     width = max(len(r[0]) for r in rows)
     for label, us in rows:
         print(f"{label:<{width}}  {us:8.1f} us")
