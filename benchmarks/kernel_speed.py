@@ -19,11 +19,11 @@ from dataclasses import replace
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from iwm_core.parameters import default_parameters
-from iwm_core.plant import KernelArrays, PlantConfig
-from iwm_core.roads import PAPER_DRIVE, drive_profile
-from iwm_core.simulation import run, run_batch, segments_for
-from iwm_core.srm import load_srm_parameters
+from iwm_core.physics.parameters import default_parameters
+from iwm_core.physics.plant import KernelArrays, PlantConfig
+from iwm_core.physics.roads import PAPER_DRIVE, drive_profile
+from iwm_core.physics.simulation import run, run_batch, segments_for
+from iwm_core.physics.srm import load_srm_parameters
 
 SPEED = 60 / 3.6
 DURATION = 30.0

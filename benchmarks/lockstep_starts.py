@@ -23,7 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from iwm_msgs_py.environment import graph_environment
+from iwm_msgs_py.node.environment import graph_environment
 
 INSTALL = Path(__file__).resolve().parents[1] / "ros2_ws" / "install"
 ORDERS = list(itertools.permutations(("plant", "road", "controller")))
@@ -85,7 +85,7 @@ def one_run(order: tuple[str, ...], duration: float, timeout: float, domain: int
 
 def _lost(bag: Path) -> dict[str, tuple[int, int]]:
     """Topics whose recorded count differs from the count their publisher reports."""
-    from iwm_core.bag_timing import bag_timing
+    from iwm_core.bag.timing import bag_timing
 
     t = bag_timing(bag)
     published = {k.removeprefix("published "): int(v) for d in t.diagnostics.values() for k, v in d.items()

@@ -22,8 +22,8 @@ import numpy as np
 from iwm_core.optimize.baseline import run_differential_evolution
 from iwm_core.optimize.cuckoo import CuckooSettings, cuckoo_search
 from iwm_core.optimize.matching import MatchingProblem
-from iwm_core.parameters import default_parameters
-from iwm_core.srm import load_srm_parameters
+from iwm_core.physics.parameters import default_parameters
+from iwm_core.physics.srm import load_srm_parameters
 
 SPEED = 60 / 3.6
 

@@ -17,12 +17,12 @@ import argparse
 import numpy as np
 
 from iwm_core import paper
-from iwm_core.parameters import apply_overrides, default_parameters
-from iwm_core.plant import PlantConfig
-from iwm_core.roads import PAPER_DRIVE, drive_profile
-from iwm_core.simulation import run_batch, segments_for
-from iwm_core.spectral import stationary_rms
-from iwm_core.srm import load_srm_parameters
+from iwm_core.physics.parameters import apply_overrides, default_parameters
+from iwm_core.physics.plant import PlantConfig
+from iwm_core.physics.roads import PAPER_DRIVE, drive_profile
+from iwm_core.physics.simulation import run_batch, segments_for
+from iwm_core.physics.spectral import stationary_rms
+from iwm_core.physics.srm import load_srm_parameters
 
 SPEED = 60 / 3.6
 KEYS = paper.OUTPUTS
@@ -44,7 +44,7 @@ def drive_rms(params, seeds: range) -> np.ndarray:  # type: ignore[no-untyped-de
 
 def c_road_rms(params, seeds: range) -> np.ndarray:  # type: ignore[no-untyped-def]
     """(n_seeds, 4): 10 s of C road alone (Table 2's case)."""
-    from iwm_core.roads import iso8608_profile
+    from iwm_core.physics.roads import iso8608_profile
     cfg = PlantConfig(params, load_srm_parameters(), SPEED)
     return np.array([run_batch(cfg, [params], iso8608_profile("C", 10 * SPEED, seed=s),
                                duration=10.0).overall[0] for s in seeds])

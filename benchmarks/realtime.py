@@ -26,9 +26,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from iwm_core.bag_timing import bag_timing
-from iwm_core.bags import score_bag
-from iwm_msgs_py.environment import graph_environment
+from iwm_core.bag.read import score_bag
+from iwm_core.bag.timing import bag_timing
+from iwm_msgs_py.node.environment import graph_environment
 
 sys.path.insert(0, str(Path(__file__).parent))
 from load import DISK_RATE, Load

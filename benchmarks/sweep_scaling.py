@@ -22,8 +22,8 @@ from typing import Any
 
 from iwm_core.optimize.cuckoo import CuckooSettings, cuckoo_search
 from iwm_core.optimize.matching import MatchingProblem
-from iwm_core.parameters import default_parameters
-from iwm_core.srm import load_srm_parameters
+from iwm_core.physics.parameters import default_parameters
+from iwm_core.physics.srm import load_srm_parameters
 from iwm_core.study.batches import EngineBatches
 from iwm_core.study.engine import Engine
 from iwm_core.study.runs import run_group

@@ -8,12 +8,12 @@ from collections.abc import Iterator
 
 import pytest
 
-from iwm_msgs_py.environment import graph_environment
+from iwm_msgs_py.node.environment import graph_environment
 
 os.environ.update(graph_environment(offset=0))  # the in-process graphs' contexts read it at init
 
-from iwm_core.parameters import DvaParameters, apply_overrides, default_parameters
-from iwm_core.srm import SrmParameters, load_srm_parameters
+from iwm_core.physics.parameters import DvaParameters, apply_overrides, default_parameters
+from iwm_core.physics.srm import SrmParameters, load_srm_parameters
 
 SPEED = 60.0 / 3.6  # m/s, the paper's speed
 TABLE3 = {"k_s": 23192.0, "c_s": 1680.0, "k_d": 43179.0, "c_d": 1440.0}  # paper Table 3

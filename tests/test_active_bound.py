@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from iwm_core import paper
-from iwm_core.active_bound import active_model, closest_to, refine_closest, sweep_active
-from iwm_core.parameters import DvaParameters, apply_overrides
-from iwm_core.spectral import stationary_rms
-from iwm_core.srm import SrmParameters
-from iwm_core.tuning import PAPER_TARGET, rule_score
+from iwm_core.control.bounds import active_model, closest_to, refine_closest, sweep_active
+from iwm_core.control.tuning import PAPER_TARGET, rule_score
+from iwm_core.physics.parameters import DvaParameters, apply_overrides
+from iwm_core.physics.spectral import stationary_rms
+from iwm_core.physics.srm import SrmParameters
 
 SPEED = 60 / 3.6
 

@@ -15,18 +15,18 @@ from rclpy.context import Context
 from rclpy.parameter import Parameter
 
 from iwm_controller.controller_node import ControllerNode
-from iwm_core.bag_writer import bag_file
-from iwm_core.bags import bag_channels, iter_messages, read_bag, score_bag
+from iwm_core.bag.read import bag_channels, iter_messages, read_bag, score_bag
+from iwm_core.bag.recovery import recover
+from iwm_core.bag.write import bag_file
 from iwm_core.cli import score as score_cli
 from iwm_core.cli import simulate as simulate_cli
-from iwm_core.control import load_gains, make_control
+from iwm_core.control.gains import load_gains, make_control
+from iwm_core.control.laws import command_coefficients
 from iwm_core.errors import ConfigError
-from iwm_core.laws import command_coefficients
-from iwm_core.plant import KernelArrays
-from iwm_core.recovery import recover
-from iwm_core.scenario import node_plant_config
-from iwm_msgs_py.environment import graph_environment
-from iwm_msgs_py.spin import StopRequest
+from iwm_core.physics.plant import KernelArrays
+from iwm_core.physics.scenario import node_plant_config
+from iwm_msgs_py.node.environment import graph_environment
+from iwm_msgs_py.node.spin import StopRequest
 from iwm_plant.recorder_node import RecorderNode
 from iwm_plant.replay_node import ReplayNode, parse_options
 

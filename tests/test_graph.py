@@ -15,13 +15,13 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
 from iwm_controller.controller_node import ControllerNode
-from iwm_core.control import load_gains, make_control
-from iwm_core.limits import load_damper_limits
-from iwm_core.parameters import default_parameters
-from iwm_core.plant import PlantConfig
-from iwm_core.roads import DriveSegment, drive_profile
-from iwm_core.simulation import run
-from iwm_core.srm import load_srm_parameters
+from iwm_core.control.gains import load_gains, make_control
+from iwm_core.physics.limits import load_damper_limits
+from iwm_core.physics.parameters import default_parameters
+from iwm_core.physics.plant import PlantConfig
+from iwm_core.physics.roads import DriveSegment, drive_profile
+from iwm_core.physics.simulation import run
+from iwm_core.physics.srm import load_srm_parameters
 from iwm_msgs_py.interfaces import CONTROL_QOS, TOPIC_COMMAND, DamperCommand, command_to_msg
 from iwm_plant.loop import spin_plant
 from iwm_plant.plant_node import PlantNode
@@ -176,9 +176,9 @@ def test_refused_commands_never_override_the_valid_stream(context: Context) -> N
 
 
 def test_recorded_bag_scores_like_the_plant_and_survives_a_kill(context: Context, tmp_path) -> None:  # type: ignore[no-untyped-def]
-    from iwm_core.bag_timing import bag_timing
-    from iwm_core.bag_writer import bag_file
-    from iwm_core.bags import score_bag
+    from iwm_core.bag.read import score_bag
+    from iwm_core.bag.timing import bag_timing
+    from iwm_core.bag.write import bag_file
     from iwm_plant.recorder_node import RecorderNode
 
     bag = tmp_path / "run"
@@ -245,21 +245,10 @@ def test_late_road_holds_the_last_height(context: Context) -> None:
         plant.destroy_node()
 
 
-def test_scorer_reads_the_topics_the_graph_publishes() -> None:
-    # the scorer is pure (no rclpy) and so keeps its own copy of the relative topic names
-    from iwm_core import bags
-    from iwm_msgs_py.configuration import CONFIGURATION_SUFFIX
-    from iwm_msgs_py.interfaces import APPLIED_TIMING_ENTRIES, TOPIC_APPLIED, TOPIC_CONFIG, TOPIC_OUTPUTS, TOPIC_STATE
-
-    assert (bags.OUTPUTS_TOPIC, bags.COMMAND_TOPIC, bags.STATE_TOPIC) == (TOPIC_OUTPUTS, TOPIC_COMMAND, TOPIC_STATE)
-    assert (bags.APPLIED_TOPIC, bags.CONFIG_TOPIC) == (TOPIC_APPLIED, TOPIC_CONFIG)
-    assert bags.APPLIED_TIMING_ENTRIES == APPLIED_TIMING_ENTRIES and bags.CONFIGURATION_SUFFIX == CONFIGURATION_SUFFIX
-
-
 def test_two_namespaced_graphs_side_by_side_each_score_like_their_offline_run(context: Context, tmp_path) -> None:  # type: ignore[no-untyped-def]
     """Two wheel corners, /fl and /fr, in lockstep on one executor: different seeds and laws,
     their traffic apart (relative topic names), each bag named by its namespace."""
-    from iwm_core.bags import score_bag
+    from iwm_core.bag.read import score_bag
     from iwm_plant.recorder_node import RecorderNode
 
     duration = 0.5

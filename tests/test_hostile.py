@@ -19,9 +19,9 @@ from hypothesis import strategies as st
 
 from iwm_core.cli import optimize, recover, score, simulate, sweep, tune
 from iwm_core.cli.common import bounded_float, bounded_int
-from iwm_msgs_py.environment import graph_environment
-from iwm_msgs_py.params import override_problem, parameter_types, params_file_problem
-from iwm_msgs_py.spin import _ros_args_problem
+from iwm_msgs_py.node.environment import graph_environment
+from iwm_msgs_py.node.params import override_problem, parameter_types, params_file_problem
+from iwm_msgs_py.node.spin import _ros_args_problem
 
 from .test_installed_graph import exe
 

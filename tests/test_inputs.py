@@ -12,10 +12,10 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from iwm_core.bags import score_bag
+from iwm_core.bag.read import score_bag
 from iwm_core.errors import ConfigError
-from iwm_core.parameters import read_flat_overrides
-from iwm_core.scenario import Scenario, check_size
+from iwm_core.physics.parameters import read_flat_overrides
+from iwm_core.physics.scenario import Scenario, check_size
 from iwm_core.yaml_files import MAX_BYTES, load_yaml
 
 from .test_installed_graph import exe
@@ -132,7 +132,7 @@ def recorded_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
         executor.shutdown()
     finally:
         rclpy.try_shutdown(context=ctx)
-    from iwm_core.bag_writer import bag_file
+    from iwm_core.bag.write import bag_file
 
     return bag_file(folder)  # the .mcap file itself: these tests cut and damage it
 

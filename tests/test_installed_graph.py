@@ -8,9 +8,9 @@ import subprocess
 import time
 from pathlib import Path
 
-from iwm_core.bag_timing import bag_timing
-from iwm_core.bags import score_bag
-from iwm_msgs_py.environment import graph_environment
+from iwm_core.bag.read import score_bag
+from iwm_core.bag.timing import bag_timing
+from iwm_msgs_py.node.environment import graph_environment
 
 TOP = Path(__file__).resolve().parents[1]
 INSTALL = TOP / "ros2_ws" / "install"

@@ -9,13 +9,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from iwm_core import kernel
 from iwm_core.errors import ConfigError, SimulationError
-from iwm_core.parameters import DvaParameters
-from iwm_core.plant import DamperLimits, Plant, PlantConfig
-from iwm_core.roads import PAPER_DRIVE, drive_profile, iso8608_profile
-from iwm_core.simulation import run, run_batch, segments_for
-from iwm_core.srm import SrmParameters
+from iwm_core.physics import kernel
+from iwm_core.physics.parameters import DvaParameters
+from iwm_core.physics.plant import DamperLimits, Plant, PlantConfig
+from iwm_core.physics.roads import PAPER_DRIVE, drive_profile, iso8608_profile
+from iwm_core.physics.simulation import run, run_batch, segments_for
+from iwm_core.physics.srm import SrmParameters
 
 from .conftest import SPEED
 
@@ -108,7 +108,7 @@ def test_too_long_a_step_is_refused(dva: DvaParameters) -> None:
 def _energy(p: DvaParameters, state: np.ndarray) -> float:
     x, v = state[:5], state[5:]
     m = np.array([p.m_b, p.m_r, p.m_s, p.m_k1, p.m_w1])
-    from iwm_core.models import build_model
+    from iwm_core.physics.models import build_model
 
     k = build_model(p).stiffness_matrix()
     return float(0.5 * v @ (m * v) + 0.5 * x @ k @ x)

@@ -15,7 +15,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
 from iwm_controller.controller_node import ControllerNode
-from iwm_msgs_py.environment import graph_environment
+from iwm_msgs_py.node.environment import graph_environment
 from iwm_plant.loop import spin_plant
 from iwm_plant.plant_node import PlantNode
 from iwm_road.road_node import RoadNode
@@ -89,7 +89,7 @@ def test_controller_law_and_gains_change_at_the_next_step_and_bad_values_are_ref
         for n in (road, plant, controller, tool, recorder):
             n.destroy_node()
         executor.shutdown()
-    from iwm_core.bags import read_bag
+    from iwm_core.bag.read import read_bag
 
     run = read_bag(tmp_path / "p")
     latest = run.configuration("iwm_controller")  # the configuration in force, not one change behind

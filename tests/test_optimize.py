@@ -14,12 +14,12 @@ from iwm_core.cli import optimize
 from iwm_core.errors import ConfigError
 from iwm_core.optimize.cuckoo import CuckooSettings, better, cuckoo_search, levy_steps, mantegna_phi
 from iwm_core.optimize.matching import VARIABLES, MatchingProblem
-from iwm_core.parameters import DvaParameters, read_flat_overrides
-from iwm_core.plant import PlantConfig
-from iwm_core.roads import iso8608_profile
-from iwm_core.simulation import run_batch
-from iwm_core.spectral import stationary_rms
-from iwm_core.srm import SrmParameters
+from iwm_core.physics.parameters import DvaParameters, read_flat_overrides
+from iwm_core.physics.plant import PlantConfig
+from iwm_core.physics.roads import iso8608_profile
+from iwm_core.physics.simulation import run_batch
+from iwm_core.physics.spectral import stationary_rms
+from iwm_core.physics.srm import SrmParameters
 
 from .conftest import SPEED
 

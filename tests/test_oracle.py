@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from iwm_core.cli import simulate
-from iwm_core.parameters import DvaParameters, TraditionalParameters, default_parameters
-from iwm_core.roads import ISO_BAND, ROAD_CLASSES
-from iwm_core.spectral import stationary_rms
+from iwm_core.physics.parameters import DvaParameters, TraditionalParameters, default_parameters
+from iwm_core.physics.roads import ISO_BAND, ROAD_CLASSES
+from iwm_core.physics.spectral import stationary_rms
 
 from .conftest import SPEED
 

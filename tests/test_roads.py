@@ -7,7 +7,7 @@ import pytest
 from scipy import integrate, signal
 
 from iwm_core.errors import ConfigError
-from iwm_core.roads import (
+from iwm_core.physics.roads import (
     ISO_BAND,
     PAPER_DRIVE,
     ROAD_CLASSES,

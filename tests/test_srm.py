@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from iwm_core.errors import ConfigError
-from iwm_core.srm import (
+from iwm_core.physics.srm import (
     SrmParameters,
     check_bearing_margin,
     coenergy,
@@ -65,7 +65,7 @@ def test_radial_force_slope_is_the_negative_stiffness(srm: SrmParameters) -> Non
 def test_paper_beta_spacing_gives_phases_one_and_three(srm: SrmParameters) -> None:
     paper = replace(srm, beta_spacing=np.pi / 2)
     theta = np.linspace(0, 2 * np.pi / srm.N_r, 30)
-    from iwm_core.srm import phase_torques
+    from iwm_core.physics.srm import phase_torques
 
     t = phase_torques(paper, theta)
     expected = 2 * paper.delta * (t[0] + t[2]) / paper.l_g**2

@@ -15,7 +15,7 @@ from iwm_core.cli import simulate as simulate_cli
 from iwm_core.cli import sweep as sweep_cli
 from iwm_core.errors import ConfigError
 from iwm_core.optimize.matching import MatchingProblem
-from iwm_core.parameters import default_parameters
+from iwm_core.physics.parameters import default_parameters
 from iwm_core.study.batches import EngineBatches
 from iwm_core.study.engine import Engine
 from iwm_core.study.runs import run_study
@@ -79,7 +79,7 @@ def test_each_run_is_what_simulate_computes(serial_rows: list[dict[str, object]]
         args += ["--params", str(spec_file.parent / params)]
     if gains:
         gains_file = spec_file.parent / "gains.yaml"
-        from iwm_core.control import load_gains
+        from iwm_core.control.gains import load_gains
 
         shipped = load_gains()
         gains_file.write_text(yaml.safe_dump({**dict(zip(("c_sp", "c_dp", "c_sky1", "c_sky2", "c_grd"),
@@ -147,7 +147,7 @@ def test_bad_spec_entries_are_one_line_naming_the_key_before_any_work(tmp_path: 
 
 def test_time_domain_optimiser_on_the_engine_matches_the_serial_path() -> None:
     from iwm_core.optimize.cuckoo import CuckooSettings, cuckoo_search
-    from iwm_core.srm import load_srm_parameters
+    from iwm_core.physics.srm import load_srm_parameters
 
     base = default_parameters("dva")
     srm = load_srm_parameters()

@@ -22,7 +22,5 @@
 
   <export>
     <build_type>ament_python</build_type>
-    <!-- imported, but with no rosdep key: installed from PyPI (requirements.lock) -->
-    <pip_requirements>rosbags</pip_requirements>
   </export>
 </package>

@@ -24,18 +24,18 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy._rclpy_pybind11 import InvalidHandle
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
 from sensor_msgs.msg import JointState
 
-from iwm_core.control import DEFAULT_GAINS_FILE, GAIN_RANGE, ControllerGains, load_gains, make_control
+from iwm_core.control.gains import DEFAULT_GAINS_FILE, GAIN_RANGE, ControllerGains, load_gains, make_control
+from iwm_core.control.laws import GAIN_NAMES, LAW_IDS, command_coefficients
 from iwm_core.errors import ConfigError
-from iwm_core.laws import GAIN_NAMES, LAW_IDS, command_coefficients
-from iwm_core.plant import KernelArrays
-from iwm_core.scenario import MODELS, design_values, node_plant_config
+from iwm_core.graph import CONTROLLER_REPORT
+from iwm_core.physics.plant import KernelArrays
+from iwm_core.physics.scenario import MODELS, design_values, node_plant_config
 from iwm_msgs_py.configuration import ConfigurationPublisher
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
@@ -48,7 +48,7 @@ from iwm_msgs_py.interfaces import (
     state_from_msg,
     state_wire,
 )
-from iwm_msgs_py.params import (
+from iwm_msgs_py.node.params import (
     Param,
     accept_integers,
     change_checker,
@@ -57,9 +57,10 @@ from iwm_msgs_py.params import (
     help_text,
     parameter_types,
 )
-from iwm_msgs_py.process import apply_process_settings, collect_young
-from iwm_msgs_py.spin import StopRequest, run_node, spin_events
-from iwm_msgs_py.throttled import ThrottledWarning
+from iwm_msgs_py.node.process import apply_process_settings, collect_young
+from iwm_msgs_py.node.rclpy_private import InvalidHandle
+from iwm_msgs_py.node.spin import StopRequest, run_node, spin_events
+from iwm_msgs_py.node.throttled import ThrottledWarning
 from iwm_msgs_py.wire import JointStateWire, encode_diagnostic_array, frame_id_of
 
 __all__ = ["PARAMETERS", "ControllerNode", "ControllerNodeConfig", "main"]
@@ -260,7 +261,7 @@ class ControllerNode(Node):
             return
         name = self.get_fully_qualified_name()
         message = "; ".join(m for m in (f"{self.refused} states refused" if self.refused else "", self.flood) if m)
-        entry = (1 if self.refused else 0, f"{name}: commands", message or "ok", name, [
+        entry = (1 if self.refused else 0, f"{name}{CONTROLLER_REPORT}", message or "ok", name, [
             ("law", self.cfg.controller), *((f"{n} (N s/m)", f"{getattr(self.gain_values, n):g}") for n in GAIN_NAMES),
             ("parameter changes", str(self.changes)), ("bound plant", self.plant_name),
             (f"published {self.publisher.topic_name}", str(self.commands)), ("states refused", str(self.refused)),

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .models import OUTPUT_NAMES as OUTPUTS  # the four metrics, in the tables' order
+from iwm_core.physics.models import OUTPUT_NAMES as OUTPUTS  # the four metrics, in the tables' order
 
 __all__ = ["OUTPUTS", "TABLE2", "TABLE3", "TABLE4", "TABLE5", "TABLE5_IMPROVEMENT"]
 

@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .metrics import welch_psd
-from .models import OUTPUT_NAMES
+from iwm_core.physics.metrics import welch_psd
+from iwm_core.physics.models import OUTPUT_NAMES
 
 __all__ = ["Trace", "default_window", "plot_psd", "plot_time_series", "plot_timing", "write_series_csv"]
 

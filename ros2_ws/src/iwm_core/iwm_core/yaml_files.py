@@ -19,9 +19,11 @@ from typing import Any
 
 import yaml
 
-from .errors import ConfigError
+from iwm_core.errors import ConfigError
 
-__all__ = ["MAX_BYTES", "MAX_DEPTH", "MAX_NUMBER_CHARS", "load_yaml", "loads_yaml"]
+__all__ = ["CONFIG_DIR", "MAX_BYTES", "MAX_DEPTH", "MAX_NUMBER_CHARS", "load_yaml", "loads_yaml"]
+
+CONFIG_DIR = Path(__file__).parent / "config"  # the shipped configuration files (installed with the package)
 
 MAX_BYTES = 1 << 20
 MAX_DEPTH = 16

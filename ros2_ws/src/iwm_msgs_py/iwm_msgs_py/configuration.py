@@ -18,12 +18,14 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 
+from iwm_core.graph import CONFIGURATION_SUFFIX
+
 from .interfaces import CONFIG_QOS, TOPIC_CONFIG
+from .node.rclpy_private import declared_names
 from .wire import encode_diagnostic_array
 
 __all__ = ["CONFIGURATION_SUFFIX", "ConfigurationPublisher", "configurations_of", "scalar_text"]
 
-CONFIGURATION_SUFFIX = ": configuration"
 
 
 def scalar_text(value: object) -> str:
@@ -53,7 +55,7 @@ class ConfigurationPublisher:
         self.publish()
 
     def entries(self) -> list[tuple[str, str]]:
-        params = self.node.get_parameters(sorted(self.node._parameters))  # the declared ones, in order
+        params = self.node.get_parameters(declared_names(self.node))
         values = [(p.name, scalar_text(p.value)) for p in params]
         return values + [(k, scalar_text(v)) for k, v in self.derived().items()]
 

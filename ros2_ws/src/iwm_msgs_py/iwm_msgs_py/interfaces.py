@@ -48,10 +48,27 @@ from dataclasses import dataclass
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from iwm_core.models import OUTPUT_NAMES  # one list of the four output names, the core's
+from iwm_core.bag.qos import ReplayQos
+from iwm_core.graph import (  # the contract's names, one source for the message package and the bag tools
+    ALL_TOPICS,
+    APPLIED_TIMING_ENTRIES,
+    OUTPUT_NAMES,
+    ROAD_ENTRY,
+    ROAD_FRAME,
+    TOPIC_APPLIED,
+    TOPIC_CLOCK,
+    TOPIC_COMMAND,
+    TOPIC_CONFIG,
+    TOPIC_DIAGNOSTICS,
+    TOPIC_OUTPUTS,
+    TOPIC_PARAMETER_EVENTS,
+    TOPIC_ROAD,
+    TOPIC_STATE,
+)
 
 from .wire import JointStateWire, PathWire
 
@@ -88,6 +105,7 @@ __all__ = [
     "message_class",
     "outputs_wire",
     "record_qos_for",
+    "replay_qos",
     "road_from_msg",
     "road_qos",
     "road_to_msg",
@@ -97,29 +115,6 @@ __all__ = [
     "state_wire",
     "to_time",
 ]
-
-# Relative names: a graph started under a namespace (``--ros-args -r __ns:=/fl``) keeps its
-# traffic there, and each name can be remapped; sim time too (in the root namespace it is
-# /clock, where ROS 2 tools expect it). Diagnostics and parameter events are global, as ROS 2
-# tools expect them; the recorder keeps only its own namespace's.
-TOPIC_CLOCK = "clock"
-TOPIC_STATE = "iwm/state"
-TOPIC_OUTPUTS = "iwm/outputs"
-TOPIC_COMMAND = "iwm/damper_command"
-TOPIC_ROAD = "iwm/road_preview"
-TOPIC_APPLIED = "iwm/applied"
-TOPIC_CONFIG = "iwm/config"
-TOPIC_DIAGNOSTICS = "/diagnostics"
-TOPIC_PARAMETER_EVENTS = "/parameter_events"
-ALL_TOPICS = {TOPIC_CLOCK: "rosgraph_msgs/msg/Clock", TOPIC_STATE: "sensor_msgs/msg/JointState",
-              TOPIC_OUTPUTS: "sensor_msgs/msg/JointState", TOPIC_COMMAND: "sensor_msgs/msg/JointState",
-              TOPIC_ROAD: "nav_msgs/msg/Path", TOPIC_APPLIED: "sensor_msgs/msg/JointState",
-              TOPIC_CONFIG: "diagnostic_msgs/msg/DiagnosticArray",
-              TOPIC_DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
-              TOPIC_PARAMETER_EVENTS: "rcl_interfaces/msg/ParameterEvent"}
-ROAD_ENTRY = "road"
-APPLIED_TIMING_ENTRIES = ("command_age", "fail_safe", "lateness")  # after the dampers on /iwm/applied
-ROAD_FRAME = "road"  # frame_id of the road preview
 
 # 1 kHz streams (state, outputs, applied, commands, clock), publisher side: reliable, keeping
 # STREAM_DEPTH samples. A reliable writer drops for a reader whatever falls out of its
@@ -161,6 +156,19 @@ CONFIG_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=Re
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # /diagnostics as the ROS 2 diagnostics tools publish it (reliable, volatile).
 DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def replay_qos(recorded: ReplayQos | None, default: QoSProfile) -> QoSProfile:
+    """The rclpy profile of a recorded one (``iwm_core.bag.qos``), ``default`` for none."""
+    if recorded is None:
+        return default
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL if recorded.keep_all else HistoryPolicy.KEEP_LAST,
+                      depth=recorded.depth,
+                      reliability=ReliabilityPolicy.RELIABLE if recorded.reliable else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if recorded.latched else DurabilityPolicy.VOLATILE,
+                      deadline=Duration(nanoseconds=recorded.deadline_ns),
+                      lifespan=Duration(nanoseconds=recorded.lifespan_ns), liveliness=LivelinessPolicy.AUTOMATIC,
+                      liveliness_lease_duration=Duration(nanoseconds=recorded.lease_ns))
 
 
 def message_class(msgtype: str) -> type:

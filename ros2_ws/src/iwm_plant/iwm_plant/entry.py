@@ -1,7 +1,7 @@
 """The package's executables (``ros2 run iwm_plant ...``): light, so that Ctrl-C is honoured
-while the node's modules load (``iwm_msgs_py.entry``)."""
+while the node's modules load (``iwm_msgs_py.node.entry``)."""
 
-from iwm_msgs_py.entry import launch
+from iwm_msgs_py.node.entry import launch
 
 
 def plant_node() -> None:

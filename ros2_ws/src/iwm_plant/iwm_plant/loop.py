@@ -27,9 +27,9 @@ from rclpy.executors import Executor
 from rclpy.node import Node
 
 from iwm_core.errors import ConfigError
-from iwm_msgs_py.params import help_text, parameter_types
-from iwm_msgs_py.process import apply_process_settings, collect_young
-from iwm_msgs_py.spin import StopRequest, run_node
+from iwm_msgs_py.node.params import help_text, parameter_types
+from iwm_msgs_py.node.process import apply_process_settings, collect_young
+from iwm_msgs_py.node.spin import StopRequest, run_node
 
 from .plant_node import DELIVER_TIMEOUT, PlantNode
 from .plant_params import PARAMETERS, SUMMARY

@@ -36,9 +36,9 @@ from iwm_core.errors import SimulationError
 from iwm_core.loop.policy import CommandRefusedError, PolicyConfig, StepPolicy
 from iwm_core.loop.road_buffer import RoadChunkError
 from iwm_core.loop.timing import StepTiming, TimingReport
-from iwm_core.metrics import RunningRms
-from iwm_core.plant import Plant
-from iwm_core.scenario import design_values, node_plant_config
+from iwm_core.physics.metrics import RunningRms
+from iwm_core.physics.plant import Plant
+from iwm_core.physics.scenario import design_values, node_plant_config
 from iwm_msgs_py.configuration import ConfigurationPublisher, configurations_of
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
@@ -61,8 +61,8 @@ from iwm_msgs_py.interfaces import (
     road_wire,
     state_wire,
 )
-from iwm_msgs_py.params import accept_integers, change_checker
-from iwm_msgs_py.throttled import ThrottledWarning
+from iwm_msgs_py.node.params import accept_integers, change_checker
+from iwm_msgs_py.node.throttled import ThrottledWarning
 from iwm_msgs_py.wire import DecodedPath, JointStateWire, encode_diagnostic_array, frame_id_of
 
 from .peers import Peer, agreement_problems, qualified_name

@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 from rclpy.node import Node
 
-from iwm_core.scenario import MODELS
-from iwm_msgs_py.params import Param, declare
+from iwm_core.physics.scenario import MODELS
+from iwm_msgs_py.node.params import Param, declare
 
 __all__ = ["PARAMETERS", "SUMMARY", "PlantNodeConfig", "declare_parameters"]
 

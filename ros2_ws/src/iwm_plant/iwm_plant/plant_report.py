@@ -5,9 +5,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from iwm_core.graph import WHOLE_RUN_REPORT, WINDOW_REPORT
 from iwm_core.loop.timing import Level, TimingReport, summary_text
-from iwm_core.metrics import PerformanceRms
-from iwm_core.models import OUTPUT_NAMES
+from iwm_core.physics.metrics import PerformanceRms
+from iwm_core.physics.models import OUTPUT_NAMES
 
 __all__ = ["DiagnosticEntry", "PlantCounts", "done_table", "report_entries"]
 
@@ -40,8 +41,8 @@ def report_entries(name: str, window: TimingReport, total: TimingReport, counts:
     findings = [*(f"two nodes named {c}" for c in counts.conflicts), *([counts.flood] if counts.flood else [])]
     level = max(int(total.level), int(Level.WARN) if findings else 0)
     message = "; ".join([total.message, *findings])
-    return [(int(window.level), f"{name}: timing (last report period)", window.message, name, window.key_values()),
-            (level, f"{name}: timing (whole run)", message, name,
+    return [(int(window.level), f"{name}{WINDOW_REPORT}", window.message, name, window.key_values()),
+            (level, f"{name}{WHOLE_RUN_REPORT}", message, name,
              [*total.key_values(), ("road chunks refused", str(counts.road_refused)),
               *((f"published {topic}", str(n)) for topic, n in counts.published.items()),
               ("cpu (% of a core)", f"{cpu:.0f}"), ("finished", str(finished)), ("failed", failed),

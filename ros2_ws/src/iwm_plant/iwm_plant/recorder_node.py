@@ -3,7 +3,7 @@ word when anything is missing.
 
 The bag is a folder in the layout ``ros2 bag`` expects: ``<name>_0.mcap`` and
 ``metadata.yaml``, written by rosbags' rosbag2 writer on the official ``mcap`` writer
-(``iwm_core.bag_writer``). Subscriptions are raw (no deserialisation at 1 kHz); schemas are
+(``iwm_core.bag.write``). Subscriptions are raw (no deserialisation at 1 kHz); schemas are
 the ROS 2 message definitions of rosbags' Jazzy typestore; a topic's channel is made when
 its first message arrives, with the QoS profiles its publishers offer (as rosbag2 records
 them: a replay of the road preview is latched again). Log time = arrival time on the
@@ -55,10 +55,11 @@ from rosbags.interfaces import Connection
 from rosbags.rosbag2 import WriterError
 from rosbags.typesys import Stores, get_typestore
 
-from iwm_core.bag_writer import BagWriter, bag_file
-from iwm_core.bags import stamp_ns
-from iwm_msgs_py.bag_qos import to_bag_qos
-from iwm_msgs_py.configuration import CONFIGURATION_SUFFIX, ConfigurationPublisher
+from iwm_core.bag.qos import to_bag_qos
+from iwm_core.bag.read import stamp_ns
+from iwm_core.bag.write import BagWriter, bag_file
+from iwm_core.graph import CONFIGURATION_SUFFIX, CONTROLLER_REPORT, RECORDING_REPORT, WHOLE_RUN_REPORT
+from iwm_msgs_py.configuration import ConfigurationPublisher
 from iwm_msgs_py.interfaces import (
     ALL_TOPICS,
     DIAGNOSTICS_QOS,
@@ -72,10 +73,10 @@ from iwm_msgs_py.interfaces import (
     message_class,
     record_qos_for,
 )
-from iwm_msgs_py.params import Param, ParameterError, accept_integers, change_checker, declare, help_text
-from iwm_msgs_py.process import apply_process_settings, collect_young
-from iwm_msgs_py.spin import StopRequest, run_node, spin_events
-from iwm_msgs_py.throttled import ThrottledWarning
+from iwm_msgs_py.node.params import Param, ParameterError, accept_integers, change_checker, declare, help_text
+from iwm_msgs_py.node.process import apply_process_settings, collect_young
+from iwm_msgs_py.node.spin import StopRequest, run_node, spin_events
+from iwm_msgs_py.node.throttled import ThrottledWarning
 from iwm_msgs_py.wire import encode_diagnostic_array
 
 __all__ = ["PARAMETERS", "RecorderNode", "main"]
@@ -86,9 +87,7 @@ DRAIN_QUIET = 0.3  # s of wall time without a message: nothing more is in flight
 # ... unless a final report says more was published: a sample dropped on the way (a full
 # shared-memory queue in a burst) is sent again at the writer's next heartbeat, 3 s apart
 DRAIN_MAX = 5.0  # s of wall time at most for the drain
-WHOLE_RUN = ": timing (whole run)"  # the plant's final report (iwm_plant.plant_node)
 GRID_TOPICS = (TOPIC_STATE, TOPIC_OUTPUTS, TOPIC_APPLIED)  # one message per plant step
-CONTROLLER_REPORT = ": commands"  # the controller's report
 
 
 def default_output() -> str:
@@ -320,7 +319,7 @@ class RecorderNode(Node):
             if n:
                 found[topic] = f"{n} steps missing (the first at t = {self.first_gap[topic]:.3f} s)"
         for name, values in self.reports.items() if final else ():
-            if not (name.endswith(WHOLE_RUN) or name.endswith(CONTROLLER_REPORT)):
+            if not (name.endswith(WHOLE_RUN_REPORT) or name.endswith(CONTROLLER_REPORT)):
                 continue
             for key, value in values.items():
                 topic = key.removeprefix("published ")
@@ -333,7 +332,7 @@ class RecorderNode(Node):
 
     def plant_finished(self) -> bool | None:
         """The plant's last report says it finished (None: no final report received)."""
-        report = next((v for k, v in self.reports.items() if k.endswith(WHOLE_RUN)), None)
+        report = next((v for k, v in self.reports.items() if k.endswith(WHOLE_RUN_REPORT)), None)
         return None if report is None else report.get("finished") == "True"
 
     def _report(self) -> None:
@@ -350,7 +349,7 @@ class RecorderNode(Node):
             (2, "missing: " + "; ".join(f"{t} {w}" for t, w in missing.items())) if missing else (0, "ok")
         if self.context.ok():
             self.diagnostics_pub.publish(encode_diagnostic_array(self.get_clock().now().nanoseconds,
-                                                                 [(level, f"{name}: recording", message, name,
+                                                                 [(level, f"{name}{RECORDING_REPORT}", message, name,
                                                                    values)]))
 
     def drain(self, executor: Executor) -> None:
@@ -408,7 +407,7 @@ def _close(node: Node, _stop: StopRequest) -> int:
 
 
 def main(args: list[str] | None = None) -> None:
-    from iwm_msgs_py.params import parameter_types
+    from iwm_msgs_py.node.params import parameter_types
 
     run_node(RecorderNode, "recorder", args, loop=_run, on_exit=_close, config_errors=(OSError, ParameterError),
              help_text=lambda: help_text("recorder", SUMMARY, PARAMETERS),

@@ -39,12 +39,19 @@ from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
 from rosbags.rosbag2.metadata import parse_qos
 
-from iwm_core.bags import bag_channels, iter_messages, stamp_ns
+from iwm_core.bag.qos import replay_qos_of
+from iwm_core.bag.read import bag_channels, iter_messages, stamp_ns
 from iwm_core.cli.common import CommandParser
 from iwm_core.errors import ConfigError
-from iwm_msgs_py.bag_qos import from_bag_qos
-from iwm_msgs_py.interfaces import ALL_TOPICS, RECORD_DEPTH, TOPIC_CLOCK, TOPIC_PARAMETER_EVENTS, message_class
-from iwm_msgs_py.spin import StopRequest, run_node
+from iwm_msgs_py.interfaces import (
+    ALL_TOPICS,
+    RECORD_DEPTH,
+    TOPIC_CLOCK,
+    TOPIC_PARAMETER_EVENTS,
+    message_class,
+    replay_qos,
+)
+from iwm_msgs_py.node.spin import StopRequest, run_node
 
 __all__ = ["ReplayNode", "build_parser", "main"]
 
@@ -119,7 +126,7 @@ class ReplayNode(Node):
                 raise ReplayError(f"bag {options.bag}: topic {topic} has type {msgtype!r}, "
                                   "not installed here") from None
             try:
-                qos = from_bag_qos(parse_qos(qos_text), DEFAULT_QOS) if qos_text else DEFAULT_QOS
+                qos = replay_qos(replay_qos_of(parse_qos(qos_text)), DEFAULT_QOS) if qos_text else DEFAULT_QOS
             except Exception:
                 qos = DEFAULT_QOS
             # a deep history: replayed faster than recorded, a burst must not drop samples

@@ -25,10 +25,11 @@ from rclpy.clock import ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from iwm_core.bags import stamp_ns
+from iwm_core.bag.read import stamp_ns
 from iwm_core.errors import ConfigError
-from iwm_core.roads import drive_profile
-from iwm_core.scenario import ROADS, Scenario
+from iwm_core.graph import ROAD_REPORT
+from iwm_core.physics.roads import drive_profile
+from iwm_core.physics.scenario import ROADS, Scenario
 from iwm_msgs_py.configuration import ConfigurationPublisher
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
@@ -39,8 +40,8 @@ from iwm_msgs_py.interfaces import (
     road_qos,
     road_wire,
 )
-from iwm_msgs_py.params import Param, ParameterError, accept_integers, declare, help_text, parameter_types
-from iwm_msgs_py.spin import StopRequest, run_node
+from iwm_msgs_py.node.params import Param, ParameterError, accept_integers, declare, help_text, parameter_types
+from iwm_msgs_py.node.spin import StopRequest, run_node
 from iwm_msgs_py.wire import encode_diagnostic_array
 
 __all__ = ["PARAMETERS", "RoadNode", "RoadNodeConfig", "main"]
@@ -132,7 +133,7 @@ class RoadNode(Node):
             return
         ahead = (self.published_until - self._sim_step) * self.cfg.dt
         name = self.get_fully_qualified_name()
-        entry = (0, f"{name}: preview", "ok", name,
+        entry = (0, f"{name}{ROAD_REPORT}", "ok", name,
                  [("road", self.cfg.road), ("seed", str(self.cfg.seed)),
                   (f"published {self.publisher.topic_name}", str(self.chunks_published)),
                   ("preview until (s)", f"{self.published_until * self.cfg.dt:.3f}"),

@@ -11,7 +11,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NoReturn
 
-from ..errors import ConfigError, SimulationError
+from iwm_core.errors import ConfigError, SimulationError
 
 __all__ = ["CommandParser", "bounded_float", "bounded_int", "finite_or_none", "non_negative_int", "positive_float",
            "run_command"]

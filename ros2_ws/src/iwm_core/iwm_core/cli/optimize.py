@@ -20,20 +20,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .. import paper
-from ..errors import ConfigError
-from ..limits import load_limits
-from ..optimize.baseline import DeResult, run_differential_evolution
-from ..optimize.cuckoo import CuckooResult, CuckooSettings, Generation, cuckoo_search
-from ..optimize.matching import EVALUATORS, VARIABLES, MatchingProblem
-from ..parameters import DvaParameters, default_parameters
-from ..plant import PlantConfig
-from ..roads import PAPER_DRIVE, drive_profile
-from ..simulation import run_batch, segments_for
-from ..srm import load_srm_parameters
-from ..study.batches import EngineBatches
-from ..study.engine import Engine
-from .common import (
+from iwm_core import paper
+from iwm_core.cli.common import (
     MAX_SPEED_KMH,
     MAX_WORKERS,
     CommandParser,
@@ -44,6 +32,18 @@ from .common import (
     non_negative_int,
     run_command,
 )
+from iwm_core.errors import ConfigError
+from iwm_core.optimize.baseline import DeResult, run_differential_evolution
+from iwm_core.optimize.cuckoo import CuckooResult, CuckooSettings, Generation, cuckoo_search
+from iwm_core.optimize.matching import EVALUATORS, VARIABLES, MatchingProblem
+from iwm_core.physics.limits import load_limits
+from iwm_core.physics.parameters import DvaParameters, default_parameters
+from iwm_core.physics.plant import PlantConfig
+from iwm_core.physics.roads import PAPER_DRIVE, drive_profile
+from iwm_core.physics.simulation import run_batch, segments_for
+from iwm_core.physics.srm import load_srm_parameters
+from iwm_core.study.batches import EngineBatches
+from iwm_core.study.engine import Engine
 
 __all__ = ["OptimizeRun", "build_parser", "compute", "main", "summarise", "write_outputs"]
 

@@ -6,8 +6,8 @@ import json
 import sys
 from pathlib import Path
 
-from ..recovery import recover
-from .common import CommandParser, jsonable, run_command
+from iwm_core.bag.recovery import recover
+from iwm_core.cli.common import CommandParser, jsonable, run_command
 
 __all__ = ["main"]
 

@@ -7,14 +7,14 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..bag_timing import BagTiming, timing_of
-from ..bags import BagScore, read_bag, score_run
-from ..errors import ConfigError
-from ..limits import load_limits
-from ..metrics import improvement_percent
-from ..models import OUTPUT_NAMES
-from ..plots import Trace, plot_psd, plot_time_series, plot_timing, write_series_csv
-from .common import CommandParser, jsonable, positive_float, run_command
+from iwm_core.bag.read import BagScore, read_bag, score_run
+from iwm_core.bag.timing import BagTiming, timing_of
+from iwm_core.cli.common import CommandParser, jsonable, positive_float, run_command
+from iwm_core.errors import ConfigError
+from iwm_core.physics.limits import load_limits
+from iwm_core.physics.metrics import improvement_percent
+from iwm_core.physics.models import OUTPUT_NAMES
+from iwm_core.plots import Trace, plot_psd, plot_time_series, plot_timing, write_series_csv
 
 __all__ = ["main"]
 

@@ -9,16 +9,7 @@ from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
-from .. import kernel
-from ..control import load_gains, make_control
-from ..errors import ConfigError, SimulationError
-from ..laws import GAIN_NAMES, LAW_IDS
-from ..metrics import PerformanceRms, improvement_percent
-from ..parameters import read_flat_overrides
-from ..plots import Trace, plot_psd, plot_time_series, write_series_csv
-from ..scenario import MODELS, ROADS, BuiltScenario, Scenario, build_scenario, with_damper_limits
-from ..simulation import RunResult, run
-from .common import (
+from iwm_core.cli.common import (
     MAX_SPEED_KMH,
     CommandParser,
     bounded_float,
@@ -28,6 +19,15 @@ from .common import (
     positive_float,
     run_command,
 )
+from iwm_core.control.gains import load_gains, make_control
+from iwm_core.control.laws import GAIN_NAMES, LAW_IDS
+from iwm_core.errors import ConfigError, SimulationError
+from iwm_core.physics import kernel
+from iwm_core.physics.metrics import PerformanceRms, improvement_percent
+from iwm_core.physics.parameters import read_flat_overrides
+from iwm_core.physics.scenario import MODELS, ROADS, BuiltScenario, Scenario, build_scenario, with_damper_limits
+from iwm_core.physics.simulation import RunResult, run
+from iwm_core.plots import Trace, plot_psd, plot_time_series, write_series_csv
 
 __all__ = ["build_parser", "main", "summarise"]
 
@@ -97,8 +97,8 @@ def summarise(built: BuiltScenario, result: RunResult) -> dict[str, Any]:
 
 
 def _stiffness(built: BuiltScenario) -> dict[str, float]:
-    from ..models import bearing_stiffness
-    from ..srm import stiffness_summary
+    from iwm_core.physics.models import bearing_stiffness
+    from iwm_core.physics.srm import stiffness_summary
 
     assert built.config.srm is not None
     st = stiffness_summary(built.config.srm, bearing_stiffness(built.config.params))

@@ -7,11 +7,11 @@ import sys
 import time
 from pathlib import Path
 
-from ..study.engine import Engine
-from ..study.report import plot_summary, write_table
-from ..study.runs import run_study
-from ..study.spec import KEYS, load_spec
-from .common import MAX_WORKERS, CommandParser, bounded_int, jsonable, make_out_dir, run_command
+from iwm_core.cli.common import MAX_WORKERS, CommandParser, bounded_int, jsonable, make_out_dir, run_command
+from iwm_core.study.engine import Engine
+from iwm_core.study.report import plot_summary, write_table
+from iwm_core.study.runs import run_study
+from iwm_core.study.spec import KEYS, load_spec
 
 __all__ = ["main"]
 

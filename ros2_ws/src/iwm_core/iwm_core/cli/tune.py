@@ -27,21 +27,22 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .. import paper
-from ..active_bound import active_model, refine_closest, sweep_active
-from ..control import LQR_KEYS
-from ..errors import ConfigError
-from ..laws import GAIN_NAMES, HYBRID
-from ..limits import Limits, load_limits
-from ..lqr import LqrWeights
-from ..parameters import apply_overrides, default_parameters, read_flat_overrides
-from ..plant import DamperLimits, PlantConfig
-from ..plots import Trace, plot_psd, plot_time_series
-from ..roads import RoadProfile, iso8608_profile
-from ..scenario import with_damper_limits
-from ..simulation import Control, run
-from ..srm import load_srm_parameters
-from ..tuning import (
+from iwm_core import paper
+from iwm_core.cli.common import (
+    MAX_SPEED_KMH,
+    CommandParser,
+    bounded_float,
+    bounded_int,
+    jsonable,
+    make_out_dir,
+    non_negative_int,
+    run_command,
+)
+from iwm_core.control.bounds import active_model, refine_closest, sweep_active
+from iwm_core.control.gains import LQR_KEYS
+from iwm_core.control.laws import GAIN_NAMES, HYBRID
+from iwm_core.control.lqr import LqrWeights
+from iwm_core.control.tuning import (
     PAPER_TARGET,
     RULES,
     ParetoFront,
@@ -53,16 +54,15 @@ from ..tuning import (
     rule_score,
     tune_hybrid,
 )
-from .common import (
-    MAX_SPEED_KMH,
-    CommandParser,
-    bounded_float,
-    bounded_int,
-    jsonable,
-    make_out_dir,
-    non_negative_int,
-    run_command,
-)
+from iwm_core.errors import ConfigError
+from iwm_core.physics.limits import Limits, load_limits
+from iwm_core.physics.parameters import apply_overrides, default_parameters, read_flat_overrides
+from iwm_core.physics.plant import DamperLimits, PlantConfig
+from iwm_core.physics.roads import RoadProfile, iso8608_profile
+from iwm_core.physics.scenario import with_damper_limits
+from iwm_core.physics.simulation import Control, run
+from iwm_core.physics.srm import load_srm_parameters
+from iwm_core.plots import Trace, plot_psd, plot_time_series
 
 __all__ = ["TuneRun", "build_parser", "compute", "main", "summarise", "write_outputs"]
 KEYS = paper.OUTPUTS

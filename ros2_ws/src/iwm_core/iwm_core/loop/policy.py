@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .road_buffer import RoadBuffer
+from iwm_core.loop.road_buffer import RoadBuffer
 
 __all__ = ["NO_COMMAND", "CommandRefusedError", "PolicyConfig", "Step", "StepPolicy"]
 

@@ -24,7 +24,7 @@ from math import gamma, pi, sin
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ConfigError
+from iwm_core.errors import ConfigError
 
 __all__ = [
     "CuckooResult",

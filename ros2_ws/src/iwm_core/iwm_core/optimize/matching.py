@@ -27,13 +27,13 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ConfigError
-from ..parameters import DvaParameters
-from ..plant import PlantConfig
-from ..roads import DriveSegment, class_psd_level, drive_profile
-from ..simulation import Segment, run_batch, segments_for
-from ..spectral import stationary_rms
-from ..srm import SrmParameters
+from iwm_core.errors import ConfigError
+from iwm_core.physics.parameters import DvaParameters
+from iwm_core.physics.plant import PlantConfig
+from iwm_core.physics.roads import DriveSegment, class_psd_level, drive_profile
+from iwm_core.physics.simulation import Segment, run_batch, segments_for
+from iwm_core.physics.spectral import stationary_rms
+from iwm_core.physics.srm import SrmParameters
 
 __all__ = ["DEFAULT_LOWER", "DEFAULT_UPPER", "VARIABLES", "Evaluation", "MatchingProblem"]
 

@@ -14,10 +14,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..parameters import DvaParameters
-from ..plant import PlantConfig
-from ..simulation import Segment, run_batch
-from .engine import Engine
+from iwm_core.physics.parameters import DvaParameters
+from iwm_core.physics.plant import PlantConfig
+from iwm_core.physics.simulation import Segment, run_batch
+from iwm_core.study.engine import Engine
 
 __all__ = ["EngineBatches"]
 

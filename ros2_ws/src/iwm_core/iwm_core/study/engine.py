@@ -17,7 +17,7 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
-from ..errors import ConfigError
+from iwm_core.errors import ConfigError
 
 __all__ = ["Engine", "single_threaded"]
 

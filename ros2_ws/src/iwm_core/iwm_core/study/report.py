@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from .runs import OUTPUT_KEYS
+from iwm_core.study.runs import OUTPUT_KEYS
 
 __all__ = ["plot_summary", "write_table"]
 

@@ -12,14 +12,14 @@ import math
 from dataclasses import replace
 from typing import Any
 
-from .. import kernel
-from ..control import make_control
-from ..limits import load_limits
-from ..parameters import apply_overrides, default_parameters
-from ..scenario import build_scenario, split_overrides, with_damper_limits
-from ..simulation import run_batch
-from .engine import Engine
-from .spec import Group, StudySpec
+from iwm_core.control.gains import make_control
+from iwm_core.physics import kernel
+from iwm_core.physics.limits import load_limits
+from iwm_core.physics.parameters import apply_overrides, default_parameters
+from iwm_core.physics.scenario import build_scenario, split_overrides, with_damper_limits
+from iwm_core.physics.simulation import run_batch
+from iwm_core.study.engine import Engine
+from iwm_core.study.spec import Group, StudySpec
 
 __all__ = ["OUTPUT_KEYS", "run_group", "run_study"]
 

@@ -5,13 +5,13 @@ from __future__ import annotations
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
-from .errors import ConfigError
-from .limits import Limits, load_damper_limits, load_limits
-from .parameters import SuspensionParameters, apply_overrides, default_parameters, read_flat_overrides
-from .plant import PlantConfig
-from .roads import PAPER_DRIVE, ROAD_CLASSES, DriveSegment, RoadProfile, drive_profile
-from .simulation import Segment, segments_for
-from .srm import SRM_OVERRIDE_KEYS, SrmParameters, load_srm_parameters
+from iwm_core.errors import ConfigError
+from iwm_core.physics.limits import Limits, load_damper_limits, load_limits
+from iwm_core.physics.parameters import SuspensionParameters, apply_overrides, default_parameters, read_flat_overrides
+from iwm_core.physics.plant import PlantConfig
+from iwm_core.physics.roads import PAPER_DRIVE, ROAD_CLASSES, DriveSegment, RoadProfile, drive_profile
+from iwm_core.physics.simulation import Segment, segments_for
+from iwm_core.physics.srm import SRM_OVERRIDE_KEYS, SrmParameters, load_srm_parameters
 
 __all__ = ["MODELS", "ROADS", "BuiltScenario", "Scenario", "build_scenario", "design_values", "split_overrides"]
 

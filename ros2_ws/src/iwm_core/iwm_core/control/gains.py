@@ -13,15 +13,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ConfigError
-from .laws import CLIPPED_OPTIMAL, GAIN_NAMES, LAW_IDS, PASSIVE
-from .lqr import LqrWeights, lqr_gains
-from .models import bearing_stiffness
-from .parameters import CONFIG_DIR, read_flat_overrides
-from .plant import PlantConfig
-from .simulation import Control
-from .spectral import stationary_rms
-from .srm import stiffness_summary
+from iwm_core.control.laws import CLIPPED_OPTIMAL, GAIN_NAMES, LAW_IDS, PASSIVE
+from iwm_core.control.lqr import LqrWeights, lqr_gains
+from iwm_core.errors import ConfigError
+from iwm_core.physics.models import bearing_stiffness
+from iwm_core.physics.parameters import CONFIG_DIR, read_flat_overrides
+from iwm_core.physics.plant import PlantConfig
+from iwm_core.physics.simulation import Control
+from iwm_core.physics.spectral import stationary_rms
+from iwm_core.physics.srm import stiffness_summary
 
 __all__ = ["DEFAULT_GAINS_FILE", "GAIN_RANGE", "LQR_KEYS", "ControllerGains", "load_gains", "make_control"]
 

@@ -7,8 +7,8 @@ from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
-from .errors import ConfigError
-from .yaml_files import load_yaml
+from iwm_core.errors import ConfigError
+from iwm_core.yaml_files import CONFIG_DIR, load_yaml
 
 __all__ = [
     "CONFIG_DIR",
@@ -21,7 +21,6 @@ __all__ = [
     "read_flat_overrides",
 ]
 
-CONFIG_DIR = Path(__file__).parent / "config"
 
 
 def _require_positive(obj: object) -> None:

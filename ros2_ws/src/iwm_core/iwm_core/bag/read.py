@@ -24,28 +24,33 @@ from numpy.typing import NDArray
 from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
 
-from .errors import ConfigError
-from .metrics import PerformanceRms
-from .models import OUTPUT_NAMES
-from .yaml_files import load_yaml
+from iwm_core.errors import ConfigError
+from iwm_core.graph import (
+    APPLIED_TIMING_ENTRIES,
+    CONFIGURATION_SUFFIX,
+    CONTROLLER_REPORT,
+    TOPIC_APPLIED,
+    TOPIC_COMMAND,
+    TOPIC_CONFIG,
+    TOPIC_DIAGNOSTICS,
+    TOPIC_OUTPUTS,
+    TOPIC_STATE,
+    WHOLE_RUN_REPORT,
+)
+from iwm_core.physics.metrics import PerformanceRms
+from iwm_core.physics.models import OUTPUT_NAMES
+from iwm_core.yaml_files import load_yaml
 
 __all__ = ["APPLIED_TOPIC", "COMMAND_TOPIC", "CONFIG_TOPIC", "OUTPUTS_TOPIC", "STATE_TOPIC",
            "BagRun", "BagScore", "bag_channels", "bag_files", "graph_topic", "iter_messages", "read_bag",
            "score_bag", "score_run", "stamp_ns"]
 
-# The graph's topic names relative to its namespace (as iwm_msgs_py.interfaces has them;
-# a test checks they agree): a bag recorded under /fl has /fl/iwm/outputs.
-OUTPUTS_TOPIC = "iwm/outputs"
-COMMAND_TOPIC = "iwm/damper_command"
-STATE_TOPIC = "iwm/state"
-APPLIED_TOPIC = "iwm/applied"
-CONFIG_TOPIC = "iwm/config"
-APPLIED_TIMING_ENTRIES = ("command_age", "fail_safe", "lateness")
-CONFIGURATION_SUFFIX = ": configuration"
+# the graph's topic names relative to its namespace: a bag recorded under /fl has /fl/iwm/outputs
+OUTPUTS_TOPIC, COMMAND_TOPIC, STATE_TOPIC = TOPIC_OUTPUTS, TOPIC_COMMAND, TOPIC_STATE
+APPLIED_TOPIC, CONFIG_TOPIC, DIAGNOSTICS_TOPIC = TOPIC_APPLIED, TOPIC_CONFIG, TOPIC_DIAGNOSTICS
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 MAX_SEGMENTS = 100_000
-DIAGNOSTICS_TOPIC = "/diagnostics"
 Array = NDArray[np.float64]
 
 
@@ -271,7 +276,7 @@ def read_bag(path: Path, namespace: str | None = None) -> BagRun:
                 for s in msg.status:
                     values = {kv.key: kv.value for kv in s.values}
                     run.diagnostics[s.name] = {"level": str(s.level), "message": s.message, **values}
-                    if s.name.endswith(": timing (whole run)"):
+                    if s.name.endswith(WHOLE_RUN_REPORT):
                         plant_reports[s.hardware_id] = run.diagnostics[s.name]
             elif kind == CONFIG_TOPIC:
                 for s in msg.status:
@@ -379,7 +384,7 @@ def _missing(run: BagRun, stamps: dict[str, NDArray[np.int64]]) -> dict[str, str
                 found.setdefault(topic, []).append(f"{expected - steps.size} of {expected} steps missing "
                                                    f"(the first at t = {first:.3f} s)")
     reports = [v for k, v in run.diagnostics.items() if k.startswith(f"{run.namespace}/")
-               and (k.endswith(": timing (whole run)") or k.endswith(": commands"))]
+               and (k.endswith(WHOLE_RUN_REPORT) or k.endswith(CONTROLLER_REPORT))]
     for report in reports:
         for key, value in report.items():
             topic = key.removeprefix("published ")

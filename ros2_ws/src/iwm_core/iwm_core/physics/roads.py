@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import fft
 
-from .errors import ConfigError
+from iwm_core.errors import ConfigError
 
 __all__ = [
     "ISO_BAND",

@@ -28,11 +28,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import linalg
 
-from .models import LumpedModel, build_model
-from .parameters import SuspensionParameters
-from .roads import REFERENCE_FREQUENCY, WAVINESS, class_psd_level
-from .spectral import frequency_grid, linearised_radial_stiffness
-from .srm import SrmParameters
+from iwm_core.physics.models import LumpedModel, build_model
+from iwm_core.physics.parameters import SuspensionParameters
+from iwm_core.physics.roads import REFERENCE_FREQUENCY, WAVINESS, class_psd_level
+from iwm_core.physics.spectral import frequency_grid, linearised_radial_stiffness
+from iwm_core.physics.srm import SrmParameters
 
 __all__ = ["ActiveDesign", "ActiveModel", "active_model", "closest_to", "refine_closest", "sweep_active"]
 

@@ -16,14 +16,14 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from . import paper
-from .control import lqr_vector
-from .laws import CLIPPED_OPTIMAL, GAIN_NAMES, HYBRID
-from .limits import Limits
-from .lqr import LqrWeights
-from .plant import PlantConfig
-from .roads import RoadProfile
-from .simulation import Control, run_batch
+from iwm_core import paper
+from iwm_core.control.gains import lqr_vector
+from iwm_core.control.laws import CLIPPED_OPTIMAL, GAIN_NAMES, HYBRID
+from iwm_core.control.lqr import LqrWeights
+from iwm_core.physics.limits import Limits
+from iwm_core.physics.plant import PlantConfig
+from iwm_core.physics.roads import RoadProfile
+from iwm_core.physics.simulation import Control, run_batch
 
 __all__ = [
     "GAIN_LOWER",

@@ -33,6 +33,8 @@ from rclpy.parameter import Parameter
 from iwm_core.errors import ConfigError
 from iwm_core.yaml_files import load_yaml, loads_yaml
 
+from .rclpy_private import overrides
+
 __all__ = ["AUTOMATIC", "Param", "ParameterError", "accept_integers", "as_declared", "change_checker", "check",
            "declare", "declare_one", "help_text", "override_problem", "parameter_types", "params_file_problem"]
 
@@ -211,10 +213,8 @@ def declare(node: Node, table: tuple[Param, ...], extra: tuple[str, ...] = ()) -
     ParameterError for an override the node does not know (``extra`` names parameters the
     node declares itself later) or a value outside its choices."""
     known = {p.name for p in table} | set(AUTOMATIC) | set(extra)
-    # rclpy keeps the node's overrides (command line and parameter files) here; it has no
-    # public accessor in Jazzy
-    overrides = getattr(node, "_parameter_overrides", {})
-    unknown = sorted(name for name in overrides if name not in known and not name.startswith("qos_overrides."))
+    given = overrides(node)
+    unknown = sorted(name for name in given if name not in known and not name.startswith("qos_overrides."))
     if unknown:
         name = unknown[0]
         close = difflib.get_close_matches(name, sorted(known), n=3)
@@ -226,10 +226,10 @@ def declare(node: Node, table: tuple[Param, ...], extra: tuple[str, ...] = ()) -
 def declare_one(node: Node, spec: Param) -> ParamValue:
     """Declare ``spec`` on ``node`` (an integer override of a double taken as that double)
     and return its value; ParameterError when the value is not allowed."""
-    overrides = getattr(node, "_parameter_overrides", {})
-    given = overrides.get(spec.name)
+    table = overrides(node)
+    given = table.get(spec.name)
     if given is not None and as_declared(spec, given.value) is not given.value:
-        overrides[spec.name] = Parameter(spec.name, Parameter.Type.DOUBLE, float(given.value))
+        table[spec.name] = Parameter(spec.name, Parameter.Type.DOUBLE, float(given.value))
     node.declare_parameter(spec.name, spec.default, spec.descriptor())
     value = node.get_parameter(spec.name).value
     reason = check(spec, value)

@@ -7,12 +7,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .errors import ConfigError
-from .parameters import CONFIG_DIR, read_annotated_yaml
-from .yaml_files import load_yaml
+from iwm_core.errors import ConfigError
+from iwm_core.physics.parameters import CONFIG_DIR, read_annotated_yaml
+from iwm_core.yaml_files import load_yaml
 
 if TYPE_CHECKING:
-    from .plant import DamperLimits
+    from iwm_core.physics.plant import DamperLimits
 
 __all__ = ["Limits", "load_damper_limits", "load_limits"]
 
@@ -43,7 +43,7 @@ def load_limits(path: Path | None = None, overrides: dict[str, float] | None = N
 
 def load_damper_limits(damper_names: tuple[str, ...], path: Path | None = None) -> DamperLimits:
     """c_min, c_max (N s/m) and f_max (N) for each named damper, from dampers.yaml."""
-    from .plant import DamperLimits as _DamperLimits
+    from iwm_core.physics.plant import DamperLimits as _DamperLimits
 
     file = path or CONFIG_DIR / "dampers.yaml"
     document = load_yaml(file, "damper file")

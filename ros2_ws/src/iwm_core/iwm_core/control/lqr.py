@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import linalg
 
-from .models import LumpedModel
+from iwm_core.physics.models import LumpedModel
 
 __all__ = ["LqrWeights", "lqr_gains"]
 

@@ -8,13 +8,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from . import kernel
-from .errors import ConfigError
-from .laws import PASSIVE
-from .metrics import PerformanceRms
-from .parameters import SuspensionParameters
-from .plant import KernelArrays, PlantConfig
-from .roads import DriveSegment, RoadProfile
+from iwm_core.control.laws import PASSIVE
+from iwm_core.errors import ConfigError
+from iwm_core.physics import kernel
+from iwm_core.physics.metrics import PerformanceRms
+from iwm_core.physics.parameters import SuspensionParameters
+from iwm_core.physics.plant import KernelArrays, PlantConfig
+from iwm_core.physics.roads import DriveSegment, RoadProfile
 
 __all__ = ["BatchResult", "RunResult", "Segment", "run", "run_batch", "segments_for"]
 

@@ -13,11 +13,11 @@ from functools import cached_property, lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
-from . import kernel
-from .errors import ConfigError, SimulationError
-from .models import LumpedModel, bearing_stiffness, build_model
-from .parameters import SuspensionParameters
-from .srm import SrmParameters, StiffnessSummary, check_bearing_margin, radial_force_tables
+from iwm_core.errors import ConfigError, SimulationError
+from iwm_core.physics import kernel
+from iwm_core.physics.models import LumpedModel, bearing_stiffness, build_model
+from iwm_core.physics.parameters import SuspensionParameters
+from iwm_core.physics.srm import SrmParameters, StiffnessSummary, check_bearing_margin, radial_force_tables
 
 __all__ = ["DamperLimits", "DamperStep", "KernelArrays", "Plant", "PlantConfig", "PlantOutputs"]
 

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import ConfigError
-from .parameters import DvaParameters, SuspensionParameters, TraditionalParameters
+from iwm_core.errors import ConfigError
+from iwm_core.physics.parameters import DvaParameters, SuspensionParameters, TraditionalParameters
 
 __all__ = [
     "OUTPUT_NAMES",

@@ -23,7 +23,6 @@ from pathlib import Path
 from types import FrameType
 
 import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.experimental import EventsExecutor
@@ -31,6 +30,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from .params import ParameterError, override_problem, params_file_problem
+from .rclpy_private import RCLError
 
 __all__ = ["StopRequest", "run_node", "spin_events"]
 

@@ -14,11 +14,11 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import ConfigError
-from .models import LumpedModel, bearing_stiffness, build_model
-from .parameters import SuspensionParameters
-from .roads import ISO_BAND, REFERENCE_FREQUENCY, WAVINESS, class_psd_level
-from .srm import SrmParameters, stiffness_summary
+from iwm_core.errors import ConfigError
+from iwm_core.physics.models import LumpedModel, bearing_stiffness, build_model
+from iwm_core.physics.parameters import SuspensionParameters
+from iwm_core.physics.roads import ISO_BAND, REFERENCE_FREQUENCY, WAVINESS, class_psd_level
+from iwm_core.physics.srm import SrmParameters, stiffness_summary
 
 __all__ = ["frequency_grid", "linearised_radial_stiffness", "state_space", "stationary_rms"]
 

@@ -25,7 +25,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import ConfigError
+from iwm_core.errors import ConfigError
+from iwm_core.yaml_files import CONFIG_DIR
 
 __all__ = [
     "SrmParameters",
@@ -104,9 +105,9 @@ SRM_OVERRIDE_KEYS: tuple[str, ...] = _SCALAR_FIELDS
 def load_srm_parameters(path: Path | None = None, overrides: dict[str, float] | None = None
                         ) -> SrmParameters:
     """Motor data from a YAML file (default: the shipped ``config/srm.yaml``), then overrides."""
-    from .parameters import read_annotated_yaml  # local: parameters imports this module's keys
+    from iwm_core.physics.parameters import read_annotated_yaml  # local: parameters imports this module's keys
 
-    values = read_annotated_yaml(path or Path(__file__).parent / "config" / "srm.yaml", "srm")
+    values = read_annotated_yaml(path or CONFIG_DIR / "srm.yaml", "srm")
     values.update(overrides or {})
     try:
         return SrmParameters(

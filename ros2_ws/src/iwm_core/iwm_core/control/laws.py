@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .indices import ABSORBER, AXLE, BODY, STATOR, SUSPENSION
+from iwm_core.physics.indices import ABSORBER, AXLE, BODY, STATOR, SUSPENSION
 
 S, A = SUSPENSION, ABSORBER  # damper positions, short for the law formulas below
 

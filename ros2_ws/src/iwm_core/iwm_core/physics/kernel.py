@@ -18,8 +18,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .indices import AXLE, BODY, ROTOR, STATOR, TYRE
-from .laws import PASSIVE, command_coefficients
+from iwm_core.control.laws import PASSIVE, command_coefficients
+from iwm_core.physics.indices import AXLE, BODY, ROTOR, STATOR, TYRE
 
 __all__ = ["GAP_CLOSED", "NOT_FINITE", "N_OUTPUTS", "OK", "rk4_step", "run_batch", "step_outputs"]
 

@@ -1,0 +1,63 @@
+"""The node graph's contract, without the middleware: the names both sides use.
+
+The message package (``iwm_msgs_py.interfaces``: QoS, message mappings) and the bag tools
+(``iwm_core.bag``: score, replay, recover, which run where ROS is not installed) import these
+names from here; nothing is copied. Topic names are relative (``iwm/state`` is
+``/fl/iwm/state`` under ``__ns:=/fl``), as are the sim time (``clock``: ``/clock`` in the root
+namespace); diagnostics and parameter events are global, as ROS 2 tools expect them.
+"""
+
+from __future__ import annotations
+
+from iwm_core.physics.models import OUTPUT_NAMES
+
+__all__ = [
+    "ALL_TOPICS",
+    "APPLIED_TIMING_ENTRIES",
+    "CONFIGURATION_SUFFIX",
+    "CONTROLLER_REPORT",
+    "OUTPUT_NAMES",
+    "RECORDING_REPORT",
+    "ROAD_ENTRY",
+    "ROAD_FRAME",
+    "ROAD_REPORT",
+    "TOPIC_APPLIED",
+    "TOPIC_CLOCK",
+    "TOPIC_COMMAND",
+    "TOPIC_CONFIG",
+    "TOPIC_DIAGNOSTICS",
+    "TOPIC_OUTPUTS",
+    "TOPIC_PARAMETER_EVENTS",
+    "TOPIC_ROAD",
+    "TOPIC_STATE",
+    "WHOLE_RUN_REPORT",
+    "WINDOW_REPORT",
+]
+
+TOPIC_CLOCK = "clock"
+TOPIC_STATE = "iwm/state"
+TOPIC_OUTPUTS = "iwm/outputs"
+TOPIC_COMMAND = "iwm/damper_command"
+TOPIC_ROAD = "iwm/road_preview"
+TOPIC_APPLIED = "iwm/applied"
+TOPIC_CONFIG = "iwm/config"
+TOPIC_DIAGNOSTICS = "/diagnostics"
+TOPIC_PARAMETER_EVENTS = "/parameter_events"
+ALL_TOPICS = {TOPIC_CLOCK: "rosgraph_msgs/msg/Clock", TOPIC_STATE: "sensor_msgs/msg/JointState",
+              TOPIC_OUTPUTS: "sensor_msgs/msg/JointState", TOPIC_COMMAND: "sensor_msgs/msg/JointState",
+              TOPIC_ROAD: "nav_msgs/msg/Path", TOPIC_APPLIED: "sensor_msgs/msg/JointState",
+              TOPIC_CONFIG: "diagnostic_msgs/msg/DiagnosticArray",
+              TOPIC_DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+              TOPIC_PARAMETER_EVENTS: "rcl_interfaces/msg/ParameterEvent"}
+
+ROAD_ENTRY = "road"  # the last entry of a state: the road height under the wheel
+ROAD_FRAME = "road"  # frame_id of the road preview's poses
+APPLIED_TIMING_ENTRIES = ("command_age", "fail_safe", "lateness")  # after the dampers on iwm/applied
+
+# the names of the statuses each node publishes, after its fully qualified name
+CONFIGURATION_SUFFIX = ": configuration"  # on iwm/config
+WHOLE_RUN_REPORT = ": timing (whole run)"  # the plant's, on /diagnostics
+WINDOW_REPORT = ": timing (last report period)"
+CONTROLLER_REPORT = ": commands"
+ROAD_REPORT = ": preview"
+RECORDING_REPORT = ": recording"
