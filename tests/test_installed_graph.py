@@ -10,7 +10,7 @@ from pathlib import Path
 
 from iwm_core.bag.read import score_bag
 from iwm_core.bag.timing import bag_timing
-from iwm_msgs_py.node.environment import graph_environment
+from iwm_msgs_py.node.environment import DDS_PROFILE, PROFILE_VARIABLE, graph_environment
 
 TOP = Path(__file__).resolve().parents[1]
 INSTALL = TOP / "ros2_ws" / "install"
@@ -41,6 +41,7 @@ def test_graph_runs_in_realtime_records_and_scores(tmp_path: Path) -> None:
         assert plant.returncode == 0, plant.stderr
         assert "done: 3000 steps" in plant.stderr and "RMS SMA" in plant.stderr
         assert "fresh commands" in plant.stderr and "TimingReport(" not in plant.stderr  # a readable summary
+        assert "XMLPARSER" not in plant.stdout + plant.stderr  # the project's DDS profile was found and loaded
     finally:
         for p in procs:
             p.send_signal(signal.SIGINT)
@@ -93,6 +94,13 @@ def test_lockstep_across_processes_records_everything_published(tmp_path: Path) 
         assert timing.messages[topic] == int(plant[f"published {topic}"]), (topic, timing.messages, plant)
     assert timing.messages["/iwm/damper_command"] == int(controller["published /iwm/damper_command"]) == 2000
     assert score_bag(bag).complete
+
+
+def test_the_dds_profile_the_nodes_are_given_exists() -> None:
+    assert DDS_PROFILE.is_file(), DDS_PROFILE
+    assert "leaseDuration" in DDS_PROFILE.read_text()
+    env = graph_environment(41, base={})
+    assert Path(env[PROFILE_VARIABLE]).is_file()
 
 
 def test_bad_node_parameters_give_one_line_and_status_2() -> None:

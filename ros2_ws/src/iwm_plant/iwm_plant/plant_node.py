@@ -364,6 +364,7 @@ class PlantNode(Node):
     def reoffer_state(self) -> None:
         """The newest state once more (its answer is overdue: lost, or a controller restarted)."""
         self.state_pub.publish(self._last_state)
+        self.counts.published[self.state_pub.topic_name] += 1  # a message like any other: the bag holds it
         self.counts.reoffers += 1
         self.timing.reoffers += 1
         self.reoffers_this_step += 1
