@@ -1,0 +1,92 @@
+"""The house's shape, as the README draws it: imports go one way between packages, and no two
+modules import each other (directly or round a cycle)."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+SRC = Path(__file__).resolve().parents[1] / "ros2_ws" / "src"
+PACKAGES = ("iwm_core", "iwm_msgs_py", "iwm_road", "iwm_plant", "iwm_controller")
+# package -> the project's packages it may import
+ALLOWED = {"iwm_core": set(), "iwm_msgs_py": {"iwm_core"}, "iwm_road": {"iwm_core", "iwm_msgs_py"},
+           "iwm_plant": {"iwm_core", "iwm_msgs_py"}, "iwm_controller": {"iwm_core", "iwm_msgs_py"}}
+
+
+def module_name(path: Path) -> str:
+    parts = list(path.relative_to(SRC / path.relative_to(SRC).parts[0]).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def modules() -> dict[str, Path]:
+    found: dict[str, Path] = {}
+    for package in PACKAGES:
+        for path in (SRC / package / package).rglob("*.py"):
+            found[module_name(path)] = path
+    return found
+
+
+def imports_of(name: str, path: Path, known: set[str]) -> set[str]:
+    """The project's modules ``name`` imports at module level or in functions (absolute and
+    relative imports, resolved to the longest known module name)."""
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    targets: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if isinstance(node, ast.Import):
+            candidates = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join([*anchor, base] if base else anchor)
+            candidates = [f"{base}.{alias.name}" for alias in node.names] + [base]
+        else:
+            continue
+        for candidate in candidates:
+            while candidate and candidate not in known:
+                candidate = candidate.rpartition(".")[0]
+            if candidate and candidate != name:
+                targets.add(candidate)
+    return targets
+
+
+def graph() -> dict[str, set[str]]:
+    found = modules()
+    return {name: imports_of(name, path, set(found)) for name, path in found.items()}
+
+
+def test_packages_import_one_way() -> None:
+    wrong = sorted((a, b) for a, targets in graph().items() for b in targets
+                   if b.split(".")[0] != a.split(".")[0] and b.split(".")[0] not in ALLOWED[a.split(".")[0]])
+    assert not wrong, wrong
+
+
+def test_no_module_import_cycle() -> None:
+    edges = graph()
+    # a package's __init__ re-exporting its modules is not a cycle of meaning: drop those edges
+    edges = {a: {b for b in targets if not (b.startswith(a + ".") and Path(modules()[a]).name == "__init__.py")}
+             for a, targets in edges.items()}
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(node: str) -> list[str] | None:
+        state[node] = 1
+        stack.append(node)
+        for nxt in sorted(edges.get(node, ())):
+            if state.get(nxt) == 1:
+                return stack[stack.index(nxt):] + [nxt]
+            if nxt not in state and (cycle := visit(nxt)):
+                return cycle
+        stack.pop()
+        state[node] = 2
+        return None
+
+    for start in sorted(edges):
+        if start not in state and (cycle := visit(start)):
+            raise AssertionError(" -> ".join(cycle))
+
+
+def test_the_graph_is_read_from_the_sources() -> None:  # the two tests above see something
+    edges = graph()
+    assert "iwm_core.physics.plant" in edges and "iwm_core.physics.kernel" in edges["iwm_core.physics.plant"]
+    assert any(t.startswith("iwm_core") for t in edges["iwm_plant.plant_node"])
