@@ -1,2 +1,3 @@
-"""Semi-active damper controller node and the coefficient tuning command.
+"""Semi-active damper controller node: answers each plant state with clipped damper
+coefficients from ``iwm_core.control.laws`` (the tuning command is ``iwm_core.cli.tune``).
 """

@@ -35,7 +35,7 @@ from iwm_core.control.laws import GAIN_NAMES, LAW_IDS, command_coefficients
 from iwm_core.errors import ConfigError
 from iwm_core.graph import CONTROLLER_REPORT
 from iwm_core.physics.plant import KernelArrays
-from iwm_core.physics.scenario import MODELS, design_values, node_plant_config
+from iwm_core.physics.scenario import design_values, node_plant_config
 from iwm_msgs_py.configuration import ConfigurationPublisher
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
@@ -59,6 +59,7 @@ from iwm_msgs_py.node.params import (
 )
 from iwm_msgs_py.node.process import apply_process_settings, collect_young
 from iwm_msgs_py.node.rclpy_private import InvalidHandle
+from iwm_msgs_py.node.shared_params import CPU, MODEL, PARAMS_FILE, RADIAL_FORCE, RT_PRIORITY, SPEED_KMH
 from iwm_msgs_py.node.spin import StopRequest, run_node, spin_events
 from iwm_msgs_py.node.throttled import ThrottledWarning
 from iwm_msgs_py.wire import JointStateWire, encode_diagnostic_array, frame_id_of
@@ -83,13 +84,8 @@ PARAMETERS = (
     Param("controller", "hybrid", "control law", choices=tuple(LAW_IDS), dynamic=True),
     Param("gains_file", str(DEFAULT_GAINS_FILE), "flat YAML of the law's gains (tune writes one); the "
                                                  "c_* parameters start from it"),
-    Param("model", "dva", "suspension model", choices=MODELS),
-    Param("params_file", "", "flat YAML of parameter overrides, as the plant's"),
-    Param("speed_kmh", 60.0, "vehicle speed, for the LQR design (km/h)", range=(1.0, 250.0)),
-    Param("radial_force", True, "SRM radial force in the design model"),
-    Param("rt_priority", 50, "SCHED_FIFO priority of the process when the system allows (0: normal scheduling)",
-          range=(0, 99)),
-    Param("cpu", -1, "CPU to pin the process to (-1: any)", range=(-1, 1023)),
+    MODEL, PARAMS_FILE, SPEED_KMH, RADIAL_FORCE,  # the design model (LQR, clipping): the plant's
+    RT_PRIORITY, CPU,
     Param("plant_node", "iwm_plant", "the node whose states are answered (its name, resolved in the controller's "
                                      "namespace); states from any other sender are refused and reported"),
 )
@@ -109,6 +105,10 @@ def declare_parameters(node: Node) -> ControllerNodeConfig:
 
 
 class ControllerNode(Node):
+    """The controller: parameters (law, gains, damper ranges) to a frozen config; each state of
+    the bound plant answered with the law's clipped coefficients, stamped with that state's
+    time; law and gains changeable at run time, one change per request."""
+
     def __init__(self, **kwargs: object) -> None:
         super().__init__("iwm_controller", **kwargs)  # type: ignore[arg-type]
         self.cfg = declare_parameters(self)

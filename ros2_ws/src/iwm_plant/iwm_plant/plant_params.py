@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 from rclpy.node import Node
 
-from iwm_core.physics.scenario import MODELS
 from iwm_msgs_py.node.params import Param, declare
+from iwm_msgs_py.node.shared_params import CPU, DT, MODEL, PARAMS_FILE, RADIAL_FORCE, RT_PRIORITY, SPEED_KMH
 
 __all__ = ["PARAMETERS", "SUMMARY", "PlantNodeConfig", "declare_parameters"]
 
@@ -36,11 +36,7 @@ class PlantNodeConfig:
 
 
 PARAMETERS = (
-    Param("model", "dva", "suspension model", choices=MODELS),
-    Param("params_file", "", "flat YAML of parameter overrides (e.g. optimize's best_params.yaml); empty: Table 1"),
-    Param("radial_force", True, "SRM unbalanced radial force between rotor and stator"),
-    Param("speed_kmh", 60.0, "vehicle speed (km/h)", range=(1.0, 250.0)),
-    Param("dt", 0.001, "integrator step (s)", range=(1e-4, 0.01)),
+    MODEL, PARAMS_FILE, RADIAL_FORCE, SPEED_KMH, DT,
     Param("mode", "realtime", "realtime (steady-clock deadlines) or lockstep (deterministic)",
           choices=("realtime", "lockstep")),
     Param("duration", 0.0, "sim seconds to run, 0 = until stopped (s)", range=(0.0, 1e6)),
@@ -57,9 +53,7 @@ PARAMETERS = (
                                  "stops with status 4 (s of wall time)", range=(0.1, 3600.0), dynamic=True),
     Param("road_timeout", 0.5, "realtime: holding the last road height this long stops the run with status 4 "
                                "(s of sim time)", range=(0.01, 3600.0), dynamic=True),
-    Param("rt_priority", 50, "SCHED_FIFO priority of the process when the system allows (0: normal scheduling)",
-          range=(0, 99)),
-    Param("cpu", -1, "CPU to pin the process to (-1: any)", range=(-1, 1023)),
+    RT_PRIORITY, CPU,
     Param("controller_node", "iwm_controller", "the node whose damper commands are applied (its name, resolved in "
                                                "the plant's namespace); any other sender is refused and reported"),
     Param("road_node", "iwm_road", "the node whose road preview is stepped on (resolved in the plant's namespace)"),

@@ -125,6 +125,10 @@ def _in_namespace(name: str, namespace: str) -> bool:
 
 
 class RecorderNode(Node):
+    """The recorder: every topic of its graph, raw CDR, into one rosbag2 MCAP bag; checks the
+    step grid as messages come and, at the end, the plant's and controller's published counts;
+    exits 4 when anything is missing."""
+
     def __init__(self, **kwargs: object) -> None:
         super().__init__("iwm_recorder", **kwargs)  # type: ignore[arg-type]
         values = declare(self, PARAMETERS)

@@ -102,6 +102,9 @@ def parse_options(argv: list[str]) -> argparse.Namespace:
 
 
 class ReplayNode(Node):
+    """Replay: a bag's recorded topics published again at their recorded pace, ``rate`` times
+    faster (0: as fast as the subscribers take them, paced by ``--answers``)."""
+
     def __init__(self, options: argparse.Namespace, **kwargs: object) -> None:
         super().__init__("iwm_replay", **kwargs)  # type: ignore[arg-type]
         self.options = options

@@ -41,6 +41,7 @@ from iwm_msgs_py.interfaces import (
     road_wire,
 )
 from iwm_msgs_py.node.params import Param, ParameterError, accept_integers, declare, help_text, parameter_types
+from iwm_msgs_py.node.shared_params import DT, SPEED_KMH
 from iwm_msgs_py.node.spin import StopRequest, run_node
 from iwm_msgs_py.wire import encode_diagnostic_array
 
@@ -61,9 +62,9 @@ class RoadNodeConfig:
 PARAMETERS = (
     Param("road", "drive", "ISO 8608 class A..H, or drive: the paper's B, C, D in sequence", choices=ROADS),
     Param("seed", 1, "random phases of the synthesis", range=(0, 2**31 - 1)),
-    Param("speed_kmh", 60.0, "vehicle speed (km/h)", range=(1.0, 250.0)),
+    SPEED_KMH,
     Param("duration", 10.0, "seconds of road (per drive segment) (s)", range=(0.1, 1e5)),
-    Param("dt", 0.001, "sample spacing in time, the plant step (s)", range=(1e-4, 0.01)),
+    DT,
     Param("preview", 10.0, "road published ahead of the plant's sim time (s)", range=(0.002, 3600.0)),
     Param("chunk", 0.1, "seconds of road per message (s)", range=(0.001, 10.0)),
 )
@@ -84,6 +85,9 @@ def declare_parameters(node: Node) -> RoadNodeConfig:
 
 
 class RoadNode(Node):
+    """The road: an ISO 8608 profile (or the paper's B/C/D drive) for a seed and speed, sent as
+    latched chunks that keep ``preview`` seconds ahead of the plant's clock."""
+
     def __init__(self, **kwargs: object) -> None:
         super().__init__("iwm_road", **kwargs)  # type: ignore[arg-type]
         self.cfg = declare_parameters(self)

@@ -12,14 +12,14 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from iwm_core.errors import ConfigError, SimulationError
+from iwm_core.physics.scenario import MAX_SPEED_KMH  # the nodes' bound too
 
-__all__ = ["CommandParser", "bounded_float", "bounded_int", "finite_or_none", "non_negative_int", "positive_float",
-           "run_command"]
+__all__ = ["MAX_SPEED_KMH", "CommandParser", "bounded_float", "bounded_int", "finite_or_none", "non_negative_int",
+           "positive_float", "run_command"]
 
 # Bounds of the counts and sizes every command takes, checked before any allocation: each
 # keeps one run within memory and within hours on this machine (a larger study is several
 # runs, or a cluster); the message names the bound.
-MAX_SPEED_KMH = 250.0
 MAX_WORKERS = 256
 MAX_SEED = 2**32 - 1
 

@@ -1,0 +1,24 @@
+"""The parameters several nodes have, defined once: the plant, the road node and the
+controller must run the same model, design, speed and step (the plant checks their latched
+configurations before its first step), so they are declared from the same entries, with the
+core's ranges."""
+
+from __future__ import annotations
+
+from iwm_core.physics.scenario import MAX_SPEED_KMH, MODELS
+
+from .params import Param
+
+__all__ = ["CPU", "DT", "MODEL", "PARAMS_FILE", "RADIAL_FORCE", "RT_PRIORITY", "SPEED_KMH"]
+
+MIN_NODE_SPEED_KMH = 1.0  # below walking pace a road of 10 s is a few metres: refused
+
+MODEL = Param("model", "dva", "suspension model", choices=MODELS)
+PARAMS_FILE = Param("params_file", "", "flat YAML of parameter overrides (e.g. optimize's best_params.yaml); "
+                                       "empty: Table 1")
+RADIAL_FORCE = Param("radial_force", True, "SRM unbalanced radial force between rotor and stator")
+SPEED_KMH = Param("speed_kmh", 60.0, "vehicle speed (km/h)", range=(MIN_NODE_SPEED_KMH, MAX_SPEED_KMH))
+DT = Param("dt", 0.001, "the plant's fixed step (s)", range=(1e-4, 0.01))
+RT_PRIORITY = Param("rt_priority", 50, "SCHED_FIFO priority of the process when the system allows "
+                                       "(0: normal scheduling)", range=(0, 99))
+CPU = Param("cpu", -1, "CPU to pin the process to (-1: any)", range=(-1, 1023))
