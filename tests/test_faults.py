@@ -35,6 +35,7 @@ from iwm_msgs_py.interfaces import (
 )
 from iwm_plant.loop import spin_plant
 from iwm_plant.plant_node import PlantNode
+from iwm_plant.startup import waiting_for
 from iwm_road.road_node import RoadNode
 
 from .test_graph import _offline_rms
@@ -103,7 +104,7 @@ def test_lockstep_plant_first_controller_last(graph: Graph) -> None:
     plant = graph.plant()
     graph.road()
     graph.spin(plant, timeout=1.0)  # waits: no controller yet
-    assert not plant.started and any("controller" in w for w in plant.waiting_for())
+    assert not plant.started and any("controller" in w for w in waiting_for(plant))
     graph.controller()
     graph.spin(plant, until=lambda: plant.finished)
     assert_offline(plant)
@@ -188,7 +189,7 @@ def test_a_second_command_publisher_never_commands_the_dampers(graph: Graph) -> 
     graph.spin(plant, until=lambda: plant.finished)
     assert len(sent) > 100 and plant.timing.refused >= len(sent) // 2
     assert plant.counts.refused_by_source["/rogue"] == plant.timing.refused  # refused by its name
-    plant.check_inputs(time.monotonic_ns())  # what each 1 Hz report does (a fast run may end before the first)
+    plant.reports.check_inputs(time.monotonic_ns())  # what each 1 Hz report does (a fast run may end before the first)
     assert plant.controller.name == "/iwm_controller" and plant.controller.others == {"/rogue"}
     assert_offline(plant)  # the valid stream alone commanded every step
 
@@ -204,7 +205,7 @@ def test_a_node_that_sorts_first_never_takes_the_dampers(graph: Graph, name: str
         source=rogue.get_fully_qualified_name())), CONTROL_QOS)
     plant, _ = graph.plant(), graph.road()
     graph.spin(plant, timeout=1.0)
-    assert not plant.started and any("/iwm_controller" in w for w in plant.waiting_for())  # not bound to the rogue
+    assert not plant.started and any("/iwm_controller" in w for w in waiting_for(plant))  # not bound to the rogue
     graph.controller()
     graph.spin(plant, until=lambda: plant.finished)
     assert plant.counts.refused_by_source.get(f"/{name}", 0) > 100
@@ -218,7 +219,7 @@ def test_a_second_node_under_the_controllers_name_is_reported(graph: Graph) -> N
     end = time.monotonic() + 5.0
     while not plant.controller.conflict and time.monotonic() < end:
         graph.executor.spin_once(timeout_sec=0.05)
-        plant.check_inputs(time.monotonic_ns())
+        plant.reports.check_inputs(time.monotonic_ns())
     assert plant.controller.conflict == 2 and plant.counts.conflicts == ("/iwm_controller",)
 
 

@@ -33,6 +33,7 @@ from iwm_msgs_py.node.spin import StopRequest, run_node
 
 from .plant_node import DELIVER_TIMEOUT, PlantNode
 from .plant_params import PARAMETERS, SUMMARY
+from .startup import waiting_for
 
 __all__ = ["main", "spin_lockstep", "spin_plant", "spin_realtime", "wait_for_first_answer", "wait_until_ready"]
 
@@ -52,13 +53,34 @@ def _keep_going(node: PlantNode, stop: Callable[[], bool] | None) -> bool:
     return node.context.ok() and not node.finished and not (stop is not None and stop())
 
 
+def check_lockstep_progress(node: PlantNode, now_ns: int, reoffer_ns: int) -> None:
+    """Lockstep: publish the pending state again when its answer is overdue, or the clock
+    when the road is what is missing (a restarted road node serves from the clock); stop
+    after ``stall_timeout`` without a step."""
+    if not node.clock_started or node.finished:
+        return
+    idle = now_ns - node.progress_ns
+    k = node.plant.steps
+    if idle > node.cfg.stall_timeout * 1e9:
+        waiting = f"the road at step {k}" if node.answered() else f"the answer to state {k} from " \
+                                                                     f"{node.controller.name}"
+        node.lose(f"stalled at step {k} (t = {k * node.cfg.dt:.3f} s) for {idle * 1e-9:.1f} s waiting for "
+                   f"{waiting}")
+    elif idle > reoffer_ns * (node.reoffers_this_step + 1):
+        if node.answered():  # waiting for the road: tell a (restarted) road node where we are
+            node.publish_clock(k)
+            node.reoffers_this_step += 1
+        else:
+            node.reoffer_state()
+
+
 def wait_until_ready(executor: Executor, node: PlantNode, stop: Callable[[], bool] | None = None) -> bool:
     """Spin until the plant has its road, controller and subscribers; say what it waits for
     every few seconds. False when stopped first, or when a peer runs something else
     (``node.refused_to_start``)."""
     next_log = time.monotonic() + WAIT_LOG_PERIOD
     while _keep_going(node, stop):
-        missing = node.waiting_for()
+        missing = waiting_for(node)
         if node.refused_to_start:
             node.get_logger().error(f"not started: {node.refused_to_start}")
             return False
@@ -105,7 +127,7 @@ def spin_realtime(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
     if not node.clock_started:
         if not wait_for_first_answer(executor, node, stop):
             if node.lost:
-                node.publish_final_diagnostics()
+                node.reports.final()
             return
         t0 = time.monotonic_ns()
         node.start_clock(t0)
@@ -129,7 +151,7 @@ def spin_realtime(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
             if report_pending_since >= 0 and deadline - now > REPORT_SLACK_NS and (
                     node.answered() or k - report_pending_since > REPORT_WAIT_STEPS):
                 # the answer is in (or long overdue): the rest of the period is free
-                if node.report_work(now):
+                if node.reports.work(now):
                     collect_young()
                     report_pending_since = -1
             else:
@@ -137,9 +159,9 @@ def spin_realtime(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
             now = time.monotonic_ns()
         node.take_step(now, deadline)
         k += 1
-        if report_pending_since < 0 and node.report_due(now):
+        if report_pending_since < 0 and node.reports.due(now):
             report_pending_since = k
-    node.publish_final_diagnostics()
+    node.reports.final()
 
 
 def spin_lockstep(executor: Executor, node: PlantNode, stop: Callable[[], bool] | None = None) -> None:
@@ -153,12 +175,12 @@ def spin_lockstep(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
         executor.spin_once(timeout_sec=0.01)
         now = time.monotonic_ns()
         node.step_if_answered(now)
-        node.check_lockstep_progress(now, REOFFER_NS)
-        if node.report_due(now):
-            while not node.report_work(now):
+        check_lockstep_progress(node, now, REOFFER_NS)
+        if node.reports.due(now):
+            while not node.reports.work(now):
                 pass
             collect_young()
-    node.publish_final_diagnostics()
+    node.reports.final()
 
 
 def spin_plant(executor: Executor, node: PlantNode, stop: Callable[[], bool] | None = None) -> None:
@@ -190,7 +212,7 @@ def _run(executor: Executor, node: Node, stop: StopRequest) -> None:
 def _exit(node: Node, stop: StopRequest) -> int:
     assert isinstance(node, PlantNode)
     if node.started:
-        print(node.summary(), file=sys.stderr, flush=True)
+        print(node.reports.summary(), file=sys.stderr, flush=True)
     if node.refused_to_start:
         print(f"plant_node: error: not started: {node.refused_to_start}", file=sys.stderr, flush=True)
         return 2  # a peer runs another speed, model or design

@@ -28,57 +28,49 @@ from nav_msgs.msg import Path as PathMsg
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
-from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from iwm_core.errors import SimulationError
 from iwm_core.loop.policy import CommandRefusedError, PolicyConfig, StepPolicy
 from iwm_core.loop.road_buffer import RoadChunkError
-from iwm_core.loop.timing import StepTiming, TimingReport
+from iwm_core.loop.timing import StepTiming
 from iwm_core.physics.metrics import RunningRms
 from iwm_core.physics.plant import Plant
 from iwm_core.physics.scenario import design_values, node_plant_config
 from iwm_msgs_py.configuration import ConfigurationPublisher, configurations_of
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
-    DIAGNOSTICS_QOS,
     ROAD_QOS,
     STREAM_QOS,
     TOPIC_APPLIED,
     TOPIC_CLOCK,
     TOPIC_COMMAND,
     TOPIC_CONFIG,
-    TOPIC_DIAGNOSTICS,
     TOPIC_OUTPUTS,
     TOPIC_ROAD,
     TOPIC_STATE,
     applied_wire,
-    command_from_msg,
     command_wire,
     outputs_wire,
-    road_from_msg,
     road_wire,
     state_wire,
 )
 from iwm_msgs_py.node.params import accept_integers, change_checker
 from iwm_msgs_py.node.throttled import ThrottledWarning
-from iwm_msgs_py.wire import DecodedPath, JointStateWire, encode_diagnostic_array, frame_id_of
 
-from .peers import Peer, agreement_problems, qualified_name
+from .inputs import ForeignCommandError, decode_command, decode_road
+from .peers import Peer, qualified_name
 from .plant_params import PARAMETERS, declare_parameters
-from .plant_report import DiagnosticEntry, PlantCounts, done_table, report_entries, summary
+from .plant_report import PlantCounts, done_table
+from .reporting import PlantReporter
 
 __all__ = ["PlantNode"]
 
 _SENT_RING = 1024  # states whose publish time is kept, for the latency of their answers
-FLOOD_PER_S = 100.0  # refused commands per second from one sender reported as a flood
 # s: a sample dropped on the way in a burst is sent again at the reliable writer's next
 # heartbeat, 3 s apart; a subscriber that has not acknowledged within this is gone
 DELIVER_TIMEOUT = 5.0
-# what the peers must run as the plant does (their latched iwm/config)
-CONTROLLER_AGREES = ("model.name", "speed_kmh", "radial_force")
-ROAD_AGREES = ("speed_kmh", "dt")
 
 
 class PlantNode(Node):
@@ -109,15 +101,10 @@ class PlantNode(Node):
         self.refused_to_start: str | None = None  # a peer runs something else: exit status 2
         self.lost: str | None = None  # an input (road, controller, recording) lost: exit status 4
         self.reoffers_this_step = 0
-        self._progress_ns = 0  # steady-clock time of the last step taken
+        self.progress_ns = 0  # steady-clock time of the last step taken
         self._last_state = b""
-        self._warn_command = ThrottledWarning(self.get_logger())
+        self.warn_command = ThrottledWarning(self.get_logger())
         self._warn_road = ThrottledWarning(self.get_logger())
-        self._next_report_ns = 0
-        self._cpu_start = (0.0, 0)
-        self._flood_mark: tuple[int, dict[str, int]] = (0, {})
-        self._pending_window: TimingReport | None = None
-        self._pending_entries: list[DiagnosticEntry] | None = None
         me = self.get_fully_qualified_name()
         self._state_wire = state_wire(self.model.bodies, source=me)
         self._outputs_wire = outputs_wire()
@@ -133,7 +120,7 @@ class PlantNode(Node):
         self.applied_pub = self.create_publisher(JointState, TOPIC_APPLIED, STREAM_QOS)
         self.counts.published = {p.topic_name: 0 for p in (self.state_pub, self.outputs_pub, self.clock_pub,
                                                            self.applied_pub)}
-        self.diagnostics_pub = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, DIAGNOSTICS_QOS)
+        self.reports = PlantReporter(self)
         self.command_sub = self.create_subscription(JointState, TOPIC_COMMAND, self._on_command, CONTROL_QOS,
                                                     raw=True)
         self.road_sub = self.create_subscription(PathMsg, TOPIC_ROAD, self._on_road, ROAD_QOS, raw=True)
@@ -172,36 +159,6 @@ class PlantNode(Node):
         self.configuration.publish()
 
     # -- start-up -----------------------------------------------------------------------
-    def waiting_for(self) -> list[str]:
-        """What the plant still waits for before its first step (empty: ready). A peer that
-        runs something else than the plant sets ``refused_to_start``."""
-        missing = []
-        if 0 not in self.policy.road or 1 not in self.policy.road:
-            missing.append(f"the road's first chunk on {self.road_sub.topic_name} from {self.road_peer.name}")
-        if self.cfg.wait_controller and not self.controller.matched(self):
-            missing.append(f"the controller {self.controller.name} (publishing {self.command_sub.topic_name}, "
-                           f"subscribed to {self.state_pub.topic_name})")
-        # matched from the writers' side (DDS discovery is asymmetric: a writer sends nothing to a
-        # reader it has not matched yet): every recorded stream of the plant, the state also to
-        # the controller
-        need = self.cfg.wait_subscribers
-        for pub, extra in ((self.outputs_pub, 0), (self.applied_pub, 0), (self.clock_pub, 0),
-                           (self.state_pub, 1 if self.cfg.wait_controller else 0)):
-            have = pub.get_subscription_count()
-            if need and have < need + extra:
-                who = "a recorder and the controller" if extra else "a recorder"
-                missing.append(f"{need + extra} subscriber(s) of {pub.topic_name} ({who}; {have} matched so far)")
-        for peer in (self.controller, self.road_peer) if self.cfg.wait_controller else (self.road_peer,):
-            if peer.name not in self.peer_configs:
-                missing.append(f"the configuration of {peer.name} on {self.resolve_topic_name(TOPIC_CONFIG)}")
-        if not missing:
-            own = dict(self.configuration.entries())
-            problems = agreement_problems(own, self.peer_configs, {self.controller.name: CONTROLLER_AGREES + tuple(
-                k for k in own if k.startswith(("design.", "motor."))), self.road_peer.name: ROAD_AGREES})
-            if problems:
-                self.refused_to_start = "; ".join(problems)
-        return missing
-
     def begin(self) -> None:
         """State 0 goes out; the loop then waits for its answer (``start_clock``)."""
         self.started = True
@@ -212,11 +169,9 @@ class PlantNode(Node):
     def start_clock(self, now_ns: int) -> None:
         """Time origin of the run (steady clock, ns): step k is due at now + k dt."""
         self.clock_started = True
-        self._progress_ns = now_ns
-        self._cpu_start = (time.process_time(), now_ns)
+        self.progress_ns = now_ns
         self.timing.start(now_ns)
-        self._next_report_ns = now_ns + int(self.cfg.diagnostics_period * 1e9)
-        self._flood_mark = (now_ns, {})
+        self.reports.start(now_ns)
 
     def resume(self, now_ns: int) -> int:
         """After the loop was left: the time origin that makes the next step due one period
@@ -230,50 +185,24 @@ class PlantNode(Node):
 
     def _on_road(self, data: bytes) -> None:
         try:
-            decoded = self._road_wire.decode(data)
-            if decoded is None:  # another sender, or another layout: the full message
-                source = frame_id_of(data)
-                if source != self.road_peer.name:
-                    raise RoadChunkError(f"from {source or 'an unnamed sender'!r}, not the road node "
-                                         f"{self.road_peer.name}")
-                try:
-                    chunk = road_from_msg(deserialize_message(data, PathMsg), self.dt_ns)
-                except (ValueError, RuntimeError) as exc:
-                    raise RoadChunkError(str(exc)) from None
-                decoded = DecodedPath(np.array(chunk.times_ns, np.int64), np.array(chunk.distances, float),
-                                      np.array(chunk.heights, float))
-            self.policy.road.add(decoded.times_ns, decoded.distances, decoded.heights)
+            chunk = decode_road(data, self._road_wire, self.road_peer.name, self.dt_ns)
+            self.policy.road.add(chunk.times_ns, chunk.distances, chunk.heights)
         except RoadChunkError as exc:
             self.counts.road_refused += 1
             self._warn_road(f"road chunk refused: {exc}")
-
-    def _decode_command(self, data: bytes) -> tuple[int, np.ndarray]:
-        decoded = self._command_wire.decode(data)
-        if decoded is not None:
-            return decoded.stamp_ns, decoded.arrays["effort"]
-        source = frame_id_of(data)
-        if source != self.controller.name:  # refused by its sender, before any deserialising
-            self.counts.refuse(source or "")
-            raise CommandRefusedError(f"from {source or 'an unnamed sender'!r}, not the controller "
-                                      f"{self.controller.name}")
-        try:  # the controller's, of another layout: the full message, checked field by field
-            command = command_from_msg(JointStateWire.to_message(data))
-        except (ValueError, RuntimeError) as exc:
-            raise CommandRefusedError(str(exc)) from None
-        if command.dampers != self.model.damper_names:
-            raise CommandRefusedError(f"dampers {command.dampers}, expected {self.model.damper_names}")
-        return command.stamp_ns, np.array(command.coefficients)
 
     def _on_command(self, data: bytes) -> None:
         received_ns = time.monotonic_ns()
         newest = self.plant.steps if self.started else -1
         try:
-            stamp_ns, values = self._decode_command(data)
+            stamp_ns, values = decode_command(data, self._command_wire, self.controller.name, self.model.damper_names)
             if not self.policy.accept(stamp_ns, values, newest):
                 return  # a repeat or an older answer than the one in force
         except CommandRefusedError as exc:
+            if isinstance(exc, ForeignCommandError):
+                self.counts.refuse(exc.source)
             self.timing.record_refused()
-            self._warn_command(f"damper command refused: {exc}")
+            self.warn_command(f"damper command refused: {exc}")
             return
         step = self.policy.command_step
         assert step is not None
@@ -301,7 +230,7 @@ class PlantNode(Node):
         step = self.policy.next_step(k, start_ns)
         if step is None:
             if self.policy.lost:
-                self._lose(self.policy.lost)
+                self.lose(self.policy.lost)
             return  # lockstep: waits for the road; the next chunk resumes the step
         try:
             out = self.plant.step(step.z0, step.z1, step.coefficients)
@@ -311,7 +240,7 @@ class PlantNode(Node):
             self.get_logger().error(f"{exc}; plant stopped")
             return
         self.policy.taken(k, step.z1)
-        self._progress_ns = start_ns
+        self.progress_ns = start_ns
         self.reoffers_this_step = 0
         done = bool(self.cfg.duration) and self.plant.time >= self.cfg.duration - 1e-12
         if not done:
@@ -370,83 +299,11 @@ class PlantNode(Node):
         self.reoffers_this_step += 1
 
     # -- faults -------------------------------------------------------------------------
-    def _lose(self, why: str) -> None:
+    def lose(self, why: str) -> None:
         """An input is gone for good: stop, say why, exit with status 4."""
         self.lost = self.lost or why
         self.finished = True
         self.get_logger().error(f"{why}; plant stopped")
-
-    def check_lockstep_progress(self, now_ns: int, reoffer_ns: int) -> None:
-        """Lockstep: publish the pending state again when its answer is overdue, or the clock
-        when the road is what is missing (a restarted road node serves from the clock); stop
-        after ``stall_timeout`` without a step."""
-        if not self.clock_started or self.finished:
-            return
-        idle = now_ns - self._progress_ns
-        k = self.plant.steps
-        if idle > self.cfg.stall_timeout * 1e9:
-            waiting = f"the road at step {k}" if self.answered() else f"the answer to state {k} from " \
-                                                                         f"{self.controller.name}"
-            self._lose(f"stalled at step {k} (t = {k * self.cfg.dt:.3f} s) for {idle * 1e-9:.1f} s waiting for "
-                       f"{waiting}")
-        elif idle > reoffer_ns * (self.reoffers_this_step + 1):
-            if self.answered():  # waiting for the road: tell a (restarted) road node where we are
-                self.publish_clock(k)
-                self.reoffers_this_step += 1
-            else:
-                self.reoffer_state()
-
-    def check_inputs(self, now_ns: int) -> None:
-        """At each report: other publishers and name conflicts (logged once each), a flood of
-        refused commands by sender, a lost recorder."""
-        for peer in (self.controller, self.road_peer):
-            for line in peer.survey(self):
-                self.get_logger().warning(line)
-        self.counts.foreign = tuple(sorted(self.controller.others))
-        self.counts.conflicts = tuple(p.name for p in (self.controller, self.road_peer) if p.conflict)
-        since, before = self._flood_mark
-        seconds = max((now_ns - since) * 1e-9, 1e-3)
-        floods = [f"{(n - before.get(s, 0)) / seconds:.0f} refused commands/s from {s or '(unnamed)'}"
-                  for s, n in self.counts.refused_by_source.items() if (n - before.get(s, 0)) / seconds > FLOOD_PER_S]
-        self.counts.flood = "flood: " + ", ".join(floods) if floods else ""
-        if floods:
-            self._warn_command(f"{self.counts.flood} on {self.command_sub.topic_name}")
-        self._flood_mark = (now_ns, dict(self.counts.refused_by_source))
-        if self.cfg.wait_subscribers and self.outputs_pub.get_subscription_count() < self.cfg.wait_subscribers \
-                and not self.lost:
-            self.lost = f"recording lost at t = {self.plant.time:.3f} s (outputs subscribers below wait_subscribers)"
-            self.get_logger().error(f"{self.lost}; the run goes on, its exit status will be 4")
-
-    # -- reporting ----------------------------------------------------------------------
-    def report_due(self, now_ns: int) -> bool:
-        return self.clock_started and now_ns >= self._next_report_ns
-
-    def report_work(self, now_ns: int) -> bool:
-        """One piece of a due /diagnostics report, each about 0.1 ms: the last window's
-        figures, the whole run's, then the message. True once it is out."""
-        if self._pending_window is None:
-            self._next_report_ns = now_ns + int(self.cfg.diagnostics_period * 1e9)
-            self._pending_window = self.timing.report(now_ns)
-            self.check_inputs(now_ns)
-            return False
-        if self._pending_entries is None:
-            self._pending_entries = self._entries(self._pending_window, self.timing.total())
-            return False
-        self._publish_report(self._pending_entries)
-        self._pending_window = self._pending_entries = None
-        return True
-
-    def _entries(self, window: TimingReport, total: TimingReport) -> list[DiagnosticEntry]:
-        return report_entries(self.get_fully_qualified_name(), window, total, self.counts, self.cpu_percent(),
-                              self.finished, self.failed or self.lost or "")
-
-    def publish_final_diagnostics(self) -> None:
-        total = self.timing.close()
-        self._publish_report(self._entries(total, total))
-
-    def _publish_report(self, entries: list[DiagnosticEntry]) -> None:
-        if self.context.ok():
-            self.diagnostics_pub.publish(encode_diagnostic_array(self.plant.steps * self.dt_ns, entries))
 
     def deliver(self, timeout: float = DELIVER_TIMEOUT) -> list[str]:
         """Wait until every subscriber has acknowledged what was published (the last
@@ -459,13 +316,3 @@ class PlantNode(Node):
         wait = Duration(nanoseconds=int(timeout * 1e9))
         return [p.topic_name for p in (self.outputs_pub, self.applied_pub, self.state_pub, self.clock_pub)
                 if not p.wait_for_all_acked(wait)]
-
-    def cpu_percent(self) -> float:
-        """CPU time of the process (all threads) since the first step, in % of one core."""
-        cpu, wall_ns = self._cpu_start
-        wall = (time.monotonic_ns() - wall_ns) * 1e-9
-        return 100.0 * (time.process_time() - cpu) / wall if wall > 0 else float("nan")
-
-    def summary(self) -> str:
-        return summary(self.timing.close(), f"{self.get_name()} ({self.cfg.mode}) timing", self.cpu_percent(),
-                       self.counts)

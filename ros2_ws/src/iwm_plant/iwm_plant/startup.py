@@ -1,0 +1,56 @@
+"""What the plant waits for before its first step, and whether its peers run what it runs.
+
+The plant steps only once it has its road, its controller (when ``wait_controller``) and
+``wait_subscribers`` subscribers on every recorded stream, and its peers' latched
+configurations: a controller or road node that runs another model, speed, radial force,
+design or step refuses the start (``refused_to_start``, exit status 2), naming each
+difference."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from iwm_msgs_py.interfaces import TOPIC_CONFIG
+
+from .peers import agreement_problems
+
+if TYPE_CHECKING:
+    from .plant_node import PlantNode
+
+__all__ = ["CONTROLLER_AGREES", "ROAD_AGREES", "waiting_for"]
+
+# what the peers must run as the plant does (their latched iwm/config)
+CONTROLLER_AGREES = ("model.name", "speed_kmh", "radial_force")
+ROAD_AGREES = ("speed_kmh", "dt")
+
+
+def waiting_for(node: PlantNode) -> list[str]:
+    """What the plant still waits for before its first step (empty: ready). A peer that
+    runs something else than the plant sets ``refused_to_start``."""
+    missing = []
+    if 0 not in node.policy.road or 1 not in node.policy.road:
+        missing.append(f"the road's first chunk on {node.road_sub.topic_name} from {node.road_peer.name}")
+    if node.cfg.wait_controller and not node.controller.matched(node):
+        missing.append(f"the controller {node.controller.name} (publishing {node.command_sub.topic_name}, "
+                       f"subscribed to {node.state_pub.topic_name})")
+    # matched from the writers' side (DDS discovery is asymmetric: a writer sends nothing to a
+    # reader it has not matched yet): every recorded stream of the plant, the state also to
+    # the controller
+    need = node.cfg.wait_subscribers
+    for pub, extra in ((node.outputs_pub, 0), (node.applied_pub, 0), (node.clock_pub, 0),
+                       (node.state_pub, 1 if node.cfg.wait_controller else 0)):
+        have = pub.get_subscription_count()
+        if need and have < need + extra:
+            who = "a recorder and the controller" if extra else "a recorder"
+            missing.append(f"{need + extra} subscriber(s) of {pub.topic_name} ({who}; {have} matched so far)")
+    for peer in (node.controller, node.road_peer) if node.cfg.wait_controller else (node.road_peer,):
+        if peer.name not in node.peer_configs:
+            missing.append(f"the configuration of {peer.name} on {node.resolve_topic_name(TOPIC_CONFIG)}")
+    if not missing:
+        own = dict(node.configuration.entries())
+        problems = agreement_problems(own, node.peer_configs, {node.controller.name: CONTROLLER_AGREES + tuple(
+            k for k in own if k.startswith(("design.", "motor."))), node.road_peer.name: ROAD_AGREES})
+        if problems:
+            node.refused_to_start = "; ".join(problems)
+    return missing
+
