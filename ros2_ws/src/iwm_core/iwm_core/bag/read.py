@@ -235,19 +235,46 @@ def stamp_ns(data: bytes) -> int:
     return int.from_bytes(data[4:8], "little", signed=True) * 1_000_000_000 + int.from_bytes(data[8:12], "little")
 
 
+@dataclass
+class _Gathered:
+    """What one pass over a bag collects, per topic, before it becomes arrays."""
+
+    outputs: dict[str, tuple[list[float], list[tuple[float, ...]]]] = field(default_factory=dict)
+    applied: dict[str, list[Any]] = field(default_factory=dict)
+    arrivals: dict[str, list[tuple[int, int]]] = field(default_factory=dict)  # (stamp, log time) ns
+    commands: dict[tuple[str, str], list[Any]] = field(default_factory=dict)  # (topic, sender) -> (names, efforts)
+    plant_reports: dict[str, dict[str, str]] = field(default_factory=dict)
+    laws: dict[str, list[tuple[int, str]]] = field(default_factory=dict)  # controller -> (log time ns, law)
+    first_log: int | None = None
+    last_log: int | None = None
+
+
+_RELATIVES = (STATE_TOPIC, COMMAND_TOPIC, OUTPUTS_TOPIC)
+
+
 def read_bag(path: Path, namespace: str | None = None) -> BagRun:
     """Everything the analysis tools need of the graph under ``namespace`` (or the one graph
-    the bag holds), in one pass over the file."""
+    the bag holds), in one pass over the file.
+
+    Parameters
+    ----------
+    path : Path
+        The bag folder (or its .mcap file), complete or cut short.
+    namespace : str, optional
+        The graph to read when the bag holds several (``/fl``); None: the only one.
+
+    Returns
+    -------
+    BagRun
+        Outputs, per-step damper records, arrivals, configurations, reports and what is missing.
+
+    Raises
+    ------
+    ConfigError
+        No outputs of the graph to score (the message says why: none, damaged, another type).
+    """
     typestore = get_typestore(Stores.ROS2_JAZZY)
-    run = BagRun(path)
-    outputs: dict[str, tuple[list[float], list[tuple[float, ...]]]] = {}
-    applied: dict[str, list[Any]] = {}
-    arrivals: dict[str, list[tuple[int, int]]] = {}
-    commands: dict[tuple[str, str], list[Any]] = {}
-    plant_reports: dict[str, dict[str, str]] = {}
-    laws: dict[str, list[tuple[int, str]]] = {}  # controller -> (log time ns, law) per configuration
-    first_log = last_log = None
-    relatives = (STATE_TOPIC, COMMAND_TOPIC, OUTPUTS_TOPIC)
+    run, gathered = BagRun(path), _Gathered()
     for item in iter_messages(path):
         if isinstance(item, str):
             run.file_complete, run.damage = False, item
@@ -258,86 +285,106 @@ def read_bag(path: Path, namespace: str | None = None) -> BagRun:
             elif item.name == "recording":
                 run.recording = dict(item.metadata)
             continue
-        topic, msgtype, record = item
-        run.messages[topic] = run.messages.get(topic, 0) + 1
-        first_log = record.log_time if first_log is None else first_log
-        last_log = record.log_time
-        is_diag = topic == DIAGNOSTICS_TOPIC
-        kind = next((r for r in (*relatives, APPLIED_TOPIC, CONFIG_TOPIC) if _matches(topic, r, namespace)), None)
-        if kind is None and not is_diag:
-            continue
-        try:
-            if kind in relatives:
-                arrivals.setdefault(topic, []).append((stamp_ns(record.data), record.log_time))
-            if kind == STATE_TOPIC:
-                continue
-            msg: Any = typestore.deserialize_cdr(record.data, msgtype)
-            if is_diag:
-                for s in msg.status:
-                    values = {kv.key: kv.value for kv in s.values}
-                    run.diagnostics[s.name] = {"level": str(s.level), "message": s.message, **values}
-                    if s.name.endswith(WHOLE_RUN_REPORT):
-                        plant_reports[s.hardware_id] = run.diagnostics[s.name]
-            elif kind == CONFIG_TOPIC:
-                for s in msg.status:
-                    if s.name.endswith(CONFIGURATION_SUFFIX):
-                        configuration = {kv.key: kv.value for kv in s.values}
-                        run.configurations[s.hardware_id] = configuration
-                        if "law.in_force" in configuration:
-                            laws.setdefault(s.hardware_id, []).append((record.log_time,
-                                                                       configuration["law.in_force"]))
-            elif kind == OUTPUTS_TOPIC:
-                named = dict(zip(msg.name, msg.position))
-                stamps, rows = outputs.setdefault(topic, ([], []))
-                rows.append(tuple(float(named[k]) for k in OUTPUT_NAMES))
-                stamps.append(_stamp(msg))
-            elif kind == APPLIED_TOPIC:
-                n = len(msg.name) - len(APPLIED_TIMING_ENTRIES)
-                if n < 1 or tuple(msg.name[n:]) != APPLIED_TIMING_ENTRIES:
-                    raise ValueError(f"{topic}: unexpected names {list(msg.name)}")
-                applied.setdefault(topic, []).append((_stamp(msg), tuple(msg.name[:n]), np.array(msg.position),
-                                                      np.array(msg.velocity[:n]), np.array(msg.effort[:n])))
-            else:  # commands
-                commands.setdefault((topic, msg.header.frame_id), []).append((tuple(msg.name), tuple(msg.effort)))
-        except (SerdeError, KeyError, ValueError, TypeError, IndexError, AttributeError):
-            # a message that is not what its topic carries (another publisher's, or another type
-            # under the graph's name): counted, skipped
-            run.unreadable[topic] = run.unreadable.get(topic, 0) + 1
-    run.log_span_ns = (first_log or 0, last_log or 0)
-    outputs_topic = graph_topic(outputs, OUTPUTS_TOPIC, namespace, path)
+        _take(run, gathered, typestore, namespace, *item)
+    run.log_span_ns = (gathered.first_log or 0, gathered.last_log or 0)
+    outputs_topic = graph_topic(gathered.outputs, OUTPUTS_TOPIC, namespace, path)
     if outputs_topic is None:
-        where = f" under namespace {namespace!r}" if namespace is not None else ""
-        damage = f" (the file ends or is damaged early: {run.damage})" if run.damage else ""
-        unreadable = {t: n for t, n in run.unreadable.items() if _matches(t, OUTPUTS_TOPIC, namespace)}
-        if unreadable:
-            damage += "; " + ", ".join(f"{t}: {n} messages that are not sensor_msgs/JointState outputs"
-                                       for t, n in sorted(unreadable.items()))
-        raise ConfigError(f"bag {path}: no {OUTPUTS_TOPIC} messages{where} to score{damage}")
+        raise _no_outputs(run, path, namespace)
     run.namespace = outputs_topic[:-len(OUTPUTS_TOPIC) - 1]
-    run.plant_report = plant_reports.get(f"{run.namespace}/iwm_plant")
-    stamps, rows = outputs[outputs_topic]
+    run.plant_report = gathered.plant_reports.get(f"{run.namespace}/iwm_plant")
+    stamps, rows = gathered.outputs[outputs_topic]
     t, v = np.array(stamps), np.array(rows, float).reshape(-1, 4)
     order = np.argsort(t, kind="stable")
     run.t, run.outputs = t[order], v[order]
-    for relative in relatives:
+    for relative in _RELATIVES:
         name = f"{run.namespace}/{relative}"
-        run.arrivals[relative] = np.array(arrivals.get(name, []), dtype=np.int64).reshape(-1, 2)
-    rows_applied = applied.get(f"{run.namespace}/{APPLIED_TOPIC}", [])
-    if rows_applied:
-        rows_applied.sort(key=lambda r: r[0])
-        n = len(rows_applied[0][1])
-        run.dampers = rows_applied[0][1]
-        run.applied_t = np.array([r[0] for r in rows_applied])
-        position = np.array([r[2] for r in rows_applied])
-        run.coefficients = position[:, :n]
-        run.command_age, run.lateness = position[:, n], position[:, n + 2]
-        run.fail_safe = position[:, n + 1] > 0.5
-        run.damper_velocities = np.array([r[3] for r in rows_applied])
-        run.damper_forces = np.array([r[4] for r in rows_applied])
-    run.law_stretches = _law_stretches(laws.get(f"{run.namespace}/iwm_controller", []),
-                                       arrivals.get(outputs_topic, []))
+        run.arrivals[relative] = np.array(gathered.arrivals.get(name, []), dtype=np.int64).reshape(-1, 2)
+    _set_applied(run, gathered.applied.get(f"{run.namespace}/{APPLIED_TOPIC}", []))
+    run.law_stretches = _law_stretches(gathered.laws.get(f"{run.namespace}/iwm_controller", []),
+                                       gathered.arrivals.get(outputs_topic, []))
     run.missing = _missing(run, {topic: np.array(sorted(stamp for stamp, _ in pairs), dtype=np.int64)
-                                 for topic, pairs in arrivals.items()})
+                                 for topic, pairs in gathered.arrivals.items()})
+    _set_commands(run, gathered.commands)
+    return run
+
+
+def _take(run: BagRun, gathered: _Gathered, typestore: Any, namespace: str | None, topic: str, msgtype: str,
+          record: Any) -> None:
+    """One recorded message into what the pass collects; one that is not what its topic
+    carries (another publisher's, or another type under the graph's name) is counted, skipped."""
+    run.messages[topic] = run.messages.get(topic, 0) + 1
+    gathered.first_log = record.log_time if gathered.first_log is None else gathered.first_log
+    gathered.last_log = record.log_time
+    is_diag = topic == DIAGNOSTICS_TOPIC
+    kind = next((r for r in (*_RELATIVES, APPLIED_TOPIC, CONFIG_TOPIC) if _matches(topic, r, namespace)), None)
+    if kind is None and not is_diag:
+        return
+    try:
+        if kind in _RELATIVES:
+            gathered.arrivals.setdefault(topic, []).append((stamp_ns(record.data), record.log_time))
+        if kind == STATE_TOPIC:
+            return
+        msg: Any = typestore.deserialize_cdr(record.data, msgtype)
+        if is_diag:
+            for s in msg.status:
+                values = {kv.key: kv.value for kv in s.values}
+                run.diagnostics[s.name] = {"level": str(s.level), "message": s.message, **values}
+                if s.name.endswith(WHOLE_RUN_REPORT):
+                    gathered.plant_reports[s.hardware_id] = run.diagnostics[s.name]
+        elif kind == CONFIG_TOPIC:
+            for s in msg.status:
+                if s.name.endswith(CONFIGURATION_SUFFIX):
+                    configuration = {kv.key: kv.value for kv in s.values}
+                    run.configurations[s.hardware_id] = configuration
+                    if "law.in_force" in configuration:
+                        gathered.laws.setdefault(s.hardware_id, []).append((record.log_time,
+                                                                            configuration["law.in_force"]))
+        elif kind == OUTPUTS_TOPIC:
+            named = dict(zip(msg.name, msg.position))
+            stamps, rows = gathered.outputs.setdefault(topic, ([], []))
+            rows.append(tuple(float(named[k]) for k in OUTPUT_NAMES))
+            stamps.append(_stamp(msg))
+        elif kind == APPLIED_TOPIC:
+            n = len(msg.name) - len(APPLIED_TIMING_ENTRIES)
+            if n < 1 or tuple(msg.name[n:]) != APPLIED_TIMING_ENTRIES:
+                raise ValueError(f"{topic}: unexpected names {list(msg.name)}")
+            gathered.applied.setdefault(topic, []).append((_stamp(msg), tuple(msg.name[:n]), np.array(msg.position),
+                                                           np.array(msg.velocity[:n]), np.array(msg.effort[:n])))
+        else:  # commands
+            gathered.commands.setdefault((topic, msg.header.frame_id), []).append((tuple(msg.name),
+                                                                                   tuple(msg.effort)))
+    except (SerdeError, KeyError, ValueError, TypeError, IndexError, AttributeError):
+        run.unreadable[topic] = run.unreadable.get(topic, 0) + 1
+
+
+def _no_outputs(run: BagRun, path: Path, namespace: str | None) -> ConfigError:
+    where = f" under namespace {namespace!r}" if namespace is not None else ""
+    damage = f" (the file ends or is damaged early: {run.damage})" if run.damage else ""
+    unreadable = {t: n for t, n in run.unreadable.items() if _matches(t, OUTPUTS_TOPIC, namespace)}
+    if unreadable:
+        damage += "; " + ", ".join(f"{t}: {n} messages that are not sensor_msgs/JointState outputs"
+                                   for t, n in sorted(unreadable.items()))
+    return ConfigError(f"bag {path}: no {OUTPUTS_TOPIC} messages{where} to score{damage}")
+
+
+def _set_applied(run: BagRun, rows: list[Any]) -> None:
+    """The per-step damper record as arrays, in stamp order."""
+    if not rows:
+        return
+    rows.sort(key=lambda r: r[0])
+    n = len(rows[0][1])
+    run.dampers = rows[0][1]
+    run.applied_t = np.array([r[0] for r in rows])
+    position = np.array([r[2] for r in rows])
+    run.coefficients = position[:, :n]
+    run.command_age, run.lateness = position[:, n], position[:, n + 2]
+    run.fail_safe = position[:, n + 1] > 0.5
+    run.damper_velocities = np.array([r[3] for r in rows])
+    run.damper_forces = np.array([r[4] for r in rows])
+
+
+def _set_commands(run: BagRun, commands: dict[tuple[str, str], list[Any]]) -> None:
+    """Per sender on the graph's command topic: how many commands, and each damper's sum."""
     for (topic, source), entries in commands.items():
         if topic == f"{run.namespace}/{COMMAND_TOPIC}":
             sums: dict[str, float] = {}
@@ -345,7 +392,6 @@ def read_bag(path: Path, namespace: str | None = None) -> BagRun:
                 for name, c in zip(names, efforts):
                     sums[name] = sums.get(name, 0.0) + float(c)
             run.commands_by_source[source] = (len(entries), sums)
-    return run
 
 
 def _law_stretches(changes: list[tuple[int, str]], outputs: list[tuple[int, int]]) -> list[tuple[float, str]]:
