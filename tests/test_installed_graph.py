@@ -97,7 +97,11 @@ def test_lockstep_across_processes_records_everything_published(tmp_path: Path) 
     controller = timing.diagnostics["/iwm_controller: commands"]
     for topic in ("/iwm/state", "/iwm/outputs", "/clock"):
         assert timing.messages[topic] == int(plant[f"published {topic}"]), (topic, timing.messages, plant)
-    assert timing.messages["/iwm/damper_command"] == int(controller["published /iwm/damper_command"]) == 2000
+    # every command recorded; one per state, and one more per state re-offered (an answer
+    # overdue by 50 ms of wall time, as a loaded machine makes them) that was answered again
+    commands, reoffers = timing.messages["/iwm/damper_command"], int(plant["state re-offers"])
+    assert commands == int(controller["published /iwm/damper_command"])
+    assert 2000 <= commands <= 2000 + reoffers, (commands, reoffers)
     assert score_bag(bag).complete
 
 
