@@ -261,10 +261,15 @@ def test_realtime_controller_lost_stops_the_run_after_stall_timeout(graph: Graph
     _, controller = graph.road(duration=5.0), graph.controller()
     graph.spin(plant, until=lambda: plant.plant.steps >= 200)
     graph.remove(controller)
+    removed_at = plant.plant.steps
     graph.spin(plant, until=lambda: plant.finished, timeout=20.0)
     assert plant.lost is not None and "controller lost" in plant.lost
     total = plant.timing.close()
-    assert total.failsafe_steps >= 250  # counted as fail-safe until it stopped
+    # every step once the last command's hold (command_timeout, 20 steps) ran out is a
+    # fail-safe step, counted, until stall_timeout (wall time) stopped the run; how many steps
+    # that is depends on the machine's speed (a loaded one: 0.4x real time in this process)
+    held = 20 + 5  # the hold, and the answers still in flight at the removal
+    assert total.failsafe_steps >= total.steps - removed_at - held > 0, (total.steps, removed_at)
 
 
 @pytest.mark.parametrize(("chunk", "reason"), [
