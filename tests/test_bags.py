@@ -276,11 +276,13 @@ def test_kill_9_of_the_recorder_then_recover(tmp_path: Path) -> None:
     plant = subprocess.Popen([exe("iwm_plant", "plant_node"), *common, "-p", "duration:=12.0",
                               "-p", "wait_subscribers:=1"], env=env)
     try:
-        # kill the recorder once it has flushed 2 s of the run (the plant starts once it sees
-        # the recorder): read the file as it grows
+        # kill the recorder 3 s into the run (the plant starts once it sees the recorder): the
+        # first state in the file says the run began (reading the whole growing file over and
+        # over is too slow on a loaded machine: the run ended before such a loop saw 2 s of it)
         deadline = time.monotonic() + 60
-        while _flushed_states(bag) < 2000 and time.monotonic() < deadline:
-            time.sleep(0.2)
+        while not _a_state_flushed(bag) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(3.0)
         killed_at = time.time_ns()
         running_at_kill = plant.poll() is None
         recorder.send_signal(signal.SIGKILL)
@@ -319,10 +321,11 @@ def test_kill_9_of_the_recorder_then_recover(tmp_path: Path) -> None:
     assert len(states) > 500
 
 
-def _flushed_states(bag: Path) -> int:
+def _a_state_flushed(bag: Path) -> bool:
+    """A state is in the growing file (read up to the first: a whole read takes seconds)."""
     if not bag_file(bag).exists():
-        return 0
+        return False
     try:
-        return sum(1 for item in iter_messages(bag) if isinstance(item, tuple) and item[0] == "/iwm/state")
+        return any(isinstance(item, tuple) and item[0] == "/iwm/state" for item in iter_messages(bag))
     except ConfigError:  # not even the magic flushed yet
-        return 0
+        return False
