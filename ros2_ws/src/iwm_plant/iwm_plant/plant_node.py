@@ -120,6 +120,9 @@ class PlantNode(Node):
         self.applied_pub = self.create_publisher(JointState, TOPIC_APPLIED, STREAM_QOS)
         self.counts.published = {p.topic_name: 0 for p in (self.state_pub, self.outputs_pub, self.clock_pub,
                                                            self.applied_pub)}
+        # the counts' keys, resolved once (a publisher's topic_name asks rcl each time: 4-5 us)
+        self._topic_of = {"state": self.state_pub.topic_name, "outputs": self.outputs_pub.topic_name,
+                          "clock": self.clock_pub.topic_name, "applied": self.applied_pub.topic_name}
         self.reports = PlantReporter(self)
         self.command_sub = self.create_subscription(JointState, TOPIC_COMMAND, self._on_command, CONTROL_QOS,
                                                     raw=True)
@@ -248,7 +251,7 @@ class PlantNode(Node):
         values = (out.sprung_mass_acceleration, out.tyre_deflection, out.suspension_deflection,
                   out.magnetic_gap_deformation)
         self.outputs_pub.publish(self._outputs_wire.encode(k * self.dt_ns, position=values))
-        self.counts.published[self.outputs_pub.topic_name] += 1
+        self.counts.published[self._topic_of["outputs"]] += 1
         self._publish_applied(k, step.age, step.fail_safe, start_ns - deadline_ns)
         self.rms.add(*values)
         self.timing.record_step(start_ns, deadline_ns, step.age, None if step.fail_safe else self.command_latency_ns,
@@ -269,7 +272,7 @@ class PlantNode(Node):
         effort[:n] = dampers.forces
         self.applied_pub.publish(self._applied_wire.encode(k * self.dt_ns, position=position, velocity=velocity,
                                                            effort=effort))
-        self.counts.published[self.applied_pub.topic_name] += 1
+        self.counts.published[self._topic_of["applied"]] += 1
 
     def _publish_state(self) -> None:
         k = self.plant.steps
@@ -281,19 +284,19 @@ class PlantNode(Node):
                                                           velocity=self._velocity)
         self._sent_ns[k % _SENT_RING] = time.monotonic_ns()
         self.state_pub.publish(data)
-        self.counts.published[self.state_pub.topic_name] += 1
+        self.counts.published[self._topic_of["state"]] += 1
         if k % self.cfg.clock_every == 0:
             self.publish_clock(k)
 
     def publish_clock(self, k: int) -> None:
         self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(k * self.dt_ns, 1_000_000_000)
         self.clock_pub.publish(self._clock_msg)
-        self.counts.published[self.clock_pub.topic_name] += 1
+        self.counts.published[self._topic_of["clock"]] += 1
 
     def reoffer_state(self) -> None:
         """The newest state once more (its answer is overdue: lost, or a controller restarted)."""
         self.state_pub.publish(self._last_state)
-        self.counts.published[self.state_pub.topic_name] += 1  # a message like any other: the bag holds it
+        self.counts.published[self._topic_of["state"]] += 1  # a message like any other: the bag holds it
         self.counts.reoffers += 1
         self.timing.reoffers += 1
         self.reoffers_this_step += 1
