@@ -2,7 +2,8 @@
 them, DURATION s of sim time (default 60), figures from the plant's own counters and from
 the bag; quiet, and beside a load of normal-priority busy processes (and a disk writer).
 
-    python benchmarks/realtime.py [--duration 60] [--runs 1] [--load 0 4 8] [--no-disk] [--plant-args ...]
+    python benchmarks/realtime.py [--duration 60] [--runs 1] [--load 0 4 8] [--no-disk] [--rogue='ARGS']
+                                  [--plant-args ...]
 
 Each ``--load N`` is one condition: N busy processes (``benchmarks/load.py``), plus a process
 writing to disk unless ``--no-disk`` (N = 0: a quiet machine). Prints, per run: real-time
@@ -19,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shlex
 import signal
 import subprocess
 import sys
@@ -195,11 +197,13 @@ def main() -> None:
     p.add_argument("--disk-rate", type=float, default=DISK_RATE, metavar="MBPS",
                    help=f"the disk writer's rate (default {DISK_RATE:g} MB/s; 0: flat out)")
     p.add_argument("--no-rt", action="store_true", help="plant and controller with rt_priority:=0")
-    p.add_argument("--rogue", nargs="*", default=None, metavar="ARG",
-                   help="also run benchmarks/rogue.py with these arguments (none: its mixed 1 kHz commands)")
+    p.add_argument("--rogue", nargs="?", const="", default=None, metavar="'ARGS'",
+                   help="also run benchmarks/rogue.py, with these arguments in one string "
+                        "(--rogue='--kind name --rate 2000'; alone: its mixed 1 kHz commands)")
     p.add_argument("--keep", type=Path, default=None, metavar="DIR", help="keep the bags in DIR")
     p.add_argument("--plant-args", nargs=argparse.REMAINDER, default=[], help="extra plant --ros-args")
     args = p.parse_args()
+    rogue = None if args.rogue is None else shlex.split(args.rogue)
     rows = []
     with tempfile.TemporaryDirectory(prefix="iwm_realtime_") as tmp:
         workdir = args.keep or Path(tmp)
@@ -207,7 +211,7 @@ def main() -> None:
         for load in args.load:
             for _ in range(args.runs):
                 rows.append(report(run(args.duration, load, not args.no_disk, args.plant_args, workdir.resolve(),
-                                       rt=not args.no_rt, rogue=args.rogue, disk_rate=args.disk_rate)))
+                                       rt=not args.no_rt, rogue=rogue, disk_rate=args.disk_rate)))
     summary(rows)
 
 
