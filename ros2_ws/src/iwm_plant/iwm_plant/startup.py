@@ -1,6 +1,6 @@
 """What the plant waits for before its first step, and whether its peers run what it runs.
 
-The plant steps only once it has its road, its controller (when ``wait_controller``) and
+The plant steps only once it has START_AHEAD of its road, its controller (when ``wait_controller``) and
 ``wait_subscribers`` subscribers on every recorded stream, and its peers' latched
 configurations: a controller or road node that runs another model, speed, radial force,
 design or step refuses the start (``refused_to_start``, exit status 2), naming each
@@ -17,19 +17,40 @@ from .peers import agreement_problems
 if TYPE_CHECKING:
     from .plant_node import PlantNode
 
-__all__ = ["CONTROLLER_AGREES", "ROAD_AGREES", "waiting_for"]
+__all__ = ["CONTROLLER_AGREES", "ROAD_AGREES", "START_AHEAD", "road_needed", "waiting_for"]
 
 # what the peers must run as the plant does (their latched iwm/config)
 CONTROLLER_AGREES = ("model.name", "speed_kmh", "radial_force")
 ROAD_AGREES = ("speed_kmh", "dt")
+# s of road buffered before the first step: a road node starved of the CPU at start (normal
+# priority beside a busy machine) delivered its first 10 s so slowly that a plant started on
+# the first chunk held the road for 0.5 s at t = 1 s and stopped (measured under 8 busy processes)
+START_AHEAD = 2.0
+
+
+def road_needed(node: PlantNode) -> int:
+    """The step whose road sample the first step waits for: START_AHEAD ahead, or the end of
+    the road node's road (its latched configuration says how long it is), or of the run."""
+    steps = int(round(START_AHEAD / node.cfg.dt))
+    road = node.peer_configs.get(node.road_peer.name, {})
+    try:
+        segments = 3 if road.get("road") == "drive" else 1
+        steps = min(steps, int(round(segments * float(road["duration"]) / node.cfg.dt)))
+    except (KeyError, ValueError):
+        steps = 1  # a road of unknown length (its configuration is waited for too): the first chunk
+    if node.cfg.duration:
+        steps = min(steps, int(round(node.cfg.duration / node.cfg.dt)))
+    return max(steps, 1)
 
 
 def waiting_for(node: PlantNode) -> list[str]:
     """What the plant still waits for before its first step (empty: ready). A peer that
     runs something else than the plant sets ``refused_to_start``."""
     missing = []
-    if 0 not in node.policy.road or 1 not in node.policy.road:
-        missing.append(f"the road's first chunk on {node.road_sub.topic_name} from {node.road_peer.name}")
+    needed = road_needed(node)
+    if 0 not in node.policy.road or needed not in node.policy.road:
+        missing.append(f"the road's first {needed * node.cfg.dt:g} s on {node.road_sub.topic_name} from "
+                       f"{node.road_peer.name}")
     if node.cfg.wait_controller and not node.controller.matched(node):
         missing.append(f"the controller {node.controller.name} (publishing {node.command_sub.topic_name}, "
                        f"subscribed to {node.state_pub.topic_name})")
