@@ -1,6 +1,6 @@
 """The plant's loops: start-up wait, the real-time deadline loop, lockstep; and ``main``.
 
-Start-up: the plant waits for its road, its controller and ``wait_subscribers`` recorders
+Start-up: the plant waits for 2 s of its road, its controller and ``wait_subscribers`` recorders
 (saying what it waits for every few seconds), checks that its peers run what it runs, and
 publishes state 0. In real time it then waits for the answer to state 0 (offering the state
 again every REOFFER_NS) and starts its clock when it arrives: step 0 applies a command
