@@ -8,7 +8,10 @@ plant's sim time, read from its clock (with several plants on one clock: ahead o
 fastest). The first ``preview`` seconds go out at start: the whole profile of a run is
 known then, and a road node starved of the CPU for seconds (a loaded machine, the plant and
 controller at real-time priority) must not starve the plant; ``road_timeout`` is for a
-road node that really stopped. Every chunk stays latched (transient local, the whole profile
+road node that really stopped. By default ``preview`` is an hour, so the whole road of a run
+goes out at start: with 10 s, a road node at normal priority beside 8 busy processes fell
+10 s behind and the plant stopped at t = 19.4 s, road lost (measured, the main job).
+Every chunk stays latched (transient local, the whole profile
 up to MAX_LATCHED_CHUNKS): a plant started against a running road node receives the road
 from its first sample, and a plant already running drops the repeats it has stepped past.
 """
@@ -65,7 +68,8 @@ PARAMETERS = (
     SPEED_KMH,
     Param("duration", 10.0, "seconds of road (per drive segment) (s)", range=(0.1, 1e5)),
     DT,
-    Param("preview", 10.0, "road published ahead of the plant's sim time (s)", range=(0.002, 3600.0)),
+    Param("preview", 3600.0, "road published ahead of the plant's sim time (s; the default sends the whole road "
+                              "of a run up to an hour at start)", range=(0.002, 3600.0)),
     Param("chunk", 0.1, "seconds of road per message (s)", range=(0.001, 10.0)),
 )
 SUMMARY = ("Road node: synthesises an ISO 8608 profile once and publishes it ahead of the plant as "
@@ -110,6 +114,9 @@ class RoadNode(Node):
         total_chunks = -(-self.heights.size // self.chunk_steps)
         self.latched_chunks = min(total_chunks, MAX_LATCHED_CHUNKS)
         self.publisher = self.create_publisher(PathMsg, TOPIC_ROAD, road_qos(self.latched_chunks))
+        # never more ahead than the history holds: a chunk pushed out of it before a reader
+        # took it would be lost to that reader
+        self.preview_steps = min(self.preview_steps, max(2, self.latched_chunks * self.chunk_steps - 1))
         if total_chunks > MAX_LATCHED_CHUNKS:
             self.get_logger().warning(
                 f"the profile has {total_chunks} chunks, {MAX_LATCHED_CHUNKS} are kept: a plant that joins after "

@@ -6,5 +6,5 @@
     speed_kmh: 60.0
     duration: 10.0           # s (per drive segment)
     dt: 0.001                # s, the plant step
-    preview: 10.0            # s published ahead of sim time (the whole profile is known at start)
+    preview: 3600.0          # s published ahead of sim time: the whole road at start (it is known then)
     chunk: 0.1               # s per message
