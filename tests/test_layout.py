@@ -1,5 +1,6 @@
 """The house's shape, as the README draws it: imports go one way between packages, and no two
-modules import each other (directly or round a cycle)."""
+modules import each other at run time (directly or round a cycle; a helper may name its
+node's class for the type checker only)."""
 
 from __future__ import annotations
 
@@ -31,7 +32,14 @@ def imports_of(name: str, path: Path, known: set[str]) -> set[str]:
     relative imports, resolved to the longest known module name)."""
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     targets: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+    tree = ast.parse(path.read_text(), filename=str(path))
+    # imports under ``if TYPE_CHECKING:`` are for the type checker only: never run, no cycle
+    typing_only = {id(n) for block in ast.walk(tree) if isinstance(block, ast.If)
+                   and isinstance(block.test, ast.Name) and block.test.id == "TYPE_CHECKING"
+                   for stmt in block.body for n in ast.walk(stmt)}
+    for node in ast.walk(tree):
+        if id(node) in typing_only:
+            continue
         if isinstance(node, ast.Import):
             candidates = [alias.name for alias in node.names]
         elif isinstance(node, ast.ImportFrom):
