@@ -207,12 +207,10 @@ def _run(executor: Executor, node: Node, stop: StopRequest) -> None:
     elif unacknowledged:
         node.get_logger().warning(f"not acknowledged within {DELIVER_TIMEOUT:g} s by every subscriber: "
                                   f"{', '.join(unacknowledged)}")
-    have = node.outputs_pub.get_subscription_count()
-    if node.started and node.cfg.wait_subscribers and have < node.cfg.wait_subscribers and not node.lost:
+    if node.started:
         # a recorder killed near the end: its reader dropped at the lease's end while the last
         # samples were being acknowledged, so nothing was left unacknowledged
-        node.lost = (f"recording lost: {have} of {node.cfg.wait_subscribers} subscriber(s) of "
-                     f"{node.outputs_pub.topic_name} left at the end of the run")
+        node.reports.recorder_gone("at the end of the run")
 
 
 def _exit(node: Node, stop: StopRequest) -> int:

@@ -83,10 +83,18 @@ class PlantReporter:
         if floods:
             node.warn_command(f"{counts.flood} on {node.command_sub.topic_name}")
         self._flood_mark = (now_ns, dict(counts.refused_by_source))
-        need = node.cfg.wait_subscribers
-        if need and node.outputs_pub.get_subscription_count() < need and not node.lost:
-            node.lost = f"recording lost at t = {node.plant.time:.3f} s (outputs subscribers below wait_subscribers)"
+        if self.recorder_gone(f"at t = {node.plant.time:.3f} s"):
             node.get_logger().error(f"{node.lost}; the run goes on, its exit status will be 4")
+
+    def recorder_gone(self, when: str) -> bool:
+        """Fewer outputs subscribers than ``wait_subscribers``: the recording is lost (``node.lost``
+        set, exit status 4). True when this call found it."""
+        node = self.node
+        need, have = node.cfg.wait_subscribers, node.outputs_pub.get_subscription_count()
+        if not need or have >= need or node.lost:
+            return False
+        node.lost = f"recording lost {when}: {have} of {need} subscriber(s) of {node.outputs_pub.topic_name} left"
+        return True
 
     def cpu_percent(self) -> float:
         """CPU time of the process (all threads) since the first step, in % of one core."""

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from iwm_core.physics.scenario import Scenario
 from iwm_msgs_py.interfaces import TOPIC_CONFIG
 
 from .peers import agreement_problems
@@ -34,9 +35,9 @@ def road_needed(node: PlantNode) -> int:
     steps = int(round(START_AHEAD / node.cfg.dt))
     road = node.peer_configs.get(node.road_peer.name, {})
     try:
-        segments = 3 if road.get("road") == "drive" else 1
-        steps = min(steps, int(round(segments * float(road["duration"]) / node.cfg.dt)))
-    except (KeyError, ValueError):
+        length = Scenario(road=road["road"], duration=float(road["duration"])).total_duration
+        steps = min(steps, int(round(length / node.cfg.dt)))
+    except (KeyError, ValueError):  # ConfigError (an unknown road class) is a ValueError
         steps = 1  # a road of unknown length (its configuration is waited for too): the first chunk
     if node.cfg.duration:
         steps = min(steps, int(round(node.cfg.duration / node.cfg.dt)))
