@@ -19,6 +19,8 @@ from dataclasses import replace
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from iwm_core.physics.indices import ROTOR, STATOR
+from iwm_core.physics.kernel import radial_pull
 from iwm_core.physics.parameters import default_parameters
 from iwm_core.physics.plant import KernelArrays, PlantConfig
 from iwm_core.physics.roads import PAPER_DRIVE, drive_profile
@@ -33,22 +35,21 @@ def solve_ivp_run(cfg: PlantConfig, road: np.ndarray) -> float:
     """Straightforward baseline: the same equations as a numpy right-hand side."""
     model = cfg.model
     a = KernelArrays.from_config(cfg)
+    physics = a.physics()
     k = model.stiffness_matrix()
     inc = model.damper_incidence
     damping = (inc.T * model.damper_coefficients) @ inc
     f_road = model.road_force_vector()
     minv = 1 / model.mass_vector
     n = model.n_dof
-    rot, sta = a.idx[3], a.idx[4]
+    rot, sta = a.idx[ROTOR], a.idx[STATOR]
     times = np.arange(road.size) * cfg.dt
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         x, v = y[:n], y[n:]
         z = np.interp(t, times, road)
         force = f_road * z - k @ x - damping @ v
-        eps = x[rot] - x[sta]
-        j = int(a.tab_rate * t) % a.radial_weights.shape[1]
-        pull = float(np.sum(a.radial_weights[:, j] * eps / (a.gap**2 - eps**2 * a.radial_c2)))
+        pull, _ = radial_pull(x[rot] - x[sta], t, physics)  # the kernel's own (compiled) term
         force[rot] += pull
         force[sta] -= pull
         return np.concatenate([v, minv * force])

@@ -15,13 +15,16 @@ Status codes: OK, GAP_CLOSED (|epsilon cos beta_k| reached l_g), NOT_FINITE.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit, prange
 
 from iwm_core.control.laws import PASSIVE, command_coefficients
 from iwm_core.physics.indices import AXLE, BODY, ROTOR, STATOR, TYRE
 
-__all__ = ["GAP_CLOSED", "NOT_FINITE", "N_OUTPUTS", "OK", "rk4_step", "run_batch", "step_outputs"]
+__all__ = ["GAP_CLOSED", "NOT_FINITE", "N_OUTPUTS", "OK", "BatchControl", "BatchPhysics", "BatchRecord",
+           "Physics", "radial_pull", "rk4_step", "run_batch", "step_outputs"]
 
 OK = 0
 GAP_CLOSED = 1
@@ -31,83 +34,150 @@ N_OUTPUTS = 4  # SMA, TD, SD, MGD
 _FAST = {"contract", "reassoc", "nsz", "arcp"}
 
 
+class Physics(NamedTuple):
+    """One parameter set as the kernel reads it (SI). A new force adds its arrays here and
+    its term in ``_accelerations``; ``plant.KernelArrays.physics`` fills it."""
+
+    inv_mass: np.ndarray  # (n,) 1 / mass (1/kg)
+    spring_k: np.ndarray  # (springs,) stiffness (N/m)
+    spring_ends: np.ndarray  # (springs, 2) int64: upper and lower body, lower -1 for the road
+    damper_ends: np.ndarray  # (dampers, 2) int64: upper and lower body
+    force_limit: np.ndarray  # (dampers,) |force| limit (N)
+    idx: np.ndarray  # (5,) int64 body positions, read with ``indices.BODY`` ... ``STATOR``
+    radial_weights: np.ndarray  # (groups, samples) SRM table, see ``srm.radial_force_tables``
+    radial_c2: np.ndarray  # (groups,) cos^2 of each phase group's angle
+    gap: float  # nominal air gap l_g (m)
+    tab_rate: float  # table samples per second (the rotor's electrical speed)
+
+
+class BatchPhysics(NamedTuple):
+    """``Physics`` of B parameter sets of one model: ``inv_mass``, ``spring_k`` and
+    ``force_limit`` carry a leading axis B; the topology and the motor are shared."""
+
+    inv_mass: np.ndarray  # (B, n)
+    spring_k: np.ndarray  # (B, springs)
+    spring_ends: np.ndarray
+    damper_ends: np.ndarray
+    force_limit: np.ndarray  # (B, dampers)
+    idx: np.ndarray
+    radial_weights: np.ndarray
+    radial_c2: np.ndarray
+    gap: float
+    tab_rate: float
+
+
+class BatchControl(NamedTuple):
+    """One law for B candidates: its id, gains (B, gains), the delay (steps) of the state it
+    sees, and the passive coefficients and coefficient range (B, dampers), N s/m."""
+
+    law: int
+    gains: np.ndarray
+    delay_steps: int
+    passive: np.ndarray
+    c_min: np.ndarray
+    c_max: np.ndarray
+
+
+class BatchRecord(NamedTuple):
+    """What ``run_batch`` writes: ``sums[b, s, o]`` the sum of squares of output o over
+    segment s (steps up to ``segment_ends[s]``, exclusive); ``outputs[b]``/``coeffs[b]`` the
+    per-step outputs and commanded coefficients when their second axis has length n_steps
+    (length 0: not recorded); ``status[b]`` the status code; ``steps_done[b]`` the steps taken
+    (a failed step counts: its outputs at the step's start are valid)."""
+
+    segment_ends: np.ndarray
+    sums: np.ndarray
+    outputs: np.ndarray
+    coeffs: np.ndarray
+    status: np.ndarray
+    steps_done: np.ndarray
+
+
 @njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST)
-def _accelerations(w, pos, vel, acc, z, t, coeff, inv_mass, spring_k, spring_ends, damper_ends,
-                   force_limit, idx, radial_weights, radial_c2, gap, tab_rate):
+def radial_pull(eps, t, p):
+    """The SRM's net radial force on the rotor (N, + pulls the rotor up) at rotor-stator
+    offset ``eps`` (m) and time ``t`` (s), and GAP_CLOSED when the gap closes (else OK).
+
+    Eqs. 17-18 summed over phases: 2 delta eps sum_k T_k c_k^2 / (l^2 - eps^2 c_k^2),
+    c_k = cos(beta_k); phases are grouped by c_k^2 (the table holds 2 delta sum T_k c_k^2
+    per group)."""
+    status = OK
+    k_tab = int(p.tab_rate * t) % p.radial_weights.shape[1]
+    pull = 0.0
+    for m in range(p.radial_c2.shape[0]):
+        room = p.gap * p.gap - eps * eps * p.radial_c2[m]
+        if room <= 0.0:
+            status = GAP_CLOSED
+            room = 1e-3 * p.gap * p.gap
+        pull += p.radial_weights[m, k_tab] * eps / room
+    return pull, status
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST)
+def _accelerations(w, pos, vel, acc, z, t, coeff, p):
     """Accelerations (m/s^2) into row ``acc`` of ``w`` from positions/velocities in rows
-    ``pos``/``vel``. Rows, not views: a view costs reference counting on every call.
-    Element lists, not matrices: a 5-DOF chain has 5 springs, not 25 stiffness entries."""
-    n = inv_mass.shape[0]
+    ``pos``/``vel``, for the ``Physics`` ``p``. Rows, not views: a view costs reference
+    counting on every call. Element lists, not matrices: a 5-DOF chain has 5 springs, not
+    25 stiffness entries."""
+    n = p.inv_mass.shape[0]
     for i in range(n):
         w[acc, i] = 0.0
-    for s in range(spring_k.shape[0]):
-        upper = spring_ends[s, 0]
-        lower = spring_ends[s, 1]
+    for s in range(p.spring_k.shape[0]):
+        upper = p.spring_ends[s, 0]
+        lower = p.spring_ends[s, 1]
         stretch = w[pos, upper] - (z if lower < 0 else w[pos, lower])
-        force = spring_k[s] * stretch
+        force = p.spring_k[s] * stretch
         w[acc, upper] -= force
         if lower >= 0:
             w[acc, lower] += force
-    for d in range(damper_ends.shape[0]):
-        upper = damper_ends[d, 0]
-        lower = damper_ends[d, 1]
+    for d in range(p.damper_ends.shape[0]):
+        upper = p.damper_ends[d, 0]
+        lower = p.damper_ends[d, 1]
         force = coeff[d] * (w[vel, upper] - w[vel, lower])
-        if force > force_limit[d]:
-            force = force_limit[d]
-        elif force < -force_limit[d]:
-            force = -force_limit[d]
+        if force > p.force_limit[d]:
+            force = p.force_limit[d]
+        elif force < -p.force_limit[d]:
+            force = -p.force_limit[d]
         w[acc, upper] -= force
         w[acc, lower] += force
     status = OK
-    n_tab = radial_weights.shape[1]
-    if n_tab > 0:
-        rotor = idx[ROTOR]
-        stator = idx[STATOR]
-        eps = w[pos, rotor] - w[pos, stator]
-        k_tab = int(tab_rate * t) % n_tab
-        # Eqs. 17-18 summed over phases: the force on the rotor is
-        # 2 delta eps sum_k T_k c_k^2 / (l^2 - eps^2 c_k^2), c_k = cos(beta_k); phases are
-        # grouped by c_k^2 (the table holds 2 delta sum T_k c_k^2 per group).
-        pull = 0.0
-        for m in range(radial_c2.shape[0]):
-            room = gap * gap - eps * eps * radial_c2[m]
-            if room <= 0.0:
-                status = GAP_CLOSED
-                room = 1e-3 * gap * gap
-            pull += radial_weights[m, k_tab] * eps / room
+    if p.radial_weights.shape[1] > 0:
+        rotor = p.idx[ROTOR]
+        stator = p.idx[STATOR]
+        pull, status = radial_pull(w[pos, rotor] - w[pos, stator], t, p)
         w[acc, rotor] += pull
         w[acc, stator] -= pull
     for i in range(n):
-        w[acc, i] *= inv_mass[i]
+        w[acc, i] *= p.inv_mass[i]
     return status
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST)
-def rk4_step(x, v, z0, z1, t, dt, coeff, inv_mass, spring_k, spring_ends, damper_ends,
-             force_limit, idx, radial_weights, radial_c2, gap, tab_rate, work):
+def rk4_step(x, v, z0, z1, t, dt, coeff, p, work):
     """Advance positions ``x`` and velocities ``v`` (n each) in place by ``dt`` (s) from ``t``.
 
     Parameters
     ----------
-    x, v : (n,) float64, m and m/s, updated in place
-    z0, z1 : road height (m) at t and t + dt; linear in between (first-order hold)
-    t, dt : time (s) at the start of the step, step (s)
-    coeff : (dampers,) damper coefficients (N s/m), held over the step
-    inv_mass : (n,) 1 / mass (1/kg)
-    spring_k, spring_ends : (springs,) stiffness (N/m); (springs, 2) upper and lower body
-        index, lower -1 for the road
-    damper_ends : (dampers, 2) upper and lower body index
-    force_limit : (dampers,) |force| limit (N)
-    idx : (5,) body positions, read with ``indices.BODY`` ... ``indices.STATOR``
-    radial_weights, radial_c2 : SRM radial-force tables (``srm.radial_force_tables``)
-    gap : nominal air gap l_g (m)
-    tab_rate : table samples per second (the rotor's electrical speed)
-    work : (9, n) scratch; on return row 0 holds the accelerations and row 8 the positions
-        at the start of the step (time t), from which ``step_outputs`` forms the outputs at t
+    x, v : (n,) float64
+        Positions (m) and velocities (m/s), updated in place.
+    z0, z1 : float
+        Road height (m) at t and t + dt; linear in between (first-order hold).
+    t, dt : float
+        Time (s) at the start of the step, step (s).
+    coeff : (dampers,) float64
+        Damper coefficients (N s/m), held over the step.
+    p : Physics
+        The parameter set's arrays.
+    work : (9, n) float64
+        Scratch; on return row 0 holds the accelerations and row 8 the positions at the
+        start of the step (time t), from which ``step_outputs`` forms the outputs at t.
 
-    Returns OK, GAP_CLOSED or NOT_FINITE.
+    Returns
+    -------
+    int
+        OK, GAP_CLOSED or NOT_FINITE.
     """
-    n = inv_mass.shape[0]
+    n = p.inv_mass.shape[0]
     half = 0.5 * dt
     zm = 0.5 * (z0 + z1)
     # rows: 0-3 stage accelerations, 4 stage positions, 5-7 stage velocities, 8 x(t)
@@ -115,26 +185,19 @@ def rk4_step(x, v, z0, z1, t, dt, coeff, inv_mass, spring_k, spring_ends, damper
         work[8, i] = x[i]
         work[4, i] = x[i]
         work[5, i] = v[i]
-    s = _accelerations(work, 4, 5, 0, z0, t, coeff, inv_mass, spring_k, spring_ends, damper_ends,
-                       force_limit, idx, radial_weights, radial_c2, gap, tab_rate)
+    s = _accelerations(work, 4, 5, 0, z0, t, coeff, p)
     for i in range(n):
         work[4, i] = x[i] + half * v[i]
         work[6, i] = v[i] + half * work[0, i]
-    s |= _accelerations(work, 4, 6, 1, zm, t + half, coeff, inv_mass, spring_k, spring_ends,
-                        damper_ends, force_limit, idx, radial_weights, radial_c2, gap,
-                        tab_rate)
+    s |= _accelerations(work, 4, 6, 1, zm, t + half, coeff, p)
     for i in range(n):
         work[4, i] = x[i] + half * work[6, i]
         work[7, i] = v[i] + half * work[1, i]
-    s |= _accelerations(work, 4, 7, 2, zm, t + half, coeff, inv_mass, spring_k, spring_ends,
-                        damper_ends, force_limit, idx, radial_weights, radial_c2, gap,
-                        tab_rate)
+    s |= _accelerations(work, 4, 7, 2, zm, t + half, coeff, p)
     for i in range(n):
         work[4, i] = x[i] + dt * work[7, i]
         work[5, i] = v[i] + dt * work[2, i]
-    s |= _accelerations(work, 4, 5, 3, z1, t + dt, coeff, inv_mass, spring_k, spring_ends,
-                        damper_ends, force_limit, idx, radial_weights, radial_c2, gap,
-                        tab_rate)
+    s |= _accelerations(work, 4, 5, 3, z1, t + dt, coeff, p)
     sixth = dt / 6.0
     total = 0.0
     for i in range(n):
@@ -155,71 +218,74 @@ def step_outputs(work, z, idx, out):
     out[3] = work[8, idx[ROTOR]] - work[8, idx[STATOR]]  # MGD
 
 
-@njit(cache=True, parallel=True, error_model="numpy", fastmath=_FAST)
-def run_batch(state0, road, dt, inv_mass, spring_k, spring_ends, damper_ends, passive,
-              coeff_min, coeff_max, force_limit, idx, radial_weights, radial_c2, gap,
-              tab_rate, law, gains, delay_steps, segment_ends,
-              sums, record_outputs, record_coeffs, status, steps_done):
-    """Run B candidates over ``road`` (len n_steps + 1 samples at spacing dt).
+@njit(cache=True, inline="always", error_model="numpy")
+def _candidate(bp, b):
+    """Candidate ``b``'s ``Physics`` out of a ``BatchPhysics`` (views, no copies)."""
+    return Physics(bp.inv_mass[b], bp.spring_k[b], bp.spring_ends, bp.damper_ends, bp.force_limit[b],
+                   bp.idx, bp.radial_weights, bp.radial_c2, bp.gap, bp.tab_rate)
 
-    Per-candidate arrays (masses, spring rates, damper coefficients and limits, gains)
-    carry a leading axis B; the topology (spring and damper ends) is shared.
-    ``sums[b, s, o]`` receives the sum of squares of output o over segment s (steps up
-    to ``segment_ends[s]``, exclusive);
-    ``record_*[b]`` receive the per-step outputs and commanded coefficients when their
-    second axis has length n_steps (pass length 0 to skip recording).
-    The control law sees the state ``delay_steps`` steps old (0: the current one).
-    ``status[b]`` gets the candidate's status code and ``steps_done[b]`` the steps taken
-    (a failed step counts: its outputs at the step's start are valid).
-    """
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _command(k, law, g_b, x, v, road, idx, p_b, lo_b, hi_b, coeff, history, delay_steps):
+    """The law's coefficients for step ``k`` into ``coeff``, from the state ``delay_steps`` old
+    (kept in the ring buffer ``history`` of measured (x, v, z))."""
+    if delay_steps == 0:
+        command_coefficients(law, g_b, x, v, road[k], idx, p_b, lo_b, hi_b, coeff)
+        return
+    n = x.shape[0]
+    slot = k % (delay_steps + 1)
+    for i in range(n):
+        history[slot, i] = x[i]
+        history[slot, n + i] = v[i]
+    history[slot, 2 * n] = road[k]
+    old = history[(k - delay_steps) % (delay_steps + 1) if k >= delay_steps else 0]
+    command_coefficients(law, g_b, old[:n], old[n:2 * n], old[2 * n], idx, p_b, lo_b, hi_b, coeff)
+
+
+@njit(cache=True, parallel=True, error_model="numpy", fastmath=_FAST)
+def run_batch(state0, road, dt, physics, control, record):
+    """Run B candidates over ``road`` (n_steps + 1 samples at spacing ``dt``) from ``state0``
+    (B, 2n), with ``BatchPhysics`` ``physics`` and ``BatchControl`` ``control``, into the
+    ``BatchRecord`` ``record``. Candidates run in parallel (``prange``)."""
     n_cand = state0.shape[0]
     n_steps = road.shape[0] - 1
-    n = inv_mass.shape[1]
-    n_damp = damper_ends.shape[0]
-    recording = record_outputs.shape[1] == n_steps
+    n = physics.inv_mass.shape[1]
+    n_damp = physics.damper_ends.shape[0]
+    # the record's arrays taken out before the parallel loop: numba's parfor lowering
+    # dropped stores through a tuple's attribute inside prange (steps_done stayed 0)
+    ends, sums, rec_out, rec_c = record.segment_ends, record.sums, record.outputs, record.coeffs
+    status, steps_done = record.status, record.steps_done
+    recording = rec_out.shape[1] == n_steps
+    law, delay_steps = control.law, control.delay_steps
     for b in prange(n_cand):
+        p = _candidate(physics, b)
         x = state0[b, :n].copy()
         v = state0[b, n:].copy()
         work = np.empty((9, n))
-        coeff = passive[b].copy()
+        coeff = control.passive[b].copy()
         outs = np.empty(N_OUTPUTS)
-        # measured state (x, v, z) ring buffer: the law sees it delay_steps old
         history = np.zeros((delay_steps + 1, 2 * n + 1))
         # per-candidate views, taken once: a view per step costs reference counting
-        m_b, k_b = inv_mass[b], spring_k[b]
-        lim_b, g_b, p_b = force_limit[b], gains[b], passive[b]
-        lo_b, hi_b = coeff_min[b], coeff_max[b]
+        g_b, p_b = control.gains[b], control.passive[b]
+        lo_b, hi_b = control.c_min[b], control.c_max[b]
         sums_b = sums[b]
         seg = 0
         st = OK
         done = 0
         for k in range(n_steps):
-            if law == PASSIVE and k > 0:
-                pass  # constant coefficients, set at k = 0
-            elif delay_steps == 0:
-                command_coefficients(law, g_b, x, v, road[k], idx, p_b, lo_b, hi_b, coeff)
-            else:
-                slot = k % (delay_steps + 1)
-                for i in range(n):
-                    history[slot, i] = x[i]
-                    history[slot, n + i] = v[i]
-                history[slot, 2 * n] = road[k]
-                old = history[(k - delay_steps) % (delay_steps + 1) if k >= delay_steps else 0]
-                command_coefficients(law, g_b, old[:n], old[n:2 * n], old[2 * n], idx, p_b, lo_b,
-                                     hi_b, coeff)
-            st = rk4_step(x, v, road[k], road[k + 1], k * dt, dt, coeff, m_b, k_b, spring_ends,
-                          damper_ends, lim_b, idx, radial_weights, radial_c2, gap, tab_rate,
-                          work)
-            step_outputs(work, road[k], idx, outs)
-            while seg < segment_ends.shape[0] - 1 and k >= segment_ends[seg]:
+            if law != PASSIVE or k == 0:  # passive: constant coefficients, set at k = 0
+                _command(k, law, g_b, x, v, road, p.idx, p_b, lo_b, hi_b, coeff, history, delay_steps)
+            st = rk4_step(x, v, road[k], road[k + 1], k * dt, dt, coeff, p, work)
+            step_outputs(work, road[k], p.idx, outs)
+            while seg < ends.shape[0] - 1 and k >= ends[seg]:
                 seg += 1
             for o in range(N_OUTPUTS):
                 sums_b[seg, o] += outs[o] * outs[o]
             if recording:
                 for o in range(N_OUTPUTS):
-                    record_outputs[b, k, o] = outs[o]
+                    rec_out[b, k, o] = outs[o]
                 for d in range(n_damp):
-                    record_coeffs[b, k, d] = coeff[d]
+                    rec_c[b, k, d] = coeff[d]
             done = k + 1
             if st != OK:
                 break

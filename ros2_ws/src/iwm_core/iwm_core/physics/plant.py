@@ -115,6 +115,12 @@ class KernelArrays:
         arrays.check_step_stability(model, config.dt)
         return arrays
 
+    def physics(self) -> kernel.Physics:
+        """The arrays as ``kernel.rk4_step`` takes them."""
+        return kernel.Physics(self.inv_mass, self.spring_k, self.spring_ends, self.damper_ends,
+                              self.force_limit, self.idx, self.radial_weights, self.radial_c2,
+                              float(self.gap), float(self.tab_rate))
+
     def fastest_rate(self, model: LumpedModel) -> float:
         """Largest |eigenvalue| (1/s) of the linearised model at the largest coefficients
         and the peak negative stiffness: what bounds the explicit step."""
@@ -167,6 +173,7 @@ class Plant:
     def __init__(self, config: PlantConfig, initial_road_height: float = 0.0) -> None:
         self.config = config
         self.arrays = KernelArrays.from_config(config)
+        self._physics = self.arrays.physics()
         n = self.arrays.inv_mass.size
         self._work = np.zeros((9, n))
         self._outs = np.zeros(kernel.N_OUTPUTS)
@@ -214,9 +221,7 @@ class Plant:
         before = self.state.copy()
         t = self.time
         status = kernel.rk4_step(self._x, self._v, road_now, road_next, t, self.config.dt, coeff,
-                                 a.inv_mass, a.spring_k, a.spring_ends, a.damper_ends,
-                                 a.force_limit, a.idx, a.radial_weights, a.radial_c2, a.gap,
-                                 a.tab_rate, self._work)
+                                 self._physics, self._work)
         if status != kernel.OK:
             self.state[:] = before
             reason = "air gap closed" if status == kernel.GAP_CLOSED else "state not finite"

@@ -80,9 +80,15 @@ class Control:
     delay_steps: int = 0
 
 
-def _stack(arrays: Sequence[KernelArrays]) -> dict[str, Array]:
-    names = ("inv_mass", "spring_k", "passive", "c_min", "c_max", "force_limit")
-    return {n: np.ascontiguousarray(np.stack([getattr(a, n) for a in arrays])) for n in names}
+def _stack(arrays: Sequence[KernelArrays], name: str) -> Array:
+    return np.ascontiguousarray(np.stack([getattr(a, name) for a in arrays]))
+
+
+def _batch_physics(arrays: Sequence[KernelArrays]) -> kernel.BatchPhysics:
+    shared = arrays[0].physics()
+    return kernel.BatchPhysics(**{**shared._asdict(), "inv_mass": _stack(arrays, "inv_mass"),
+                                  "spring_k": _stack(arrays, "spring_k"),
+                                  "force_limit": _stack(arrays, "force_limit")})
 
 
 def _road_samples(road: RoadProfile | Array, speed: float, dt: float, n_steps: int) -> Array:
@@ -104,7 +110,6 @@ def _execute(arrays: Sequence[KernelArrays], road: Array, dt: float,
         raise ConfigError("batch: all parameter sets must be of one model")
     if segments[-1].end != n_steps:
         raise ConfigError(f"segments end at step {segments[-1].end}, the road has {n_steps}")
-    stacked = _stack(arrays)
     state0 = np.zeros((n_cand, 2 * n))
     state0[:, :n] = road[0]
     n_gains = max([len(c.gains) for c in control] + [1])
@@ -123,12 +128,10 @@ def _execute(arrays: Sequence[KernelArrays], road: Array, dt: float,
     status = np.zeros(n_cand, dtype=np.int64)
     steps_done = np.zeros(n_cand, dtype=np.int64)
     ends = np.array([s.end for s in segments], dtype=np.int64)
-    kernel.run_batch(state0, road, dt, stacked["inv_mass"], stacked["spring_k"],
-                     first.spring_ends, first.damper_ends, stacked["passive"],
-                     stacked["c_min"], stacked["c_max"], stacked["force_limit"], first.idx,
-                     first.radial_weights, first.radial_c2, first.gap, first.tab_rate,
-                     laws.pop(), gains, delays.pop(), ends, sums, rec_out,
-                     rec_c, status, steps_done)
+    batch_control = kernel.BatchControl(laws.pop(), gains, delays.pop(), _stack(arrays, "passive"),
+                                        _stack(arrays, "c_min"), _stack(arrays, "c_max"))
+    written = kernel.BatchRecord(ends, sums, rec_out, rec_c, status, steps_done)
+    kernel.run_batch(state0, road, dt, _batch_physics(arrays), batch_control, written)
     lengths = np.array([s.end - s.start for s in segments], float)
     seg_rms = np.sqrt(sums / lengths[None, :, None])
     overall = np.sqrt(sums.sum(axis=1) / n_steps)
