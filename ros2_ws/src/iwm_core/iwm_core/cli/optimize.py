@@ -42,6 +42,7 @@ from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import PAPER_DRIVE, drive_profile
 from iwm_core.physics.simulation import run_batch, segments_for
 from iwm_core.physics.srm import load_srm_parameters
+from iwm_core.plots import plot_convergence
 from iwm_core.study.batches import EngineBatches
 from iwm_core.study.engine import Engine
 
@@ -92,29 +93,11 @@ def _verify(problem: MatchingProblem, before: DvaParameters, after: DvaParameter
             for r, road_class in enumerate(problem.roads)}
 
 
-def _plot(path: Path, cs: list[Generation], de: DeResult | None) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    evals = [g.evaluations for g in cs]
-    ax.plot(evals, [g.best_objective for g in cs], label="cuckoo search, best")
-    ax.plot(evals, [g.mean_objective for g in cs], alpha=0.5, label="cuckoo search, mean of nests")
-    if de is not None and de.history:
-        de_evals = de.population * np.arange(2, len(de.history) + 2)
-        ax.plot(de_evals, np.minimum(de.history, 2.0), "--", label="differential evolution, best")
-    ax.set_xlabel("objective evaluations (a cuckoo generation costs about 1.7 x nests)")
-    ax.set_ylabel("objective S (1 = Table 1 design)")
-    ax.set_title("Optimal matching: convergence (cf. paper Fig. 2)")
-    best = [g.best_objective for g in cs]
-    ax.set_ylim(min(best) - 0.02, max(min(1.05, max(g.mean_objective for g in cs)), best[0]) + 0.02)
-    ax.grid(alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+def _plot(path: Path, cs: list[Generation], de: DeResult | None) -> Path:
+    de_evals = de.population * np.arange(2, len(de.history) + 2, dtype=float) if de is not None and de.history else None
+    return plot_convergence(path, np.array([g.evaluations for g in cs]), np.array([g.best_objective for g in cs]),
+                            np.array([g.mean_objective for g in cs]), de_evals,
+                            np.asarray(de.history) if de_evals is not None and de is not None else None)
 
 
 def _markdown(res: dict[str, Any]) -> str:

@@ -8,8 +8,9 @@ import time
 from pathlib import Path
 
 from iwm_core.cli.common import MAX_WORKERS, CommandParser, bounded_int, jsonable, make_out_dir, run_command
+from iwm_core.plots import plot_study
 from iwm_core.study.engine import Engine
-from iwm_core.study.report import plot_summary, write_table
+from iwm_core.study.report import write_table
 from iwm_core.study.runs import run_study
 from iwm_core.study.spec import KEYS, load_spec
 
@@ -39,7 +40,7 @@ def _main(argv: list[str] | None) -> int:
         rows = run_study(spec, engine)
         where = engine.where
     wall = time.perf_counter() - start
-    files = write_table(rows, args.out) + plot_summary(rows, args.out)
+    files = write_table(rows, args.out) + plot_study(rows, args.out)
     failed = sum(1 for r in rows if r["segment"] == "all" and r["status"] != "ok")
     summary = {"spec": str(args.spec), "values": spec.values, "runs": len(spec.cases), "rows": len(rows),
                "failed_runs": failed, "where": where, "wall_time_s": wall,

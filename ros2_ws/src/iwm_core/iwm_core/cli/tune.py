@@ -62,7 +62,7 @@ from iwm_core.physics.roads import RoadProfile, iso8608_profile
 from iwm_core.physics.scenario import with_damper_limits
 from iwm_core.physics.simulation import Control, run
 from iwm_core.physics.srm import load_srm_parameters
-from iwm_core.plots import Trace, plot_psd, plot_time_series
+from iwm_core.plots import Trace, plot_bound, plot_front, plot_psd, plot_time_series
 
 __all__ = ["TuneRun", "build_parser", "compute", "main", "summarise", "write_outputs"]
 KEYS = paper.OUTPUTS
@@ -93,86 +93,26 @@ def build_parser() -> CommandParser:
     return p
 
 
-def _plot_front(path: Path, hybrid: ParetoFront, lqr: ParetoFront, passive: np.ndarray, chosen: np.ndarray) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    def imp(rms: np.ndarray) -> np.ndarray:
-        return np.asarray(100 * (1 - rms / passive[None, :]))
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.8))
-    ev = imp(hybrid.evaluated_rms[np.all(np.isfinite(hybrid.evaluated_rms), axis=1)])
-    ax.scatter(ev[:, 0], ev[:, 1], s=3, c="0.8", label="hybrid, all evaluated")
-    h = imp(hybrid.rms)
-    ax.plot(h[:, 0], h[:, 1], "o-", ms=3, label="hybrid Pareto front (NSGA-II)")
-    q = imp(lqr.rms)
-    ax.plot(q[lqr.feasible, 0], q[lqr.feasible, 1], "s--", ms=3, label="clipped-optimal (LQR) front")
-    ax.plot(chosen[0], chosen[1], "r*", ms=14, label="chosen")
-    ax.plot(paper.TABLE5_IMPROVEMENT["SMA"], paper.TABLE5_IMPROVEMENT["TD"], "kx", ms=10, mew=2,
-            label="paper Table 5")
-    ax.plot(0, 0, "k+", ms=10, label="passive (optimised)")
-    ax.set_xlabel("SMA improvement over passive (%)")
-    ax.set_ylabel("TD improvement over passive (%)")
-    ax.set_title("Pareto front, C road 60 km/h (cf. paper Fig. 5)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+def _improvement(rms: np.ndarray, passive: np.ndarray) -> np.ndarray:
+    return np.asarray(100 * (1 - np.asarray(rms, float).reshape(-1, 4) / passive[None, :]))
 
 
-def _plot_bound(path: Path, t: TuneRun) -> None:
-    """Improvements of the hybrid front, the clipped-optimal sweep and the active H2 bound,
-    with the paper's point, in two projections of the four indices."""
-    import matplotlib
+def _plot_front(path: Path, t: TuneRun) -> Path:
+    evaluated = _improvement(t.front.evaluated_rms, t.passive)
+    return plot_front(path, _improvement(t.front.rms, t.passive), _improvement(t.lqr.rms[t.lqr.feasible], t.passive),
+                      t.improvement, PAPER_TARGET, evaluated, road=_road_label(t))
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    def imp(rms: np.ndarray) -> np.ndarray:
-        return np.asarray(100 * (1 - rms / t.passive[None, :]))
-
-    active = np.asarray(t.active.get("sweep_improvement", np.zeros((0, 4))))
-    active = active[np.all(np.isfinite(active), axis=1)]
-    hybrid = imp(t.front.rms)
-    clipped = imp(t.clipped.rms[t.clipped.feasible]) if t.clipped is not None else np.zeros((0, 4))
+def _plot_bound(path: Path, t: TuneRun) -> Path:
+    active = np.asarray(t.active.get("sweep_improvement", np.zeros((0, 4))), float)
+    clipped = _improvement(t.clipped.rms[t.clipped.feasible], t.passive) if t.clipped is not None else np.zeros((0, 4))
     closest = np.array([t.active["closest_improvement"][k] for k in KEYS]) if t.active else None
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5.6))
-    for ax, (i, j) in zip(axes, ((0, 3), (1, 2))):
-        # the 4-D active set seen in two indices: its points that also reach the paper in the
-        # other two are dark; the paper's point is inside the bound if one of them lies above
-        # and to the right of it
-        others = [k for k in range(4) if k not in (i, j)]
-        meets = np.all(active[:, others] >= PAPER_TARGET[others][None], axis=1)
-        ax.scatter(active[~meets, i], active[~meets, j], s=3, c="0.85",
-                   label="active H2 bound: LQR, ideal actuators, weights swept (linearised plant)")
-        ax.scatter(active[meets, i], active[meets, j], s=5, c="0.35",
-                   label="... of those, reaching the paper in the other two indices")
-        ax.scatter(clipped[:, i], clipped[:, j], s=10, marker="s", c="C1", label="clipped-optimal, LQR weights "
-                   "swept (nonlinear plant)")
-        ax.scatter(hybrid[:, i], hybrid[:, j], s=10, c="C0", label="hybrid front, four objectives (nonlinear plant)")
-        ax.plot(t.improvement[i], t.improvement[j], "r*", ms=15, label="hybrid, chosen")
-        if closest is not None:
-            ax.plot(closest[i], closest[j], "kD", ms=7, label="active bound: closest to Table 5")
-        ax.plot(PAPER_TARGET[i], PAPER_TARGET[j], "kx", ms=11, mew=2.5, label="paper Table 5")
-        ax.axvline(PAPER_TARGET[i], color="k", lw=0.6, ls=":")
-        ax.axhline(PAPER_TARGET[j], color="k", lw=0.6, ls=":")
-        ax.set_xlim(-20, 100)
-        ax.set_ylim(-20, 100)
-        ax.set_xlabel(f"{KEYS[i]} improvement over passive (%)")
-        ax.set_ylabel(f"{KEYS[j]} improvement over passive (%)")
-        ax.set_title(f"dark grey: {KEYS[others[0]]} and {KEYS[others[1]]} also at least the paper's", fontsize=8,
-                     loc="left")
-        ax.grid(alpha=0.3)
-    handles, labels = axes[0].get_legend_handles_labels()
-    fig.suptitle("C road, 60 km/h: what the semi-active laws reach, and what any controller at the dampers can "
-                 "(simulated)", y=0.99, fontsize=10)
-    fig.legend(handles, labels, loc="upper center", ncol=3, frameon=False, fontsize=8, bbox_to_anchor=(0.5, 0.955))
-    fig.tight_layout(rect=(0, 0, 1, 0.84))
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return plot_bound(path, active, _improvement(t.front.rms, t.passive), clipped, t.improvement, closest,
+                      PAPER_TARGET, road=_road_label(t))
+
+
+def _road_label(t: TuneRun) -> str:
+    return f"{t.duration:g} s of C road, {t.config.speed * 3.6:g} km/h"  # tune always tunes on class C
 
 
 def _table5(res: dict[str, Any]) -> str:
@@ -388,7 +328,7 @@ def write_outputs(out: Path, t: TuneRun, res: dict[str, Any]) -> None:
             writer.writerow(["hybrid", *g, "", *r, True, i == t.chosen])
         for w, r, ok in zip(t.lqr.gains, t.lqr.rms, t.lqr.feasible):
             writer.writerow(["clipped-optimal", *[""] * 5, w, *r, ok, False])
-    _plot_front(out / "pareto.png", t.front, t.lqr, t.passive, t.improvement)
+    _plot_front(out / "pareto.png", t)
     _plot_bound(out / "bound.png", t)
     config = t.config
     dampers = config.model.damper_names

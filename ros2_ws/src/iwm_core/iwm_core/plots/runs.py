@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from iwm_core.physics.metrics import welch_psd
 from iwm_core.physics.models import OUTPUT_NAMES
 
-__all__ = ["Trace", "default_window", "plot_psd", "plot_time_series", "plot_timing", "write_series_csv"]
+__all__ = ["Trace", "default_window", "plot_psd", "plot_time_series", "plot_timing", "pyplot", "write_series_csv"]
 
 Array = NDArray[np.float64]
 # (name, scale to the drawn unit, unit drawn, PSD unit)
@@ -44,7 +44,8 @@ class Trace:
     dampers: tuple[str, ...] = ()
 
 
-def _pyplot():  # type: ignore[no-untyped-def]
+def pyplot():  # type: ignore[no-untyped-def]
+    """matplotlib.pyplot on the Agg backend (files only; no display needed)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -75,7 +76,7 @@ def default_window(traces: list[Trace], seconds: float = 3.0) -> tuple[float, fl
 def plot_time_series(traces: list[Trace], path: Path, window: tuple[float, float] | None = None,
                      title: str = "Time responses") -> Path:
     """The four outputs (and the coefficients, when a trace has them) against sim time."""
-    plt = _pyplot()
+    plt = pyplot()
     t0, t1 = window or default_window(traces)
     with_coeff = [tr for tr in traces if tr.coefficients.size]
     dampers = with_coeff[0].dampers if with_coeff else ()
@@ -110,7 +111,7 @@ def plot_time_series(traces: list[Trace], path: Path, window: tuple[float, float
 
 def plot_psd(traces: list[Trace], path: Path, title: str = "PSD of the responses") -> Path:
     """One-sided Welch PSD (Hann, 4 s segments, 50 % overlap) of the four outputs, in SI."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(2, 2, figsize=(9, 6.8))
     lines = []
     lo, hi = PSD_BAND_HZ
@@ -140,7 +141,7 @@ def plot_psd(traces: list[Trace], path: Path, title: str = "PSD of the responses
 def plot_timing(labels: list[str], latencies_us: list[Array], ages: list[dict[int, int]], path: Path) -> Path:
     """Histograms of the command latency (us, from the recorder's arrival times) and of the
     age of the command the plant applied (steps), one series per run."""
-    plt = _pyplot()
+    plt = pyplot()
     from matplotlib.ticker import MaxNLocator
 
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
