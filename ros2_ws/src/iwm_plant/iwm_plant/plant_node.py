@@ -32,7 +32,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from iwm_core.errors import SimulationError
-from iwm_core.loop.policy import CommandRefusedError, PolicyConfig, StepPolicy
+from iwm_core.loop.policy import CommandRefusedError, StepPolicy
 from iwm_core.loop.road_buffer import RoadChunkError
 from iwm_core.loop.timing import StepTiming
 from iwm_core.physics.metrics import RunningRms
@@ -61,7 +61,7 @@ from iwm_msgs_py.node.throttled import ThrottledWarning
 
 from .inputs import ForeignCommandError, decode_command, decode_road
 from .peers import Peer, qualified_name
-from .plant_params import PARAMETERS, declare_parameters
+from .plant_params import PARAMETERS, declare_parameters, policy_config
 from .plant_report import PlantCounts, done_table
 from .reporting import PlantReporter
 
@@ -88,9 +88,22 @@ class PlantNode(Node):
         self.model = config.model
         self.passive = self.model.damper_coefficients
         self.dt_ns = int(round(self.cfg.dt * 1e9))
-        self.policy = StepPolicy(self._policy_config(), self.passive)
+        self.policy = StepPolicy(policy_config(self.cfg), self.passive)
         self.add_on_set_parameters_callback(change_checker(lambda: PARAMETERS))
         self.add_post_set_parameters_callback(self._apply_change)
+        self._init_run_state()
+        self._init_outputs()
+        self.reports = PlantReporter(self)
+        self._init_inputs()
+        self.peer_configs: dict[str, dict[str, str]] = {}
+        self.create_subscription(DiagnosticArray, TOPIC_CONFIG,
+                                 lambda msg: self.peer_configs.update(configurations_of(msg)), ROAD_QOS)
+        self.configuration = ConfigurationPublisher(self, lambda: {"model.name": self.model.name,
+                                                                   **design_values(config)})
+        self.get_logger().info(f"plant {self.model.name}, {self.cfg.speed_kmh:g} km/h, dt {self.cfg.dt:g} s, "
+                               f"mode {self.cfg.mode}; controller {self.controller.name}, road {self.road_peer.name}")
+
+    def _init_run_state(self) -> None:
         self.counts = PlantCounts()
         self.command_latency_ns: int | None = None
         self._sent_ns = [0] * _SENT_RING
@@ -105,6 +118,9 @@ class PlantNode(Node):
         self._last_state = b""
         self.warn_command = ThrottledWarning(self.get_logger())
         self._warn_road = ThrottledWarning(self.get_logger())
+
+    def _init_outputs(self) -> None:
+        """The recorded streams' wires, buffers and publishers, and their counts."""
         me = self.get_fully_qualified_name()
         self._state_wire = state_wire(self.model.bodies, source=me)
         self._outputs_wire = outputs_wire()
@@ -123,7 +139,9 @@ class PlantNode(Node):
         # the counts' keys, resolved once (a publisher's topic_name asks rcl each time: 4-5 us)
         self._topic_of = {"state": self.state_pub.topic_name, "outputs": self.outputs_pub.topic_name,
                           "clock": self.clock_pub.topic_name, "applied": self.applied_pub.topic_name}
-        self.reports = PlantReporter(self)
+
+    def _init_inputs(self) -> None:
+        """Commands and road, each from one named peer (refused by sender before decoding)."""
         self.command_sub = self.create_subscription(JointState, TOPIC_COMMAND, self._on_command, CONTROL_QOS,
                                                     raw=True)
         self.road_sub = self.create_subscription(PathMsg, TOPIC_ROAD, self._on_road, ROAD_QOS, raw=True)
@@ -133,22 +151,11 @@ class PlantNode(Node):
         self.counts.controller, self.counts.road = self.controller.name, self.road_peer.name
         self._command_wire = command_wire(self.model.damper_names, source=self.controller.name)
         self._road_wire = road_wire(source=self.road_peer.name)
-        self.peer_configs: dict[str, dict[str, str]] = {}
-        self.create_subscription(DiagnosticArray, TOPIC_CONFIG, self._on_config, ROAD_QOS)
-        self.configuration = ConfigurationPublisher(self, lambda: {"model.name": self.model.name,
-                                                                   **design_values(config)})
-        self.get_logger().info(f"plant {self.model.name}, {self.cfg.speed_kmh:g} km/h, dt {self.cfg.dt:g} s, "
-                               f"mode {self.cfg.mode}; controller {self.controller.name}, road {self.road_peer.name}")
 
     @property
     def command(self) -> np.ndarray:
         """The command in force (N s/m, before the plant's clipping)."""
         return self.policy.command
-
-    def _policy_config(self) -> PolicyConfig:
-        return PolicyConfig(self.dt_ns, int(round(self.cfg.command_timeout / self.cfg.dt)),
-                            int(round(self.cfg.road_timeout / self.cfg.dt)), int(self.cfg.stall_timeout * 1e9),
-                            self.cfg.mode == "lockstep")
 
     def _apply_change(self, params: list[RosParameter]) -> None:
         # callbacks run between steps on the executor's thread: in force from the next step
@@ -156,7 +163,7 @@ class PlantNode(Node):
         if not names:
             return
         self.cfg = replace(self.cfg, **{p.name: float(p.value) for p in params if p.name in names})  # type: ignore[arg-type]
-        self.policy.config = self._policy_config()
+        self.policy.config = policy_config(self.cfg)
         self.get_logger().info(", ".join(f"{n} {getattr(self.cfg, n):g} s" for n in names)
                                + f" from step {self.plant.steps}")
         self.configuration.publish()
@@ -183,9 +190,6 @@ class PlantNode(Node):
         return now_ns - self.plant.steps * self.dt_ns
 
     # -- inputs -------------------------------------------------------------------------
-    def _on_config(self, msg: DiagnosticArray) -> None:
-        self.peer_configs.update(configurations_of(msg))
-
     def _on_road(self, data: bytes) -> None:
         try:
             chunk = decode_road(data, self._road_wire, self.road_peer.name, self.dt_ns)

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 from rclpy.node import Node
 
+from iwm_core.loop.policy import PolicyConfig
 from iwm_msgs_py.node.params import Param, declare
 from iwm_msgs_py.node.shared_params import CPU, DT, MODEL, PARAMS_FILE, RADIAL_FORCE, RT_PRIORITY, SPEED_KMH
 
@@ -64,3 +65,9 @@ SUMMARY = ("Plant node: integrates the IWM-suspension and SRM air-gap dynamics a
 
 def declare_parameters(node: Node) -> PlantNodeConfig:
     return PlantNodeConfig(**declare(node, PARAMETERS))  # type: ignore[arg-type]
+
+
+def policy_config(cfg: PlantNodeConfig) -> PolicyConfig:
+    """The step policy's settings from the node's: timeouts in steps, the stall bound in ns."""
+    return PolicyConfig(int(round(cfg.dt * 1e9)), int(round(cfg.command_timeout / cfg.dt)),
+                        int(round(cfg.road_timeout / cfg.dt)), int(cfg.stall_timeout * 1e9), cfg.mode == "lockstep")
