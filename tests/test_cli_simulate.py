@@ -35,6 +35,13 @@ def test_json_has_the_four_rms_and_the_drive_segments() -> None:
     assert 1.5 < sma[1] / sma[0] < 2.6 and 1.5 < sma[2] / sma[1] < 2.6
 
 
+def test_a_segment_duration_off_the_step_grid_is_rounded_to_whole_steps() -> None:
+    # 3 x round(6666.67) = 20001 steps, the whole rounded once 20000: they must agree
+    result = _run("--road", "drive", "--duration", "6.66667", "--json")
+    assert result.returncode == 0, result.stderr
+    assert [s["duration_s"] for s in json.loads(result.stdout)["segments"]] == pytest.approx([6.667] * 3, abs=1e-9)
+
+
 def test_table_output_and_params_override(tmp_path: Path) -> None:
     params = tmp_path / "table3.yaml"
     params.write_text("k_s: 23192.0\nc_s: 1680.0\nk_d: 43179.0\nc_d: 1440.0\n")

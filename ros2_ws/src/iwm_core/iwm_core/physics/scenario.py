@@ -31,11 +31,14 @@ class Scenario:
     radial_force: bool = True
 
     def drive(self) -> tuple[DriveSegment, ...]:
+        """The segments, each a whole number of steps long (6.66667 s at 1 ms is 6.667 s):
+        three segments rounded one by one would end a step after the whole rounded once."""
+        duration = round(self.duration / self.dt) * self.dt
         if self.road == "drive":
-            return tuple(DriveSegment(s.road_class, self.duration) for s in PAPER_DRIVE)
+            return tuple(DriveSegment(s.road_class, duration) for s in PAPER_DRIVE)
         if self.road not in ROAD_CLASSES:
             raise ConfigError(f"road = {self.road!r}: must be one of {', '.join(ROADS)}")
-        return (DriveSegment(self.road, self.duration),)
+        return (DriveSegment(self.road, duration),)
 
     @property
     def speed(self) -> float:
