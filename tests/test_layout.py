@@ -98,3 +98,31 @@ def test_the_graph_is_read_from_the_sources() -> None:  # the two tests above se
     edges = graph()
     assert "iwm_core.physics.plant" in edges and "iwm_core.physics.kernel" in edges["iwm_core.physics.plant"]
     assert any(t.startswith("iwm_core") for t in edges["iwm_plant.plant_node"])
+
+
+DOCUMENTED = ("physics", "control")  # the science core: numpydoc on every public callable
+
+
+def test_the_science_core_has_numpydoc_parameters_on_every_public_callable() -> None:
+    """What ``__all__`` exports from ``iwm_core.physics`` and ``iwm_core.control`` (functions
+    and the public methods of its classes) documents its arguments in a numpydoc
+    ``Parameters`` section (python-control's habit)."""
+    undocumented = []
+    for part in DOCUMENTED:
+        for path in sorted((SRC / "iwm_core" / "iwm_core" / part).glob("*.py")):
+            tree = ast.parse(path.read_text())
+            exported = {elt.value for node in tree.body if isinstance(node, ast.Assign)
+                        for target in node.targets if isinstance(target, ast.Name) and target.id == "__all__"
+                        for elt in node.value.elts if isinstance(elt, ast.Constant)}  # type: ignore[attr-defined]
+            for node in tree.body:
+                if not isinstance(node, (ast.FunctionDef, ast.ClassDef)) or node.name not in exported:
+                    continue
+                members = [node] if isinstance(node, ast.FunctionDef) else \
+                    [m for m in node.body if isinstance(m, ast.FunctionDef) and not m.name.startswith("_")]
+                for member in members:
+                    arguments = member.args.args + member.args.kwonlyargs
+                    if member is not node:
+                        arguments = arguments[1:]  # self
+                    if arguments and "Parameters\n----------" not in (ast.get_docstring(member) or ""):
+                        undocumented.append(f"{path.name}:{member.lineno} {member.name}")
+    assert not undocumented, undocumented

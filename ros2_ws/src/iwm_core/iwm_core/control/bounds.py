@@ -59,14 +59,38 @@ class ActiveModel:
         return int(self.incidence.shape[1])
 
     def passive_gain(self, coefficients: Array | None = None) -> Array:
-        """u = K s for dampers of ``coefficients`` (default the passive ones): K = [0, diag(c) inc]."""
+        """The gain that makes force actuators behave as passive dampers.
+
+        Parameters
+        ----------
+        coefficients : (nd,) ndarray, optional
+            Damper coefficients (N s/m); default the passive ones.
+
+        Returns
+        -------
+        (nd, 2n) ndarray
+            K with u = K s: K = [0, diag(c) inc].
+        """
         c = self.passive if coefficients is None else np.asarray(coefficients, float)
         k = np.zeros((len(c), 2 * self.n))
         k[:, self.n:] = c[:, None] * self.incidence
         return k
 
     def rms(self, gains: Array, points: int = 1500) -> Array:
-        """Stationary RMS (B, 4) under u = K s for each K of ``gains`` (B, nd, 2n); inf when unstable."""
+        """Stationary RMS under full-state feedback u = K s, on the model's road class and speed.
+
+        Parameters
+        ----------
+        gains : (B, nd, 2n) array_like
+            One gain K per design.
+        points : int, default 1500
+            Frequencies of the integration grid.
+
+        Returns
+        -------
+        (B, 4) ndarray
+            RMS of SMA (m/s^2), TD, SD, MGD (m); inf for an unstable closed loop.
+        """
         gains = np.asarray(gains, float).reshape(-1, self.b.shape[1], 2 * self.n)
         a_cl = self.a[None] + self.b[None] @ gains  # ṡ = A s + B u, u = K s (B carries the -inc^T)
         c_cl = self.c[None] + self.d[None] @ gains
@@ -84,7 +108,22 @@ class ActiveModel:
         return np.asarray(out)
 
     def lqr(self, rho_td: float, rho_sd: float, rho_mgd: float, r: float, scale: Array) -> Array:
-        """The full-state gain K (u = K s) for the weights, outputs normalised by ``scale``."""
+        """The full-state LQR gain for output weights and an effort penalty.
+
+        Parameters
+        ----------
+        rho_td, rho_sd, rho_mgd : float
+            Weights of TD, SD and MGD against SMA (weight 1), on outputs normalised by ``scale``.
+        r : float
+            Effort weight, on forces normalised by 1 kN.
+        scale : (4,) array_like
+            Normalisation of SMA, TD, SD, MGD (the passive RMS).
+
+        Returns
+        -------
+        (nd, 2n) ndarray
+            K with u = K s (N per state unit).
+        """
         w = np.diag(np.array([1.0, rho_td, rho_sd, rho_mgd]) / np.asarray(scale, float) ** 2)
         q = self.c.T @ w @ self.c
         rr = self.d.T @ w @ self.d + r / FORCE_REF ** 2 * np.eye(self.d.shape[1])
@@ -103,6 +142,26 @@ def _with_bearing(model: LumpedModel, extra: float) -> LumpedModel:
 
 def active_model(params: SuspensionParameters, srm: SrmParameters | None, speed: float,
                  road_class: str = "C") -> ActiveModel:
+    """The linearised plant with ideal force actuators at the two damper locations.
+
+    The radial force enters as its mean negative stiffness on the bearing spring.
+
+    Parameters
+    ----------
+    params : SuspensionParameters
+        The design.
+    srm : SrmParameters or None
+        The motor; None: radial force off.
+    speed : float
+        m/s.
+    road_class : str, default "C"
+        The ISO 8608 class the RMS are computed on.
+
+    Returns
+    -------
+    ActiveModel
+        State space in (spring deflections, velocities) with damper-force inputs.
+    """
     model = _with_bearing(build_model(params), linearised_radial_stiffness(params, srm))
     n = model.n_dof
     e, r_road, rates = model.spring_tree()
@@ -134,7 +193,24 @@ class ActiveDesign:
 
 
 def sweep_active(model: ActiveModel, samples: int = 2000, seed: int = 1, points: int = 600) -> ActiveDesign:
-    """Random log-uniform weights (ρ in [1e-3, 1e3], r in [1e-6, 1e-1]): the active front's points."""
+    """The active front: LQR designs over random log-uniform weights.
+
+    Parameters
+    ----------
+    model : ActiveModel
+        The plant with force actuators.
+    samples : int, default 2000
+        Weight sets (rho in [1e-3, 1e3], r in [1e-6, 1e-1]).
+    seed : int, default 1
+        Random seed of the weights.
+    points : int, default 600
+        Frequencies per RMS.
+
+    Returns
+    -------
+    ActiveDesign
+        Weights, RMS and improvements (%) against the passive dampers.
+    """
     rng = np.random.default_rng(seed)
     passive = model.rms(model.passive_gain()[None], points)[0]
     logs = np.column_stack([rng.uniform(-3, 3, (samples, 3)), rng.uniform(-6, -1, samples)])
@@ -153,10 +229,33 @@ def sweep_active(model: ActiveModel, samples: int = 2000, seed: int = 1, points:
 
 def refine_closest(model: ActiveModel, sweep: ActiveDesign, target: Array, starts: int = 6,
                    points: int = 600) -> tuple[Array, Array, float]:
-    """The active design closest to ``target`` (largest worst ratio improvement / target):
+    """The active design closest to a target (largest worst ratio of improvement to target).
+
     Nelder-Mead on the log-weights from the sweep's best ``starts`` points (the max-min is
-    not smooth: several starts). Returns the weights, the improvements (%, on the full
-    frequency grid) and the ratio."""
+    not smooth: several starts).
+
+    Parameters
+    ----------
+    model : ActiveModel
+        The plant with force actuators.
+    sweep : ActiveDesign
+        ``sweep_active``'s result, where the starts come from.
+    target : (4,) ndarray
+        Improvements (%) to reach (the paper's Table 5).
+    starts : int, default 6
+        Local searches.
+    points : int, default 600
+        Frequencies per RMS during the search.
+
+    Returns
+    -------
+    weights : (4,) ndarray
+        rho_td, rho_sd, rho_mgd, r.
+    improvement : (4,) ndarray
+        % on the full frequency grid.
+    ratio : float
+        The worst ratio improvement / target (1 or more: the target is reached).
+    """
     from scipy.optimize import minimize
 
     passive = model.rms(model.passive_gain()[None])[0]
@@ -186,8 +285,23 @@ def refine_closest(model: ActiveModel, sweep: ActiveDesign, target: Array, start
 
 
 def closest_to(improvement: Array, target: Array) -> tuple[int, float]:
-    """The point whose smallest ratio improvement / target over the four indices is
-    largest, and that ratio (1 or more: it reaches the target in every index at once)."""
+    """The point closest to a target: the largest smallest ratio of improvement to target.
+
+    Parameters
+    ----------
+    improvement : (P, 4) ndarray
+        Improvements (%) of the points.
+    target : (4,) ndarray
+        Improvements (%) to reach.
+
+    Returns
+    -------
+    index : int
+        The point.
+    ratio : float
+        Its smallest ratio over the four indices (1 or more: it reaches the target in every
+        index at once).
+    """
     ratio = np.min(np.asarray(improvement) / np.asarray(target)[None], axis=1)
     ratio = np.where(np.isfinite(ratio), ratio, -np.inf)
     best = int(np.argmax(ratio))

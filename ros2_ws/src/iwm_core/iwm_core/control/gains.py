@@ -53,6 +53,19 @@ class ControllerGains:
 
 
 def load_gains(path: Path | None = None) -> ControllerGains:
+    """The controller's gains from a flat YAML file.
+
+    Parameters
+    ----------
+    path : Path, optional
+        Default the shipped ``config/gains.yaml``.
+
+    Returns
+    -------
+    ControllerGains
+        The five hybrid gains (N s/m) and the clipped-optimal law's LQR weights (defaults for
+        those absent); ConfigError names an unknown, missing or negative gain.
+    """
     values = read_flat_overrides(path or DEFAULT_GAINS_FILE)
     unknown = sorted(set(values) - set(GAIN_NAMES) - set(LQR_KEYS))
     if unknown:
@@ -75,7 +88,24 @@ def load_gains(path: Path | None = None) -> ControllerGains:
 
 def make_control(controller: str, gains: ControllerGains, config: PlantConfig,
                  delay_steps: int = 0) -> Control:
-    """The kernel's ``Control`` for a named law; the LQR gain is designed here for the plant."""
+    """The kernel's ``Control`` for a named law; the LQR gain is designed here for the plant.
+
+    Parameters
+    ----------
+    controller : str
+        A law of ``LAW_IDS``.
+    gains : ControllerGains
+        Its gains.
+    config : PlantConfig
+        The plant (the clipped-optimal law's design model).
+    delay_steps : int, default 0
+        Steps by which the state the law sees is old.
+
+    Returns
+    -------
+    Control
+        Law id, gain vector and delay.
+    """
     if controller not in LAW_IDS:
         raise ConfigError(f"controller {controller!r}: must be one of {', '.join(LAW_IDS)}")
     law = LAW_IDS[controller]

@@ -56,8 +56,23 @@ V_EPS = 1e-3  # m/s, regularisation of the division by the relative velocity (as
 
 @njit(cache=True, error_model="numpy")
 def equivalent_coefficient(force, v_rel, c_min, c_max):
-    """The coefficient (N s/m) that best realises ``force`` (N) at ``v_rel`` (m/s),
-    in [c_min, c_max]. Non-finite input gives c_min: the damper's safe, soft state."""
+    """The coefficient that best realises a force at a relative velocity.
+
+    Parameters
+    ----------
+    force : float
+        Desired damper force (N).
+    v_rel : float
+        Relative velocity across the damper (m/s); the division is regularised by V_EPS.
+    c_min, c_max : float
+        The damper's coefficient range (N s/m).
+
+    Returns
+    -------
+    float
+        ``F v / (v^2 + V_EPS^2)`` projected on [c_min, c_max] (N s/m); non-finite input gives
+        c_min, the damper's safe, soft state.
+    """
     mu = force * v_rel / (v_rel * v_rel + V_EPS * V_EPS)
     if not np.isfinite(mu):
         return c_min
@@ -77,10 +92,24 @@ def _switched(on, force, v_rel, c_min, c_max):
 
 @njit(cache=True, error_model="numpy")
 def command_coefficients(law, gains, x, v, z, idx, passive, c_min, c_max, out):
-    """Write the commanded coefficient of each damper (N s/m) into ``out``.
+    """Write the commanded coefficient of each damper into ``out``.
 
-    ``x``, ``v``: positions and velocities of the bodies (m, m/s); ``z`` the road height
-    (m); ``idx`` = (body, axle, tyre, rotor, stator) positions in x.
+    Parameters
+    ----------
+    law : int
+        PASSIVE, SKYHOOK, GROUNDHOOK, HYBRID or CLIPPED_OPTIMAL.
+    gains : (g,) float64
+        ``GAIN_NAMES`` (N s/m), or the clipped-optimal law's flattened LQR gain.
+    x, v : (n,) float64
+        Positions and velocities of the bodies (m, m/s).
+    z : float
+        Road height (m).
+    idx : (5,) int64
+        Body, axle, tyre, rotor, stator positions in x.
+    passive, c_min, c_max : (dampers,) float64
+        Passive coefficients and the coefficient range (N s/m).
+    out : (dampers,) float64
+        Receives the coefficients (N s/m), within [c_min, c_max].
     """
     n_damp = out.shape[0]
     vb, va, vs = v[idx[BODY]], v[idx[AXLE]], v[idx[STATOR]]

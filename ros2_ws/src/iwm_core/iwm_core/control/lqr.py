@@ -52,14 +52,29 @@ def _rigid_motor(model: LumpedModel) -> tuple[LumpedModel, float]:
 
 def lqr_gains(model: LumpedModel, passive_rms: Array, weights: LqrWeights | None = None,
               negative_stiffness: float = 0.0) -> Array:
-    """Flattened (n_dampers * (2n + 1)) gain vector of the clipped-optimal law.
+    """The clipped-optimal law's gain: LQR on a design model, flattened for the kernel.
 
-    ``passive_rms``: SMA, TD, SD, MGD of the passive design (normalisation).
-    The design model holds rotor and stator rigidly together: the ~130 Hz bearing mode
-    lies above what a damper commanded at 1 kHz should act on (a design that feeds the
-    bearing stretch back excites it through the sampled, clipped coefficient), and MGD
-    is weighted through its quasi-static image, the motor's acceleration times m_r/k_b.
-    The rotor's gains are zero; the stator carries the motor's.
+    The design model holds rotor and stator rigidly together: the ~130 Hz bearing mode lies
+    above what a damper commanded at 1 kHz should act on (a design that feeds the bearing
+    stretch back excites it through the sampled, clipped coefficient), and MGD is weighted
+    through its quasi-static image, the motor's acceleration times m_r/k_b. The rotor's
+    gains are zero; the stator carries the motor's.
+
+    Parameters
+    ----------
+    model : LumpedModel
+        The plant.
+    passive_rms : (4,) ndarray
+        SMA, TD, SD, MGD of the passive design (the outputs' normalisation).
+    weights : LqrWeights, optional
+        Output and effort weights; default ``LqrWeights()``.
+    negative_stiffness : float, default 0.0
+        The radial force's mean negative stiffness (N/m).
+
+    Returns
+    -------
+    (n_dampers * (2n + 1),) ndarray
+        Per damper: [K_x (n), K_v (n), k_z], force = -(K_x x + K_v v + k_z z).
     """
     weights = weights or LqrWeights()
     full = model

@@ -55,7 +55,18 @@ class TuningProblem:
     limits: Limits
 
     def simulate(self, controls: list[Control]) -> Array:
-        """(B, 4) RMS of SMA, TD, SD, MGD; inf for failed runs."""
+        """Run the tuning road once per control.
+
+        Parameters
+        ----------
+        controls : list of Control
+            One law and gain vector per run.
+
+        Returns
+        -------
+        (B, 4) ndarray
+            RMS of SMA, TD, SD, MGD; inf for failed runs.
+        """
         params = [self.config.params] * len(controls)
         return np.asarray(run_batch(self.config, params, self.road, duration=self.duration,
                                     controls=controls).overall)
@@ -64,10 +75,33 @@ class TuningProblem:
         return np.asarray(self.simulate([Control()])[0], dtype=np.float64)
 
     def hybrid(self, gains: Array) -> Array:
+        """The hybrid law's RMS for gain vectors.
+
+        Parameters
+        ----------
+        gains : (B, 5) or (5,) array_like
+            ``GAIN_NAMES`` (N s/m) per run.
+
+        Returns
+        -------
+        (B, 4) ndarray
+            RMS of SMA, TD, SD, MGD; inf for failed runs.
+        """
         return self.simulate([Control(HYBRID, tuple(map(float, g))) for g in np.atleast_2d(gains)])
 
     def constraints(self, rms: Array) -> Array:
-        """(B, 2) g <= 0 feasible: 3 rms(SD) - stroke, 3 rms(MGD) - gap (m)."""
+        """The design constraints of RMS rows, g <= 0 feasible.
+
+        Parameters
+        ----------
+        rms : (B, 4) ndarray
+            RMS of SMA, TD, SD, MGD.
+
+        Returns
+        -------
+        (B, 2) ndarray
+            3 rms(SD) - stroke limit, 3 rms(MGD) - gap limit (m).
+        """
         return np.column_stack([3 * rms[:, 2] - self.limits.stroke_limit,
                                 3 * rms[:, 3] - self.limits.gap_limit])
 
@@ -90,9 +124,27 @@ def _nondominated(f: Array) -> NDArray[np.bool_]:
 
 def tune_hybrid(problem: TuningProblem, *, population: int = 60, generations: int = 40, seed: int = 1,
                 progress: Callable[[int, int, int], None] | None = None, objectives: int = 4) -> ParetoFront:
-    """NSGA-II over the hybrid gains; returns the final feasible non-dominated set.
-    ``objectives`` = 2: eq. 36 (rms SMA and TD); 4: all of SMA, TD, SD, MGD, so that a
-    choice among the four improvements is made on the real front."""
+    """NSGA-II over the hybrid gains (pymoo).
+
+    Parameters
+    ----------
+    problem : TuningProblem
+        The tuning road, design and constraints.
+    population, generations : int
+        NSGA-II's size.
+    seed : int, default 1
+        The search's seed.
+    progress : callable, optional
+        Called with (generation, generations, points on the front) after each generation.
+    objectives : {2, 4}
+        2: eq. 36 (rms SMA and TD); 4: all of SMA, TD, SD, MGD, so that a choice among
+        the four improvements is made on the real front.
+
+    Returns
+    -------
+    ParetoFront
+        The final feasible non-dominated set and every evaluated point.
+    """
     if objectives not in (2, 4):
         raise ValueError(f"objectives = {objectives}: must be 2 (eq. 36) or 4")
     from pymoo.algorithms.moo.nsga2 import NSGA2
@@ -134,7 +186,22 @@ def tune_hybrid(problem: TuningProblem, *, population: int = 60, generations: in
 
 
 def lqr_front(problem: TuningProblem, rho_td: Array, base: LqrWeights | None = None) -> ParetoFront:
-    """The clipped-optimal law over a sweep of the tyre-deflection weight."""
+    """The clipped-optimal law over a sweep of the tyre-deflection weight.
+
+    Parameters
+    ----------
+    problem : TuningProblem
+        The tuning road, design and constraints.
+    rho_td : (P,) ndarray
+        TD weights to try.
+    base : LqrWeights, optional
+        The other weights; default ``LqrWeights()``.
+
+    Returns
+    -------
+    ParetoFront
+        ``gains`` holds rho_td (P,); RMS and feasibility per point.
+    """
     weights = [replace(base or LqrWeights(), rho_td=float(r)) for r in rho_td]
     controls = [Control(CLIPPED_OPTIMAL, tuple(lqr_vector(problem.config, w))) for w in weights]
     rms = problem.simulate(controls)
@@ -150,7 +217,20 @@ PAPER_TARGET = np.array([paper.TABLE5_IMPROVEMENT[k] for k in ("SMA", "TD", "SD"
 
 
 def rule_score(improvement: Array, rule: str) -> Array:
-    """(B,) the rule's score of improvements (B, 4) in % (larger is better)."""
+    """A design rule's score of improvements (larger is better).
+
+    Parameters
+    ----------
+    improvement : (B, 4) ndarray
+        Improvements (%) of SMA, TD, SD, MGD.
+    rule : str
+        A rule of ``RULES``: "closest" (worst ratio to Table 5) or "max-min" (worst improvement).
+
+    Returns
+    -------
+    (B,) ndarray
+        Scores; -inf where not finite.
+    """
     if rule not in RULES:
         raise ValueError(f"rule = {rule!r}: must be one of {', '.join(RULES)}")
     imp = np.atleast_2d(improvement)
@@ -159,8 +239,24 @@ def rule_score(improvement: Array, rule: str) -> Array:
 
 
 def choose_design(front: ParetoFront, passive: Array, rule: str = "closest") -> tuple[int, Array]:
-    """The feasible front point with the best ``rule`` score (RULES). Returns its index and
-    its four improvements (%)."""
+    """The feasible front point with the best rule score.
+
+    Parameters
+    ----------
+    front : ParetoFront
+        The front.
+    passive : (4,) ndarray
+        The passive RMS the improvements are taken against.
+    rule : str, default "closest"
+        A rule of ``RULES``.
+
+    Returns
+    -------
+    index : int
+        The point in the front.
+    improvement : (4,) ndarray
+        Its improvements (%).
+    """
     improvement = 100 * (1 - front.rms / passive[None, :])
     score = np.where(front.feasible, rule_score(improvement, rule), -np.inf)
     best = int(np.argmax(score))
@@ -168,8 +264,22 @@ def choose_design(front: ParetoFront, passive: Array, rule: str = "closest") -> 
 
 
 def clipped_optimal_sweep(problem: TuningProblem, samples: int = 120, seed: int = 1) -> ParetoFront:
-    """The clipped-optimal law over random LQR weights (rho_td, rho_mgd, rho_sd log-uniform in
-    [1e-2, 1e2], r in [1e-5, 1e-1]); ``gains`` holds the weights (D, 4)."""
+    """The clipped-optimal law over random LQR weights.
+
+    Parameters
+    ----------
+    problem : TuningProblem
+        The tuning road, design and constraints.
+    samples : int, default 120
+        Weight sets (rho_td, rho_mgd, rho_sd log-uniform in [1e-2, 1e2], r in [1e-5, 1e-1]).
+    seed : int, default 1
+        The weights' seed.
+
+    Returns
+    -------
+    ParetoFront
+        ``gains`` holds the weights (D, 4); RMS and feasibility per set.
+    """
     rng = np.random.default_rng(seed)
     logs = np.column_stack([rng.uniform(-2, 2, (samples, 3)), rng.uniform(-5, -1, samples)])
     weights = 10.0 ** logs
@@ -183,9 +293,31 @@ def clipped_optimal_sweep(problem: TuningProblem, samples: int = 120, seed: int 
 
 def best_all_round(problem: TuningProblem, passive: Array, *, evaluations: int = 2400, seed: int = 1,
                    rule: str = "max-min") -> tuple[Array, Array]:
-    """Directly maximise the ``rule``'s score (RULES; a question eq. 36's two objectives do
-    not ask): differential evolution over the gains, infeasible points ranked below all
-    feasible ones. Returns the gains and their improvements (%)."""
+    """Directly maximise a rule's score over the hybrid gains (differential evolution).
+
+    A question eq. 36's two objectives do not ask; infeasible points rank below all
+    feasible ones.
+
+    Parameters
+    ----------
+    problem : TuningProblem
+        The tuning road, design and constraints.
+    passive : (4,) ndarray
+        The passive RMS.
+    evaluations : int, default 2400
+        Budget of runs.
+    seed : int, default 1
+        The search's seed.
+    rule : str, default "max-min"
+        A rule of ``RULES``.
+
+    Returns
+    -------
+    gains : (5,) ndarray
+        ``GAIN_NAMES`` (N s/m).
+    improvement : (4,) ndarray
+        Their improvements (%).
+    """
     from scipy.optimize import differential_evolution
 
     def score(columns: Array) -> Array:

@@ -95,12 +95,27 @@ class BatchRecord(NamedTuple):
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST)
 def radial_pull(eps, t, p):
-    """The SRM's net radial force on the rotor (N, + pulls the rotor up) at rotor-stator
-    offset ``eps`` (m) and time ``t`` (s), and GAP_CLOSED when the gap closes (else OK).
+    """The SRM's net radial force on the rotor at a rotor-stator offset (eqs. 17-18).
 
-    Eqs. 17-18 summed over phases: 2 delta eps sum_k T_k c_k^2 / (l^2 - eps^2 c_k^2),
-    c_k = cos(beta_k); phases are grouped by c_k^2 (the table holds 2 delta sum T_k c_k^2
-    per group)."""
+    Summed over phases: 2 delta eps sum_k T_k c_k^2 / (l^2 - eps^2 c_k^2), c_k = cos(beta_k);
+    phases are grouped by c_k^2 (the table holds 2 delta sum T_k c_k^2 per group).
+
+    Parameters
+    ----------
+    eps : float
+        Rotor minus stator vertical position (m).
+    t : float
+        Time (s): the rotor angle advances at ``p.tab_rate`` table samples per second.
+    p : Physics
+        The parameter set (its radial-force tables and air gap).
+
+    Returns
+    -------
+    pull : float
+        Force on the rotor (N, positive upwards; the stator takes -pull).
+    status : int
+        GAP_CLOSED when |eps cos beta_k| reached l_g for a phase (the force is then capped), else OK.
+    """
     status = OK
     k_tab = int(p.tab_rate * t) % p.radial_weights.shape[1]
     pull = 0.0
@@ -211,7 +226,19 @@ def rk4_step(x, v, z0, z1, t, dt, coeff, p, work):
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST)
 def step_outputs(work, z, idx, out):
-    """SMA, TD, SD, MGD at the start of the step ``rk4_step`` just took (from ``work``)."""
+    """SMA, TD, SD, MGD at the start of the step ``rk4_step`` just took.
+
+    Parameters
+    ----------
+    work : (9, n) float64
+        ``rk4_step``'s scratch after the step (row 0 accelerations, row 8 positions at t).
+    z : float
+        Road height (m) at the step's start.
+    idx : (5,) int64
+        Body positions (``indices.BODY`` ... ``STATOR``).
+    out : (4,) float64
+        Receives SMA (m/s^2), TD, SD, MGD (m).
+    """
     out[0] = work[0, idx[BODY]]  # SMA
     out[1] = work[8, idx[TYRE]] - z  # TD
     out[2] = work[8, idx[BODY]] - work[8, idx[AXLE]]  # SD
@@ -244,9 +271,24 @@ def _command(k, law, g_b, x, v, road, idx, p_b, lo_b, hi_b, coeff, history, dela
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=_FAST)
 def run_batch(state0, road, dt, physics, control, record):
-    """Run B candidates over ``road`` (n_steps + 1 samples at spacing ``dt``) from ``state0``
-    (B, 2n), with ``BatchPhysics`` ``physics`` and ``BatchControl`` ``control``, into the
-    ``BatchRecord`` ``record``. Candidates run in parallel (``prange``)."""
+    """Run B candidates over one road, in parallel (``prange`` over candidates).
+
+    Parameters
+    ----------
+    state0 : (B, 2n) float64
+        Initial positions (m) and velocities (m/s).
+    road : (n_steps + 1,) float64
+        Road height (m) at the steps' ends, spacing ``dt``.
+    dt : float
+        Step (s).
+    physics : BatchPhysics
+        The candidates' arrays.
+    control : BatchControl
+        The law, its gains and delay, and the dampers' passive coefficients and ranges.
+    record : BatchRecord
+        Receives the segment sums of squares, the recorded signals (when their second axis
+        has length n_steps), each candidate's status and steps taken.
+    """
     n_cand = state0.shape[0]
     n_steps = road.shape[0] - 1
     n = physics.inv_mass.shape[1]

@@ -29,20 +29,71 @@ class Limits:
                 raise ConfigError(f"{name} = {value!r}: must be a finite number > 0 m")
 
     def stroke_ok(self, sd_rms: float) -> bool:
+        """Whether a suspension-deflection RMS keeps 3 sigma within the stroke.
+
+        Parameters
+        ----------
+        sd_rms : float
+            RMS of the suspension deflection (m).
+
+        Returns
+        -------
+        bool
+            ``3 sd_rms <= stroke_limit`` (Gaussian: 99.7 % of the time within it).
+        """
         return 3.0 * sd_rms <= self.stroke_limit
 
     def gap_ok(self, mgd_rms: float) -> bool:
+        """Whether a magnetic-gap-deformation RMS keeps 3 sigma within the gap margin.
+
+        Parameters
+        ----------
+        mgd_rms : float
+            RMS of the magnetic gap deformation (m).
+
+        Returns
+        -------
+        bool
+            ``3 mgd_rms <= gap_limit``.
+        """
         return 3.0 * mgd_rms <= self.gap_limit
 
 
 def load_limits(path: Path | None = None, overrides: dict[str, float] | None = None) -> Limits:
+    """The design constraints (stroke, air-gap margin) from ``limits.yaml``.
+
+    Parameters
+    ----------
+    path : Path, optional
+        A limits file; default the shipped ``config/limits.yaml``.
+    overrides : dict of str to float, optional
+        Values replacing the file's, by key (m).
+
+    Returns
+    -------
+    Limits
+        The constraints (m), each checked by ``Limits`` (ConfigError names a bad one).
+    """
     values = read_annotated_yaml(path or CONFIG_DIR / "limits.yaml", "limits")
     values.update(overrides or {})
     return Limits(float(values["stroke_limit"]), float(values["gap_limit"]))
 
 
 def load_damper_limits(damper_names: tuple[str, ...], path: Path | None = None) -> DamperLimits:
-    """c_min, c_max (N s/m) and f_max (N) for each named damper, from dampers.yaml."""
+    """Coefficient ranges and force limits of the named dampers, from ``dampers.yaml``.
+
+    Parameters
+    ----------
+    damper_names : tuple of str
+        The model's dampers (``LumpedModel.damper_names``).
+    path : Path, optional
+        A dampers file; default the shipped ``config/dampers.yaml``.
+
+    Returns
+    -------
+    DamperLimits
+        c_min, c_max (N s/m) and f_max (N) per damper, in ``damper_names``' order.
+    """
     from iwm_core.physics.plant import DamperLimits as _DamperLimits
 
     file = path or CONFIG_DIR / "dampers.yaml"

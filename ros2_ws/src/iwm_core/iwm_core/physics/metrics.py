@@ -35,7 +35,18 @@ class PerformanceRms:
 
 
 def improvement_percent(controlled: PerformanceRms, baseline: PerformanceRms) -> dict[str, float]:
-    """Reduction of each RMS against a baseline, in % (positive = better)."""
+    """Reduction of each RMS against a baseline.
+
+    Parameters
+    ----------
+    controlled, baseline : PerformanceRms
+        RMS of the controlled and the baseline (passive) run.
+
+    Returns
+    -------
+    dict of str to float
+        ``100 (1 - controlled / baseline)`` per index, in % (positive = better).
+    """
     c, b = controlled.as_dict(), baseline.as_dict()
     return {k: 100.0 * (b[k] - c[k]) / b[k] for k in b}
 
@@ -48,6 +59,15 @@ class RunningRms:
         self._sum_squares = np.zeros(4)
 
     def add(self, sma: float, td: float, sd: float, mgd: float) -> None:
+        """Add one sample of the four outputs.
+
+        Parameters
+        ----------
+        sma : float
+            Sprung-mass acceleration (m/s^2).
+        td, sd, mgd : float
+            Tyre deflection, suspension deflection, magnetic gap deformation (m).
+        """
         self.count += 1
         self._sum_squares += np.array([sma, td, sd, mgd]) ** 2
 
@@ -59,7 +79,24 @@ class RunningRms:
 
 def welch_psd(x: ArrayLike, sample_rate: float, segment_seconds: float = 4.0
               ) -> tuple[Array, Array]:
-    """One-sided Welch PSD: frequencies (Hz) and density (unit^2/Hz), Hann, 50 % overlap."""
+    """One-sided Welch PSD (Hann window, 50 % overlap).
+
+    Parameters
+    ----------
+    x : array_like
+        The signal, evenly sampled.
+    sample_rate : float
+        Samples per second (Hz).
+    segment_seconds : float, default 4.0
+        Length of each Welch segment (s); the frequency resolution is its inverse.
+
+    Returns
+    -------
+    frequencies : ndarray
+        Hz.
+    density : ndarray
+        unit^2/Hz, where unit is the signal's.
+    """
     from scipy import signal  # here, not at import: scipy.signal costs 2-3 s to load, the nodes never use it
 
     data = np.asarray(x, float)

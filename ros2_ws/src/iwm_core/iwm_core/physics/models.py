@@ -79,6 +79,18 @@ class LumpedModel:
         return len(self.bodies)
 
     def index(self, body: str) -> int:
+        """The position of a body in the state vector.
+
+        Parameters
+        ----------
+        body : str
+            A body's name (``bodies``).
+
+        Returns
+        -------
+        int
+            Its index in x (and in v); ValueError for a body the model does not have.
+        """
         return self.bodies.index(body)
 
     def _incidence(self, upper: str, lower: str) -> Array:
@@ -93,7 +105,18 @@ class LumpedModel:
         return np.array(self.masses, dtype=float)
 
     def stiffness_matrix(self, extra_rotor_stator: float = 0.0) -> Array:
-        """K (N/m) with road springs grounded; ``extra_rotor_stator`` adds a spring there."""
+        """The stiffness matrix, road springs grounded.
+
+        Parameters
+        ----------
+        extra_rotor_stator : float, default 0.0
+            A spring (N/m) added between rotor and stator (negative: the SRM's linearised pull).
+
+        Returns
+        -------
+        (n, n) ndarray
+            K (N/m).
+        """
         k = np.zeros((self.n_dof, self.n_dof))
         for s in self.springs:
             e = self._incidence(s.upper, s.lower)
@@ -161,7 +184,18 @@ class LumpedModel:
 
 
 def build_model(params: SuspensionParameters) -> LumpedModel:
-    """The eq. 19 or eq. 20 model for a parameter set."""
+    """The lumped model of a parameter set: eq. 19 (traditional, 3-DOF) or eq. 20 (DVA, 5-DOF).
+
+    Parameters
+    ----------
+    params : SuspensionParameters
+        Masses (kg), spring rates (N/m) and damper coefficients (N s/m).
+
+    Returns
+    -------
+    LumpedModel
+        Bodies, springs and dampers as element lists, with their matrices.
+    """
     if isinstance(params, TraditionalParameters):
         return LumpedModel(
             name="traditional",
@@ -198,5 +232,16 @@ def build_model(params: SuspensionParameters) -> LumpedModel:
 
 
 def bearing_stiffness(params: SuspensionParameters) -> float:
-    """Stiffness between rotor and stator (N/m): k_b (DVA) or k_sa (traditional)."""
+    """The stiffness between rotor and stator.
+
+    Parameters
+    ----------
+    params : SuspensionParameters
+        A DVA or traditional parameter set.
+
+    Returns
+    -------
+    float
+        k_b (DVA) or k_sa (traditional), N/m.
+    """
     return params.k_b if isinstance(params, DvaParameters) else params.k_sa

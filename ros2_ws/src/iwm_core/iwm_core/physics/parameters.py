@@ -75,7 +75,20 @@ def _load_yaml(path: Path) -> Any:
 
 
 def read_annotated_yaml(path: Path, section: str) -> dict[str, Any]:
-    """Values of one section of a shipped file whose entries are ``{value, unit, source}``."""
+    """Values of one section of a shipped file whose entries are ``{value, unit, source}``.
+
+    Parameters
+    ----------
+    path : Path
+        The YAML file (read with the strict loader).
+    section : str
+        The top-level key.
+
+    Returns
+    -------
+    dict of str to Any
+        Each entry's ``value`` (a bare entry as it is); ConfigError names a missing section.
+    """
     data = _load_yaml(path)
     if not isinstance(data, dict) or not isinstance(data.get(section), dict):
         raise ConfigError(f"{path}: section '{section}' is missing")
@@ -84,7 +97,18 @@ def read_annotated_yaml(path: Path, section: str) -> dict[str, Any]:
 
 
 def read_flat_overrides(path: Path) -> dict[str, float]:
-    """A flat ``symbol: number`` YAML file, as written by ``optimize`` and read by ``--params``."""
+    """A flat ``symbol: number`` YAML file, as written by ``optimize`` and read by ``--params``.
+
+    Parameters
+    ----------
+    path : Path
+        The file.
+
+    Returns
+    -------
+    dict of str to float
+        The values by symbol (SI); ConfigError names a non-number or a bad file.
+    """
     data = _load_yaml(path)
     if data is None:
         return {}
@@ -107,7 +131,18 @@ def read_flat_overrides(path: Path) -> dict[str, float]:
 
 
 def default_parameters(model: str) -> SuspensionParameters:
-    """Table 1 values for ``model`` in {"traditional", "dva"}."""
+    """The paper's Table 1 parameter set of a model.
+
+    Parameters
+    ----------
+    model : {"traditional", "dva"}
+        The 3-DOF or the 5-DOF model.
+
+    Returns
+    -------
+    SuspensionParameters
+        TraditionalParameters or DvaParameters (SI).
+    """
     cls: type[SuspensionParameters]
     if model == "traditional":
         cls = TraditionalParameters
@@ -121,7 +156,20 @@ def default_parameters(model: str) -> SuspensionParameters:
 
 def apply_overrides(params: SuspensionParameters, overrides: dict[str, float]
                     ) -> SuspensionParameters:
-    """A copy of ``params`` with the given symbols replaced; unknown symbols are refused."""
+    """A copy of a parameter set with some symbols replaced.
+
+    Parameters
+    ----------
+    params : SuspensionParameters
+        The set to start from.
+    overrides : dict of str to float
+        New values by symbol (SI); an unknown symbol is refused, naming the allowed ones.
+
+    Returns
+    -------
+    SuspensionParameters
+        The new set, validated by its class (ConfigError names a bad value).
+    """
     names = [f.name for f in fields(params)]
     unknown = sorted(set(overrides) - set(names))
     if unknown:

@@ -122,8 +122,20 @@ class KernelArrays:
                               float(self.gap), float(self.tab_rate))
 
     def fastest_rate(self, model: LumpedModel) -> float:
-        """Largest |eigenvalue| (1/s) of the linearised model at the largest coefficients
-        and the peak negative stiffness: what bounds the explicit step."""
+        """The fastest mode of the linearised model: what bounds the explicit step.
+
+        At the largest coefficients a step can see and the peak negative stiffness.
+
+        Parameters
+        ----------
+        model : LumpedModel
+            The model these arrays were built from.
+
+        Returns
+        -------
+        float
+            Largest |eigenvalue| (1/s).
+        """
         n = self.inv_mass.size
         # the largest coefficient a step can see: c_max, or the passive one when unlimited
         c_hi = np.where(np.isfinite(self.c_max), self.c_max, self.passive)
@@ -138,6 +150,15 @@ class KernelArrays:
         return float(np.max(np.abs(np.linalg.eigvals(a))))
 
     def check_step_stability(self, model: LumpedModel, dt: float) -> None:
+        """Refuse a step too long for RK4 on this parameter set.
+
+        Parameters
+        ----------
+        model : LumpedModel
+            The model these arrays were built from.
+        dt : float
+            The step (s); ConfigError, with the longest stable step, when |lambda| dt > 2.5.
+        """
         rate = self.fastest_rate(model)
         if rate * dt > RK4_STABILITY_FRACTION:
             raise ConfigError(
@@ -180,7 +201,13 @@ class Plant:
         self.reset(initial_road_height)
 
     def reset(self, road_height: float = 0.0) -> None:
-        """Static equilibrium on a road at ``road_height`` (m): every body displaced with it."""
+        """Static equilibrium on a road at a height: every body displaced with it.
+
+        Parameters
+        ----------
+        road_height : float, default 0.0
+            Road height (m).
+        """
         n = self.arrays.inv_mass.size
         self.state = np.zeros(2 * n)
         self.state[:n] = road_height
@@ -210,11 +237,20 @@ class Plant:
         self.steps = steps
 
     def step(self, road_now: float, road_next: float, coefficients: Array) -> PlantOutputs:
-        """Advance one ``dt`` with the road linear from ``road_now`` to ``road_next`` (m)
-        and damper coefficients (N s/m, one per damper, held over the step).
+        """Advance one ``dt``.
 
-        Returns the outputs at the start of the step. Raises SimulationError if the air
-        gap closes or the state stops being finite; the state is then left as it was.
+        Parameters
+        ----------
+        road_now, road_next : float
+            Road height (m) at the step's start and end; linear in between.
+        coefficients : (dampers,) array_like
+            Damper coefficients (N s/m), clipped to [c_min, c_max] and held over the step.
+
+        Returns
+        -------
+        PlantOutputs
+            The outputs at the start of the step. SimulationError if the air gap closes or the
+            state stops being finite; the state is then left as it was.
         """
         a = self.arrays
         coeff = np.clip(np.asarray(coefficients, float), a.c_min, a.c_max)

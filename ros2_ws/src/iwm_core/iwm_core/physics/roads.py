@@ -46,7 +46,18 @@ DEFAULT_SPACING = 0.005  # m between profile samples
 
 
 def class_psd_level(road_class: str) -> float:
-    """G_d(n0) of a class (m^3); ConfigError for anything but A-H."""
+    """The ISO 8608 displacement PSD level G_d(n0) of a road class.
+
+    Parameters
+    ----------
+    road_class : str
+        A to H.
+
+    Returns
+    -------
+    float
+        G_d(n0) (m^3) at n0 = 0.1 cycle/m; ConfigError for anything but A-H.
+    """
     try:
         return ROAD_CLASSES[road_class.upper()]
     except (KeyError, AttributeError):
@@ -54,7 +65,20 @@ def class_psd_level(road_class: str) -> float:
 
 
 def displacement_psd(road_class: str, n: ArrayLike) -> Array:
-    """G_d(n) (m^3) at spatial frequencies n (cycle/m)."""
+    """The ISO 8608 displacement PSD of a road class.
+
+    Parameters
+    ----------
+    road_class : str
+        A to H.
+    n : array_like
+        Spatial frequencies (cycle/m).
+
+    Returns
+    -------
+    ndarray
+        G_d(n) = G_d(n0) (n / n0)^-2 (m^3).
+    """
     nn = np.asarray(n, float)
     return np.asarray(class_psd_level(road_class) * (nn / REFERENCE_FREQUENCY) ** (-WAVINESS))
 
@@ -71,7 +95,18 @@ class RoadProfile:
         return (self.heights.size - 1) * self.spacing
 
     def height_at(self, distance: ArrayLike) -> Array:
-        """Height (m) at distances (m), linear between samples; refuses distances off the profile."""
+        """Heights at distances along the profile, linear between samples.
+
+        Parameters
+        ----------
+        distance : array_like
+            Distances (m) from the profile's start; off the profile is refused.
+
+        Returns
+        -------
+        ndarray
+            Heights (m).
+        """
         s = np.asarray(distance, float)
         if s.size and (np.min(s) < 0 or np.max(s) > self.length * (1 + 1e-12)):
             raise ConfigError(f"road distance {np.max(s):.3f} m: must lie in [0, {self.length:.3f}] m")
@@ -79,7 +114,22 @@ class RoadProfile:
         return np.asarray(np.interp(s, grid, self.heights))
 
     def sample(self, speed: float, dt: float, n_steps: int) -> Array:
-        """Heights at times k dt, k = 0..n_steps, driving at ``speed`` (m/s)."""
+        """Heights as a wheel driving at constant speed meets them.
+
+        Parameters
+        ----------
+        speed : float
+            m/s.
+        dt : float
+            Time step (s).
+        n_steps : int
+            Steps; heights at k dt for k = 0 ... n_steps.
+
+        Returns
+        -------
+        (n_steps + 1,) ndarray
+            Heights (m).
+        """
         return self.height_at(np.arange(n_steps + 1) * dt * speed)
 
 
@@ -92,7 +142,26 @@ def _seed_sequence(seed: int, road_class: str) -> np.random.SeedSequence:
 def iso8608_profile(road_class: str, length: float, *, seed: int,
                     spacing: float = DEFAULT_SPACING,
                     band: tuple[float, float] = ISO_BAND) -> RoadProfile:
-    """A random profile of ``length`` metres of one class; same seed and class, same profile."""
+    """A random ISO 8608 road profile of one class (sum of cosines with random phases).
+
+    Parameters
+    ----------
+    road_class : str
+        A to H.
+    length : float
+        Metres of road.
+    seed : int
+        Same seed and class, same profile.
+    spacing : float, optional
+        Sample spacing (m).
+    band : (float, float), optional
+        Spatial frequency band (cycle/m).
+
+    Returns
+    -------
+    RoadProfile
+        Heights (m) every ``spacing`` metres.
+    """
     level = class_psd_level(road_class)
     cls = road_class.upper()
     if not np.isfinite(length) or length <= 0:
@@ -127,11 +196,27 @@ PAPER_DRIVE = (DriveSegment("B", 10.0), DriveSegment("C", 10.0), DriveSegment("D
 
 def drive_profile(segments: tuple[DriveSegment, ...], speed: float, *, seed: int,
                   spacing: float = DEFAULT_SPACING) -> RoadProfile:
-    """Consecutive class segments at one speed (m/s), each joined to the last without a step.
+    """Consecutive class segments at one speed, each joined to the last without a step.
 
     Segment i is the profile ``iso8608_profile(class_i, ...)`` with the same seed, shifted
     by a constant so the height is continuous at the joint; a shift changes no output
     that the suspension transmits at steady state.
+
+    Parameters
+    ----------
+    segments : tuple of DriveSegment
+        Road class and duration (s) of each segment.
+    speed : float
+        m/s.
+    seed : int
+        The roads' seed.
+    spacing : float, optional
+        Sample spacing (m).
+
+    Returns
+    -------
+    RoadProfile
+        The whole drive.
     """
     if not np.isfinite(speed) or speed <= 0:
         raise ConfigError(f"speed = {speed!r} m/s: must be > 0")

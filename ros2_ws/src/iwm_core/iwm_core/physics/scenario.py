@@ -60,7 +60,20 @@ class BuiltScenario:
 
 def split_overrides(model: str, overrides: dict[str, float]
                     ) -> tuple[dict[str, float], dict[str, float], dict[str, float]]:
-    """Split flat overrides into suspension, motor and limit keys; unknown keys refused."""
+    """Split flat overrides into suspension, motor and limit keys.
+
+    Parameters
+    ----------
+    model : str
+        The model the suspension keys must belong to.
+    overrides : dict of str to float
+        Values by symbol (SI); an unknown key is refused, naming the known ones.
+
+    Returns
+    -------
+    suspension, motor, limits : dict of str to float
+        The three groups.
+    """
     suspension_keys = {f.name for f in fields(default_parameters(model))}  # type: ignore[arg-type]
     susp, srm, lim = {}, {}, {}
     for key, value in overrides.items():
@@ -91,8 +104,19 @@ def node_plant_config(model: str, params_file: str, speed_kmh: float, radial_for
 
 
 def design_values(config: PlantConfig) -> dict[str, float]:
-    """The resolved design a run uses, by the paper's symbols (``design.k_s``, N/m ...) and
-    the dampers' ranges (``dampers.c_s.c_min``, N s/m ...): what a bag records of it."""
+    """The resolved design a run uses: what a bag records of it.
+
+    Parameters
+    ----------
+    config : PlantConfig
+        The run's plant.
+
+    Returns
+    -------
+    dict of str to float
+        By the paper's symbols (``design.k_s``, N/m ...) and the dampers' ranges
+        (``dampers.c_s.c_min``, N s/m ...).
+    """
     values = {f"design.{f.name}": float(getattr(config.params, f.name)) for f in fields(config.params)}  # type: ignore[arg-type]
     limits = config.damper_limits
     for i, name in enumerate(config.model.damper_names):
@@ -126,7 +150,20 @@ def check_size(scenario: Scenario) -> None:
 
 def build_scenario(scenario: Scenario, overrides: dict[str, float] | None = None
                    ) -> BuiltScenario:
-    """Parameters, motor, road and segments for a scenario; every input validated."""
+    """Parameters, motor, road and segments for a scenario; every input validated.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Model, road, speed, duration, seed and step.
+    overrides : dict of str to float, optional
+        Design values replacing Table 1's, by symbol (SI).
+
+    Returns
+    -------
+    BuiltScenario
+        The plant configuration, the road profile and the segments.
+    """
     if scenario.model not in MODELS:
         raise ConfigError(f"model = {scenario.model!r}: must be one of {', '.join(MODELS)}")
     check_size(scenario)

@@ -31,7 +31,20 @@ class Segment:
 
 
 def segments_for(drive: Sequence[DriveSegment], dt: float) -> tuple[Segment, ...]:
-    """Step ranges of consecutive drive segments."""
+    """Step ranges of consecutive drive segments.
+
+    Parameters
+    ----------
+    drive : sequence of DriveSegment
+        Road class and duration (s) of each segment.
+    dt : float
+        Step (s).
+
+    Returns
+    -------
+    tuple of Segment
+        Each segment's name and [start, end) steps.
+    """
     out: list[Segment] = []
     start = 0
     for seg in drive:
@@ -144,7 +157,28 @@ def _execute(arrays: Sequence[KernelArrays], road: Array, dt: float,
 def run(config: PlantConfig, road: RoadProfile | Array, *, duration: float,
         segments: tuple[Segment, ...] | None = None, control: Control = Control(),
         record: bool = True) -> RunResult:
-    """Simulate ``duration`` seconds from static equilibrium on the road."""
+    """Simulate a run from static equilibrium on the road.
+
+    Parameters
+    ----------
+    config : PlantConfig
+        Model, motor, speed, dt and damper limits.
+    road : RoadProfile or ndarray
+        A profile, or its heights (m) at the steps' ends (n_steps + 1 of them).
+    duration : float
+        Seconds of sim time.
+    segments : tuple of Segment, optional
+        Step ranges to score separately; default the whole run.
+    control : Control, default passive
+        The law, its gains and the delay of the state it sees.
+    record : bool, default True
+        Keep the per-step outputs and coefficients.
+
+    Returns
+    -------
+    RunResult
+        RMS per segment and overall, the recorded signals, the status.
+    """
     if not np.isfinite(duration) or duration <= 0:
         raise ConfigError(f"duration = {duration!r} s: must be > 0")
     n_steps = int(round(duration / config.dt))
@@ -164,8 +198,26 @@ def run_batch(config: PlantConfig, candidates: Sequence[SuspensionParameters],
               controls: Sequence[Control] | None = None) -> BatchResult:
     """Advance many parameter sets (and/or control gains) over one road as one array.
 
-    ``config`` gives the model type, motor, speed, dt and damper limits; each candidate
-    replaces its suspension parameters. Failed candidates get RMS = inf.
+    Parameters
+    ----------
+    config : PlantConfig
+        The model type, motor, speed, dt and damper limits; each candidate replaces its
+        suspension parameters.
+    candidates : sequence of SuspensionParameters
+        One parameter set per candidate, all of one model.
+    road : RoadProfile or ndarray
+        The road, shared by every candidate.
+    duration : float
+        Seconds of sim time.
+    segments : tuple of Segment, optional
+        Step ranges to score separately; default the whole run.
+    controls : sequence of Control, optional
+        One per candidate, all of one law and delay; default passive.
+
+    Returns
+    -------
+    BatchResult
+        RMS (B, segments, 4) and overall (B, 4); failed candidates get RMS = inf.
     """
     n_steps = int(round(duration / config.dt))
     samples = _road_samples(road, config.speed, config.dt, n_steps)

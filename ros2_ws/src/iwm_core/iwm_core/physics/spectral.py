@@ -27,7 +27,22 @@ Array = NDArray[np.float64]
 
 def state_space(model: LumpedModel, coefficients: Array | None = None,
                 extra_rotor_stator: float = 0.0) -> tuple[Array, Array, Array, Array]:
-    """A, B, C, D for state [x, v], input road height, outputs SMA, TD, SD, MGD."""
+    """The linear model's state space: state [x, v], input road height, outputs SMA, TD, SD, MGD.
+
+    Parameters
+    ----------
+    model : LumpedModel
+        The model.
+    coefficients : (dampers,) ndarray, optional
+        Damper coefficients (N s/m); default the model's.
+    extra_rotor_stator : float, default 0.0
+        A spring between rotor and stator (N/m; negative for the SRM's pull).
+
+    Returns
+    -------
+    A, B, C, D : ndarray
+        The matrices, SI.
+    """
     n = model.n_dof
     minv = 1.0 / model.mass_vector
     inc = model.damper_incidence
@@ -54,12 +69,40 @@ def state_space(model: LumpedModel, coefficients: Array | None = None,
 
 def frequency_grid(speed: float, points: int = 1500,
                    band: tuple[float, float] = ISO_BAND) -> Array:
-    """Log-spaced temporal frequencies (Hz) covering the spatial band at ``speed`` (m/s)."""
+    """Log-spaced temporal frequencies covering a spatial band at a speed.
+
+    Parameters
+    ----------
+    speed : float
+        m/s.
+    points : int, default 1500
+        Number of frequencies.
+    band : (float, float), optional
+        Spatial band (cycle/m).
+
+    Returns
+    -------
+    ndarray
+        Frequencies (Hz).
+    """
     return np.geomspace(band[0] * speed, band[1] * speed, points)
 
 
 def linearised_radial_stiffness(params: SuspensionParameters, srm: SrmParameters | None) -> float:
-    """Mean negative stiffness of the radial force (N/m), 0 when it is off."""
+    """Mean negative stiffness of the radial force.
+
+    Parameters
+    ----------
+    params : SuspensionParameters
+        The design (its bearing stiffness bounds the motor's pull).
+    srm : SrmParameters or None
+        The motor; None: radial force off.
+
+    Returns
+    -------
+    float
+        N/m (0 when off).
+    """
     if srm is None:
         return 0.0
     return stiffness_summary(srm, bearing_stiffness(params)).mean
@@ -68,11 +111,29 @@ def linearised_radial_stiffness(params: SuspensionParameters, srm: SrmParameters
 def stationary_rms(candidates: Sequence[SuspensionParameters], srm: SrmParameters | None,
                    speed: float, road_class: str, *, points: int = 1500,
                    coefficients: Array | None = None) -> Array:
-    """Stationary RMS (B, 4) of SMA, TD, SD, MGD for each candidate on one road class.
+    """Stationary RMS of SMA, TD, SD, MGD for each candidate on one road class (frequency domain).
 
-    ``coefficients`` (B, n_dampers) overrides the candidates' damper coefficients.
     The radial force, when on, enters as its mean linearised negative stiffness.
-    Unstable candidates (any eigenvalue with Re >= 0) get RMS = inf.
+
+    Parameters
+    ----------
+    candidates : sequence of SuspensionParameters
+        One model's parameter sets.
+    srm : SrmParameters or None
+        The motor; None: radial force off.
+    speed : float
+        m/s.
+    road_class : str
+        A to H.
+    points : int, default 1500
+        Frequencies of the integration grid.
+    coefficients : (B, dampers) ndarray, optional
+        Damper coefficients (N s/m) overriding the candidates'.
+
+    Returns
+    -------
+    (B, 4) ndarray
+        RMS (m/s^2, m, m, m); inf for an unstable candidate (an eigenvalue with Re >= 0).
     """
     if not np.isfinite(speed) or speed <= 0:
         raise ConfigError(f"speed = {speed!r} m/s: must be > 0")

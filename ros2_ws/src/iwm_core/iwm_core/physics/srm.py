@@ -104,7 +104,20 @@ SRM_OVERRIDE_KEYS: tuple[str, ...] = _SCALAR_FIELDS
 
 def load_srm_parameters(path: Path | None = None, overrides: dict[str, float] | None = None
                         ) -> SrmParameters:
-    """Motor data from a YAML file (default: the shipped ``config/srm.yaml``), then overrides."""
+    """Motor data from a YAML file, then overrides.
+
+    Parameters
+    ----------
+    path : Path, optional
+        Default the shipped ``config/srm.yaml``.
+    overrides : dict of str to float, optional
+        Values by symbol (SI).
+
+    Returns
+    -------
+    SrmParameters
+        Validated; ConfigError names a bad value and its range.
+    """
     from iwm_core.physics.parameters import read_annotated_yaml  # local: parameters imports this module's keys
 
     values = read_annotated_yaml(path or CONFIG_DIR / "srm.yaml", "srm")
@@ -138,7 +151,22 @@ def _angle_weights(x: Array) -> tuple[Array, Array, Array]:
 
 
 def phase_inductance(p: SrmParameters, current: ArrayLike, x: ArrayLike) -> Array:
-    """Eq. 9: phase self-inductance (H) at current (A) and electrical angle x (rad)."""
+    """Eq. 9: phase self-inductance.
+
+    Parameters
+    ----------
+    p : SrmParameters
+        The motor.
+    current : array_like
+        Phase current (A).
+    x : array_like
+        Electrical angle (rad).
+
+    Returns
+    -------
+    ndarray
+        L (H).
+    """
     i, xx = np.broadcast_arrays(np.asarray(current, float), np.asarray(x, float))
     la, _, _ = _poly_integrals(p.a_n, i)
     lm, _, _ = _poly_integrals(p.b_n, i)
@@ -147,7 +175,22 @@ def phase_inductance(p: SrmParameters, current: ArrayLike, x: ArrayLike) -> Arra
 
 
 def flux_linkage(p: SrmParameters, current: ArrayLike, x: ArrayLike) -> Array:
-    """Eq. 10: flux linkage (Wb) = integral of L over current from 0."""
+    """Eq. 10: flux linkage, the integral of L over current from 0.
+
+    Parameters
+    ----------
+    p : SrmParameters
+        The motor.
+    current : array_like
+        Phase current (A).
+    x : array_like
+        Electrical angle (rad).
+
+    Returns
+    -------
+    ndarray
+        psi (Wb).
+    """
     i, xx = np.broadcast_arrays(np.asarray(current, float), np.asarray(x, float))
     _, la, _ = _poly_integrals(p.a_n, i)
     _, lm, _ = _poly_integrals(p.b_n, i)
@@ -156,7 +199,22 @@ def flux_linkage(p: SrmParameters, current: ArrayLike, x: ArrayLike) -> Array:
 
 
 def coenergy(p: SrmParameters, current: ArrayLike, x: ArrayLike) -> Array:
-    """Eq. 11: co-energy W' (J) = integral of flux over current from 0."""
+    """Eq. 11: co-energy, the integral of flux over current from 0.
+
+    Parameters
+    ----------
+    p : SrmParameters
+        The motor.
+    current : array_like
+        Phase current (A).
+    x : array_like
+        Electrical angle (rad).
+
+    Returns
+    -------
+    ndarray
+        W' (J).
+    """
     i, xx = np.broadcast_arrays(np.asarray(current, float), np.asarray(x, float))
     _, _, wa_i = _poly_integrals(p.a_n, i)
     _, _, wm_i = _poly_integrals(p.b_n, i)
@@ -165,7 +223,22 @@ def coenergy(p: SrmParameters, current: ArrayLike, x: ArrayLike) -> Array:
 
 
 def phase_torque(p: SrmParameters, current: ArrayLike, x: ArrayLike) -> Array:
-    """Eqs. 14-16: phase torque (N m) = dW'/dtheta at constant current (theta mechanical)."""
+    """Eqs. 14-16: phase torque, dW'/dtheta at constant current (theta mechanical).
+
+    Parameters
+    ----------
+    p : SrmParameters
+        The motor.
+    current : array_like
+        Phase current (A).
+    x : array_like
+        Electrical angle (rad).
+
+    Returns
+    -------
+    ndarray
+        T (N m).
+    """
     i, xx = np.broadcast_arrays(np.asarray(current, float), np.asarray(x, float))
     _, _, a_int = _poly_integrals(p.a_n, i)
     _, _, b_int = _poly_integrals(p.b_n, i)
@@ -176,7 +249,20 @@ def phase_torque(p: SrmParameters, current: ArrayLike, x: ArrayLike) -> Array:
 
 
 def phase_electrical_angles(p: SrmParameters, theta: ArrayLike) -> Array:
-    """Electrical angle of each phase, wrapped to [0, 2 pi); shape (q, *theta.shape)."""
+    """Electrical angle of each phase at a rotor angle.
+
+    Parameters
+    ----------
+    p : SrmParameters
+        The motor.
+    theta : array_like
+        Rotor (mechanical) angle (rad).
+
+    Returns
+    -------
+    (q, *theta.shape) ndarray
+        Angles (rad), wrapped to [0, 2 pi).
+    """
     th = np.asarray(theta, float)
     shifts = np.arange(p.q) * 2 * np.pi / p.q
     shape = (p.q,) + (1,) * th.ndim
@@ -184,21 +270,59 @@ def phase_electrical_angles(p: SrmParameters, theta: ArrayLike) -> Array:
 
 
 def phase_currents(p: SrmParameters, theta: ArrayLike) -> Array:
-    """Ideal chopping currents (A), shape (q, *theta.shape)."""
+    """Ideal chopping currents of each phase at a rotor angle.
+
+    Parameters
+    ----------
+    p : SrmParameters
+        The motor.
+    theta : array_like
+        Rotor angle (rad).
+
+    Returns
+    -------
+    (q, *theta.shape) ndarray
+        Currents (A).
+    """
     x = phase_electrical_angles(p, theta)
     return np.where((x >= p.theta_on) & (x < p.theta_off), p.i_ref, 0.0)
 
 
 def phase_torques(p: SrmParameters, theta: ArrayLike) -> Array:
-    """Torque of each phase (N m) at rotor angle theta with the chopping currents."""
+    """Torque of each phase at a rotor angle with the chopping currents.
+
+    Parameters
+    ----------
+    p : SrmParameters
+        The motor.
+    theta : array_like
+        Rotor angle (rad).
+
+    Returns
+    -------
+    (q, *theta.shape) ndarray
+        Torques (N m).
+    """
     return phase_torque(p, phase_currents(p, theta), phase_electrical_angles(p, theta))
 
 
 def vertical_radial_force(p: SrmParameters, theta: ArrayLike, epsilon: ArrayLike) -> Array:
-    """Eqs. 17-18: vertical unbalanced radial force F_d (N), sign convention of eq. 20.
+    """Eqs. 17-18: the vertical unbalanced radial force F_d, sign convention of eq. 20.
 
-    ``epsilon`` (m) is the rotor-stator vertical offset; |epsilon cos beta_k| must stay
-    below l_g, or the air gap has closed (ConfigError names the offset).
+    Parameters
+    ----------
+    p : SrmParameters
+        The motor.
+    theta : array_like
+        Rotor angle (rad).
+    epsilon : array_like
+        Rotor-stator vertical offset (m); |epsilon cos beta_k| must stay below l_g, or the
+        air gap has closed (ConfigError names the offset).
+
+    Returns
+    -------
+    ndarray
+        F_d (N).
     """
     eps = np.asarray(epsilon, float)
     torques = phase_torques(p, theta)
@@ -212,7 +336,20 @@ def vertical_radial_force(p: SrmParameters, theta: ArrayLike, epsilon: ArrayLike
 
 
 def negative_stiffness(p: SrmParameters, theta: ArrayLike) -> Array:
-    """Linearised -dF_rotor/d(epsilon) at epsilon = 0 (N/m): 2 delta sum T_k cos^2 b_k / l_g^2."""
+    """Linearised -dF_rotor/d(epsilon) at epsilon = 0: 2 delta sum T_k cos^2 b_k / l_g^2.
+
+    Parameters
+    ----------
+    p : SrmParameters
+        The motor.
+    theta : array_like
+        Rotor angle (rad).
+
+    Returns
+    -------
+    ndarray
+        N/m.
+    """
     torques = phase_torques(p, theta)
     cos2 = (p.phase_axis_cosines**2).reshape((p.q,) + (1,) * torques[0].ndim)
     return np.asarray(2 * p.delta * np.sum(torques * cos2, axis=0) / p.l_g**2)
@@ -240,13 +377,41 @@ def _stiffness_stats(p: SrmParameters, samples: int) -> tuple[float, float]:
 
 def stiffness_summary(p: SrmParameters, bearing_stiffness: float, samples: int = 4096
                       ) -> StiffnessSummary:
-    """Mean and peak of the negative stiffness over one rotor-pole period."""
+    """Mean and peak of the negative stiffness over one rotor-pole period.
+
+    Parameters
+    ----------
+    p : SrmParameters
+        The motor.
+    bearing_stiffness : float
+        k_b (N/m), for the margin.
+    samples : int, default 4096
+        Angles over the period.
+
+    Returns
+    -------
+    StiffnessSummary
+        Mean and peak (N/m) and the margin they leave on k_b.
+    """
     mean, peak = _stiffness_stats(p, samples)
     return StiffnessSummary(mean, peak, float(bearing_stiffness))
 
 
 def check_bearing_margin(p: SrmParameters, bearing_stiffness: float) -> StiffnessSummary:
-    """Refuse motor data whose peak negative stiffness leaves too little margin on k_b."""
+    """Refuse motor data whose peak negative stiffness leaves too little margin on k_b.
+
+    Parameters
+    ----------
+    p : SrmParameters
+        The motor.
+    bearing_stiffness : float
+        k_b (N/m).
+
+    Returns
+    -------
+    StiffnessSummary
+        When the margin holds; ConfigError otherwise, with both figures.
+    """
     summary = stiffness_summary(p, bearing_stiffness)
     if summary.peak_ratio > p.stiffness_margin:
         raise ConfigError(
@@ -260,11 +425,23 @@ def check_bearing_margin(p: SrmParameters, bearing_stiffness: float) -> Stiffnes
 def radial_force_tables(p: SrmParameters, samples: int = 2048) -> tuple[Array, Array]:
     """Tables for the integrator's exact (nonlinear) eq. 17-18 force on the rotor.
 
-    Phases are grouped by c^2 = cos^2(beta_k); returns ``weights`` (groups, samples) with
-    ``2 delta sum_k T_k c_k^2`` of each group over one rotor-pole period (sample j at
-    electrical angle 2 pi j / samples of phase 1) and the groups' c^2, so that the force
-    on the rotor is ``sum_g weights[g] * eps / (l_g^2 - eps^2 c2[g])``. Phases whose
-    axis is horizontal (c = 0) exert no vertical force and are left out.
+    Phases are grouped by c^2 = cos^2(beta_k), so that the force on the rotor is
+    ``sum_g weights[g] * eps / (l_g^2 - eps^2 c2[g])``.
+
+    Parameters
+    ----------
+    p : SrmParameters
+        The motor.
+    samples : int, default 2048
+        Samples over one rotor-pole period (sample j at electrical angle 2 pi j / samples of
+        phase 1).
+
+    Returns
+    -------
+    weights : (groups, samples) ndarray
+        ``2 delta sum_k T_k c_k^2`` of each group (N m).
+    c2 : (groups,) ndarray
+        The groups' cos^2.
     """
     torques = torque_table(p, samples)
     c2 = np.round(p.phase_axis_cosines**2, 12)
@@ -274,9 +451,19 @@ def radial_force_tables(p: SrmParameters, samples: int = 2048) -> tuple[Array, A
 
 
 def torque_table(p: SrmParameters, samples: int = 2048) -> Array:
-    """Phase torques over one rotor-pole period, shape (q, samples), for the integrator.
+    """Phase torques over one rotor-pole period, for the integrator.
 
-    Sample j is at electrical angle 2 pi j / samples of phase 1 (theta = x / N_r).
+    Parameters
+    ----------
+    p : SrmParameters
+        The motor.
+    samples : int, default 2048
+        Sample j is at electrical angle 2 pi j / samples of phase 1 (theta = x / N_r).
+
+    Returns
+    -------
+    (q, samples) ndarray
+        Torques (N m).
     """
     theta = np.arange(samples) * (2 * np.pi / p.N_r) / samples
     return np.ascontiguousarray(phase_torques(p, theta))
