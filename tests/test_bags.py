@@ -234,6 +234,38 @@ def test_a_bag_written_by_rosbags_own_writer_scores_the_same(hybrid_bag: Path, t
     assert theirs.complete and theirs.mean_coefficients == mine.mean_coefficients
 
 
+def test_a_bag_with_another_timing_entry_on_applied_still_reads(hybrid_bag: Path, tmp_path: Path) -> None:
+    # the timing entries are read by name: a bag whose iwm/applied carries one more (a later
+    # version's, say) reads the same ages, fail-safe flags and lateness
+    import dataclasses
+
+    from rosbags.rosbag2 import Writer
+    from rosbags.rosbag2.enums import StoragePlugin
+    from rosbags.typesys import Stores, get_typestore
+
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    other = tmp_path / "more_entries"
+    channels = bag_channels(hybrid_bag)
+    with Writer(other, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connections = {t: writer.add_connection(t, msgtype, typestore=typestore)
+                       for t, (msgtype, _) in channels.items()}
+        for item in iter_messages(hybrid_bag):
+            if not isinstance(item, tuple):
+                continue
+            data = item[2].data
+            if item[0] == "/iwm/applied":
+                msg = typestore.deserialize_cdr(data, channels[item[0]][0])
+                msg = dataclasses.replace(msg, name=[*msg.name, "cpu_time"],
+                                          position=np.append(msg.position, 1e-4),
+                                          velocity=np.append(msg.velocity, 0.0), effort=np.append(msg.effort, 0.0))
+                data = typestore.serialize_cdr(msg, channels[item[0]][0])
+            writer.write(connections[item[0]], item[2].log_time, data)
+    mine, theirs = read_bag(hybrid_bag), read_bag(other)
+    assert theirs.dampers == mine.dampers == ("suspension", "absorber")
+    for field in ("command_age", "fail_safe", "lateness", "coefficients", "damper_forces"):
+        np.testing.assert_array_equal(getattr(theirs, field), getattr(mine, field))
+
+
 def test_recover_keeps_a_damaged_bag_up_to_the_damage(hybrid_bag: Path, tmp_path: Path) -> None:
     from mcap.reader import make_reader
 

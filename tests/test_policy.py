@@ -97,3 +97,13 @@ def test_controller_lost_names_the_sim_time_the_fail_safe_began() -> None:
         p.taken(k, step.z1)
     assert p.lost is not None and "since t = 0.003 s" in p.lost  # age 4 > 1 + 2 from step 3
     assert k == 1004  # 1 s of wall time on the fail-safe, then stopped
+
+
+def test_a_steps_timing_entries_follow_the_graph_contracts_names() -> None:
+    from iwm_core.graph import APPLIED_TIMING_ENTRIES
+    from iwm_core.loop.policy import Step
+
+    step = Step(0.0, 0.0, command(), age=3, fail_safe=True, road_hold=False)
+    values = dict(zip(APPLIED_TIMING_ENTRIES, step.timing(lateness_ns=250_000)))
+    assert values == {"command_age": 3.0, "fail_safe": 1.0, "lateness": pytest.approx(250e-6)}
+    assert step.timing(lateness_ns=-5)[APPLIED_TIMING_ENTRIES.index("lateness")] == 0.0  # early is on time

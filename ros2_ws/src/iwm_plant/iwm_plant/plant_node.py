@@ -256,7 +256,7 @@ class PlantNode(Node):
                   out.magnetic_gap_deformation)
         self.outputs_pub.publish(self._outputs_wire.encode(k * self.dt_ns, position=values))
         self.counts.published[self._topic_of["outputs"]] += 1
-        self._publish_applied(k, step.age, step.fail_safe, start_ns - deadline_ns)
+        self._publish_applied(k, step.timing(start_ns - deadline_ns))
         self.rms.add(*values)
         self.timing.record_step(start_ns, deadline_ns, step.age, None if step.fail_safe else self.command_latency_ns,
                                 step.fail_safe, step.road_hold)
@@ -264,14 +264,14 @@ class PlantNode(Node):
             self.finished = True
             self.get_logger().info(done_table(self.plant.steps, self.plant.time, self.rms.value()))
 
-    def _publish_applied(self, k: int, age: int, failsafe: bool, lateness_ns: int) -> None:
+    def _publish_applied(self, k: int, timing: tuple[float, ...]) -> None:
         """The dampers' step (coefficient applied, relative velocity, force) and the step's
-        timing (command age, fail-safe, lateness), on iwm/applied."""
+        timing entries (``Step.timing``), on iwm/applied."""
         dampers = self.plant.damper_step()
         n = dampers.coefficients.size
         position, velocity, effort = self._applied["position"], self._applied["velocity"], self._applied["effort"]
         position[:n] = dampers.coefficients
-        position[n:] = (age, 1.0 if failsafe else 0.0, max(lateness_ns, 0) * 1e-9)
+        position[n:] = timing
         velocity[:n] = dampers.velocities
         effort[:n] = dampers.forces
         self.applied_pub.publish(self._applied_wire.encode(k * self.dt_ns, position=position, velocity=velocity,

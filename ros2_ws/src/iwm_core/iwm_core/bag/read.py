@@ -10,7 +10,7 @@ bags are analysed on machines without ROS.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from itertools import pairwise
 from pathlib import Path
@@ -345,10 +345,12 @@ def _take(run: BagRun, gathered: _Gathered, typestore: Any, namespace: str | Non
             rows.append(tuple(float(named[k]) for k in OUTPUT_NAMES))
             stamps.append(_stamp(msg))
         elif kind == APPLIED_TOPIC:
-            n = len(msg.name) - len(APPLIED_TIMING_ENTRIES)
-            if n < 1 or tuple(msg.name[n:]) != APPLIED_TIMING_ENTRIES:
+            # the dampers first, then the timing entries, read by name (a bag with more
+            # entries, or fewer of those it does not need, still reads)
+            n = _first_timing_entry(msg.name)
+            if n < 1 or not set(_APPLIED_READ) <= set(msg.name[n:]):
                 raise ValueError(f"{topic}: unexpected names {list(msg.name)}")
-            gathered.applied.setdefault(topic, []).append((_stamp(msg), tuple(msg.name[:n]), np.array(msg.position),
+            gathered.applied.setdefault(topic, []).append((_stamp(msg), tuple(msg.name), np.array(msg.position),
                                                            np.array(msg.velocity[:n]), np.array(msg.effort[:n])))
         else:  # commands
             gathered.commands.setdefault((topic, msg.header.frame_id), []).append((tuple(msg.name),
@@ -367,18 +369,28 @@ def _no_outputs(run: BagRun, path: Path, namespace: str | None) -> ConfigError:
     return ConfigError(f"bag {path}: no {OUTPUTS_TOPIC} messages{where} to score{damage}")
 
 
+_APPLIED_READ = ("command_age", "fail_safe", "lateness")  # the timing entries a bag must have to be read
+
+
+def _first_timing_entry(names: Sequence[str]) -> int:
+    """Where the dampers end and the timing entries begin on iwm/applied."""
+    return next((i for i, name in enumerate(names) if name in APPLIED_TIMING_ENTRIES), len(names))
+
+
 def _set_applied(run: BagRun, rows: list[Any]) -> None:
     """The per-step damper record as arrays, in stamp order."""
     if not rows:
         return
     rows.sort(key=lambda r: r[0])
-    n = len(rows[0][1])
-    run.dampers = rows[0][1]
+    names = rows[0][1]
+    n = _first_timing_entry(names)
+    run.dampers, entries = names[:n], names[n:]
     run.applied_t = np.array([r[0] for r in rows])
     position = np.array([r[2] for r in rows])
     run.coefficients = position[:, :n]
-    run.command_age, run.lateness = position[:, n], position[:, n + 2]
-    run.fail_safe = position[:, n + 1] > 0.5
+    column = {name: n + i for i, name in enumerate(entries)}
+    run.command_age, run.lateness = position[:, column["command_age"]], position[:, column["lateness"]]
+    run.fail_safe = position[:, column["fail_safe"]] > 0.5
     run.damper_velocities = np.array([r[3] for r in rows])
     run.damper_forces = np.array([r[4] for r in rows])
 

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from iwm_core.graph import APPLIED_TIMING_ENTRIES
 from iwm_core.loop.road_buffer import RoadBuffer
 
 __all__ = ["NO_COMMAND", "CommandRefusedError", "PolicyConfig", "Step", "StepPolicy"]
@@ -59,6 +60,14 @@ class Step:
     age: int  # steps (NO_COMMAND: none yet)
     fail_safe: bool  # the passive coefficients replace the command
     road_hold: bool  # a road sample was missing: the last height is held
+
+    def timing(self, lateness_ns: int) -> tuple[float, ...]:
+        """The step's entries on iwm/applied after the dampers, in ``APPLIED_TIMING_ENTRIES``
+        order: command age (steps), fail-safe (1/0), lateness (s, the loop's start past the
+        deadline). A new entry is a name there and its value here."""
+        values = (float(self.age), 1.0 if self.fail_safe else 0.0, max(lateness_ns, 0) * 1e-9)
+        assert len(values) == len(APPLIED_TIMING_ENTRIES)
+        return values
 
 
 class StepPolicy:
