@@ -8,6 +8,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -215,20 +216,31 @@ def test_score_of_passive_and_hybrid_bags_equals_simulate(context: Context, hybr
     assert header.startswith("t_s,SMA_m_per_s2,TD_m,SD_m,MGD_m,c_suspension_Ns_per_m")
 
 
-def test_a_bag_written_by_rosbags_own_writer_scores_the_same(hybrid_bag: Path, tmp_path: Path) -> None:
+def _rewrite_with_rosbags(bag: Path, other: Path, change: Any = None) -> Path:
+    """The bag's messages again, through rosbags' own rosbag2 writer; ``change(topic, msg, msgtype)``
+    may replace a message (deserialised with rosbags' Jazzy typestore) before it is written."""
     from rosbags.rosbag2 import Writer
     from rosbags.rosbag2.enums import StoragePlugin
     from rosbags.typesys import Stores, get_typestore
 
     typestore = get_typestore(Stores.ROS2_JAZZY)
-    other = tmp_path / "by_rosbags"
-    channels = bag_channels(hybrid_bag)
+    channels = bag_channels(bag)
     with Writer(other, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         connections = {t: writer.add_connection(t, msgtype, typestore=typestore)
                        for t, (msgtype, _) in channels.items()}
-        for item in iter_messages(hybrid_bag):
-            if isinstance(item, tuple):
-                writer.write(connections[item[0]], item[2].log_time, item[2].data)
+        for item in iter_messages(bag):
+            if not isinstance(item, tuple):
+                continue
+            data, msgtype = item[2].data, channels[item[0]][0]
+            if change is not None:
+                changed = change(item[0], typestore.deserialize_cdr(data, msgtype))
+                data = data if changed is None else typestore.serialize_cdr(changed, msgtype)
+            writer.write(connections[item[0]], item[2].log_time, data)
+    return other
+
+
+def test_a_bag_written_by_rosbags_own_writer_scores_the_same(hybrid_bag: Path, tmp_path: Path) -> None:
+    other = _rewrite_with_rosbags(hybrid_bag, tmp_path / "by_rosbags")
     mine, theirs = score_bag(hybrid_bag, 0.5), score_bag(other, 0.5)
     assert mine.overall == theirs.overall and mine.segments == theirs.segments and mine.messages == theirs.messages
     assert theirs.complete and theirs.mean_coefficients == mine.mean_coefficients
@@ -239,27 +251,13 @@ def test_a_bag_with_another_timing_entry_on_applied_still_reads(hybrid_bag: Path
     # version's, say) reads the same ages, fail-safe flags and lateness
     import dataclasses
 
-    from rosbags.rosbag2 import Writer
-    from rosbags.rosbag2.enums import StoragePlugin
-    from rosbags.typesys import Stores, get_typestore
+    def one_more(topic: str, msg: Any) -> Any:
+        if topic != "/iwm/applied":
+            return None
+        return dataclasses.replace(msg, name=[*msg.name, "cpu_time"], position=np.append(msg.position, 1e-4),
+                                   velocity=np.append(msg.velocity, 0.0), effort=np.append(msg.effort, 0.0))
 
-    typestore = get_typestore(Stores.ROS2_JAZZY)
-    other = tmp_path / "more_entries"
-    channels = bag_channels(hybrid_bag)
-    with Writer(other, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        connections = {t: writer.add_connection(t, msgtype, typestore=typestore)
-                       for t, (msgtype, _) in channels.items()}
-        for item in iter_messages(hybrid_bag):
-            if not isinstance(item, tuple):
-                continue
-            data = item[2].data
-            if item[0] == "/iwm/applied":
-                msg = typestore.deserialize_cdr(data, channels[item[0]][0])
-                msg = dataclasses.replace(msg, name=[*msg.name, "cpu_time"],
-                                          position=np.append(msg.position, 1e-4),
-                                          velocity=np.append(msg.velocity, 0.0), effort=np.append(msg.effort, 0.0))
-                data = typestore.serialize_cdr(msg, channels[item[0]][0])
-            writer.write(connections[item[0]], item[2].log_time, data)
+    other = _rewrite_with_rosbags(hybrid_bag, tmp_path / "more_entries", one_more)
     mine, theirs = read_bag(hybrid_bag), read_bag(other)
     assert theirs.dampers == mine.dampers == ("suspension", "absorber")
     for field in ("command_age", "fail_safe", "lateness", "coefficients", "damper_forces"):

@@ -179,17 +179,13 @@ def flux_linkage(p: SrmParameters, current: ArrayLike, x: ArrayLike) -> Array:
 
     Parameters
     ----------
-    p : SrmParameters
-        The motor.
-    current : array_like
-        Phase current (A).
-    x : array_like
-        Electrical angle (rad).
+    p, current, x
+        As for ``phase_inductance``: motor, current (A), electrical angle (rad).
 
     Returns
     -------
-    ndarray
-        psi (Wb).
+    psi : ndarray
+        Wb, broadcast over current and x.
     """
     i, xx = np.broadcast_arrays(np.asarray(current, float), np.asarray(x, float))
     _, la, _ = _poly_integrals(p.a_n, i)
@@ -203,17 +199,13 @@ def coenergy(p: SrmParameters, current: ArrayLike, x: ArrayLike) -> Array:
 
     Parameters
     ----------
-    p : SrmParameters
-        The motor.
-    current : array_like
-        Phase current (A).
-    x : array_like
-        Electrical angle (rad).
+    p, current, x
+        The arguments of ``flux_linkage``, whose integral over current this is.
 
     Returns
     -------
-    ndarray
-        W' (J).
+    w_prime : ndarray
+        J.
     """
     i, xx = np.broadcast_arrays(np.asarray(current, float), np.asarray(x, float))
     _, _, wa_i = _poly_integrals(p.a_n, i)
@@ -223,21 +215,17 @@ def coenergy(p: SrmParameters, current: ArrayLike, x: ArrayLike) -> Array:
 
 
 def phase_torque(p: SrmParameters, current: ArrayLike, x: ArrayLike) -> Array:
-    """Eqs. 14-16: phase torque, dW'/dtheta at constant current (theta mechanical).
+    """Eqs. 14-16: phase torque, dW'/dtheta at constant current (theta = x / N_r mechanical).
 
     Parameters
     ----------
-    p : SrmParameters
-        The motor.
-    current : array_like
-        Phase current (A).
-    x : array_like
-        Electrical angle (rad).
+    p, current, x
+        See ``phase_inductance``; the derivative is taken in x and scaled by N_r.
 
     Returns
     -------
-    ndarray
-        T (N m).
+    torque : ndarray
+        N m, positive in the direction of rotation.
     """
     i, xx = np.broadcast_arrays(np.asarray(current, float), np.asarray(x, float))
     _, _, a_int = _poly_integrals(p.a_n, i)
@@ -274,15 +262,13 @@ def phase_currents(p: SrmParameters, theta: ArrayLike) -> Array:
 
     Parameters
     ----------
-    p : SrmParameters
-        The motor.
-    theta : array_like
-        Rotor angle (rad).
+    p, theta
+        As for ``phase_electrical_angles``; a phase carries i_ref between theta_on and theta_off.
 
     Returns
     -------
-    (q, *theta.shape) ndarray
-        Currents (A).
+    currents : (q, *theta.shape) ndarray
+        A.
     """
     x = phase_electrical_angles(p, theta)
     return np.where((x >= p.theta_on) & (x < p.theta_off), p.i_ref, 0.0)
@@ -293,15 +279,13 @@ def phase_torques(p: SrmParameters, theta: ArrayLike) -> Array:
 
     Parameters
     ----------
-    p : SrmParameters
-        The motor.
-    theta : array_like
-        Rotor angle (rad).
+    p, theta
+        The motor and its rotor angle (rad), as ``phase_currents`` takes them.
 
     Returns
     -------
-    (q, *theta.shape) ndarray
-        Torques (N m).
+    torques : (q, *theta.shape) ndarray
+        N m, each phase's ``phase_torque`` at its own current and angle.
     """
     return phase_torque(p, phase_currents(p, theta), phase_electrical_angles(p, theta))
 
@@ -340,15 +324,13 @@ def negative_stiffness(p: SrmParameters, theta: ArrayLike) -> Array:
 
     Parameters
     ----------
-    p : SrmParameters
-        The motor.
-    theta : array_like
-        Rotor angle (rad).
+    p, theta
+        The motor and rotor angle (rad), as for ``vertical_radial_force`` at epsilon = 0.
 
     Returns
     -------
-    ndarray
-        N/m.
+    stiffness : ndarray
+        N/m, one per rotor angle.
     """
     torques = phase_torques(p, theta)
     cos2 = (p.phase_axis_cosines**2).reshape((p.q,) + (1,) * torques[0].ndim)
