@@ -26,16 +26,8 @@ import rclpy
 from rclpy.experimental import EventsExecutor
 from sensor_msgs.msg import JointState
 
-from iwm_msgs_py.interfaces import (
-    CONTROL_QOS,
-    STREAM_QOS,
-    TOPIC_COMMAND,
-    TOPIC_STATE,
-    DamperCommand,
-    command_to_msg,
-    command_wire,
-    state_wire,
-)
+from iwm_core.graph import TOPIC_COMMAND, TOPIC_STATE
+from iwm_msgs_py.interfaces import CONTROL_QOS, STREAM_QOS, DamperCommand, command_to_msg, command_wire, state_wire
 
 DAMPERS = ("suspension", "absorber")
 BODIES = ("body", "rotor", "stator", "axle", "wheel")

@@ -264,6 +264,29 @@ def test_a_bag_with_another_timing_entry_on_applied_still_reads(hybrid_bag: Path
         np.testing.assert_array_equal(getattr(theirs, field), getattr(mine, field))
 
 
+def test_a_bag_without_the_plants_final_report_is_not_called_a_failed_run(hybrid_bag: Path, tmp_path: Path,
+                                                                           capsys: pytest.CaptureFixture[str]) -> None:
+    # a recorder that fell behind can lose the final report; the last one in the bag was made
+    # while the plant ran (finished False): that is "not known", not "did not finish"
+    import dataclasses
+
+    def as_if_during_the_run(topic: str, msg: Any) -> Any:
+        if topic != "/diagnostics" or not any(kv.key == "final" and kv.value == "True"
+                                              for st in msg.status for kv in st.values):
+            return None
+        during = {"final": "False", "finished": "False"}
+        return dataclasses.replace(msg, status=[dataclasses.replace(st, values=[
+            dataclasses.replace(kv, value=during.get(kv.key, kv.value)) for kv in st.values]) for st in msg.status])
+
+    assert read_bag(hybrid_bag).run_finished is True  # its final report says so
+    other = _rewrite_with_rosbags(hybrid_bag, tmp_path / "no_final_report", as_if_during_the_run)
+    assert read_bag(other).run_finished is None and not score_bag(other, 0.5).complete
+    capsys.readouterr()
+    assert score_cli.main([str(other)]) == 0
+    out = capsys.readouterr().out
+    assert "final report is not in the bag" in out and "did not finish" not in out
+
+
 def test_recover_keeps_a_damaged_bag_up_to_the_damage(hybrid_bag: Path, tmp_path: Path) -> None:
     from mcap.reader import make_reader
 

@@ -16,13 +16,14 @@ from sensor_msgs.msg import JointState
 
 from iwm_controller.controller_node import ControllerNode
 from iwm_core.control.gains import load_gains, make_control
+from iwm_core.graph import TOPIC_COMMAND
 from iwm_core.physics.limits import load_damper_limits
 from iwm_core.physics.parameters import default_parameters
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import DriveSegment, drive_profile
 from iwm_core.physics.simulation import run
 from iwm_core.physics.srm import load_srm_parameters
-from iwm_msgs_py.interfaces import CONTROL_QOS, TOPIC_COMMAND, DamperCommand, command_to_msg
+from iwm_msgs_py.interfaces import CONTROL_QOS, DamperCommand, command_to_msg
 from iwm_plant.loop import spin_plant
 from iwm_plant.plant_node import PlantNode
 from iwm_road.road_node import RoadNode

@@ -21,7 +21,7 @@ ROSDEP = {"numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-y
 def imported_modules(package: str) -> set[str]:
     names: set[str] = set()
     if package == "iwm_msgs_py":  # message_class imports the recorded topics' types by name
-        from iwm_msgs_py.interfaces import ALL_TOPICS
+        from iwm_core.graph import ALL_TOPICS
 
         names |= {msgtype.split("/")[0] for msgtype in ALL_TOPICS.values()}
     for path in (SRC / package / package).rglob("*.py"):

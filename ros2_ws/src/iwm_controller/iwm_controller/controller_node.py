@@ -33,21 +33,11 @@ from sensor_msgs.msg import JointState
 from iwm_core.control.gains import DEFAULT_GAINS_FILE, GAIN_RANGE, ControllerGains, load_gains, make_control
 from iwm_core.control.laws import GAIN_NAMES, LAW_IDS, command_coefficients
 from iwm_core.errors import ConfigError
-from iwm_core.graph import CONTROLLER_REPORT
+from iwm_core.graph import CONTROLLER_REPORT, TOPIC_COMMAND, TOPIC_DIAGNOSTICS, TOPIC_STATE
 from iwm_core.physics.plant import KernelArrays
 from iwm_core.physics.scenario import design_values, node_plant_config
 from iwm_msgs_py.configuration import ConfigurationPublisher
-from iwm_msgs_py.interfaces import (
-    CONTROL_QOS,
-    DIAGNOSTICS_QOS,
-    STREAM_QOS,
-    TOPIC_COMMAND,
-    TOPIC_DIAGNOSTICS,
-    TOPIC_STATE,
-    command_wire,
-    state_from_msg,
-    state_wire,
-)
+from iwm_msgs_py.interfaces import CONTROL_QOS, DIAGNOSTICS_QOS, STREAM_QOS, command_wire, state_from_msg, state_wire
 from iwm_msgs_py.node.params import (
     Param,
     accept_integers,

@@ -54,18 +54,12 @@ from sensor_msgs.msg import JointState
 
 from iwm_core.bag.qos import ReplayQos
 from iwm_core.graph import (  # the contract's names, one source for the message package and the bag tools
-    ALL_TOPICS,
     APPLIED_TIMING_ENTRIES,
     OUTPUT_NAMES,
     ROAD_ENTRY,
     ROAD_FRAME,
-    TOPIC_APPLIED,
-    TOPIC_CLOCK,
     TOPIC_COMMAND,
     TOPIC_CONFIG,
-    TOPIC_DIAGNOSTICS,
-    TOPIC_OUTPUTS,
-    TOPIC_PARAMETER_EVENTS,
     TOPIC_ROAD,
     TOPIC_STATE,
 )
@@ -73,27 +67,14 @@ from iwm_core.graph import (  # the contract's names, one source for the message
 from .wire import JointStateWire, PathWire
 
 __all__ = [
-    "ALL_TOPICS",
-    "APPLIED_TIMING_ENTRIES",
     "CONFIG_QOS",
     "CONTROL_QOS",
     "DIAGNOSTICS_QOS",
-    "OUTPUT_NAMES",
     "RECORD_DEPTH",
     "RECORD_QOS",
-    "ROAD_ENTRY",
     "ROAD_QOS",
     "STREAM_DEPTH",
     "STREAM_QOS",
-    "TOPIC_APPLIED",
-    "TOPIC_CLOCK",
-    "TOPIC_COMMAND",
-    "TOPIC_CONFIG",
-    "TOPIC_DIAGNOSTICS",
-    "TOPIC_OUTPUTS",
-    "TOPIC_PARAMETER_EVENTS",
-    "TOPIC_ROAD",
-    "TOPIC_STATE",
     "DamperCommand",
     "PlantState",
     "RoadChunk",

@@ -32,6 +32,15 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from iwm_core.errors import SimulationError
+from iwm_core.graph import (
+    TOPIC_APPLIED,
+    TOPIC_CLOCK,
+    TOPIC_COMMAND,
+    TOPIC_CONFIG,
+    TOPIC_OUTPUTS,
+    TOPIC_ROAD,
+    TOPIC_STATE,
+)
 from iwm_core.loop.policy import CommandRefusedError, StepPolicy
 from iwm_core.loop.road_buffer import RoadChunkError
 from iwm_core.loop.timing import StepTiming
@@ -43,13 +52,6 @@ from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
     ROAD_QOS,
     STREAM_QOS,
-    TOPIC_APPLIED,
-    TOPIC_CLOCK,
-    TOPIC_COMMAND,
-    TOPIC_CONFIG,
-    TOPIC_OUTPUTS,
-    TOPIC_ROAD,
-    TOPIC_STATE,
     applied_wire,
     command_wire,
     outputs_wire,

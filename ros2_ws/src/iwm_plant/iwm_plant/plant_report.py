@@ -36,8 +36,9 @@ class PlantCounts:
 
 
 def report_entries(name: str, window: TimingReport, total: TimingReport, counts: PlantCounts, cpu: float,
-                   finished: bool, failed: str) -> list[DiagnosticEntry]:
-    """The two statuses of a report: the last period's timing, the whole run's with counts."""
+                   finished: bool, failed: str, final: bool = False) -> list[DiagnosticEntry]:
+    """The two statuses of a report: the last period's timing, the whole run's with counts
+    (``final``: the report made when the run ended, not one made while it ran)."""
     findings = [*(f"two nodes named {c}" for c in counts.conflicts), *([counts.flood] if counts.flood else [])]
     level = max(int(total.level), int(Level.WARN) if findings else 0)
     message = "; ".join([total.message, *findings])
@@ -46,6 +47,7 @@ def report_entries(name: str, window: TimingReport, total: TimingReport, counts:
              [*total.key_values(), ("road chunks refused", str(counts.road_refused)),
               *((f"published {topic}", str(n)) for topic, n in counts.published.items()),
               ("cpu (% of a core)", f"{cpu:.0f}"), ("finished", str(finished)), ("failed", failed),
+              ("final", str(final)),
               ("bound controller", counts.controller), ("bound road node", counts.road),
               ("foreign command publishers", " ".join(counts.foreign)),
               ("refused commands by sender", ", ".join(f"{s or '(unnamed)'} {n}"

@@ -58,11 +58,11 @@ from rosbags.typesys import Stores, get_typestore
 from iwm_core.bag.qos import to_bag_qos
 from iwm_core.bag.read import stamp_ns
 from iwm_core.bag.write import BagWriter, bag_file
-from iwm_core.graph import CONFIGURATION_SUFFIX, CONTROLLER_REPORT, RECORDING_REPORT, WHOLE_RUN_REPORT
-from iwm_msgs_py.configuration import ConfigurationPublisher
-from iwm_msgs_py.interfaces import (
+from iwm_core.graph import (
     ALL_TOPICS,
-    DIAGNOSTICS_QOS,
+    CONFIGURATION_SUFFIX,
+    CONTROLLER_REPORT,
+    RECORDING_REPORT,
     TOPIC_APPLIED,
     TOPIC_COMMAND,
     TOPIC_CONFIG,
@@ -70,9 +70,10 @@ from iwm_msgs_py.interfaces import (
     TOPIC_OUTPUTS,
     TOPIC_PARAMETER_EVENTS,
     TOPIC_STATE,
-    message_class,
-    record_qos_for,
+    WHOLE_RUN_REPORT,
 )
+from iwm_msgs_py.configuration import ConfigurationPublisher
+from iwm_msgs_py.interfaces import DIAGNOSTICS_QOS, message_class, record_qos_for
 from iwm_msgs_py.node.params import Param, ParameterError, accept_integers, change_checker, declare, help_text
 from iwm_msgs_py.node.process import apply_process_settings, collect_young
 from iwm_msgs_py.node.spin import StopRequest, run_node, spin_events
@@ -337,7 +338,9 @@ class RecorderNode(Node):
     def plant_finished(self) -> bool | None:
         """The plant's last report says it finished (None: no final report received)."""
         report = next((v for k, v in self.reports.items() if k.endswith(WHOLE_RUN_REPORT)), None)
-        return None if report is None else report.get("finished") == "True"
+        if report is None or report.get("final") == "False":  # one made while the run went on
+            return None
+        return report.get("finished") == "True"
 
     def _report(self) -> None:
         name = self.get_fully_qualified_name()

@@ -43,14 +43,8 @@ from iwm_core.bag.qos import replay_qos_of
 from iwm_core.bag.read import bag_channels, iter_messages, stamp_ns
 from iwm_core.cli.common import CommandParser
 from iwm_core.errors import ConfigError
-from iwm_msgs_py.interfaces import (
-    ALL_TOPICS,
-    RECORD_DEPTH,
-    TOPIC_CLOCK,
-    TOPIC_PARAMETER_EVENTS,
-    message_class,
-    replay_qos,
-)
+from iwm_core.graph import ALL_TOPICS, TOPIC_CLOCK, TOPIC_PARAMETER_EVENTS
+from iwm_msgs_py.interfaces import RECORD_DEPTH, message_class, replay_qos
 from iwm_msgs_py.node.spin import StopRequest, run_node
 
 __all__ = ["ReplayNode", "build_parser", "main"]

@@ -10,8 +10,9 @@ from typing import TYPE_CHECKING
 
 from diagnostic_msgs.msg import DiagnosticArray
 
+from iwm_core.graph import TOPIC_DIAGNOSTICS
 from iwm_core.loop.timing import TimingReport
-from iwm_msgs_py.interfaces import DIAGNOSTICS_QOS, TOPIC_DIAGNOSTICS
+from iwm_msgs_py.interfaces import DIAGNOSTICS_QOS
 from iwm_msgs_py.wire import encode_diagnostic_array
 
 from .plant_report import DiagnosticEntry, report_entries, summary
@@ -64,7 +65,7 @@ class PlantReporter:
     def final(self) -> None:
         """The whole run's report, once more, when the run ends."""
         total = self.node.timing.close()
-        self._publish(self._entries(total, total))
+        self._publish(self._entries(total, total, final=True))
 
     def check_inputs(self, now_ns: int) -> None:
         """Other publishers and name conflicts (logged once each), a flood of refused commands
@@ -107,10 +108,10 @@ class PlantReporter:
         return summary(node.timing.close(), f"{node.get_name()} ({node.cfg.mode}) timing", self.cpu_percent(),
                        node.counts)
 
-    def _entries(self, window: TimingReport, total: TimingReport) -> list[DiagnosticEntry]:
+    def _entries(self, window: TimingReport, total: TimingReport, final: bool = False) -> list[DiagnosticEntry]:
         node = self.node
         return report_entries(node.get_fully_qualified_name(), window, total, node.counts, self.cpu_percent(),
-                              node.finished, node.failed or node.lost or "")
+                              node.finished, node.failed or node.lost or "", final)
 
     def _publish(self, entries: list[DiagnosticEntry]) -> None:
         if self.node.context.ok():

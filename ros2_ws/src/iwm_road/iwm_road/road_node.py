@@ -30,19 +30,11 @@ from rosgraph_msgs.msg import Clock
 
 from iwm_core.bag.read import stamp_ns
 from iwm_core.errors import ConfigError
-from iwm_core.graph import ROAD_REPORT
+from iwm_core.graph import ROAD_REPORT, TOPIC_CLOCK, TOPIC_DIAGNOSTICS, TOPIC_ROAD
 from iwm_core.physics.roads import drive_profile
 from iwm_core.physics.scenario import ROADS, Scenario
 from iwm_msgs_py.configuration import ConfigurationPublisher
-from iwm_msgs_py.interfaces import (
-    CONTROL_QOS,
-    DIAGNOSTICS_QOS,
-    TOPIC_CLOCK,
-    TOPIC_DIAGNOSTICS,
-    TOPIC_ROAD,
-    road_qos,
-    road_wire,
-)
+from iwm_msgs_py.interfaces import CONTROL_QOS, DIAGNOSTICS_QOS, road_qos, road_wire
 from iwm_msgs_py.node.params import Param, ParameterError, accept_integers, declare, help_text, parameter_types
 from iwm_msgs_py.node.shared_params import DT, SPEED_KMH
 from iwm_msgs_py.node.spin import StopRequest, run_node

@@ -207,8 +207,9 @@ class BagRun:
 
     @property
     def run_finished(self) -> bool | None:
-        """The plant's last report says it finished, not failed (None: no report in the bag)."""
-        if self.plant_report is None:
+        """The plant's final report says it finished, not failed (None: no final report in the
+        bag; the last one there was made while the run went on, or there is none)."""
+        if self.plant_report is None or self.plant_report.get("final") == "False":
             return None
         return self.plant_report.get("finished") == "True" and not self.plant_report.get("failed")
 

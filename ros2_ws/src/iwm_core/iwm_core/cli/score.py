@@ -78,6 +78,7 @@ def _bag_data(label: str, s: BagScore, timing: BagTiming | None, limits: Any) ->
         "label": label, "bag": str(s.path), "namespace": s.namespace or "/", "complete": s.complete,
         "file_complete": s.file_complete, "run_finished": s.run_finished, "damage": s.damage,
         "plant_failed": (s.run.plant_report or {}).get("failed", ""),
+        "plant_report_during_run": (s.run.plant_report or {}).get("final") == "False",
         "sim_duration_s": s.sim_duration, "messages": s.messages, "unreadable": s.unreadable,
         **s.overall.as_dict(), "units": UNITS,
         "stroke_ok": limits.stroke_ok(s.overall.SD), "gap_ok": limits.gap_ok(s.overall.MGD),
@@ -143,6 +144,9 @@ def _status(d: dict[str, Any]) -> str:
         report = d.get("plant_failed") or "killed, stopped or failed"
         return f"the plant did not finish as planned ({report})"
     if d["run_finished"] is None:
+        if d.get("plant_report_during_run"):
+            return "the plant's final report is not in the bag (the last one there was made while it ran): " \
+                   "not known to have finished"
         return "no final report of the plant: not known to have finished"
     return "complete"
 

@@ -32,7 +32,28 @@ class DeResult:
 def run_differential_evolution(objective: Callable[[Array], tuple[Array, Array]], lower: Array,
                                upper: Array, *, evaluations: int, population: int, seed: int
                                ) -> DeResult:
-    """DE (best1bin, deferred updating, vectorised) stopped at ``evaluations`` evaluations."""
+    """Differential evolution (scipy's best1bin, deferred updating, vectorised) as the cuckoo
+    search's baseline, stopped at an evaluation budget.
+
+    Parameters
+    ----------
+    objective : callable
+        Maps candidates (B, d) to (objective (B,), constraint violation (B,)); a violation
+        above 0 ranks the point INFEASIBLE plus its violation.
+    lower, upper : (d,) ndarray
+        The search box.
+    evaluations : int
+        Budget of objective evaluations.
+    population : int
+        Evaluations per generation (scipy's popsize is this over d).
+    seed : int
+        The search's seed.
+
+    Returns
+    -------
+    DeResult
+        The best point and score, the evaluations used and the best score per generation.
+    """
     d = lower.size
     popsize = max(1, population // d)
     total = popsize * d

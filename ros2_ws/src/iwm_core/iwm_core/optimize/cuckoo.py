@@ -87,20 +87,59 @@ class CuckooResult:
 
 
 def mantegna_phi(beta: float) -> float:
-    """Eq. 28: the scale of Mantegna's u so that u / |v|^(1/beta) is Lévy-stable."""
+    """Eq. 28: the scale of Mantegna's u, so that u / |v|^(1/beta) is Lévy-stable.
+
+    Parameters
+    ----------
+    beta : float
+        The Lévy exponent, in [1, 2].
+
+    Returns
+    -------
+    float
+        sigma_u.
+    """
     return float((gamma(1 + beta) * sin(pi * beta / 2)
                   / (gamma((1 + beta) / 2) * beta * 2 ** ((beta - 1) / 2))) ** (1 / beta))
 
 
 def levy_steps(rng: np.random.Generator, shape: tuple[int, ...], beta: float) -> Array:
-    """Eq. 27: Mantegna's Lévy steps."""
+    """Eq. 27: Mantegna's Lévy-distributed steps.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        The search's generator.
+    shape : tuple of int
+        The steps' shape (nests, d).
+    beta : float
+        The Lévy exponent, in [1, 2].
+
+    Returns
+    -------
+    ndarray
+        u / |v|^(1/beta), u ~ N(0, sigma_u^2), v ~ N(0, 1).
+    """
     u = rng.standard_normal(shape) * mantegna_phi(beta)
     v = rng.standard_normal(shape)
     return np.asarray(u / np.abs(v) ** (1 / beta))
 
 
 def better(f_new: Array, v_new: Array, f_old: Array, v_old: Array) -> NDArray[np.bool_]:
-    """Feasibility rule: True where the new point should replace the old one."""
+    """The feasibility rule (Deb's): which new points replace the old.
+
+    Parameters
+    ----------
+    f_new, v_new : ndarray
+        Objective and constraint violation (0 = feasible) of the new points.
+    f_old, v_old : ndarray
+        The same of the points they compete with.
+
+    Returns
+    -------
+    ndarray of bool
+        Feasible beats infeasible; two feasible compare objectives, two infeasible violations.
+    """
     both_feasible = (v_new <= 0) & (v_old <= 0)
     return np.where(both_feasible, f_new < f_old,
                     np.where((v_new <= 0) | (v_old <= 0), v_new <= 0, v_new < v_old))
@@ -116,7 +155,25 @@ def _best_index(f: Array, v: Array) -> int:
 def cuckoo_search(objective: BatchObjective, lower: Array, upper: Array,
                   settings: CuckooSettings = CuckooSettings(),
                   progress: Callable[[Generation], None] | None = None) -> CuckooResult:
-    """Minimise ``objective`` over the box [lower, upper]; reproducible for a seed."""
+    """Cuckoo search (paper sec. 3, eqs. 25-28; Yang and Deb): minimise a batch objective over a box.
+
+    Parameters
+    ----------
+    objective : callable
+        Maps candidates (B, d) to (objective (B,), violation (B,)), one call per generation's batch.
+    lower, upper : (d,) array_like
+        The search box.
+    settings : CuckooSettings, optional
+        Nests, iterations, discovery rate pa, step scale alpha, Lévy beta, seed.
+    progress : callable, optional
+        Called with each ``Generation`` as it ends.
+
+    Returns
+    -------
+    CuckooResult
+        The best point, its objective and violation, and the history per generation;
+        reproducible for a seed.
+    """
     lo, hi = np.asarray(lower, float), np.asarray(upper, float)
     if lo.shape != hi.shape or lo.ndim != 1 or not np.all(hi > lo):
         raise ConfigError("cuckoo search bounds: need 1-D lower < upper of one length")

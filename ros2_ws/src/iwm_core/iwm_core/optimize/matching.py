@@ -91,10 +91,33 @@ class MatchingProblem:
         return np.array([getattr(params, v) for v in VARIABLES])
 
     def params_of(self, x: Array) -> DvaParameters:
+        """The design of a point of the search.
+
+        Parameters
+        ----------
+        x : (4,) ndarray
+            The matched variables (``VARIABLES``: SI).
+
+        Returns
+        -------
+        DvaParameters
+            The base design with those replaced.
+        """
         return replace(self.base, **dict(zip(VARIABLES, map(float, x))))
 
     def raw_rms(self, x: Array) -> Array:
-        """(B, roads, 4) RMS of SMA, TD, SD, MGD for candidates x (B, 4)."""
+        """RMS of the candidates on each of the problem's roads.
+
+        Parameters
+        ----------
+        x : (B, 4) ndarray
+            Candidates (``VARIABLES``).
+
+        Returns
+        -------
+        (B, roads, 4) ndarray
+            RMS of SMA (m/s^2), TD, SD, MGD (m), by the spectral or the time-domain evaluator.
+        """
         candidates = [self.params_of(row) for row in np.atleast_2d(x)]
         if self.evaluator == "spectral":
             ref = self.roads[0]
@@ -117,6 +140,19 @@ class MatchingProblem:
         return config, road, segments_for(drive, config.dt)
 
     def evaluate(self, x: Array) -> Evaluation:
+        """The matching objective S (sec. 3.1, eqs. 21-24) and the stroke constraint of candidates.
+
+        Parameters
+        ----------
+        x : (B, 4) ndarray
+            Candidates (``VARIABLES``).
+
+        Returns
+        -------
+        Evaluation
+            Objective S (1 = the base design; inf for a failed run), violation of
+            3 rms(SD) <= stroke (0 = met) and the RMS (B, roads, 4).
+        """
         rms = self.raw_rms(x)
         rel = rms / self.baseline[None]
         w1, w2, w3 = self.weights
