@@ -3,7 +3,7 @@ them, DURATION s of sim time (default 60), figures from the plant's own counters
 the bag; quiet, and beside a load of normal-priority busy processes (and a disk writer).
 
     python benchmarks/realtime.py [--duration 60] [--runs 1] [--load 0 4 8] [--no-disk] [--rogue='ARGS']
-                                  [--plant-args ...]
+                                  [--foxglove] [--plant-args ...]
 
 Each ``--load N`` is one condition: N busy processes (``benchmarks/load.py``), plus a process
 writing to disk unless ``--no-disk`` (N = 0: a quiet machine). Prints, per run: real-time
@@ -33,7 +33,10 @@ from iwm_core.bag.timing import bag_timing
 from iwm_msgs_py.node.environment import graph_environment
 
 sys.path.insert(0, str(Path(__file__).parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from load import DISK_RATE, Load
+
+from tests.foxglove_client import Client, free_port
 
 TOP = Path(__file__).resolve().parents[1]
 INSTALL = TOP / "ros2_ws" / "install"
@@ -54,24 +57,29 @@ def cpu_seconds(pid: int) -> float:
 
 
 def run(duration: float, load: int, disk: bool, plant_args: list[str], workdir: Path, rt: bool = True,
-        rogue: list[str] | None = None, disk_rate: float = DISK_RATE) -> dict[str, object]:
+        rogue: list[str] | None = None, disk_rate: float = DISK_RATE, foxglove: bool = False) -> dict[str, object]:
     bag = workdir / f"realtime_load{load}_{time.time_ns()}"  # a bag folder
     env = graph_environment(60 + load)
     quiet = ["--log-level", "warn"]
     no_rt = [] if rt else ["-p", "rt_priority:=0"]
     segment = f"{duration / 3:.6g}"
     with Load(load, disk and load > 0, disk_rate) as running:
-        result = _run(duration, load, bag, env, quiet, no_rt, segment, plant_args, workdir, rt, rogue)
+        result = _run(duration, load, bag, env, quiet, no_rt, segment, plant_args, workdir, rt, rogue, foxglove)
     return {**result, "disk": disk and load > 0, "load_text": running.describe()}
 
 
 def _run(duration: float, load: int, bag: Path, env: dict[str, str], quiet: list[str], no_rt: list[str],
-         segment: str, plant_args: list[str], workdir: Path, rt: bool, rogue: list[str] | None) -> dict[str, object]:
+         segment: str, plant_args: list[str], workdir: Path, rt: bool, rogue: list[str] | None,
+         foxglove: bool = False) -> dict[str, object]:
     hostile = subprocess.Popen([sys.executable, str(Path(__file__).with_name("rogue.py")), *rogue], env=env,
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) if rogue is not None else None
+    port = free_port() if foxglove else 0
+    viewer = Client(port) if foxglove else None  # a Foxglove client, connected for the whole run
+    if viewer is not None:
+        viewer.start()
     others = {
-        "recorder": subprocess.Popen([exe("iwm_plant", "recorder"), "--ros-args", "-p", f"output:={bag}", *quiet],
-                                     env=env, cwd=workdir),
+        "recorder": subprocess.Popen([exe("iwm_plant", "recorder"), "--ros-args", "-p", f"output:={bag}",
+                                      "-p", f"foxglove:={port}", *quiet], env=env, cwd=workdir),
         "road": subprocess.Popen([exe("iwm_road", "road_node"), "--ros-args", "--params-file",
                                   str(INSTALL / "iwm_road/share/iwm_road/config/road.yaml"),
                                   "-p", f"duration:={segment}", *quiet], env=env, cwd=workdir),
@@ -86,6 +94,9 @@ def _run(duration: float, load: int, bag: Path, env: dict[str, str], quiet: list
     t_start = time.monotonic()
     _, plant_err = plant.communicate(timeout=duration * 3 + 120)
     t_run = time.monotonic() - t_start
+    if viewer is not None:
+        viewer.stop.set()
+        viewer.join(timeout=5.0)
     end_cpu = {name: cpu_seconds(p.pid) for name, p in others.items()}
     time.sleep(1.5)  # the controller's and road node's next 1 Hz report, recorded
     for p in others.values():
@@ -108,7 +119,8 @@ def _run(duration: float, load: int, bag: Path, env: dict[str, str], quiet: list
                              capture_output=True, text=True, check=True)
     return {"bag": bag, "plant_stderr": plant_err, "plant_status": plant.returncode, "cpu": cpu,
             "wall": t_run, "load": load, "rt": rt, "rogue": rogue, "offline": json.loads(offline.stdout),
-            "statuses": statuses}
+            "statuses": statuses,
+            "viewer": None if viewer is None else ({t: len(m) for t, m in viewer.messages.items()}, viewer.error)}
 
 
 def plant_cpu_percent(stderr: str) -> float:
@@ -130,9 +142,13 @@ def report(result: dict[str, object]) -> dict[str, object]:
     statuses = dict(result["statuses"])  # type: ignore[call-overload]
     title = (f"beside {result['load_text']}" if result["load"] else "quiet machine") + (
         "" if result["rt"] else ", normal scheduling (rt_priority 0)") + (
-        f", hostile publisher ({' '.join(result['rogue']) or 'mixed'})" if result["rogue"] is not None else "")
+        f", hostile publisher ({' '.join(result['rogue']) or 'mixed'})" if result["rogue"] is not None else "") + (
+        ", a Foxglove client connected" if result.get("viewer") is not None else "")
     print(f"\n== {title}: plant exit {result['plant_status']}, recorder exit {statuses['recorder']}, "
           f"{result['wall']:.1f} s wall, bag {bag}")
+    if result.get("viewer") is not None:
+        received, error = result["viewer"]  # type: ignore[misc]
+        print(f"live view: a Foxglove client received {received}" + (f"; client error: {error}" if error else ""))
     print(f"{'':40}{'plant':>22}{'bag':>22}")
     print(f"{'real-time factor':40}{plant.get('real-time factor', '?'):>22}{t.real_time_factor:>22.5f}")
     print(f"{'fresh-command fraction':40}{plant.get('fresh-command fraction', '?'):>22}{t.fresh_fraction:>22.5f}")
@@ -200,6 +216,8 @@ def main() -> None:
     p.add_argument("--rogue", nargs="?", const="", default=None, metavar="'ARGS'",
                    help="also run benchmarks/rogue.py, with these arguments in one string "
                         "(--rogue='--kind name --rate 2000'; alone: its mixed 1 kHz commands)")
+    p.add_argument("--foxglove", action="store_true",
+                   help="the recorder serves the live view (-p foxglove:=PORT) to a client connected all run")
     p.add_argument("--keep", type=Path, default=None, metavar="DIR", help="keep the bags in DIR")
     p.add_argument("--plant-args", nargs=argparse.REMAINDER, default=[], help="extra plant --ros-args")
     args = p.parse_args()
@@ -211,7 +229,8 @@ def main() -> None:
         for load in args.load:
             for _ in range(args.runs):
                 rows.append(report(run(args.duration, load, not args.no_disk, args.plant_args, workdir.resolve(),
-                                       rt=not args.no_rt, rogue=rogue, disk_rate=args.disk_rate)))
+                                       rt=not args.no_rt, rogue=rogue, disk_rate=args.disk_rate,
+                                       foxglove=args.foxglove)))
     summary(rows)
 
 

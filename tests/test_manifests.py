@@ -16,6 +16,7 @@ PACKAGES = sorted(p.name for p in SRC.iterdir() if (p / "package.xml").is_file()
 # import name -> rosdep key (ROS packages are their own key)
 ROSDEP = {"numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml", "numba": "python3-numba",
           "matplotlib": "python3-matplotlib"}
+PIP_NAME = {"foxglove": "foxglove-sdk"}  # import name -> PyPI name, where they differ
 
 
 def imported_modules(package: str) -> set[str]:
@@ -47,14 +48,16 @@ def test_every_package_is_found() -> None:
 @pytest.mark.parametrize("package", PACKAGES)
 def test_every_import_is_declared(package: str) -> None:
     depends, pip = declared(package)
-    missing = sorted(m for m in imported_modules(package) if ROSDEP.get(m, m) not in depends and m not in pip)
+    missing = sorted(m for m in imported_modules(package)
+                     if ROSDEP.get(m, m) not in depends and PIP_NAME.get(m, m) not in pip)
     assert not missing, f"{package}/package.xml does not declare {missing}"
 
 
 @pytest.mark.parametrize("package", PACKAGES)
 def test_nothing_declared_is_unused(package: str) -> None:
     depends, pip = declared(package)
-    used = {ROSDEP.get(m, m) for m in imported_modules(package)} | imported_modules(package)
+    used = {ROSDEP.get(m, m) for m in imported_modules(package)} | imported_modules(package) | \
+        {PIP_NAME.get(m, m) for m in imported_modules(package)}
     unused = sorted(d for d in depends | pip if d not in used)
     assert not unused, f"{package}/package.xml declares {unused}, which its code does not import"
 

@@ -22,6 +22,6 @@
   <export>
     <build_type>ament_python</build_type>
     <!-- imported, but with no rosdep key: installed from PyPI (requirements.lock) -->
-    <pip_requirements>rosbags</pip_requirements>
+    <pip_requirements>rosbags foxglove-sdk</pip_requirements>
   </export>
 </package>

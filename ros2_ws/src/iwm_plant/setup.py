@@ -8,11 +8,11 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
-    package_data={package_name: ['config/*.yaml']},
+    package_data={package_name: ['config/*.yaml', 'config/*.json']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/iwm_plant/config', glob('iwm_plant/config/*.yaml')),
+        ('share/iwm_plant/config', glob('iwm_plant/config/*.yaml') + glob('iwm_plant/config/*.json')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

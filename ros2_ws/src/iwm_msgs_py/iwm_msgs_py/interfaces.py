@@ -100,7 +100,7 @@ __all__ = [
 # 1 kHz streams (state, outputs, applied, commands, clock), publisher side: reliable, keeping
 # STREAM_DEPTH samples. A reliable writer drops for a reader whatever falls out of its
 # history, so the depth is what a reader (the recorder) may fall behind by without loss:
-# 1 s at 1 kHz, about 250 kB per topic (four streams of the plant, one of the controller).
+# at 1 kHz, 250 kB per topic and second of depth (four streams of the plant, one of the controller).
 # Measured (benchmarks/realtime.py, 21 s runs, quiet and beside 8 busy processes and a disk
 # writer, alternating): with 100 (0.1 s) one run in four lost 8-7,400 messages to a recorder
 # starved for 0.5-0.6 s; with 1,000 none of four lost any and the fresh-command fraction was
@@ -110,8 +110,9 @@ __all__ = [
 # 5,000 samples are unacknowledged). A gap all the same is seen by the recorder (the step
 # grid) and reported. Volatile, as rosbag2 expects a stream: a latched (transient local)
 # reader cannot match a volatile writer, so the recorder's readers are volatile to record
-# every node.
-STREAM_DEPTH = 1000
+# every node. 2026-12-16: beside 8 busy processes the recorder fell up to 1.9 s behind (the
+# main job lost a third of a run in 2 of 10, reported): 3 s now, about 750 kB per topic.
+STREAM_DEPTH = 3000
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
 # The control loop's own readers (controller: states; plant: commands): volatile (a restarted
 # node must not act on an old history) and shallow: a late sample is worth less than the next

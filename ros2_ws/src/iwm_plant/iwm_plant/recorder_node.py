@@ -80,6 +80,8 @@ from iwm_msgs_py.node.spin import StopRequest, run_node, spin_events
 from iwm_msgs_py.node.throttled import ThrottledWarning
 from iwm_msgs_py.wire import encode_diagnostic_array
 
+from .live_view import LiveView
+
 __all__ = ["PARAMETERS", "RecorderNode", "main"]
 
 ANNOUNCE_TIMEOUT = 5.0  # s of wall time
@@ -114,6 +116,10 @@ PARAMETERS = (
     Param("rt_priority", 40, "SCHED_FIFO priority of the process when the system allows, below the control "
                              "loop's 50 (0: normal scheduling)", range=(0, 99)),
     Param("cpu", -1, "CPU to pin the process to (-1: any)", range=(-1, 1023)),
+    Param("foxglove", 0, "serve a live view of the run to Foxglove on ws://localhost:PORT (0: none); the layout "
+                         "to import is share/iwm_plant/config/foxglove_layout.json", range=(0, 65535)),
+    Param("foxglove_rate", 100.0, "the live view's samples per second of sim time, per stream (Hz)",
+          range=(1.0, 1000.0)),
 )
 SUMMARY = ("Recorder: every topic of the graph (under the recorder's namespace and remappings), as raw CDR, "
            "into one rosbag2 bag (MCAP storage) flushed every flush_period; reports and refuses to be silent "
@@ -185,7 +191,19 @@ class RecorderNode(Node):
         self.add_on_set_parameters_callback(change_checker(lambda: PARAMETERS))
         self.add_post_set_parameters_callback(self._apply_change)
         self.configuration = ConfigurationPublisher(self, lambda: {"bag.folder": str(self.path.resolve())})
+        self.live = self._live_view(int(values["foxglove"]), float(values["foxglove_rate"]))
         self.get_logger().info(f"recording {len(ALL_TOPICS)} topics to {bag_file(self.path)}")
+
+    def _live_view(self, port: int, rate: float) -> LiveView | None:
+        if not port:
+            return None
+        try:
+            live = LiveView(port, rate=rate, name=f"iwm graph {self.namespace}")
+        except (OSError, RuntimeError) as exc:  # the port taken: say so, record anyway
+            self.get_logger().error(f"foxglove = {port}: no live view ({exc}); recording goes on")
+            return None
+        self.get_logger().info(f"live view for Foxglove on ws://localhost:{live.port} ({rate:g} Hz per stream)")
+        return live
 
     def _apply_change(self, params: list[RosParameter]) -> None:
         for param in params:
@@ -295,6 +313,8 @@ class RecorderNode(Node):
                 self._failed(exc)
                 return
             self.counts[topic] += 1
+            if self.live is not None:
+                self.live.offer(relative, data)
             self.callback_seconds += time.monotonic() - start
             if start > self._next_flush:
                 self._flush()
@@ -374,6 +394,8 @@ class RecorderNode(Node):
         not raised."""
         if not self._closed:
             self._closed = True
+            if self.live is not None:
+                self.live.close()
             try:
                 if self.write_error is None:
                     missing = self.missing()

@@ -47,6 +47,8 @@ from iwm_core.graph import ALL_TOPICS, TOPIC_CLOCK, TOPIC_PARAMETER_EVENTS
 from iwm_msgs_py.interfaces import RECORD_DEPTH, message_class, replay_qos
 from iwm_msgs_py.node.spin import StopRequest, run_node
 
+from .live_view import LiveView
+
 __all__ = ["ReplayNode", "build_parser", "main"]
 
 DEFAULT_QOS = QoSProfile(depth=100)  # reliable, volatile: for a bag that recorded no QoS
@@ -77,6 +79,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="before the first message, wait until every chosen topic but /clock has N subscribers")
     p.add_argument("--wait-timeout", type=float, default=30.0, metavar="S",
                    help="give up (status 4) after S s of waiting for subscribers (default 30)")
+    p.add_argument("--foxglove", type=int, default=0, metavar="PORT",
+                   help="also serve the replay to Foxglove on ws://localhost:PORT (the recorder's live view), "
+                        "starting when a Foxglove client has subscribed (within --wait-timeout)")
     p.add_argument("--settle", type=float, default=0.5, metavar="S",
                    help="wait S s after the subscribers matched, so that their own writers match their readers "
                         "(DDS discovery is asymmetric; default 0.5)")
@@ -88,6 +93,8 @@ def parse_options(argv: list[str]) -> argparse.Namespace:
     args = build_parser().parse_args(own)
     if not (args.rate == 0 or MIN_RATE <= args.rate <= 1000):
         raise ReplayError(f"--rate {args.rate:g}: must be 0 (no delay) or in [{MIN_RATE:g}, 1000]")
+    if not 0 <= args.foxglove <= 65535:
+        raise ReplayError(f"--foxglove {args.foxglove}: must be a port in [1, 65535] (0: none)")
     if not 0 <= args.wait_subscribers <= 100:
         raise ReplayError(f"--wait-subscribers {args.wait_subscribers}: must be in [0, 100]")
     if not 0 < args.wait_timeout <= 3600 or not 0 <= args.settle <= 60:
@@ -137,6 +144,10 @@ class ReplayNode(Node):
                 or "sensor_msgs/msg/JointState"
             self.create_subscription(message_class(msgtype), options.answers, self._on_answer, ANSWER_QOS, raw=True)
         self.failed: str | None = None
+        self.live = LiveView(options.foxglove, name=f"iwm replay {options.bag.name}") if options.foxglove else None
+        if self.live is not None:
+            self.get_logger().info(f"live view for Foxglove on ws://localhost:{self.live.port}: the replay starts when "
+                                   "a client has subscribed")
         self.get_logger().info(f"replaying {', '.join(self.publishers_by_topic)} from {options.bag} at rate "
                                f"{options.rate:g}")
 
@@ -161,10 +172,13 @@ class ReplayNode(Node):
         return False
 
     def wait_for_subscribers(self, executor: Executor) -> bool:
+        deadline = time.monotonic() + self.options.wait_timeout
+        if self.live is not None and not self.live.subscribed.wait(timeout=self.options.wait_timeout):
+            self.failed = f"no Foxglove client subscribed within {self.options.wait_timeout:g} s"
+            return False
         n = self.options.wait_subscribers
         if n <= 0:
             return True
-        deadline = time.monotonic() + self.options.wait_timeout
         matched_at = None
         while time.monotonic() < deadline:
             short = [t for t, p in self.publishers_by_topic.items()
@@ -204,6 +218,8 @@ class ReplayNode(Node):
                     time.sleep(min(wait * 1e-9, 0.1))  # Ctrl-C is heard within 0.1 s
             publisher.publish(record.data)
             self.published[topic] += 1
+            if self.live is not None:
+                self.live.offer(topic, record.data)
             if self.options.answers and topic not in self.clock_topics:
                 if not self._await_answer(executor, publisher, record.data, stamp_ns(record.data)):
                     break
@@ -211,6 +227,8 @@ class ReplayNode(Node):
                 executor.spin_once(timeout_sec=0.0)
         for publisher in self.publishers_by_topic.values():
             publisher.wait_for_all_acked(Duration(seconds=2.0))
+        if self.live is not None:
+            self.live.close()
 
     def summary(self) -> str:
         return "replay: published " + ", ".join(f"{t} {n}" for t, n in self.published.items()) + (

@@ -7,15 +7,17 @@ import math
 import os
 import re
 import sys
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, NoReturn
 
 from iwm_core.errors import ConfigError, SimulationError
 from iwm_core.physics.scenario import MAX_SPEED_KMH  # the nodes' bound too
 
-__all__ = ["MAX_SPEED_KMH", "CommandParser", "bounded_float", "bounded_int", "finite_or_none", "non_negative_int",
-           "positive_float", "run_command"]
+__all__ = ["MAX_SPEED_KMH", "CommandParser", "Phases", "bounded_float", "bounded_int", "finite_or_none",
+           "non_negative_int", "positive_float", "run_command"]
 
 # Bounds of the counts and sizes every command takes, checked before any allocation: each
 # keeps one run within memory and within hours on this machine (a larger study is several
@@ -117,3 +119,41 @@ def jsonable(obj: Any) -> Any:
     if isinstance(obj, (list, tuple)):
         return [jsonable(v) for v in obj]
     return obj
+
+
+class Phases:
+    """What a long command is doing, on stderr, one line per unit of work: each phase when it
+    starts and how long it took, and ``step`` lines inside a phase at most every ``every``
+    seconds (a count, its total and the rate). Silent when ``quiet``. Plain lines, no bar:
+    the same in a terminal and in a log file."""
+
+    def __init__(self, command: str, quiet: bool, every: float = 2.0) -> None:
+        self.command, self.quiet, self.every = command, quiet, every
+        self.start = time.perf_counter()
+        self._phase: tuple[str, float] | None = None
+        self._said = 0.0
+
+    def say(self, text: str) -> None:
+        if not self.quiet:
+            print(f"{self.command}: {text}  [{time.perf_counter() - self.start:.1f} s]", file=sys.stderr, flush=True)
+
+    @contextmanager
+    def phase(self, what: str) -> Iterator[None]:
+        self.say(f"{what} ...")
+        began = self._said = time.perf_counter()
+        self._phase = (what, began)
+        try:
+            yield
+        finally:
+            self._phase = None
+        self.say(f"{what}: done in {time.perf_counter() - began:.1f} s")
+
+    def step(self, done: int, total: int, unit: str) -> None:
+        """Inside a phase: ``done`` of ``total`` ``unit``, said when ``every`` s have passed."""
+        now = time.perf_counter()
+        if self._phase is None or (now - self._said < self.every and done < total):
+            return
+        self._said = now
+        what, began = self._phase
+        rate = done / max(now - began, 1e-9)
+        self.say(f"{what}: {done}/{total} {unit} ({rate:.0f} {unit}/s)")

@@ -25,6 +25,7 @@ from iwm_core.cli.common import (
     MAX_SPEED_KMH,
     MAX_WORKERS,
     CommandParser,
+    Phases,
     bounded_float,
     bounded_int,
     jsonable,
@@ -185,9 +186,12 @@ def _search(args: argparse.Namespace, settings: CuckooSettings, problem: Matchin
         if not args.quiet:
             print(f"optimize: differential evolution on the same {result.evaluations} evaluations",
                   file=sys.stderr, flush=True)
-        de = run_differential_evolution(problem, problem.lower, problem.upper,
-                                        evaluations=result.evaluations, population=settings.nests,
-                                        seed=args.seed)
+        phases = Phases("optimize", args.quiet)
+        with phases.phase("differential evolution"):
+            de = run_differential_evolution(problem, problem.lower, problem.upper,
+                                            evaluations=result.evaluations, population=settings.nests,
+                                            seed=args.seed,
+                                            progress=lambda done, total, _: phases.step(done, total, "evaluations"))
     return OptimizeRun(problem, settings, base, result, de, wall)
 
 

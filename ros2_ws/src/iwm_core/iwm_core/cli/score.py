@@ -140,6 +140,8 @@ def _improvements(reference: BagScore, other: BagScore, data: dict[str, Any]) ->
 def _status(d: dict[str, Any]) -> str:
     if not d["file_complete"]:
         return f"the file ends early or is damaged ({d['damage']}): scored up to there"
+    if d["missing"]:
+        return "incomplete: messages missing (listed above), scored on what it holds"
     if d["run_finished"] is False:
         report = d.get("plant_failed") or "killed, stopped or failed"
         return f"the plant did not finish as planned ({report})"

@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from iwm_core.cli.common import MAX_WORKERS, CommandParser, bounded_int, jsonable, make_out_dir, run_command
+from iwm_core.cli.common import MAX_WORKERS, CommandParser, Phases, bounded_int, jsonable, make_out_dir, run_command
 from iwm_core.plots import plot_study
 from iwm_core.study.engine import Engine
 from iwm_core.study.report import write_table
@@ -34,13 +34,15 @@ def _main(argv: list[str] | None) -> int:
     spec = load_spec(args.spec)  # every entry checked before any work
     make_out_dir(args.out)
     start = time.perf_counter()
-    with Engine(args.scheduler, args.workers, quiet=args.quiet) as engine:
-        if not args.quiet:
-            print(f"sweep: {len(spec.cases)} runs on {engine.where}", file=sys.stderr, flush=True)
+    phases = Phases("sweep", args.quiet)
+    with phases.phase(f"{len(spec.cases)} runs: starting the engine ({args.scheduler or 'a local cluster'})"):
+        engine = Engine(args.scheduler, args.workers, quiet=args.quiet)
+    with engine, phases.phase(f"{len(spec.cases)} runs on {engine.where}"):
         rows = run_study(spec, engine)
         where = engine.where
     wall = time.perf_counter() - start
-    files = write_table(rows, args.out) + plot_study(rows, args.out)
+    with phases.phase("the table and the plots"):
+        files = write_table(rows, args.out) + plot_study(rows, args.out)
     failed = sum(1 for r in rows if r["segment"] == "all" and r["status"] != "ok")
     summary = {"spec": str(args.spec), "values": spec.values, "runs": len(spec.cases), "rows": len(rows),
                "failed_runs": failed, "where": where, "wall_time_s": wall,

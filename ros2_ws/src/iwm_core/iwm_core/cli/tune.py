@@ -31,6 +31,7 @@ from iwm_core import paper
 from iwm_core.cli.common import (
     MAX_SPEED_KMH,
     CommandParser,
+    Phases,
     bounded_float,
     bounded_int,
     jsonable,
@@ -169,31 +170,35 @@ def compute(args: argparse.Namespace) -> TuneRun:
     road = iso8608_profile("C", args.duration * config.speed, seed=args.seed)
     problem = TuningProblem(config, road, args.duration, limits)
     start = time.perf_counter()
+    phases = Phases("tune", args.quiet)
 
     def progress(gen: int, total: int, front_size: int) -> None:
-        if not args.quiet:
-            print(f"tune: generation {gen:3d}/{total}  front {front_size:3d} points  "
-                  f"{time.perf_counter() - start:6.1f} s", file=sys.stderr, flush=True)
+        phases.say(f"NSGA-II generation {gen:3d}/{total}, front {front_size:3d} points")
 
-    passive = problem.passive()
+    with phases.phase(f"passive reference, {args.duration:g} s of C road"):
+        passive = problem.passive()
     front = tune_hybrid(problem, population=args.population, generations=args.generations, seed=args.seed,
                         progress=progress, objectives=args.objectives)
     if len(front.rms) == 0:
         raise ConfigError("no feasible hybrid design found: relax the limits or widen the search")
-    lqr = lqr_front(problem, np.geomspace(0.05, 20, 14), LqrWeights(rho_mgd=2.0))
-    clipped = clipped_optimal_sweep(problem, seed=args.seed)
+    with phases.phase("clipped-optimal: LQR front (14 designs) and random-weight sweep (120)"):
+        lqr = lqr_front(problem, np.geomspace(0.05, 20, 14), LqrWeights(rho_mgd=2.0))
+        clipped = clipped_optimal_sweep(problem, seed=args.seed)
     chosen, improvement = choose_design(front, passive, args.rule)
-    all_round_gains, all_round = best_all_round(problem, passive, seed=args.seed, rule=args.rule)
+    with phases.phase(f"direct search of the gains by the {args.rule} rule (differential evolution)"):
+        all_round_gains, all_round = best_all_round(problem, passive, seed=args.seed, rule=args.rule,
+                                                    progress=lambda done, total: phases.step(done, total, "runs"))
     chosen_gains, chosen_from = front.gains[chosen], "front"
     if rule_score(all_round, args.rule)[0] > rule_score(improvement, args.rule)[0]:
         chosen_gains, improvement, chosen_from = all_round_gains, all_round, "direct search"
-    if not args.quiet:
-        print(f"tune: chosen from the {chosen_from}; the active bound and the sensitivity table",
-              file=sys.stderr, flush=True)
+    phases.say(f"chosen from the {chosen_from}")
     seeds = [args.seed + 1000 + i for i in range(args.check_seeds)]
-    check_imp = _check_on_fresh_roads(config, tuple(map(float, chosen_gains)), seeds, args.check_duration)
-    active = _active_bound(config, args.seed)
-    sensitivity = _sensitivity(problem, tuple(map(float, chosen_gains)))
+    with phases.phase(f"check on {len(seeds)} fresh roads of {args.check_duration:g} s"):
+        check_imp = _check_on_fresh_roads(config, tuple(map(float, chosen_gains)), seeds, args.check_duration)
+    with phases.phase("the active H2 bound (linearised plant, weights swept)"):
+        active = _active_bound(config, args.seed)
+    with phases.phase("sensitivity to what the paper left open"):
+        sensitivity = _sensitivity(problem, tuple(map(float, chosen_gains)))
     return TuneRun(config, road, args.duration, design, passive, front, lqr, chosen, improvement, all_round_gains,
                    all_round, seeds, check_imp, limits, time.perf_counter() - start, args.rule, chosen_gains,
                    chosen_from, clipped, active, sensitivity, args.check_duration, args.objectives)

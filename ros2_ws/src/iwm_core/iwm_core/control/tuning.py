@@ -292,7 +292,8 @@ def clipped_optimal_sweep(problem: TuningProblem, samples: int = 120, seed: int 
 
 
 def best_all_round(problem: TuningProblem, passive: Array, *, evaluations: int = 2400, seed: int = 1,
-                   rule: str = "max-min") -> tuple[Array, Array]:
+                   rule: str = "max-min", progress: Callable[[int, int], None] | None = None
+                   ) -> tuple[Array, Array]:
     """Directly maximise a rule's score over the hybrid gains (differential evolution).
 
     A question eq. 36's two objectives do not ask; infeasible points rank below all
@@ -310,6 +311,8 @@ def best_all_round(problem: TuningProblem, passive: Array, *, evaluations: int =
         The search's seed.
     rule : str, default "max-min"
         A rule of ``RULES``.
+    progress : callable, optional
+        Called after each generation with (evaluations so far, the budget).
 
     Returns
     -------
@@ -328,8 +331,16 @@ def best_all_round(problem: TuningProblem, passive: Array, *, evaluations: int =
 
     d = GAIN_LOWER.size
     popsize = 8
-    result = differential_evolution(score, list(zip(GAIN_LOWER, GAIN_UPPER)), popsize=popsize,
-                                    maxiter=max(1, evaluations // (popsize * d) - 1), tol=0.0, seed=seed,
-                                    polish=False, vectorized=True, updating="deferred")
+    maxiter = max(1, evaluations // (popsize * d) - 1)
+    generations = [0]
+
+    def callback(intermediate_result: object) -> None:  # scipy passes the result by this name
+        generations[0] += 1
+        if progress is not None:
+            progress((generations[0] + 1) * popsize * d, (maxiter + 1) * popsize * d)
+
+    result = differential_evolution(score, list(zip(GAIN_LOWER, GAIN_UPPER)), popsize=popsize, maxiter=maxiter,
+                                    tol=0.0, seed=seed, polish=False, vectorized=True, updating="deferred",
+                                    callback=callback)
     rms = problem.hybrid(result.x[None])[0]
     return np.asarray(result.x), 100 * (1 - rms / passive)

@@ -30,8 +30,8 @@ class DeResult:
 
 
 def run_differential_evolution(objective: Callable[[Array], tuple[Array, Array]], lower: Array,
-                               upper: Array, *, evaluations: int, population: int, seed: int
-                               ) -> DeResult:
+                               upper: Array, *, evaluations: int, population: int, seed: int,
+                               progress: Callable[[int, int, float], None] | None = None) -> DeResult:
     """Differential evolution (scipy's best1bin, deferred updating, vectorised) as the cuckoo
     search's baseline, stopped at an evaluation budget.
 
@@ -48,6 +48,8 @@ def run_differential_evolution(objective: Callable[[Array], tuple[Array, Array]]
         Evaluations per generation (scipy's popsize is this over d).
     seed : int
         The search's seed.
+    progress : callable, optional
+        Called after each generation with (evaluations so far, the budget, best score).
 
     Returns
     -------
@@ -69,6 +71,8 @@ def run_differential_evolution(objective: Callable[[Array], tuple[Array, Array]]
 
     def callback(intermediate_result: object) -> None:  # scipy passes the result by this name
         history.append(float(intermediate_result.fun))  # type: ignore[attr-defined]
+        if progress is not None:
+            progress(count[0], total * (maxiter + 1), history[-1])
 
     result = differential_evolution(score, list(zip(lower, upper)), popsize=popsize,
                                     maxiter=maxiter, tol=0.0, atol=0.0, seed=seed, polish=False,

@@ -27,8 +27,11 @@ _OUTPUTS = (("SMA", "sprung-mass acceleration", 1.0, "m/s²", "(m/s²)²/Hz"),
             ("TD", "tyre deflection", 1e3, "mm", "m²/Hz"),
             ("SD", "suspension deflection", 1e3, "mm", "m²/Hz"),
             ("MGD", "magnetic gap deformation", 1e3, "mm", "m²/Hz"))
-# the road band ends at 2.83 cycles/m (47 Hz at 60 km/h): show the band, not the roll-off
-PSD_BAND_HZ = (0.5, 40.0)
+# the ISO band, 0.011-2.83 cycles/m, is 0.18-47 Hz at 60 km/h: show 0.1-50 Hz
+PSD_BAND_HZ = (0.1, 50.0)
+# Welch segments of 10 s: 0.1 Hz resolution, ten points across the ~1 Hz body mode (4 s gave
+# 0.25 Hz and a spectrum starting at 0.75 Hz); shorter runs use half their length
+PSD_SEGMENT_S = 10.0
 
 
 @dataclass
@@ -106,11 +109,13 @@ def plot_time_series(traces: list[Trace], path: Path, window: tuple[float, float
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("sim time (s)")
     axes[-1].set_xlim(t0, t1)
-    return _finish(plt, fig, path, title, lines, legend_at=0.975, top=0.955)
+    return _finish(plt, fig, path, f"{title}\nwindow {t0:.2f}-{t1:.2f} s of sim time", lines, legend_at=0.965,
+                   top=0.94)
 
 
 def plot_psd(traces: list[Trace], path: Path, title: str = "PSD of the responses") -> Path:
-    """One-sided Welch PSD (Hann, 4 s segments, 50 % overlap) of the four outputs, in SI."""
+    """One-sided Welch PSD (Hann, 10 s segments or half a shorter run, 50 % overlap) of the four
+    outputs, in SI, over 0.1-50 Hz."""
     plt = pyplot()
     fig, axes = plt.subplots(2, 2, figsize=(9, 6.8))
     lines = []
@@ -122,7 +127,7 @@ def plot_psd(traces: list[Trace], path: Path, title: str = "PSD of the responses
             if tr.t.size < 16:
                 continue
             rate = 1.0 / float(np.median(np.diff(tr.t)))
-            f, p = welch_psd(tr.outputs[:, o], rate)
+            f, p = welch_psd(tr.outputs[:, o], rate, segment_seconds=min(PSD_SEGMENT_S, tr.t.size / rate / 2))
             band = (f >= lo) & (f <= hi)
             (line,) = ax.loglog(f[band], p[band], lw=0.9, label=tr.label)
             shown.append(p[band])
@@ -135,7 +140,10 @@ def plot_psd(traces: list[Trace], path: Path, title: str = "PSD of the responses
         ax.set_ylabel(f"PSD ({psd_unit})")
         ax.set_xlabel("frequency (Hz)")
         ax.grid(alpha=0.3, which="both")
-    return _finish(plt, fig, path, title, lines, legend_at=0.965, top=0.94)
+    seconds = min([PSD_SEGMENT_S] + [tr.t.size * float(np.median(np.diff(tr.t))) / 2
+                                     for tr in traces if tr.t.size >= 16])
+    return _finish(plt, fig, path, f"{title}\nWelch, Hann, {seconds:.3g} s segments ({1 / seconds:.2g} Hz resolution), "
+                   "whole run", lines, legend_at=0.955, top=0.92)
 
 
 def plot_timing(labels: list[str], latencies_us: list[Array], ages: list[dict[int, int]], path: Path) -> Path:

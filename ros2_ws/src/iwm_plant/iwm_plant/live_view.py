@@ -1,0 +1,151 @@
+"""A live view of a run in Foxglove: the recorder (or replay) serves the graph's streams over
+Foxglove's websocket protocol with ``foxglove-sdk``, as named series with their units.
+
+Open Foxglove, connect to ``ws://localhost:PORT`` ("Foxglove WebSocket"), and import the
+layout ``share/iwm_plant/config/foxglove_layout.json``: it plots every series below.
+
+What is served (JSON channels; ``t_s`` is the sim time of the step, s):
+
+- ``/iwm/live/outputs``: SMA_m_s2, TD_mm, SD_mm, MGD_um (the paper's four indices);
+- ``/iwm/live/dampers``: c_<damper>_Ns_m (coefficient applied), F_<damper>_N (force),
+  command_age_steps, fail_safe (1/0), lateness_ms (the loop's start past its deadline);
+- ``/iwm/live/command``: c_<damper>_Ns_m as the controller commanded them.
+
+Why decimated: a 1 kHz stream of three topics would cost the recorder (the graph's soft spot
+under load) 3,000 decodes a second; a plot reads well at ``rate`` (default 100 Hz), which costs
+it about 300. The decimation is by sim time, so every served sample is a whole step's.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from typing import Any
+
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+
+from iwm_core.bag.read import stamp_ns
+from iwm_core.graph import APPLIED_TIMING_ENTRIES, OUTPUT_NAMES, TOPIC_APPLIED, TOPIC_COMMAND, TOPIC_OUTPUTS
+
+__all__ = ["CHANNELS", "LiveView", "channel_fields"]
+
+DAMPERS = ("suspension", "absorber")  # the DVA's; a traditional model serves the first only
+# channel -> {field: (unit, meaning)}; the layout file plots "<channel>.<field>"
+CHANNELS: dict[str, dict[str, tuple[str, str]]] = {
+    "/iwm/live/outputs": {
+        "t_s": ("s", "sim time of the step"),
+        "SMA_m_s2": ("m/s²", "sprung-mass acceleration"),
+        "TD_mm": ("mm", "tyre deflection"),
+        "SD_mm": ("mm", "suspension deflection"),
+        "MGD_um": ("µm", "magnetic gap deformation"),
+    },
+    "/iwm/live/dampers": {
+        "t_s": ("s", "sim time of the step"),
+        **{f"c_{d}_Ns_m": ("N s/m", f"{d} damper: coefficient applied") for d in DAMPERS},
+        **{f"F_{d}_N": ("N", f"{d} damper: force") for d in DAMPERS},
+        "command_age_steps": ("steps", "age of the command applied (1: the answer to the state before)"),
+        "fail_safe": ("1/0", "the passive coefficients replaced the command"),
+        "lateness_ms": ("ms", "the loop's start past the step's deadline"),
+    },
+    "/iwm/live/command": {
+        "t_s": ("s", "sim time of the state answered"),
+        **{f"c_{d}_Ns_m": ("N s/m", f"{d} damper: coefficient commanded") for d in DAMPERS},
+    },
+}
+_SCALE = {"SMA": 1.0, "TD": 1e3, "SD": 1e3, "MGD": 1e6}
+_FIELD = {"SMA": "SMA_m_s2", "TD": "TD_mm", "SD": "SD_mm", "MGD": "MGD_um"}
+
+
+def channel_fields() -> set[str]:
+    """Every ``<channel>.<field>`` served: what a layout may plot."""
+    return {f"{channel}.{name}" for channel, fields in CHANNELS.items() for name in fields}
+
+
+def _schema(channel: str) -> dict[str, Any]:
+    return {"type": "object", "title": channel,
+            "properties": {name: {"type": "number", "description": f"{meaning} ({unit})"}
+                           for name, (unit, meaning) in CHANNELS[channel].items()}}
+
+
+def _outputs(msg: JointState) -> dict[str, float]:
+    named = dict(zip(msg.name, msg.position))
+    return {_FIELD[k]: float(named[k]) * _SCALE[k] for k in OUTPUT_NAMES}
+
+
+def _dampers(msg: JointState) -> dict[str, float]:
+    names = list(msg.name)
+    first = next(i for i, n in enumerate(names) if n in APPLIED_TIMING_ENTRIES)
+    out: dict[str, float] = {}
+    for i, damper in enumerate(names[:first]):
+        out[f"c_{damper}_Ns_m"] = float(msg.position[i])
+        out[f"F_{damper}_N"] = float(msg.effort[i])
+    timing = {n: float(msg.position[first + j]) for j, n in enumerate(names[first:])}
+    out.update(command_age_steps=timing["command_age"], fail_safe=timing["fail_safe"],
+               lateness_ms=timing["lateness"] * 1e3)
+    return out
+
+
+def _command(msg: JointState) -> dict[str, float]:
+    return {f"c_{d}_Ns_m": float(c) for d, c in zip(msg.name, msg.effort)}
+
+
+_SERVED: dict[str, tuple[str, Callable[[JointState], dict[str, float]]]] = {
+    TOPIC_OUTPUTS: ("/iwm/live/outputs", _outputs), TOPIC_APPLIED: ("/iwm/live/dampers", _dampers),
+    TOPIC_COMMAND: ("/iwm/live/command", _command)}
+
+
+class LiveView:
+    """A Foxglove websocket server on ``host:port`` (port 0: a free one, see ``port``) fed with
+    the graph's raw messages through ``offer``; each stream decimated to ``rate`` Hz of sim time."""
+
+    def __init__(self, port: int, host: str = "127.0.0.1", rate: float = 100.0, name: str = "iwm graph") -> None:
+        import foxglove  # only when a live view is asked for: the recorder starts without it
+
+        subscribed = self.subscribed = threading.Event()  # a client subscribed to a channel
+
+        class Listener(foxglove.ServerListener):  # type: ignore[misc]
+            def on_subscribe(self, client: Any, channel: Any) -> None:
+                subscribed.set()
+
+        self._context = foxglove.Context()
+        self._server = foxglove.start_server(name=name, host=host, port=port, context=self._context,
+                                             server_listener=Listener())
+        self._channels = {channel: foxglove.Channel(channel, schema=_schema(channel), message_encoding="json",
+                                                    context=self._context) for channel in CHANNELS}
+        self._period_ns = int(round(1e9 / rate))
+        self._next_ns: dict[str, int] = {}
+        self._served_as: dict[str, str | None] = {}  # topic as given -> the graph's relative name
+        self.served = 0  # messages logged to the server
+        self.refused = 0  # messages that would not decode (counted, never raised into the recorder)
+
+    @property
+    def port(self) -> int:
+        return int(self._server.port)
+
+    def offer(self, topic: str, data: bytes) -> None:
+        """A raw CDR message of the graph's ``topic`` (relative, or as a bag names it:
+        ``/fl/iwm/outputs``); served when its sim stamp is due."""
+        relative = self._served_as.get(topic, "")
+        if relative == "":
+            relative = self._served_as[topic] = next(
+                (k for k in _SERVED if topic.lstrip("/") == k or topic.endswith("/" + k)), None)
+        if relative is None:
+            return
+        served = _SERVED[relative]
+        topic = relative
+        stamp = stamp_ns(data)
+        if stamp < self._next_ns.get(topic, 0):
+            return
+        self._next_ns[topic] = stamp - stamp % self._period_ns + self._period_ns
+        channel, convert = served
+        try:
+            values = convert(deserialize_message(data, JointState))
+        except (KeyError, IndexError, StopIteration, ValueError, TypeError):
+            self.refused += 1
+            return
+        self._channels[channel].log({"t_s": stamp * 1e-9, **values})
+        self.served += 1
+
+    def close(self) -> None:
+        self._server.stop()

@@ -1,0 +1,53 @@
+"""The live view: the recorder serves a run to Foxglove over its websocket protocol, and the
+shipped layout plots only what is served. The client here speaks the protocol's own frames
+(``foxglove.websocket.v1``): advertise, subscribe, binary message data."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from rclpy.parameter import Parameter
+
+from iwm_plant.live_view import CHANNELS, channel_fields
+
+from .foxglove_client import Client, free_port
+from .test_bags import _record
+
+LAYOUT = Path(__file__).resolve().parents[1] / "ros2_ws" / "src" / "iwm_plant" / "iwm_plant" / "config" / \
+    "foxglove_layout.json"
+
+
+def test_the_shipped_layout_plots_only_what_the_live_view_serves() -> None:
+    layout = json.loads(LAYOUT.read_text())
+    paths = {p["value"] for panel in layout["configById"].values() for p in panel.get("paths", [])}
+    assert paths and paths <= channel_fields(), paths - channel_fields()
+    # every series of the three channels is plotted, t_s (the x value) aside
+    assert {f for f in channel_fields() if not f.endswith(".t_s")} <= paths
+
+
+def test_a_foxglove_client_sees_the_channels_and_receives_the_run(context: Any, tmp_path: Path) -> None:
+    port = free_port()
+    client = Client(port)
+    client.start()
+    _record(context, tmp_path / "live", "hybrid", recorder_params=(Parameter("foxglove", value=port),))
+    client.stop.set()  # the run is over (the recorder closed: the server is gone)
+    client.join(timeout=5.0)
+    assert client.error is None, client.error
+    advertised = {c["topic"]: c for c in client.channels.values()}
+    assert set(advertised) == set(CHANNELS)
+    for topic, channel in advertised.items():
+        assert channel["encoding"] == "json"
+        properties = json.loads(channel["schema"])["properties"]
+        assert set(properties) == set(CHANNELS[topic])  # named series, each with its unit
+        assert all("(" in p["description"] for p in properties.values())
+    outputs = client.messages.get("/iwm/live/outputs", [])
+    # 1 s of sim time at 100 Hz: 100 samples, fewer only for the client's late subscription
+    assert 50 <= len(outputs) <= 101, len(outputs)
+    assert all(set(m) == set(CHANNELS["/iwm/live/outputs"]) for m in outputs)
+    times = [m["t_s"] for m in outputs]
+    assert times == sorted(times) and all(abs(round(t * 100) - t * 100) < 1e-6 for t in times)  # whole 10 ms steps
+    dampers = client.messages.get("/iwm/live/dampers", [])
+    assert dampers and all(m["command_age_steps"] == 1.0 and m["fail_safe"] == 0.0 for m in dampers)  # lockstep
+    assert client.messages.get("/iwm/live/command")
