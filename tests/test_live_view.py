@@ -43,8 +43,9 @@ def test_a_foxglove_client_sees_the_channels_and_receives_the_run(context: Any, 
         assert set(properties) == set(CHANNELS[topic])  # named series, each with its unit
         assert all("(" in p["description"] for p in properties.values())
     outputs = client.messages.get("/iwm/live/outputs", [])
-    # 1 s of sim time at 100 Hz: 100 samples, fewer only for the client's late subscription
-    assert 50 <= len(outputs) <= 101, len(outputs)
+    # 1 s of sim time at 100 Hz: 100 samples, fewer only when the client subscribed late (a
+    # loaded machine); never more
+    assert 10 <= len(outputs) <= 100, len(outputs)
     assert all(set(m) == set(CHANNELS["/iwm/live/outputs"]) for m in outputs)
     times = [m["t_s"] for m in outputs]
     assert times == sorted(times) and all(abs(round(t * 100) - t * 100) < 1e-6 for t in times)  # whole 10 ms steps

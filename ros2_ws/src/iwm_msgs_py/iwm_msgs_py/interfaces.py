@@ -110,9 +110,10 @@ __all__ = [
 # 5,000 samples are unacknowledged). A gap all the same is seen by the recorder (the step
 # grid) and reported. Volatile, as rosbag2 expects a stream: a latched (transient local)
 # reader cannot match a volatile writer, so the recorder's readers are volatile to record
-# every node. 2026-12-16: beside 8 busy processes the recorder fell up to 1.9 s behind (the
-# main job lost a third of a run in 2 of 10, reported): 3 s now, about 750 kB per topic.
-STREAM_DEPTH = 3000
+# every node. 2026-12-16, the main job beside 8 busy processes: with 1,000, 2 lossy runs of
+# 10 (a recorder up to 1.9 s behind, reported); with 3,000, 1 of 5 all the same (the recorder
+# starved for over 3 s): depth does not cure a starved recorder, it only costs the loop.
+STREAM_DEPTH = 1000
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
 # The control loop's own readers (controller: states; plant: commands): volatile (a restarted
 # node must not act on an old history) and shallow: a late sample is worth less than the next
