@@ -52,3 +52,26 @@ def test_a_foxglove_client_sees_the_channels_and_receives_the_run(context: Any, 
     dampers = client.messages.get("/iwm/live/dampers", [])
     assert dampers and all(m["command_age_steps"] == 1.0 and m["fail_safe"] == 0.0 for m in dampers)  # lockstep
     assert client.messages.get("/iwm/live/command")
+
+
+def test_replay_serves_a_bag_to_foxglove_once_a_client_subscribes(context: Any, tmp_path: Path) -> None:
+    import subprocess
+
+    from iwm_msgs_py.node.environment import graph_environment
+
+    from .test_installed_graph import exe
+
+    bag = _record(context, tmp_path / "bag", "hybrid")
+    port = free_port()
+    replay = subprocess.Popen([exe("iwm_plant", "replay"), str(bag), "--rate", "5", "--topics", "/iwm/outputs",
+                               "/iwm/applied", "--foxglove", str(port)], env=graph_environment(97),
+                              stderr=subprocess.PIPE, text=True)
+    client = Client(port)
+    client.start()
+    _, err = replay.communicate(timeout=120)
+    client.stop.set()
+    client.join(timeout=5.0)
+    assert replay.returncode == 0, err
+    assert client.error is None, client.error
+    # it waited for the client: every 10 ms step of the 1 s bag was served, none before it subscribed
+    assert len(client.messages["/iwm/live/outputs"]) == len(client.messages["/iwm/live/dampers"]) == 100

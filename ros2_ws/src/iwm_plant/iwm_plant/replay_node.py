@@ -173,9 +173,11 @@ class ReplayNode(Node):
 
     def wait_for_subscribers(self, executor: Executor) -> bool:
         deadline = time.monotonic() + self.options.wait_timeout
-        if self.live is not None and not self.live.subscribed.wait(timeout=self.options.wait_timeout):
-            self.failed = f"no Foxglove client subscribed within {self.options.wait_timeout:g} s"
-            return False
+        if self.live is not None:
+            if not self.live.subscribed.wait(timeout=self.options.wait_timeout):
+                self.failed = f"no Foxglove client subscribed within {self.options.wait_timeout:g} s"
+                return False
+            time.sleep(self.options.settle)  # the client's other channels: subscribed a moment later
         n = self.options.wait_subscribers
         if n <= 0:
             return True
