@@ -145,7 +145,7 @@ class MatchingProblem:
         Parameters
         ----------
         x : (B, 4) ndarray
-            Candidates (``VARIABLES``).
+            The candidates, as ``raw_rms`` takes them, scored against the base design.
 
         Returns
         -------
