@@ -100,11 +100,11 @@ def test_the_graph_is_read_from_the_sources() -> None:  # the two tests above se
     assert any(t.startswith("iwm_core") for t in edges["iwm_plant.plant_node"])
 
 
-DOCUMENTED = ("physics", "control", "optimize")  # the science core: numpydoc on every public callable
+DOCUMENTED = ("physics", "control", "optimize", "bag")  # numpydoc on every public callable
 
 
 def test_the_science_core_has_numpydoc_parameters_on_every_public_callable() -> None:
-    """What ``__all__`` exports from ``iwm_core.physics``, ``.control`` and ``.optimize`` (functions
+    """What ``__all__`` exports from ``iwm_core.physics``, ``.control``, ``.optimize`` and ``.bag`` (functions
     and the public methods of its classes) documents its arguments in a numpydoc
     ``Parameters`` section (python-control's habit)."""
     undocumented = []

@@ -69,7 +69,18 @@ def _ns(t: QosTime) -> int:
 
 
 def to_bag_qos(profile: OfferedProfile) -> Qos:
-    """A publisher's offered profile as a bag records it."""
+    """A publisher's offered QoS as a bag records it.
+
+    Parameters
+    ----------
+    profile : OfferedProfile
+        What DDS discovery reports of a publisher (history, depth, reliability, durability ...).
+
+    Returns
+    -------
+    Qos
+        The profile in rosbags' ``offered_qos_profiles`` terms.
+    """
     return Qos(QosHistory(int(profile.history)), int(profile.depth), QosReliability(int(profile.reliability)),
                QosDurability(int(profile.durability)), _to_time(profile.deadline.nanoseconds),
                _to_time(profile.lifespan.nanoseconds), QosLiveliness(int(profile.liveliness)),
@@ -77,8 +88,19 @@ def to_bag_qos(profile: OfferedProfile) -> Qos:
 
 
 def replay_qos_of(profiles: Sequence[Qos]) -> ReplayQos | None:
-    """The profile to replay a topic with: the first offered one (reliable and latched if
-    any publisher was); None when the bag recorded none."""
+    """The profile to replay a topic with: the first offered one, reliable and latched if any
+    publisher was.
+
+    Parameters
+    ----------
+    profiles : sequence of Qos
+        The profiles the bag recorded for the topic.
+
+    Returns
+    -------
+    ReplayQos or None
+        None when the bag recorded none.
+    """
     if not profiles:
         return None
     first = profiles[0]

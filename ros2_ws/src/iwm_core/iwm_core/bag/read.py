@@ -55,8 +55,18 @@ Array = NDArray[np.float64]
 
 
 def bag_files(path: Path) -> list[Path]:
-    """The MCAP files of a bag: a folder's (as its metadata.yaml lists them, or its one
-    .mcap), or the file itself. ConfigError naming the path when there are none."""
+    """The MCAP files of a bag.
+
+    Parameters
+    ----------
+    path : Path
+        A bag folder (its files as metadata.yaml lists them, or its one .mcap) or an .mcap file.
+
+    Returns
+    -------
+    list of Path
+        In order; ConfigError naming the path when there are none.
+    """
     if path.is_dir():
         meta = path / "metadata.yaml"
         if meta.is_file():
@@ -82,8 +92,19 @@ def bag_files(path: Path) -> list[Path]:
 
 
 def bag_channels(path: Path) -> dict[str, tuple[str, str]]:
-    """Topic -> (message type, offered_qos_profiles YAML as recorded, "" when none), from
-    the file's summary or, for a file without one, from the records as they come."""
+    """What each topic of a bag carries, from the file's summary (or, for a file without one, from
+    the records as they come).
+
+    Parameters
+    ----------
+    path : Path
+        A bag folder or an .mcap file.
+
+    Returns
+    -------
+    dict of str to (str, str)
+        Topic -> (message type, offered_qos_profiles YAML as recorded, "" when none).
+    """
     found: dict[str, tuple[str, str]] = {}
     for file in bag_files(path):
         schemas: dict[int, str] = {}
@@ -113,8 +134,24 @@ def bag_channels(path: Path) -> dict[str, tuple[str, str]]:
 
 
 def graph_topic(topics: Iterable[str], relative: str, namespace: str | None, path: Path) -> str | None:
-    """The one topic of ``topics`` that is ``relative`` under ``namespace`` (any namespace
-    when None); ConfigError when several graphs' topics match."""
+    """The one topic of a bag that is a graph's relative topic under a namespace.
+
+    Parameters
+    ----------
+    topics : iterable of str
+        The bag's topics.
+    relative : str
+        The graph's name for it (``iwm/outputs``).
+    namespace : str or None
+        The graph's namespace; None: any, when only one graph's topics match.
+    path : Path
+        The bag, for the error.
+
+    Returns
+    -------
+    str or None
+        The topic; None when none matches; ConfigError when several graphs' topics match.
+    """
     found = sorted(t for t in topics if _matches(t, relative, namespace))
     if len(found) > 1:
         raise ConfigError(f"bag {path}: several graphs recorded ({', '.join(found)}): choose one with --namespace")
@@ -142,9 +179,21 @@ def _magic(stream: BinaryIO, file: Path) -> None:
 
 
 def iter_messages(path: Path) -> Iterator[tuple[str, str, Message] | Metadata | str]:
-    """(topic, type, message) in file order (chunk CRCs checked) and the MCAP metadata
-    records, then the reason as a string when a file ended early or is damaged past that
-    point (a killed recorder: everything it flushed is still read)."""
+    """Every record of a bag in file order, chunk CRCs checked.
+
+    A killed recorder's bag reads up to its last flush: the reason it ends is yielded last.
+
+    Parameters
+    ----------
+    path : Path
+        A bag folder or an .mcap file.
+
+    Yields
+    ------
+    (str, str, Message) or Metadata or str
+        (topic, type, message) for each message, the MCAP metadata records, and last, when a
+        file ended early or is damaged, the reason as a string.
+    """
     for file in bag_files(path):
         schemas: dict[int, str] = {}
         channels: dict[int, tuple[str, str]] = {}
@@ -222,7 +271,18 @@ class BagRun:
         return float(self.t[-1] - self.t[0]) if self.t.size > 1 else 0.0
 
     def configuration(self, node: str) -> dict[str, str]:
-        """The configuration of the graph's node named ``node`` (e.g. "iwm_controller")."""
+        """The configuration a graph's node published on ``iwm/config``.
+
+        Parameters
+        ----------
+        node : str
+            The node's name without namespace (e.g. "iwm_controller").
+
+        Returns
+        -------
+        dict of str to str
+            Its resolved parameters and design (SI, named); empty when it published none.
+        """
         return self.configurations.get(f"{self.namespace}/{node}", {})
 
 
@@ -231,8 +291,19 @@ def _stamp(msg: Any) -> float:
 
 
 def stamp_ns(data: bytes) -> int:
-    """The header stamp (ns) of a stamped message's CDR: its first field, after the 4-byte
-    encapsulation header (read without deserialising)."""
+    """The header stamp of a stamped message's CDR, read without deserialising.
+
+    Parameters
+    ----------
+    data : bytes
+        The serialised message (its first field, after the 4-byte encapsulation header, is the
+        header's stamp).
+
+    Returns
+    -------
+    int
+        ns.
+    """
     return int.from_bytes(data[4:8], "little", signed=True) * 1_000_000_000 + int.from_bytes(data[8:12], "little")
 
 
@@ -479,7 +550,20 @@ def _rms(values: Array) -> PerformanceRms:
 
 
 def score_run(run: BagRun, segment_seconds: float | None = None) -> BagScore:
-    """RMS of SMA, TD, SD, MGD of a read bag, overall and per ``segment_seconds`` of sim time."""
+    """RMS of SMA, TD, SD, MGD of a read bag, overall and per segment.
+
+    Parameters
+    ----------
+    run : BagRun
+        ``read_bag``'s result.
+    segment_seconds : float, optional
+        Also score segments of this many seconds of sim time; default none, the whole run only.
+
+    Returns
+    -------
+    BagScore
+        The RMS (m/s^2, m), messages per topic, completeness and what is missing.
+    """
     if segment_seconds is not None and not segment_seconds > 0:
         raise ConfigError(f"segment = {segment_seconds!r} s: must be > 0")
     result = BagScore(run.path, messages=run.messages, file_complete=run.file_complete, damage=run.damage,
@@ -514,8 +598,22 @@ def score_run(run: BagRun, segment_seconds: float | None = None) -> BagScore:
 
 
 def score_bag(path: Path, segment_seconds: float | None = None, namespace: str | None = None) -> BagScore:
-    """RMS of SMA, TD, SD, MGD from the graph's outputs (under ``namespace``, or the one graph
-    the bag holds); segments of ``segment_seconds`` sim time."""
+    """Read a bag and score the graph's outputs in it.
+
+    Parameters
+    ----------
+    path : Path
+        A bag folder or an .mcap file.
+    segment_seconds : float, optional
+        Also score segments of this many seconds of sim time (default none).
+    namespace : str, optional
+        The graph to score; default the one graph the bag holds.
+
+    Returns
+    -------
+    BagScore
+        As ``score_run``; ConfigError when the bag holds no outputs to score.
+    """
     if segment_seconds is not None and not segment_seconds > 0:
         raise ConfigError(f"segment = {segment_seconds!r} s: must be > 0")
     return score_run(read_bag(path, namespace), segment_seconds)

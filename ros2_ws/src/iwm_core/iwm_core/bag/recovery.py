@@ -40,13 +40,38 @@ class Recovery:
 
 
 def default_output(bag: Path) -> Path:
+    """Where ``recover`` writes by default.
+
+    Parameters
+    ----------
+    bag : Path
+        The damaged bag (folder or .mcap file).
+
+    Returns
+    -------
+    Path
+        ``<name>_recovered`` beside it.
+    """
     name = bag.stem if bag.suffix == ".mcap" else bag.name
     return bag.parent / f"{name}_recovered"
 
 
 def recover(bag: Path, output: Path | None = None) -> Recovery:
-    """Rewrite ``bag`` into the new bag folder ``output`` (default ``<name>_recovered``
-    beside it); ConfigError when the input is no bag or the output exists."""
+    """Rewrite a damaged bag, up to its damage, into a new, whole bag folder.
+
+    Parameters
+    ----------
+    bag : Path
+        A bag folder or an .mcap file.
+    output : Path, optional
+        The new bag folder; default ``default_output(bag)``.
+
+    Returns
+    -------
+    Recovery
+        Messages per topic kept, their log-time span, where reading stopped and the topics
+        skipped; ConfigError when the input is no bag or the output exists.
+    """
     output = output or default_output(bag)
     channels = bag_channels(bag)
     typestore = get_typestore(Stores.ROS2_JAZZY)

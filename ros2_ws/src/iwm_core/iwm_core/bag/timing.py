@@ -56,7 +56,19 @@ def _percentiles(values_us: NDArray[np.float64]) -> tuple[float, float, float]:
 
 
 def timing_of(run: BagRun) -> BagTiming:
-    """Timing figures of a read bag."""
+    """The loop's timing figures from a read bag, with the plant's definitions.
+
+    Parameters
+    ----------
+    run : BagRun
+        ``read_bag``'s result.
+
+    Returns
+    -------
+    BagTiming
+        Real-time factor, period and latency percentiles (us), fresh fraction, command ages,
+        fail-safe steps, lateness, from the recorder's arrival times and the applied record.
+    """
     result = BagTiming(messages=run.messages, diagnostics=run.diagnostics, complete=run.file_complete)
     outputs = run.arrivals[OUTPUTS_TOPIC]
     if len(outputs) > 1:
@@ -92,6 +104,18 @@ def timing_of(run: BagRun) -> BagTiming:
 
 
 def bag_timing(path: Path, namespace: str | None = None) -> BagTiming:
-    """Timing figures of the run recorded in ``path`` (of the graph under ``namespace``, or
-    the one graph the bag holds)."""
+    """The loop's timing figures of the run recorded in a bag.
+
+    Parameters
+    ----------
+    path : Path
+        A bag folder or an .mcap file.
+    namespace : str, optional
+        The graph; default the one graph the bag holds.
+
+    Returns
+    -------
+    BagTiming
+        As ``timing_of``.
+    """
     return timing_of(read_bag(path, namespace))

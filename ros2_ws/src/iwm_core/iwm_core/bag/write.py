@@ -38,7 +38,18 @@ MAX_PENDING_BYTES = 256 << 20  # held for a stalled disk: about 10 min of the 1 
 
 
 def bag_file(folder: Path) -> Path:
-    """The MCAP file of a bag folder, named as rosbag2 names its first file."""
+    """The MCAP file of a bag folder, named as rosbag2 names its first file.
+
+    Parameters
+    ----------
+    folder : Path
+        The bag folder.
+
+    Returns
+    -------
+    Path
+        ``<folder>/<folder name>_0.mcap``.
+    """
     return folder / f"{folder.name}_0.mcap"
 
 
@@ -64,6 +75,18 @@ class BackgroundFile:
         self._thread.start()
 
     def write(self, data: bytes | bytearray | memoryview) -> int:
+        """Append bytes (kept in memory until ``flush`` hands them to the writing thread).
+
+        Parameters
+        ----------
+        data : bytes-like
+            What mcap's writer writes.
+
+        Returns
+        -------
+        int
+            The bytes taken; the thread's first OSError is raised here.
+        """
         self._raise()
         chunk = bytes(data)
         self._buffer.append(chunk)
@@ -157,11 +180,27 @@ class FlushingMcapStorage:
         self._sequence: dict[int, int] = {}
 
     def add_msgtype(self, connection: Connection) -> None:
+        """rosbags' storage interface: register a connection's message definition as an MCAP schema.
+
+        Parameters
+        ----------
+        connection : Connection
+            The connection whose type is new to the file.
+        """
         encoding = "ros2msg" if connection.msgdef.format == MessageDefinitionFormat.MSG else "ros2idl"
         self._schemas[connection.msgtype] = self.mcap.register_schema(connection.msgtype, encoding,
                                                                       connection.msgdef.data.encode())
 
     def add_connection(self, connection: Connection, offered_qos_profiles: str) -> None:
+        """rosbags' storage interface: an MCAP channel for a connection.
+
+        Parameters
+        ----------
+        connection : Connection
+            Topic, type and serialisation.
+        offered_qos_profiles : str
+            The publishers' QoS as rosbag2 records them (YAML).
+        """
         ext: Any = connection.ext
         self._channels[connection.id] = self.mcap.register_channel(
             connection.topic, ext.serialization_format, self._schemas[connection.msgtype],
@@ -169,12 +208,32 @@ class FlushingMcapStorage:
         self._sequence[connection.id] = 0
 
     def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
+        """rosbags' storage interface: one message.
+
+        Parameters
+        ----------
+        connection : Connection
+            Its connection.
+        timestamp : int
+            Log (and publish) time, ns.
+        data : bytes-like
+            The serialised message (CDR).
+        """
         sequence = self._sequence[connection.id]
         self.mcap.add_message(self._channels[connection.id], log_time=timestamp, publish_time=timestamp,
                               data=bytes(data), sequence=sequence)
         self._sequence[connection.id] = sequence + 1
 
     def add_metadata(self, name: str, values: dict[str, str]) -> None:
+        """An MCAP metadata record.
+
+        Parameters
+        ----------
+        name : str
+            The record's name.
+        values : dict of str to str
+            Its entries.
+        """
         self.mcap.add_metadata(name, values)
 
     def flush(self) -> None:
@@ -185,6 +244,16 @@ class FlushingMcapStorage:
         return self._stream
 
     def close(self, version: int, metadata: str) -> None:
+        """rosbags' storage interface: the rosbag2 metadata record, the MCAP summary and footer, and
+        everything on disk.
+
+        Parameters
+        ----------
+        version : int
+            The rosbag2 bag version (the metadata text carries it).
+        metadata : str
+            rosbag2's metadata.yaml text, recorded with the distribution named.
+        """
         del version
         self.mcap.add_metadata("rosbag2", {"serialized_metadata": jazzy(metadata)})
         self.mcap.finish()
@@ -226,4 +295,11 @@ class BagWriter(Writer):
         self.metapath.write_text(jazzy(self.metapath.read_text("utf8")), "utf8")
 
     def add_metadata(self, name: str, values: dict[str, str]) -> None:
+        """An MCAP metadata record in the bag's file (a node's configuration, the recording's check).
+
+        Parameters
+        ----------
+        name, values
+            The record's name and entries (str to str), handed to the storage's ``add_metadata``.
+        """
         self.mcap_storage.add_metadata(name, values)
