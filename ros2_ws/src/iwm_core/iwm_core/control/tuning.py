@@ -323,21 +323,21 @@ def best_all_round(problem: TuningProblem, passive: Array, *, evaluations: int =
     """
     from scipy.optimize import differential_evolution
 
+    d = GAIN_LOWER.size
+    popsize = 8
+    maxiter = max(1, evaluations // (popsize * d) - 1)
+    runs = [0]  # evaluated so far, what progress reports (as run_differential_evolution counts)
+
     def score(columns: Array) -> Array:
         rms = problem.hybrid(np.atleast_2d(columns.T))
+        runs[0] += rms.shape[0]
         value = rule_score(100 * (1 - rms / passive[None, :]), rule)
         infeasible = np.any(problem.constraints(rms) > 0, axis=1) | ~np.isfinite(value)
         return np.where(infeasible, 1e3, -value)
 
-    d = GAIN_LOWER.size
-    popsize = 8
-    maxiter = max(1, evaluations // (popsize * d) - 1)
-    generations = [0]
-
     def callback(intermediate_result: object) -> None:  # scipy passes the result by this name
-        generations[0] += 1
         if progress is not None:
-            progress((generations[0] + 1) * popsize * d, (maxiter + 1) * popsize * d)
+            progress(runs[0], (maxiter + 1) * popsize * d)
 
     result = differential_evolution(score, list(zip(GAIN_LOWER, GAIN_UPPER)), popsize=popsize, maxiter=maxiter,
                                     tol=0.0, seed=seed, polish=False, vectorized=True, updating="deferred",
