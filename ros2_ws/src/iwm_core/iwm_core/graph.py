@@ -9,6 +9,8 @@ namespace); diagnostics and parameter events are global, as ROS 2 tools expect t
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+
 from iwm_core.physics.models import OUTPUT_NAMES
 
 __all__ = [
@@ -32,6 +34,8 @@ __all__ = [
     "TOPIC_STATE",
     "WHOLE_RUN_REPORT",
     "WINDOW_REPORT",
+    "final_report_finished",
+    "timing_entries_start",
 ]
 
 TOPIC_CLOCK = "clock"
@@ -61,3 +65,39 @@ WINDOW_REPORT = ": timing (last report period)"
 CONTROLLER_REPORT = ": commands"
 ROAD_REPORT = ": preview"
 RECORDING_REPORT = ": recording"
+
+
+def timing_entries_start(names: Sequence[str]) -> int:
+    """Where the dampers end and the timing entries begin in an iwm/applied message's names
+    (``len(names)`` when it has none): the entries are found by name, not by count.
+
+    Parameters
+    ----------
+    names : sequence of str
+        The message's ``name`` field.
+
+    Returns
+    -------
+    int
+        The index of the first of ``APPLIED_TIMING_ENTRIES`` there.
+    """
+    return next((i for i, name in enumerate(names) if name in APPLIED_TIMING_ENTRIES), len(names))
+
+
+def final_report_finished(report: Mapping[str, str] | None) -> bool | None:
+    """What the plant's whole-run report (``WHOLE_RUN_REPORT``) says of the run's end.
+
+    Parameters
+    ----------
+    report : mapping of str to str, optional
+        The report's values, as the last one received or recorded.
+
+    Returns
+    -------
+    bool or None
+        Its ``finished``; None when there is no report, or when it is one made while the run
+        went on (``final`` False: the final one was lost or not yet sent).
+    """
+    if report is None or report.get("final") == "False":
+        return None
+    return report.get("finished") == "True"

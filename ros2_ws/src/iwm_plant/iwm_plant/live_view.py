@@ -20,13 +20,14 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
+from functools import lru_cache
 from typing import Any
 
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 from iwm_core.bag.read import stamp_ns
-from iwm_core.graph import APPLIED_TIMING_ENTRIES, OUTPUT_NAMES, TOPIC_APPLIED, TOPIC_COMMAND, TOPIC_OUTPUTS
+from iwm_core.graph import OUTPUT_NAMES, TOPIC_APPLIED, TOPIC_COMMAND, TOPIC_OUTPUTS, timing_entries_start
 
 __all__ = ["CHANNELS", "LiveView", "channel_fields"]
 
@@ -53,8 +54,8 @@ CHANNELS: dict[str, dict[str, tuple[str, str]]] = {
         **{f"c_{d}_Ns_m": ("N s/m", f"{d} damper: coefficient commanded") for d in DAMPERS},
     },
 }
-_SCALE = {"SMA": 1.0, "TD": 1e3, "SD": 1e3, "MGD": 1e6}
-_FIELD = {"SMA": "SMA_m_s2", "TD": "TD_mm", "SD": "SD_mm", "MGD": "MGD_um"}
+# output -> (field served, scale from SI to the field's unit)
+_OUTPUT_FIELDS = {"SMA": ("SMA_m_s2", 1.0), "TD": ("TD_mm", 1e3), "SD": ("SD_mm", 1e3), "MGD": ("MGD_um", 1e6)}
 
 
 def channel_fields() -> set[str]:
@@ -70,12 +71,16 @@ def _schema(channel: str) -> dict[str, Any]:
 
 def _outputs(msg: JointState) -> dict[str, float]:
     named = dict(zip(msg.name, msg.position))
-    return {_FIELD[k]: float(named[k]) * _SCALE[k] for k in OUTPUT_NAMES}
+    out: dict[str, float] = {}
+    for k in OUTPUT_NAMES:
+        field, scale = _OUTPUT_FIELDS[k]
+        out[field] = float(named[k]) * scale
+    return out
 
 
 def _dampers(msg: JointState) -> dict[str, float]:
     names = list(msg.name)
-    first = next(i for i, n in enumerate(names) if n in APPLIED_TIMING_ENTRIES)
+    first = timing_entries_start(names)
     out: dict[str, float] = {}
     for i, damper in enumerate(names[:first]):
         out[f"c_{damper}_Ns_m"] = float(msg.position[i])
@@ -93,6 +98,13 @@ def _command(msg: JointState) -> dict[str, float]:
 _SERVED: dict[str, tuple[str, Callable[[JointState], dict[str, float]]]] = {
     TOPIC_OUTPUTS: ("/iwm/live/outputs", _outputs), TOPIC_APPLIED: ("/iwm/live/dampers", _dampers),
     TOPIC_COMMAND: ("/iwm/live/command", _command)}
+
+
+@lru_cache(maxsize=64)
+def _served_topic(topic: str) -> str | None:
+    """The graph's relative name of ``topic`` (relative, or as a bag names it: ``/fl/iwm/outputs``)
+    when it is served; None when it is not."""
+    return next((k for k in _SERVED if topic.lstrip("/") == k or topic.endswith("/" + k)), None)
 
 
 class LiveView:
@@ -115,8 +127,6 @@ class LiveView:
                                                     context=self._context) for channel in CHANNELS}
         self._period_ns = int(round(1e9 / rate))
         self._next_ns: dict[str, int] = {}
-        self._served_as: dict[str, str | None] = {}  # topic as given -> the graph's relative name
-        self.served = 0  # messages logged to the server
         self.refused = 0  # messages that would not decode (counted, never raised into the recorder)
 
     @property
@@ -126,26 +136,20 @@ class LiveView:
     def offer(self, topic: str, data: bytes) -> None:
         """A raw CDR message of the graph's ``topic`` (relative, or as a bag names it:
         ``/fl/iwm/outputs``); served when its sim stamp is due."""
-        relative = self._served_as.get(topic, "")
-        if relative == "":
-            relative = self._served_as[topic] = next(
-                (k for k in _SERVED if topic.lstrip("/") == k or topic.endswith("/" + k)), None)
+        relative = _served_topic(topic)
         if relative is None:
             return
-        served = _SERVED[relative]
-        topic = relative
         stamp = stamp_ns(data)
-        if stamp < self._next_ns.get(topic, 0):
+        if stamp < self._next_ns.get(relative, 0):
             return
-        self._next_ns[topic] = stamp - stamp % self._period_ns + self._period_ns
-        channel, convert = served
+        self._next_ns[relative] = stamp - stamp % self._period_ns + self._period_ns
+        channel, convert = _SERVED[relative]
         try:
             values = convert(deserialize_message(data, JointState))
-        except (KeyError, IndexError, StopIteration, ValueError, TypeError):
+        except (KeyError, IndexError, ValueError, TypeError):
             self.refused += 1
             return
         self._channels[channel].log({"t_s": stamp * 1e-9, **values})
-        self.served += 1
 
     def close(self) -> None:
         self._server.stop()

@@ -71,6 +71,7 @@ from iwm_core.graph import (
     TOPIC_PARAMETER_EVENTS,
     TOPIC_STATE,
     WHOLE_RUN_REPORT,
+    final_report_finished,
 )
 from iwm_msgs_py.configuration import ConfigurationPublisher
 from iwm_msgs_py.interfaces import DIAGNOSTICS_QOS, message_class, record_qos_for
@@ -357,10 +358,8 @@ class RecorderNode(Node):
 
     def plant_finished(self) -> bool | None:
         """The plant's last report says it finished (None: no final report received)."""
-        report = next((v for k, v in self.reports.items() if k.endswith(WHOLE_RUN_REPORT)), None)
-        if report is None or report.get("final") == "False":  # one made while the run went on
-            return None
-        return report.get("finished") == "True"
+        return final_report_finished(next((v for k, v in self.reports.items() if k.endswith(WHOLE_RUN_REPORT)),
+                                          None))
 
     def _report(self) -> None:
         name = self.get_fully_qualified_name()
@@ -396,6 +395,8 @@ class RecorderNode(Node):
             self._closed = True
             if self.live is not None:
                 self.live.close()
+                if self.live.refused:
+                    self.get_logger().warning(f"live view: {self.live.refused} messages would not decode, not served")
             try:
                 if self.write_error is None:
                     missing = self.missing()

@@ -10,7 +10,7 @@ bags are analysed on machines without ROS.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from itertools import pairwise
 from pathlib import Path
@@ -26,7 +26,6 @@ from rosbags.typesys import Stores, get_typestore
 
 from iwm_core.errors import ConfigError
 from iwm_core.graph import (
-    APPLIED_TIMING_ENTRIES,
     CONFIGURATION_SUFFIX,
     CONTROLLER_REPORT,
     TOPIC_APPLIED,
@@ -36,6 +35,8 @@ from iwm_core.graph import (
     TOPIC_OUTPUTS,
     TOPIC_STATE,
     WHOLE_RUN_REPORT,
+    final_report_finished,
+    timing_entries_start,
 )
 from iwm_core.physics.metrics import PerformanceRms
 from iwm_core.physics.models import OUTPUT_NAMES
@@ -258,9 +259,8 @@ class BagRun:
     def run_finished(self) -> bool | None:
         """The plant's final report says it finished, not failed (None: no final report in the
         bag; the last one there was made while the run went on, or there is none)."""
-        if self.plant_report is None or self.plant_report.get("final") == "False":
-            return None
-        return self.plant_report.get("finished") == "True" and not self.plant_report.get("failed")
+        finished = final_report_finished(self.plant_report)
+        return None if finished is None else finished and not (self.plant_report or {}).get("failed")
 
     @property
     def complete(self) -> bool:
@@ -419,7 +419,7 @@ def _take(run: BagRun, gathered: _Gathered, typestore: Any, namespace: str | Non
         elif kind == APPLIED_TOPIC:
             # the dampers first, then the timing entries, read by name (a bag with more
             # entries, or fewer of those it does not need, still reads)
-            n = _first_timing_entry(msg.name)
+            n = timing_entries_start(msg.name)
             if n < 1 or not set(_APPLIED_READ) <= set(msg.name[n:]):
                 raise ValueError(f"{topic}: unexpected names {list(msg.name)}")
             gathered.applied.setdefault(topic, []).append((_stamp(msg), tuple(msg.name), np.array(msg.position),
@@ -444,18 +444,13 @@ def _no_outputs(run: BagRun, path: Path, namespace: str | None) -> ConfigError:
 _APPLIED_READ = ("command_age", "fail_safe", "lateness")  # the timing entries a bag must have to be read
 
 
-def _first_timing_entry(names: Sequence[str]) -> int:
-    """Where the dampers end and the timing entries begin on iwm/applied."""
-    return next((i for i, name in enumerate(names) if name in APPLIED_TIMING_ENTRIES), len(names))
-
-
 def _set_applied(run: BagRun, rows: list[Any]) -> None:
     """The per-step damper record as arrays, in stamp order."""
     if not rows:
         return
     rows.sort(key=lambda r: r[0])
     names = rows[0][1]
-    n = _first_timing_entry(names)
+    n = timing_entries_start(names)
     run.dampers, entries = names[:n], names[n:]
     run.applied_t = np.array([r[0] for r in rows])
     position = np.array([r[2] for r in rows])

@@ -95,6 +95,7 @@ def build_parser() -> CommandParser:
 
 
 def _improvement(rms: np.ndarray, passive: np.ndarray) -> np.ndarray:
+    """Rows of RMS (m/s^2, m) as improvements over ``passive`` (%), one row per design."""
     return np.asarray(100 * (1 - np.asarray(rms, float).reshape(-1, 4) / passive[None, :]))
 
 
@@ -263,7 +264,7 @@ def summarise(t: TuneRun) -> dict[str, Any]:
 
     closest_clipped = None
     if t.clipped is not None and t.clipped.feasible.any():
-        imp = 100 * (1 - t.clipped.rms / t.passive[None])
+        imp = _improvement(t.clipped.rms, t.passive)
         score = np.where(t.clipped.feasible, rule_score(imp, "closest"), -np.inf)
         i = int(np.argmax(score))
         closest_clipped = {"weights": dict(zip(("rho_td", "rho_mgd", "rho_sd", "r"), map(float, t.clipped.gains[i]))),
