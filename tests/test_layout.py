@@ -29,7 +29,7 @@ def modules() -> dict[str, Path]:
 
 def imports_of(name: str, path: Path, known: set[str]) -> set[str]:
     """The project's modules ``name`` imports at module level or in functions (absolute and
-    relative imports, resolved to the longest known module name)."""
+    relative imports, and ``lazy_module("...")``, resolved to the longest known module name)."""
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     targets: set[str] = set()
     tree = ast.parse(path.read_text(), filename=str(path))
@@ -48,6 +48,9 @@ def imports_of(name: str, path: Path, known: set[str]) -> set[str]:
                 anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
                 base = ".".join([*anchor, base] if base else anchor)
             candidates = [f"{base}.{alias.name}" for alias in node.names] + [base]
+        elif isinstance(node, ast.Call) and getattr(node.func, "id", None) == "lazy_module" and node.args \
+                and isinstance(node.args[0], ast.Constant) and isinstance(node.args[0].value, str):
+            candidates = [node.args[0].value]  # imported on first use: still a dependency
         else:
             continue
         for candidate in candidates:
@@ -126,3 +129,16 @@ def test_the_science_core_has_numpydoc_parameters_on_every_public_callable() -> 
                     if arguments and "Parameters\n----------" not in (ast.get_docstring(member) or ""):
                         undocumented.append(f"{path.name}:{member.lineno} {member.name}")
     assert not undocumented, undocumented
+
+
+def test_the_node_modules_leave_numba_and_scipy_for_first_use() -> None:
+    # numba (1.5 s with the compiled kernel's load) and scipy's fft and linalg (0.3-0.6 s each)
+    # load on first use: --help, the road node and the recorder never pay for them
+    import subprocess
+    import sys
+
+    heavy = ("numba", "scipy.fft", "scipy.linalg")
+    code = ("import sys, iwm_plant.loop, iwm_road.road_node, iwm_plant.recorder_node, iwm_controller.controller_node\n"
+            f"print([m for m in {heavy!r} if m in sys.modules])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
@@ -31,9 +31,10 @@ from rclpy.parameter import Parameter as RosParameter
 from sensor_msgs.msg import JointState
 
 from iwm_core.control.gains import DEFAULT_GAINS_FILE, GAIN_RANGE, ControllerGains, load_gains, make_control
-from iwm_core.control.laws import GAIN_NAMES, LAW_IDS, command_coefficients
+from iwm_core.control.law_ids import GAIN_NAMES, LAW_IDS
 from iwm_core.errors import ConfigError
 from iwm_core.graph import CONTROLLER_REPORT, TOPIC_COMMAND, TOPIC_DIAGNOSTICS, TOPIC_STATE
+from iwm_core.lazy import lazy_module
 from iwm_core.physics.plant import KernelArrays
 from iwm_core.physics.scenario import design_values, node_plant_config
 from iwm_msgs_py.configuration import ConfigurationPublisher
@@ -53,6 +54,11 @@ from iwm_msgs_py.node.shared_params import CPU, MODEL, PARAMS_FILE, RADIAL_FORCE
 from iwm_msgs_py.node.spin import StopRequest, run_node, spin_events
 from iwm_msgs_py.node.throttled import ThrottledWarning
 from iwm_msgs_py.wire import JointStateWire, encode_diagnostic_array, frame_id_of
+
+if TYPE_CHECKING:
+    from iwm_core.control import laws
+else:  # numba and the compiled laws load when the node is made, not for --help
+    laws = lazy_module("iwm_core.control.laws")
 
 __all__ = ["PARAMETERS", "ControllerNode", "ControllerNodeConfig", "main"]
 
@@ -128,8 +134,8 @@ class ControllerNode(Node):
         self._state_wire = state_wire(self.bodies, source=self.plant_name)
         self._command_wire = command_wire(self.dampers, source=self.get_fully_qualified_name())
         # load the compiled law now, not on the first state (hundreds of ms)
-        command_coefficients(self.control.law, self.gains, self._x, self._v, 0.0, self.idx, self.passive,
-                             self.c_min, self.c_max, self.out)
+        laws.command_coefficients(self.control.law, self.gains, self._x, self._v, 0.0, self.idx, self.passive,
+                                  self.c_min, self.c_max, self.out)
         self.commands = 0
         self.refused = 0
         self.refused_by_source: dict[str, int] = {}
@@ -192,8 +198,8 @@ class ControllerNode(Node):
             self._warn_state(f"state refused: {exc}")
             return
         z = z if np.isfinite(z) else 0.0  # the plant sends NaN when it has no road sample
-        command_coefficients(self.control.law, self.gains, self._x, self._v, z, self.idx, self.passive,
-                             self.c_min, self.c_max, self.out)
+        laws.command_coefficients(self.control.law, self.gains, self._x, self._v, z, self.idx, self.passive,
+                                  self.c_min, self.c_max, self.out)
         try:
             self.publisher.publish(self._command_wire.encode(stamp_ns, effort=self.out))
         except InvalidHandle:  # the EventsExecutor may still deliver a state to a node it destroyed

@@ -33,7 +33,12 @@ INT64 = 1 << 63
 _DECIMAL = re.compile(r"^[-+]?((0|[1-9]\d*)(\.\d*)?|\.\d+)([eE][-+]?\d+)?$|^[-+]?\.(inf|Inf|INF)$|^\.(nan|NaN|NAN)$")
 
 
-class _StrictLoader(yaml.SafeLoader):
+# libyaml's parser where PyYAML was built with it: the pure-Python one took 0.1 s a file of
+# a node's start-up (five files); the checks below are the same on either
+_SafeLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+class _StrictLoader(_SafeLoader):  # type: ignore[misc, valid-type]
     """SafeLoader that refuses duplicate keys and non-decimal numbers."""
 
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
@@ -43,7 +48,8 @@ class _StrictLoader(yaml.SafeLoader):
             if key in seen:
                 raise ConfigError(f"key {key!r} appears twice (line {key_node.start_mark.line + 1})")
             seen.add(key)
-        return super().construct_mapping(node, deep=deep)
+        mapping: dict[Any, Any] = super().construct_mapping(node, deep=deep)
+        return mapping
 
     def _decimal(self, node: yaml.ScalarNode) -> None:
         line = node.start_mark.line + 1
@@ -91,7 +97,7 @@ def _depth(node: yaml.Node) -> int:
 
 def _no_anchors(text: str) -> None:
     """Refuse anchors and aliases before anything is built (one linear pass of events)."""
-    for event in yaml.parse(text, Loader=yaml.SafeLoader):
+    for event in yaml.parse(text, Loader=_SafeLoader):
         if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None):
             line = event.start_mark.line + 1 if event.start_mark is not None else "?"
             raise ConfigError(f"anchors and aliases (&, *) are not allowed (line {line})")
@@ -102,10 +108,16 @@ def loads_yaml(text: str, what: str = "parameter file") -> Any:
     ``what`` otherwise."""
     try:
         _no_anchors(text)
-        node = yaml.compose(text, Loader=_StrictLoader)
-        if node is not None and _depth(node) > MAX_DEPTH:
-            raise ConfigError(f"nested deeper than {MAX_DEPTH} levels")
-        return _StrictLoader(text).get_single_data() if node is not None else None  # type: ignore[no-untyped-call]
+        loader = _StrictLoader(text)
+        try:
+            node = loader.get_single_node()
+            if node is None:
+                return None
+            if _depth(node) > MAX_DEPTH:
+                raise ConfigError(f"nested deeper than {MAX_DEPTH} levels")
+            return loader.construct_document(node)
+        finally:
+            loader.dispose()
     except ConfigError as exc:
         raise ConfigError(f"{what}: {exc}") from None
     except RecursionError:

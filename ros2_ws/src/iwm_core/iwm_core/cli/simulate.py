@@ -20,7 +20,7 @@ from iwm_core.cli.common import (
     run_command,
 )
 from iwm_core.control.gains import load_gains, make_control
-from iwm_core.control.laws import GAIN_NAMES, LAW_IDS
+from iwm_core.control.law_ids import GAIN_NAMES, LAW_IDS
 from iwm_core.errors import ConfigError, SimulationError
 from iwm_core.physics import kernel
 from iwm_core.physics.metrics import PerformanceRms, improvement_percent

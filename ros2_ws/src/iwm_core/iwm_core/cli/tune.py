@@ -41,7 +41,7 @@ from iwm_core.cli.common import (
 )
 from iwm_core.control.bounds import active_model, refine_closest, sweep_active
 from iwm_core.control.gains import LQR_KEYS
-from iwm_core.control.laws import GAIN_NAMES, HYBRID
+from iwm_core.control.law_ids import GAIN_NAMES, HYBRID
 from iwm_core.control.lqr import LqrWeights
 from iwm_core.control.tuning import (
     PAPER_TARGET,

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from iwm_core.control.laws import CLIPPED_OPTIMAL, GAIN_NAMES, LAW_IDS, PASSIVE
+from iwm_core.control.law_ids import CLIPPED_OPTIMAL, GAIN_NAMES, LAW_IDS, PASSIVE
 from iwm_core.control.lqr import LqrWeights, lqr_gains
 from iwm_core.errors import ConfigError
 from iwm_core.physics.models import bearing_stiffness

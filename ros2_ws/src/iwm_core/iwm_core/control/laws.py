@@ -30,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from iwm_core.control.law_ids import CLIPPED_OPTIMAL, GAIN_NAMES, GROUNDHOOK, HYBRID, LAW_IDS, PASSIVE, SKYHOOK
 from iwm_core.physics.indices import ABSORBER, AXLE, BODY, STATOR, SUSPENSION
 
 S, A = SUSPENSION, ABSORBER  # damper positions, short for the law formulas below
@@ -47,10 +48,6 @@ __all__ = [
     "equivalent_coefficient",
 ]
 
-PASSIVE, SKYHOOK, GROUNDHOOK, HYBRID, CLIPPED_OPTIMAL = 0, 1, 2, 3, 4
-LAW_IDS = {"passive": PASSIVE, "skyhook": SKYHOOK, "groundhook": GROUNDHOOK, "hybrid": HYBRID,
-           "clipped-optimal": CLIPPED_OPTIMAL}
-GAIN_NAMES = ("c_sp", "c_dp", "c_sky1", "c_sky2", "c_grd")
 V_EPS = 1e-3  # m/s, regularisation of the division by the relative velocity (assumed)
 
 

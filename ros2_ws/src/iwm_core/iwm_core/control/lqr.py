@@ -16,12 +16,18 @@ are relative. The gain is returned in absolute coordinates, laid out as
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import linalg
 
+from iwm_core.lazy import lazy_module
 from iwm_core.physics.models import LumpedModel
+
+if TYPE_CHECKING:
+    from scipy import linalg
+else:  # scipy.linalg's import takes 0.2-0.4 s, needed only where a clipped-optimal gain is made
+    linalg = lazy_module("scipy.linalg")
 
 __all__ = ["LqrWeights", "lqr_gains"]
 

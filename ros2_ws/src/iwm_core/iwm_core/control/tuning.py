@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from iwm_core import paper
 from iwm_core.control.gains import lqr_vector
-from iwm_core.control.laws import CLIPPED_OPTIMAL, GAIN_NAMES, HYBRID
+from iwm_core.control.law_ids import CLIPPED_OPTIMAL, GAIN_NAMES, HYBRID
 from iwm_core.control.lqr import LqrWeights
 from iwm_core.physics.limits import Limits
 from iwm_core.physics.plant import PlantConfig

@@ -9,15 +9,21 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from iwm_core.errors import ConfigError, SimulationError
-from iwm_core.physics import kernel
+from iwm_core.lazy import lazy_module
 from iwm_core.physics.models import LumpedModel, bearing_stiffness, build_model
 from iwm_core.physics.parameters import SuspensionParameters
 from iwm_core.physics.srm import SrmParameters, StiffnessSummary, check_bearing_margin, radial_force_tables
+
+if TYPE_CHECKING:
+    from iwm_core.physics import kernel
+else:  # numba and the compiled kernel load on the first step, not on import (see iwm_core.lazy)
+    kernel = lazy_module("iwm_core.physics.kernel")
 
 __all__ = ["DamperLimits", "DamperStep", "KernelArrays", "Plant", "PlantConfig", "PlantOutputs"]
 

@@ -12,12 +12,18 @@ however short the requested road.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import fft
 
 from iwm_core.errors import ConfigError
+from iwm_core.lazy import lazy_module
+
+if TYPE_CHECKING:
+    from scipy import fft
+else:  # scipy.fft's import takes 0.3-0.5 s (its array-API layer), needed only where a road is made
+    fft = lazy_module("scipy.fft")
 
 __all__ = [
     "ISO_BAND",

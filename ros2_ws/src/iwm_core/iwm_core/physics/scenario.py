@@ -99,8 +99,9 @@ def node_plant_config(model: str, params_file: str, speed_kmh: float, radial_for
                       semi_active: bool = True) -> PlantConfig:
     """The plant a node runs or controls, from its parameters (params_file "" = Table 1)."""
     overrides = read_flat_overrides(Path(params_file)) if params_file else {}
-    built = build_scenario(Scenario(model=model, speed_kmh=speed_kmh, dt=dt, radial_force=radial_force), overrides)
-    return with_damper_limits(built.config) if semi_active else built.config
+    config, _ = _plant_and_limits(Scenario(model=model, speed_kmh=speed_kmh, dt=dt, radial_force=radial_force),
+                                  overrides)
+    return with_damper_limits(config) if semi_active else config
 
 
 def design_values(config: PlantConfig) -> dict[str, float]:
@@ -164,14 +165,18 @@ def build_scenario(scenario: Scenario, overrides: dict[str, float] | None = None
     BuiltScenario
         The plant configuration, the road profile and the segments.
     """
+    config, limits = _plant_and_limits(scenario, overrides)
+    drive = scenario.drive()
+    road = drive_profile(drive, scenario.speed, seed=scenario.seed)
+    return BuiltScenario(scenario, config, road, segments_for(drive, scenario.dt), limits)
+
+
+def _plant_and_limits(scenario: Scenario, overrides: dict[str, float] | None) -> tuple[PlantConfig, Limits]:
+    """The scenario's plant and output limits, validated; no road made (a node's plant)."""
     if scenario.model not in MODELS:
         raise ConfigError(f"model = {scenario.model!r}: must be one of {', '.join(MODELS)}")
     check_size(scenario)
     susp, srm_over, lim_over = split_overrides(scenario.model, overrides or {})
     params: SuspensionParameters = apply_overrides(default_parameters(scenario.model), susp)
     srm: SrmParameters | None = load_srm_parameters(overrides=srm_over) if scenario.radial_force else None
-    config = PlantConfig(params, srm, scenario.speed, scenario.dt)
-    drive = scenario.drive()
-    road = drive_profile(drive, scenario.speed, seed=scenario.seed)
-    return BuiltScenario(scenario, config, road, segments_for(drive, scenario.dt),
-                         load_limits(overrides=lim_over))
+    return PlantConfig(params, srm, scenario.speed, scenario.dt), load_limits(overrides=lim_over)

@@ -4,17 +4,23 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from iwm_core.control.laws import PASSIVE
+from iwm_core.control.law_ids import PASSIVE
 from iwm_core.errors import ConfigError
-from iwm_core.physics import kernel
+from iwm_core.lazy import lazy_module
 from iwm_core.physics.metrics import PerformanceRms
 from iwm_core.physics.parameters import SuspensionParameters
 from iwm_core.physics.plant import KernelArrays, PlantConfig
 from iwm_core.physics.roads import DriveSegment, RoadProfile
+
+if TYPE_CHECKING:
+    from iwm_core.physics import kernel
+else:  # numba and the compiled kernel load on the first step, not on import (see iwm_core.lazy)
+    kernel = lazy_module("iwm_core.physics.kernel")
 
 __all__ = ["BatchResult", "RunResult", "Segment", "run", "run_batch", "segments_for"]
 

@@ -1,0 +1,88 @@
+"""Start-up of the installed executables: ``--help``, and a node made and ready.
+
+    python benchmarks/startup.py [--runs 5]
+
+For each executable, as separate processes from a scratch directory (what ``ros2 run``
+starts): the wall time of ``--help`` to its exit, and the wall time from the process's
+start to its first log line, which each node writes once it is made: parameters read and
+checked, publishers and subscriptions created, the compiled kernel or laws loaded (the
+plant's warm-up step, the controller's first law call). Nothing else runs in the graph, so
+discovery is not part of it. Prints best and median of ``--runs`` per row; compare rows
+within one run (this machine's timings vary several-fold between hours).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from iwm_msgs_py.node.environment import graph_environment
+
+INSTALL = Path(__file__).resolve().parents[1] / "ros2_ws" / "install"
+EXECUTABLES = {
+    "plant_node": ("iwm_plant", []),
+    "road_node": ("iwm_road", []),
+    "controller_node": ("iwm_controller", []),
+    "recorder": ("iwm_plant", ["-p", "output:={scratch}/bag"]),
+}
+READY_TIMEOUT = 60.0  # s
+
+
+def exe(package: str, name: str) -> str:
+    return str(INSTALL / package / "lib" / package / name)
+
+
+def help_seconds(command: list[str], cwd: str, env: dict[str, str]) -> float:
+    start = time.perf_counter()
+    subprocess.run([*command, "--help"], cwd=cwd, env=env, stdout=subprocess.DEVNULL, check=True)
+    return time.perf_counter() - start
+
+
+def ready_seconds(command: list[str], args: list[str], cwd: str, env: dict[str, str]) -> float:
+    """From the start to the node's first log line (rclpy logs to stderr)."""
+    start = time.perf_counter()
+    proc = subprocess.Popen([*command, "--ros-args", *args], cwd=cwd, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stderr is not None
+        line = proc.stderr.readline()
+        elapsed = time.perf_counter() - start
+        if not line:
+            raise RuntimeError(f"{command[0]} wrote nothing and exited {proc.wait()}")
+        return elapsed
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=READY_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--runs", type=int, default=5, help="runs per row (default 5)")
+    args = parser.parse_args()
+    print(f"load average {os.getloadavg()[0]:.2f}; best / median of {args.runs} runs, s")
+    print(f"{'executable':<16} {'--help':>15} {'ready':>15}")
+    with tempfile.TemporaryDirectory() as scratch:
+        env = {**graph_environment(), "ROS_DOMAIN_ID": str(100 + os.getpid() % 100)}
+        for name, (package, extra) in EXECUTABLES.items():
+            command = [exe(package, name)]
+            node_args = [a.format(scratch=scratch) for a in extra]
+            helps = [help_seconds(command, scratch, env) for _ in range(args.runs)]
+            readies = [ready_seconds(command, node_args, scratch, env) for _ in range(args.runs)]
+            print(f"{name:<16} {min(helps):6.2f} / {statistics.median(helps):5.2f}   "
+                  f"{min(readies):6.2f} / {statistics.median(readies):5.2f}")
+    sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()

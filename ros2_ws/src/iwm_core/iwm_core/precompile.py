@@ -1,0 +1,40 @@
+"""Compile the numba kernels once, at set-up, into numba's on-disk cache.
+
+    python -m iwm_core.precompile
+
+A fresh install otherwise compiles them in the first process that runs one: the first
+plant node took 8.3 s to be ready instead of 2.1 s, the first controller 3.2 s instead of
+1.6 s (``benchmarks/startup.py`` with an empty ``NUMBA_CACHE_DIR``). ``scripts/setup``
+runs this after every build; it compiles what the nodes call (the plant's step and
+outputs, the laws called from Python) and the whole-run kernel of the offline commands,
+with the argument types they use.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from iwm_core.control import laws
+from iwm_core.control.law_ids import LAW_IDS
+from iwm_core.physics.plant import KernelArrays, Plant
+from iwm_core.physics.scenario import node_plant_config
+from iwm_core.physics.simulation import Control, run
+
+
+def main() -> None:
+    start = time.perf_counter()
+    config = node_plant_config("dva", "", 60.0, radial_force=True)
+    Plant(config).warm_up()
+    arrays = KernelArrays.from_config(config)
+    n = arrays.inv_mass.size
+    out = np.zeros(arrays.passive.size)
+    laws.command_coefficients(LAW_IDS["hybrid"], np.zeros(5), np.zeros(n), np.zeros(n), 0.0, arrays.idx,
+                              arrays.passive, arrays.c_min, arrays.c_max, out)
+    run(config, np.zeros(11), duration=0.01, control=Control())
+    print(f"precompile: numba kernels cached in {time.perf_counter() - start:.1f} s")
+
+
+if __name__ == "__main__":
+    main()
