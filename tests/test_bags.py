@@ -216,9 +216,10 @@ def test_score_of_passive_and_hybrid_bags_equals_simulate(context: Context, hybr
     assert header.startswith("t_s,SMA_m_per_s2,TD_m,SD_m,MGD_m,c_suspension_Ns_per_m")
 
 
-def _rewrite_with_rosbags(bag: Path, other: Path, change: Any = None) -> Path:
-    """The bag's messages again, through rosbags' own rosbag2 writer; ``change(topic, msg, msgtype)``
-    may replace a message (deserialised with rosbags' Jazzy typestore) before it is written."""
+def _rewrite_with_rosbags(bag: Path, other: Path, change: Any = None, rename: dict[str, str] | None = None) -> Path:
+    """The bag's messages again, through rosbags' own rosbag2 writer (no MCAP metadata
+    records); ``change(topic, msg, msgtype)`` may replace a message (deserialised with rosbags'
+    Jazzy typestore) before it is written, ``rename`` gives topics other names."""
     from rosbags.rosbag2 import Writer
     from rosbags.rosbag2.enums import StoragePlugin
     from rosbags.typesys import Stores, get_typestore
@@ -226,7 +227,7 @@ def _rewrite_with_rosbags(bag: Path, other: Path, change: Any = None) -> Path:
     typestore = get_typestore(Stores.ROS2_JAZZY)
     channels = bag_channels(bag)
     with Writer(other, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        connections = {t: writer.add_connection(t, msgtype, typestore=typestore)
+        connections = {t: writer.add_connection((rename or {}).get(t, t), msgtype, typestore=typestore)
                        for t, (msgtype, _) in channels.items()}
         for item in iter_messages(bag):
             if not isinstance(item, tuple):
@@ -244,6 +245,42 @@ def test_a_bag_written_by_rosbags_own_writer_scores_the_same(hybrid_bag: Path, t
     mine, theirs = score_bag(hybrid_bag, 0.5), score_bag(other, 0.5)
     assert mine.overall == theirs.overall and mine.segments == theirs.segments and mine.messages == theirs.messages
     assert theirs.complete and theirs.mean_coefficients == mine.mean_coefficients
+
+
+def test_remapped_streams_are_found_by_the_recorders_own_record(hybrid_bag: Path, tmp_path: Path) -> None:
+    # every node of the graph and the recorder remapped alike: the bag names the streams
+    # /car/outs and /car/cmd, and says so in its "topics" record, which score reads
+    import rclpy
+
+    ctx = Context()
+    rclpy.init(context=ctx, args=["--ros-args", "-r", "iwm/outputs:=/car/outs", "-r", "iwm/damper_command:=/car/cmd"])
+    try:
+        bag = _record(ctx, tmp_path / "remapped", "hybrid")
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    channels = bag_channels(bag)
+    assert {"/car/outs", "/car/cmd"} <= set(channels) and "/iwm/outputs" not in channels
+    plain, remapped = score_bag(hybrid_bag, 0.5), score_bag(bag, 0.5)
+    assert plain.overall is not None and remapped.overall is not None
+    assert remapped.complete and remapped.messages["/car/outs"] == plain.messages["/iwm/outputs"]
+    np.testing.assert_allclose(remapped.overall.as_array(), plain.overall.as_array(), rtol=1e-12)
+    assert remapped.mean_coefficients == pytest.approx(plain.mean_coefficients, rel=1e-12)
+
+
+def test_score_topic_names_a_stream_a_foreign_bag_recorded_under_another_name(
+        hybrid_bag: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    other = _rewrite_with_rosbags(hybrid_bag, tmp_path / "foreign", rename={"/iwm/outputs": "/car/outs"})
+    assert score_cli.main([str(other)]) == 2
+    assert "no iwm/outputs messages to score" in capsys.readouterr().err
+    assert score_cli.main([str(other), "--topic", "iwm/outputs:=/car/outs", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)["bags"][0]
+    expected = score_bag(hybrid_bag).overall
+    assert expected is not None
+    assert {k: data[k] for k in expected.as_dict()} == pytest.approx(expected.as_dict(), rel=1e-12)
+    assert score_cli.main([str(other), "--topic", "iwm/outs:=/car/outs"]) == 2
+    assert "'iwm/outs': not one of the graph's topics" in capsys.readouterr().err
+    assert score_cli.main([str(other), "--topic", "iwm/outputs"]) == 2
+    assert "write TOPIC:=NAME" in capsys.readouterr().err
 
 
 def test_a_bag_with_another_timing_entry_on_applied_still_reads(hybrid_bag: Path, tmp_path: Path) -> None:

@@ -23,6 +23,7 @@ __all__ = [
     "ROAD_ENTRY",
     "ROAD_FRAME",
     "ROAD_REPORT",
+    "TOPICS_RECORD",
     "TOPIC_APPLIED",
     "TOPIC_CLOCK",
     "TOPIC_COMMAND",
@@ -35,6 +36,7 @@ __all__ = [
     "WHOLE_RUN_REPORT",
     "WINDOW_REPORT",
     "final_report_finished",
+    "graph_name",
     "timing_entries_start",
 ]
 
@@ -54,6 +56,10 @@ ALL_TOPICS = {TOPIC_CLOCK: "rosgraph_msgs/msg/Clock", TOPIC_STATE: "sensor_msgs/
               TOPIC_DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
               TOPIC_PARAMETER_EVENTS: "rcl_interfaces/msg/ParameterEvent"}
 
+# MCAP metadata record a recorder writes first: each topic's name in its namespace with no
+# remapping (graph_name) -> the name it subscribed, so a reader finds remapped streams
+TOPICS_RECORD = "topics"
+
 ROAD_ENTRY = "road"  # the last entry of a state: the road height under the wheel
 ROAD_FRAME = "road"  # frame_id of the road preview's poses
 APPLIED_TIMING_ENTRIES = ("command_age", "fail_safe", "lateness")  # after the dampers on iwm/applied
@@ -65,6 +71,24 @@ WINDOW_REPORT = ": timing (last report period)"
 CONTROLLER_REPORT = ": commands"
 ROAD_REPORT = ": preview"
 RECORDING_REPORT = ": recording"
+
+
+def graph_name(namespace: str, topic: str) -> str:
+    """A graph topic's full name under ``namespace`` with no remapping.
+
+    Parameters
+    ----------
+    namespace : str
+        The nodes' namespace (``/fl``; ``/`` or "" for the root).
+    topic : str
+        One of the graph's topic names (relative, or global like ``/diagnostics``).
+
+    Returns
+    -------
+    str
+        E.g. ``/fl/iwm/outputs``; a global name as it is.
+    """
+    return topic if topic.startswith("/") else f"{namespace.rstrip('/')}/{topic}"
 
 
 def timing_entries_start(names: Sequence[str]) -> int:

@@ -70,8 +70,10 @@ from iwm_core.graph import (
     TOPIC_OUTPUTS,
     TOPIC_PARAMETER_EVENTS,
     TOPIC_STATE,
+    TOPICS_RECORD,
     WHOLE_RUN_REPORT,
     final_report_finished,
+    graph_name,
 )
 from iwm_msgs_py.configuration import ConfigurationPublisher
 from iwm_msgs_py.interfaces import DIAGNOSTICS_QOS, message_class, record_qos_for
@@ -150,6 +152,9 @@ class RecorderNode(Node):
             self.writer.open()
         except WriterError as exc:
             raise ParameterError(f"output = {str(values['output'])!r}: {exc}") from None
+        # first in the file: which name each stream has here (remapped or not), for the readers
+        self.writer.add_metadata(TOPICS_RECORD, {graph_name(self.get_namespace(), topic): self.resolve_topic_name(topic)
+                                                 for topic in ALL_TOPICS})
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
         # log time = arrival on the recorder's clock, as rosbag2 records it: wall time, or
         # the ROS clock (the plant's /clock) under use_sim_time

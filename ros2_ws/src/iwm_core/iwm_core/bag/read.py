@@ -10,7 +10,7 @@ bags are analysed on machines without ROS.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from itertools import pairwise
 from pathlib import Path
@@ -26,6 +26,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from iwm_core.errors import ConfigError
 from iwm_core.graph import (
+    ALL_TOPICS,
     CONFIGURATION_SUFFIX,
     CONTROLLER_REPORT,
     TOPIC_APPLIED,
@@ -34,8 +35,10 @@ from iwm_core.graph import (
     TOPIC_DIAGNOSTICS,
     TOPIC_OUTPUTS,
     TOPIC_STATE,
+    TOPICS_RECORD,
     WHOLE_RUN_REPORT,
     final_report_finished,
+    graph_name,
     timing_entries_start,
 )
 from iwm_core.physics.metrics import PerformanceRms
@@ -324,9 +327,12 @@ class _Gathered:
 _RELATIVES = (STATE_TOPIC, COMMAND_TOPIC, OUTPUTS_TOPIC)
 
 
-def read_bag(path: Path, namespace: str | None = None) -> BagRun:
+def read_bag(path: Path, namespace: str | None = None, topics: Mapping[str, str] | None = None) -> BagRun:
     """Everything the analysis tools need of the graph under ``namespace`` (or the one graph
     the bag holds), in one pass over the file.
+
+    A stream recorded under another name is found by the recorder's ``topics`` record (the
+    name it subscribed for each graph topic), or by ``topics``.
 
     Parameters
     ----------
@@ -334,6 +340,10 @@ def read_bag(path: Path, namespace: str | None = None) -> BagRun:
         The bag folder (or its .mcap file), complete or cut short.
     namespace : str, optional
         The graph to read when the bag holds several (``/fl``); None: the only one.
+    topics : mapping of str to str, optional
+        Graph topic (``iwm/outputs``, relative to ``namespace``) to the name it has in the bag
+        (``/car/outs``), for a bag whose recorder did not say (``ros2 bag record``); these
+        take precedence over the bag's own record.
 
     Returns
     -------
@@ -347,6 +357,8 @@ def read_bag(path: Path, namespace: str | None = None) -> BagRun:
     """
     typestore = get_typestore(Stores.ROS2_JAZZY)
     run, gathered = BagRun(path), _Gathered()
+    given = _renames(topics or {}, namespace)
+    renames = dict(given)  # name in the bag -> the graph's name (graph.graph_name)
     for item in iter_messages(path):
         if isinstance(item, str):
             run.file_complete, run.damage = False, item
@@ -356,8 +368,12 @@ def read_bag(path: Path, namespace: str | None = None) -> BagRun:
                 run.configurations.setdefault(item.name.removeprefix("configuration "), dict(item.metadata))
             elif item.name == "recording":
                 run.recording = dict(item.metadata)
+            elif item.name == TOPICS_RECORD:
+                renames = {**{actual: name for name, actual in item.metadata.items() if actual != name}, **given}
             continue
-        _take(run, gathered, typestore, namespace, *item)
+        topic, msgtype, record = item
+        run.messages[topic] = run.messages.get(topic, 0) + 1
+        _take(run, gathered, typestore, namespace, renames.get(topic, topic), msgtype, record)
     run.log_span_ns = (gathered.first_log or 0, gathered.last_log or 0)
     outputs_topic = graph_topic(gathered.outputs, OUTPUTS_TOPIC, namespace, path)
     if outputs_topic is None:
@@ -383,8 +399,8 @@ def read_bag(path: Path, namespace: str | None = None) -> BagRun:
 def _take(run: BagRun, gathered: _Gathered, typestore: Any, namespace: str | None, topic: str, msgtype: str,
           record: Any) -> None:
     """One recorded message into what the pass collects; one that is not what its topic
-    carries (another publisher's, or another type under the graph's name) is counted, skipped."""
-    run.messages[topic] = run.messages.get(topic, 0) + 1
+    carries (another publisher's, or another type under the graph's name) is counted, skipped.
+    ``topic`` is the graph's name for the message's stream."""
     gathered.first_log = record.log_time if gathered.first_log is None else gathered.first_log
     gathered.last_log = record.log_time
     is_diag = topic == DIAGNOSTICS_TOPIC
@@ -429,6 +445,18 @@ def _take(run: BagRun, gathered: _Gathered, typestore: Any, namespace: str | Non
                                                                                    tuple(msg.effort)))
     except (SerdeError, KeyError, ValueError, TypeError, IndexError, AttributeError):
         run.unreadable[topic] = run.unreadable.get(topic, 0) + 1
+
+
+def _renames(topics: Mapping[str, str], namespace: str | None) -> dict[str, str]:
+    """Graph topic -> name in the bag (``--topic``) as name in the bag -> the graph's name."""
+    renames = {}
+    for topic, actual in topics.items():
+        if topic not in ALL_TOPICS:
+            raise ConfigError(f"topic {topic!r}: not one of the graph's topics ({', '.join(ALL_TOPICS)})")
+        if not actual.startswith("/"):
+            raise ConfigError(f"topic {topic}:={actual}: the name in the bag is a full name, starting with /")
+        renames[actual] = graph_name(namespace or "", topic)
+    return renames
 
 
 def _no_outputs(run: BagRun, path: Path, namespace: str | None) -> ConfigError:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 from pathlib import Path
@@ -38,6 +39,9 @@ def build_parser() -> CommandParser:
                         "record) and the plant's last /diagnostics report")
     p.add_argument("--namespace", default=None, metavar="NS",
                    help="the graph to score when a bag holds several (e.g. /fl); default: the one it holds")
+    p.add_argument("--topic", action="append", default=[], type=_topic_pair, metavar="TOPIC:=NAME",
+                   help="a graph topic recorded under another name, e.g. iwm/outputs:=/car/outs (repeat for "
+                        "more); a bag from this project's recorder names its remapped streams itself")
     p.add_argument("--plot", type=Path, default=None, metavar="DIR",
                    help="write time_series.png, psd.png (with --timing also timing.png: latency and command-age "
                         "histograms) and one <bag>.csv per bag into DIR (made if needed)")
@@ -257,6 +261,13 @@ def _plot(out: Path, labels: list[str], scores: list[BagScore], window: tuple[fl
     return written
 
 
+def _topic_pair(text: str) -> tuple[str, str]:
+    topic, sep, name = text.partition(":=")
+    if not sep or not topic or not name:
+        raise argparse.ArgumentTypeError(f"{text!r}: write TOPIC:=NAME, e.g. iwm/outputs:=/car/outs")
+    return topic, name
+
+
 def _main(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
     if args.window is not None and not args.window[0] < args.window[1]:
@@ -265,7 +276,7 @@ def _main(argv: list[str] | None) -> int:
     taken: set[str] = set()
     labels, scores, timings = [], [], []
     for bag in args.bags:
-        run = read_bag(bag, args.namespace)
+        run = read_bag(bag, args.namespace, dict(args.topic))
         labels.append(_label(bag, taken))
         scores.append(score_run(run, args.segment))
         timings.append(timing_of(run) if args.timing else None)

@@ -2,8 +2,8 @@
 outputs, and the damper coefficients applied; one CSV per run. Shared by ``score --plot``,
 ``simulate --out`` and ``tune``, so a bag, an offline run and a tuning result look alike.
 
-Deflections are drawn in mm (labelled), accelerations in m/s²; no offset notation; the
-legend sits above the axes, never over the data.
+Deflections are drawn in mm and the gap's in µm (labelled), accelerations in m/s²; no offset
+notation; the legend sits above the axes, never over the data.
 """
 
 from __future__ import annotations
@@ -19,14 +19,20 @@ from numpy.typing import NDArray
 from iwm_core.physics.metrics import welch_psd
 from iwm_core.physics.models import OUTPUT_NAMES
 
-__all__ = ["Trace", "default_window", "plot_psd", "plot_time_series", "plot_timing", "pyplot", "write_series_csv"]
+__all__ = ["DRAWN_UNITS", "Trace", "default_window", "plot_psd", "plot_time_series", "plot_timing", "pyplot", "write_series_csv"]
 
 Array = NDArray[np.float64]
-# (name, scale to the drawn unit, unit drawn, PSD unit)
-_OUTPUTS = (("SMA", "sprung-mass acceleration", 1.0, "m/s²", "(m/s²)²/Hz"),
-            ("TD", "tyre deflection", 1e3, "mm", "m²/Hz"),
-            ("SD", "suspension deflection", 1e3, "mm", "m²/Hz"),
-            ("MGD", "magnetic gap deformation", 1e3, "mm", "m²/Hz"))
+# each output drawn in the SI prefix of its size (mm of tyre and suspension travel, µm of air
+# gap): output -> (scale from SI, unit drawn)
+DRAWN_UNITS = {"SMA": (1.0, "m/s²"), "TD": (1e3, "mm"), "SD": (1e3, "mm"), "MGD": (1e6, "µm")}
+# (name, long name, scale to the drawn unit, unit drawn, PSD unit; log axes of decades, in SI)
+_OUTPUTS = tuple((name, long, *DRAWN_UNITS[name], psd)
+                 for name, long, psd in (("SMA", "sprung-mass acceleration", "(m/s²)²/Hz"),
+                                         ("TD", "tyre deflection", "m²/Hz"),
+                                         ("SD", "suspension deflection", "m²/Hz"),
+                                         ("MGD", "magnetic gap deformation", "m²/Hz")))
+# the command-age histogram: ages from this many steps on share the last bar
+AGE_BARS = 10
 # the ISO band, 0.011-2.83 cycles/m, is 0.18-47 Hz at 60 km/h: show 0.1-50 Hz
 PSD_BAND_HZ = (0.1, 50.0)
 # Welch segments of 10 s: 0.1 Hz resolution, ten points across the ~1 Hz body mode (4 s gave
@@ -166,13 +172,17 @@ def plot_timing(labels: list[str], latencies_us: list[Array], ages: list[dict[in
     left.set_title("state published to its answer arriving (recorder clock)", fontsize=9, loc="left")
     width = 0.8 / max(len(labels), 1)
     for i, (label, counts) in enumerate(zip(labels, ages)):
-        if counts:
-            keys = sorted(counts)
-            right.bar(np.array(keys) + (i - (len(labels) - 1) / 2) * width, [counts[k] for k in keys], width,
-                      label=label)
+        bars = np.zeros(AGE_BARS + 1)
+        for age, n in counts.items():
+            bars[min(age, AGE_BARS)] += n
+        shown = np.flatnonzero(bars)
+        if shown.size:
+            right.bar(shown + (i - (len(labels) - 1) / 2) * width, bars[shown], width, label=label)
     right.set_yscale("log")
     right.xaxis.set_major_locator(MaxNLocator(integer=True))
-    right.set_xlabel("age of the command applied (steps of 1 ms)")
+    right.set_xlim(-0.6, AGE_BARS + 0.6)
+    right.set_xticks(range(AGE_BARS + 1), ["none", *map(str, range(1, AGE_BARS)), f"≥{AGE_BARS}"])
+    right.set_xlabel("age of the command applied (steps of 1 ms; none: no command yet)")
     right.set_ylabel("plant steps")
     right.set_title("the plant's per-step record (/iwm/applied)", fontsize=9, loc="left")
     for ax in (left, right):
