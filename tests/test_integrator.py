@@ -128,3 +128,30 @@ def test_free_motion_never_gains_energy(dva: DvaParameters, seed: int, c_sp: flo
         plant.step(0.0, 0.0, np.array([c_sp, c_dp]))
         energies.append(_energy(dva, plant.state))
     assert np.all(np.diff(energies) <= 1e-9 * energies[0])
+
+
+def test_a_mixed_batch_gives_each_run_what_it_gives_alone() -> None:
+    # one batch of three runs, each its own speed, road, seed, design and law: each equal to
+    # its own run to the last bit (the kernel advances candidates independently)
+    from iwm_core.control.gains import load_gains, make_control
+    from iwm_core.physics.scenario import Scenario, build_scenario, with_damper_limits
+    from iwm_core.physics.simulation import run_mixed
+
+    cases = [("A", 40.0, 1, "passive", 1500.0), ("C", 80.0, 2, "hybrid", 1680.0), ("C", 60.0, 2, "skyhook", 1200.0)]
+    configs, roads, controls, alone = [], [], [], []
+    for road, speed, seed, law, c_s in cases:
+        built = build_scenario(Scenario(model="dva", road=road, speed_kmh=speed, duration=2.0, seed=seed))
+        base = built.config if law == "passive" else with_damper_limits(built.config)
+        config = replace(base, params=replace(base.params, c_s=c_s))
+        control = make_control(law, load_gains(), config)
+        configs.append(config)
+        controls.append(control)
+        roads.append(built.road.sample(config.speed, config.dt, 2000))
+        alone.append(run(config, built.road, duration=2.0, control=control, record=False))
+    batch = run_mixed(configs, np.stack(roads), [0, 1, 2], duration=2.0, controls=controls)
+    for i, single in enumerate(alone):
+        np.testing.assert_array_equal(batch.overall[i], single.overall.as_array())
+    with pytest.raises(ConfigError, match="one of the 3 roads"):
+        run_mixed(configs, np.stack(roads), [0, 1, 3], duration=2.0, controls=controls)
+    with pytest.raises(ConfigError, match="one motor"):
+        run_mixed([configs[0], replace(configs[1], srm=None)], np.stack(roads), [0, 1], duration=2.0)

@@ -52,7 +52,8 @@ class Physics(NamedTuple):
 
 class BatchPhysics(NamedTuple):
     """``Physics`` of B parameter sets of one model: ``inv_mass``, ``spring_k`` and
-    ``force_limit`` carry a leading axis B; the topology and the motor are shared."""
+    ``force_limit`` carry a leading axis B, ``tab_rate`` (the speed's) is one per candidate;
+    the topology and the motor are shared."""
 
     inv_mass: np.ndarray  # (B, n)
     spring_k: np.ndarray  # (B, springs)
@@ -63,14 +64,15 @@ class BatchPhysics(NamedTuple):
     radial_weights: np.ndarray
     radial_c2: np.ndarray
     gap: float
-    tab_rate: float
+    tab_rate: np.ndarray  # (B,)
 
 
 class BatchControl(NamedTuple):
-    """One law for B candidates: its id, gains (B, gains), the delay (steps) of the state it
-    sees, and the passive coefficients and coefficient range (B, dampers), N s/m."""
+    """The laws of B candidates: each one's law id (B,) and gains (B, gains), the delay
+    (steps) of the state they see, and the passive coefficients and coefficient range
+    (B, dampers), N s/m."""
 
-    law: int
+    law: np.ndarray  # (B,) int64
     gains: np.ndarray
     delay_steps: int
     passive: np.ndarray
@@ -249,7 +251,7 @@ def step_outputs(work, z, idx, out):
 def _candidate(bp, b):
     """Candidate ``b``'s ``Physics`` out of a ``BatchPhysics`` (views, no copies)."""
     return Physics(bp.inv_mass[b], bp.spring_k[b], bp.spring_ends, bp.damper_ends, bp.force_limit[b],
-                   bp.idx, bp.radial_weights, bp.radial_c2, bp.gap, bp.tab_rate)
+                   bp.idx, bp.radial_weights, bp.radial_c2, bp.gap, bp.tab_rate[b])
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -270,15 +272,17 @@ def _command(k, law, g_b, x, v, road, idx, p_b, lo_b, hi_b, coeff, history, dela
 
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=_FAST)
-def run_batch(state0, road, dt, physics, control, record):
-    """Run B candidates over one road, in parallel (``prange`` over candidates).
+def run_batch(state0, roads, road_of, dt, physics, control, record):
+    """Run B candidates, each on its road, in parallel (``prange`` over candidates).
 
     Parameters
     ----------
     state0 : (B, 2n) float64
         Initial positions (m) and velocities (m/s).
-    road : (n_steps + 1,) float64
-        Road height (m) at the steps' ends, spacing ``dt``.
+    roads : (R, n_steps + 1) float64
+        Road heights (m) at the steps' ends, spacing ``dt``: the batch's distinct roads.
+    road_of : (B,) int64
+        The row of ``roads`` each candidate drives.
     dt : float
         Step (s).
     physics : BatchPhysics
@@ -290,7 +294,7 @@ def run_batch(state0, road, dt, physics, control, record):
         has length n_steps), each candidate's status and steps taken.
     """
     n_cand = state0.shape[0]
-    n_steps = road.shape[0] - 1
+    n_steps = roads.shape[1] - 1
     n = physics.inv_mass.shape[1]
     n_damp = physics.damper_ends.shape[0]
     # the record's arrays taken out before the parallel loop: numba's parfor lowering
@@ -298,9 +302,11 @@ def run_batch(state0, road, dt, physics, control, record):
     ends, sums, rec_out, rec_c = record.segment_ends, record.sums, record.outputs, record.coeffs
     status, steps_done = record.status, record.steps_done
     recording = rec_out.shape[1] == n_steps
-    law, delay_steps = control.law, control.delay_steps
+    laws, delay_steps = control.law, control.delay_steps
     for b in prange(n_cand):
         p = _candidate(physics, b)
+        road = roads[road_of[b]]
+        law = laws[b]
         x = state0[b, :n].copy()
         v = state0[b, n:].copy()
         work = np.empty((9, n))

@@ -22,7 +22,7 @@ if TYPE_CHECKING:
 else:  # numba and the compiled kernel load on the first step, not on import (see iwm_core.lazy)
     kernel = lazy_module("iwm_core.physics.kernel")
 
-__all__ = ["BatchResult", "RunResult", "Segment", "run", "run_batch", "segments_for"]
+__all__ = ["BatchResult", "RunResult", "Segment", "run", "run_batch", "run_mixed", "segments_for"]
 
 Array = NDArray[np.float64]
 
@@ -105,9 +105,13 @@ def _stack(arrays: Sequence[KernelArrays], name: str) -> Array:
 
 def _batch_physics(arrays: Sequence[KernelArrays]) -> kernel.BatchPhysics:
     shared = arrays[0].physics()
+    first = arrays[0]
+    if any(a.gap != first.gap or not np.array_equal(a.radial_weights, first.radial_weights) for a in arrays[1:]):
+        raise ConfigError("batch: all candidates must share one motor (SRM parameters)")
     return kernel.BatchPhysics(**{**shared._asdict(), "inv_mass": _stack(arrays, "inv_mass"),
                                   "spring_k": _stack(arrays, "spring_k"),
-                                  "force_limit": _stack(arrays, "force_limit")})
+                                  "force_limit": _stack(arrays, "force_limit"),
+                                  "tab_rate": np.array([a.tab_rate for a in arrays], float)})
 
 
 def _road_samples(road: RoadProfile | Array, speed: float, dt: float, n_steps: int) -> Array:
@@ -119,26 +123,28 @@ def _road_samples(road: RoadProfile | Array, speed: float, dt: float, n_steps: i
     return samples
 
 
-def _execute(arrays: Sequence[KernelArrays], road: Array, dt: float,
+def _execute(arrays: Sequence[KernelArrays], roads: Array, road_of: NDArray[np.int64], dt: float,
              segments: tuple[Segment, ...], control: Sequence[Control], record: bool
              ) -> tuple[Array, Array, NDArray[np.int64], NDArray[np.int64], Array, Array]:
-    n_steps = road.size - 1
+    """The kernel batch: candidate b with ``arrays[b]`` and ``control[b]`` on ``roads[road_of[b]]``."""
+    n_steps = roads.shape[1] - 1
     first = arrays[0]
     n_cand, n = len(arrays), first.inv_mass.size
     if any(a.inv_mass.size != n for a in arrays):
         raise ConfigError("batch: all parameter sets must be of one model")
     if segments[-1].end != n_steps:
         raise ConfigError(f"segments end at step {segments[-1].end}, the road has {n_steps}")
+    if road_of.shape != (n_cand,) or (n_cand and not 0 <= road_of.min() <= road_of.max() < roads.shape[0]):
+        raise ConfigError(f"batch: each of the {n_cand} candidates needs one of the {roads.shape[0]} roads")
     state0 = np.zeros((n_cand, 2 * n))
-    state0[:, :n] = road[0]
+    state0[:, :n] = roads[road_of, 0][:, None]
     n_gains = max([len(c.gains) for c in control] + [1])
     gains = np.zeros((n_cand, n_gains))
     for b, c in enumerate(control):
         gains[b, :len(c.gains)] = c.gains
-    laws = {c.law for c in control}
     delays = {c.delay_steps for c in control}
-    if len(laws) != 1 or len(delays) != 1:
-        raise ConfigError("batch: one control law and one delay for all candidates")
+    if len(delays) != 1:
+        raise ConfigError("batch: one delay of the state for all candidates")
     n_damp = first.damper_ends.shape[0]
     sums = np.zeros((n_cand, len(segments), kernel.N_OUTPUTS))
     rec_len = n_steps if record else 0
@@ -147,10 +153,11 @@ def _execute(arrays: Sequence[KernelArrays], road: Array, dt: float,
     status = np.zeros(n_cand, dtype=np.int64)
     steps_done = np.zeros(n_cand, dtype=np.int64)
     ends = np.array([s.end for s in segments], dtype=np.int64)
-    batch_control = kernel.BatchControl(laws.pop(), gains, delays.pop(), _stack(arrays, "passive"),
+    laws = np.array([c.law for c in control], dtype=np.int64)
+    batch_control = kernel.BatchControl(laws, gains, delays.pop(), _stack(arrays, "passive"),
                                         _stack(arrays, "c_min"), _stack(arrays, "c_max"))
     written = kernel.BatchRecord(ends, sums, rec_out, rec_c, status, steps_done)
-    kernel.run_batch(state0, road, dt, _batch_physics(arrays), batch_control, written)
+    kernel.run_batch(state0, roads, road_of, dt, _batch_physics(arrays), batch_control, written)
     lengths = np.array([s.end - s.start for s in segments], float)
     seg_rms = np.sqrt(sums / lengths[None, :, None])
     overall = np.sqrt(sums.sum(axis=1) / n_steps)
@@ -191,8 +198,8 @@ def run(config: PlantConfig, road: RoadProfile | Array, *, duration: float,
     samples = _road_samples(road, config.speed, config.dt, n_steps)
     segs = segments or (Segment("all", 0, n_steps),)
     arrays = KernelArrays.from_config(config)
-    seg_rms, overall, status, done, rec_out, rec_c = _execute([arrays], samples, config.dt,
-                                                              segs, [control], record)
+    seg_rms, overall, status, done, rec_out, rec_c = _execute([arrays], samples[None, :], np.zeros(1, np.int64),
+                                                              config.dt, segs, [control], record)
     return RunResult(config.dt, segs, tuple(PerformanceRms.from_array(r) for r in seg_rms[0]),
                      PerformanceRms.from_array(overall[0]), rec_out[0, :done[0]],
                      rec_c[0, :done[0]], int(status[0]), int(done[0]))
@@ -232,5 +239,51 @@ def run_batch(config: PlantConfig, candidates: Sequence[SuspensionParameters],
     ctrl = list(controls) if controls is not None else [Control()] * len(arrays)
     if len(ctrl) != len(arrays):
         raise ConfigError(f"batch: {len(ctrl)} controls for {len(arrays)} candidates")
-    seg_rms, overall, status, _, _, _ = _execute(arrays, samples, config.dt, segs, ctrl, False)
+    seg_rms, overall, status, _, _, _ = _execute(arrays, samples[None, :], np.zeros(len(arrays), np.int64),
+                                                 config.dt, segs, ctrl, False)
+    return BatchResult(seg_rms, overall, status)
+
+
+def run_mixed(configs: Sequence[PlantConfig], roads: Array, road_of: Sequence[int], *, duration: float,
+              segments: tuple[Segment, ...] | None = None, controls: Sequence[Control] | None = None
+              ) -> BatchResult:
+    """Many runs of one model and motor as one batch, each with its own design, speed, road
+    and law: what a study of seeds, road classes, speeds and laws runs.
+
+    Parameters
+    ----------
+    configs : sequence of PlantConfig
+        One per run: the design, speed and damper limits; one model, motor and dt for all.
+    roads : (R, n_steps + 1) ndarray
+        The distinct roads (m), sampled at each run's speed and dt.
+    road_of : sequence of int
+        The row of ``roads`` each run drives.
+    duration : float
+        Seconds of sim time, the same for every run.
+    segments : tuple of Segment, optional
+        Step ranges to score separately; default the whole run.
+    controls : sequence of Control, optional
+        One per run, any laws, one delay; default passive.
+
+    Returns
+    -------
+    BatchResult
+        As ``run_batch``: each run equal to ``run`` of its own config, road and control.
+    """
+    if not configs:
+        raise ConfigError("batch: no runs")
+    dt = configs[0].dt
+    if any(c.dt != dt for c in configs):
+        raise ConfigError("batch: one step dt for all runs")
+    n_steps = int(round(duration / dt))
+    samples = np.ascontiguousarray(roads, dtype=np.float64)
+    if samples.ndim != 2 or samples.shape[1] != n_steps + 1:
+        raise ConfigError(f"batch roads: need (roads, {n_steps + 1}) heights, got {samples.shape}")
+    segs = segments or (Segment("all", 0, n_steps),)
+    arrays = [KernelArrays.from_config(c) for c in configs]
+    ctrl = list(controls) if controls is not None else [Control()] * len(arrays)
+    if len(ctrl) != len(arrays) or len(road_of) != len(arrays):
+        raise ConfigError(f"batch: {len(arrays)} runs, {len(ctrl)} controls and {len(road_of)} road indices")
+    seg_rms, overall, status, _, _, _ = _execute(arrays, samples, np.asarray(road_of, dtype=np.int64), dt, segs,
+                                                 ctrl, False)
     return BatchResult(seg_rms, overall, status)

@@ -19,7 +19,8 @@ from numpy.typing import NDArray
 from iwm_core.physics.metrics import welch_psd
 from iwm_core.physics.models import OUTPUT_NAMES
 
-__all__ = ["DRAWN_UNITS", "Trace", "default_window", "plot_psd", "plot_time_series", "plot_timing", "pyplot", "write_series_csv"]
+__all__ = ["DRAWN_UNITS", "Trace", "default_window", "plot_psd", "plot_time_series", "plot_timing", "pyplot",
+           "write_series_csv"]
 
 Array = NDArray[np.float64]
 # each output drawn in the SI prefix of its size (mm of tyre and suspension travel, µm of air

@@ -1,46 +1,88 @@
-"""A study's runs: each group one numpy batch through the kernel, rows of a tidy table.
+"""A study's runs: a few numpy batches through the kernel, rows of a tidy table.
 
 A row is one run and one segment (``segment`` = "all" for the whole run): the inputs under
 the spec's names, the RMS of SMA (m/s^2), TD, SD, MGD (m), the paper's 3-sigma checks, the
 run's status, and the improvement in % over the passive run with the same inputs when the
 study has it. Each run is what ``simulate`` computes for the same inputs (tested).
+
+A batch holds any mix of roads, speeds, seeds, laws, gains and designs of one model, motor
+and length (``spec.Group``); each distinct road is generated once per batch. A group is cut
+into batches of at most MAX_BATCH_BYTES of roads (each run counted with its own road, the
+worst case), and into as many batches as the engine has workers when it has more than one.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import replace
+from functools import lru_cache
+from itertools import pairwise
 from typing import Any
 
-from iwm_core.control.gains import make_control
-from iwm_core.physics import kernel
-from iwm_core.physics.limits import load_limits
-from iwm_core.physics.parameters import apply_overrides, default_parameters
-from iwm_core.physics.scenario import build_scenario, split_overrides, with_damper_limits
-from iwm_core.physics.simulation import run_batch
-from iwm_core.study.engine import Engine
-from iwm_core.study.spec import Group, StudySpec
+import numpy as np
 
-__all__ = ["OUTPUT_KEYS", "run_group", "run_study"]
+from iwm_core.control.gains import ControllerGains, load_gains, make_control
+from iwm_core.physics import kernel
+from iwm_core.physics.limits import Limits, load_limits
+from iwm_core.physics.parameters import apply_overrides, default_parameters
+from iwm_core.physics.plant import PlantConfig
+from iwm_core.physics.roads import drive_profile
+from iwm_core.physics.scenario import build_scenario, split_overrides, with_damper_limits
+from iwm_core.physics.simulation import run_mixed
+from iwm_core.study.engine import Engine
+from iwm_core.study.spec import Case, Group, StudySpec
+
+__all__ = ["MAX_BATCH_BYTES", "OUTPUT_KEYS", "batches", "run_group", "run_study"]
 
 OUTPUT_KEYS = ("SMA", "TD", "SD", "MGD")
+MAX_BATCH_BYTES = 256 << 20  # of road samples per batch: 1,000 runs of the 30 s drive
 _STATUS = {kernel.OK: "ok", kernel.GAP_CLOSED: "gap_closed", kernel.NOT_FINITE: "not_finite"}
 
 
+@lru_cache(maxsize=64)
+def _limits(overrides: tuple[tuple[str, float], ...]) -> Limits:
+    return load_limits(overrides=dict(overrides))
+
+
+@lru_cache(maxsize=64)
+def _gains(values: tuple[tuple[str, float], ...]) -> ControllerGains:
+    return replace(load_gains(), **dict(values)) if values else load_gains()  # type: ignore[arg-type]
+
+
+def _roads(cases: tuple[Case, ...], dt: float) -> tuple[list[int], list[float], np.ndarray]:
+    """Each distinct road of the cases generated once and sampled at its speed; each case's
+    row of them, and each row's speed (m/s)."""
+    rows: dict[tuple[Any, ...], int] = {}
+    road_of, speeds, samples = [], [], []
+    for case in cases:
+        key = (case.road, case.speed_kmh, case.seed)
+        if key not in rows:
+            rows[key] = len(rows)
+            scenario = case.scenario()
+            n_steps = int(round(scenario.total_duration / dt))
+            samples.append(drive_profile(scenario.drive(), scenario.speed, seed=case.seed).sample(scenario.speed, dt,
+                                                                                                  n_steps))
+            speeds.append(scenario.speed)
+        road_of.append(rows[key])
+    return road_of, speeds, np.stack(samples)
+
+
 def run_group(group: Group) -> list[dict[str, Any]]:
-    """The rows of every run of ``group`` (one road, one law): one kernel batch."""
+    """The rows of every run of ``group``: one kernel batch."""
     first = group.cases[0]
-    srm_only = split_overrides(first.model, dict(first.params.values))[1]
-    built = build_scenario(first.scenario(), srm_only)
-    config = with_damper_limits(built.config) if first.semi_active else built.config
-    candidates, controls, limits = [], [], []
-    for case in group.cases:
+    built = build_scenario(first.scenario(), split_overrides(first.model, dict(first.params.values))[1])
+    road_of, speeds, samples = _roads(group.cases, built.config.dt)
+    configs: list[PlantConfig] = []
+    controls, limits = [], []
+    semi_active = with_damper_limits(built.config)
+    for case, row in zip(group.cases, road_of):
         susp, _, lim = split_overrides(case.model, dict(case.params.values))
-        params = apply_overrides(default_parameters(case.model), susp)
-        candidates.append(params)
-        controls.append(make_control(case.controller, case.controller_gains(), replace(config, params=params)))
-        limits.append(load_limits(overrides=lim))
-    batch = run_batch(config, candidates, built.road, duration=built.scenario.total_duration,
+        base = semi_active if case.semi_active else built.config
+        config = replace(base, params=apply_overrides(default_parameters(case.model), susp), speed=speeds[row])
+        configs.append(config)
+        controls.append(make_control(case.controller, _gains(case.gains.values), config))
+        limits.append(_limits(tuple(sorted(lim.items()))))
+    batch = run_mixed(configs, samples, road_of, duration=built.scenario.total_duration,
                       segments=built.segments, controls=controls)
     rows = []
     for i, case in enumerate(group.cases):
@@ -53,6 +95,20 @@ def run_group(group: Group) -> list[dict[str, Any]]:
                          "stroke_ok": status == "ok" and limits[i].stroke_ok(values["SD"]),
                          "gap_ok": status == "ok" and limits[i].gap_ok(values["MGD"]), "status": status})
     return rows
+
+
+def batches(groups: tuple[Group, ...], workers: int) -> tuple[Group, ...]:
+    """The groups cut into kernel batches: at most MAX_BATCH_BYTES of roads each, and at
+    least ``workers`` pieces of a group when ``workers`` > 1 (one per worker)."""
+    out = []
+    for group in groups:
+        scenario = group.cases[0].scenario()
+        steps = scenario.total_duration / scenario.dt + 1
+        per_batch = max(1, int(MAX_BATCH_BYTES // (8 * steps)))
+        pieces = max(math.ceil(len(group.cases) / per_batch), min(workers, len(group.cases)) if workers > 1 else 1)
+        bounds = np.linspace(0, len(group.cases), pieces + 1).astype(int)
+        out += [group.cases[a:b] for a, b in pairwise(bounds.tolist()) if b > a]
+    return tuple(Group(i, cases) for i, cases in enumerate(out))
 
 
 def _add_improvements(rows: list[dict[str, Any]]) -> None:
@@ -69,7 +125,7 @@ def _add_improvements(rows: list[dict[str, Any]]) -> None:
 
 def run_study(spec: StudySpec, engine: Engine) -> list[dict[str, Any]]:
     """Every run of the study, on ``engine``, as rows in the spec's order."""
-    groups = spec.groups()
+    groups = batches(spec.groups(), engine.workers)
     per_group = engine.map(run_group, groups, label=f"sweep: {len(spec.cases)} runs in {len(groups)} batches")
     by_case = {}
     for group, group_rows in zip(groups, per_group):

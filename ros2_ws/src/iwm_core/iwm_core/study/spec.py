@@ -13,10 +13,10 @@ is their product::
     gains: null                    # the shipped gains, a gains file, or {c_sky1: 1500.0, ...}
 
 Files are relative to the spec's folder. Every entry is checked before any work: a bad one
-is one line naming the key and what is allowed. Runs that share a road (model, road, speed,
-seed, duration) and a law form one batch through the kernel (designs and gains vary within
-it), each run as ``simulate`` would run it (passive: no damper ranges; semi-active: those
-of dampers.yaml).
+is one line naming the key and what is allowed. Runs that share a model, a motor and a
+length form one batch through the kernel (roads, speeds, seeds, laws, gains and designs vary
+within it; ``runs.batches`` cuts it to bound its memory and to feed every worker), each run
+as ``simulate`` would run it (passive: no damper ranges; semi-active: those of dampers.yaml).
 """
 
 from __future__ import annotations
@@ -85,7 +85,7 @@ class Case:
 
 @dataclass(frozen=True)
 class Group:
-    """Runs that share one road and one law: one kernel batch."""
+    """Runs that share a model, a motor and a length: one kernel batch."""
 
     index: int
     cases: tuple[Case, ...]
@@ -100,8 +100,9 @@ class StudySpec:
         by_key: dict[tuple[Any, ...], list[Case]] = {}
         for case in self.cases:
             srm_keys = tuple(sorted(split_overrides(case.model, dict(case.params.values))[1].items()))
-            # the kernel runs one law per batch (gains and designs vary within it)
-            key = (case.model, case.road, case.speed_kmh, case.seed, case.duration, case.controller, srm_keys)
+            # one model, motor and run length (and the drive's segments) per batch: roads,
+            # speeds, seeds, laws, gains and designs vary within it
+            key = (case.model, case.road == "drive", case.duration, srm_keys)
             by_key.setdefault(key, []).append(case)
         return tuple(Group(i, tuple(cases)) for i, cases in enumerate(by_key.values()))
 
