@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, fields, replace
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -74,6 +76,13 @@ def _load_yaml(path: Path) -> Any:
     return load_yaml(path, "parameter file")
 
 
+@lru_cache(maxsize=32)
+def _annotated_document(path: str, _mtime_ns: int, _size: int) -> Any:
+    # a study builds thousands of runs from the same shipped files: read each once (keyed by
+    # its mtime and size, so an edited file is read again)
+    return _load_yaml(Path(path))
+
+
 def read_annotated_yaml(path: Path, section: str) -> dict[str, Any]:
     """Values of one section of a shipped file whose entries are ``{value, unit, source}``.
 
@@ -89,10 +98,15 @@ def read_annotated_yaml(path: Path, section: str) -> dict[str, Any]:
     dict of str to Any
         Each entry's ``value`` (a bare entry as it is); ConfigError names a missing section.
     """
-    data = _load_yaml(path)
+    try:
+        stat = Path(path).stat()
+    except OSError:
+        data = _load_yaml(path)  # says what is wrong with the path
+    else:
+        data = _annotated_document(str(path), stat.st_mtime_ns, stat.st_size)
     if not isinstance(data, dict) or not isinstance(data.get(section), dict):
         raise ConfigError(f"{path}: section '{section}' is missing")
-    return {key: (entry["value"] if isinstance(entry, dict) else entry)
+    return {key: copy.deepcopy(entry["value"] if isinstance(entry, dict) else entry)
             for key, entry in data[section].items()}
 
 

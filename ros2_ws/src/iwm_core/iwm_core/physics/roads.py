@@ -11,6 +11,7 @@ however short the requested road.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -36,7 +37,9 @@ __all__ = [
     "class_psd_level",
     "displacement_psd",
     "drive_profile",
+    "drive_profiles",
     "iso8608_profile",
+    "iso8608_profiles",
 ]
 
 Array = NDArray[np.float64]
@@ -168,27 +171,77 @@ def iso8608_profile(road_class: str, length: float, *, seed: int,
     RoadProfile
         Heights (m) every ``spacing`` metres.
     """
+    n_fft, n_samples = _fft_size(road_class, length, spacing, band)
+    heights = fft.irfft(_spectrum(road_class, seed, n_fft, spacing, band), n=n_fft)[:n_samples]
+    return RoadProfile(np.ascontiguousarray(heights), spacing)
+
+
+def _spectrum(road_class: str, seed: int, n_fft: int, spacing: float, band: tuple[float, float],
+              out: NDArray[np.complex128] | None = None) -> NDArray[np.complex128]:
+    """``iso8608_profile``'s half-spectrum for an FFT length (irfft of it: the heights),
+    written into ``out`` when given."""
     level = class_psd_level(road_class)
-    cls = road_class.upper()
+    n_min, n_max = band
+    dn = 1.0 / (n_fft * spacing)
+    n_bins = n_fft // 2 + 1
+    # the bins k dn of the band (3 % of them), from a range a little wider than it
+    k0, k1 = max(0, int(n_min / dn) - 2), min(n_bins, int(n_max / dn) + 3)
+    freqs = np.arange(k0, k1) * dn
+    in_band = (freqs >= n_min) & (freqs <= n_max)
+    rng = np.random.default_rng(_seed_sequence(seed, road_class.upper()))
+    phases = rng.uniform(0.0, 2 * np.pi, n_bins)[k0:k1]  # drawn for every bin: the same stream
+    amplitude = np.sqrt(2 * level * (freqs[in_band] / REFERENCE_FREQUENCY) ** -WAVINESS * dn)
+    # irfft of (N/2) A e^{i phi} gives sum_k A_k cos(2 pi n_k s + phi_k); A is 0 outside the band
+    spectrum = np.zeros(n_bins, dtype=np.complex128) if out is None else out
+    spectrum[:] = 0.0
+    spectrum[k0:k1][in_band] = 0.5 * n_fft * amplitude * np.exp(1j * phases[in_band])
+    return spectrum
+
+
+def _fft_size(road_class: str, length: float, spacing: float, band: tuple[float, float]) -> tuple[int, int]:
+    """The FFT length (resolving the band's lowest frequency ten times over, whatever the
+    length) and the samples of a profile; the inputs checked."""
+    class_psd_level(road_class)
     if not np.isfinite(length) or length <= 0:
         raise ConfigError(f"road length = {length!r} m: must be > 0")
     if not np.isfinite(spacing) or not 0 < spacing <= 1 / (2 * band[1]):
         raise ConfigError(f"road spacing = {spacing!r} m: must be in (0, {1 / (2 * band[1]):.3f}] m "
                           "to resolve the band")
-    n_min, n_max = band
     n_samples = int(np.ceil(length / spacing)) + 1
-    n_fft = fft.next_fast_len(max(n_samples, int(np.ceil(10.0 / (n_min * spacing)))), real=True)
-    dn = 1.0 / (n_fft * spacing)
-    freqs = np.arange(n_fft // 2 + 1) * dn
-    in_band = (freqs >= n_min) & (freqs <= n_max)
-    rng = np.random.default_rng(_seed_sequence(seed, cls))
-    phases = rng.uniform(0.0, 2 * np.pi, freqs.size)
-    amplitude = np.zeros_like(freqs)
-    amplitude[in_band] = np.sqrt(2 * level * (freqs[in_band] / REFERENCE_FREQUENCY) ** -WAVINESS * dn)
-    # irfft of (N/2) A e^{i phi} gives sum_k A_k cos(2 pi n_k s + phi_k)
-    spectrum = 0.5 * n_fft * amplitude * np.exp(1j * phases)
-    heights = fft.irfft(spectrum, n=n_fft)[:n_samples]
-    return RoadProfile(np.ascontiguousarray(heights), spacing)
+    return fft.next_fast_len(max(n_samples, int(np.ceil(10.0 / (band[0] * spacing)))), real=True), n_samples
+
+
+def iso8608_profiles(requests: Sequence[tuple[str, float, int]], *, spacing: float = DEFAULT_SPACING,
+                     band: tuple[float, float] = ISO_BAND) -> list[RoadProfile]:
+    """Many ``iso8608_profile`` at once: the inverse FFTs of a common length in one call on
+    every core. Each profile equal to ``iso8608_profile`` of its request.
+
+    Parameters
+    ----------
+    requests : sequence of (str, float, int)
+        Road class, length (m) and seed of each profile.
+    spacing, band
+        As ``iso8608_profile``.
+
+    Returns
+    -------
+    list of RoadProfile
+        In the order of ``requests``.
+    """
+    # one inverse FFT per class, seed and FFT length: a shorter road of the same class and
+    # seed (another speed, another duration) is the start of the same profile
+    sizes = [_fft_size(cls, length, spacing, band) for cls, length, _ in requests]
+    keys = [(cls.upper(), seed, n_fft) for (cls, _, seed), (n_fft, _) in zip(requests, sizes)]
+    heights: dict[tuple[str, int, int], Array] = {}
+    for n_fft in sorted({key[2] for key in keys}):
+        distinct = list(dict.fromkeys(key for key in keys if key[2] == n_fft))
+        spectra = np.empty((len(distinct), n_fft // 2 + 1), dtype=np.complex128)
+        for row, (cls, seed, _) in zip(spectra, distinct):
+            _spectrum(cls, seed, n_fft, spacing, band, out=row)
+        inverse = fft.irfft(spectra, n=n_fft, axis=-1, workers=-1)
+        heights.update(zip(distinct, inverse))
+    return [RoadProfile(np.ascontiguousarray(heights[key][:n_samples]), spacing)
+            for key, (_, n_samples) in zip(keys, sizes)]
 
 
 @dataclass(frozen=True)
@@ -224,16 +277,42 @@ def drive_profile(segments: tuple[DriveSegment, ...], speed: float, *, seed: int
     RoadProfile
         The whole drive.
     """
-    if not np.isfinite(speed) or speed <= 0:
-        raise ConfigError(f"speed = {speed!r} m/s: must be > 0")
-    pieces: list[Array] = []
-    offset = 0.0
-    for segment in segments:
-        if not np.isfinite(segment.duration) or segment.duration <= 0:
-            raise ConfigError(f"segment duration = {segment.duration!r} s: must be > 0")
-        heights = iso8608_profile(segment.road_class, segment.duration * speed, seed=seed,
-                                  spacing=spacing).heights
-        heights = heights + (offset - heights[0])
-        pieces.append(heights if not pieces else heights[1:])
-        offset = heights[-1]
-    return RoadProfile(np.concatenate(pieces), spacing)
+    return drive_profiles([(segments, speed, seed)], spacing=spacing)[0]
+
+
+def drive_profiles(drives: Sequence[tuple[tuple[DriveSegment, ...], float, int]], *,
+                   spacing: float = DEFAULT_SPACING) -> list[RoadProfile]:
+    """Many ``drive_profile`` at once, their segments generated by ``iso8608_profiles``.
+
+    Parameters
+    ----------
+    drives : sequence of (tuple of DriveSegment, float, int)
+        Segments, speed (m/s) and seed of each drive.
+    spacing : float, optional
+        Sample spacing (m).
+
+    Returns
+    -------
+    list of RoadProfile
+        In the order of ``drives``, each equal to ``drive_profile`` of its own.
+    """
+    requests = []
+    for segments, speed, seed in drives:
+        if not np.isfinite(speed) or speed <= 0:
+            raise ConfigError(f"speed = {speed!r} m/s: must be > 0")
+        for segment in segments:
+            if not np.isfinite(segment.duration) or segment.duration <= 0:
+                raise ConfigError(f"segment duration = {segment.duration!r} s: must be > 0")
+            requests.append((segment.road_class, segment.duration * speed, seed))
+    profiles = iter(iso8608_profiles(requests, spacing=spacing))
+    out = []
+    for segments, _, _ in drives:
+        pieces: list[Array] = []
+        offset = 0.0
+        for _segment in segments:
+            heights = next(profiles).heights
+            heights = heights + (offset - heights[0])
+            pieces.append(heights if not pieces else heights[1:])
+            offset = heights[-1]
+        out.append(RoadProfile(np.concatenate(pieces), spacing))
+    return out

@@ -26,8 +26,8 @@ from iwm_core.physics import kernel
 from iwm_core.physics.limits import Limits, load_limits
 from iwm_core.physics.parameters import apply_overrides, default_parameters
 from iwm_core.physics.plant import PlantConfig
-from iwm_core.physics.roads import drive_profile
-from iwm_core.physics.scenario import build_scenario, split_overrides, with_damper_limits
+from iwm_core.physics.roads import drive_profiles
+from iwm_core.physics.scenario import Scenario, build_scenario, split_overrides, with_damper_limits
 from iwm_core.physics.simulation import run_mixed
 from iwm_core.study.engine import Engine
 from iwm_core.study.spec import Case, Group, StudySpec
@@ -50,21 +50,21 @@ def _gains(values: tuple[tuple[str, float], ...]) -> ControllerGains:
 
 
 def _roads(cases: tuple[Case, ...], dt: float) -> tuple[list[int], list[float], np.ndarray]:
-    """Each distinct road of the cases generated once and sampled at its speed; each case's
-    row of them, and each row's speed (m/s)."""
+    """Each distinct road of the cases, generated in one pass (``roads.drive_profiles``) and
+    sampled at its speed; each case's row of them, and each row's speed (m/s)."""
     rows: dict[tuple[Any, ...], int] = {}
-    road_of, speeds, samples = [], [], []
+    scenarios: list[Scenario] = []
+    road_of = []
     for case in cases:
         key = (case.road, case.speed_kmh, case.seed)
         if key not in rows:
-            rows[key] = len(rows)
-            scenario = case.scenario()
-            n_steps = int(round(scenario.total_duration / dt))
-            samples.append(drive_profile(scenario.drive(), scenario.speed, seed=case.seed).sample(scenario.speed, dt,
-                                                                                                  n_steps))
-            speeds.append(scenario.speed)
+            rows[key] = len(scenarios)
+            scenarios.append(case.scenario())
         road_of.append(rows[key])
-    return road_of, speeds, np.stack(samples)
+    profiles = drive_profiles([(sc.drive(), sc.speed, sc.seed) for sc in scenarios])
+    samples = np.stack([p.sample(sc.speed, dt, int(round(sc.total_duration / dt)))
+                        for p, sc in zip(profiles, scenarios)])
+    return road_of, [sc.speed for sc in scenarios], samples
 
 
 def run_group(group: Group) -> list[dict[str, Any]]:
