@@ -26,7 +26,7 @@ from iwm_core.physics.parameters import default_parameters
 from iwm_core.physics.srm import load_srm_parameters
 from iwm_core.study.batches import EngineBatches
 from iwm_core.study.engine import Engine
-from iwm_core.study.runs import run_group
+from iwm_core.study.runs import batches, run_group
 from iwm_core.study.spec import Group, parse_spec
 
 PAPER_NESTS, PAPER_ITERATIONS = 200, 100
@@ -42,7 +42,7 @@ def timed_group(group: Group) -> tuple[float, int]:
 def study(engine: Engine, runs: int, duration: float) -> dict[str, float]:
     spec = parse_spec({"road": "C", "duration": duration, "seed": {"count": runs // 2},
                        "controller": ["passive", "hybrid"]})
-    groups = spec.groups()
+    groups = batches(spec.groups(), engine.workers)  # as sweep cuts them: one batch per worker
     engine.map(timed_group, groups[:engine.workers], label="warm-up")  # each worker loads the kernel once
     start = time.perf_counter()
     results = engine.map(timed_group, groups, label="study")
