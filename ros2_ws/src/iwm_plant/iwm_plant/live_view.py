@@ -13,7 +13,9 @@ What is served (JSON channels; ``t_s`` is the sim time of the step, s):
 
 Why decimated: a 1 kHz stream of three topics would cost the recorder (the graph's soft spot
 under load) 3,000 decodes a second; a plot reads well at ``rate`` (default 100 Hz), which costs
-it about 300. The decimation is by sim time, so every served sample is a whole step's.
+it about 300. The decimation is by sim time, so every served sample is a whole step's. Each
+stream is read by offsets in its layout (``iwm_msgs_py.wire``), learnt from its first message:
+a served message cost the recorder 87 us with rclpy's deserialisation, the 60 us of it gone.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from sensor_msgs.msg import JointState
 
 from iwm_core.bag.read import stamp_ns
 from iwm_core.graph import OUTPUT_NAMES, TOPIC_APPLIED, TOPIC_COMMAND, TOPIC_OUTPUTS, timing_entries_start
+from iwm_msgs_py.wire import ARRAY_FIELDS, JointStateWire
 
 __all__ = ["CHANNELS", "LiveView", "channel_fields"]
 
@@ -69,8 +72,13 @@ def _schema(channel: str) -> dict[str, Any]:
                            for name, (unit, meaning) in CHANNELS[channel].items()}}
 
 
-def _outputs(msg: JointState) -> dict[str, float]:
-    named = dict(zip(msg.name, msg.position))
+# a message as the converters read it: its names, and its array fields by name
+Fields = tuple[tuple[str, ...], dict[str, Any]]
+
+
+def _outputs(msg: Fields) -> dict[str, float]:
+    names, arrays = msg
+    named = dict(zip(names, arrays["position"]))
     out: dict[str, float] = {}
     for k in OUTPUT_NAMES:
         field, scale = _OUTPUT_FIELDS[k]
@@ -78,26 +86,41 @@ def _outputs(msg: JointState) -> dict[str, float]:
     return out
 
 
-def _dampers(msg: JointState) -> dict[str, float]:
-    names = list(msg.name)
+def _dampers(msg: Fields) -> dict[str, float]:
+    names, arrays = msg
     first = timing_entries_start(names)
+    position, effort = arrays["position"], arrays["effort"]
     out: dict[str, float] = {}
     for i, damper in enumerate(names[:first]):
-        out[f"c_{damper}_Ns_m"] = float(msg.position[i])
-        out[f"F_{damper}_N"] = float(msg.effort[i])
-    timing = {n: float(msg.position[first + j]) for j, n in enumerate(names[first:])}
+        out[f"c_{damper}_Ns_m"] = float(position[i])
+        out[f"F_{damper}_N"] = float(effort[i])
+    timing = {n: float(position[first + j]) for j, n in enumerate(names[first:])}
     out.update(command_age_steps=timing["command_age"], fail_safe=timing["fail_safe"],
                lateness_ms=timing["lateness"] * 1e3)
     return out
 
 
-def _command(msg: JointState) -> dict[str, float]:
-    return {f"c_{d}_Ns_m": float(c) for d, c in zip(msg.name, msg.effort)}
+def _command(msg: Fields) -> dict[str, float]:
+    names, arrays = msg
+    return {f"c_{d}_Ns_m": float(c) for d, c in zip(names, arrays["effort"])}
 
 
-_SERVED: dict[str, tuple[str, Callable[[JointState], dict[str, float]]]] = {
+_SERVED: dict[str, tuple[str, Callable[[Fields], dict[str, float]]]] = {
     TOPIC_OUTPUTS: ("/iwm/live/outputs", _outputs), TOPIC_APPLIED: ("/iwm/live/dampers", _dampers),
     TOPIC_COMMAND: ("/iwm/live/command", _command)}
+
+
+def _layout_of(msg: JointState) -> JointStateWire | None:
+    """The fixed layout of a stream, learnt from its first message (None: not one the wire
+    decoder reads, e.g. an array field neither empty nor one value per name)."""
+    names = tuple(msg.name)
+    lengths = {f: len(getattr(msg, f)) for f in ARRAY_FIELDS}
+    if not names or any(n not in (0, len(names)) for n in lengths.values()):
+        return None
+    try:
+        return JointStateWire(names, tuple(f for f, n in lengths.items() if n), msg.header.frame_id)
+    except (ValueError, RuntimeError):
+        return None
 
 
 @lru_cache(maxsize=64)
@@ -128,6 +151,7 @@ class LiveView:
         self._period_ns = int(round(1e9 / rate))
         self._next_ns: dict[str, int] = {}
         self.refused = 0  # messages that would not decode (counted, never raised into the recorder)
+        self._layouts: dict[str, JointStateWire | None] = {}  # per stream, learnt from its first message
 
     @property
     def port(self) -> int:
@@ -145,11 +169,22 @@ class LiveView:
         self._next_ns[relative] = stamp - stamp % self._period_ns + self._period_ns
         channel, convert = _SERVED[relative]
         try:
-            values = convert(deserialize_message(data, JointState))
+            values = convert(self._fields(relative, data))
         except (KeyError, IndexError, ValueError, TypeError):
             self.refused += 1
             return
         self._channels[channel].log({"t_s": stamp * 1e-9, **values})
+
+    def _fields(self, relative: str, data: bytes) -> Fields:
+        """Names and arrays of a message: read by offsets in the stream's layout (a few us),
+        rclpy's deserialisation (60 us here) only for a first message or another layout."""
+        wire = self._layouts.get(relative)
+        decoded = wire.decode(data) if wire is not None else None
+        if wire is not None and decoded is not None:
+            return wire.names, decoded.arrays
+        msg = deserialize_message(data, JointState)
+        self._layouts[relative] = _layout_of(msg)
+        return tuple(msg.name), {f: getattr(msg, f) for f in ARRAY_FIELDS}
 
     def close(self) -> None:
         self._server.stop()

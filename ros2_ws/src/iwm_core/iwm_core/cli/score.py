@@ -15,7 +15,7 @@ from iwm_core.errors import ConfigError
 from iwm_core.physics.limits import load_limits
 from iwm_core.physics.metrics import improvement_percent
 from iwm_core.physics.models import OUTPUT_NAMES
-from iwm_core.plots import Trace, plot_psd, plot_time_series, plot_timing, write_series_csv
+from iwm_core.plots import Trace, default_window, plot_psd, plot_time_series, plot_timing, write_series_csv
 
 __all__ = ["main"]
 
@@ -251,9 +251,16 @@ def _plot(out: Path, labels: list[str], scores: list[BagScore], window: tuple[fl
         r = s.run
         assert r is not None
         traces.append(Trace(label, r.t, r.outputs, r.applied_t, r.coefficients, r.dampers))
-    written = [plot_time_series(traces, out / "time_series.png", window, "Time responses from the bags "
-                                "(cf. paper Fig. 7)"),
-               plot_psd(traces, out / "psd.png", "PSD of the responses from the bags (cf. paper Fig. 8)")]
+    window = window or default_window(traces)
+    ran = _describe(scores[0])
+    road = (f"road {ran.get('segments') or ran.get('road', '?')}, {ran.get('km/h', '?')} km/h, "
+            f"seed {ran.get('seed', '?')}")
+    in_window = _road_class(scores[0], *window)
+    bags = ", ".join(labels)
+    written = [plot_time_series(traces, out / "time_series.png", window,
+                                f"Time responses: {bags} (cf. paper Fig. 7)\n{road}"
+                                + (f"; class {in_window} in the window" if in_window else "")),
+               plot_psd(traces, out / "psd.png", f"PSD of the responses: {bags} (cf. paper Fig. 8)\n{road}")]
     written += [write_series_csv(tr, out / f"{tr.label}.csv") for tr in traces]
     if all(t is not None for t in timings):
         written.append(plot_timing(labels, [t.latencies_us for t in timings if t is not None],

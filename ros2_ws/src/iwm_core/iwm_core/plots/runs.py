@@ -116,8 +116,9 @@ def plot_time_series(traces: list[Trace], path: Path, window: tuple[float, float
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("sim time (s)")
     axes[-1].set_xlim(t0, t1)
-    return _finish(plt, fig, path, f"{title}\nwindow {t0:.2f}-{t1:.2f} s of sim time", lines, legend_at=0.965,
-                   top=0.94)
+    lines_of_title = title.count("\n") + 2
+    return _finish(plt, fig, path, f"{title}\nwindow {t0:.2f}-{t1:.2f} s of sim time", lines,
+                   legend_at=1.0 - 0.0115 * (lines_of_title + 1), top=1.0 - 0.0115 * (lines_of_title + 3))
 
 
 def plot_psd(traces: list[Trace], path: Path, title: str = "PSD of the responses") -> Path:
