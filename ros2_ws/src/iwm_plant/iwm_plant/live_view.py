@@ -30,6 +30,7 @@ from sensor_msgs.msg import JointState
 
 from iwm_core.bag.read import stamp_ns
 from iwm_core.graph import OUTPUT_NAMES, TOPIC_APPLIED, TOPIC_COMMAND, TOPIC_OUTPUTS, timing_entries_start
+from iwm_msgs_py.node.process import thread_ids
 from iwm_msgs_py.wire import ARRAY_FIELDS, JointStateWire
 
 __all__ = ["CHANNELS", "LiveView", "channel_fields"]
@@ -144,8 +145,11 @@ class LiveView:
                 subscribed.set()
 
         self._context = foxglove.Context()
+        before = set(thread_ids())
         self._server = foxglove.start_server(name=name, host=host, port=port, context=self._context,
                                              server_listener=Listener())
+        # the server's worker threads: to be left at normal scheduling (apply_process_settings)
+        self.threads = frozenset(set(thread_ids()) - before)
         self._channels = {channel: foxglove.Channel(channel, schema=_schema(channel), message_encoding="json",
                                                     context=self._context) for channel in CHANNELS}
         self._period_ns = int(round(1e9 / rate))

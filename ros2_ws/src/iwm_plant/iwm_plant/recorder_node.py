@@ -420,7 +420,7 @@ class RecorderNode(Node):
 
 def _run(executor: Executor, node: Node, stop: StopRequest) -> None:
     assert isinstance(node, RecorderNode)
-    for note in apply_process_settings(node.rt_priority, node.cpu):
+    for note in apply_process_settings(node.rt_priority, node.cpu, node.live.threads if node.live else ()):
         node.get_logger().info(f"process: {note}")
     spin_events(executor, node, stop, done=lambda n: n.write_error is not None)  # type: ignore[attr-defined]
     if node.write_error is None:

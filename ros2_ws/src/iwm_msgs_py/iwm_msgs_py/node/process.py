@@ -16,24 +16,28 @@ from __future__ import annotations
 import ctypes
 import gc
 import os
+from collections.abc import Collection
 from pathlib import Path
 
-__all__ = ["apply_process_settings", "collect_young"]
+__all__ = ["apply_process_settings", "collect_young", "thread_ids"]
 
 _PR_SET_TIMERSLACK = 29
 
 
-def _threads() -> list[int]:
+def thread_ids() -> list[int]:
+    """The process's threads (Linux thread ids; [0], this thread, where /proc is not there)."""
     try:
         return [int(p.name) for p in Path("/proc/self/task").iterdir()]
     except OSError:
         return [0]
 
 
-def apply_process_settings(rt_priority: int, cpu: int) -> list[str]:
+def apply_process_settings(rt_priority: int, cpu: int, normal_threads: Collection[int] = ()) -> list[str]:
     """SCHED_FIFO at ``rt_priority`` (1-99; 0 leaves the scheduler alone), pinned to
-    ``cpu`` (-1: any), timer slack 1 ns, garbage collector frozen and manual.
-    Returns one line per setting saying what was applied or why not."""
+    ``cpu`` (-1: any), timer slack 1 ns, garbage collector frozen and manual; the threads
+    in ``normal_threads`` keep normal scheduling (a server's worker pool: two FIFO threads of
+    one priority share a core only when one blocks, and a busy worker stalled the recorder's
+    loop 0.2-1.4 s). Returns one line per setting saying what was applied or why not."""
     notes: list[str] = []
     try:
         libc = ctypes.CDLL(None, use_errno=True)
@@ -44,16 +48,19 @@ def apply_process_settings(rt_priority: int, cpu: int) -> list[str]:
         notes.append(f"timer slack unchanged ({exc})")
     if rt_priority > 0:
         try:
-            for tid in _threads():
-                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(rt_priority))
-            notes.append(f"SCHED_FIFO priority {rt_priority}")
+            for tid in thread_ids():
+                if tid not in normal_threads:
+                    os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(rt_priority))
+            notes.append(f"SCHED_FIFO priority {rt_priority}" + (f" ({len(normal_threads)} server threads left "
+                                                                 "normal)" if normal_threads else ""))
         except (OSError, AttributeError) as exc:
             notes.append(f"SCHED_FIFO {rt_priority} not allowed here ({exc}): normal scheduling "
                          "(needs CAP_SYS_NICE or an rtprio limit)")
     if cpu >= 0:
         try:
-            for tid in _threads():
-                os.sched_setaffinity(tid, {cpu})
+            for tid in thread_ids():
+                if tid not in normal_threads:
+                    os.sched_setaffinity(tid, {cpu})
             notes.append(f"pinned to CPU {cpu}")
         except (OSError, AttributeError) as exc:
             notes.append(f"not pinned to CPU {cpu} ({exc})")
