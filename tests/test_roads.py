@@ -72,6 +72,9 @@ def test_drive_is_continuous_and_its_segments_are_the_class_profiles() -> None:
     (lambda: iso8608_profile("C", 100.0, seed=-3), "seed"),
     (lambda: iso8608_profile("C", 100.0, seed=1, spacing=0.5), "spacing"),
     (lambda: drive_profile(PAPER_DRIVE, 0.0, seed=1), "speed"),
+    (lambda: iso8608_profile("C", 100.0, seed=1, band=(0.0, 2.83)), "band"),
+    (lambda: iso8608_profile("C", 100.0, seed=1, band=(1e-9, 2.83)), "more than"),  # a 2e12-sample FFT
+    (lambda: iso8608_profile("C", 1e6, seed=1), "shorten the road"),
 ])
 def test_bad_road_input_names_the_field(call, match: str) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(ConfigError, match=match):

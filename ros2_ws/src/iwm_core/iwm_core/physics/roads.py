@@ -52,6 +52,7 @@ ISO_BAND = (0.011, 2.83)  # spatial frequency band (cycle/m)
 REFERENCE_FREQUENCY = 0.1  # n0 (cycle/m)
 WAVINESS = 2.0  # w
 DEFAULT_SPACING = 0.005  # m between profile samples
+MAX_FFT = 1 << 25  # samples of one profile's FFT (its half-spectrum: 256 MB at most)
 
 
 def class_psd_level(road_class: str) -> float:
@@ -202,13 +203,21 @@ def _fft_size(road_class: str, length: float, spacing: float, band: tuple[float,
     """The FFT length (resolving the band's lowest frequency ten times over, whatever the
     length) and the samples of a profile; the inputs checked."""
     class_psd_level(road_class)
+    lo, hi = band
+    if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
+        raise ConfigError(f"road band = {band!r} cycle/m: must be two finite frequencies 0 < low < high")
     if not np.isfinite(length) or length <= 0:
         raise ConfigError(f"road length = {length!r} m: must be > 0")
     if not np.isfinite(spacing) or not 0 < spacing <= 1 / (2 * band[1]):
         raise ConfigError(f"road spacing = {spacing!r} m: must be in (0, {1 / (2 * band[1]):.3f}] m "
                           "to resolve the band")
     n_samples = int(np.ceil(length / spacing)) + 1
-    return fft.next_fast_len(max(n_samples, int(np.ceil(10.0 / (band[0] * spacing)))), real=True), n_samples
+    n_fft = max(n_samples, int(np.ceil(10.0 / (lo * spacing))))
+    if n_fft > MAX_FFT:
+        raise ConfigError(f"road of {length:g} m, band from {lo:g} cycle/m at {spacing:g} m spacing: {n_fft:.3g} "
+                          f"samples, more than {MAX_FFT:.3g}; shorten the road, raise the band's low end or the "
+                          "spacing")
+    return fft.next_fast_len(n_fft, real=True), n_samples
 
 
 def iso8608_profiles(requests: Sequence[tuple[str, float, int]], *, spacing: float = DEFAULT_SPACING,
