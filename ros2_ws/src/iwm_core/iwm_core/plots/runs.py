@@ -64,12 +64,15 @@ def pyplot():  # type: ignore[no-untyped-def]
     return plt
 
 
-def _finish(plt: Any, fig: Any, path: Path, title: str, lines: list[Any], legend_at: float, top: float) -> Path:
-    """Title, the legend in a row above the axes (never over the data), saved and closed."""
+def _finish(plt: Any, fig: Any, path: Path, title: str, lines: list[Any]) -> Path:
+    """Title, the legend in a row just below its lines (never over the data), the axes below
+    it; saved and closed."""
+    height = fig.get_figheight()
+    legend_at = 1.0 - (0.3 + 0.2 * (title.count("\n") + 1)) / height  # a title line is about 0.2 in
+    fig.tight_layout(rect=(0, 0, 1, legend_at - 0.3 / height))  # first: it would make room for the title again
     fig.suptitle(title)
     fig.legend(handles=lines, loc="upper center", ncol=max(1, len(lines)), bbox_to_anchor=(0.5, legend_at),
                frameon=False)
-    fig.tight_layout(rect=(0, 0, 1, top))
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
@@ -116,9 +119,7 @@ def plot_time_series(traces: list[Trace], path: Path, window: tuple[float, float
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("sim time (s)")
     axes[-1].set_xlim(t0, t1)
-    lines_of_title = title.count("\n") + 2
-    return _finish(plt, fig, path, f"{title}\nwindow {t0:.2f}-{t1:.2f} s of sim time", lines,
-                   legend_at=1.0 - 0.0115 * (lines_of_title + 1), top=1.0 - 0.0115 * (lines_of_title + 3))
+    return _finish(plt, fig, path, f"{title}\nwindow {t0:.2f}-{t1:.2f} s of sim time", lines)
 
 
 def plot_psd(traces: list[Trace], path: Path, title: str = "PSD of the responses") -> Path:
@@ -151,7 +152,7 @@ def plot_psd(traces: list[Trace], path: Path, title: str = "PSD of the responses
     seconds = min([PSD_SEGMENT_S] + [tr.t.size * float(np.median(np.diff(tr.t))) / 2
                                      for tr in traces if tr.t.size >= 16])
     return _finish(plt, fig, path, f"{title}\nWelch, Hann, {seconds:.3g} s segments ({1 / seconds:.2g} Hz resolution), "
-                   "whole run", lines, legend_at=0.955, top=0.92)
+                   "whole run", lines)
 
 
 def plot_timing(labels: list[str], latencies_us: list[Array], ages: list[dict[int, int]], path: Path) -> Path:
