@@ -25,7 +25,9 @@ from pathlib import Path
 
 from iwm_msgs_py.node.environment import graph_environment
 
-INSTALL = Path(__file__).resolve().parents[1] / "ros2_ws" / "install"
+sys.path.insert(0, str(Path(__file__).parent))
+from lockstep_starts import exe  # the installed executable, as ros2 run finds it
+
 EXECUTABLES = {
     "plant_node": ("iwm_plant", []),
     "road_node": ("iwm_road", []),
@@ -33,10 +35,6 @@ EXECUTABLES = {
     "recorder": ("iwm_plant", ["-p", "output:={scratch}/bag"]),
 }
 READY_TIMEOUT = 60.0  # s
-
-
-def exe(package: str, name: str) -> str:
-    return str(INSTALL / package / "lib" / package / name)
 
 
 def help_seconds(command: list[str], cwd: str, env: dict[str, str]) -> float:

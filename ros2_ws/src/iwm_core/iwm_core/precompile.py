@@ -18,7 +18,7 @@ import numpy as np
 
 from iwm_core.control import laws
 from iwm_core.control.law_ids import LAW_IDS
-from iwm_core.physics.plant import KernelArrays, Plant
+from iwm_core.physics.plant import Plant
 from iwm_core.physics.scenario import node_plant_config
 from iwm_core.physics.simulation import Control, run
 
@@ -26,8 +26,9 @@ from iwm_core.physics.simulation import Control, run
 def main() -> None:
     start = time.perf_counter()
     config = node_plant_config("dva", "", 60.0, radial_force=True)
-    Plant(config).warm_up()
-    arrays = KernelArrays.from_config(config)
+    plant = Plant(config)
+    plant.warm_up()
+    arrays = plant.arrays
     n = arrays.inv_mass.size
     out = np.zeros(arrays.passive.size)
     laws.command_coefficients(LAW_IDS["hybrid"], np.zeros(5), np.zeros(n), np.zeros(n), 0.0, arrays.idx,

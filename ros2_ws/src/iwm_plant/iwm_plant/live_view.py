@@ -30,20 +30,20 @@ from sensor_msgs.msg import JointState
 
 from iwm_core.bag.read import stamp_ns
 from iwm_core.graph import OUTPUT_NAMES, TOPIC_APPLIED, TOPIC_COMMAND, TOPIC_OUTPUTS, timing_entries_start
+from iwm_core.physics.models import OUTPUT_DISPLAY
 from iwm_msgs_py.node.process import thread_ids
 from iwm_msgs_py.wire import ARRAY_FIELDS, JointStateWire
 
 __all__ = ["CHANNELS", "LiveView", "channel_fields"]
 
 DAMPERS = ("suspension", "absorber")  # the DVA's; a traditional model serves the first only
+# output -> the field serving it, in the unit the plots draw it in (models.OUTPUT_DISPLAY)
+_OUTPUT_FIELDS = {"SMA": "SMA_m_s2", "TD": "TD_mm", "SD": "SD_mm", "MGD": "MGD_um"}
 # channel -> {field: (unit, meaning)}; the layout file plots "<channel>.<field>"
 CHANNELS: dict[str, dict[str, tuple[str, str]]] = {
     "/iwm/live/outputs": {
         "t_s": ("s", "sim time of the step"),
-        "SMA_m_s2": ("m/s²", "sprung-mass acceleration"),
-        "TD_mm": ("mm", "tyre deflection"),
-        "SD_mm": ("mm", "suspension deflection"),
-        "MGD_um": ("µm", "magnetic gap deformation"),
+        **{_OUTPUT_FIELDS[k]: (unit, long) for k, (long, _, unit) in OUTPUT_DISPLAY.items()},
     },
     "/iwm/live/dampers": {
         "t_s": ("s", "sim time of the step"),
@@ -58,8 +58,6 @@ CHANNELS: dict[str, dict[str, tuple[str, str]]] = {
         **{f"c_{d}_Ns_m": ("N s/m", f"{d} damper: coefficient commanded") for d in DAMPERS},
     },
 }
-# output -> (field served, scale from SI to the field's unit)
-_OUTPUT_FIELDS = {"SMA": ("SMA_m_s2", 1.0), "TD": ("TD_mm", 1e3), "SD": ("SD_mm", 1e3), "MGD": ("MGD_um", 1e6)}
 
 
 def channel_fields() -> set[str]:
@@ -80,11 +78,7 @@ Fields = tuple[tuple[str, ...], dict[str, Any]]
 def _outputs(msg: Fields) -> dict[str, float]:
     names, arrays = msg
     named = dict(zip(names, arrays["position"]))
-    out: dict[str, float] = {}
-    for k in OUTPUT_NAMES:
-        field, scale = _OUTPUT_FIELDS[k]
-        out[field] = float(named[k]) * scale
-    return out
+    return {_OUTPUT_FIELDS[k]: float(named[k]) * OUTPUT_DISPLAY[k][1] for k in OUTPUT_NAMES}
 
 
 def _dampers(msg: Fields) -> dict[str, float]:

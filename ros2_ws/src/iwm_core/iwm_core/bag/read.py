@@ -224,7 +224,7 @@ def iter_messages(path: Path) -> Iterator[tuple[str, str, Message] | Metadata | 
 def _matches(topic: str, relative: str, namespace: str | None) -> bool:
     if namespace is None:
         return topic == f"/{relative}" or topic.endswith(f"/{relative}")
-    return topic == (f"{namespace.rstrip('/')}/{relative}" if namespace.strip("/") else f"/{relative}")
+    return topic == graph_name(namespace, relative)
 
 
 @dataclass
@@ -385,9 +385,9 @@ def read_bag(path: Path, namespace: str | None = None, topics: Mapping[str, str]
     order = np.argsort(t, kind="stable")
     run.t, run.outputs = t[order], v[order]
     for relative in _RELATIVES:
-        name = f"{run.namespace}/{relative}"
+        name = graph_name(run.namespace, relative)
         run.arrivals[relative] = np.array(gathered.arrivals.get(name, []), dtype=np.int64).reshape(-1, 2)
-    _set_applied(run, gathered.applied.get(f"{run.namespace}/{APPLIED_TOPIC}", []))
+    _set_applied(run, gathered.applied.get(graph_name(run.namespace, APPLIED_TOPIC), []))
     run.law_stretches = _law_stretches(gathered.laws.get(f"{run.namespace}/iwm_controller", []),
                                        gathered.arrivals.get(outputs_topic, []))
     run.missing = _missing(run, {topic: np.array(sorted(stamp for stamp, _ in pairs), dtype=np.int64)
@@ -493,7 +493,7 @@ def _set_applied(run: BagRun, rows: list[Any]) -> None:
 def _set_commands(run: BagRun, commands: dict[tuple[str, str], list[Any]]) -> None:
     """Per sender on the graph's command topic: how many commands, and each damper's sum."""
     for (topic, source), entries in commands.items():
-        if topic == f"{run.namespace}/{COMMAND_TOPIC}":
+        if topic == graph_name(run.namespace, COMMAND_TOPIC):
             sums: dict[str, float] = {}
             for names, efforts in entries:
                 for name, c in zip(names, efforts):
@@ -527,7 +527,7 @@ def _missing(run: BagRun, stamps: dict[str, NDArray[np.int64]]) -> dict[str, str
     found: dict[str, list[str]] = {}
     dt_ns = int(round(float(run.configuration("iwm_plant").get("dt", "0.001")) * 1e9)) or 1_000_000
     for relative in (STATE_TOPIC, OUTPUTS_TOPIC):
-        topic = f"{run.namespace}/{relative}"
+        topic = graph_name(run.namespace, relative)
         steps = np.unique(stamps.get(topic, np.zeros(0, np.int64)) // dt_ns)
         if steps.size:
             expected = int(steps[-1]) + 1  # from step 0

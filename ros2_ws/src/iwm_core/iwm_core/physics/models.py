@@ -21,6 +21,7 @@ from iwm_core.errors import ConfigError
 from iwm_core.physics.parameters import DvaParameters, SuspensionParameters, TraditionalParameters
 
 __all__ = [
+    "OUTPUT_DISPLAY",
     "OUTPUT_NAMES",
     "ROAD",
     "Damper",
@@ -33,6 +34,10 @@ __all__ = [
 Array = NDArray[np.float64]
 ROAD = "road"
 OUTPUT_NAMES = ("SMA", "TD", "SD", "MGD")
+# how each output is shown to people (the plots, the live view): long name, scale from SI and
+# the unit shown, the SI prefix of its size (mm of tyre and suspension travel, µm of air gap)
+OUTPUT_DISPLAY = {"SMA": ("sprung-mass acceleration", 1.0, "m/s²"), "TD": ("tyre deflection", 1e3, "mm"),
+                  "SD": ("suspension deflection", 1e3, "mm"), "MGD": ("magnetic gap deformation", 1e6, "µm")}
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,8 @@ from iwm_core.physics.roads import PAPER_DRIVE, ROAD_CLASSES, DriveSegment, Road
 from iwm_core.physics.simulation import Segment, segments_for
 from iwm_core.physics.srm import SRM_OVERRIDE_KEYS, SrmParameters, load_srm_parameters
 
-__all__ = ["MODELS", "ROADS", "BuiltScenario", "Scenario", "build_scenario", "design_values", "split_overrides"]
+__all__ = ["MODELS", "ROADS", "BuiltScenario", "Scenario", "build_scenario", "design_values",
+           "plant_and_limits", "split_overrides"]
 
 MODELS = ("traditional", "dva")
 ROADS = (*ROAD_CLASSES, "drive")
@@ -99,7 +100,7 @@ def node_plant_config(model: str, params_file: str, speed_kmh: float, radial_for
                       semi_active: bool = True) -> PlantConfig:
     """The plant a node runs or controls, from its parameters (params_file "" = Table 1)."""
     overrides = read_flat_overrides(Path(params_file)) if params_file else {}
-    config, _ = _plant_and_limits(Scenario(model=model, speed_kmh=speed_kmh, dt=dt, radial_force=radial_force),
+    config, _ = plant_and_limits(Scenario(model=model, speed_kmh=speed_kmh, dt=dt, radial_force=radial_force),
                                   overrides)
     return with_damper_limits(config) if semi_active else config
 
@@ -165,14 +166,28 @@ def build_scenario(scenario: Scenario, overrides: dict[str, float] | None = None
     BuiltScenario
         The plant configuration, the road profile and the segments.
     """
-    config, limits = _plant_and_limits(scenario, overrides)
+    config, limits = plant_and_limits(scenario, overrides)
     drive = scenario.drive()
     road = drive_profile(drive, scenario.speed, seed=scenario.seed)
     return BuiltScenario(scenario, config, road, segments_for(drive, scenario.dt), limits)
 
 
-def _plant_and_limits(scenario: Scenario, overrides: dict[str, float] | None) -> tuple[PlantConfig, Limits]:
-    """The scenario's plant and output limits, validated; no road made (a node's plant)."""
+def plant_and_limits(scenario: Scenario, overrides: dict[str, float] | None) -> tuple[PlantConfig, Limits]:
+    """The scenario's plant and output limits, validated, without its road (what a node or a
+    batch of many roads needs).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Model, speed, dt and whether the radial force is on (its road is not made).
+    overrides : dict of str to float, optional
+        Design, motor and limit values replacing the shipped ones, by symbol (SI).
+
+    Returns
+    -------
+    (PlantConfig, Limits)
+        The plant (no damper ranges: see ``with_damper_limits``) and the 3-sigma limits (m).
+    """
     if scenario.model not in MODELS:
         raise ConfigError(f"model = {scenario.model!r}: must be one of {', '.join(MODELS)}")
     check_size(scenario)

@@ -232,16 +232,9 @@ def run_batch(config: PlantConfig, candidates: Sequence[SuspensionParameters],
     BatchResult
         RMS (B, segments, 4) and overall (B, 4); failed candidates get RMS = inf.
     """
-    n_steps = int(round(duration / config.dt))
-    samples = _road_samples(road, config.speed, config.dt, n_steps)
-    segs = segments or (Segment("all", 0, n_steps),)
-    arrays = [KernelArrays.from_config(replace(config, params=p)) for p in candidates]
-    ctrl = list(controls) if controls is not None else [Control()] * len(arrays)
-    if len(ctrl) != len(arrays):
-        raise ConfigError(f"batch: {len(ctrl)} controls for {len(arrays)} candidates")
-    seg_rms, overall, status, _, _, _ = _execute(arrays, samples[None, :], np.zeros(len(arrays), np.int64),
-                                                 config.dt, segs, ctrl, False)
-    return BatchResult(seg_rms, overall, status)
+    samples = _road_samples(road, config.speed, config.dt, int(round(duration / config.dt)))
+    return run_mixed([replace(config, params=p) for p in candidates], samples[None, :], [0] * len(candidates),
+                     duration=duration, segments=segments, controls=controls)
 
 
 def run_mixed(configs: Sequence[PlantConfig], roads: Array, road_of: Sequence[int], *, duration: float,

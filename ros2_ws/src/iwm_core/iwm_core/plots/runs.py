@@ -17,21 +17,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from iwm_core.physics.metrics import welch_psd
-from iwm_core.physics.models import OUTPUT_NAMES
+from iwm_core.physics.models import OUTPUT_DISPLAY, OUTPUT_NAMES
 
-__all__ = ["DRAWN_UNITS", "Trace", "default_window", "plot_psd", "plot_time_series", "plot_timing", "pyplot",
-           "write_series_csv"]
+__all__ = ["Trace", "default_window", "plot_psd", "plot_time_series", "plot_timing", "pyplot", "write_series_csv"]
 
 Array = NDArray[np.float64]
-# each output drawn in the SI prefix of its size (mm of tyre and suspension travel, µm of air
-# gap): output -> (scale from SI, unit drawn)
-DRAWN_UNITS = {"SMA": (1.0, "m/s²"), "TD": (1e3, "mm"), "SD": (1e3, "mm"), "MGD": (1e6, "µm")}
 # (name, long name, scale to the drawn unit, unit drawn, PSD unit; log axes of decades, in SI)
-_OUTPUTS = tuple((name, long, *DRAWN_UNITS[name], psd)
-                 for name, long, psd in (("SMA", "sprung-mass acceleration", "(m/s²)²/Hz"),
-                                         ("TD", "tyre deflection", "m²/Hz"),
-                                         ("SD", "suspension deflection", "m²/Hz"),
-                                         ("MGD", "magnetic gap deformation", "m²/Hz")))
+_PSD_UNITS = {"SMA": "(m/s²)²/Hz", "TD": "m²/Hz", "SD": "m²/Hz", "MGD": "m²/Hz"}
+_OUTPUTS = tuple((name, *OUTPUT_DISPLAY[name], _PSD_UNITS[name]) for name in OUTPUT_NAMES)
 # the command-age histogram: ages from this many steps on share the last bar
 AGE_BARS = 10
 # the ISO band, 0.011-2.83 cycles/m, is 0.18-47 Hz at 60 km/h: show 0.1-50 Hz

@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from iwm_core.physics.models import OUTPUT_NAMES
-from iwm_core.plots.runs import DRAWN_UNITS, pyplot
+from iwm_core.physics.models import OUTPUT_DISPLAY, OUTPUT_NAMES
+from iwm_core.plots.runs import pyplot
 
 __all__ = ["plot_bound", "plot_convergence", "plot_front", "plot_study"]
 
@@ -171,14 +171,14 @@ def _rms_vs_speed(whole: list[dict[str, Any]], path: Path) -> Path:
     markers = {road: "osD^v<>"[i % 7] for i, road in enumerate(roads)}
     for (road, law), by_speed in sorted(groups.items()):
         speeds = sorted(by_speed)
-        scales = np.array([DRAWN_UNITS[name][0] for name in OUTPUT_NAMES])
+        scales = np.array([OUTPUT_DISPLAY[name][1] for name in OUTPUT_NAMES])
         means = np.array([np.mean(by_speed[s], axis=0) for s in speeds]) * scales
         for o, ax in enumerate(axes.flat):
             ax.plot(speeds, means[:, o], color=colours[law], ls=styles[road], marker=markers[road], ms=4, lw=1.1)
     for o, ax in enumerate(axes.flat):
         ax.set_title(OUTPUT_NAMES[o], fontsize=9, loc="left")
         ax.set_xlabel("speed (km/h)")
-        ax.set_ylabel(f"RMS ({DRAWN_UNITS[OUTPUT_NAMES[o]][1]})")
+        ax.set_ylabel(f"RMS ({OUTPUT_DISPLAY[OUTPUT_NAMES[o]][2]})")
         ax.ticklabel_format(axis="y", style="plain", useOffset=False)
         ax.grid(alpha=0.3)
     handles = [Line2D([], [], color=colours[law], lw=2, label=law) for law in laws] + \

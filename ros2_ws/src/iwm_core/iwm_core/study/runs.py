@@ -15,20 +15,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from functools import lru_cache
 from itertools import pairwise
 from typing import Any
 
 import numpy as np
 
-from iwm_core.control.gains import ControllerGains, load_gains, make_control
+from iwm_core.control.gains import make_control
 from iwm_core.physics import kernel
-from iwm_core.physics.limits import Limits, load_limits
+from iwm_core.physics.limits import load_limits
 from iwm_core.physics.parameters import apply_overrides, default_parameters
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import drive_profiles
-from iwm_core.physics.scenario import Scenario, build_scenario, split_overrides, with_damper_limits
-from iwm_core.physics.simulation import run_mixed
+from iwm_core.physics.scenario import Scenario, plant_and_limits, split_overrides, with_damper_limits
+from iwm_core.physics.simulation import run_mixed, segments_for
 from iwm_core.study.engine import Engine
 from iwm_core.study.spec import Case, Group, StudySpec
 
@@ -37,16 +36,6 @@ __all__ = ["MAX_BATCH_BYTES", "OUTPUT_KEYS", "batches", "run_group", "run_study"
 OUTPUT_KEYS = ("SMA", "TD", "SD", "MGD")
 MAX_BATCH_BYTES = 256 << 20  # of road samples per batch: 1,000 runs of the 30 s drive
 _STATUS = {kernel.OK: "ok", kernel.GAP_CLOSED: "gap_closed", kernel.NOT_FINITE: "not_finite"}
-
-
-@lru_cache(maxsize=64)
-def _limits(overrides: tuple[tuple[str, float], ...]) -> Limits:
-    return load_limits(overrides=dict(overrides))
-
-
-@lru_cache(maxsize=64)
-def _gains(values: tuple[tuple[str, float], ...]) -> ControllerGains:
-    return replace(load_gains(), **dict(values)) if values else load_gains()  # type: ignore[arg-type]
 
 
 def _roads(cases: tuple[Case, ...], dt: float) -> tuple[list[int], list[float], np.ndarray]:
@@ -69,25 +58,26 @@ def _roads(cases: tuple[Case, ...], dt: float) -> tuple[list[int], list[float], 
 
 def run_group(group: Group) -> list[dict[str, Any]]:
     """The rows of every run of ``group``: one kernel batch."""
-    first = group.cases[0]
-    built = build_scenario(first.scenario(), split_overrides(first.model, dict(first.params.values))[1])
-    road_of, speeds, samples = _roads(group.cases, built.config.dt)
+    first = group.cases[0].scenario()
+    passive, _ = plant_and_limits(first, split_overrides(first.model, dict(group.cases[0].params.values))[1])
+    segments = segments_for(first.drive(), first.dt)
+    road_of, speeds, samples = _roads(group.cases, first.dt)
     configs: list[PlantConfig] = []
     controls, limits = [], []
-    semi_active = with_damper_limits(built.config)
+    semi_active = with_damper_limits(passive)
     for case, row in zip(group.cases, road_of):
         susp, _, lim = split_overrides(case.model, dict(case.params.values))
-        base = semi_active if case.semi_active else built.config
+        base = semi_active if case.semi_active else passive
         config = replace(base, params=apply_overrides(default_parameters(case.model), susp), speed=speeds[row])
         configs.append(config)
-        controls.append(make_control(case.controller, _gains(case.gains.values), config))
-        limits.append(_limits(tuple(sorted(lim.items()))))
-    batch = run_mixed(configs, samples, road_of, duration=built.scenario.total_duration,
-                      segments=built.segments, controls=controls)
+        controls.append(make_control(case.controller, case.controller_gains(), config))
+        limits.append(load_limits(overrides=lim))
+    batch = run_mixed(configs, samples, road_of, duration=first.total_duration, segments=segments,
+                      controls=controls)
     rows = []
     for i, case in enumerate(group.cases):
         status = _STATUS[int(batch.status[i])]
-        parts = [(seg.name, batch.segment_rms[i, j]) for j, seg in enumerate(built.segments)]
+        parts = [(seg.name, batch.segment_rms[i, j]) for j, seg in enumerate(segments)]
         for name, rms in [*(parts if len(parts) > 1 else []), ("all", batch.overall[i])]:
             values = {k: float(v) if status == "ok" and math.isfinite(float(v)) else math.nan
                       for k, v in zip(OUTPUT_KEYS, rms)}

@@ -25,6 +25,7 @@ import itertools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -52,6 +53,12 @@ class Choice:
     values: tuple[tuple[str, float], ...]
 
 
+@lru_cache(maxsize=64)
+def _gains_of(values: tuple[tuple[str, float], ...]) -> ControllerGains:
+    # a study's thousands of runs share a few gains sets: the gains file read once per set
+    return replace(load_gains(), **dict(values)) if values else load_gains()  # type: ignore[arg-type]
+
+
 @dataclass(frozen=True)
 class Case:
     """One run of the study, by its inputs."""
@@ -74,7 +81,7 @@ class Case:
                         seed=self.seed)
 
     def controller_gains(self) -> ControllerGains:
-        return replace(load_gains(), **dict(self.gains.values)) if self.gains.values else load_gains()  # type: ignore[arg-type]
+        return _gains_of(self.gains.values)
 
     def inputs(self) -> dict[str, Any]:
         """The run's inputs under the spec's names, as the results table has them."""
