@@ -75,3 +75,20 @@ def test_replay_serves_a_bag_to_foxglove_once_a_client_subscribes(context: Any, 
     assert client.error is None, client.error
     # it waited for the client: every 10 ms step of the 1 s bag was served, none before it subscribed
     assert len(client.messages["/iwm/live/outputs"]) == len(client.messages["/iwm/live/dampers"]) == 100
+
+
+def test_a_port_already_taken_is_one_error_naming_it() -> None:
+    # the recorder logs it and records on; replay exits 2 with the line (run_node's ConfigError)
+    import socket
+
+    import pytest
+
+    from iwm_core.errors import ConfigError
+    from iwm_plant.live_view import LiveView
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        with pytest.raises(ConfigError, match=f"foxglove = {port}: no live view on 127.0.0.1:{port}"):
+            LiveView(port)

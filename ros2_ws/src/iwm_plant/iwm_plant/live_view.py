@@ -29,6 +29,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 from iwm_core.bag.read import stamp_ns
+from iwm_core.errors import ConfigError
 from iwm_core.graph import OUTPUT_NAMES, TOPIC_APPLIED, TOPIC_COMMAND, TOPIC_OUTPUTS, timing_entries_start
 from iwm_core.physics.models import OUTPUT_DISPLAY
 from iwm_msgs_py.node.process import thread_ids
@@ -127,7 +128,8 @@ def _served_topic(topic: str) -> str | None:
 
 class LiveView:
     """A Foxglove websocket server on ``host:port`` (port 0: a free one, see ``port``) fed with
-    the graph's raw messages through ``offer``; each stream decimated to ``rate`` Hz of sim time."""
+    the graph's raw messages through ``offer``; each stream decimated to ``rate`` Hz of sim time.
+    ConfigError naming the port when it cannot serve (the port taken)."""
 
     def __init__(self, port: int, host: str = "127.0.0.1", rate: float = 100.0, name: str = "iwm graph") -> None:
         import foxglove  # only when a live view is asked for: the recorder starts without it
@@ -140,8 +142,11 @@ class LiveView:
 
         self._context = foxglove.Context()
         before = set(thread_ids())
-        self._server = foxglove.start_server(name=name, host=host, port=port, context=self._context,
-                                             server_listener=Listener())
+        try:
+            self._server = foxglove.start_server(name=name, host=host, port=port, context=self._context,
+                                                 server_listener=Listener())
+        except (OSError, RuntimeError) as exc:  # e.g. the port taken: foxglove raises RuntimeError
+            raise ConfigError(f"foxglove = {port}: no live view on {host}:{port} ({exc})") from None
         # the server's worker threads: to be left at normal scheduling (apply_process_settings)
         self.threads = frozenset(set(thread_ids()) - before)
         self._channels = {channel: foxglove.Channel(channel, schema=_schema(channel), message_encoding="json",

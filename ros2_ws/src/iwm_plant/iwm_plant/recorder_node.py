@@ -58,6 +58,7 @@ from rosbags.typesys import Stores, get_typestore
 from iwm_core.bag.qos import to_bag_qos
 from iwm_core.bag.read import stamp_ns
 from iwm_core.bag.write import BagWriter, bag_file
+from iwm_core.errors import ConfigError
 from iwm_core.graph import (
     ALL_TOPICS,
     CONFIGURATION_SUFFIX,
@@ -205,8 +206,8 @@ class RecorderNode(Node):
             return None
         try:
             live = LiveView(port, rate=rate, name=f"iwm graph {self.namespace}")
-        except (OSError, RuntimeError) as exc:  # the port taken: say so, record anyway
-            self.get_logger().error(f"foxglove = {port}: no live view ({exc}); recording goes on")
+        except ConfigError as exc:  # the port taken: say so, record anyway
+            self.get_logger().error(f"{exc}; recording goes on")
             return None
         self.get_logger().info(f"live view for Foxglove on ws://localhost:{live.port} ({rate:g} Hz per stream)")
         return live
