@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import signal
 import subprocess
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -265,3 +266,58 @@ def test_ctrl_c_during_start_up_ends_the_node_at_once(package: str, name: str, t
         proc.communicate()
         pytest.fail(f"{name} did not end within 15 s of Ctrl-C during start-up")
     assert proc.returncode == 0 and "Traceback" not in err and "RCLError" not in err, err
+
+
+# -- processes: a stop is bounded even when the main thread never gets back to Python -------
+_STUCK_NODE = """
+import sys, time
+from rclpy.node import Node
+from iwm_msgs_py.node.spin import StopWatchdog, run_node
+
+StopWatchdog.CLEANUP_GRACE = 1.0
+where = sys.argv[1]
+
+class Stuck(Node):
+    def __init__(self):
+        super().__init__("stuck")
+
+    def destroy_node(self):
+        if where == "cleanup":
+            time.sleep(3600)  # a node that never finishes going away
+        return super().destroy_node()
+
+def hold_forever(executor, node, stop):
+    print("running", flush=True)
+    while True:
+        time.sleep(3600)  # deaf to the stop request: the main thread held elsewhere
+
+def loop(executor, node, stop):
+    print("running", flush=True)
+
+run_node(Stuck, "stuck_node", ["stuck_node"], loop=hold_forever if where == "loop" else loop,
+         on_exit=lambda node, stop: 0, stop_grace=1.0)
+"""
+
+
+@pytest.mark.parametrize(("where", "status"), [("loop", 1), ("cleanup", 0)])
+def test_a_stop_that_hangs_is_ended_with_the_stacks_printed(where: str, status: int, tmp_path: Path) -> None:
+    """A main thread that never returns to the interpreter (CI saw a road node still running
+    30 s after SIGINT): the watchdog ends the process a grace period after the signal (or
+    after the exit work, when the cleanup hangs), says so in one line and prints where each
+    thread was; the status is the node's own when its exit work was done, else 1."""
+    script = tmp_path / "stuck.py"
+    script.write_text(_STUCK_NODE)
+    proc = subprocess.Popen([sys.executable, str(script), where], env=graph_environment(91), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None
+        if where == "loop":
+            assert proc.stdout.readline().strip() == "running"  # the node is up; the stop must come now
+            proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode == status, err
+    what = "the stop signal" if where == "loop" else "the end of the run"
+    assert "stuck_node: error: not ended" in err and f"after {what}: leaving now (exit status {status})" in err, err
+    assert ("hold_forever" if where == "loop" else "destroy_node") in err, err  # the stack says where it hung

@@ -12,12 +12,26 @@ invalid context (``RCLError: publisher's context is invalid``). Here SIGINT and 
 once the node runs, its loop sees the request and ends as planned (a recorder drains what
 is still in flight first); a second signal ends even that. ``finally`` destroys the node
 and shuts down, and nothing is published on a context that is gone.
+
+A stop is bounded all the same. Python runs a signal's handler only when the main thread is
+back in the interpreter, so a main thread held in C (DDS, an executor's wait) would never see
+it: CI once saw a road node still running 30 s after SIGINT, nothing printed. So the signals
+also reach a watchdog thread through ``signal.set_wakeup_fd`` (written by the C-level
+handler, whatever the main thread is doing). If the process has not ended ``stop_grace`` s
+after the first signal (``cleanup_grace`` s once the node's exit work, e.g. closing a bag,
+is done), the watchdog prints every thread's stack to stderr and ends the process: with
+the node's exit status if its exit work finished, else 1.
 """
 
 from __future__ import annotations
 
+import faulthandler
+import os
 import signal
+import socket
 import sys
+import threading
+import time
 from collections.abc import Callable
 from pathlib import Path
 from types import FrameType
@@ -45,10 +59,12 @@ class StopRequest:
     def __init__(self) -> None:
         self.signals = 0  # received so far
         self.urgent = True
+        self.watchdog: StopWatchdog | None = None
 
-    def install(self) -> StopRequest:
+    def install(self, prog: str = "", stop_grace: float = 10.0) -> StopRequest:
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._handle)
+        self.watchdog = StopWatchdog(prog, stop_grace).start()
         return self
 
     def _handle(self, _signum: int, _frame: FrameType | None) -> None:
@@ -58,6 +74,67 @@ class StopRequest:
 
     def __call__(self) -> bool:
         return self.signals > 0
+
+
+class StopWatchdog:
+    """Ends the process if it has not ended ``stop_grace`` s after a first SIGINT/SIGTERM
+    (module docstring). ``exit_work_done(status)`` sets the deadline to ``CLEANUP_GRACE`` s
+    from then, signal or not, and makes ``status`` the forced exit's status; a second signal
+    moves it to ``SECOND_SIGNAL_GRACE`` s (the main thread's KeyboardInterrupt gets the
+    first chance)."""
+
+    SECOND_SIGNAL_GRACE = 2.0  # s
+    CLEANUP_GRACE = 10.0  # s: destroying the node and shutting down rclpy
+
+    def __init__(self, prog: str, stop_grace: float) -> None:
+        self.prog, self.stop_grace = prog or os.path.basename(sys.argv[0]), stop_grace
+        self.signals = 0
+        self.deadline: float | None = None  # monotonic s
+        self.since: tuple[str, float] | None = None  # what the deadline counts from, and when
+        self.status = 1  # of a forced exit before the exit work is done
+        self._lock = threading.Lock()
+        self._read, self._write = socket.socketpair()
+
+    def start(self) -> StopWatchdog:
+        self._write.setblocking(False)
+        self._read.settimeout(0.5)
+        signal.set_wakeup_fd(self._write.fileno(), warn_on_full_buffer=False)
+        threading.Thread(target=self._watch, name="stop-watchdog", daemon=True).start()
+        return self
+
+    def exit_work_done(self, status: int) -> None:
+        with self._lock:
+            self.status = status
+            self.since = self.since or ("the end of the run", time.monotonic())
+            self.deadline = time.monotonic() + self.CLEANUP_GRACE
+
+    def _watch(self) -> None:
+        while True:
+            try:
+                received = len(self._read.recv(64))
+            except TimeoutError:
+                received = 0
+            except OSError:
+                return
+            now = time.monotonic()
+            with self._lock:
+                if received:
+                    self.signals += received
+                    grace = self.stop_grace if self.deadline is None else self.SECOND_SIGNAL_GRACE
+                    self.deadline = min(self.deadline or float("inf"), now + grace)
+                    self.since = self.since or ("the stop signal", now)
+                overdue = self.deadline is not None and now >= self.deadline
+                status, since = self.status, self.since
+            if overdue:
+                self._force_exit(status, since)
+
+    def _force_exit(self, status: int, since: tuple[str, float] | None) -> None:
+        what, t0 = since or ("the stop", time.monotonic())
+        print(f"{self.prog}: error: not ended {time.monotonic() - t0:.1f} s after {what}: leaving now "
+              f"(exit status {status}); where each thread was:", file=sys.stderr, flush=True)
+        faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
+        sys.stdout.flush()
+        os._exit(status)
 
 
 def spin_events(executor: Executor, node: Node, stop: Callable[[], bool],
@@ -85,14 +162,16 @@ def run_node(make: Callable[[], Node], prog: str, args: list[str] | None = None,
              done: Callable[[Node], bool] | None = None, on_exit: Callable[[Node, StopRequest], int] | None = None,
              config_errors: tuple[type[Exception], ...] = (ValueError,), loop: Loop | None = None,
              help_text: Callable[[], str] | None = None,
-             parameter_types: Callable[[], dict[str, type]] | None = None, node_name: str = "") -> None:
+             parameter_types: Callable[[], dict[str, type]] | None = None, node_name: str = "",
+             stop_grace: float = 10.0) -> None:
     """Create the node, spin it until a stop request, shutdown or ``done(node)`` (or run
     ``loop(executor, node, stop)`` instead), clean up, exit with ``on_exit(node, stop)``
     (or 2 for a bad parameter). ``--help`` (before ``--ros-args``) prints ``help_text()``
     and exits 0, touching nothing. ``parameter_types()`` (name -> type) checks every
     ``--params-file`` section for ``node_name`` (and the wildcards) and every ``-p`` before
-    rcl reads them."""
-    stop = StopRequest().install()
+    rcl reads them. A stop still running ``stop_grace`` s after its signal is ended
+    (``StopWatchdog``)."""
+    stop = StopRequest().install(prog, stop_grace)
     argv = list(sys.argv if args is None else args)
     own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
     if help_text is not None and ("--help" in own or "-h" in own):
@@ -131,6 +210,9 @@ def run_node(make: Callable[[], Node], prog: str, args: list[str] | None = None,
             if node is not None:
                 if on_exit is not None:
                     status = on_exit(node, stop) or status
+            if stop.watchdog is not None:
+                stop.watchdog.exit_work_done(status)
+            if node is not None:
                 if executor is not None:
                     executor.remove_node(node)
                 node.destroy_node()
