@@ -70,8 +70,9 @@ from .reporting import PlantReporter
 __all__ = ["PlantNode"]
 
 _SENT_RING = 1024  # states whose publish time is kept, for the latency of their answers
-# s: a sample dropped on the way in a burst is sent again at the reliable writer's next
-# heartbeat, 3 s apart; a subscriber that has not acknowledged within this is gone. 15, not
+# s: a sample dropped on the way in a burst is sent again after the reliable writer's next
+# heartbeat (0.1 s apart, config/fastdds.xml); a subscriber that has not acknowledged within
+# this is gone. 15, not
 # 5: measured 2026-12-16 beside 4 busy processes, a recorder that took over 5 s to acknowledge
 # the end got every message (its bag complete) while the plant called the recording lost. A
 # dead recorder ends the wait sooner: its reader is dropped at its 3 s lease.
@@ -320,9 +321,9 @@ class PlantNode(Node):
     def deliver(self, timeout: float = DELIVER_TIMEOUT) -> list[str]:
         """Wait until every subscriber has acknowledged what was published (the last
         outputs and the final report reach the recorder before the process exits).
-        Returns the topics still unacknowledged. /diagnostics is not waited for: a 1 Hz
-        writer is acknowledged at the reliable writer's 3 s heartbeat, while its final report
-        has already gone out (the installed-graph test finds it in the bag)."""
+        Returns the topics still unacknowledged. /diagnostics is not waited for: its final
+        report has already gone out, and is repaired like any sample if lost on the way
+        (the installed-graph test finds it in the bag)."""
         if not self.context.ok():
             return ["(context shut down)"]
         wait = Duration(nanoseconds=int(timeout * 1e9))

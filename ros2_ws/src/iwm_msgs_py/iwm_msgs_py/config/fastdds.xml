@@ -7,6 +7,12 @@
   1 kHz loop to a real-time factor of 0.52-0.60 for the rest of a 12 s run with Fast DDS's
   default lease (20 s). With a 3 s lease announced every 0.5 s the plant drops the dead
   reader within 3 s, keeps time, and reports the lost recording (exit status 4).
+
+  Writers announce what they hold (a heartbeat) every 0.1 s, not Fast DDS's 3 s: a reader
+  repairs a sample lost on the way (a shared-memory queue that overflowed while the reader
+  was starved) only when it hears one, and a 1 kHz stream keeps 1 s of history (STREAM_DEPTH):
+  with 3 s the sample had left the history before it was asked for again, and the recorder
+  lost thousands of messages under load while the plant went on.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <participant profile_name="iwm_participant" is_default_profile="true">
@@ -19,4 +25,9 @@
       </builtin>
     </rtps>
   </participant>
+  <data_writer profile_name="iwm_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+    </times>
+  </data_writer>
 </profiles>
