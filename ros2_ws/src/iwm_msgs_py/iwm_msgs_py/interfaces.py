@@ -113,11 +113,11 @@ __all__ = [
 # every node. 2026-12-16, the main job beside 8 busy processes: with 1,000, 2 lossy runs of
 # 10 (a recorder up to 1.9 s behind, reported); with 3,000, 1 of 5 all the same (the recorder
 # starved for over 3 s): depth does not cure a starved recorder, it only costs the loop.
-# The cure was the heartbeat (config/fastdds.xml): a sample lost on the way is asked for
-# again only after the writer's next heartbeat, Fast DDS's 3 s by default, by when 1 s of
-# history no longer holds it. With 0.1 s, the same 21 s runs beside 8 busy processes,
-# alternating (benchmarks/realtime.py --load 8): 0 lost in 3 of 3 runs, fresh 90.3-97.2 %;
-# with 3 s, 21,183 and 27,746 lost in 2 of 3 (reported), fresh 74.1-91.8 %.
+# Part of the cure was the heartbeat (config/fastdds.xml, with its figures): a sample lost on
+# the way is asked for again only after the writer's next heartbeat, Fast DDS's 3 s by
+# default, by when 1 s of history no longer holds it; the project's profile says 0.25 s.
+# What it does not cure is a recorder left too little of the 2 cores to keep up (the graph
+# at 189-194 % of them on this VM's slow hours, quiet or not): that loss is reported.
 STREAM_DEPTH = 1000
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
 # The control loop's own readers (controller: states; plant: commands): volatile (a restarted

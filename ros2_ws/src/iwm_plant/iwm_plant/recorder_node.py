@@ -92,7 +92,7 @@ ANNOUNCE_TIMEOUT = 5.0  # s of wall time
 ANNOUNCE_SETTLE = 0.5  # s of wall time between matching the streams and announcing
 DRAIN_QUIET = 0.3  # s of wall time without a message: nothing more is in flight ...
 # ... unless a final report says more was published: a sample dropped on the way (a full
-# shared-memory queue in a burst) is sent again after the writer's next heartbeat, 0.1 s apart
+# shared-memory queue in a burst) is sent again after the writer's next heartbeat, 0.25 s apart
 DRAIN_MAX = 5.0  # s of wall time at most for the drain
 STOP_GRACE = 30.0  # s from a stop signal to a forced exit (spin.StopWatchdog): the drain, then the bag closed
 GRID_TOPICS = (TOPIC_STATE, TOPIC_OUTPUTS, TOPIC_APPLIED)  # one message per plant step

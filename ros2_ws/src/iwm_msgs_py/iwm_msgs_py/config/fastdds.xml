@@ -8,11 +8,14 @@
   default lease (20 s). With a 3 s lease announced every 0.5 s the plant drops the dead
   reader within 3 s, keeps time, and reports the lost recording (exit status 4).
 
-  Writers announce what they hold (a heartbeat) every 0.1 s, not Fast DDS's 3 s: a reader
+  Writers announce what they hold (a heartbeat) every 0.25 s, not Fast DDS's 3 s: a reader
   repairs a sample lost on the way (a shared-memory queue that overflowed while the reader
   was starved) only when it hears one, and a 1 kHz stream keeps 1 s of history (STREAM_DEPTH):
   with 3 s the sample had left the history before it was asked for again, and the recorder
-  lost thousands of messages under load while the plant went on.
+  lost thousands of messages while the plant went on. Measured (benchmarks/realtime.py, 21 s,
+  alternating runs, 2026-12-16): beside 8 busy processes, 0.1 s lost nothing in 3 of 3 runs,
+  3 s lost 21,183 and 27,746 messages in 2 of 3; quiet, 0 of 2 against 1 of 2 (5,054). But
+  0.1 s cost 15-20 % of a core more (plant and recorder acknowledging), hence 0.25 s.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <participant profile_name="iwm_participant" is_default_profile="true">
@@ -27,7 +30,7 @@
   </participant>
   <data_writer profile_name="iwm_writer" is_default_profile="true">
     <times>
-      <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+      <heartbeatPeriod><sec>0</sec><nanosec>250000000</nanosec></heartbeatPeriod>
     </times>
   </data_writer>
 </profiles>
