@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 
 from iwm_core.cli import optimize, recover, score, simulate, sweep, tune
 from iwm_core.cli.common import bounded_float, bounded_int
+from iwm_core.errors import ConfigError
 from iwm_msgs_py.node.environment import graph_environment
 from iwm_msgs_py.node.params import override_problem, parameter_types, params_file_problem
 from iwm_msgs_py.node.spin import _ros_args_problem
@@ -137,9 +138,9 @@ PLANT_TYPES = {"duration": float, "wait_subscribers": int, "radial_force": bool,
 
 @pytest.mark.parametrize(("arg", "words"), [
     ("duration:=abc", ["duration must be a float, got a str"]),
-    ("wait_subscribers:=abc", ["wait_subscribers must be a int, got a str"]),
+    ("wait_subscribers:=abc", ["wait_subscribers must be an int, got a str"]),
     ("radial_force:=maybe", ["radial_force must be a bool, got a str"]),
-    ("radial_force:=1", ["radial_force must be a bool, got a int"]),
+    ("radial_force:=1", ["radial_force must be a bool, got an int"]),
     ("duration:=[1.0,2.0]", ["duration must be a float, got a list"]),
     ("wait_subscribers:=0x10", ["decimal"]),
     ("duration:=" + "9" * 100_000, ["more than 64 characters"]),
@@ -245,8 +246,12 @@ def test_any_override_of_any_node_parameter_is_taken_or_refused_by_its_type(tabl
     problem = override_problem(["node", "--ros-args", "-p", f"{name}:={text}"], types)
     from iwm_core.yaml_files import loads_yaml
 
-    parsed = loads_yaml(text) if text else None
-    ok = type(parsed) is types[name] or (types[name] is float and type(parsed) is int)
+    try:
+        parsed = loads_yaml(text) if text else None
+    except ConfigError:  # e.g. "00", YAML 1.1's octal: refused by the strict parser, so must be by the node
+        ok = False
+    else:
+        ok = type(parsed) is types[name] or (types[name] is float and type(parsed) is int)
     assert (problem is None) == ok, (name, text, problem)
 
 

@@ -41,7 +41,7 @@ __all__ = ["AUTOMATIC", "Param", "ParameterError", "accept_integers", "as_declar
 ParamValue = bool | int | float | str
 # parameters rclpy declares on every node
 AUTOMATIC = ("use_sim_time", "start_type_description_service")
-_TYPE_NAMES = {bool: "bool", int: "int", float: "float", str: "str"}
+_TYPE_NAMES = {bool: "a bool", int: "an int", float: "a float", str: "a str"}  # with their articles
 
 
 class ParameterError(ValueError):
@@ -104,8 +104,8 @@ def _type_problem(name: str, value: Any, types: Mapping[str, type], where: str) 
     ok = type(value) is expected or (expected is float and type(value) is int)
     if not ok:
         got = "a list" if isinstance(value, list) else "empty" if value is None else \
-            f"a {_TYPE_NAMES.get(type(value), type(value).__name__)}"
-        return f"{where}: {name} must be a {_TYPE_NAMES[expected]}, got {got}"
+            _TYPE_NAMES.get(type(value), f"a {type(value).__name__}")
+        return f"{where}: {name} must be {_TYPE_NAMES[expected]}, got {got}"
     return None
 
 
@@ -183,7 +183,7 @@ def check(spec: Param, value: Any) -> str | None:
     expected = type(spec.default)
     value = as_declared(spec, value)
     if type(value) is not expected:
-        return f"{spec.name} = {value!r}: must be a {spec.type_name}"
+        return f"{spec.name} = {value!r}: must be {_TYPE_NAMES.get(expected, f'a {spec.type_name}')}"
     if spec.range is not None and isinstance(value, int | float):
         lo, hi = spec.range
         if not (math.isfinite(value) and lo <= value <= hi):
