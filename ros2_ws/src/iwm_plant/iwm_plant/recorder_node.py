@@ -15,8 +15,8 @@ side do not mix in each other's bag.
 
 Nothing is lost without a word:
 - the recorder runs at SCHED_FIFO ``rt_priority`` (below the control loop's; its main thread
-  one above its DDS threads), so ordinary load on the machine cannot starve it; the file is written by a thread of its own, so a
-  stalled disk cannot stop it taking messages;
+  one above its DDS threads), so ordinary load on the machine cannot starve it; the file is
+  written by a thread of its own, so a stalled disk cannot stop it taking messages;
 - the 1 kHz publishers keep ``STREAM_DEPTH`` samples, the readers ``RECORD_DEPTH``; a sample
   that fell out of a publisher's history before it arrived shows as a gap in the plant's
   step grid (state, outputs, applied: one per step), counted as it happens; the outputs are
