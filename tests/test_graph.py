@@ -116,7 +116,11 @@ def test_realtime_graph_in_one_process_keeps_time_and_accounts_for_every_step(co
         for n in nodes:
             n.destroy_node()
         executor.shutdown()
-    assert total.steps == 3000 and total.real_time_factor > 0.99  # sim time tracks the wall clock
+    # on the steady clock: no step skipped, and the run ended no later than its last deadline
+    # plus its worst lateness (a loop that slept dt after each step would drift past that);
+    # how close to 1 the factor is measures the machine (CI, the VM slow: 0.975, 1,816 stalls)
+    assert total.steps == 3000 and total.wall_time <= total.sim_time + total.lateness_max * 1e-6 + 0.002, total
+    assert total.real_time_factor > 0.9, total
     assert sum(ages.values()) == 3000 and ages.get(0, 0) == 0  # step 0 too applied a command
     held = sum(n for age, n in ages.items() if 2 <= age <= 1 + plant.policy.config.command_timeout_steps)
     assert ages.get(1, 0) + held + total.failsafe_steps == 3000 and ages.get(1, 0) == round(3000 * total.fresh_fraction)
