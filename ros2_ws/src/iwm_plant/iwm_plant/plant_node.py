@@ -72,10 +72,10 @@ __all__ = ["PlantNode"]
 _SENT_RING = 1024  # states whose publish time is kept, for the latency of their answers
 # s: a sample dropped on the way in a burst is sent again after the reliable writer's next
 # heartbeat (0.25 s apart, config/fastdds.xml); a subscriber that has not acknowledged within
-# this is gone. 15, not
-# 5: measured 2026-12-16 beside 4 busy processes, a recorder that took over 5 s to acknowledge
-# the end got every message (its bag complete) while the plant called the recording lost. A
-# dead recorder ends the wait sooner: its reader is dropped at its 3 s lease.
+# this is gone. 15, not 5: measured 2026-12-16 beside 4 busy processes, a recorder that took
+# over 5 s to acknowledge the end got every message (its bag complete) while the plant called
+# the recording lost. A dead recorder ends the wait sooner: its reader is dropped at its 3 s
+# lease.
 DELIVER_TIMEOUT = 15.0
 
 

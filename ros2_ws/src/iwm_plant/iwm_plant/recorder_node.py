@@ -37,9 +37,7 @@ it a complete bag again.
 
 from __future__ import annotations
 
-import os
 import sys
-import threading
 import time
 from collections.abc import Callable
 from datetime import UTC, datetime
@@ -424,22 +422,15 @@ class RecorderNode(Node):
 
 def _run(executor: Executor, node: Node, stop: StopRequest) -> None:
     assert isinstance(node, RecorderNode)
-    for note in apply_process_settings(node.rt_priority, node.cpu, node.live.threads if node.live else ()):
+    # The main thread one above its DDS threads: Fast DDS's receive thread spends per sample
+    # time that grows with what the main thread has left in the readers' histories (perf, a
+    # quiet run: ReaderHistory::remove_fragmented_changes_until and History::get_change_nts,
+    # 25 % of a core), and at one FIFO priority a busy receive thread kept the main thread off
+    # its core. Measured (21 s quiet runs, alternating, 2026-12-16): lossy in 4 of 9 runs with
+    # it, in 3 of 3 without; this VM's noise is as large, so it is kept for the reason.
+    for note in apply_process_settings(node.rt_priority, node.cpu, node.live.threads if node.live else (),
+                                       main_above=True):
         node.get_logger().info(f"process: {note}")
-    if 0 < node.rt_priority < 99:
-        # The main thread one above its DDS threads: it empties the readers' histories, and
-        # Fast DDS's receive thread spends per sample time that grows with what is left in
-        # them (perf, a quiet run: ReaderHistory::remove_fragmented_changes_until and
-        # History::get_change_nts, 25 % of a core); at the same FIFO priority a busy receive
-        # thread kept the main thread off its core. Measured (21 s quiet runs, alternating,
-        # 2026-12-16): lossy in 4 of 9 runs with it, in 3 of 3 without; this VM's noise is
-        # as large, so it is kept for the reason, not the figure.
-        try:
-            os.sched_setscheduler(threading.get_native_id(), os.SCHED_FIFO, os.sched_param(node.rt_priority + 1))
-            node.get_logger().info(f"process: the main thread at SCHED_FIFO {node.rt_priority + 1}, above its DDS "
-                                   "threads")
-        except OSError as exc:
-            node.get_logger().info(f"process: the main thread left at the DDS threads' priority ({exc})")
     spin_events(executor, node, stop, done=lambda n: n.write_error is not None)  # type: ignore[attr-defined]
     if node.write_error is None:
         node.drain(executor)

@@ -16,6 +16,7 @@ from __future__ import annotations
 import ctypes
 import gc
 import os
+import threading
 from collections.abc import Collection
 from pathlib import Path
 
@@ -32,12 +33,16 @@ def thread_ids() -> list[int]:
         return [0]
 
 
-def apply_process_settings(rt_priority: int, cpu: int, normal_threads: Collection[int] = ()) -> list[str]:
+def apply_process_settings(rt_priority: int, cpu: int, normal_threads: Collection[int] = (),
+                           main_above: bool = False) -> list[str]:
     """SCHED_FIFO at ``rt_priority`` (1-99; 0 leaves the scheduler alone), pinned to
     ``cpu`` (-1: any), timer slack 1 ns, garbage collector frozen and manual; the threads
     in ``normal_threads`` keep normal scheduling (a server's worker pool: two FIFO threads of
     one priority share a core only when one blocks, and a busy worker stalled the recorder's
-    loop 0.2-1.4 s). Returns one line per setting saying what was applied or why not."""
+    loop 0.2-1.4 s); with ``main_above`` the calling thread goes one priority above the
+    others (the recorder: its main thread empties the readers' histories, which its DDS
+    receive thread pays for per sample while they fill). Returns one line per setting
+    saying what was applied or why not."""
     notes: list[str] = []
     try:
         libc = ctypes.CDLL(None, use_errno=True)
@@ -48,11 +53,14 @@ def apply_process_settings(rt_priority: int, cpu: int, normal_threads: Collectio
         notes.append(f"timer slack unchanged ({exc})")
     if rt_priority > 0:
         try:
+            main, above = threading.get_native_id(), main_above and rt_priority < 99
             for tid in thread_ids():
                 if tid not in normal_threads:
-                    os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(rt_priority))
+                    priority = rt_priority + 1 if above and tid == main else rt_priority
+                    os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
             notes.append(f"SCHED_FIFO priority {rt_priority}" + (f" ({len(normal_threads)} server threads left "
-                                                                 "normal)" if normal_threads else ""))
+                                                                 "normal)" if normal_threads else "")
+                         + (f"; the main thread at {rt_priority + 1}, above its DDS threads" if above else ""))
         except (OSError, AttributeError) as exc:
             notes.append(f"SCHED_FIFO {rt_priority} not allowed here ({exc}): normal scheduling "
                          "(needs CAP_SYS_NICE or an rtprio limit)")

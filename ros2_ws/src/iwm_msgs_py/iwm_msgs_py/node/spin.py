@@ -18,7 +18,7 @@ back in the interpreter, so a main thread held in C (DDS, an executor's wait) wo
 it: CI once saw a road node still running 30 s after SIGINT, nothing printed. So the signals
 also reach a watchdog thread through ``signal.set_wakeup_fd`` (written by the C-level
 handler, whatever the main thread is doing). If the process has not ended ``stop_grace`` s
-after the first signal (``cleanup_grace`` s once the node's exit work, e.g. closing a bag,
+after the first signal (``StopWatchdog.CLEANUP_GRACE`` s once the node's exit work, e.g. closing a bag,
 is done), the watchdog prints every thread's stack to stderr and ends the process: with
 the node's exit status if its exit work finished, else 1.
 """
@@ -88,7 +88,6 @@ class StopWatchdog:
 
     def __init__(self, prog: str, stop_grace: float) -> None:
         self.prog, self.stop_grace = prog or os.path.basename(sys.argv[0]), stop_grace
-        self.signals = 0
         self.deadline: float | None = None  # monotonic s
         self.since: tuple[str, float] | None = None  # what the deadline counts from, and when
         self.status = 1  # of a forced exit before the exit work is done
@@ -119,7 +118,6 @@ class StopWatchdog:
             now = time.monotonic()
             with self._lock:
                 if received:
-                    self.signals += received
                     grace = self.stop_grace if self.deadline is None else self.SECOND_SIGNAL_GRACE
                     self.deadline = min(self.deadline or float("inf"), now + grace)
                     self.since = self.since or ("the stop signal", now)
@@ -207,9 +205,8 @@ def run_node(make: Callable[[], Node], prog: str, args: list[str] | None = None,
     finally:
         stop.urgent = False  # from here a first signal only asks; the cleanup below is bounded
         try:
-            if node is not None:
-                if on_exit is not None:
-                    status = on_exit(node, stop) or status
+            if node is not None and on_exit is not None:
+                status = on_exit(node, stop) or status
             if stop.watchdog is not None:
                 stop.watchdog.exit_work_done(status)
             if node is not None:
