@@ -1,5 +1,10 @@
 """``tune``: Pareto tuning of the hybrid skyhook/groundhook coefficients (paper eq. 36).
 
+``--law hybrid`` (default) tunes the semi-active hybrid law (eq. 35, dissipative dampers);
+``--law hybrid-ideal`` the ideal hybrid law (eq. 33's forces, actuators beside passive
+dampers), and reports the price of its figures: how often each actuator injects power,
+P(F v < 0), and its force RMS beside the passive dampers' on the same road.
+
 Writes into ``--out`` (default: the current directory): pareto.csv and pareto.png (like
 Fig. 5, with the clipped-optimal LQR front and the paper's point), gains.yaml (the chosen
 design, loadable by ``simulate --gains`` and the controller node), psd.png (like Fig. 8),
@@ -41,7 +46,7 @@ from iwm_core.cli.common import (
 )
 from iwm_core.control.bounds import active_model, refine_closest, sweep_active
 from iwm_core.control.gains import LQR_KEYS
-from iwm_core.control.law_ids import GAIN_NAMES, HYBRID
+from iwm_core.control.law_ids import GAIN_NAMES, LAW_IDS
 from iwm_core.control.lqr import LqrWeights
 from iwm_core.control.tuning import (
     PAPER_TARGET,
@@ -60,12 +65,12 @@ from iwm_core.physics.limits import Limits, load_limits
 from iwm_core.physics.parameters import apply_overrides, default_parameters, read_flat_overrides
 from iwm_core.physics.plant import DamperLimits, PlantConfig
 from iwm_core.physics.roads import RoadProfile, iso8608_profile
-from iwm_core.physics.scenario import with_damper_limits
+from iwm_core.physics.scenario import for_law, with_damper_limits
 from iwm_core.physics.simulation import Control, run
 from iwm_core.physics.srm import load_srm_parameters
 from iwm_core.plots import Trace, plot_bound, plot_front, plot_psd, plot_time_series
 
-__all__ = ["TuneRun", "build_parser", "compute", "main", "summarise", "write_outputs"]
+__all__ = ["TuneRun", "actuator_report", "build_parser", "compute", "main", "summarise", "write_outputs"]
 KEYS = paper.OUTPUTS
 
 
@@ -90,6 +95,9 @@ def build_parser() -> CommandParser:
                    help="how the design is chosen: closest (to Table 5, default) or max-min")
     p.add_argument("--objectives", type=int, choices=(2, 4), default=4,
                    help="NSGA-II objectives: 4 (SMA, TD, SD, MGD; default) or 2 (eq. 36: SMA, TD)")
+    p.add_argument("--law", choices=("hybrid", "hybrid-ideal"), default="hybrid",
+                   help="the law tuned: hybrid (semi-active, eq. 35; default) or hybrid-ideal (force actuators, "
+                        "eq. 33)")
     p.add_argument("--quiet", action="store_true")
     return p
 
@@ -154,6 +162,17 @@ class TuneRun:
     sensitivity: list[dict[str, Any]] = field(default_factory=list)
     check_duration: float = 60.0
     objectives: int = 4
+    law: str = "hybrid"
+    actuators: list[dict[str, Any]] = field(default_factory=list)  # per damper slot: force RMS, power injected
+
+    @property
+    def law_config(self) -> PlantConfig:
+        """The plant the tuned law runs on (``config`` is the semi-active one of the LQR laws)."""
+        return for_law(self.config, self.law)
+
+    @property
+    def control(self) -> Control:
+        return Control(LAW_IDS[self.law], tuple(map(float, self.chosen_gains)))
 
     @property
     def gains(self) -> dict[str, float]:
@@ -169,7 +188,8 @@ def compute(args: argparse.Namespace) -> TuneRun:
     limits = load_limits()
     config = with_damper_limits(PlantConfig(params, load_srm_parameters(), args.speed / 3.6))
     road = iso8608_profile("C", args.duration * config.speed, seed=args.seed)
-    problem = TuningProblem(config, road, args.duration, limits)
+    problem = TuningProblem(for_law(config, args.law), road, args.duration, limits, LAW_IDS[args.law])
+    semi_active = TuningProblem(config, road, args.duration, limits)  # the clipped-optimal law's
     start = time.perf_counter()
     phases = Phases("tune", args.quiet)
 
@@ -181,10 +201,10 @@ def compute(args: argparse.Namespace) -> TuneRun:
     front = tune_hybrid(problem, population=args.population, generations=args.generations, seed=args.seed,
                         progress=progress, objectives=args.objectives)
     if len(front.rms) == 0:
-        raise ConfigError("no feasible hybrid design found: relax the limits or widen the search")
+        raise ConfigError(f"no feasible {args.law} design found: relax the limits or widen the search")
     with phases.phase("clipped-optimal: LQR front (14 designs) and random-weight sweep (120)"):
-        lqr = lqr_front(problem, np.geomspace(0.05, 20, 14), LqrWeights(rho_mgd=2.0))
-        clipped = clipped_optimal_sweep(problem, seed=args.seed)
+        lqr = lqr_front(semi_active, np.geomspace(0.05, 20, 14), LqrWeights(rho_mgd=2.0))
+        clipped = clipped_optimal_sweep(semi_active, seed=args.seed)
     chosen, improvement = choose_design(front, passive, args.rule)
     with phases.phase(f"direct search of the gains by the {args.rule} rule (differential evolution)"):
         all_round_gains, all_round = best_all_round(problem, passive, seed=args.seed, rule=args.rule,
@@ -195,14 +215,15 @@ def compute(args: argparse.Namespace) -> TuneRun:
     phases.say(f"chosen from the {chosen_from}")
     seeds = [args.seed + 1000 + i for i in range(args.check_seeds)]
     with phases.phase(f"check on {len(seeds)} fresh roads of {args.check_duration:g} s"):
-        check_imp = _check_on_fresh_roads(config, tuple(map(float, chosen_gains)), seeds, args.check_duration)
+        check_imp = _check_on_fresh_roads(problem.config, Control(problem.law, tuple(map(float, chosen_gains))),
+                                          seeds, args.check_duration)
     with phases.phase("the active H2 bound (linearised plant, weights swept)"):
         active = _active_bound(config, args.seed)
     with phases.phase("sensitivity to what the paper left open"):
         sensitivity = _sensitivity(problem, tuple(map(float, chosen_gains)))
     return TuneRun(config, road, args.duration, design, passive, front, lqr, chosen, improvement, all_round_gains,
                    all_round, seeds, check_imp, limits, time.perf_counter() - start, args.rule, chosen_gains,
-                   chosen_from, clipped, active, sensitivity, args.check_duration, args.objectives)
+                   chosen_from, clipped, active, sensitivity, args.check_duration, args.objectives, args.law)
 
 
 def _active_bound(config: PlantConfig, seed: int) -> dict[str, Any]:
@@ -232,27 +253,39 @@ def _sensitivity(problem: TuningProblem, gains: tuple[float, ...]) -> list[dict[
     for label, lim, baseline in variants:
         cfg = replace(config, limits=DamperLimits(tuple(lim.c_min), tuple(lim.c_max), tuple(lim.f_max)))
         hybrid = run(cfg, problem.road, duration=problem.duration, record=False,
-                     control=Control(HYBRID, gains)).overall.as_array()
+                     control=Control(problem.law, gains)).overall.as_array()
         base_cfg = replace(config, params=baseline) if baseline is not None else config
         passive = run(base_cfg, problem.road, duration=problem.duration, record=False).overall.as_array()
         rows.append({"variant": label, **dict(zip(KEYS, map(float, 100 * (1 - hybrid / passive))))})
     return rows
 
 
-def _check_on_fresh_roads(config: PlantConfig, gains: tuple[float, ...], seeds: list[int],
+def _check_on_fresh_roads(config: PlantConfig, control: Control, seeds: list[int],
                           duration: float = 60.0) -> np.ndarray:
-    """Improvement (%) of the chosen gains over passive on fresh C roads of ``duration`` s
-    (seeds not tuned on), from the mean square over the seeds."""
+    """Improvement (%) of the chosen law and gains over passive on fresh C roads of
+    ``duration`` s (seeds not tuned on), from the mean square over the seeds."""
     if not seeds:
         return np.full(4, np.nan)
     check: dict[str, list[np.ndarray]] = {"passive": [], "hybrid": []}
     for s in seeds:
         r = iso8608_profile("C", duration * config.speed, seed=s)
         check["passive"].append(run(config, r, duration=duration, record=False).overall.as_array())
-        check["hybrid"].append(run(config, r, duration=duration, record=False,
-                                   control=Control(HYBRID, gains)).overall.as_array())
+        check["hybrid"].append(run(config, r, duration=duration, record=False, control=control).overall.as_array())
     ms = {k: np.sqrt(np.mean(np.square(v), axis=0)) for k, v in check.items()}
     return 100 * (1 - ms["hybrid"] / ms["passive"])  # type: ignore[no-any-return]
+
+
+def actuator_report(config: PlantConfig, road: RoadProfile, duration: float, control: Control
+                    ) -> list[dict[str, Any]]:
+    """Per damper slot: the law's force RMS (N), the passive damper's on the same road, and the
+    fraction of steps the slot injects power (F v < 0, which a dissipative damper never does)."""
+    law = run(config, road, duration=duration, control=control)
+    passive = run(config, road, duration=duration)
+    assert law.forces is not None and law.velocities is not None and passive.forces is not None
+    return [{"slot": name, "force_rms_N": float(np.sqrt(np.mean(law.forces[:, d] ** 2))),
+             "passive_force_rms_N": float(np.sqrt(np.mean(passive.forces[:, d] ** 2))),
+             "power_injected_fraction": float(np.mean(law.forces[:, d] * law.velocities[:, d] < 0))}
+            for d, name in enumerate(config.model.damper_names)]
 
 
 def summarise(t: TuneRun) -> dict[str, Any]:
@@ -272,6 +305,7 @@ def summarise(t: TuneRun) -> dict[str, Any]:
     improvement = dict(zip(KEYS, map(float, t.improvement)))
     hybrid_rms = t.passive * (1 - t.improvement / 100)
     return {
+        "law": t.law, "actuation": t.law_config.actuation, "actuators": t.actuators,
         "passive_design": t.design, "gains": t.gains, "rule": RULES[t.rule], "rule_id": t.rule,
         "chosen_from": t.chosen_from, "wall_time_s": t.wall,
         "ratio_to_paper": {"chosen": ratio(improvement),
@@ -298,7 +332,8 @@ def summarise(t: TuneRun) -> dict[str, Any]:
 def _markdown(t: TuneRun, res: dict[str, Any]) -> str:
     r = res["ratio_to_paper"]
     active = res["active_bound"]
-    lines = [f"# Hybrid tuning results\n\nChosen by: {res['rule']} (from the {res['chosen_from']}). "
+    lines = [f"# Tuning results: law {t.law} ({res['actuation']} dampers)\n\n"
+             f"Chosen by: {res['rule']} (from the {res['chosen_from']}). "
              f"Constraints met: {res['constraints_met']}. {len(t.front.rms)} front points "
              f"({'four' if t.objectives == 4 else 'two'} objectives); {t.wall:.1f} s.\n",
              "Gains (N s/m): " + ", ".join(f"{k} = {v:.0f}" for k, v in t.gains.items()) + "\n", _table5(res), "",
@@ -306,8 +341,8 @@ def _markdown(t: TuneRun, res: dict[str, Any]) -> str:
              f"{', '.join(map(str, t.check_seeds)) or '-'}), improvement from the mean square over the seeds.\n",
              "Worst ratio of improvement to the paper's improvement over the four indices (1 = Table 5 reached "
              "in every index at once):\n", "| design | ratio |", "|---|---|",
-             f"| hybrid, chosen (tuning road) | {r['chosen']:.3f} |",
-             f"| hybrid, chosen (fresh seeds) | {r['chosen_fresh_seeds']:.3f} |"]
+             f"| {t.law}, chosen (tuning road) | {r['chosen']:.3f} |",
+             f"| {t.law}, chosen (fresh seeds) | {r['chosen_fresh_seeds']:.3f} |"]
     if r["clipped_optimal"] is not None:
         lines.append(f"| clipped-optimal, best of the LQR-weight sweep (tuning road) | {r['clipped_optimal']:.3f} |")
     if active:
@@ -318,6 +353,12 @@ def _markdown(t: TuneRun, res: dict[str, Any]) -> str:
                         "locations can reach it on this model." if active["paper_inside"] else
                         ". The paper's point lies outside the bound: no controller acting at the two damper "
                         "locations reaches it on this model."))
+    if t.actuators:
+        lines += ["\nEach damper slot on the tuning road: its force RMS beside the passive damper's, and how often "
+                  "it injects power (F v < 0: only an actuator can):\n",
+                  "| slot | force RMS (N) | passive damper's (N) | P(F v < 0) |", "|---|---|---|---|"]
+        lines += [f"| {a['slot']} | {a['force_rms_N']:.1f} | {a['passive_force_rms_N']:.1f} | "
+                  f"{a['power_injected_fraction']:.3f} |" for a in t.actuators]
     lines += ["\nSensitivity of the chosen gains' improvement (tuning road, %) to what the paper left open:\n",
               "| variant | SMA | TD | SD | MGD |", "|---|---|---|---|---|"]
     lines += [f"| {row['variant']} | " + " | ".join(f"{row[k]:+.1f}" for k in KEYS) + " |"
@@ -331,15 +372,15 @@ def write_outputs(out: Path, t: TuneRun, res: dict[str, Any]) -> None:
         writer = csv.writer(f)
         writer.writerow(["law", *GAIN_NAMES, "lqr_rho_td", *KEYS, "feasible", "chosen"])
         for i, (g, r) in enumerate(zip(t.front.gains, t.front.rms)):
-            writer.writerow(["hybrid", *g, "", *r, True, i == t.chosen])
+            writer.writerow([t.law, *g, "", *r, True, i == t.chosen])
         for w, r, ok in zip(t.lqr.gains, t.lqr.rms, t.lqr.feasible):
             writer.writerow(["clipped-optimal", *[""] * 5, w, *r, ok, False])
     _plot_front(out / "pareto.png", t)
     _plot_bound(out / "bound.png", t)
-    config = t.config
+    config = t.law_config
     dampers = config.model.damper_names
     traces = []
-    for label, control in (("passive", Control()), ("hybrid", Control(HYBRID, tuple(t.gains.values())))):
+    for label, control in (("passive", Control()), (t.law, t.control)):
         r = run(config, t.road, duration=t.duration, control=control)
         traces.append(Trace(label, r.times, r.outputs, r.times, r.coefficients, dampers))
     plot_time_series(traces, out / "time_response.png", title="Time responses, tuning road (cf. paper Fig. 7)")
@@ -353,6 +394,7 @@ def _main(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
     make_out_dir(args.out)
     t = compute(args)
+    t = replace(t, actuators=actuator_report(t.law_config, t.road, t.duration, t.control))
     res = summarise(t)
     write_outputs(args.out, t, res)
     print(_markdown(t, res))
@@ -363,7 +405,7 @@ def _write_gains(path: Path, gains: dict[str, float], res: dict[str, Any]) -> No
     lqr = LqrWeights(rho_mgd=2.0)
     body = {**{k: round(v, 1) for k, v in gains.items()},
             **dict(zip(LQR_KEYS, (1.0, lqr.rho_mgd, lqr.rho_sd, lqr.r)))}
-    header = (f"# tune: hybrid gains (N s/m) chosen (from the {res['chosen_from']}) by the rule:\n"
+    header = (f"# tune: {res['law']} gains (N s/m) chosen (from the {res['chosen_from']}) by the rule:\n"
               f"#   {res['rule']}\n"
               "# improvements against passive (%), tuning road: "
               + ", ".join(f"{k} {v:.1f}" for k, v in res["improvement"].items())

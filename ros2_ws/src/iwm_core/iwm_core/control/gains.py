@@ -2,7 +2,9 @@
 
 A gains file is flat YAML: the hybrid family's coefficients (``laws.GAIN_NAMES``, N s/m)
 and the clipped-optimal law's LQR weights (``lqr_rho_td``, ``lqr_rho_mgd``, ``lqr_rho_sd``,
-``lqr_r``). ``tune`` writes one; the shipped default is ``config/gains.yaml``.
+``lqr_r``). ``tune`` writes one; the shipped defaults are ``config/gains.yaml`` (tuned for the
+semi-active hybrid law, used by every semi-active law) and ``config/gains_hybrid_ideal.yaml``
+(tuned for hybrid-ideal, ``tune --law hybrid-ideal``): ``default_gains_file`` picks a law's.
 """
 
 from __future__ import annotations
@@ -23,9 +25,17 @@ from iwm_core.physics.simulation import Control
 from iwm_core.physics.spectral import stationary_rms
 from iwm_core.physics.srm import stiffness_summary
 
-__all__ = ["DEFAULT_GAINS_FILE", "GAIN_RANGE", "LQR_KEYS", "ControllerGains", "load_gains", "make_control"]
+__all__ = ["DEFAULT_GAINS_FILE", "GAIN_RANGE", "IDEAL_GAINS_FILE", "LQR_KEYS", "ControllerGains",
+           "default_gains_file", "load_gains", "make_control"]
 
 DEFAULT_GAINS_FILE = CONFIG_DIR / "gains.yaml"
+IDEAL_GAINS_FILE = CONFIG_DIR / "gains_hybrid_ideal.yaml"
+
+
+def default_gains_file(law: str) -> Path:
+    """The shipped gains a law runs by default: hybrid-ideal its own tuned set, every other
+    law the semi-active hybrid's."""
+    return IDEAL_GAINS_FILE if law == "hybrid-ideal" else DEFAULT_GAINS_FILE
 LQR_KEYS = ("lqr_rho_td", "lqr_rho_mgd", "lqr_rho_sd", "lqr_r")
 
 

@@ -17,8 +17,15 @@ every law: ``GAIN_NAMES = (c_sp, c_dp, c_sky1, c_sky2, c_grd)`` (N s/m).
 - hybrid (eq. 35): mu_1 = c_sp + (c_sky1 v_b - c_grd v_a) / v_sp,
   mu_2 = c_dp + (c_sky2 v_s + c_grd v_a) / v_dp.
 - clipped-optimal: an LQR force per damper, u = -K [x; v] - k_z z (see ``lqr``).
+- hybrid-ideal (eq. 33, Fig. 4a, force actuation): eq. 35's numerators as forces, with no
+  dissipativity clip. Each slot is a passive damper (c_sp, c_dp) beside an ideal actuator
+  commanded the virtual dampers' part: F_1 = c_sky1 v_b - c_grd v_a on the suspension,
+  F_2 = c_sky2 v_s + c_grd v_a on the absorber, so the slot's force is eq. 35's
+  mu v = c v + F. Eq. 33 as printed hooks c_sky1 and the axle's c_grd to the inertial frame,
+  which no device between two bodies can do; this is eq. 34 with mu unbounded, what an
+  active device in each slot realises (chosen and documented in docs/science.md).
 
-Every commanded coefficient is ``mu = F_desired / v_rel`` projected onto [c_min, c_max]:
+Every semi-active law's commanded coefficient is ``mu = F_desired / v_rel`` projected onto [c_min, c_max]:
 the damper can only dissipate. Eq. 35 divides by a relative velocity that crosses zero;
 it is regularised as ``F v / (v^2 + V_EPS^2)``, equal to F / v for |v| >> V_EPS and
 bounded by |F| / (2 V_EPS), so no NaN and no spike: near v = 0 the force c v is small
@@ -30,7 +37,16 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from iwm_core.control.law_ids import CLIPPED_OPTIMAL, GAIN_NAMES, GROUNDHOOK, HYBRID, LAW_IDS, PASSIVE, SKYHOOK
+from iwm_core.control.law_ids import (
+    CLIPPED_OPTIMAL,
+    GAIN_NAMES,
+    GROUNDHOOK,
+    HYBRID,
+    HYBRID_IDEAL,
+    LAW_IDS,
+    PASSIVE,
+    SKYHOOK,
+)
 from iwm_core.physics.indices import ABSORBER, AXLE, BODY, STATOR, SUSPENSION
 
 S, A = SUSPENSION, ABSORBER  # damper positions, short for the law formulas below
@@ -40,11 +56,13 @@ __all__ = [
     "GAIN_NAMES",
     "GROUNDHOOK",
     "HYBRID",
+    "HYBRID_IDEAL",
     "LAW_IDS",
     "PASSIVE",
     "SKYHOOK",
     "V_EPS",
     "command_coefficients",
+    "command_dampers",
     "equivalent_coefficient",
 ]
 
@@ -94,7 +112,8 @@ def command_coefficients(law, gains, x, v, z, idx, passive, c_min, c_max, out):
     Parameters
     ----------
     law : int
-        PASSIVE, SKYHOOK, GROUNDHOOK, HYBRID or CLIPPED_OPTIMAL.
+        PASSIVE, SKYHOOK, GROUNDHOOK, HYBRID or CLIPPED_OPTIMAL (a force law's coefficients
+        are ``command_dampers``'s; here any other id leaves ``out`` as it is).
     gains : (g,) float64
         ``GAIN_NAMES`` (N s/m), or the clipped-optimal law's flattened LQR gain.
     x, v : (n,) float64
@@ -134,9 +153,39 @@ def command_coefficients(law, gains, x, v, z, idx, passive, c_min, c_max, out):
         out[S] = _switched(-v_sp * va >= 0.0, c_sp * v_sp - c_grd * va, v_sp, c_min[S], c_max[S])
         if n_damp > 1:
             out[A] = _switched(v_dp * va >= 0.0, c_dp * v_dp + c_grd * va, v_dp, c_min[A], c_max[A])
-    else:  # HYBRID, eq. 35
+    elif law == HYBRID:  # eq. 35
         out[S] = equivalent_coefficient(c_sp * v_sp + c_sky1 * vb - c_grd * va, v_sp, c_min[S], c_max[S])
         if n_damp > 1:
             out[A] = equivalent_coefficient(c_dp * v_dp + c_sky2 * vs + c_grd * va, v_dp,
                                             c_min[A], c_max[A])
 
+
+
+@njit(cache=True, error_model="numpy")
+def command_dampers(law, gains, x, v, z, idx, passive, c_min, c_max, coeff, force):
+    """Write each damper slot's command: its coefficient into ``coeff`` and its actuator
+    force into ``force``.
+
+    Parameters
+    ----------
+    law : int
+        Any law id; the semi-active laws leave ``force`` as it is (zero: they command none).
+    gains, x, v, z, idx, passive, c_min, c_max
+        As ``command_coefficients``.
+    coeff : (dampers,) float64
+        Receives the coefficients (N s/m): within [c_min, c_max] for a semi-active law; for
+        hybrid-ideal the passive dampers beside the actuators, c_sp and c_dp (not clipped:
+        they are not the semi-active dampers).
+    force : (dampers,) float64
+        Receives hybrid-ideal's actuator forces (N, positive pushing the slot's ends apart
+        like a damper's c v): c_sky1 v_b - c_grd v_a and c_sky2 v_s + c_grd v_a.
+    """
+    if law != HYBRID_IDEAL:
+        command_coefficients(law, gains, x, v, z, idx, passive, c_min, c_max, coeff)
+        return
+    vb, va, vs = v[idx[BODY]], v[idx[AXLE]], v[idx[STATOR]]
+    coeff[S] = gains[0]
+    force[S] = gains[2] * vb - gains[4] * va
+    if coeff.shape[0] > 1:
+        coeff[A] = gains[1]
+        force[A] = gains[3] * vs + gains[4] * va

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from iwm_core import paper
 from iwm_core.control.gains import lqr_vector
-from iwm_core.control.law_ids import CLIPPED_OPTIMAL, GAIN_NAMES, HYBRID
+from iwm_core.control.law_ids import CLIPPED_OPTIMAL, GAIN_NAMES, HYBRID, HYBRID_IDEAL
 from iwm_core.control.lqr import LqrWeights
 from iwm_core.physics.limits import Limits
 from iwm_core.physics.plant import PlantConfig
@@ -30,6 +30,7 @@ __all__ = [
     "GAIN_UPPER",
     "PAPER_TARGET",
     "RULES",
+    "SEARCH_BOX",
     "ParetoFront",
     "TuningProblem",
     "best_all_round",
@@ -45,14 +46,19 @@ Array = NDArray[np.float64]
 # virtual skyhook/groundhook coefficients up to what the dampers' c_max can express.
 GAIN_LOWER = np.array([300.0, 200.0, 0.0, 0.0, 0.0])
 GAIN_UPPER = np.array([4000.0, 3000.0, 8000.0, 4000.0, 4000.0])
+# hybrid-ideal's box: its passive dampers need no floor (no semi-active damper's residual
+# damping), its virtual dampers no c_max; the same widths otherwise (assumed)
+SEARCH_BOX = {HYBRID: (GAIN_LOWER, GAIN_UPPER),
+              HYBRID_IDEAL: (np.zeros(5), np.array([4000.0, 3000.0, 8000.0, 4000.0, 4000.0]))}
 
 
 @dataclass(frozen=True)
 class TuningProblem:
-    config: PlantConfig  # passive design with damper limits
+    config: PlantConfig  # passive design with damper limits (and the law's actuation)
     road: RoadProfile
     duration: float  # s
     limits: Limits
+    law: int = HYBRID  # the law tuned: HYBRID or HYBRID_IDEAL (one gain vector, GAIN_NAMES)
 
     def simulate(self, controls: list[Control]) -> Array:
         """Run the tuning road once per control.
@@ -74,8 +80,13 @@ class TuningProblem:
     def passive(self) -> Array:
         return np.asarray(self.simulate([Control()])[0], dtype=np.float64)
 
+    @property
+    def box(self) -> tuple[Array, Array]:
+        """The gains' search box (N s/m), lower and upper."""
+        return SEARCH_BOX[self.law]
+
     def hybrid(self, gains: Array) -> Array:
-        """The hybrid law's RMS for gain vectors.
+        """The tuned law's RMS for gain vectors.
 
         Parameters
         ----------
@@ -87,7 +98,7 @@ class TuningProblem:
         (B, 4) ndarray
             RMS of SMA, TD, SD, MGD; inf for failed runs.
         """
-        return self.simulate([Control(HYBRID, tuple(map(float, g))) for g in np.atleast_2d(gains)])
+        return self.simulate([Control(self.law, tuple(map(float, g))) for g in np.atleast_2d(gains)])
 
     def constraints(self, rms: Array) -> Array:
         """The design constraints of RMS rows, g <= 0 feasible.
@@ -156,8 +167,8 @@ def tune_hybrid(problem: TuningProblem, *, population: int = 60, generations: in
 
     class _Eq36(Problem):  # type: ignore[misc]
         def __init__(self) -> None:
-            super().__init__(n_var=len(GAIN_NAMES), n_obj=objectives, n_ieq_constr=2, xl=GAIN_LOWER,
-                             xu=GAIN_UPPER)
+            super().__init__(n_var=len(GAIN_NAMES), n_obj=objectives, n_ieq_constr=2, xl=problem.box[0],
+                             xu=problem.box[1])
 
         def _evaluate(self, x: Array, out: dict[str, Array], *args: object, **kwargs: object) -> None:
             rms = problem.hybrid(x)
@@ -323,7 +334,8 @@ def best_all_round(problem: TuningProblem, passive: Array, *, evaluations: int =
     """
     from scipy.optimize import differential_evolution
 
-    d = GAIN_LOWER.size
+    lower, upper = problem.box
+    d = lower.size
     popsize = 8
     maxiter = max(1, evaluations // (popsize * d) - 1)
     runs = [0]  # evaluated so far, what progress reports (as run_differential_evolution counts)
@@ -339,7 +351,7 @@ def best_all_round(problem: TuningProblem, passive: Array, *, evaluations: int =
         if progress is not None:
             progress(runs[0], (maxiter + 1) * popsize * d)
 
-    result = differential_evolution(score, list(zip(GAIN_LOWER, GAIN_UPPER)), popsize=popsize, maxiter=maxiter,
+    result = differential_evolution(score, list(zip(lower, upper)), popsize=popsize, maxiter=maxiter,
                                     tol=0.0, seed=seed, polish=False, vectorized=True, updating="deferred",
                                     callback=callback)
     rms = problem.hybrid(result.x[None])[0]

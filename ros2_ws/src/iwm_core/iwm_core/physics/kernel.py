@@ -4,9 +4,10 @@
 many parameter sets at once (one thread per candidate block) by calling the same step.
 
 Sampled-data conventions, shared by every caller:
-- the damper coefficients are held over a step (zero-order hold, as a real semi-active
-  damper driven by a 1 kHz controller), the damper force is c * relative velocity,
-  limited to |F| <= f_max;
+- the damper commands are held over a step (zero-order hold, as a real semi-active
+  damper driven by a 1 kHz controller): a slot's force is c * relative velocity + u, with
+  c the coefficient and u the actuator force (0 for a semi-active damper), limited to
+  |F| <= f_max;
 - the road height is linear between the samples at the step's ends (first-order hold);
 - the radial force follows the rotor angle continuously (evaluated at every RK4 stage).
 
@@ -20,7 +21,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
-from iwm_core.control.laws import PASSIVE, command_coefficients
+from iwm_core.control.laws import PASSIVE, command_dampers
 from iwm_core.physics.indices import AXLE, BODY, ROTOR, STATOR, TYRE
 
 __all__ = ["GAP_CLOSED", "NOT_FINITE", "N_OUTPUTS", "OK", "BatchControl", "BatchPhysics", "BatchRecord",
@@ -83,14 +84,18 @@ class BatchControl(NamedTuple):
 class BatchRecord(NamedTuple):
     """What ``run_batch`` writes: ``sums[b, s, o]`` the sum of squares of output o over
     segment s (steps up to ``segment_ends[s]``, exclusive); ``outputs[b]``/``coeffs[b]`` the
-    per-step outputs and commanded coefficients when their second axis has length n_steps
-    (length 0: not recorded); ``status[b]`` the status code; ``steps_done[b]`` the steps taken
-    (a failed step counts: its outputs at the step's start are valid)."""
+    per-step outputs and commanded coefficients, ``forces[b]``/``velocities[b]`` each slot's
+    force (N, limited) and relative velocity (m/s) at the step's start, all when their second
+    axis has length n_steps (length 0: not recorded); ``status[b]`` the status code;
+    ``steps_done[b]`` the steps taken (a failed step counts: its outputs at the step's start
+    are valid)."""
 
     segment_ends: np.ndarray
     sums: np.ndarray
     outputs: np.ndarray
     coeffs: np.ndarray
+    forces: np.ndarray
+    velocities: np.ndarray
     status: np.ndarray
     steps_done: np.ndarray
 
@@ -131,7 +136,7 @@ def radial_pull(eps, t, p):
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST)
-def _accelerations(w, pos, vel, acc, z, t, coeff, p):
+def _accelerations(w, pos, vel, acc, z, t, coeff, push, p):
     """Accelerations (m/s^2) into row ``acc`` of ``w`` from positions/velocities in rows
     ``pos``/``vel``, for the ``Physics`` ``p``. Rows, not views: a view costs reference
     counting on every call. Element lists, not matrices: a 5-DOF chain has 5 springs, not
@@ -150,7 +155,7 @@ def _accelerations(w, pos, vel, acc, z, t, coeff, p):
     for d in range(p.damper_ends.shape[0]):
         upper = p.damper_ends[d, 0]
         lower = p.damper_ends[d, 1]
-        force = coeff[d] * (w[vel, upper] - w[vel, lower])
+        force = coeff[d] * (w[vel, upper] - w[vel, lower]) + push[d]
         if force > p.force_limit[d]:
             force = p.force_limit[d]
         elif force < -p.force_limit[d]:
@@ -170,7 +175,7 @@ def _accelerations(w, pos, vel, acc, z, t, coeff, p):
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST)
-def rk4_step(x, v, z0, z1, t, dt, coeff, p, work):
+def rk4_step(x, v, z0, z1, t, dt, coeff, push, p, work):
     """Advance positions ``x`` and velocities ``v`` (n each) in place by ``dt`` (s) from ``t``.
 
     Parameters
@@ -183,6 +188,9 @@ def rk4_step(x, v, z0, z1, t, dt, coeff, p, work):
         Time (s) at the start of the step, step (s).
     coeff : (dampers,) float64
         Damper coefficients (N s/m), held over the step.
+    push : (dampers,) float64
+        Actuator forces (N) beside the dampers, held over the step: zeros for semi-active
+        dampers (c v + 0.0 is c v to the last bit).
     p : Physics
         The parameter set's arrays.
     work : (9, n) float64
@@ -202,19 +210,19 @@ def rk4_step(x, v, z0, z1, t, dt, coeff, p, work):
         work[8, i] = x[i]
         work[4, i] = x[i]
         work[5, i] = v[i]
-    s = _accelerations(work, 4, 5, 0, z0, t, coeff, p)
+    s = _accelerations(work, 4, 5, 0, z0, t, coeff, push, p)
     for i in range(n):
         work[4, i] = x[i] + half * v[i]
         work[6, i] = v[i] + half * work[0, i]
-    s |= _accelerations(work, 4, 6, 1, zm, t + half, coeff, p)
+    s |= _accelerations(work, 4, 6, 1, zm, t + half, coeff, push, p)
     for i in range(n):
         work[4, i] = x[i] + half * work[6, i]
         work[7, i] = v[i] + half * work[1, i]
-    s |= _accelerations(work, 4, 7, 2, zm, t + half, coeff, p)
+    s |= _accelerations(work, 4, 7, 2, zm, t + half, coeff, push, p)
     for i in range(n):
         work[4, i] = x[i] + dt * work[7, i]
         work[5, i] = v[i] + dt * work[2, i]
-    s |= _accelerations(work, 4, 5, 3, z1, t + dt, coeff, p)
+    s |= _accelerations(work, 4, 5, 3, z1, t + dt, coeff, push, p)
     sixth = dt / 6.0
     total = 0.0
     for i in range(n):
@@ -255,11 +263,11 @@ def _candidate(bp, b):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _command(k, law, g_b, x, v, road, idx, p_b, lo_b, hi_b, coeff, history, delay_steps):
-    """The law's coefficients for step ``k`` into ``coeff``, from the state ``delay_steps`` old
-    (kept in the ring buffer ``history`` of measured (x, v, z))."""
+def _command(k, law, g_b, x, v, road, idx, p_b, lo_b, hi_b, coeff, push, history, delay_steps):
+    """The law's coefficients (and actuator forces) for step ``k`` into ``coeff`` (``push``),
+    from the state ``delay_steps`` old (kept in the ring buffer ``history`` of measured (x, v, z))."""
     if delay_steps == 0:
-        command_coefficients(law, g_b, x, v, road[k], idx, p_b, lo_b, hi_b, coeff)
+        command_dampers(law, g_b, x, v, road[k], idx, p_b, lo_b, hi_b, coeff, push)
         return
     n = x.shape[0]
     slot = k % (delay_steps + 1)
@@ -268,7 +276,7 @@ def _command(k, law, g_b, x, v, road, idx, p_b, lo_b, hi_b, coeff, history, dela
         history[slot, n + i] = v[i]
     history[slot, 2 * n] = road[k]
     old = history[(k - delay_steps) % (delay_steps + 1) if k >= delay_steps else 0]
-    command_coefficients(law, g_b, old[:n], old[n:2 * n], old[2 * n], idx, p_b, lo_b, hi_b, coeff)
+    command_dampers(law, g_b, old[:n], old[n:2 * n], old[2 * n], idx, p_b, lo_b, hi_b, coeff, push)
 
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=_FAST)
@@ -300,6 +308,7 @@ def run_batch(state0, roads, road_of, dt, physics, control, record):
     # the record's arrays taken out before the parallel loop: numba's parfor lowering
     # dropped stores through a tuple's attribute inside prange (steps_done stayed 0)
     ends, sums, rec_out, rec_c = record.segment_ends, record.sums, record.outputs, record.coeffs
+    rec_f, rec_v = record.forces, record.velocities
     status, steps_done = record.status, record.steps_done
     recording = rec_out.shape[1] == n_steps
     laws, delay_steps = control.law, control.delay_steps
@@ -311,6 +320,7 @@ def run_batch(state0, roads, road_of, dt, physics, control, record):
         v = state0[b, n:].copy()
         work = np.empty((9, n))
         coeff = control.passive[b].copy()
+        push = np.zeros(n_damp)
         outs = np.empty(N_OUTPUTS)
         history = np.zeros((delay_steps + 1, 2 * n + 1))
         # per-candidate views, taken once: a view per step costs reference counting
@@ -322,8 +332,13 @@ def run_batch(state0, roads, road_of, dt, physics, control, record):
         done = 0
         for k in range(n_steps):
             if law != PASSIVE or k == 0:  # passive: constant coefficients, set at k = 0
-                _command(k, law, g_b, x, v, road, p.idx, p_b, lo_b, hi_b, coeff, history, delay_steps)
-            st = rk4_step(x, v, road[k], road[k + 1], k * dt, dt, coeff, p, work)
+                _command(k, law, g_b, x, v, road, p.idx, p_b, lo_b, hi_b, coeff, push, history, delay_steps)
+            if recording:
+                for d in range(n_damp):
+                    rel = v[p.damper_ends[d, 0]] - v[p.damper_ends[d, 1]]
+                    rec_v[b, k, d] = rel
+                    rec_f[b, k, d] = min(max(coeff[d] * rel + push[d], -p.force_limit[d]), p.force_limit[d])
+            st = rk4_step(x, v, road[k], road[k + 1], k * dt, dt, coeff, push, p, work)
             step_outputs(work, road[k], p.idx, outs)
             while seg < ends.shape[0] - 1 and k >= ends[seg]:
                 seg += 1

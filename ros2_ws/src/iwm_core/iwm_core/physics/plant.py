@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from iwm_core.control.law_ids import ACTUATIONS, FORCE, SEMI_ACTIVE
 from iwm_core.errors import ConfigError, SimulationError
 from iwm_core.lazy import lazy_module
 from iwm_core.physics.models import LumpedModel, bearing_stiffness, build_model
@@ -50,15 +51,23 @@ class DamperLimits:
 
 @dataclass(frozen=True)
 class PlantConfig:
-    """Everything that defines a plant run except the road and the damper commands."""
+    """Everything that defines a plant run except the road and the damper commands.
+
+    ``actuation`` is what a damper slot is: ``"semi-active"``, a damper commanded a
+    coefficient (clipped to [c_min, c_max]); ``"force"``, a passive damper commanded its
+    coefficient (>= 0) beside an ideal actuator commanded a force. Either way the slot's force
+    c v + u is limited to f_max."""
 
     params: SuspensionParameters
     srm: SrmParameters | None  # None: radial force off
     speed: float  # m/s
     dt: float = 1e-3  # s
     limits: DamperLimits | None = None
+    actuation: str = SEMI_ACTIVE
 
     def __post_init__(self) -> None:
+        if self.actuation not in ACTUATIONS:
+            raise ConfigError(f"actuation = {self.actuation!r}: must be one of {', '.join(ACTUATIONS)}")
         if not np.isfinite(self.speed) or self.speed <= 0:
             raise ConfigError(f"speed = {self.speed!r} m/s: must be > 0")
         if not np.isfinite(self.dt) or not 0 < self.dt <= 0.01:
@@ -186,12 +195,14 @@ class PlantOutputs:
 @dataclass(frozen=True)
 class DamperStep:
     """What the dampers did over one step (one entry per damper): the coefficient applied
-    after clipping to [c_min, c_max] (N s/m), the relative velocity at the step's start
-    (m/s, upper end minus lower end) and the force there, limited to f_max (N)."""
+    after clipping (N s/m), the relative velocity at the step's start (m/s, upper end minus
+    lower end), the slot's force there, c v + u limited to f_max (N), and the actuator force
+    u commanded (N, zero for semi-active dampers)."""
 
     coefficients: Array
     velocities: Array
     forces: Array
+    pushes: Array
 
 
 class Plant:
@@ -220,6 +231,7 @@ class Plant:
         self._x, self._v = self.state[:n], self.state[n:]  # views: the kernel updates state
         self.steps = 0
         self.applied = self.arrays.passive.copy()  # N s/m, the coefficients of the last step
+        self.pushed = np.zeros_like(self.applied)  # N, its actuator forces
         self._before = self.state.copy()
 
     @property
@@ -232,17 +244,20 @@ class Plant:
         a = self.arrays
         v = self._before[a.inv_mass.size:]
         rel = v[a.damper_ends[:, 0]] - v[a.damper_ends[:, 1]]
-        return DamperStep(self.applied, rel, np.clip(self.applied * rel, -a.force_limit, a.force_limit))
+        force = np.clip(self.applied * rel + self.pushed, -a.force_limit, a.force_limit)
+        return DamperStep(self.applied, rel, force, self.pushed)
 
     def warm_up(self) -> None:
         """One step thrown away, so that loading the compiled kernel (hundreds of ms) happens
         before a real-time loop starts, not in its first step."""
         state, steps = self.state.copy(), self.steps
-        self.step(state[0], state[0], self.arrays.passive)
+        self.step(state[0], state[0], self.arrays.passive,
+                  np.zeros_like(self.arrays.passive) if self.config.actuation == FORCE else None)
         self.state[:] = state
         self.steps = steps
 
-    def step(self, road_now: float, road_next: float, coefficients: Array) -> PlantOutputs:
+    def step(self, road_now: float, road_next: float, coefficients: Array,
+             forces: Array | None = None) -> PlantOutputs:
         """Advance one ``dt``.
 
         Parameters
@@ -250,7 +265,11 @@ class Plant:
         road_now, road_next : float
             Road height (m) at the step's start and end; linear in between.
         coefficients : (dampers,) array_like
-            Damper coefficients (N s/m), clipped to [c_min, c_max] and held over the step.
+            Damper coefficients (N s/m), held over the step: clipped to [c_min, c_max]
+            (semi-active) or to >= 0 (force actuation, the passive dampers beside the actuators).
+        forces : (dampers,) array_like, optional
+            Actuator forces (N), held over the step; only with ``actuation`` "force" (a
+            semi-active plant refuses them with ConfigError), default none.
 
         Returns
         -------
@@ -259,17 +278,27 @@ class Plant:
             state stops being finite; the state is then left as it was.
         """
         a = self.arrays
-        coeff = np.clip(np.asarray(coefficients, float), a.c_min, a.c_max)
+        if self.config.actuation == FORCE:
+            coeff = np.maximum(np.asarray(coefficients, float), 0.0)
+            push = np.zeros_like(coeff) if forces is None else np.asarray(forces, float)
+            if push.shape != coeff.shape:
+                raise ConfigError(f"forces: one per damper slot ({coeff.size}), got shape {push.shape}")
+        elif forces is not None:
+            raise ConfigError("forces commanded to semi-active dampers: a force command needs the plant's "
+                              "actuation to be 'force'")
+        else:
+            coeff = np.clip(np.asarray(coefficients, float), a.c_min, a.c_max)
+            push = self.pushed
         before = self.state.copy()
         t = self.time
-        status = kernel.rk4_step(self._x, self._v, road_now, road_next, t, self.config.dt, coeff,
+        status = kernel.rk4_step(self._x, self._v, road_now, road_next, t, self.config.dt, coeff, push,
                                  self._physics, self._work)
         if status != kernel.OK:
             self.state[:] = before
             reason = "air gap closed" if status == kernel.GAP_CLOSED else "state not finite"
             raise SimulationError(f"plant step at t = {t:.3f} s failed: {reason}")
         kernel.step_outputs(self._work, road_now, a.idx, self._outs)
-        self.applied, self._before = coeff, before
+        self.applied, self.pushed, self._before = coeff, push, before
         self.steps += 1
         sma, td, sd, mgd = (float(o) for o in self._outs)
         return PlantOutputs(t, sma, td, sd, mgd)

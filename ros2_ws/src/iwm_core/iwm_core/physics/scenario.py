@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
+from iwm_core.control.law_ids import actuation_of
 from iwm_core.errors import ConfigError
 from iwm_core.physics.limits import Limits, load_damper_limits, load_limits
 from iwm_core.physics.parameters import SuspensionParameters, apply_overrides, default_parameters, read_flat_overrides
@@ -13,7 +14,7 @@ from iwm_core.physics.roads import PAPER_DRIVE, ROAD_CLASSES, DriveSegment, Road
 from iwm_core.physics.simulation import Segment, segments_for
 from iwm_core.physics.srm import SRM_OVERRIDE_KEYS, SrmParameters, load_srm_parameters
 
-__all__ = ["MODELS", "ROADS", "BuiltScenario", "Scenario", "build_scenario", "design_values",
+__all__ = ["MODELS", "ROADS", "BuiltScenario", "Scenario", "build_scenario", "design_values", "for_law",
            "plant_and_limits", "split_overrides"]
 
 MODELS = ("traditional", "dva")
@@ -94,6 +95,14 @@ def split_overrides(model: str, overrides: dict[str, float]
 def with_damper_limits(config: PlantConfig) -> PlantConfig:
     """The same plant with the semi-active dampers' ranges of dampers.yaml."""
     return replace(config, limits=load_damper_limits(config.model.damper_names))
+
+
+def for_law(config: PlantConfig, law: str) -> PlantConfig:
+    """The plant a named law runs on: passive as it is; a semi-active law with the dampers'
+    ranges of dampers.yaml; a force law on force-actuated slots, limited to the same f_max."""
+    if law == "passive":
+        return config
+    return replace(with_damper_limits(config), actuation=actuation_of(law))
 
 
 def node_plant_config(model: str, params_file: str, speed_kmh: float, radial_force: bool, dt: float = 1e-3,

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from iwm_core.control.law_ids import PASSIVE
+from iwm_core.control.law_ids import LAW_IDS, PASSIVE, actuation_of
 from iwm_core.errors import ConfigError
 from iwm_core.lazy import lazy_module
 from iwm_core.physics.metrics import PerformanceRms
@@ -22,7 +22,7 @@ if TYPE_CHECKING:
 else:  # numba and the compiled kernel load on the first step, not on import (see iwm_core.lazy)
     kernel = lazy_module("iwm_core.physics.kernel")
 
-__all__ = ["BatchResult", "RunResult", "Segment", "run", "run_batch", "run_mixed", "segments_for"]
+__all__ = ["BatchResult", "RunResult", "Segment", "check_actuation", "run", "run_batch", "run_mixed", "segments_for"]
 
 Array = NDArray[np.float64]
 
@@ -72,6 +72,8 @@ class RunResult:
     coefficients: Array  # (n_steps, n_dampers) commanded (N s/m)
     status: int  # kernel.OK, GAP_CLOSED or NOT_FINITE
     steps_done: int  # steps taken; the recorded signals stop there on a failure
+    forces: Array | None = None  # (n_steps, n_dampers) each slot's force at t_k (N, limited to f_max)
+    velocities: Array | None = None  # (n_steps, n_dampers) its relative velocity at t_k (m/s)
 
     @property
     def failure_time(self) -> float | None:
@@ -123,9 +125,25 @@ def _road_samples(road: RoadProfile | Array, speed: float, dt: float, n_steps: i
     return samples
 
 
+def check_actuation(configs: Sequence[PlantConfig], control: Sequence[Control]) -> None:
+    """Refuse a law on damper slots of another kind: a force law needs ``actuation`` "force",
+    a semi-active law a semi-active plant (passive runs on either).
+
+    Parameters
+    ----------
+    configs, control : sequences of PlantConfig and Control
+        One of each per run.
+    """
+    names = {v: k for k, v in LAW_IDS.items()}
+    for config, c in zip(configs, control):
+        if c.law != PASSIVE and actuation_of(c.law) != config.actuation:
+            raise ConfigError(f"law {names.get(c.law, c.law)} commands {actuation_of(c.law)} slots; the plant's "
+                              f"actuation is {config.actuation}")
+
+
 def _execute(arrays: Sequence[KernelArrays], roads: Array, road_of: NDArray[np.int64], dt: float,
              segments: tuple[Segment, ...], control: Sequence[Control], record: bool
-             ) -> tuple[Array, Array, NDArray[np.int64], NDArray[np.int64], Array, Array]:
+             ) -> tuple[Array, Array, NDArray[np.int64], NDArray[np.int64], Array, Array, Array, Array]:
     """The kernel batch: candidate b with ``arrays[b]`` and ``control[b]`` on ``roads[road_of[b]]``."""
     n_steps = roads.shape[1] - 1
     first = arrays[0]
@@ -150,13 +168,15 @@ def _execute(arrays: Sequence[KernelArrays], roads: Array, road_of: NDArray[np.i
     rec_len = n_steps if record else 0
     rec_out = np.zeros((n_cand, rec_len, kernel.N_OUTPUTS))
     rec_c = np.zeros((n_cand, rec_len, n_damp))
+    rec_f = np.zeros((n_cand, rec_len, n_damp))
+    rec_v = np.zeros((n_cand, rec_len, n_damp))
     status = np.zeros(n_cand, dtype=np.int64)
     steps_done = np.zeros(n_cand, dtype=np.int64)
     ends = np.array([s.end for s in segments], dtype=np.int64)
     laws = np.array([c.law for c in control], dtype=np.int64)
     batch_control = kernel.BatchControl(laws, gains, delays.pop(), _stack(arrays, "passive"),
                                         _stack(arrays, "c_min"), _stack(arrays, "c_max"))
-    written = kernel.BatchRecord(ends, sums, rec_out, rec_c, status, steps_done)
+    written = kernel.BatchRecord(ends, sums, rec_out, rec_c, rec_f, rec_v, status, steps_done)
     kernel.run_batch(state0, roads, road_of, dt, _batch_physics(arrays), batch_control, written)
     lengths = np.array([s.end - s.start for s in segments], float)
     seg_rms = np.sqrt(sums / lengths[None, :, None])
@@ -164,7 +184,7 @@ def _execute(arrays: Sequence[KernelArrays], roads: Array, road_of: NDArray[np.i
     failed = status != kernel.OK
     seg_rms[failed] = np.inf
     overall[failed] = np.inf
-    return seg_rms, overall, status, steps_done, rec_out, rec_c
+    return seg_rms, overall, status, steps_done, rec_out, rec_c, rec_f, rec_v
 
 
 def run(config: PlantConfig, road: RoadProfile | Array, *, duration: float,
@@ -197,12 +217,14 @@ def run(config: PlantConfig, road: RoadProfile | Array, *, duration: float,
     n_steps = int(round(duration / config.dt))
     samples = _road_samples(road, config.speed, config.dt, n_steps)
     segs = segments or (Segment("all", 0, n_steps),)
+    check_actuation([config], [control])
     arrays = KernelArrays.from_config(config)
-    seg_rms, overall, status, done, rec_out, rec_c = _execute([arrays], samples[None, :], np.zeros(1, np.int64),
-                                                              config.dt, segs, [control], record)
+    seg_rms, overall, status, done, rec_out, rec_c, rec_f, rec_v = _execute(
+        [arrays], samples[None, :], np.zeros(1, np.int64), config.dt, segs, [control], record)
+    n = done[0]
     return RunResult(config.dt, segs, tuple(PerformanceRms.from_array(r) for r in seg_rms[0]),
-                     PerformanceRms.from_array(overall[0]), rec_out[0, :done[0]],
-                     rec_c[0, :done[0]], int(status[0]), int(done[0]))
+                     PerformanceRms.from_array(overall[0]), rec_out[0, :n], rec_c[0, :n], int(status[0]), int(n),
+                     rec_f[0, :n] if record else None, rec_v[0, :n] if record else None)
 
 
 def run_batch(config: PlantConfig, candidates: Sequence[SuspensionParameters],
@@ -277,6 +299,7 @@ def run_mixed(configs: Sequence[PlantConfig], roads: Array, road_of: Sequence[in
     ctrl = list(controls) if controls is not None else [Control()] * len(arrays)
     if len(ctrl) != len(arrays) or len(road_of) != len(arrays):
         raise ConfigError(f"batch: {len(arrays)} runs, {len(ctrl)} controls and {len(road_of)} road indices")
-    seg_rms, overall, status, _, _, _ = _execute(arrays, samples, np.asarray(road_of, dtype=np.int64), dt, segs,
+    check_actuation(configs, ctrl)
+    seg_rms, overall, status, *_ = _execute(arrays, samples, np.asarray(road_of, dtype=np.int64), dt, segs,
                                                  ctrl, False)
     return BatchResult(seg_rms, overall, status)
