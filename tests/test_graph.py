@@ -15,7 +15,8 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
 from iwm_controller.controller_node import ControllerNode
-from iwm_core.control.gains import load_gains, make_control
+from iwm_core.control.gains import default_gains_file, load_gains, make_control
+from iwm_core.control.law_ids import actuation_of
 from iwm_core.graph import TOPIC_COMMAND
 from iwm_core.physics.limits import load_damper_limits
 from iwm_core.physics.parameters import default_parameters
@@ -136,10 +137,44 @@ def test_realtime_graph_in_one_process_keeps_time_and_accounts_for_every_step(co
 def _offline_rms(controller: str, duration: float, seed: int = 3) -> np.ndarray:
     params = default_parameters("dva")
     config = PlantConfig(params, load_srm_parameters(), SPEED_KMH / 3.6,
-                         limits=load_damper_limits(("suspension", "absorber")))
+                         limits=load_damper_limits(("suspension", "absorber")), actuation=actuation_of(controller))
     road = drive_profile((DriveSegment("C", duration),), config.speed, seed=seed)
-    result = run(config, road, duration=duration, control=make_control(controller, load_gains(), config))
+    gains = load_gains(default_gains_file(controller))
+    result = run(config, road, duration=duration, control=make_control(controller, gains, config))
     return result.overall.as_array()
+
+
+def test_lockstep_force_actuation_reproduces_the_offline_ideal_hybrid(context: Context) -> None:
+    # the plant of force actuation and the hybrid-ideal controller: commands of coefficients
+    # and forces on the wire, the same steps as the offline run
+    duration = 1.0
+    executor, plant, nodes = _graph(context, [Parameter("mode", value="lockstep"),
+                                              Parameter("actuation", value="force")], "hybrid-ideal", duration)
+    try:
+        run_plant(executor, plant, timeout=60.0)
+        assert plant.finished and plant.failed is None and plant.refused_to_start is None
+        assert plant.timing.refused == 0
+        online = plant.rms.value().as_array()
+        pushed = plant.plant.damper_step().pushes
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        executor.shutdown()
+    assert np.all(pushed != 0.0)  # the actuators were commanded
+    np.testing.assert_allclose(online, _offline_rms("hybrid-ideal", duration), rtol=1e-12)
+
+
+def test_a_force_law_for_semi_active_dampers_refuses_the_start(context: Context) -> None:
+    executor, plant, nodes = _graph(context, [Parameter("mode", value="lockstep")], "hybrid-ideal", 0.2)
+    try:
+        run_plant(executor, plant, timeout=30.0)
+        assert not plant.started
+        assert plant.refused_to_start is not None
+        assert "runs actuation = force, the plant semi-active" in plant.refused_to_start, plant.refused_to_start
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        executor.shutdown()
 
 
 def test_refused_commands_never_override_the_valid_stream(context: Context) -> None:

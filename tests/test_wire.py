@@ -17,6 +17,7 @@ from iwm_msgs_py.interfaces import (
     DamperCommand,
     PlantState,
     RoadChunk,
+    command_from_msg,
     command_to_msg,
     command_wire,
     outputs_wire,
@@ -121,3 +122,25 @@ def test_diagnostic_array_bytes() -> None:
     assert [s.level for s in msg.status] == [b"\x02", b"\x00"]
     assert msg.status[0].hardware_id == "/fl/iwm_plant" and msg.status[0].values[1].value == "µs"
     assert msg.status[1].values == []
+
+
+def test_a_command_names_its_kind_and_a_plant_refuses_the_other() -> None:
+    from iwm_core.loop.policy import CommandRefusedError
+    from iwm_plant.inputs import decode_command
+
+    dampers = ("suspension", "absorber")
+    me = "/iwm_controller"
+    force = DamperCommand(7_000_000, dampers, (268.0, 1407.0), me, (-55.5, 12.25))
+    semi = DamperCommand(7_000_000, dampers, (1500.0, 900.0), me)
+    assert command_from_msg(deserialize_message(serialize_message(command_to_msg(force, me)), JointState)) == force
+    force_bytes = command_wire(dampers, me, "force").encode(force.stamp_ns, position=force.coefficients,
+                                                             effort=force.forces)
+    semi_bytes = command_wire(dampers, me).encode(semi.stamp_ns, effort=semi.coefficients)
+    assert command_from_msg(deserialize_message(force_bytes, JointState)) == force  # the fast layout is the message
+    stamp, values = decode_command(force_bytes, command_wire(dampers, me, "force"), me, dampers, "force")
+    assert stamp == force.stamp_ns and list(values) == [268.0, 1407.0, -55.5, 12.25]
+    with pytest.raises(CommandRefusedError, match=r"a force command \(position: N s/m, effort: N\) to semi-active "
+                                                  r"dampers: the plant's actuation is semi-active"):
+        decode_command(force_bytes, command_wire(dampers, me), me, dampers, "semi-active")
+    with pytest.raises(CommandRefusedError, match=r"a semi-active command \(effort: N s/m\) to force dampers"):
+        decode_command(semi_bytes, command_wire(dampers, me, "force"), me, dampers, "force")

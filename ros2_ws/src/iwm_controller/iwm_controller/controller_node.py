@@ -1,5 +1,8 @@
 """Controller node: body, stator and axle velocities (and, for the LQR law, the full state)
-in; clipped damper coefficients out, computed by the same law function as offline runs.
+in; clipped damper coefficients out (hybrid-ideal: the passive dampers' coefficients and the
+actuators' forces, for a plant of force actuation), computed by the same law function as
+offline runs. A law's actuation is fixed for the node's life: a run-time change to a law of
+the other kind is refused (its plant could not apply it).
 
 Each command carries the stamp of the state it answers and the controller's name. States
 and commands travel as pre-serialised JointStates (``iwm_msgs_py.wire``): a state of the
@@ -24,14 +27,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
 from sensor_msgs.msg import JointState
 
-from iwm_core.control.gains import DEFAULT_GAINS_FILE, GAIN_RANGE, ControllerGains, load_gains, make_control
-from iwm_core.control.law_ids import GAIN_NAMES, LAW_IDS
+from iwm_core.control.gains import GAIN_RANGE, ControllerGains, default_gains_file, load_gains, make_control
+from iwm_core.control.law_ids import GAIN_NAMES, LAW_IDS, SEMI_ACTIVE, actuation_of
 from iwm_core.errors import ConfigError
 from iwm_core.graph import CONTROLLER_REPORT, TOPIC_COMMAND, TOPIC_DIAGNOSTICS, TOPIC_STATE
 from iwm_core.lazy import lazy_module
@@ -78,8 +82,9 @@ class ControllerNodeConfig:
 
 PARAMETERS = (
     Param("controller", "hybrid", "control law", choices=tuple(LAW_IDS), dynamic=True),
-    Param("gains_file", str(DEFAULT_GAINS_FILE), "flat YAML of the law's gains (tune writes one); the "
-                                                 "c_* parameters start from it"),
+    Param("gains_file", "", "flat YAML of the law's gains (tune writes one; empty: the law's shipped tuned "
+                            "gains, config/gains_hybrid_ideal.yaml for hybrid-ideal, config/gains.yaml for the "
+                            "others); the c_* parameters start from it"),
     MODEL, PARAMS_FILE, SPEED_KMH, RADIAL_FORCE,  # the design model (LQR, clipping): the plant's
     RT_PRIORITY, CPU,
     Param("plant_node", "iwm_plant", "the node whose states are answered (its name, resolved in the controller's "
@@ -108,11 +113,13 @@ class ControllerNode(Node):
     def __init__(self, **kwargs: object) -> None:
         super().__init__("iwm_controller", **kwargs)  # type: ignore[arg-type]
         self.cfg = declare_parameters(self)
+        self.actuation = actuation_of(self.cfg.controller)
         config = node_plant_config(self.cfg.model, self.cfg.params_file, self.cfg.speed_kmh,
-                                   self.cfg.radial_force)
+                                   self.cfg.radial_force, actuation=self.actuation)
         model = config.model
         self.config = config
-        file_gains = load_gains(Path(self.cfg.gains_file))
+        file_gains = load_gains(Path(self.cfg.gains_file) if self.cfg.gains_file
+                                else default_gains_file(self.cfg.controller))
         self.gain_specs = gain_parameters(file_gains)
         for spec in self.gain_specs:
             declare_one(self, spec)
@@ -127,15 +134,17 @@ class ControllerNode(Node):
         self.c_min, self.c_max = arrays.c_min, arrays.c_max
         self.gains = np.array(self.control.gains if self.control.gains else (0.0,), dtype=float)
         self.out = np.zeros(len(self.dampers))
+        self.push = np.zeros(len(self.dampers))  # N, the actuators' forces (force actuation)
         n = len(self.bodies)
         self._x, self._v = np.zeros(n), np.zeros(n)
         self.plant_name = self.cfg.plant_node if self.cfg.plant_node.startswith("/") else \
             f"{self.get_namespace().rstrip('/')}/{self.cfg.plant_node}"
         self._state_wire = state_wire(self.bodies, source=self.plant_name)
-        self._command_wire = command_wire(self.dampers, source=self.get_fully_qualified_name())
+        self._command_wire = command_wire(self.dampers, source=self.get_fully_qualified_name(),
+                                          actuation=self.actuation)
         # load the compiled law now, not on the first state (hundreds of ms)
-        laws.command_coefficients(self.control.law, self.gains, self._x, self._v, 0.0, self.idx, self.passive,
-                                  self.c_min, self.c_max, self.out)
+        laws.command_dampers(self.control.law, self.gains, self._x, self._v, 0.0, self.idx, self.passive,
+                             self.c_min, self.c_max, self.out, self.push)
         self.commands = 0
         self.refused = 0
         self.refused_by_source: dict[str, int] = {}
@@ -146,6 +155,7 @@ class ControllerNode(Node):
         self._reports = 0
         self._warn_state = ThrottledWarning(self.get_logger())
         self.add_on_set_parameters_callback(change_checker(lambda: (*PARAMETERS, *self.gain_specs)))
+        self.add_on_set_parameters_callback(self._check_actuation)
         self.add_post_set_parameters_callback(self._note_change)
         # applied after the request that set them (a timer armed by the set-parameters callback
         # runs after the service's callback; the EventsExecutor has no guard conditions), so
@@ -158,7 +168,7 @@ class ControllerNode(Node):
         self.create_subscription(JointState, TOPIC_STATE, self._on_state, CONTROL_QOS, raw=True)
         self.create_timer(1.0, self._report, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.configuration = ConfigurationPublisher(self, lambda: {
-            "model.name": model.name, "law.in_force": self.cfg.controller,
+            "model.name": model.name, "law.in_force": self.cfg.controller, "actuation": self.actuation,
             **{f"gains.{n}": getattr(self.gain_values, n) for n in GAIN_NAMES}, **design_values(config)})
         self.get_logger().info(f"controller {self.cfg.controller} for {model.name}, dampers {self.dampers}")
 
@@ -198,10 +208,14 @@ class ControllerNode(Node):
             self._warn_state(f"state refused: {exc}")
             return
         z = z if np.isfinite(z) else 0.0  # the plant sends NaN when it has no road sample
-        laws.command_coefficients(self.control.law, self.gains, self._x, self._v, z, self.idx, self.passive,
-                                  self.c_min, self.c_max, self.out)
+        laws.command_dampers(self.control.law, self.gains, self._x, self._v, z, self.idx, self.passive,
+                             self.c_min, self.c_max, self.out, self.push)
         try:
-            self.publisher.publish(self._command_wire.encode(stamp_ns, effort=self.out))
+            if self.actuation == SEMI_ACTIVE:
+                data = self._command_wire.encode(stamp_ns, effort=self.out)
+            else:
+                data = self._command_wire.encode(stamp_ns, position=self.out, effort=self.push)
+            self.publisher.publish(data)
         except InvalidHandle:  # the EventsExecutor may still deliver a state to a node it destroyed
             return
         self.commands += 1
@@ -210,6 +224,14 @@ class ControllerNode(Node):
     def _gains_from_parameters(self) -> ControllerGains:
         values: dict[str, Any] = {n: float(self.get_parameter(n).value) for n in GAIN_NAMES}
         return replace(self.file_gains, **values)
+
+    def _check_actuation(self, params: list[RosParameter]) -> SetParametersResult:
+        for p in params:
+            if p.name == "controller" and p.value in LAW_IDS and actuation_of(p.value) != self.actuation:
+                return SetParametersResult(successful=False, reason=(
+                    f"controller {p.value} commands {actuation_of(p.value)} slots, this controller's plant has "
+                    f"{self.actuation} ones: start a controller (and plant) of that actuation instead"))
+        return SetParametersResult(successful=True)
 
     def _note_change(self, params: list[RosParameter]) -> None:
         names = {p.name for p in params} & {"controller", *GAIN_NAMES}

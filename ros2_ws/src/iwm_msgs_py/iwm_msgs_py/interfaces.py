@@ -14,9 +14,12 @@ ones become /fl/iwm/...
   qualified node name (a controller answers only the plant it is bound to).
 - /iwm/outputs (sensor_msgs/JointState): name = SMA, TD, SD, MGD; position = value
   (m/s^2, m, m, m).
-- /iwm/damper_command (sensor_msgs/JointState): name = dampers; effort = damping
-  coefficient (N s/m); stamp = that of the state it answers; frame_id = the sending
-  controller's fully qualified node name (the plant accepts only the one it is bound to).
+- /iwm/damper_command (sensor_msgs/JointState): name = dampers; stamp = that of the state
+  it answers; frame_id = the sending controller's fully qualified node name (the plant
+  accepts only the one it is bound to). Its fields say what it commands:
+  semi-active dampers: effort = damping coefficient (N s/m), position empty;
+  force actuation: position = the passive damper's coefficient (N s/m), effort = the
+  actuator's force (N). A plant refuses a command of the other kind, naming both.
 - /iwm/road_preview (nav_msgs/Path): header.frame_id = the road node's fully qualified
   name (the plant takes its road from the one it is bound to); poses[k]: frame "road",
   stamp = sample time, position.x = distance travelled (m), position.z = road height (m).
@@ -53,6 +56,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProf
 from sensor_msgs.msg import JointState
 
 from iwm_core.bag.qos import ReplayQos
+from iwm_core.control.law_ids import FORCE, SEMI_ACTIVE
 from iwm_core.graph import (  # the contract's names, one source for the message package and the bag tools
     APPLIED_TIMING_ENTRIES,
     OUTPUT_NAMES,
@@ -195,6 +199,11 @@ class DamperCommand:
     dampers: tuple[str, ...]
     coefficients: tuple[float, ...]  # N s/m
     source: str = ""  # header.frame_id: the sending controller's fully qualified name
+    forces: tuple[float, ...] | None = None  # N, the actuators' (force actuation); None: semi-active
+
+    @property
+    def actuation(self) -> str:
+        return SEMI_ACTIVE if self.forces is None else FORCE
 
 
 @dataclass(frozen=True)
@@ -229,15 +238,25 @@ def command_to_msg(command: DamperCommand, source: str = "") -> JointState:
     msg.header.stamp = to_time(command.stamp_ns)
     msg.header.frame_id = source
     msg.name = list(command.dampers)
-    msg.effort = [float(c) for c in command.coefficients]
+    if command.forces is None:
+        msg.effort = [float(c) for c in command.coefficients]
+    else:
+        msg.position = [float(c) for c in command.coefficients]
+        msg.effort = [float(f) for f in command.forces]
     return msg
 
 
 def command_from_msg(msg: JointState) -> DamperCommand:
-    if len(msg.effort) != len(msg.name):
-        raise ValueError(f"{TOPIC_COMMAND}: one coefficient per damper name, got {len(msg.effort)} for {msg.name}")
-    return DamperCommand(from_time(msg.header.stamp), tuple(msg.name), tuple(float(c) for c in msg.effort),
-                         msg.header.frame_id)
+    n = len(msg.name)
+    stamp, names = from_time(msg.header.stamp), tuple(msg.name)
+    if len(msg.effort) != n or len(msg.position) not in (0, n) or len(msg.velocity):
+        raise ValueError(f"{TOPIC_COMMAND}: for {list(names)}, one effort per damper (and one position each for a "
+                         f"force command, no velocity); got {len(msg.position)} positions, {len(msg.velocity)} "
+                         f"velocities, {len(msg.effort)} efforts")
+    if len(msg.position) == 0:
+        return DamperCommand(stamp, names, tuple(float(c) for c in msg.effort), msg.header.frame_id)
+    return DamperCommand(stamp, names, tuple(float(c) for c in msg.position), msg.header.frame_id,
+                         tuple(float(f) for f in msg.effort))
 
 
 
@@ -247,10 +266,11 @@ def state_wire(bodies: tuple[str, ...], source: str = "") -> JointStateWire:
     return JointStateWire((*bodies, ROAD_ENTRY), ("position", "velocity"), frame_id=source)
 
 
-def command_wire(dampers: tuple[str, ...], source: str = "") -> JointStateWire:
+def command_wire(dampers: tuple[str, ...], source: str = "", actuation: str = SEMI_ACTIVE) -> JointStateWire:
     """The pre-serialised layout of /iwm/damper_command for these dampers; ``source`` (the
-    header's frame_id) names the controller that sends it, its fully qualified node name."""
-    return JointStateWire(dampers, ("effort",), frame_id=source)
+    header's frame_id) names the controller that sends it, its fully qualified node name;
+    ``actuation`` the kind (semi-active: effort only; force: position and effort)."""
+    return JointStateWire(dampers, ("effort",) if actuation == SEMI_ACTIVE else ("position", "effort"), frame_id=source)
 
 
 def outputs_wire() -> JointStateWire:

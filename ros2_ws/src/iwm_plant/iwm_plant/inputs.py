@@ -8,6 +8,7 @@ import numpy as np
 from nav_msgs.msg import Path as PathMsg
 from rclpy.serialization import deserialize_message
 
+from iwm_core.control.law_ids import FORCE, SEMI_ACTIVE
 from iwm_core.loop.policy import CommandRefusedError
 from iwm_core.loop.road_buffer import RoadChunkError
 from iwm_msgs_py.interfaces import command_from_msg, road_from_msg
@@ -24,13 +25,21 @@ class ForeignCommandError(CommandRefusedError):
         self.source = source
 
 
+_KINDS = {SEMI_ACTIVE: "semi-active command (effort: N s/m)",
+          FORCE: "force command (position: N s/m, effort: N)"}
+
+
 def decode_command(data: bytes, wire: JointStateWire, controller: str,
-                   dampers: tuple[str, ...]) -> tuple[int, np.ndarray]:
-    """(stamp in ns, coefficients) of a command from ``controller``; raises
-    ``CommandRefusedError``, ``ForeignCommandError`` when it is another sender's."""
+                   dampers: tuple[str, ...], actuation: str = SEMI_ACTIVE) -> tuple[int, np.ndarray]:
+    """(stamp in ns, values) of a command from ``controller`` to dampers of ``actuation``:
+    the coefficients (N s/m), then for force actuation the forces (N). Raises
+    ``CommandRefusedError`` (a command of the other kind among them), ``ForeignCommandError``
+    when it is another sender's."""
     decoded = wire.decode(data)
     if decoded is not None:
-        return decoded.stamp_ns, decoded.arrays["effort"]
+        if actuation == SEMI_ACTIVE:
+            return decoded.stamp_ns, decoded.arrays["effort"]
+        return decoded.stamp_ns, np.concatenate([decoded.arrays["position"], decoded.arrays["effort"]])
     source = frame_id_of(data)
     if source != controller:  # refused by its sender, before any deserialising
         raise ForeignCommandError(f"from {source or 'an unnamed sender'!r}, not the controller {controller}",
@@ -41,7 +50,12 @@ def decode_command(data: bytes, wire: JointStateWire, controller: str,
         raise CommandRefusedError(str(exc)) from None
     if command.dampers != dampers:
         raise CommandRefusedError(f"dampers {command.dampers}, expected {dampers}")
-    return command.stamp_ns, np.array(command.coefficients)
+    if command.actuation != actuation:
+        raise CommandRefusedError(f"a {_KINDS[command.actuation]} to {actuation} dampers: the plant's actuation "
+                                  f"is {actuation}, it takes a {_KINDS[actuation]}")
+    if command.forces is None:
+        return command.stamp_ns, np.array(command.coefficients)
+    return command.stamp_ns, np.array(command.coefficients + command.forces)
 
 
 def decode_road(data: bytes, wire: PathWire, road_node: str, dt_ns: int) -> DecodedPath:

@@ -31,6 +31,7 @@ from rclpy.parameter import Parameter as RosParameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from iwm_core.control.law_ids import FORCE
 from iwm_core.errors import SimulationError
 from iwm_core.graph import (
     TOPIC_APPLIED,
@@ -88,13 +89,16 @@ class PlantNode(Node):
         self.cfg = declare_parameters(self)
         accept_integers(self, lambda: PARAMETERS)
         config = node_plant_config(self.cfg.model, self.cfg.params_file, self.cfg.speed_kmh,
-                                   self.cfg.radial_force, self.cfg.dt, self.cfg.semi_active)
+                                   self.cfg.radial_force, self.cfg.dt, self.cfg.semi_active, self.cfg.actuation)
         self.plant = Plant(config)
         self.plant.warm_up()
         self.model = config.model
         self.passive = self.model.damper_coefficients
+        self.forced = config.actuation == FORCE  # a command is then coefficients, then forces
         self.dt_ns = int(round(self.cfg.dt * 1e9))
-        self.policy = StepPolicy(policy_config(self.cfg), self.passive)
+        # the fail-safe: the passive coefficients (and no actuator force)
+        fail_safe = np.concatenate([self.passive, np.zeros_like(self.passive)]) if self.forced else self.passive
+        self.policy = StepPolicy(policy_config(self.cfg), fail_safe)
         self.add_on_set_parameters_callback(change_checker(lambda: PARAMETERS))
         self.add_post_set_parameters_callback(self._apply_change)
         self._init_run_state()
@@ -155,12 +159,14 @@ class PlantNode(Node):
                                self.command_sub.topic_name, listens=self.state_pub.topic_name)
         self.road_peer = Peer("road node", qualified_name(self, self.cfg.road_node), self.road_sub.topic_name)
         self.counts.controller, self.counts.road = self.controller.name, self.road_peer.name
-        self._command_wire = command_wire(self.model.damper_names, source=self.controller.name)
+        self._command_wire = command_wire(self.model.damper_names, source=self.controller.name,
+                                          actuation=self.cfg.actuation)
         self._road_wire = road_wire(source=self.road_peer.name)
 
     @property
     def command(self) -> np.ndarray:
-        """The command in force (N s/m, before the plant's clipping)."""
+        """The command in force (N s/m, before the plant's clipping; force actuation: the
+        coefficients, then the forces in N)."""
         return self.policy.command
 
     def _apply_change(self, params: list[RosParameter]) -> None:
@@ -208,7 +214,8 @@ class PlantNode(Node):
         received_ns = time.monotonic_ns()
         newest = self.plant.steps if self.started else -1
         try:
-            stamp_ns, values = decode_command(data, self._command_wire, self.controller.name, self.model.damper_names)
+            stamp_ns, values = decode_command(data, self._command_wire, self.controller.name, self.model.damper_names,
+                                              self.cfg.actuation)
             if not self.policy.accept(stamp_ns, values, newest):
                 return  # a repeat or an older answer than the one in force
         except CommandRefusedError as exc:
@@ -246,7 +253,11 @@ class PlantNode(Node):
                 self.lose(self.policy.lost)
             return  # lockstep: waits for the road; the next chunk resumes the step
         try:
-            out = self.plant.step(step.z0, step.z1, step.coefficients)
+            if self.forced:
+                n = self.passive.size
+                out = self.plant.step(step.z0, step.z1, step.coefficients[:n], step.coefficients[n:])
+            else:
+                out = self.plant.step(step.z0, step.z1, step.coefficients)
         except SimulationError as exc:
             self.failed = str(exc)
             self.finished = True

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 from rclpy.node import Node
 
+from iwm_core.control.law_ids import ACTUATIONS, SEMI_ACTIVE
 from iwm_core.loop.policy import PolicyConfig
 from iwm_msgs_py.node.params import Param, declare
 from iwm_msgs_py.node.shared_params import CPU, DT, MODEL, PARAMS_FILE, RADIAL_FORCE, RT_PRIORITY, SPEED_KMH
@@ -24,6 +25,7 @@ class PlantNodeConfig:
     duration: float  # s of sim time, 0 = run until stopped
     command_timeout: float  # s of sim time
     semi_active: bool  # damper ranges of dampers.yaml (else the passive model only)
+    actuation: str  # semi-active dampers, or force: passive dampers beside ideal actuators
     clock_every: int  # steps between /clock messages
     wait_subscribers: int  # outputs subscribers needed before the first step
     wait_controller: bool  # start only once a controller is matched
@@ -44,6 +46,9 @@ PARAMETERS = (
     Param("command_timeout", 0.02, "fail-safe to passive after this long without a fresh command (s of sim time)",
           range=(0.001, 10.0), dynamic=True),
     Param("semi_active", True, "damper ranges of dampers.yaml (false: the passive model only)"),
+    Param("actuation", SEMI_ACTIVE, "what a damper slot is: semi-active (commanded a coefficient) or force (a passive "
+                                    "damper beside an ideal actuator, commanded a coefficient and a force: the "
+                                    "hybrid-ideal law's plant)", choices=ACTUATIONS),
     Param("wait_subscribers", 0, "start only once the outputs have this many subscribers (1: a recorder)",
           range=(0, 100)),
     Param("wait_controller", True, "start only once a controller (publishing commands, subscribed to states) "

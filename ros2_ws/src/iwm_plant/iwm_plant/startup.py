@@ -3,8 +3,8 @@
 The plant steps only once it has START_AHEAD of its road, its controller (when ``wait_controller``) and
 ``wait_subscribers`` subscribers on every recorded stream, and its peers' latched
 configurations: a controller or road node that runs another model, speed, radial force,
-design or step refuses the start (``refused_to_start``, exit status 2), naming each
-difference."""
+design, step or actuation (a force law for semi-active dampers) refuses the start
+(``refused_to_start``, exit status 2), naming each difference."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ if TYPE_CHECKING:
 __all__ = ["CONTROLLER_AGREES", "ROAD_AGREES", "START_AHEAD", "road_needed", "waiting_for"]
 
 # what the peers must run as the plant does (their latched iwm/config)
-CONTROLLER_AGREES = ("model.name", "speed_kmh", "radial_force")
+CONTROLLER_AGREES = ("model.name", "speed_kmh", "radial_force", "actuation")
 ROAD_AGREES = ("speed_kmh", "dt")
 # s of road buffered before the first step: a road node starved of the CPU at start (normal
 # priority beside a busy machine) delivered its first 10 s so slowly that a plant started on

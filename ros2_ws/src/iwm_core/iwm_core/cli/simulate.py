@@ -9,6 +9,9 @@ from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from iwm_core import paper
 from iwm_core.cli.common import (
     MAX_SPEED_KMH,
     CommandParser,
@@ -19,13 +22,13 @@ from iwm_core.cli.common import (
     positive_float,
     run_command,
 )
-from iwm_core.control.gains import load_gains, make_control
+from iwm_core.control.gains import default_gains_file, load_gains, make_control
 from iwm_core.control.law_ids import GAIN_NAMES, LAW_IDS
 from iwm_core.errors import ConfigError, SimulationError
 from iwm_core.physics import kernel
 from iwm_core.physics.metrics import PerformanceRms, improvement_percent
 from iwm_core.physics.parameters import read_flat_overrides
-from iwm_core.physics.scenario import MODELS, ROADS, BuiltScenario, Scenario, build_scenario, with_damper_limits
+from iwm_core.physics.scenario import MODELS, ROADS, BuiltScenario, Scenario, build_scenario, for_law
 from iwm_core.physics.simulation import RunResult, run
 from iwm_core.plots import Trace, plot_psd, plot_time_series, write_series_csv
 
@@ -53,15 +56,20 @@ def build_parser() -> CommandParser:
                         help="road seed (default 1)")
     parser.add_argument("--dt", type=positive_float("s"), default=1e-3, metavar="S",
                         help="integrator step in s (default 0.001, the plant node's rate)")
+    parser.add_argument("--design", choices=("table1", "table3"), default="table1",
+                        help="the passive design: table1 (the paper's Table 1, default) or table3 (its Table 3 "
+                             "optimum, the design of its Table 5; DVA model); --params overrides either")
     parser.add_argument("--params", type=Path, metavar="FILE",
                         help="flat YAML of overrides keyed by the paper's symbols (k_s: 23192.0)")
     parser.add_argument("--no-radial-force", action="store_true",
                         help="leave the SRM unbalanced radial force out")
     parser.add_argument("--controller", choices=tuple(LAW_IDS), default="passive",
                         help="damper law (default passive); semi-active laws use the damper ranges "
-                             "of dampers.yaml and report their improvement over passive")
+                             "of dampers.yaml, hybrid-ideal force actuators beside passive dampers (same f_max); "
+                             "each reports its improvement over passive")
     parser.add_argument("--gains", type=Path, metavar="FILE",
-                        help="gains YAML as written by tune (default: the shipped tuned gains)")
+                        help="gains YAML as written by tune (default: the shipped tuned gains of the law: "
+                             "config/gains_hybrid_ideal.yaml for hybrid-ideal, config/gains.yaml for the others)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--out", type=Path, metavar="DIR",
                         help="also write time_series.png, psd.png (cf. the paper's Fig. 7 and 8), <controller>.csv "
@@ -105,8 +113,21 @@ def _stiffness(built: BuiltScenario) -> dict[str, float]:
     return {"mean_N_per_m": st.mean, "peak_N_per_m": st.peak, "peak_over_bearing": st.peak_ratio}
 
 
+def slot_report(built: BuiltScenario, result: RunResult, passive: RunResult) -> list[dict[str, Any]]:
+    """Per damper slot: its actuation, force RMS (N) beside the passive damper's on the same
+    road, and the fraction of steps it injected power (F v < 0: only an actuator can)."""
+    rows = []
+    for d, name in enumerate(built.config.model.damper_names):
+        assert result.forces is not None and result.velocities is not None and passive.forces is not None
+        rows.append({"slot": name, "actuation": built.config.actuation,
+                     "force_rms_N": float(np.sqrt(np.mean(result.forces[:, d] ** 2))),
+                     "passive_force_rms_N": float(np.sqrt(np.mean(passive.forces[:, d] ** 2))),
+                     "power_injected_fraction": float(np.mean(result.forces[:, d] * result.velocities[:, d] < 0))})
+    return rows
+
+
 def format_table(data: dict[str, Any]) -> str:
-    lines = [f"IWM-suspension run: {data['model']} model, road {data['road']}, "
+    lines = [f"IWM-suspension run: {data['model']} model (design {data['design']}), road {data['road']}, "
              f"{data['speed_kmh']:g} km/h, seed {data['seed']}, dt {data['dt_s']:g} s, "
              f"radial force {'on' if data['radial_force'] else 'off'}"]
     ns = data["negative_stiffness"]
@@ -127,6 +148,10 @@ def format_table(data: dict[str, Any]) -> str:
         imp = data["improvement_percent"]
         lines.append(f"{data['controller']} against passive, whole run: "
                      + ", ".join(f"{k} {imp[k]:+.1f} %" for k in UNITS) + " (positive = better)")
+    for slot in data.get("slots", []):
+        injects = 100 * slot["power_injected_fraction"]
+        lines.append(f"{slot['slot']} slot ({slot['actuation']}): force RMS {slot['force_rms_N']:.1f} N (passive "
+                     f"damper {slot['passive_force_rms_N']:.1f} N), injects power {injects:.1f} % of the time")
     if data["status"] != "ok":
         lines.append(f"run stopped: {data['status'].replace('_', ' ')} at t = "
                      f"{data['failure_time_s']:.3f} s")
@@ -155,27 +180,30 @@ def _main(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
     if args.window is not None and not args.window[0] < args.window[1]:
         raise ConfigError(f"--window {args.window[0]:g} {args.window[1]:g}: T0 must be below T1 (s)")
-    overrides = read_flat_overrides(args.params) if args.params else {}
+    if args.design == "table3" and args.model != "dva":
+        raise ConfigError("--design table3: the paper's Table 3 optimum is of the dva model")
+    overrides = {**(paper.TABLE3 if args.design == "table3" else {}),
+                 **(read_flat_overrides(args.params) if args.params else {})}
     scenario = Scenario(model=args.model, road=args.road, speed_kmh=args.speed,
                         duration=args.duration, seed=args.seed, dt=args.dt,
                         radial_force=not args.no_radial_force)
     built = build_scenario(scenario, overrides)
-    gains = load_gains(args.gains)
+    gains = load_gains(args.gains or default_gains_file(args.controller))
     semi_active = args.controller != "passive"
-    if semi_active:
-        built = replace(built, config=with_damper_limits(built.config))
+    built = replace(built, config=for_law(built.config, args.controller))
     control = make_control(args.controller, gains, built.config)
     result = run(built.config, built.road, duration=scenario.total_duration,
                  segments=built.segments, control=control)
     data = summarise(built, result)
     data["controller"] = args.controller
+    data["design"] = args.design + (f" + {args.params}" if args.params else "")
     passive = None
     if semi_active:
-        passive = run(built.config, built.road, duration=scenario.total_duration,
-                      segments=built.segments, record=args.out is not None)
+        passive = run(built.config, built.road, duration=scenario.total_duration, segments=built.segments)
         data["gains"] = {"lqr": asdict(gains.lqr)} if args.controller == "clipped-optimal" \
             else dict(zip(GAIN_NAMES, control.gains))
         data["passive"] = passive.overall.as_dict()
+        data["slots"] = slot_report(built, result, passive)
         data["improvement_percent"] = improvement_percent(result.overall, passive.overall)
         for seg, base in zip(data["segments"], passive.segment_rms):
             controlled = PerformanceRms(seg["SMA"], seg["TD"], seg["SD"], seg["MGD"])

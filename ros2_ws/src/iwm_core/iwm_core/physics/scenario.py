@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
-from iwm_core.control.law_ids import actuation_of
+from iwm_core.control.law_ids import FORCE, SEMI_ACTIVE, actuation_of
 from iwm_core.errors import ConfigError
 from iwm_core.physics.limits import Limits, load_damper_limits, load_limits
 from iwm_core.physics.parameters import SuspensionParameters, apply_overrides, default_parameters, read_flat_overrides
@@ -106,11 +106,15 @@ def for_law(config: PlantConfig, law: str) -> PlantConfig:
 
 
 def node_plant_config(model: str, params_file: str, speed_kmh: float, radial_force: bool, dt: float = 1e-3,
-                      semi_active: bool = True) -> PlantConfig:
-    """The plant a node runs or controls, from its parameters (params_file "" = Table 1)."""
+                      semi_active: bool = True, actuation: str = SEMI_ACTIVE) -> PlantConfig:
+    """The plant a node runs or controls, from its parameters (params_file "" = Table 1):
+    semi-active dampers, force-actuated slots (``actuation`` "force", the same f_max), or the
+    passive model only (``semi_active`` False, no damper ranges)."""
     overrides = read_flat_overrides(Path(params_file)) if params_file else {}
     config, _ = plant_and_limits(Scenario(model=model, speed_kmh=speed_kmh, dt=dt, radial_force=radial_force),
                                   overrides)
+    if actuation == FORCE:
+        return replace(with_damper_limits(config), actuation=FORCE)
     return with_damper_limits(config) if semi_active else config
 
 
