@@ -396,6 +396,7 @@ def _main(argv: list[str] | None) -> int:
     t = compute(args)
     t = replace(t, actuators=actuator_report(t.law_config, t.road, t.duration, t.control))
     res = summarise(t)
+    res["command"] = " ".join(["tune", *(sys.argv[1:] if argv is None else argv)])
     write_outputs(args.out, t, res)
     print(_markdown(t, res))
     return 0
@@ -407,6 +408,7 @@ def _write_gains(path: Path, gains: dict[str, float], res: dict[str, Any]) -> No
             **dict(zip(LQR_KEYS, (1.0, lqr.rho_mgd, lqr.rho_sd, lqr.r)))}
     header = (f"# tune: {res['law']} gains (N s/m) chosen (from the {res['chosen_from']}) by the rule:\n"
               f"#   {res['rule']}\n"
+              f"#   (written by: {res['command']})\n"
               "# improvements against passive (%), tuning road: "
               + ", ".join(f"{k} {v:.1f}" for k, v in res["improvement"].items())
               + f"\n#   fresh seeds ({len(res['check_seeds'])} C roads of {res['check_duration_s']:g} s): "
