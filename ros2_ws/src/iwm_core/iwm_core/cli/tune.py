@@ -45,8 +45,8 @@ from iwm_core.cli.common import (
     run_command,
 )
 from iwm_core.control.bounds import active_model, refine_closest, sweep_active
-from iwm_core.control.gains import LQR_KEYS
-from iwm_core.control.law_ids import GAIN_NAMES, LAW_IDS
+from iwm_core.control.gains import LQR_KEYS, lqr_vector
+from iwm_core.control.law_ids import CLIPPED_OPTIMAL, GAIN_NAMES, LAW_IDS
 from iwm_core.control.lqr import LqrWeights
 from iwm_core.control.tuning import (
     PAPER_TARGET,
@@ -55,7 +55,7 @@ from iwm_core.control.tuning import (
     TuningProblem,
     best_all_round,
     choose_design,
-    clipped_optimal_sweep,
+    clipped_optimal_search,
     lqr_front,
     rule_score,
     tune_hybrid,
@@ -157,13 +157,15 @@ class TuneRun:
     rule: str = "closest"
     chosen_gains: np.ndarray = field(default_factory=lambda: np.zeros(5))
     chosen_from: str = "front"  # or "direct search"
-    clipped: ParetoFront | None = None  # clipped-optimal over random LQR weights
+    clipped: ParetoFront | None = None  # clipped-optimal: every LQR weight set the search evaluated
     active: dict[str, Any] = field(default_factory=dict)  # the active H2 bound
     sensitivity: list[dict[str, Any]] = field(default_factory=list)
     check_duration: float = 60.0
     objectives: int = 4
     law: str = "hybrid"
     actuators: list[dict[str, Any]] = field(default_factory=list)  # per damper slot: force RMS, power injected
+    clipped_weights: LqrWeights = field(default_factory=LqrWeights)  # the clipped-optimal search's best
+    clipped_check: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))  # its fresh-seed improvement (%)
 
     @property
     def law_config(self) -> PlantConfig:
@@ -202,9 +204,12 @@ def compute(args: argparse.Namespace) -> TuneRun:
                         progress=progress, objectives=args.objectives)
     if len(front.rms) == 0:
         raise ConfigError(f"no feasible {args.law} design found: relax the limits or widen the search")
-    with phases.phase("clipped-optimal: LQR front (14 designs) and random-weight sweep (120)"):
-        lqr = lqr_front(semi_active, np.geomspace(0.05, 20, 14), LqrWeights(rho_mgd=2.0))
-        clipped = clipped_optimal_sweep(semi_active, seed=args.seed)
+    with phases.phase(f"clipped-optimal: full-state LQR weights searched by the {args.rule} rule "
+                      "(differential evolution)"):
+        clipped = clipped_optimal_search(semi_active, passive, seed=args.seed, rule=args.rule,
+                                         progress=lambda done, total: phases.step(done, total, "runs"))
+        clipped_weights = _best_weights(clipped, passive, args.rule)
+        lqr = lqr_front(semi_active, np.geomspace(0.05, 20, 14), clipped_weights)
     chosen, improvement = choose_design(front, passive, args.rule)
     with phases.phase(f"direct search of the gains by the {args.rule} rule (differential evolution)"):
         all_round_gains, all_round = best_all_round(problem, passive, seed=args.seed, rule=args.rule,
@@ -217,13 +222,23 @@ def compute(args: argparse.Namespace) -> TuneRun:
     with phases.phase(f"check on {len(seeds)} fresh roads of {args.check_duration:g} s"):
         check_imp = _check_on_fresh_roads(problem.config, Control(problem.law, tuple(map(float, chosen_gains))),
                                           seeds, args.check_duration)
+        clipped_control = Control(CLIPPED_OPTIMAL, tuple(lqr_vector(config, clipped_weights)))
+        clipped_check = _check_on_fresh_roads(config, clipped_control, seeds, args.check_duration)
     with phases.phase("the active H2 bound (linearised plant, weights swept)"):
         active = _active_bound(config, args.seed)
     with phases.phase("sensitivity to what the paper left open"):
         sensitivity = _sensitivity(problem, tuple(map(float, chosen_gains)))
     return TuneRun(config, road, args.duration, design, passive, front, lqr, chosen, improvement, all_round_gains,
                    all_round, seeds, check_imp, limits, time.perf_counter() - start, args.rule, chosen_gains,
-                   chosen_from, clipped, active, sensitivity, args.check_duration, args.objectives, args.law)
+                   chosen_from, clipped, active, sensitivity, args.check_duration, args.objectives, args.law,
+                   clipped_weights=clipped_weights, clipped_check=clipped_check)
+
+
+def _best_weights(clipped: ParetoFront, passive: np.ndarray, rule: str) -> LqrWeights:
+    """The evaluated LQR weights with the best rule score (feasible ones first)."""
+    score = np.where(clipped.feasible, rule_score(_improvement(clipped.rms, passive), rule), -np.inf)
+    w = clipped.gains[int(np.argmax(score))]
+    return LqrWeights(rho_td=float(w[0]), rho_mgd=float(w[1]), rho_sd=float(w[2]), r=float(w[3]))
 
 
 def _active_bound(config: PlantConfig, seed: int) -> dict[str, Any]:
@@ -311,8 +326,10 @@ def summarise(t: TuneRun) -> dict[str, Any]:
         "ratio_to_paper": {"chosen": ratio(improvement),
                            "chosen_fresh_seeds": ratio(dict(zip(KEYS, map(float, t.check_improvement)))),
                            "clipped_optimal": closest_clipped["ratio"] if closest_clipped else None,
+                           "clipped_optimal_fresh_seeds": ratio(dict(zip(KEYS, map(float, t.clipped_check)))),
                            "active_bound": t.active.get("closest_ratio")},
         "clipped_optimal_closest": closest_clipped,
+        "clipped_optimal_check_improvement": dict(zip(KEYS, map(float, t.clipped_check))),
         "active_bound": {k: v for k, v in t.active.items() if k != "sweep_improvement"},
         "sensitivity": t.sensitivity, "check_duration_s": t.check_duration,
         "passive": dict(zip(KEYS, map(float, t.passive))),
@@ -344,7 +361,8 @@ def _markdown(t: TuneRun, res: dict[str, Any]) -> str:
              f"| {t.law}, chosen (tuning road) | {r['chosen']:.3f} |",
              f"| {t.law}, chosen (fresh seeds) | {r['chosen_fresh_seeds']:.3f} |"]
     if r["clipped_optimal"] is not None:
-        lines.append(f"| clipped-optimal, best of the LQR-weight sweep (tuning road) | {r['clipped_optimal']:.3f} |")
+        lines.append(f"| clipped-optimal, full-state LQR weights searched (tuning road) | {r['clipped_optimal']:.3f} |")
+        lines.append(f"| clipped-optimal, the same weights (fresh seeds) | {r['clipped_optimal_fresh_seeds']:.3f} |")
     if active:
         lines.append(f"| active H2 bound, ideal actuators, linearised plant | {active['closest_ratio']:.3f} |")
         lines.append("\nThe active bound's point closest to Table 5: "
@@ -385,7 +403,7 @@ def write_outputs(out: Path, t: TuneRun, res: dict[str, Any]) -> None:
         traces.append(Trace(label, r.times, r.outputs, r.times, r.coefficients, dampers))
     plot_time_series(traces, out / "time_response.png", title="Time responses, tuning road (cf. paper Fig. 7)")
     plot_psd(traces, out / "psd.png", title="PSD of the responses, tuning road (cf. paper Fig. 8)")
-    _write_gains(out / "gains.yaml", t.gains, res)
+    _write_gains(out / "gains.yaml", t.gains, res, t.clipped_weights)
     (out / "results.json").write_text(json.dumps(jsonable(res), indent=2), encoding="utf-8")
     (out / "results.md").write_text(_markdown(t, res), encoding="utf-8")
 
@@ -402,10 +420,9 @@ def _main(argv: list[str] | None) -> int:
     return 0
 
 
-def _write_gains(path: Path, gains: dict[str, float], res: dict[str, Any]) -> None:
-    lqr = LqrWeights(rho_mgd=2.0)
+def _write_gains(path: Path, gains: dict[str, float], res: dict[str, Any], lqr: LqrWeights) -> None:
     body = {**{k: round(v, 1) for k, v in gains.items()},
-            **dict(zip(LQR_KEYS, (1.0, lqr.rho_mgd, lqr.rho_sd, lqr.r)))}
+            **dict(zip(LQR_KEYS, (float(f"{w:.4g}") for w in (lqr.rho_td, lqr.rho_mgd, lqr.rho_sd, lqr.r))))}
     header = (f"# tune: {res['law']} gains (N s/m) chosen (from the {res['chosen_from']}) by the rule:\n"
               f"#   {res['rule']}\n"
               f"#   (written by: {res['command']})\n"
@@ -413,7 +430,8 @@ def _write_gains(path: Path, gains: dict[str, float], res: dict[str, Any]) -> No
               + ", ".join(f"{k} {v:.1f}" for k, v in res["improvement"].items())
               + f"\n#   fresh seeds ({len(res['check_seeds'])} C roads of {res['check_duration_s']:g} s): "
               + ", ".join(f"{k} {v:.1f}" for k, v in res["check_improvement"].items())
-              + "\n# lqr_*: weights of the clipped-optimal reference law\n")
+              + "\n# lqr_*: the clipped-optimal law's full-state LQR weights, searched by the same rule; fresh seeds: "
+              + ", ".join(f"{k} {v:.1f}" for k, v in res["clipped_optimal_check_improvement"].items()) + "\n")
     path.write_text(header + yaml.safe_dump(body, sort_keys=False), encoding="utf-8")
 
 

@@ -23,16 +23,22 @@ SD = x_body − x_axle, MGD = x_rotor − x_stator.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import linalg
 
+from iwm_core.lazy import lazy_module
 from iwm_core.physics.models import LumpedModel, build_model
 from iwm_core.physics.parameters import SuspensionParameters
 from iwm_core.physics.roads import REFERENCE_FREQUENCY, WAVINESS, class_psd_level
 from iwm_core.physics.spectral import frequency_grid, linearised_radial_stiffness
 from iwm_core.physics.srm import SrmParameters
+
+if TYPE_CHECKING:
+    from scipy import linalg
+else:  # scipy.linalg's import takes 0.2-0.4 s, needed only where a gain is designed (not by a node's start)
+    linalg = lazy_module("scipy.linalg")
 
 __all__ = ["ActiveDesign", "ActiveModel", "active_model", "closest_to", "refine_closest", "sweep_active"]
 

@@ -18,12 +18,10 @@ import numpy as np
 from iwm_core.control.law_ids import CLIPPED_OPTIMAL, GAIN_NAMES, LAW_IDS, PASSIVE
 from iwm_core.control.lqr import LqrWeights, lqr_gains
 from iwm_core.errors import ConfigError
-from iwm_core.physics.models import bearing_stiffness
 from iwm_core.physics.parameters import CONFIG_DIR, read_flat_overrides
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.simulation import Control
 from iwm_core.physics.spectral import stationary_rms
-from iwm_core.physics.srm import stiffness_summary
 
 __all__ = ["DEFAULT_GAINS_FILE", "GAIN_RANGE", "IDEAL_GAINS_FILE", "LQR_KEYS", "ControllerGains",
            "default_gains_file", "load_gains", "make_control"]
@@ -33,8 +31,19 @@ IDEAL_GAINS_FILE = CONFIG_DIR / "gains_hybrid_ideal.yaml"
 
 
 def default_gains_file(law: str) -> Path:
-    """The shipped gains a law runs by default: hybrid-ideal its own tuned set, every other
-    law the semi-active hybrid's."""
+    """The shipped gains a law runs by default.
+
+    Parameters
+    ----------
+    law : str
+        A name of ``LAW_IDS``.
+
+    Returns
+    -------
+    Path
+        hybrid-ideal: its own tuned set (``IDEAL_GAINS_FILE``); every other law the
+        semi-active hybrid's (``DEFAULT_GAINS_FILE``).
+    """
     return IDEAL_GAINS_FILE if law == "hybrid-ideal" else DEFAULT_GAINS_FILE
 LQR_KEYS = ("lqr_rho_td", "lqr_rho_mgd", "lqr_rho_sd", "lqr_r")
 
@@ -127,9 +136,7 @@ def make_control(controller: str, gains: ControllerGains, config: PlantConfig,
 
 
 def lqr_vector(config: PlantConfig, weights: LqrWeights) -> np.ndarray:
-    """LQR gains for a plant, normalised by its passive stationary RMS on a C road."""
+    """The clipped-optimal law's full-state LQR gains for a plant, its outputs normalised by
+    its passive stationary RMS on a C road."""
     passive = stationary_rms([config.params], config.srm, config.speed, "C")[0]
-    k_neg = 0.0
-    if config.srm is not None:
-        k_neg = stiffness_summary(config.srm, bearing_stiffness(config.params)).mean
-    return lqr_gains(config.model, passive, weights, k_neg)
+    return lqr_gains(config.params, config.srm, config.speed, passive, weights)

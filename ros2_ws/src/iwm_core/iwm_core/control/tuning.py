@@ -28,6 +28,7 @@ from iwm_core.physics.simulation import Control, run_batch
 __all__ = [
     "GAIN_LOWER",
     "GAIN_UPPER",
+    "LQR_LOG_BOX",
     "PAPER_TARGET",
     "RULES",
     "SEARCH_BOX",
@@ -35,7 +36,7 @@ __all__ = [
     "TuningProblem",
     "best_all_round",
     "choose_design",
-    "clipped_optimal_sweep",
+    "clipped_optimal_search",
     "lqr_front",
     "rule_score",
     "tune_hybrid",
@@ -274,32 +275,73 @@ def choose_design(front: ParetoFront, passive: Array, rule: str = "closest") -> 
     return best, improvement[best]
 
 
-def clipped_optimal_sweep(problem: TuningProblem, samples: int = 120, seed: int = 1) -> ParetoFront:
-    """The clipped-optimal law over random LQR weights.
+LQR_LOG_BOX = ((-3.0, 3.0), (-3.0, 3.0), (-3.0, 3.0), (-7.0, 0.0))  # log10 of rho_td, rho_mgd, rho_sd, r
+
+
+def clipped_optimal_search(problem: TuningProblem, passive: Array, *, evaluations: int = 1600, seed: int = 1,
+                           rule: str = "closest", progress: Callable[[int, int], None] | None = None) -> ParetoFront:
+    """The clipped-optimal law at its strength: its four LQR weights searched (differential
+    evolution over their logarithms, ``LQR_LOG_BOX``) for a rule's best time-domain score.
 
     Parameters
     ----------
     problem : TuningProblem
-        The tuning road, design and constraints.
-    samples : int, default 120
-        Weight sets (rho_td, rho_mgd, rho_sd log-uniform in [1e-2, 1e2], r in [1e-5, 1e-1]).
+        The tuning road, the semi-active design and the constraints.
+    passive : (4,) ndarray
+        The passive RMS.
+    evaluations : int, default 1600
+        Budget of runs.
     seed : int, default 1
-        The weights' seed.
+        The search's seed.
+    rule : str, default "closest"
+        A rule of ``RULES``.
+    progress : callable, optional
+        Called after each generation with (evaluations so far, the budget).
 
     Returns
     -------
     ParetoFront
-        ``gains`` holds the weights (D, 4); RMS and feasibility per set.
+        Every evaluated weight set (D, 4: rho_td, rho_mgd, rho_sd, r) with its RMS and
+        feasibility (a design whose Riccati equation has no stabilising solution is infeasible).
     """
-    rng = np.random.default_rng(seed)
-    logs = np.column_stack([rng.uniform(-2, 2, (samples, 3)), rng.uniform(-5, -1, samples)])
-    weights = 10.0 ** logs
-    controls = [Control(CLIPPED_OPTIMAL, tuple(lqr_vector(problem.config, LqrWeights(rho_td=w[0], rho_mgd=w[1],
-                                                                                       rho_sd=w[2], r=w[3]))))
-                for w in weights]
-    rms = problem.simulate(controls)
+    from scipy.optimize import differential_evolution
+
+    popsize, d = 10, len(LQR_LOG_BOX)
+    maxiter = max(1, evaluations // (popsize * d) - 1)
+    weights: list[Array] = []
+    results: list[Array] = []
+
+    def controls(columns: Array) -> list[Control]:
+        out = []
+        for logs in np.atleast_2d(columns.T):
+            w = 10.0 ** logs
+            try:
+                vector = lqr_vector(problem.config, LqrWeights(rho_td=w[0], rho_mgd=w[1], rho_sd=w[2], r=w[3]))
+                out.append(Control(CLIPPED_OPTIMAL, tuple(map(float, vector))))
+            except (np.linalg.LinAlgError, ValueError):  # no stabilising Riccati solution
+                out.append(Control(CLIPPED_OPTIMAL, (np.nan,)))
+            weights.append(w)
+        return out
+
+    def score(columns: Array) -> Array:
+        ctrl = controls(columns)
+        bad_design = np.array([not np.all(np.isfinite(c.gains)) for c in ctrl])
+        rms = problem.simulate([Control() if bad else c for c, bad in zip(ctrl, bad_design)])
+        rms[bad_design] = np.inf
+        results.append(rms)
+        value = rule_score(100 * (1 - rms / passive[None, :]), rule)
+        infeasible = np.any(problem.constraints(rms) > 0, axis=1) | ~np.isfinite(value)
+        return np.where(infeasible, 1e3, -value)
+
+    def callback(intermediate_result: object) -> None:  # scipy passes the result by this name
+        if progress is not None:
+            progress(len(weights), (maxiter + 1) * popsize * d)
+
+    differential_evolution(score, list(LQR_LOG_BOX), popsize=popsize, maxiter=maxiter, tol=0.0, seed=seed,
+                           polish=False, vectorized=True, updating="deferred", callback=callback)
+    rms = np.concatenate(results)
     feasible = np.all(problem.constraints(rms) <= 0, axis=1) & np.all(np.isfinite(rms), axis=1)
-    return ParetoFront(weights, rms, feasible, rms)
+    return ParetoFront(np.array(weights), rms, feasible, rms)
 
 
 def best_all_round(problem: TuningProblem, passive: Array, *, evaluations: int = 2400, seed: int = 1,

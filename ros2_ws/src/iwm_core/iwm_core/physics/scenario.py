@@ -98,8 +98,21 @@ def with_damper_limits(config: PlantConfig) -> PlantConfig:
 
 
 def for_law(config: PlantConfig, law: str) -> PlantConfig:
-    """The plant a named law runs on: passive as it is; a semi-active law with the dampers'
-    ranges of dampers.yaml; a force law on force-actuated slots, limited to the same f_max."""
+    """The plant a named law runs on.
+
+    Parameters
+    ----------
+    config : PlantConfig
+        The plant, dampers unlimited or not.
+    law : str
+        A name of ``LAW_IDS``.
+
+    Returns
+    -------
+    PlantConfig
+        Passive: ``config`` as it is; a semi-active law: with the dampers' ranges of
+        dampers.yaml; a force law: on force-actuated slots, limited to the same f_max.
+    """
     if law == "passive":
         return config
     return replace(with_damper_limits(config), actuation=actuation_of(law))
