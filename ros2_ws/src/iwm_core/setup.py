@@ -28,6 +28,7 @@ setup(
             'score = iwm_core.cli.score:main',
             'recover = iwm_core.cli.recover:main',
             'sweep = iwm_core.cli.sweep:main',
+            'ceiling = iwm_core.cli.ceiling:main',
         ],
     },
 )

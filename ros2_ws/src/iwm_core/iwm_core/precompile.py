@@ -30,9 +30,9 @@ def main() -> None:
     plant.warm_up()
     arrays = plant.arrays
     n = arrays.inv_mass.size
-    out = np.zeros(arrays.passive.size)
-    laws.command_coefficients(LAW_IDS["hybrid"], np.zeros(5), np.zeros(n), np.zeros(n), 0.0, arrays.idx,
-                              arrays.passive, arrays.c_min, arrays.c_max, out)
+    out, push = np.zeros(arrays.passive.size), np.zeros(arrays.passive.size)
+    laws.command_dampers(LAW_IDS["hybrid"], np.zeros(5), np.zeros(n), np.zeros(n), 0.0, arrays.idx,
+                         arrays.passive, arrays.c_min, arrays.c_max, out, push)
     run(config, np.zeros(11), duration=0.01, control=Control())
     print(f"precompile: numba kernels cached in {time.perf_counter() - start:.1f} s")
 
