@@ -142,3 +142,24 @@ def test_a_law_on_slots_of_the_other_kind_is_refused(dva_table3: DvaParameters) 
     assert plant.steps == 0
     with pytest.raises(ConfigError, match="actuation = 'active'"):
         PlantConfig(dva_table3, None, SPEED, actuation="active")
+
+
+def test_table5_runs_the_papers_setting_by_name_with_every_law() -> None:
+    import io
+    import json
+    from contextlib import redirect_stdout
+
+    from iwm_core.cli import table5
+
+    out = io.StringIO()
+    with redirect_stdout(out):
+        assert table5.main(["--seeds", "2", "--duration", "30", "--json", "--quiet"]) == 0
+    res = json.loads(out.getvalue())
+    assert res["road"]["seeds"] == [1001, 1002] and res["design"] == "paper Table 3"
+    laws = res["laws"]
+    assert set(laws) == {"hybrid", "clipped-optimal", "hybrid-ideal"}
+    assert laws["hybrid-ideal"]["gains_file"] == "gains_hybrid_ideal.yaml"
+    # the shipped gains on two short roads: the ideal hybrid near the paper, the dissipative
+    # hybrid at about three quarters (8 roads of 60 s: 0.958 and 0.740, the README's)
+    ideal, hybrid = laws["hybrid-ideal"]["worst_ratio"], laws["hybrid"]["worst_ratio"]
+    assert ideal > 0.8 and hybrid > 0.6 and ideal > hybrid + 0.1, (ideal, hybrid)

@@ -29,6 +29,7 @@ setup(
             'recover = iwm_core.cli.recover:main',
             'sweep = iwm_core.cli.sweep:main',
             'ceiling = iwm_core.cli.ceiling:main',
+            'table5 = iwm_core.cli.table5:main',
         ],
     },
 )

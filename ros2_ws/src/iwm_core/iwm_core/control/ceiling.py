@@ -197,14 +197,15 @@ def optimise_ceiling(model: CeilingModel, start: Array, c_min: Array, c_max: Arr
         weight = value ** (1.0 - P_NORM) * ratio ** (P_NORM - 1.0) * 2.0 / (n_steps * target)
         out_grad[:] = outputs * weight[None, :]
         _backward(model.a, model.b, model.c, model.d, model.rel, coeff, states, out_grad, grad)
+        last[0] = value
         return value, grad.ravel() * scale
 
-    count = [0]
+    count, last = [0], [np.nan]
 
-    def callback(xk: Array) -> None:
+    def callback(xk: Array) -> None:  # after an iteration, whose last evaluation was at xk
         count[0] += 1
         if progress is not None:
-            progress(count[0], objective(xk)[0])
+            progress(count[0], last[0])
 
     result = minimize(objective, x0.ravel() / scale, jac=True, method="L-BFGS-B",
                       bounds=Bounds(lo.ravel() / scale, hi.ravel() / scale),
