@@ -44,7 +44,8 @@ def build_parser() -> CommandParser:
     p = CommandParser(prog="ceiling", description=__doc__.splitlines()[0])
     p.add_argument("--duration", type=bounded_float(0.0, 60.0, "s", open_low=True), default=10.0, metavar="S",
                    help="seconds of C road at 60 km/h, in (0, 60] (default 10)")
-    p.add_argument("--seed", type=non_negative_int, default=1, help="the road's seed (default 1)")
+    p.add_argument("--seed", type=non_negative_int, default=1001,
+                   help="the road's seed (default 1001: the first of table5's fresh roads, none used for tuning)")
     p.add_argument("--substeps", type=bounded_int(1, 16), default=4,
                    help="optimisation steps per 1 ms (default 4: 0.25 ms, the discretisation within 1 %%)")
     p.add_argument("--iterations", type=bounded_int(1, 5000), default=300, help="L-BFGS-B iterations (default 300)")
@@ -100,10 +101,10 @@ def format_text(res: dict[str, Any]) -> str:
     lines = [f"Semi-active ceiling: {road['duration_s']:g} s of C road (seed {road['seed']}), "
              f"{road['speed_kmh']:g} km/h, {res['design']} design, linearised plant at {res['step_s'] * 1e3:g} ms, "
              f"{res['iterations']} iterations",
-             "improvement over passive (%)      SMA     TD     SD    MGD   worst ratio to Table 5",
-             f"paper Table 5                 {paper_row}    1.000"]
+             f"{'improvement over passive (%)':<40}    SMA     TD     SD    MGD   worst ratio to Table 5",
+             f"{'paper Table 5':<40}{paper_row}    1.000"]
     for label, imp in res["improvement"].items():
-        lines.append(f"{label[:30]:<30}" + "".join(f"{imp[k]:7.2f}" for k in KEYS)
+        lines.append(f"{label[:40]:<40}" + "".join(f"{imp[k]:7.2f}" for k in KEYS)
                      + f"    {res['ratio_to_paper'][label]:.3f}")
     lines.append("the paper's point is " + ("inside" if res["paper_inside"] else "outside")
                  + " what a dissipative damper pair can reach on this road (with full preview)")
