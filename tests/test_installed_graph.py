@@ -23,48 +23,64 @@ def exe(package: str, name: str) -> str:
 
 
 def test_graph_runs_in_realtime_records_and_scores(tmp_path: Path) -> None:
-    """What must hold whatever the load: every step taken on the steady clock, every message
-    published recorded (or the run says so: the recorder's status), the bag scored. The strict
-    timing figures are benchmarks/realtime.py's."""
+    """What must hold whatever the load: every step taken on the steady clock, no message lost
+    without a word (recorded, or reported by the recorder's status, error and bag), the bag
+    scored. The strict figures (nothing lost, fresh commands) are benchmarks/realtime.py's:
+    on this 2-core VM the recorder lost messages in about 1 run of 10 of this test even with
+    nothing else running (2026-12-16), always reported."""
     bag = tmp_path / "graph"
     env = graph_environment(40)
     common = ["--ros-args", "--log-level", "warn"]
-    procs = [
-        subprocess.Popen([exe("iwm_plant", "recorder"), *common, "-p", f"output:={bag}"], env=env),
-        subprocess.Popen([exe("iwm_road", "road_node"), *common, "-p", "road:=C"], env=env),
-        subprocess.Popen([exe("iwm_controller", "controller_node"), *common], env=env),
-    ]
-    try:
-        plant = subprocess.run([exe("iwm_plant", "plant_node"), "--ros-args", "-p", "duration:=3",  # an int: a double
-                                "-p", "wait_subscribers:=1", "-p", "use_sim_time:=true",  # must not stall
-                                "-p", "mode:=realtime"], env=env, timeout=180, capture_output=True, text=True)
-        assert plant.returncode == 0, plant.stderr
-        assert "done: 3000 steps" in plant.stderr and "RMS SMA" in plant.stderr
-        assert "fresh commands" in plant.stderr and "TimingReport(" not in plant.stderr  # a readable summary
-        assert "XMLPARSER" not in plant.stdout + plant.stderr  # the project's DDS profile was found and loaded
-    finally:
-        for p in procs:
-            p.send_signal(signal.SIGINT)
-        statuses = [p.wait(timeout=30) for p in procs]
-    assert statuses == [0, 0, 0], statuses  # the recorder's 0: nothing missing
+    recorder_log = tmp_path / "recorder.log"
+    with open(recorder_log, "w", encoding="utf-8") as log:
+        procs = [
+            subprocess.Popen([exe("iwm_plant", "recorder"), *common, "-p", f"output:={bag}"], env=env, stderr=log),
+            subprocess.Popen([exe("iwm_road", "road_node"), *common, "-p", "road:=C"], env=env),
+            subprocess.Popen([exe("iwm_controller", "controller_node"), *common], env=env),
+        ]
+        try:
+            plant = subprocess.run([exe("iwm_plant", "plant_node"), "--ros-args",
+                                    "-p", "duration:=3",  # an int where a double is declared
+                                    "-p", "wait_subscribers:=1", "-p", "use_sim_time:=true",  # must not stall
+                                    "-p", "mode:=realtime"], env=env, timeout=180, capture_output=True, text=True)
+            assert plant.returncode == 0, plant.stderr
+            assert "done: 3000 steps" in plant.stderr and "RMS SMA" in plant.stderr
+            assert "fresh commands" in plant.stderr and "TimingReport(" not in plant.stderr  # a readable summary
+            assert "XMLPARSER" not in plant.stdout + plant.stderr  # the project's DDS profile was found and loaded
+        finally:
+            for p in procs:
+                p.send_signal(signal.SIGINT)
+            statuses = [p.wait(timeout=30) for p in procs]
+    assert statuses[1:] == [0, 0] and statuses[0] in (0, 4), statuses  # the recorder's 4: something missing
     score = score_bag(bag)
-    assert score.complete
     timing = bag_timing(bag)
     plant_report = timing.diagnostics["/iwm_plant: timing (whole run)"]
     controller = timing.diagnostics["/iwm_controller: commands"]
     assert plant_report["steps"] == "3000" and plant_report["finished"] == "True"
-    for topic in ("/iwm/state", "/iwm/outputs", "/iwm/applied", "/clock"):  # nothing lost
-        assert timing.messages[topic] == int(plant_report[f"published {topic}"]), (topic, timing.messages)
-    assert timing.messages["/iwm/state"] == 3000
-    # every command published is recorded; a starved controller answers the newest state and
-    # skips the rest (its reader keeps 4), so fewer than 3000 is allowed, not a loss
-    assert timing.messages["/iwm/damper_command"] == int(controller["published /iwm/damper_command"]) > 2400
+    published = {t: int(plant_report[f"published {t}"]) for t in ("/iwm/state", "/iwm/outputs", "/iwm/applied")}
+    published["/iwm/damper_command"] = int(controller["published /iwm/damper_command"])
+    assert published["/iwm/state"] == 3000
+    # a starved controller answers the newest state and skips the rest (its reader keeps 4),
+    # so fewer than 3000 commands is allowed, not a loss
+    assert published["/iwm/damper_command"] > 2400
+    short = {t: (timing.messages.get(t, 0), n) for t, n in published.items() if timing.messages.get(t, 0) != n}
+    if statuses[0] == 0:  # nothing lost
+        assert not short and score.complete, short
+    else:  # lost, and said: by the recorder (each topic, how many), in the bag, by score --strict
+        errors = recorder_log.read_text(encoding="utf-8")
+        assert short and not score.complete, (short, errors)
+        for topic, (recorded, sent) in short.items():
+            assert recorded < sent and f"{topic}: " in errors and f"{recorded} of {sent} published" in errors, errors
+        strict = subprocess.run([exe("iwm_core", "score"), str(bag), "--strict"], capture_output=True, text=True,
+                                timeout=60)
+        assert strict.returncode == 4 and "--strict" in strict.stderr, strict.stderr
     assert float(plant_report["real-time factor"]) > 0.99, plant_report  # the loop kept the steady clock
     assert timing.command_age_counts.get(0, 0) == 0  # step 0 applied a command too
     # a controller starved by the load may miss the 20 ms watchdog (the documented fail-safe,
     # measured 43 of 3000 steps beside 8 busy processes): what must hold is that every one is
-    # counted, and the same in the plant's report and the bag's per-step record
-    assert timing.fail_safe_steps == int(plant_report["fail-safe steps"]) < 300, plant_report
+    # counted, and the same in the plant's report and the bag's per-step record (when whole)
+    if statuses[0] == 0:
+        assert timing.fail_safe_steps == int(plant_report["fail-safe steps"]) < 300, plant_report
     assert score.overall is not None and 0.3 < score.overall.SMA < 3.0
     scored = subprocess.run([exe("iwm_core", "score"), str(bag), "--segment", "1"], capture_output=True,
                             text=True, timeout=60)
