@@ -21,12 +21,14 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
-from iwm_core.control.laws import PASSIVE, command_dampers
+from iwm_core.control.law_ids import HYBRID_IDEAL
+from iwm_core.control.laws import PASSIVE, command_coefficients, command_dampers
 from iwm_core.physics.indices import AXLE, BODY, ROTOR, STATOR, TYRE
 
 __all__ = ["GAP_CLOSED", "NOT_FINITE", "N_OUTPUTS", "OK", "BatchControl", "BatchPhysics", "BatchRecord",
            "Physics", "radial_pull", "rk4_step", "run_batch", "step_outputs"]
 
+FORCE_LAWS_TUPLE = (HYBRID_IDEAL,)  # law_ids.FORCE_LAWS as numba reads it (a tuple of constants)
 OK = 0
 GAP_CLOSED = 1
 NOT_FINITE = 2
@@ -142,6 +144,7 @@ def _accelerations(w, pos, vel, acc, z, t, coeff, push, p):
     counting on every call. Element lists, not matrices: a 5-DOF chain has 5 springs, not
     25 stiffness entries."""
     n = p.inv_mass.shape[0]
+    forced = push.shape[0] > 0
     for i in range(n):
         w[acc, i] = 0.0
     for s in range(p.spring_k.shape[0]):
@@ -155,7 +158,9 @@ def _accelerations(w, pos, vel, acc, z, t, coeff, push, p):
     for d in range(p.damper_ends.shape[0]):
         upper = p.damper_ends[d, 0]
         lower = p.damper_ends[d, 1]
-        force = coeff[d] * (w[vel, upper] - w[vel, lower]) + push[d]
+        force = coeff[d] * (w[vel, upper] - w[vel, lower])
+        if forced:
+            force += push[d]
         if force > p.force_limit[d]:
             force = p.force_limit[d]
         elif force < -p.force_limit[d]:
@@ -188,9 +193,10 @@ def rk4_step(x, v, z0, z1, t, dt, coeff, push, p, work):
         Time (s) at the start of the step, step (s).
     coeff : (dampers,) float64
         Damper coefficients (N s/m), held over the step.
-    push : (dampers,) float64
-        Actuator forces (N) beside the dampers, held over the step: zeros for semi-active
-        dampers (c v + 0.0 is c v to the last bit).
+    push : (dampers,) or (0,) float64
+        Actuator forces (N) beside the dampers, held over the step; empty for semi-active
+        dampers (no force added: the step is the semi-active one, to the last bit and the
+        same speed).
     p : Physics
         The parameter set's arrays.
     work : (9, n) float64
@@ -267,7 +273,10 @@ def _command(k, law, g_b, x, v, road, idx, p_b, lo_b, hi_b, coeff, push, history
     """The law's coefficients (and actuator forces) for step ``k`` into ``coeff`` (``push``),
     from the state ``delay_steps`` old (kept in the ring buffer ``history`` of measured (x, v, z))."""
     if delay_steps == 0:
-        command_dampers(law, g_b, x, v, road[k], idx, p_b, lo_b, hi_b, coeff, push)
+        if push.shape[0]:
+            command_dampers(law, g_b, x, v, road[k], idx, p_b, lo_b, hi_b, coeff, push)
+        else:
+            command_coefficients(law, g_b, x, v, road[k], idx, p_b, lo_b, hi_b, coeff)
         return
     n = x.shape[0]
     slot = k % (delay_steps + 1)
@@ -276,7 +285,10 @@ def _command(k, law, g_b, x, v, road, idx, p_b, lo_b, hi_b, coeff, push, history
         history[slot, n + i] = v[i]
     history[slot, 2 * n] = road[k]
     old = history[(k - delay_steps) % (delay_steps + 1) if k >= delay_steps else 0]
-    command_dampers(law, g_b, old[:n], old[n:2 * n], old[2 * n], idx, p_b, lo_b, hi_b, coeff, push)
+    if push.shape[0]:
+        command_dampers(law, g_b, old[:n], old[n:2 * n], old[2 * n], idx, p_b, lo_b, hi_b, coeff, push)
+    else:  # called directly, not through command_dampers: the extra call cost the batch 25 % (measured)
+        command_coefficients(law, g_b, old[:n], old[n:2 * n], old[2 * n], idx, p_b, lo_b, hi_b, coeff)
 
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=_FAST)
@@ -320,7 +332,7 @@ def run_batch(state0, roads, road_of, dt, physics, control, record):
         v = state0[b, n:].copy()
         work = np.empty((9, n))
         coeff = control.passive[b].copy()
-        push = np.zeros(n_damp)
+        push = np.zeros(n_damp if law in FORCE_LAWS_TUPLE else 0)
         outs = np.empty(N_OUTPUTS)
         history = np.zeros((delay_steps + 1, 2 * n + 1))
         # per-candidate views, taken once: a view per step costs reference counting
@@ -337,7 +349,8 @@ def run_batch(state0, roads, road_of, dt, physics, control, record):
                 for d in range(n_damp):
                     rel = v[p.damper_ends[d, 0]] - v[p.damper_ends[d, 1]]
                     rec_v[b, k, d] = rel
-                    rec_f[b, k, d] = min(max(coeff[d] * rel + push[d], -p.force_limit[d]), p.force_limit[d])
+                    f = coeff[d] * rel + (push[d] if push.shape[0] else 0.0)
+                    rec_f[b, k, d] = min(max(f, -p.force_limit[d]), p.force_limit[d])
             st = rk4_step(x, v, road[k], road[k + 1], k * dt, dt, coeff, push, p, work)
             step_outputs(work, road[k], p.idx, outs)
             while seg < ends.shape[0] - 1 and k >= ends[seg]:

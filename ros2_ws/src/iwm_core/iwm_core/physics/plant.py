@@ -231,7 +231,8 @@ class Plant:
         self._x, self._v = self.state[:n], self.state[n:]  # views: the kernel updates state
         self.steps = 0
         self.applied = self.arrays.passive.copy()  # N s/m, the coefficients of the last step
-        self.pushed = np.zeros_like(self.applied)  # N, its actuator forces
+        self.pushed = np.zeros_like(self.applied)  # N, its actuator forces (zero: semi-active)
+        self._no_push = np.zeros(0)  # what the kernel takes for semi-active dampers
         self._before = self.state.copy()
 
     @property
@@ -288,7 +289,7 @@ class Plant:
                               "actuation to be 'force'")
         else:
             coeff = np.clip(np.asarray(coefficients, float), a.c_min, a.c_max)
-            push = self.pushed
+            push = self._no_push
         before = self.state.copy()
         t = self.time
         status = kernel.rk4_step(self._x, self._v, road_now, road_next, t, self.config.dt, coeff, push,
@@ -298,7 +299,9 @@ class Plant:
             reason = "air gap closed" if status == kernel.GAP_CLOSED else "state not finite"
             raise SimulationError(f"plant step at t = {t:.3f} s failed: {reason}")
         kernel.step_outputs(self._work, road_now, a.idx, self._outs)
-        self.applied, self.pushed, self._before = coeff, push, before
+        self.applied, self._before = coeff, before
+        if push.size:
+            self.pushed = push
         self.steps += 1
         sma, td, sd, mgd = (float(o) for o in self._outs)
         return PlantOutputs(t, sma, td, sd, mgd)
