@@ -118,8 +118,9 @@ class ControllerNode(Node):
                                    self.cfg.radial_force, actuation=self.actuation)
         model = config.model
         self.config = config
-        file_gains = load_gains(Path(self.cfg.gains_file) if self.cfg.gains_file
-                                else default_gains_file(self.cfg.controller))
+        self.gains_path = str(Path(self.cfg.gains_file) if self.cfg.gains_file
+                              else default_gains_file(self.cfg.controller))  # the file the gains started from
+        file_gains = load_gains(Path(self.gains_path))
         self.gain_specs = gain_parameters(file_gains)
         for spec in self.gain_specs:
             declare_one(self, spec)
@@ -169,6 +170,7 @@ class ControllerNode(Node):
         self.create_timer(1.0, self._report, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.configuration = ConfigurationPublisher(self, lambda: {
             "model.name": model.name, "law.in_force": self.cfg.controller, "actuation": self.actuation,
+            "gains.file": self.gains_path,
             **{f"gains.{n}": getattr(self.gain_values, n) for n in GAIN_NAMES}, **design_values(config)})
         self.get_logger().info(f"controller {self.cfg.controller} for {model.name}, dampers {self.dampers}")
 

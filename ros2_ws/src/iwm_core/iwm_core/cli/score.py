@@ -23,7 +23,8 @@ UNITS = {"SMA": "m/s^2", "TD": "m", "SD": "m", "MGD": "m"}
 # what a bag says it ran, for the header of its table: (node, configuration key, label)
 _DESCRIBE = (("iwm_road", "road", "road"), ("iwm_road", "road.segments", "segments"), ("iwm_road", "seed", "seed"),
              ("iwm_road", "speed_kmh", "km/h"), ("iwm_controller", "law.in_force", "law"),
-             ("iwm_controller", "gains_file", "gains"), ("iwm_plant", "actuation", "dampers"),
+             ("iwm_controller", "gains_file", "gains"), ("iwm_controller", "gains.file", "gains"),
+             ("iwm_plant", "actuation", "dampers"),
              ("iwm_plant", "mode", "mode"),
              ("iwm_plant", "model", "model"), ("iwm_plant", "params_file", "design"))
 
