@@ -111,6 +111,19 @@ def test_plant_command_timeout_is_a_run_time_parameter(context: Context) -> None
         plant.destroy_node()
 
 
+def test_a_law_of_the_other_actuation_is_refused_at_run_time(context: Context) -> None:
+    for start, other, kind in (("hybrid", "hybrid-ideal", "force"), ("hybrid-ideal", "clipped-optimal", "semi-active")):
+        controller = ControllerNode(context=context, parameter_overrides=[Parameter("controller", value=start)])
+        try:
+            refused = controller.set_parameters([Parameter("controller", value=other)])[0]
+            assert not refused.successful and f"commands {kind} slots" in refused.reason, refused.reason
+            assert controller.get_parameter("controller").value == start
+            same_kind = "skyhook" if start == "hybrid" else "passive"
+            assert controller.set_parameters([Parameter("controller", value=same_kind)])[0].successful
+        finally:
+            controller.destroy_node()
+
+
 def test_a_second_plant_against_a_running_road_node_gets_its_road_from_the_start(context: Context) -> None:
     duration = 0.6
     executor = EventsExecutor(context=context)

@@ -2,7 +2,7 @@
 in; clipped damper coefficients out (hybrid-ideal: the passive dampers' coefficients and the
 actuators' forces, for a plant of force actuation), computed by the same law function as
 offline runs. A law's actuation is fixed for the node's life: a run-time change to a law of
-the other kind is refused (its plant could not apply it).
+the other kind is refused (its plant could not apply it; passive runs on either).
 
 Each command carries the stamp of the state it answers and the controller's name. States
 and commands travel as pre-serialised JointStates (``iwm_msgs_py.wire``): a state of the
@@ -229,7 +229,8 @@ class ControllerNode(Node):
 
     def _check_actuation(self, params: list[RosParameter]) -> SetParametersResult:
         for p in params:
-            if p.name == "controller" and p.value in LAW_IDS and actuation_of(p.value) != self.actuation:
+            if p.name == "controller" and p.value in LAW_IDS and p.value != "passive" \
+                    and actuation_of(p.value) != self.actuation:
                 return SetParametersResult(successful=False, reason=(
                     f"controller {p.value} commands {actuation_of(p.value)} slots, this controller's plant has "
                     f"{self.actuation} ones: start a controller (and plant) of that actuation instead"))
@@ -256,6 +257,7 @@ class ControllerNode(Node):
         self.control, self.gain_values = control, gains
         self.cfg = replace(self.cfg, controller=law)
         self.gains = np.array(control.gains if control.gains else (0.0,), dtype=float)
+        self.push[:] = 0.0  # passive on force slots commands no force; hybrid-ideal sets its own
         self.changes += 1
         self.get_logger().info(f"from the next state: law {old[0]} -> {law}, gains {old[1]} -> {gains.vector()} "
                                f"({', '.join(sorted(names))} changed)")
