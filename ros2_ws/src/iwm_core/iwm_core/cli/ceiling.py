@@ -106,8 +106,12 @@ def format_text(res: dict[str, Any]) -> str:
     for label, imp in res["improvement"].items():
         lines.append(f"{label[:40]:<40}" + "".join(f"{imp[k]:7.2f}" for k in KEYS)
                      + f"    {res['ratio_to_paper'][label]:.3f}")
-    lines.append("the paper's point is " + ("inside" if res["paper_inside"] else "outside")
-                 + " what a dissipative damper pair can reach on this road (with full preview)")
+    if res["paper_inside"]:
+        lines.append("the paper's point is inside what a dissipative damper pair can reach on this road (with full "
+                     "preview)")
+    else:  # a local search that stopped short proves nothing about the point
+        lines.append(f"the paper's point was not reached in {res['iterations']} iterations (a local search from the "
+                     "hybrid's trajectory: this does not show it is out of reach)")
     return "\n".join(lines)
 
 
