@@ -9,8 +9,6 @@ from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from iwm_core import paper
 from iwm_core.cli.common import (
     MAX_SPEED_KMH,
@@ -26,7 +24,7 @@ from iwm_core.control.gains import default_gains_file, load_gains, make_control
 from iwm_core.control.law_ids import GAIN_NAMES, LAW_IDS
 from iwm_core.errors import ConfigError, SimulationError
 from iwm_core.physics import kernel
-from iwm_core.physics.metrics import PerformanceRms, improvement_percent
+from iwm_core.physics.metrics import PerformanceRms, improvement_percent, slot_report
 from iwm_core.physics.parameters import read_flat_overrides
 from iwm_core.physics.scenario import MODELS, ROADS, BuiltScenario, Scenario, build_scenario, for_law
 from iwm_core.physics.simulation import RunResult, run
@@ -113,17 +111,11 @@ def _stiffness(built: BuiltScenario) -> dict[str, float]:
     return {"mean_N_per_m": st.mean, "peak_N_per_m": st.peak, "peak_over_bearing": st.peak_ratio}
 
 
-def slot_report(built: BuiltScenario, result: RunResult, passive: RunResult) -> list[dict[str, Any]]:
-    """Per damper slot: its actuation, force RMS (N) beside the passive damper's on the same
-    road, and the fraction of steps it injected power (F v < 0: only an actuator can)."""
-    rows = []
-    for d, name in enumerate(built.config.model.damper_names):
-        assert result.forces is not None and result.velocities is not None and passive.forces is not None
-        rows.append({"slot": name, "actuation": built.config.actuation,
-                     "force_rms_N": float(np.sqrt(np.mean(result.forces[:, d] ** 2))),
-                     "passive_force_rms_N": float(np.sqrt(np.mean(passive.forces[:, d] ** 2))),
-                     "power_injected_fraction": float(np.mean(result.forces[:, d] * result.velocities[:, d] < 0))})
-    return rows
+def _slots(built: BuiltScenario, result: RunResult, passive: RunResult) -> list[dict[str, Any]]:
+    """``metrics.slot_report`` of the run against the passive one, with the slots' actuation."""
+    assert result.forces is not None and result.velocities is not None and passive.forces is not None
+    rows = slot_report(built.config.model.damper_names, result.forces, result.velocities, passive.forces)
+    return [{"slot": row["slot"], "actuation": built.config.actuation, **row} for row in rows]
 
 
 def format_table(data: dict[str, Any]) -> str:
@@ -203,7 +195,7 @@ def _main(argv: list[str] | None) -> int:
         data["gains"] = {"lqr": asdict(gains.lqr)} if args.controller == "clipped-optimal" \
             else dict(zip(GAIN_NAMES, control.gains))
         data["passive"] = passive.overall.as_dict()
-        data["slots"] = slot_report(built, result, passive)
+        data["slots"] = _slots(built, result, passive)
         data["improvement_percent"] = improvement_percent(result.overall, passive.overall)
         for seg, base in zip(data["segments"], passive.segment_rms):
             controlled = PerformanceRms(seg["SMA"], seg["TD"], seg["SD"], seg["MGD"])

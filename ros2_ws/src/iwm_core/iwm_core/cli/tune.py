@@ -62,15 +62,17 @@ from iwm_core.control.tuning import (
 )
 from iwm_core.errors import ConfigError
 from iwm_core.physics.limits import Limits, load_limits
+from iwm_core.physics.metrics import slot_report
 from iwm_core.physics.parameters import apply_overrides, default_parameters, read_flat_overrides
 from iwm_core.physics.plant import DamperLimits, PlantConfig
 from iwm_core.physics.roads import RoadProfile, iso8608_profile
 from iwm_core.physics.scenario import for_law, with_damper_limits
-from iwm_core.physics.simulation import Control, run
+from iwm_core.physics.simulation import Control, RunResult, run
 from iwm_core.physics.srm import load_srm_parameters
 from iwm_core.plots import Trace, plot_bound, plot_front, plot_psd, plot_time_series
 
-__all__ = ["TuneRun", "actuator_report", "build_parser", "compute", "main", "summarise", "write_outputs"]
+__all__ = ["TuneRun", "actuator_report", "build_parser", "compute", "main", "summarise", "tuning_road_runs",
+           "write_outputs"]
 KEYS = paper.OUTPUTS
 
 
@@ -290,17 +292,19 @@ def _check_on_fresh_roads(config: PlantConfig, control: Control, seeds: list[int
     return 100 * (1 - ms["hybrid"] / ms["passive"])  # type: ignore[no-any-return]
 
 
-def actuator_report(config: PlantConfig, road: RoadProfile, duration: float, control: Control
-                    ) -> list[dict[str, Any]]:
-    """Per damper slot: the law's force RMS (N), the passive damper's on the same road, and the
-    fraction of steps the slot injects power (F v < 0, which a dissipative damper never does)."""
-    law = run(config, road, duration=duration, control=control)
-    passive = run(config, road, duration=duration)
+def tuning_road_runs(t: TuneRun) -> dict[str, RunResult]:
+    """The passive design and the chosen law on the tuning road, recorded: what the time and
+    PSD plots show and the slots' report is made of (run once for both)."""
+    config = t.law_config
+    return {label: run(config, t.road, duration=t.duration, control=control)
+            for label, control in (("passive", Control()), (t.law, t.control))}
+
+
+def actuator_report(t: TuneRun, runs: dict[str, RunResult]) -> list[dict[str, Any]]:
+    """``metrics.slot_report`` of the chosen law against the passive design on the tuning road."""
+    law, passive = runs[t.law], runs["passive"]
     assert law.forces is not None and law.velocities is not None and passive.forces is not None
-    return [{"slot": name, "force_rms_N": float(np.sqrt(np.mean(law.forces[:, d] ** 2))),
-             "passive_force_rms_N": float(np.sqrt(np.mean(passive.forces[:, d] ** 2))),
-             "power_injected_fraction": float(np.mean(law.forces[:, d] * law.velocities[:, d] < 0))}
-            for d, name in enumerate(config.model.damper_names)]
+    return slot_report(t.law_config.model.damper_names, law.forces, law.velocities, passive.forces)
 
 
 def summarise(t: TuneRun) -> dict[str, Any]:
@@ -384,7 +388,7 @@ def _markdown(t: TuneRun, res: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_outputs(out: Path, t: TuneRun, res: dict[str, Any]) -> None:
+def write_outputs(out: Path, t: TuneRun, res: dict[str, Any], runs: dict[str, RunResult] | None = None) -> None:
     """pareto.csv/png, psd.png, time_response.png, gains.yaml, results.json/.md."""
     with open(out / "pareto.csv", "w", newline="", encoding="utf-8") as f:
         writer = csv.writer(f)
@@ -395,12 +399,9 @@ def write_outputs(out: Path, t: TuneRun, res: dict[str, Any]) -> None:
             writer.writerow(["clipped-optimal", *[""] * 5, w, *r, ok, False])
     _plot_front(out / "pareto.png", t)
     _plot_bound(out / "bound.png", t)
-    config = t.law_config
-    dampers = config.model.damper_names
-    traces = []
-    for label, control in (("passive", Control()), (t.law, t.control)):
-        r = run(config, t.road, duration=t.duration, control=control)
-        traces.append(Trace(label, r.times, r.outputs, r.times, r.coefficients, dampers))
+    dampers = t.law_config.model.damper_names
+    traces = [Trace(label, r.times, r.outputs, r.times, r.coefficients, dampers)
+              for label, r in (runs or tuning_road_runs(t)).items()]
     plot_time_series(traces, out / "time_response.png", title="Time responses, tuning road (cf. paper Fig. 7)")
     plot_psd(traces, out / "psd.png", title="PSD of the responses, tuning road (cf. paper Fig. 8)")
     _write_gains(out / "gains.yaml", t.gains, res, t.clipped_weights)
@@ -412,10 +413,11 @@ def _main(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
     make_out_dir(args.out)
     t = compute(args)
-    t = replace(t, actuators=actuator_report(t.law_config, t.road, t.duration, t.control))
+    runs = tuning_road_runs(t)
+    t = replace(t, actuators=actuator_report(t, runs))
     res = summarise(t)
     res["command"] = " ".join(["tune", *(sys.argv[1:] if argv is None else argv)])
-    write_outputs(args.out, t, res)
+    write_outputs(args.out, t, res, runs)
     print(_markdown(t, res))
     return 0
 

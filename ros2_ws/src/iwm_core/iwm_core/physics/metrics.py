@@ -8,7 +8,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["PerformanceRms", "RunningRms", "improvement_percent", "welch_psd"]
+__all__ = ["PerformanceRms", "RunningRms", "improvement_percent", "slot_report", "welch_psd"]
 
 Array = NDArray[np.float64]
 
@@ -32,6 +32,31 @@ class PerformanceRms:
 
     def as_array(self) -> Array:
         return np.array([self.SMA, self.TD, self.SD, self.MGD])
+
+
+def slot_report(names: tuple[str, ...], forces: Array, velocities: Array, passive_forces: Array
+                ) -> list[dict[str, float | str]]:
+    """What each damper slot did over a run, beside the passive dampers on the same road.
+
+    Parameters
+    ----------
+    names : tuple of str
+        The slots, in the arrays' column order.
+    forces, velocities : (n_steps, slots) ndarray
+        Each slot's force (N) and relative velocity (m/s) at each step (``RunResult``).
+    passive_forces : (n_steps, slots) ndarray
+        The passive dampers' forces (N) on the same road.
+
+    Returns
+    -------
+    list of dict
+        Per slot: ``slot``, ``force_rms_N``, ``passive_force_rms_N`` and
+        ``power_injected_fraction``, the share of steps with F v < 0 (only an actuator can).
+    """
+    return [{"slot": name, "force_rms_N": float(np.sqrt(np.mean(forces[:, d] ** 2))),
+             "passive_force_rms_N": float(np.sqrt(np.mean(passive_forces[:, d] ** 2))),
+             "power_injected_fraction": float(np.mean(forces[:, d] * velocities[:, d] < 0))}
+            for d, name in enumerate(names)]
 
 
 def improvement_percent(controlled: PerformanceRms, baseline: PerformanceRms) -> dict[str, float]:
