@@ -161,7 +161,7 @@ def command_coefficients(law, gains, x, v, z, idx, passive, c_min, c_max, out):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")  # inlined: as a call of its own it slowed the batch 25 %
 def command_dampers(law, gains, x, v, z, idx, passive, c_min, c_max, coeff, force):
     """Write each damper slot's command: its coefficient into ``coeff`` and its actuator
     force into ``force``.

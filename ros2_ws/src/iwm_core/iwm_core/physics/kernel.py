@@ -21,14 +21,14 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
-from iwm_core.control.law_ids import HYBRID_IDEAL
-from iwm_core.control.laws import PASSIVE, command_coefficients, command_dampers
+from iwm_core.control.law_ids import FORCE_LAWS
+from iwm_core.control.laws import PASSIVE, command_dampers
 from iwm_core.physics.indices import AXLE, BODY, ROTOR, STATOR, TYRE
 
 __all__ = ["GAP_CLOSED", "NOT_FINITE", "N_OUTPUTS", "OK", "BatchControl", "BatchPhysics", "BatchRecord",
            "Physics", "radial_pull", "rk4_step", "run_batch", "step_outputs"]
 
-FORCE_LAWS_TUPLE = (HYBRID_IDEAL,)  # law_ids.FORCE_LAWS as numba reads it (a tuple of constants)
+FORCE_LAWS_TUPLE = tuple(sorted(FORCE_LAWS))  # as numba reads it (a tuple of constants, not a set)
 OK = 0
 GAP_CLOSED = 1
 NOT_FINITE = 2
@@ -273,10 +273,7 @@ def _command(k, law, g_b, x, v, road, idx, p_b, lo_b, hi_b, coeff, push, history
     """The law's coefficients (and actuator forces) for step ``k`` into ``coeff`` (``push``),
     from the state ``delay_steps`` old (kept in the ring buffer ``history`` of measured (x, v, z))."""
     if delay_steps == 0:
-        if push.shape[0]:
-            command_dampers(law, g_b, x, v, road[k], idx, p_b, lo_b, hi_b, coeff, push)
-        else:
-            command_coefficients(law, g_b, x, v, road[k], idx, p_b, lo_b, hi_b, coeff)
+        command_dampers(law, g_b, x, v, road[k], idx, p_b, lo_b, hi_b, coeff, push)
         return
     n = x.shape[0]
     slot = k % (delay_steps + 1)
@@ -285,10 +282,7 @@ def _command(k, law, g_b, x, v, road, idx, p_b, lo_b, hi_b, coeff, push, history
         history[slot, n + i] = v[i]
     history[slot, 2 * n] = road[k]
     old = history[(k - delay_steps) % (delay_steps + 1) if k >= delay_steps else 0]
-    if push.shape[0]:
-        command_dampers(law, g_b, old[:n], old[n:2 * n], old[2 * n], idx, p_b, lo_b, hi_b, coeff, push)
-    else:  # called directly, not through command_dampers: the extra call cost the batch 25 % (measured)
-        command_coefficients(law, g_b, old[:n], old[n:2 * n], old[2 * n], idx, p_b, lo_b, hi_b, coeff)
+    command_dampers(law, g_b, old[:n], old[n:2 * n], old[2 * n], idx, p_b, lo_b, hi_b, coeff, push)
 
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=_FAST)
