@@ -26,8 +26,8 @@ from iwm_core.control.tuning import PAPER_TARGET, rule_score
 from iwm_core.physics.parameters import apply_overrides, default_parameters
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import iso8608_profile
-from iwm_core.physics.scenario import for_law
-from iwm_core.physics.simulation import Control, run_mixed
+from iwm_core.physics.scenario import for_law, with_damper_limits
+from iwm_core.physics.simulation import run_mixed
 from iwm_core.physics.srm import load_srm_parameters
 
 __all__ = ["LAWS", "build_parser", "compute", "main"]
@@ -60,12 +60,11 @@ def compute(seeds: list[int], duration: float, bound: bool, phases: Phases) -> d
                           for s in seeds])
     rows: dict[str, dict[str, Any]] = {}
     with phases.phase(f"passive and {len(LAWS)} laws, {len(seeds)} runs each"):
-        semi = for_law(base, "hybrid")
         mean_square = {}
         for law in ("passive", *LAWS):
-            config = for_law(base, law) if law != "passive" else semi
-            control = make_control(law, load_gains(default_gains_file(law)), config) if law != "passive" \
-                else Control()
+            # passive on the semi-active plant (dampers.yaml's f_max): the baseline tune measures against
+            config = for_law(base, law) if law != "passive" else with_damper_limits(base)
+            control = make_control(law, load_gains(default_gains_file(law)), config)
             batch = run_mixed([config] * len(seeds), roads, list(range(len(seeds))), duration=duration,
                               controls=[control] * len(seeds))
             mean_square[law] = np.mean(batch.overall ** 2, axis=0)

@@ -28,6 +28,7 @@ __all__ = ["DEFAULT_GAINS_FILE", "GAIN_RANGE", "IDEAL_GAINS_FILE", "LQR_KEYS", "
 
 DEFAULT_GAINS_FILE = CONFIG_DIR / "gains.yaml"
 IDEAL_GAINS_FILE = CONFIG_DIR / "gains_hybrid_ideal.yaml"
+LQR_KEYS = ("lqr_rho_td", "lqr_rho_mgd", "lqr_rho_sd", "lqr_r")
 
 
 def default_gains_file(law: str) -> Path:
@@ -45,7 +46,6 @@ def default_gains_file(law: str) -> Path:
         semi-active hybrid's (``DEFAULT_GAINS_FILE``).
     """
     return IDEAL_GAINS_FILE if law == "hybrid-ideal" else DEFAULT_GAINS_FILE
-LQR_KEYS = ("lqr_rho_td", "lqr_rho_mgd", "lqr_rho_sd", "lqr_r")
 
 
 GAIN_RANGE = (0.0, 1e5)  # N s/m: every gain, offline and in the controller node (a damper's c_max is 6,000)
