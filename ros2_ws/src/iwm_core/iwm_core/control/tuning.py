@@ -275,6 +275,23 @@ def choose_design(front: ParetoFront, passive: Array, rule: str = "closest") -> 
     return best, improvement[best]
 
 
+def _rule_objective(problem: TuningProblem, rms: Array, passive: Array, rule: str) -> tuple[Array, Array]:
+    """``run_differential_evolution``'s (objective, violation) of RMS rows: minus the rule's
+    score, and 1 for an infeasible or failed design, which the optimiser then ranks
+    INFEASIBLE + 1, below every feasible one and alike."""
+    value = rule_score(100 * (1 - rms / passive[None, :]), rule)
+    infeasible = np.any(problem.constraints(rms) > 0, axis=1) | ~np.isfinite(value)
+    return np.where(infeasible, 0.0, -value), infeasible.astype(float)
+
+
+def _counts_only(progress: Callable[[int, int], None] | None) -> Callable[[int, int, float], None] | None:
+    """``run_differential_evolution``'s progress callback for one that takes (runs so far, budget)."""
+    if progress is None:
+        return None
+    report = progress
+    return lambda done, total, _best: report(done, total)
+
+
 LQR_LOG_BOX = ((-3.0, 3.0), (-3.0, 3.0), (-3.0, 3.0), (-7.0, 0.0))  # log10 of rho_td, rho_mgd, rho_sd, r
 
 
@@ -304,16 +321,14 @@ def clipped_optimal_search(problem: TuningProblem, passive: Array, *, evaluation
         Every evaluated weight set (D, 4: rho_td, rho_mgd, rho_sd, r) with its RMS and
         feasibility (a design whose Riccati equation has no stabilising solution is infeasible).
     """
-    from scipy.optimize import differential_evolution
+    from iwm_core.optimize.baseline import run_differential_evolution
 
-    popsize, d = 10, len(LQR_LOG_BOX)
-    maxiter = max(1, evaluations // (popsize * d) - 1)
     weights: list[Array] = []
     results: list[Array] = []
 
-    def controls(columns: Array) -> list[Control]:
+    def controls(candidates: Array) -> list[Control]:
         out = []
-        for logs in np.atleast_2d(columns.T):
+        for logs in candidates:
             w = 10.0 ** logs
             try:
                 vector = lqr_vector(problem.config, LqrWeights(rho_td=w[0], rho_mgd=w[1], rho_sd=w[2], r=w[3]))
@@ -323,22 +338,17 @@ def clipped_optimal_search(problem: TuningProblem, passive: Array, *, evaluation
             weights.append(w)
         return out
 
-    def score(columns: Array) -> Array:
-        ctrl = controls(columns)
+    def objective(candidates: Array) -> tuple[Array, Array]:
+        ctrl = controls(candidates)
         bad_design = np.array([not np.all(np.isfinite(c.gains)) for c in ctrl])
         rms = problem.simulate([Control() if bad else c for c, bad in zip(ctrl, bad_design)])
         rms[bad_design] = np.inf
         results.append(rms)
-        value = rule_score(100 * (1 - rms / passive[None, :]), rule)
-        infeasible = np.any(problem.constraints(rms) > 0, axis=1) | ~np.isfinite(value)
-        return np.where(infeasible, 1e3, -value)
+        return _rule_objective(problem, rms, passive, rule)
 
-    def callback(intermediate_result: object) -> None:  # scipy passes the result by this name
-        if progress is not None:
-            progress(len(weights), (maxiter + 1) * popsize * d)
-
-    differential_evolution(score, list(LQR_LOG_BOX), popsize=popsize, maxiter=maxiter, tol=0.0, seed=seed,
-                           polish=False, vectorized=True, updating="deferred", callback=callback)
+    lower, upper = (np.array(bound) for bound in zip(*LQR_LOG_BOX))
+    run_differential_evolution(objective, lower, upper, evaluations=evaluations, population=10 * lower.size,
+                               seed=seed, progress=_counts_only(progress))
     rms = np.concatenate(results)
     feasible = np.all(problem.constraints(rms) <= 0, axis=1) & np.all(np.isfinite(rms), axis=1)
     return ParetoFront(np.array(weights), rms, feasible, rms)
@@ -374,27 +384,11 @@ def best_all_round(problem: TuningProblem, passive: Array, *, evaluations: int =
     improvement : (4,) ndarray
         Their improvements (%).
     """
-    from scipy.optimize import differential_evolution
+    from iwm_core.optimize.baseline import run_differential_evolution
 
     lower, upper = problem.box
-    d = lower.size
-    popsize = 8
-    maxiter = max(1, evaluations // (popsize * d) - 1)
-    runs = [0]  # evaluated so far, what progress reports (as run_differential_evolution counts)
-
-    def score(columns: Array) -> Array:
-        rms = problem.hybrid(np.atleast_2d(columns.T))
-        runs[0] += rms.shape[0]
-        value = rule_score(100 * (1 - rms / passive[None, :]), rule)
-        infeasible = np.any(problem.constraints(rms) > 0, axis=1) | ~np.isfinite(value)
-        return np.where(infeasible, 1e3, -value)
-
-    def callback(intermediate_result: object) -> None:  # scipy passes the result by this name
-        if progress is not None:
-            progress(runs[0], (maxiter + 1) * popsize * d)
-
-    result = differential_evolution(score, list(zip(lower, upper)), popsize=popsize, maxiter=maxiter,
-                                    tol=0.0, seed=seed, polish=False, vectorized=True, updating="deferred",
-                                    callback=callback)
-    rms = problem.hybrid(result.x[None])[0]
-    return np.asarray(result.x), 100 * (1 - rms / passive)
+    result = run_differential_evolution(lambda x: _rule_objective(problem, problem.hybrid(x), passive, rule), lower,
+                                        upper, evaluations=evaluations, population=8 * lower.size, seed=seed,
+                                        progress=_counts_only(progress))
+    rms = problem.hybrid(result.best_x[None])[0]
+    return np.asarray(result.best_x), 100 * (1 - rms / passive)
