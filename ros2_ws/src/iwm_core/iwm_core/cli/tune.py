@@ -238,8 +238,7 @@ def compute(args: argparse.Namespace) -> TuneRun:
 
 def _best_weights(clipped: ParetoFront, passive: np.ndarray, rule: str) -> LqrWeights:
     """The evaluated LQR weights with the best rule score (feasible ones first)."""
-    score = np.where(clipped.feasible, rule_score(_improvement(clipped.rms, passive), rule), -np.inf)
-    w = clipped.gains[int(np.argmax(score))]
+    w = clipped.gains[choose_design(clipped, passive, rule)[0]]
     return LqrWeights(rho_td=float(w[0]), rho_mgd=float(w[1]), rho_sd=float(w[2]), r=float(w[3]))
 
 
@@ -316,11 +315,10 @@ def summarise(t: TuneRun) -> dict[str, Any]:
 
     closest_clipped = None
     if t.clipped is not None and t.clipped.feasible.any():
-        imp = _improvement(t.clipped.rms, t.passive)
-        score = np.where(t.clipped.feasible, rule_score(imp, "closest"), -np.inf)
-        i = int(np.argmax(score))
+        i, imp = choose_design(t.clipped, t.passive, "closest")
         closest_clipped = {"weights": dict(zip(("rho_td", "rho_mgd", "rho_sd", "r"), map(float, t.clipped.gains[i]))),
-                           "improvement": dict(zip(KEYS, map(float, imp[i]))), "ratio": float(score[i])}
+                           "improvement": dict(zip(KEYS, map(float, imp))),
+                           "ratio": float(rule_score(imp[None], "closest")[0])}
     improvement = dict(zip(KEYS, map(float, t.improvement)))
     hybrid_rms = t.passive * (1 - t.improvement / 100)
     return {
