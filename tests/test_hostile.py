@@ -326,3 +326,35 @@ def test_a_stop_that_hangs_is_ended_with_the_stacks_printed(where: str, status: 
     what = "the stop signal" if where == "loop" else "the end of the run"
     assert "stuck_node: error: not ended" in err and f"after {what}: leaving now (exit status {status})" in err, err
     assert ("hold_forever" if where == "loop" else "destroy_node") in err, err  # the stack says where it hung
+
+
+_UNRAISABLE = """
+import weakref
+from iwm_msgs_py.node.spin import StopRequest
+
+stop = StopRequest()
+stop.signals = {signals}  # as after a Ctrl-C during start-up
+stop.install("probe")
+
+def interrupted(_ref):
+    raise KeyboardInterrupt  # what the handler raises, here inside a weakref callback
+
+class Thing:
+    pass
+
+thing = Thing()
+ref = weakref.ref(thing, interrupted)
+del thing  # CPython cannot raise from the callback: it calls sys.unraisablehook
+print("went on", flush=True)
+"""
+
+
+@pytest.mark.parametrize(("signals", "quiet"), [(1, True), (0, False)])
+def test_a_stop_request_raised_where_python_cannot_take_it_prints_no_traceback(signals: int, quiet: bool) -> None:
+    # a Ctrl-C that lands in an import lock's callback during start-up printed "Exception
+    # ignored ... Traceback" (CI, plant_node); the request stands and the node ends at its
+    # loop's first check. Without a stop request the same exception is still reported.
+    probe = subprocess.run([sys.executable, "-c", _UNRAISABLE.format(signals=signals)], capture_output=True,
+                           text=True, timeout=60)
+    assert probe.returncode == 0 and "went on" in probe.stdout, probe.stderr
+    assert ("Traceback" not in probe.stderr) == quiet, probe.stderr

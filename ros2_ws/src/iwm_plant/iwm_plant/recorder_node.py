@@ -167,7 +167,9 @@ class RecorderNode(Node):
         self.lost: dict[str, int] = {}  # steps missing in the grid of the 1 kHz streams, as they arrive
         self.first_gap: dict[str, float] = {}  # s of sim time: where each stream's first gap began
         self._last_stamp: dict[str, int] = {}
-        self._error_gap = ThrottledWarning(self.get_logger(), level="error")  # a flood of lines would slow it more
+        # one per stream, so each stream's first gap is said at once (a process killed with -9
+        # says nothing more); at most a line a second each: a flood of lines would slow it more
+        self._error_gap: dict[str, ThrottledWarning] = {}
         self.dt_ns = 1_000_000  # the plant's step, from its configuration once it arrives
         self.foreign: dict[str, int] = {}  # of global topics: another namespace's, not recorded
         self.callback_seconds = 0.0  # time spent taking and writing messages (what the recorder costs)
@@ -240,7 +242,9 @@ class RecorderNode(Node):
             gap = (stamp - last) // self.dt_ns - 1
             self.lost[topic] += gap
             self.first_gap.setdefault(topic, (last + self.dt_ns) * 1e-9)
-            self._error_gap(f"{gap} messages of {topic} missing after t = {last * 1e-9:.3f} s "
+            if topic not in self._error_gap:
+                self._error_gap[topic] = ThrottledWarning(self.get_logger(), level="error")
+            self._error_gap[topic](f"{gap} messages of {topic} missing after t = {last * 1e-9:.3f} s "
                             f"({self.lost[topic]} in all): a publisher's history was overrun, the recorder fell "
                             "behind it")
 

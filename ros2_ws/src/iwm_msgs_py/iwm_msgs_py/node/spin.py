@@ -35,6 +35,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 from types import FrameType
+from typing import Any
 
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -64,6 +65,7 @@ class StopRequest:
     def install(self, prog: str = "", stop_grace: float = 10.0) -> StopRequest:
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._handle)
+        sys.unraisablehook = self._unraisable(sys.unraisablehook)
         self.watchdog = StopWatchdog(prog, stop_grace).start()
         return self
 
@@ -71,6 +73,18 @@ class StopRequest:
         self.signals += 1
         if self.urgent or self.signals > 1:
             raise KeyboardInterrupt
+
+    def _unraisable(self, previous: Callable[[Any], object]) -> Callable[[Any], object]:
+        """A hook that keeps quiet about our own KeyboardInterrupt raised where Python cannot
+        take it (a signal during start-up that lands in an import lock's or the collector's
+        callback: CPython prints "Exception ignored" and a traceback, and goes on). The
+        request stands, ``stop()`` is true, and the node ends at its loop's first check;
+        anything else goes to the previous hook."""
+        def hook(unraisable: Any) -> object:
+            if isinstance(unraisable.exc_value, KeyboardInterrupt) and self.signals:
+                return None
+            return previous(unraisable)
+        return hook
 
     def __call__(self) -> bool:
         return self.signals > 0
