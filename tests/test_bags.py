@@ -49,7 +49,8 @@ def _record(context: Context, folder: Path, law: str, duration: float = DURATION
     try:
         run_plant(executor, plant, timeout=60.0)
         assert plant.finished and plant.failed is None
-        spin_until(executor, lambda: recorder.counts["/iwm/applied"] >= plant.plant.steps, timeout=5.0)
+        spin_until(executor, lambda: recorder.counts["/iwm/applied"] >= plant.counts.published["/iwm/applied"],
+                   timeout=5.0)
         spin_until(executor, lambda: False, timeout=0.2)  # the final report
         recorder.close()
     finally:
@@ -116,7 +117,9 @@ def test_a_bag_says_what_was_run_and_what_the_dampers_did(hybrid_bag: Path) -> N
     with Reader(hybrid_bag) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
         qos = {c.topic: c.ext.offered_qos_profiles for c in reader.connections}  # type: ignore[union-attr]
-    assert counts["/iwm/outputs"] == counts["/iwm/applied"] == 1000 and counts == run.messages
+    # a batch of record_every = 10 steps a message, a point a step
+    assert counts["/iwm/outputs"] == counts["/iwm/applied"] == 100 and counts == run.messages
+    assert run.t.size == run.applied_t.size == 1000 and np.allclose(np.diff(run.t), 0.001)
     assert qos["/iwm/road_preview"][0].durability.name == "TRANSIENT_LOCAL"
     # DDS discovery does not carry history and depth: rosbag2 records them as unknown / 0 too
     assert qos["/iwm/state"][0].reliability.name == "RELIABLE" and qos["/iwm/state"][0].durability.name == "VOLATILE"
@@ -240,6 +243,45 @@ def _rewrite_with_rosbags(bag: Path, other: Path, change: Any = None, rename: di
     return other
 
 
+def test_a_bag_of_the_older_graph_a_joint_state_a_step_reads_the_same(hybrid_bag: Path, tmp_path: Path) -> None:
+    # before the batches (trajectory_msgs/JointTrajectory, a point a step) each step was a
+    # sensor_msgs/JointState of its own: such a bag still reads, step for step
+    from rosbags.rosbag2 import Writer
+    from rosbags.rosbag2.enums import StoragePlugin
+    from rosbags.typesys import Stores, get_typestore
+
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    JointState, Time = typestore.types["sensor_msgs/msg/JointState"], typestore.types["builtin_interfaces/msg/Time"]
+    Header = typestore.types["std_msgs/msg/Header"]
+    channels = bag_channels(hybrid_bag)
+    older = tmp_path / "older"
+    with Writer(older, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        kinds = {t: "sensor_msgs/msg/JointState" if t in ("/iwm/outputs", "/iwm/applied") else m
+                 for t, (m, _) in channels.items()}
+        connections = {t: writer.add_connection(t, m, typestore=typestore) for t, m in kinds.items()}
+        for item in iter_messages(hybrid_bag):
+            if not isinstance(item, tuple):
+                continue
+            topic, record = item[0], item[2]
+            if kinds[topic] == channels[topic][0]:
+                writer.write(connections[topic], record.log_time, record.data)
+                continue
+            batch = typestore.deserialize_cdr(record.data, channels[topic][0])
+            start = batch.header.stamp.sec * 10**9 + batch.header.stamp.nanosec
+            for p in batch.points:
+                stamp = start + p.time_from_start.sec * 10**9 + p.time_from_start.nanosec
+                step = JointState(header=Header(stamp=Time(sec=stamp // 10**9, nanosec=stamp % 10**9), frame_id=""),
+                                  name=list(batch.joint_names), position=p.positions, velocity=p.velocities,
+                                  effort=p.effort)
+                writer.write(connections[topic], record.log_time, typestore.serialize_cdr(step, kinds[topic]))
+    mine, theirs = read_bag(hybrid_bag), read_bag(older)
+    assert theirs.messages["/iwm/outputs"] == 1000 and mine.messages["/iwm/outputs"] == 100
+    for name in ("t", "outputs", "applied_t", "coefficients", "damper_velocities", "damper_forces", "command_age",
+                 "fail_safe", "lateness"):
+        np.testing.assert_array_equal(getattr(theirs, name), getattr(mine, name), err_msg=name)
+    assert score_bag(older, 0.5).overall == score_bag(hybrid_bag, 0.5).overall
+
+
 def test_a_bag_written_by_rosbags_own_writer_scores_the_same(hybrid_bag: Path, tmp_path: Path) -> None:
     other = _rewrite_with_rosbags(hybrid_bag, tmp_path / "by_rosbags")
     mine, theirs = score_bag(hybrid_bag, 0.5), score_bag(other, 0.5)
@@ -291,8 +333,9 @@ def test_a_bag_with_another_timing_entry_on_applied_still_reads(hybrid_bag: Path
     def one_more(topic: str, msg: Any) -> Any:
         if topic != "/iwm/applied":
             return None
-        return dataclasses.replace(msg, name=[*msg.name, "cpu_time"], position=np.append(msg.position, 1e-4),
-                                   velocity=np.append(msg.velocity, 0.0), effort=np.append(msg.effort, 0.0))
+        return dataclasses.replace(msg, joint_names=[*msg.joint_names, "cpu_time"], points=[
+            dataclasses.replace(p, positions=np.append(p.positions, 1e-4), velocities=np.append(p.velocities, 0.0),
+                                effort=np.append(p.effort, 0.0)) for p in msg.points])
 
     other = _rewrite_with_rosbags(hybrid_bag, tmp_path / "more_entries", one_more)
     mine, theirs = read_bag(hybrid_bag), read_bag(other)
@@ -338,7 +381,7 @@ def test_recover_keeps_a_damaged_bag_up_to_the_damage(hybrid_bag: Path, tmp_path
     result = recover(damaged)
     assert result.damage and "Error" in result.damage and result.output == tmp_path / "damaged_recovered"
     kept = read_bag(result.output)
-    assert kept.file_complete and 0 < kept.messages["/iwm/outputs"] < 1000
+    assert kept.file_complete and 0 < kept.messages["/iwm/outputs"] < 100
     # what is kept is exactly the start of the run, nothing guessed
     original = read_bag(hybrid_bag)
     n = kept.t.size
@@ -408,7 +451,7 @@ def test_kill_9_of_the_recorder_then_recover(tmp_path: Path) -> None:
     gaps = states[-1] - states[0] + 1 - len(states)
     if gaps:
         said = (tmp_path / "recorder.log").read_text(encoding="utf-8")
-        assert "messages of /iwm/state missing" in said, (gaps, said)
+        assert "steps of /iwm/state missing" in said, (gaps, said)
     assert len(set(states)) == len(states) and states == sorted(states)
     # the bound: nothing recorded before the last flush is lost (flush period + delivery slack)
     last_log = result.log_span_ns[1]

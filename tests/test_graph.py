@@ -229,7 +229,8 @@ def test_recorded_bag_scores_like_the_plant_and_survives_a_kill(context: Context
     executor.add_node(recorder)
     try:
         run_plant(executor, plant, timeout=60.0)
-        spin_until(executor, lambda: recorder.counts["/iwm/outputs"] >= plant.rms.count, timeout=5.0)
+        spin_until(executor, lambda: recorder.counts["/iwm/outputs"] >= plant.counts.published["/iwm/outputs"],
+                   timeout=5.0)
         spin_until(executor, lambda: False, timeout=0.1)  # one more flush period
         # a copy taken before finish() is what a killed recorder leaves behind
         partial = tmp_path / "killed.mcap"
@@ -240,18 +241,20 @@ def test_recorded_bag_scores_like_the_plant_and_survives_a_kill(context: Context
             n.destroy_node()
         executor.shutdown()
     full = score_bag(bag, segment_seconds=0.5)
-    assert full.complete and full.messages["/iwm/outputs"] == plant.rms.count == 1000
+    # a batch of 10 steps a message (record_every), every step in the bag
+    assert full.complete and full.messages["/iwm/outputs"] == 100 and plant.rms.count == 1000
+    assert abs(full.sim_duration - 0.999) < 1e-9
     assert full.overall is not None
     np.testing.assert_allclose(full.overall.as_array(), plant.rms.value().as_array(), rtol=1e-12)
     assert len(full.segments) == 2 and set(full.mean_coefficients) == {"suspension", "absorber"}
     killed = score_bag(partial)
-    assert killed.messages["/iwm/outputs"] >= 900  # at most the last flush period lost
+    assert killed.messages["/iwm/outputs"] >= 90  # at most the last flush period lost
     # the bag alone tells the run's timing: lockstep answers every state before the next
     timing = bag_timing(bag)
     assert timing.fresh_fraction == 1.0 and timing.messages["/iwm/damper_command"] == 1000
     report = timing.diagnostics["/iwm_plant: timing (whole run)"]
     assert report["steps"] == "1000" and report["fresh-command fraction"] == "1.00000"
-    assert report["published /iwm/outputs"] == "1000" and report["finished"] == "True"
+    assert report["published /iwm/outputs"] == "100" and report["finished"] == "True"
 
 
 def test_plant_node_takes_optimize_output_as_params_file(context: Context, tmp_path) -> None:  # type: ignore[no-untyped-def]
@@ -318,7 +321,7 @@ def test_two_namespaced_graphs_side_by_side_each_score_like_their_offline_run(co
         for plant in plants.values():
             run_plant(executor, plant, timeout=60.0)
             assert plant.finished and plant.failed is None
-        spin_until(executor, lambda: all(r.counts[f"{ns}/iwm/outputs"] >= 500 for ns, r in recorders.items()),
+        spin_until(executor, lambda: all(r.counts[f"{ns}/iwm/outputs"] >= 50 for ns, r in recorders.items()),
                    timeout=10.0)
         for r in recorders.values():
             r.close()

@@ -121,7 +121,7 @@ def recorded_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
         executor.add_node(recorder)
         run_plant(executor, plant, timeout=60.0)
         end = 50
-        while recorder.counts["/iwm/outputs"] < 500 and end:
+        while recorder.counts["/iwm/outputs"] < 50 and end:  # 500 steps in batches of 10
             executor.spin_once(timeout_sec=0.05)
             end -= 1
         for _ in range(10):

@@ -12,11 +12,13 @@ from nav_msgs.msg import Path
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from iwm_msgs_py.interfaces import (
     DamperCommand,
     PlantState,
     RoadChunk,
+    applied_wire,
     command_from_msg,
     command_to_msg,
     command_wire,
@@ -26,7 +28,7 @@ from iwm_msgs_py.interfaces import (
     state_to_msg,
     state_wire,
 )
-from iwm_msgs_py.wire import encode_diagnostic_array, frame_id_of
+from iwm_msgs_py.wire import TrajectoryWire, batch_span, encode_diagnostic_array, frame_id_of
 
 BODIES = ("body", "axle", "wheel", "rotor", "stator")
 DAMPERS = ("suspension", "absorber")
@@ -56,9 +58,54 @@ def test_rosbags_reads_the_bytes_as_the_recorder_stores_them() -> None:
     msg = typestore.deserialize_cdr(data, "sensor_msgs/msg/JointState")
     assert list(msg.name) == list(DAMPERS) and list(msg.effort) == [1500.0, 800.0]
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1, 234_000_000)
-    out = typestore.deserialize_cdr(outputs_wire().encode(5, position=[1.0, 2.0, 3.0, 4.0]),
-                                    "sensor_msgs/msg/JointState")
-    assert list(out.name) == ["SMA", "TD", "SD", "MGD"] and list(out.position) == [1.0, 2.0, 3.0, 4.0]
+    out = typestore.deserialize_cdr(outputs_wire(1_000_000, "/iwm_plant").encode(5, position=[[1.0, 2.0, 3.0, 4.0],
+                                                                                            [5.0, 6.0, 7.0, 8.0]]),
+                                    "trajectory_msgs/msg/JointTrajectory")
+    assert list(out.joint_names) == ["SMA", "TD", "SD", "MGD"] and out.header.frame_id == "/iwm_plant"
+    assert [list(p.positions) for p in out.points] == [[1.0, 2.0, 3.0, 4.0], [5.0, 6.0, 7.0, 8.0]]
+    assert [(p.time_from_start.sec, p.time_from_start.nanosec) for p in out.points] == [(0, 0), (0, 1_000_000)]
+
+
+@settings(max_examples=40, deadline=None)
+@given(stamp=stamps, n=st.integers(min_value=1, max_value=25), dt_ns=st.sampled_from([1_000_000, 250_000, 10**9 + 1]),
+       frame=st.text(st.characters(min_codepoint=33, max_codepoint=126), max_size=9), data=st.data())
+def test_batch_bytes_are_the_trajectory_rclpy_and_rosbags_read(stamp: int, n: int, dt_ns: int, frame: str,
+                                                               data: st.DataObject) -> None:
+    wire = applied_wire(DAMPERS, dt_ns, frame)
+    k = len(wire.names)
+    arrays = {f: np.array(data.draw(st.lists(finite, min_size=n * k, max_size=n * k))).reshape(n, k)
+              for f in ("position", "velocity", "effort")}
+    encoded = wire.encode(stamp, **arrays)
+    msg = deserialize_message(encoded, JointTrajectory)
+    assert list(msg.joint_names) == list(wire.names) and msg.header.frame_id == frame
+    assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == stamp
+    for i, point in enumerate(msg.points):
+        assert point.time_from_start.sec * 10**9 + point.time_from_start.nanosec == i * dt_ns
+        np.testing.assert_array_equal(point.positions, arrays["position"][i])
+        np.testing.assert_array_equal(point.velocities, arrays["velocity"][i])
+        np.testing.assert_array_equal(point.effort, arrays["effort"][i])
+        assert list(point.accelerations) == []
+    bag = get_typestore(Stores.ROS2_JAZZY).deserialize_cdr(encoded, "trajectory_msgs/msg/JointTrajectory")
+    np.testing.assert_array_equal([p.effort for p in bag.points], arrays["effort"])
+    assert batch_span(encoded) == (stamp, n)
+    decoded = wire.decode(encoded)
+    assert decoded is not None and list(decoded.stamps_ns) == [stamp + i * dt_ns for i in range(n)]
+    np.testing.assert_array_equal(decoded.arrays["velocity"], arrays["velocity"])
+    # what rclpy serialises from the same message decodes to the same values
+    again = wire.decode(serialize_message(msg))
+    assert again is not None and np.array_equal(again.arrays["position"], arrays["position"])
+
+
+def test_batch_decoding_refuses_another_layout_and_garbage() -> None:
+    wire = outputs_wire(1_000_000)
+    data = wire.encode(0, position=np.ones((3, 4)))
+    assert wire.decode(data) is not None
+    assert wire.decode(data[:-1]) is None and wire.decode(b"") is None and wire.decode(b"\x00" * len(data)) is None
+    other = JointTrajectory(joint_names=["SMA", "TD", "SD", "MGD"],
+                            points=[JointTrajectoryPoint(positions=[1.0] * 4) for _ in range(3)])  # all at t 0
+    assert wire.decode(serialize_message(other)) is None
+    assert TrajectoryWire(("SMA", "TD", "SD", "MGD"), ("position",), 2_000_000).decode(data) is None  # another step
+    assert batch_span(b"\x00\x01\x00\x00" + b"\xff" * 12) is None and batch_span(b"") is None
 
 
 @pytest.mark.parametrize("command", [

@@ -16,6 +16,8 @@ from iwm_core.physics.models import OUTPUT_NAMES
 __all__ = [
     "ALL_TOPICS",
     "APPLIED_TIMING_ENTRIES",
+    "BATCHED_BEFORE",
+    "BATCH_TYPE",
     "CONFIGURATION_SUFFIX",
     "CONTROLLER_REPORT",
     "OUTPUT_NAMES",
@@ -49,9 +51,13 @@ TOPIC_APPLIED = "iwm/applied"
 TOPIC_CONFIG = "iwm/config"
 TOPIC_DIAGNOSTICS = "/diagnostics"
 TOPIC_PARAMETER_EVENTS = "/parameter_events"
+# the recorded per-step streams go as batches of steps, one point a step (a bag of an older
+# graph, one JointState a step, still reads: BATCHED_BEFORE)
+BATCH_TYPE = "trajectory_msgs/msg/JointTrajectory"
+BATCHED_BEFORE = "sensor_msgs/msg/JointState"
 ALL_TOPICS = {TOPIC_CLOCK: "rosgraph_msgs/msg/Clock", TOPIC_STATE: "sensor_msgs/msg/JointState",
-              TOPIC_OUTPUTS: "sensor_msgs/msg/JointState", TOPIC_COMMAND: "sensor_msgs/msg/JointState",
-              TOPIC_ROAD: "nav_msgs/msg/Path", TOPIC_APPLIED: "sensor_msgs/msg/JointState",
+              TOPIC_OUTPUTS: BATCH_TYPE, TOPIC_COMMAND: "sensor_msgs/msg/JointState",
+              TOPIC_ROAD: "nav_msgs/msg/Path", TOPIC_APPLIED: BATCH_TYPE,
               TOPIC_CONFIG: "diagnostic_msgs/msg/DiagnosticArray",
               TOPIC_DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
               TOPIC_PARAMETER_EVENTS: "rcl_interfaces/msg/ParameterEvent"}

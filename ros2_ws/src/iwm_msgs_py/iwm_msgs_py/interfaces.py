@@ -12,8 +12,11 @@ ones become /fl/iwm/...
 - /iwm/state (sensor_msgs/JointState): name = bodies + "road"; position = x (m);
   velocity = v (m/s); stamp = sim time of the state; frame_id = the plant's fully
   qualified node name (a controller answers only the plant it is bound to).
-- /iwm/outputs (sensor_msgs/JointState): name = SMA, TD, SD, MGD; position = value
-  (m/s^2, m, m, m).
+- /iwm/outputs (trajectory_msgs/JointTrajectory), a batch of ``record_every`` steps:
+  joint_names = SMA, TD, SD, MGD; points[i]: one step, positions = value (m/s^2, m, m, m),
+  time_from_start = i dt; header stamp = sim time of the batch's first step, frame_id = the
+  plant's fully qualified node name. Batched because the graph's cost is per message
+  (rclpy's take and dispatch), not per byte: 2 of the 4 messages a step.
 - /iwm/damper_command (sensor_msgs/JointState): name = dampers; stamp = that of the state
   it answers; frame_id = the sending controller's fully qualified node name (the plant
   accepts only the one it is bound to). Its fields say what it commands:
@@ -23,13 +26,14 @@ ones become /fl/iwm/...
 - /iwm/road_preview (nav_msgs/Path): header.frame_id = the road node's fully qualified
   name (the plant takes its road from the one it is bound to); poses[k]: frame "road",
   stamp = sample time, position.x = distance travelled (m), position.z = road height (m).
-- /iwm/applied (sensor_msgs/JointState), every plant step: name = dampers, then
-  "command_age", "fail_safe", "lateness"; for a damper, position = the coefficient applied
+- /iwm/applied (trajectory_msgs/JointTrajectory), batched like the outputs, a point per
+  step: joint_names = dampers, then "command_age", "fail_safe", "lateness"; for a damper,
+  positions = the coefficient applied
   (after clipping and the fail-safe, N s/m), velocity = its relative velocity (m/s),
-  effort = its force (N, limited to f_max); for the three timing entries, position = the
+  effort = its force (N, limited to f_max); for the three timing entries, positions = the
   age of the command applied (steps; 99 before any), 1.0 when the fail-safe applied the
   passive coefficients, the step's lateness against its deadline (s, 0 in lockstep).
-  Stamp = that of the outputs of the same step.
+  Point i is the step of the outputs' point i of the same stamp.
 - /iwm/config (diagnostic_msgs/DiagnosticArray), latched, once per node and after each
   parameter change: the node's resolved parameters and derived values
   (``configuration.py``).
@@ -39,8 +43,9 @@ ones become /fl/iwm/...
 - /parameter_events (rcl_interfaces/ParameterEvent): published by every node on a
   parameter change (the controller's law and gains at run time), recorded like the rest.
 
-The 1 kHz topics are published as pre-serialised bytes of exactly these messages
-(``wire.JointStateWire``; the ``*_wire`` factories below give each topic's layout).
+The 1 kHz topics and the batches are published as pre-serialised bytes of exactly these
+messages (``wire.JointStateWire``, ``wire.TrajectoryWire``; the ``*_wire`` factories below
+give each topic's layout).
 """
 
 from __future__ import annotations
@@ -68,7 +73,7 @@ from iwm_core.graph import (  # the contract's names, one source for the message
     TOPIC_STATE,
 )
 
-from .wire import JointStateWire, PathWire
+from .wire import JointStateWire, PathWire, TrajectoryWire
 
 __all__ = [
     "CONFIG_QOS",
@@ -273,14 +278,15 @@ def command_wire(dampers: tuple[str, ...], source: str = "", actuation: str = SE
     return JointStateWire(dampers, ("effort",) if actuation == SEMI_ACTIVE else ("position", "effort"), frame_id=source)
 
 
-def outputs_wire() -> JointStateWire:
+def outputs_wire(dt_ns: int, source: str = "") -> TrajectoryWire:
     """The pre-serialised layout of /iwm/outputs."""
-    return JointStateWire(OUTPUT_NAMES, ("position",))
+    return TrajectoryWire(OUTPUT_NAMES, ("position",), dt_ns, frame_id=source)
 
 
-def applied_wire(dampers: tuple[str, ...]) -> JointStateWire:
+def applied_wire(dampers: tuple[str, ...], dt_ns: int, source: str = "") -> TrajectoryWire:
     """The pre-serialised layout of /iwm/applied for these dampers."""
-    return JointStateWire((*dampers, *APPLIED_TIMING_ENTRIES), ("position", "velocity", "effort"))
+    return TrajectoryWire((*dampers, *APPLIED_TIMING_ENTRIES), ("position", "velocity", "effort"), dt_ns,
+                          frame_id=source)
 
 
 def road_wire(source: str = "") -> PathWire:

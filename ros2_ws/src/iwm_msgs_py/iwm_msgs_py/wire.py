@@ -27,9 +27,10 @@ from nav_msgs.msg import Path
 from numpy.typing import NDArray
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-__all__ = ["ARRAY_FIELDS", "Decoded", "DecodedPath", "JointStateWire", "PathWire", "encode_diagnostic_array",
-           "frame_id_of"]
+__all__ = ["ARRAY_FIELDS", "POINT_FIELDS", "Decoded", "DecodedBatch", "DecodedPath", "JointStateWire", "PathWire",
+           "TrajectoryWire", "batch_span", "encode_diagnostic_array", "frame_id_of"]
 
 Array = NDArray[np.float64]
 ARRAY_FIELDS = ("position", "velocity", "effort")
@@ -168,6 +169,155 @@ class JointStateWire:
     def to_message(data: bytes) -> JointState:
         """Full deserialisation, for bytes of another layout (the slow path)."""
         return deserialize_message(data, JointState)  # type: ignore[no-any-return]
+
+
+POINT_FIELDS = ("positions", "velocities", "accelerations", "effort")  # a JointTrajectoryPoint's arrays, in order
+_POINT_FIELD = {"position": "positions", "velocity": "velocities", "effort": "effort"}  # JointState's names for them
+_POINT_SOURCES = ("position", "velocity", None, "effort")  # what fills each of POINT_FIELDS (accelerations: nothing)
+_BATCH_MAX = 10_000  # points in a batch a decoder reads (a layout is made per size: foreign sizes are bounded)
+
+
+def _skip_string(data: bytes, at: int) -> int:
+    """The offset after the CDR string at ``at`` (aligned to 4 from the payload's start)."""
+    at += -(at - 4) % 4
+    return at + 4 + int.from_bytes(data[at:at + 4], "little")
+
+
+def batch_span(data: bytes) -> tuple[int, int] | None:
+    """The header stamp (ns) and the number of points of a trajectory_msgs/JointTrajectory's
+    CDR, read without deserialising (how the recorder checks a batched stream's step grid);
+    None when the bytes cannot hold one."""
+    try:
+        at = _skip_string(data, 12)  # header.frame_id, after the stamp
+        at += -(at - 4) % 4
+        names = int.from_bytes(data[at:at + 4], "little")
+        at += 4
+        if names > len(data):
+            return None
+        for _ in range(names):
+            at = _skip_string(data, at)
+        at += -(at - 4) % 4
+        if at + 4 > len(data):
+            return None
+        points = int.from_bytes(data[at:at + 4], "little")
+    except (IndexError, ValueError):
+        return None
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    return sec * 1_000_000_000 + nanosec, points
+
+
+@dataclass(frozen=True)
+class DecodedBatch:
+    stamps_ns: NDArray[np.int64]  # of each point: the header's stamp + its time_from_start
+    arrays: dict[str, Array]  # JointState field name -> values, one row per point
+
+
+class TrajectoryWire:
+    """Encoder and decoder for trajectory_msgs/JointTrajectory batches of a stream's steps:
+    ``names`` as joint_names, one point per step, point i at ``time_from_start`` i dt after
+    the header's stamp, and per array field listed in ``fields`` (JointState's names:
+    position, velocity, effort) one value per name in each point (the other arrays empty).
+
+    A batch of n points has a layout of its own, made once per n (a run's batches are all
+    of one size but its last)."""
+
+    def __init__(self, names: tuple[str, ...], fields: tuple[str, ...], dt_ns: int, frame_id: str = "") -> None:
+        if set(fields) - set(ARRAY_FIELDS) or not names or dt_ns <= 0:
+            raise ValueError(f"TrajectoryWire: names {names} must be non-empty, fields within {ARRAY_FIELDS}, "
+                             f"dt_ns > 0 (is {dt_ns})")
+        self.names, self.dt_ns, self.frame_id = names, int(dt_ns), frame_id
+        self.fields = tuple(f for f in ARRAY_FIELDS if f in fields)
+        self._layouts: dict[int, tuple[bytearray, int, dict[str, list[int]], list[tuple[int, int, bytes]]]] = {}
+        self._count_at = self._point_count_offset()
+
+    def _point_count_offset(self) -> int:
+        layout = _Layout()
+        layout.stamp("stamp")
+        layout.string(self.frame_id)
+        layout.count(len(self.names))
+        for name in self.names:
+            layout.string(name)
+        layout._align(4)
+        return len(layout.buffer)
+
+    def _reference(self, n: int) -> JointTrajectory:
+        msg = JointTrajectory(joint_names=list(self.names))
+        msg.header.frame_id = self.frame_id
+        for i in range(n):
+            point = JointTrajectoryPoint(**{_POINT_FIELD[f]: [0.0] * len(self.names) for f in self.fields})
+            point.time_from_start.sec, point.time_from_start.nanosec = divmod(i * self.dt_ns, 1_000_000_000)
+            msg.points.append(point)
+        return msg
+
+    def _layout(self, n: int) -> tuple[bytearray, int, dict[str, list[int]], list[tuple[int, int, bytes]]]:
+        """Buffer, stamp offset, per field each point's offset, significant bytes: for n points."""
+        cached = self._layouts.get(n)
+        if cached is not None:
+            return cached
+        layout = _Layout()
+        layout.stamp("stamp")
+        layout.string(self.frame_id)
+        layout.count(len(self.names))
+        for name in self.names:
+            layout.string(name)
+        layout.count(n)
+        offsets: dict[str, list[int]] = {f: [] for f in self.fields}
+        for i in range(n):
+            for f in _POINT_SOURCES:
+                k = len(self.names) if f is not None and f in self.fields else 0
+                layout.count(k)
+                if f is not None and k:
+                    layout.doubles([0.0] * k, mark=f"{f}{i}")
+                    offsets[f].append(layout.marks[f"{f}{i}"])
+            layout._align(4)
+            layout._put(_STAMP.pack(*divmod(i * self.dt_ns, 1_000_000_000)), fixed=True)  # time_from_start
+        if deserialize_message(bytes(layout.buffer), JointTrajectory) != self._reference(n):
+            raise RuntimeError("TrajectoryWire: layout disagrees with rclpy's deserialisation")
+        template = bytes(layout.buffer)
+        fixed = [(lo, hi, template[lo:hi]) for lo, hi in layout.merged_fixed()]
+        made = (layout.buffer, layout.marks["stamp"], offsets, fixed)
+        self._layouts[n] = made
+        return made
+
+    def encode(self, stamp_ns: int, **arrays: Array) -> bytes:
+        """CDR bytes of a batch stamped ``stamp_ns`` (ns, its first point's time), one point
+        per row of the given arrays (each of shape (n, len(names)); every field of the wire given)."""
+        n = len(next(iter(arrays.values())))
+        buffer, stamp_at, offsets, _ = self._layout(n)
+        _STAMP.pack_into(buffer, stamp_at, *divmod(int(stamp_ns), 1_000_000_000))
+        k = len(self.names)
+        for f in self.fields:
+            rows = np.ascontiguousarray(arrays[f], dtype="<f8")
+            for i, at in enumerate(offsets[f]):
+                buffer[at:at + 8 * k] = rows[i].tobytes()
+        return bytes(buffer)
+
+    def decode(self, data: bytes) -> DecodedBatch | None:
+        """The points' stamps and arrays of ``data``, or None when it is not of this layout."""
+        if len(data) < self._count_at + 4:
+            return None
+        n = int.from_bytes(data[self._count_at:self._count_at + 4], "little")
+        if not 0 < n <= min(len(data) // 8, _BATCH_MAX):
+            return None
+        if n not in self._layouts and len(self._layouts) >= 8:
+            self._layouts.clear()  # a run has two sizes; more come from another sender
+        buffer, stamp_at, offsets, fixed = self._layout(n)
+        # rclpy's size estimate grows by up to 16 bytes a point (measured: 8 for applied, 16 for outputs)
+        if not len(buffer) <= len(data) <= len(buffer) + _TRAILING_MAX + 16 * n:
+            return None
+        for lo, hi, expected in fixed:
+            if data[lo:hi] != expected:
+                return None
+        sec, nanosec = _STAMP.unpack_from(data, stamp_at)
+        k = len(self.names)
+        stamps = sec * 1_000_000_000 + nanosec + self.dt_ns * np.arange(n, dtype=np.int64)
+        return DecodedBatch(stamps, {f: np.stack([np.frombuffer(data, np.float64, k, at) for at in offsets[f]])
+                                     for f in self.fields})
+
+    @staticmethod
+    def to_message(data: bytes) -> JointTrajectory:
+        """Full deserialisation, for bytes of another layout (the slow path)."""
+        return deserialize_message(data, JointTrajectory)  # type: ignore[no-any-return]
 
 
 @dataclass(frozen=True)

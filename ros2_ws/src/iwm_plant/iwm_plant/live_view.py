@@ -11,11 +11,13 @@ What is served (JSON channels; ``t_s`` is the sim time of the step, s):
   command_age_steps, fail_safe (1/0), lateness_ms (the loop's start past its deadline);
 - ``/iwm/live/command``: c_<damper>_Ns_m as the controller commanded them.
 
-Why decimated: a 1 kHz stream of three topics would cost the recorder (the graph's soft spot
-under load) 3,000 decodes a second; a plot reads well at ``rate`` (default 100 Hz), which costs
-it about 300. The decimation is by sim time, so every served sample is a whole step's. Each
-stream is read by offsets in its layout (``iwm_msgs_py.wire``), learnt from its first message:
-a served message cost the recorder 87 us with rclpy's deserialisation, the 60 us of it gone.
+Why decimated: a plot reads well at ``rate`` (default 100 Hz of sim time per stream), and the
+recorder is the graph's soft spot under load. The commands (1 kHz) are decoded only when
+due; the outputs and applied batches (``record_every`` steps each) are decoded whole and
+their due points served. The decimation is by sim time, so every served sample is a whole
+step's. Each stream is read by offsets in its layout (``iwm_msgs_py.wire``), learnt from its
+first message: a served message cost the recorder 87 us with rclpy's deserialisation, the
+60 us of it gone. A bag of an older graph (a JointState a step) is served alike.
 """
 
 from __future__ import annotations
@@ -27,13 +29,22 @@ from typing import Any
 
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
 
 from iwm_core.bag.read import stamp_ns
 from iwm_core.errors import ConfigError
-from iwm_core.graph import OUTPUT_NAMES, TOPIC_APPLIED, TOPIC_COMMAND, TOPIC_OUTPUTS, timing_entries_start
+from iwm_core.graph import (
+    ALL_TOPICS,
+    BATCH_TYPE,
+    OUTPUT_NAMES,
+    TOPIC_APPLIED,
+    TOPIC_COMMAND,
+    TOPIC_OUTPUTS,
+    timing_entries_start,
+)
 from iwm_core.physics.models import OUTPUT_DISPLAY
 from iwm_msgs_py.node.process import thread_ids
-from iwm_msgs_py.wire import ARRAY_FIELDS, JointStateWire
+from iwm_msgs_py.wire import ARRAY_FIELDS, POINT_FIELDS, JointStateWire, TrajectoryWire
 
 __all__ = ["CHANNELS", "LiveView", "channel_fields"]
 
@@ -106,6 +117,26 @@ _SERVED: dict[str, tuple[str, Callable[[Fields], dict[str, float]]]] = {
     TOPIC_COMMAND: ("/iwm/live/command", _command)}
 
 
+_POINT_ARRAY = dict(zip(ARRAY_FIELDS, (POINT_FIELDS[0], POINT_FIELDS[1], POINT_FIELDS[3])))  # position -> positions
+
+
+def _batch_layout_of(msg: JointTrajectory) -> TrajectoryWire | None:
+    """The fixed layout of a batched stream, learnt from its first message (None: one point
+    only, so no step to learn, or arrays not one value per name)."""
+    names, points = tuple(msg.joint_names), msg.points
+    if not names or len(points) < 2:
+        return None
+    lengths = {f: len(getattr(points[0], a)) for f, a in _POINT_ARRAY.items()}
+    step = points[1].time_from_start
+    dt_ns = step.sec * 1_000_000_000 + step.nanosec
+    if any(n not in (0, len(names)) for n in lengths.values()) or dt_ns <= 0:
+        return None
+    try:
+        return TrajectoryWire(names, tuple(f for f, n in lengths.items() if n), dt_ns, msg.header.frame_id)
+    except (ValueError, RuntimeError):
+        return None
+
+
 def _layout_of(msg: JointState) -> JointStateWire | None:
     """The fixed layout of a stream, learnt from its first message (None: not one the wire
     decoder reads, e.g. an array field neither empty nor one value per name)."""
@@ -155,28 +186,34 @@ class LiveView:
         self._next_ns: dict[str, int] = {}
         self.refused = 0  # messages that would not decode (counted, never raised into the recorder)
         self._layouts: dict[str, JointStateWire | None] = {}  # per stream, learnt from its first message
+        self._batch_layouts: dict[str, TrajectoryWire | None] = {}
 
     @property
     def port(self) -> int:
         return int(self._server.port)
 
-    def offer(self, topic: str, data: bytes) -> None:
+    def offer(self, topic: str, data: bytes, msgtype: str | None = None) -> None:
         """A raw CDR message of the graph's ``topic`` (relative, or as a bag names it:
-        ``/fl/iwm/outputs``); served when its sim stamp is due."""
+        ``/fl/iwm/outputs``) of type ``msgtype`` (default the graph's: ``ALL_TOPICS``); each
+        step it holds served when its sim stamp is due."""
         relative = _served_topic(topic)
         if relative is None:
             return
-        stamp = stamp_ns(data)
-        if stamp < self._next_ns.get(relative, 0):
-            return
-        self._next_ns[relative] = stamp - stamp % self._period_ns + self._period_ns
         channel, convert = _SERVED[relative]
         try:
-            values = convert(self._fields(relative, data))
-        except (KeyError, IndexError, ValueError, TypeError):
+            if (msgtype or ALL_TOPICS[relative]) == BATCH_TYPE:
+                points = self._batch_points(relative, data)
+            else:
+                stamp = stamp_ns(data)
+                if stamp < self._next_ns.get(relative, 0):
+                    return  # decoded only when due
+                points = [(stamp, self._fields(relative, data))]
+            for stamp, fields in points:
+                if stamp >= self._next_ns.get(relative, 0):
+                    self._next_ns[relative] = stamp - stamp % self._period_ns + self._period_ns
+                    self._channels[channel].log({"t_s": stamp * 1e-9, **convert(fields)})
+        except (KeyError, IndexError, ValueError, TypeError, AttributeError):
             self.refused += 1
-            return
-        self._channels[channel].log({"t_s": stamp * 1e-9, **values})
 
     def _fields(self, relative: str, data: bytes) -> Fields:
         """Names and arrays of a message: read by offsets in the stream's layout (a few us),
@@ -188,6 +225,20 @@ class LiveView:
         msg = deserialize_message(data, JointState)
         self._layouts[relative] = _layout_of(msg)
         return tuple(msg.name), {f: getattr(msg, f) for f in ARRAY_FIELDS}
+
+    def _batch_points(self, relative: str, data: bytes) -> list[tuple[int, Fields]]:
+        """Each point of a batch as (stamp ns, fields), read like ``_fields``."""
+        wire = self._batch_layouts.get(relative)
+        decoded = wire.decode(data) if wire is not None else None
+        if wire is not None and decoded is not None:
+            return [(int(stamp), (wire.names, {f: a[i] for f, a in decoded.arrays.items()}))
+                    for i, stamp in enumerate(decoded.stamps_ns)]
+        msg = deserialize_message(data, JointTrajectory)
+        self._batch_layouts[relative] = _batch_layout_of(msg)
+        start = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        names = tuple(msg.joint_names)
+        return [(start + p.time_from_start.sec * 1_000_000_000 + p.time_from_start.nanosec,
+                 (names, {f: getattr(p, a) for f, a in _POINT_ARRAY.items()})) for p in msg.points]
 
     def close(self) -> None:
         self._server.stop()

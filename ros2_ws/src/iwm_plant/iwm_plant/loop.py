@@ -161,6 +161,7 @@ def spin_realtime(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
         k += 1
         if report_pending_since < 0 and node.reports.due(now):
             report_pending_since = k
+    node.publish_records()  # a stop mid-batch: the steps taken are kept
     node.reports.final()
 
 
@@ -180,6 +181,7 @@ def spin_lockstep(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
             while not node.reports.work(now):
                 pass
             collect_young()
+    node.publish_records()
     node.reports.final()
 
 

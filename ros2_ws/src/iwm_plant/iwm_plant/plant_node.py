@@ -1,8 +1,9 @@
 """Plant node: integrates the IWM-suspension and SRM air-gap dynamics at a fixed 1 ms step.
 
 Owns sim time (``clock``). Each step uses the road preview for t_k and t_k+1 and the damper
-command in force, then publishes the state (for the controller), the outputs and the
-per-step damper record. What each step applies (command acceptance, age, hold, fail-safe,
+command in force, then publishes the state (for the controller) and keeps the step's outputs
+and damper record, published every ``record_every`` steps as one batch each (and what is
+left at the end of a run, a stop or a fault). What each step applies (command acceptance, age, hold, fail-safe,
 road hold) is the pure ``iwm_core.loop.policy.StepPolicy``; this node feeds it the messages
 and publishes what it decides. The loops that drive it are in ``iwm_plant.loop``:
 
@@ -30,6 +31,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
 
 from iwm_core.control.law_ids import FORCE
 from iwm_core.errors import SimulationError
@@ -133,17 +135,20 @@ class PlantNode(Node):
         """The recorded streams' wires, buffers and publishers, and their counts."""
         me = self.get_fully_qualified_name()
         self._state_wire = state_wire(self.model.bodies, source=me)
-        self._outputs_wire = outputs_wire()
-        self._applied_wire = applied_wire(self.model.damper_names)
-        n_applied = len(self._applied_wire.names)
-        self._applied = {f: np.zeros(n_applied) for f in ("position", "velocity", "effort")}
+        self._outputs_wire = outputs_wire(self.dt_ns, source=me)
+        self._applied_wire = applied_wire(self.model.damper_names, self.dt_ns, source=me)
+        batch, n_applied = self.cfg.record_every, len(self._applied_wire.names)
+        # the batch being filled: step batch_start + i in row i, batch_rows rows so far
+        self._outputs = np.zeros((batch, len(self._outputs_wire.names)))
+        self._applied = {f: np.zeros((batch, n_applied)) for f in ("position", "velocity", "effort")}
+        self._batch_start = self._batch_rows = 0
         n = self.model.n_dof
         self._position, self._velocity = np.zeros(n + 1), np.zeros(n + 1)
         self._clock_msg = Clock()
         self.clock_pub = self.create_publisher(Clock, TOPIC_CLOCK, STREAM_QOS)
         self.state_pub = self.create_publisher(JointState, TOPIC_STATE, STREAM_QOS)
-        self.outputs_pub = self.create_publisher(JointState, TOPIC_OUTPUTS, STREAM_QOS)
-        self.applied_pub = self.create_publisher(JointState, TOPIC_APPLIED, STREAM_QOS)
+        self.outputs_pub = self.create_publisher(JointTrajectory, TOPIC_OUTPUTS, STREAM_QOS)
+        self.applied_pub = self.create_publisher(JointTrajectory, TOPIC_APPLIED, STREAM_QOS)
         self.counts.published = {p.topic_name: 0 for p in (self.state_pub, self.outputs_pub, self.clock_pub,
                                                            self.applied_pub)}
         # the counts' keys, resolved once (a publisher's topic_name asks rcl each time: 4-5 us)
@@ -261,6 +266,7 @@ class PlantNode(Node):
         except SimulationError as exc:
             self.failed = str(exc)
             self.finished = True
+            self.publish_records()  # the steps before the fault are kept
             self.get_logger().error(f"{exc}; plant stopped")
             return
         self.policy.taken(k, step.z1)
@@ -271,28 +277,43 @@ class PlantNode(Node):
             self._publish_state()  # first: the controller is waiting for it
         values = (out.sprung_mass_acceleration, out.tyre_deflection, out.suspension_deflection,
                   out.magnetic_gap_deformation)
-        self.outputs_pub.publish(self._outputs_wire.encode(k * self.dt_ns, position=values))
-        self.counts.published[self._topic_of["outputs"]] += 1
-        self._publish_applied(k, step.timing(start_ns - deadline_ns))
+        self._keep_record(k, values, step.timing(start_ns - deadline_ns))
         self.rms.add(*values)
         self.timing.record_step(start_ns, deadline_ns, step.age, None if step.fail_safe else self.command_latency_ns,
                                 step.fail_safe, step.road_hold)
         if done:
             self.finished = True
+            self.publish_records()
             self.get_logger().info(done_table(self.plant.steps, self.plant.time, self.rms.value()))
 
-    def _publish_applied(self, k: int, timing: tuple[float, ...]) -> None:
-        """The dampers' step (coefficient applied, relative velocity, force) and the step's
-        timing entries (``Step.timing``), on iwm/applied."""
+    def _keep_record(self, k: int, values: tuple[float, ...], timing: tuple[float, ...]) -> None:
+        """Step k's outputs, its dampers' step (coefficient applied, relative velocity, force)
+        and its timing entries (``Step.timing``) into the batch; the batch out when full."""
+        if not self._batch_rows:
+            self._batch_start = k
+        row = self._batch_rows
+        self._outputs[row] = values
         dampers = self.plant.damper_step()
         n = dampers.coefficients.size
         position, velocity, effort = self._applied["position"], self._applied["velocity"], self._applied["effort"]
-        position[:n] = dampers.coefficients
-        position[n:] = timing
-        velocity[:n] = dampers.velocities
-        effort[:n] = dampers.forces
-        self.applied_pub.publish(self._applied_wire.encode(k * self.dt_ns, position=position, velocity=velocity,
-                                                           effort=effort))
+        position[row, :n] = dampers.coefficients
+        position[row, n:] = timing
+        velocity[row, :n] = dampers.velocities
+        effort[row, :n] = dampers.forces
+        self._batch_rows += 1
+        if self._batch_rows == self.cfg.record_every:
+            self.publish_records()
+
+    def publish_records(self) -> None:
+        """The steps kept since the last batch, on iwm/outputs and iwm/applied (nothing when none)."""
+        rows = self._batch_rows
+        if not rows:
+            return
+        self._batch_rows = 0
+        stamp = self._batch_start * self.dt_ns
+        self.outputs_pub.publish(self._outputs_wire.encode(stamp, position=self._outputs[:rows]))
+        self.counts.published[self._topic_of["outputs"]] += 1
+        self.applied_pub.publish(self._applied_wire.encode(stamp, **{f: a[:rows] for f, a in self._applied.items()}))
         self.counts.published[self._topic_of["applied"]] += 1
 
     def _publish_state(self) -> None:
@@ -327,6 +348,7 @@ class PlantNode(Node):
         """An input is gone for good: stop, say why, exit with status 4."""
         self.lost = self.lost or why
         self.finished = True
+        self.publish_records()
         self.get_logger().error(f"{why}; plant stopped")
 
     def deliver(self, timeout: float = DELIVER_TIMEOUT) -> list[str]:

@@ -27,6 +27,7 @@ class PlantNodeConfig:
     semi_active: bool  # damper ranges of dampers.yaml (else the passive model only)
     actuation: str  # semi-active dampers, or force: passive dampers beside ideal actuators
     clock_every: int  # steps between /clock messages
+    record_every: int  # steps per message of the recorded streams (iwm/outputs, iwm/applied)
     wait_subscribers: int  # outputs subscribers needed before the first step
     wait_controller: bool  # start only once a controller is matched
     diagnostics_period: float  # s of wall time between /diagnostics reports
@@ -54,6 +55,8 @@ PARAMETERS = (
     Param("wait_controller", True, "start only once a controller (publishing commands, subscribed to states) "
                                    "is matched"),
     Param("clock_every", 10, "publish /clock every N steps (10: 100 Hz)", range=(1, 1000)),
+    Param("record_every", 10, "steps per message of iwm/outputs and iwm/applied (JointTrajectory batches, one point "
+                              "a step; 10: 100 messages a second)", range=(1, 1000)),
     Param("diagnostics_period", 1.0, "wall seconds between /diagnostics reports (s)", range=(0.05, 60.0)),
     Param("stall_timeout", 10.0, "a run without progress (lockstep) or on the fail-safe (realtime) this long "
                                  "stops with status 4 (s of wall time)", range=(0.1, 3600.0), dynamic=True),

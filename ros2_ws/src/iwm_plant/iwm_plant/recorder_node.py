@@ -17,9 +17,10 @@ Nothing is lost without a word:
 - the recorder runs at SCHED_FIFO ``rt_priority`` (below the control loop's; its main thread
   one above its DDS threads), so ordinary load on the machine cannot starve it; the file is
   written by a thread of its own, so a stalled disk cannot stop it taking messages;
-- the 1 kHz publishers keep ``STREAM_DEPTH`` samples, the readers ``RECORD_DEPTH``; a sample
+- the plant's publishers keep ``STREAM_DEPTH`` samples, the readers ``RECORD_DEPTH``; a sample
   that fell out of a publisher's history before it arrived shows as a gap in the plant's
-  step grid (state, outputs, applied: one per step), counted as it happens; the outputs are
+  step grid (state: one per step; outputs, applied: batches of consecutive steps), counted
+  as it happens; the outputs are
   subscribed only once the state and command streams are matched (the plant starts when
   they have a subscriber), so a run is recorded from its first message. (DDS's own
   message-lost event is not used: with the EventsExecutor it deadlocks the reader under real
@@ -82,7 +83,7 @@ from iwm_msgs_py.node.params import Param, ParameterError, accept_integers, chan
 from iwm_msgs_py.node.process import apply_process_settings, collect_young
 from iwm_msgs_py.node.spin import StopRequest, run_node, spin_events
 from iwm_msgs_py.node.throttled import ThrottledWarning
-from iwm_msgs_py.wire import encode_diagnostic_array
+from iwm_msgs_py.wire import batch_span, encode_diagnostic_array
 
 from .live_view import LiveView
 
@@ -95,7 +96,8 @@ DRAIN_QUIET = 0.3  # s of wall time without a message: nothing more is in flight
 # shared-memory queue in a burst) is sent again after the writer's next heartbeat, 0.25 s apart
 DRAIN_MAX = 5.0  # s of wall time at most for the drain
 STOP_GRACE = 30.0  # s from a stop signal to a forced exit (spin.StopWatchdog): the drain, then the bag closed
-GRID_TOPICS = (TOPIC_STATE, TOPIC_OUTPUTS, TOPIC_APPLIED)  # one message per plant step
+GRID_TOPICS = (TOPIC_STATE, TOPIC_OUTPUTS, TOPIC_APPLIED)  # every plant step, in order
+BATCHED_TOPICS = (TOPIC_OUTPUTS, TOPIC_APPLIED)  # a message holds consecutive steps, one point each
 
 
 def default_output() -> str:
@@ -166,7 +168,7 @@ class RecorderNode(Node):
         self.counts: dict[str, int] = {}  # received and written, by the topic names actually subscribed
         self.lost: dict[str, int] = {}  # steps missing in the grid of the 1 kHz streams, as they arrive
         self.first_gap: dict[str, float] = {}  # s of sim time: where each stream's first gap began
-        self._last_stamp: dict[str, int] = {}
+        self._next_stamp: dict[str, int] = {}  # per grid stream: the step the next message should begin at (ns)
         # one per stream, so each stream's first gap is said at once (a process killed with -9
         # says nothing more); at most a line a second each: a flood of lines would slow it more
         self._error_gap: dict[str, ThrottledWarning] = {}
@@ -233,20 +235,24 @@ class RecorderNode(Node):
             message_class(ALL_TOPICS[topic]), topic, self._writer_for(topic, name, ALL_TOPICS[topic]),
             record_qos_for(topic), raw=True)
 
-    def _check_grid(self, topic: str, data: bytes) -> None:
-        """A step missing between two messages of a 1 kHz stream: counted, said at once."""
-        stamp = stamp_ns(data)
-        last = self._last_stamp.get(topic)
-        self._last_stamp[topic] = stamp if last is None else max(stamp, last)
-        if last is not None and stamp > last + self.dt_ns:
-            gap = (stamp - last) // self.dt_ns - 1
+    def _check_grid(self, topic: str, data: bytes, batched: bool) -> None:
+        """Steps missing between two messages of a stream of every step: counted, said at once."""
+        span = batch_span(data) if batched else (stamp_ns(data), 1)
+        if span is None:
+            return  # not a batch: the readers count it unreadable
+        stamp, steps = span
+        expected = self._next_stamp.get(topic)
+        self._next_stamp[topic] = stamp + steps * self.dt_ns if expected is None else \
+            max(stamp + steps * self.dt_ns, expected)
+        if expected is not None and stamp > expected:
+            gap = (stamp - expected) // self.dt_ns
             self.lost[topic] += gap
-            self.first_gap.setdefault(topic, (last + self.dt_ns) * 1e-9)
+            self.first_gap.setdefault(topic, expected * 1e-9)
             if topic not in self._error_gap:
                 self._error_gap[topic] = ThrottledWarning(self.get_logger(), level="error")
-            self._error_gap[topic](f"{gap} messages of {topic} missing after t = {last * 1e-9:.3f} s "
-                            f"({self.lost[topic]} in all): a publisher's history was overrun, the recorder fell "
-                            "behind it")
+            self._error_gap[topic](f"{gap} steps of {topic} missing from t = {expected * 1e-9:.3f} s "
+                                   f"({self.lost[topic]} in all): a publisher's history was overrun, the recorder "
+                                   "fell behind it")
 
     def _announce(self) -> None:
         now = time.monotonic()
@@ -304,7 +310,7 @@ class RecorderNode(Node):
     def _writer_for(self, relative: str, topic: str, msgtype: str) -> Callable[[bytes], None]:
         configuration = relative == TOPIC_CONFIG
         filtered = relative in (TOPIC_DIAGNOSTICS, TOPIC_PARAMETER_EVENTS)
-        grid = relative in GRID_TOPICS
+        grid, batched = relative in GRID_TOPICS, relative in BATCHED_TOPICS
 
         def write(data: bytes) -> None:
             if self.write_error is not None:
@@ -315,7 +321,7 @@ class RecorderNode(Node):
                 self.foreign[topic] = self.foreign.get(topic, 0) + 1
                 return
             if grid:
-                self._check_grid(topic, data)
+                self._check_grid(topic, data, batched)
             try:
                 connection = self._connections.get(topic) or self._connection(topic, msgtype)
                 self.writer.write(connection, self._now(), data)

@@ -209,7 +209,7 @@ class ReplayNode(Node):
                 continue
             if stop():
                 break
-            topic, _, record = item
+            topic, msgtype, record = item
             publisher = self.publishers_by_topic.get(topic)
             if publisher is None:
                 continue
@@ -221,7 +221,7 @@ class ReplayNode(Node):
             publisher.publish(record.data)
             self.published[topic] += 1
             if self.live is not None:
-                self.live.offer(topic, record.data)
+                self.live.offer(topic, record.data, msgtype)
             if self.options.answers and topic not in self.clock_topics:
                 if not self._await_answer(executor, publisher, record.data, stamp_ns(record.data)):
                     break

@@ -27,6 +27,8 @@ from rosbags.typesys import Stores, get_typestore
 from iwm_core.errors import ConfigError
 from iwm_core.graph import (
     ALL_TOPICS,
+    BATCH_TYPE,
+    BATCHED_BEFORE,
     CONFIGURATION_SUFFIX,
     CONTROLLER_REPORT,
     TOPIC_APPLIED,
@@ -289,8 +291,22 @@ class BagRun:
         return self.configurations.get(f"{self.namespace}/{node}", {})
 
 
-def _stamp(msg: Any) -> float:
-    return float(msg.header.stamp.sec) + 1e-9 * float(msg.header.stamp.nanosec)
+def _stamp_ns(stamp: Any) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def _points(msg: Any, msgtype: str) -> Iterator[tuple[int, list[str], Any, Any, Any]]:
+    """Each step a recorded-stream message holds: (stamp ns, names, position, velocity,
+    effort). A batch (``BATCH_TYPE``) holds one per point, at its stamp + time_from_start;
+    a message of an older graph (``BATCHED_BEFORE``) one."""
+    if msgtype == BATCH_TYPE:
+        start = _stamp_ns(msg.header.stamp)
+        for p in msg.points:
+            yield start + _stamp_ns(p.time_from_start), msg.joint_names, p.positions, p.velocities, p.effort
+    elif msgtype == BATCHED_BEFORE:
+        yield _stamp_ns(msg.header.stamp), msg.name, msg.position, msg.velocity, msg.effort
+    else:
+        raise TypeError(f"{msgtype}: not a recorded stream's type")
 
 
 def stamp_ns(data: bytes) -> int:
@@ -408,7 +424,7 @@ def _take(run: BagRun, gathered: _Gathered, typestore: Any, namespace: str | Non
     if kind is None and not is_diag:
         return
     try:
-        if kind in _RELATIVES:
+        if kind in (STATE_TOPIC, COMMAND_TOPIC):
             gathered.arrivals.setdefault(topic, []).append((stamp_ns(record.data), record.log_time))
         if kind == STATE_TOPIC:
             return
@@ -428,18 +444,23 @@ def _take(run: BagRun, gathered: _Gathered, typestore: Any, namespace: str | Non
                         gathered.laws.setdefault(s.hardware_id, []).append((record.log_time,
                                                                             configuration["law.in_force"]))
         elif kind == OUTPUTS_TOPIC:
-            named = dict(zip(msg.name, msg.position))
+            points = list(_points(msg, msgtype))
             stamps, rows = gathered.outputs.setdefault(topic, ([], []))
-            rows.append(tuple(float(named[k]) for k in OUTPUT_NAMES))
-            stamps.append(_stamp(msg))
+            arrivals = gathered.arrivals.setdefault(topic, [])
+            for stamp, names, position, _, _ in points:
+                named = dict(zip(names, position))
+                rows.append(tuple(float(named[k]) for k in OUTPUT_NAMES))
+                stamps.append(stamp * 1e-9)
+                arrivals.append((stamp, record.log_time))
         elif kind == APPLIED_TOPIC:
             # the dampers first, then the timing entries, read by name (a bag with more
             # entries, or fewer of those it does not need, still reads)
-            n = timing_entries_start(msg.name)
-            if n < 1 or not set(_APPLIED_READ) <= set(msg.name[n:]):
-                raise ValueError(f"{topic}: unexpected names {list(msg.name)}")
-            gathered.applied.setdefault(topic, []).append((_stamp(msg), tuple(msg.name), np.array(msg.position),
-                                                           np.array(msg.velocity[:n]), np.array(msg.effort[:n])))
+            for stamp, names, position, velocity, effort in _points(msg, msgtype):
+                n = timing_entries_start(names)
+                if n < 1 or not set(_APPLIED_READ) <= set(names[n:]) or len(position) != len(names):
+                    raise ValueError(f"{topic}: unexpected names {list(names)}")
+                gathered.applied.setdefault(topic, []).append((stamp * 1e-9, tuple(names), np.array(position),
+                                                               np.array(velocity[:n]), np.array(effort[:n])))
         else:  # commands
             gathered.commands.setdefault((topic, msg.header.frame_id), []).append((tuple(msg.name),
                                                                                    tuple(msg.effort)))
@@ -464,7 +485,7 @@ def _no_outputs(run: BagRun, path: Path, namespace: str | None) -> ConfigError:
     damage = f" (the file ends or is damaged early: {run.damage})" if run.damage else ""
     unreadable = {t: n for t, n in run.unreadable.items() if _matches(t, OUTPUTS_TOPIC, namespace)}
     if unreadable:
-        damage += "; " + ", ".join(f"{t}: {n} messages that are not sensor_msgs/JointState outputs"
+        damage += "; " + ", ".join(f"{t}: {n} messages that are not {BATCH_TYPE} outputs"
                                    for t, n in sorted(unreadable.items()))
     return ConfigError(f"bag {path}: no {OUTPUTS_TOPIC} messages{where} to score{damage}")
 
