@@ -448,11 +448,16 @@ def test_kill_9_of_the_recorder_then_recover(tmp_path: Path) -> None:
     assert summary.statistics.message_count == sum(counted.values()) == sum(result.messages.values())
     # every state from the first up to the last kept, or a gap the recorder said as it came
     # (a busy 2-core VM loses a few in some runs, before any kill: issue 16; never silently)
+    # state 0 may come more than once: the plant offers it again every 50 ms until its answer is
+    # in (a loaded controller slow to answer; seen once in 10 runs beside 8 busy processes);
+    # once the clock runs, every state goes out once
+    assert states == sorted(states) and states.count(states[0]) == len(states) - len(set(states)) + 1
+    assert states[0] == 0 or states.count(states[0]) == 1, states[:5]
+    states = sorted(set(states))
     gaps = states[-1] - states[0] + 1 - len(states)
     if gaps:
         said = (tmp_path / "recorder.log").read_text(encoding="utf-8")
         assert "steps of /iwm/state missing" in said, (gaps, said)
-    assert len(set(states)) == len(states) and states == sorted(states)
     # the bound: nothing recorded before the last flush is lost (flush period + delivery slack)
     last_log = result.log_span_ns[1]
     print(f"kill -9 of the recorder: last message kept {(killed_at - last_log) * 1e-3:.0f} us before the kill "

@@ -106,10 +106,12 @@ __all__ = [
     "to_time",
 ]
 
-# 1 kHz streams (state, outputs, applied, commands, clock), publisher side: reliable, keeping
+# The plant's and controller's streams (state and commands at 1 kHz; outputs and applied in
+# batches of record_every = 10 steps, 100 Hz; clock), publisher side: reliable, keeping
 # STREAM_DEPTH samples. A reliable writer drops for a reader whatever falls out of its
 # history, so the depth is what a reader (the recorder) may fall behind by without loss:
-# at 1 kHz, 250 kB per topic and second of depth (four streams of the plant, one of the controller).
+# 1 s of state and commands (about 250 kB each), 10 s of the batches (0.6 MB of outputs,
+# 1.1 MB of applied records at most).
 # Measured (benchmarks/realtime.py, 21 s runs, quiet and beside 8 busy processes and a disk
 # writer, alternating): with 100 (0.1 s) one run in four lost 8-7,400 messages to a recorder
 # starved for 0.5-0.6 s; with 1,000 none of four lost any and the fresh-command fraction was
