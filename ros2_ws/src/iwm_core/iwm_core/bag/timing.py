@@ -3,7 +3,8 @@
 The recorder stamps every message with its arrival time (log time, wall clock, ns); the
 state and command messages carry the sim time of the state (their header stamp). From these:
 
-- real-time factor: sim time spanned by the outputs over the wall time they took to arrive;
+- real-time factor: sim time spanned by the states over the wall time they took to arrive
+  (the outputs when a bag has no states);
 - state period: intervals between the arrivals of consecutive states (p50/p99/max, us);
 - command latency: arrival of the command answering state k minus arrival of state k;
 - answered before the next: states whose answer reached the recorder before the next state
@@ -70,17 +71,21 @@ def timing_of(run: BagRun) -> BagTiming:
         fail-safe steps, lateness, from the recorder's arrival times and the applied record.
     """
     result = BagTiming(messages=run.messages, diagnostics=run.diagnostics, complete=run.file_complete)
+    # by the states (one a step, sent as it is made); the outputs arrive in batches of
+    # record_every steps, so their arrivals say when a batch was full, not when a step was taken
     outputs = run.arrivals[OUTPUTS_TOPIC]
-    if len(outputs) > 1:
-        sim = outputs[:, 0].max() - outputs[:, 0].min()
-        wall = outputs[:, 1].max() - outputs[:, 1].min()
-        result.real_time_factor = float(sim / wall) if wall > 0 else float("nan")
     states = run.arrivals[STATE_TOPIC]
     if len(states) > 1:
         states = states[np.argsort(states[:, 0], kind="stable")]
         # a re-offered state (lockstep) counts once, at its first arrival
         _, first = np.unique(states[:, 0], return_index=True)
         states = states[first]
+    paced = states if len(states) > 1 else outputs
+    if len(paced) > 1:
+        sim = paced[:, 0].max() - paced[:, 0].min()
+        wall = paced[:, 1].max() - paced[:, 1].min()
+        result.real_time_factor = float(sim / wall) if wall > 0 else float("nan")
+    if len(states) > 1:
         result.period_us = _percentiles(np.diff(states[:, 1]) * 1e-3)
         answers: dict[int, int] = {}
         for stamp, arrived in run.arrivals[COMMAND_TOPIC]:
