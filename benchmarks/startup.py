@@ -5,8 +5,9 @@
 For each executable, as separate processes from a scratch directory (what ``ros2 run``
 starts): the wall time of ``--help`` to its exit, and the wall time from the process's
 start to its first log line, which each node writes once it is made: parameters read and
-checked, publishers and subscriptions created, the compiled kernel or laws loaded (the
-plant's warm-up step, the controller's first law call). Nothing else runs in the graph, so
+checked, publishers and subscriptions created, the controller's compiled laws loaded (its
+first law call); and for the plant, which loads its compiled kernel in a thread while it
+waits for its peers, the time to its "kernel loaded" line too ("can step"). Nothing else runs in the graph, so
 discovery is not part of it. Prints best and median of ``--runs`` per row; compare rows
 within one run (this machine's timings vary several-fold between hours).
 """
@@ -35,6 +36,9 @@ EXECUTABLES = {
     "recorder": ("iwm_plant", ["-p", "output:={scratch}/bag"]),
 }
 READY_TIMEOUT = 60.0  # s
+# the line after which a node can do its work, when that is later than being made: the plant
+# loads its compiled kernel while it is already discoverable and waits for its peers
+STEP_MARKERS = {"plant_node": "kernel loaded"}
 
 
 def help_seconds(command: list[str], cwd: str, env: dict[str, str]) -> float:
@@ -43,18 +47,26 @@ def help_seconds(command: list[str], cwd: str, env: dict[str, str]) -> float:
     return time.perf_counter() - start
 
 
-def ready_seconds(command: list[str], args: list[str], cwd: str, env: dict[str, str]) -> float:
-    """From the start to the node's first log line (rclpy logs to stderr)."""
+def ready_seconds(command: list[str], args: list[str], cwd: str, env: dict[str, str],
+                  marker: str | None = None) -> tuple[float, float | None]:
+    """From the start to the node's first log line (rclpy logs to stderr), and to the first
+    line containing ``marker`` (the plant's "kernel loaded": from then on it can step)."""
     start = time.perf_counter()
     proc = subprocess.Popen([*command, "--ros-args", *args], cwd=cwd, env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True)
     try:
         assert proc.stderr is not None
         line = proc.stderr.readline()
-        elapsed = time.perf_counter() - start
+        first = time.perf_counter() - start
         if not line:
             raise RuntimeError(f"{command[0]} wrote nothing and exited {proc.wait()}")
-        return elapsed
+        marked = None
+        while marker is not None and line:
+            if marker in line:
+                marked = time.perf_counter() - start
+                break
+            line = proc.stderr.readline()
+        return first, marked
     finally:
         proc.send_signal(signal.SIGINT)
         try:
@@ -69,16 +81,20 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=5, help="runs per row (default 5)")
     args = parser.parse_args()
     print(f"load average {os.getloadavg()[0]:.2f}; best / median of {args.runs} runs, s")
-    print(f"{'executable':<16} {'--help':>15} {'ready':>15}")
+    print(f"{'executable':<16} {'--help':>15} {'ready':>15} {'can step':>15}")
     with tempfile.TemporaryDirectory() as scratch:
         env = {**graph_environment(), "ROS_DOMAIN_ID": str(100 + os.getpid() % 100)}
         for name, (package, extra) in EXECUTABLES.items():
             command = [exe(package, name)]
             node_args = [a.format(scratch=scratch) for a in extra]
             helps = [help_seconds(command, scratch, env) for _ in range(args.runs)]
-            readies = [ready_seconds(command, node_args, scratch, env) for _ in range(args.runs)]
+            marker = STEP_MARKERS.get(name)
+            timed = [ready_seconds(command, node_args, scratch, env, marker) for _ in range(args.runs)]
+            readies = [first for first, _ in timed]
+            steps = [marked for _, marked in timed if marked is not None]
+            stepping = f"{min(steps):6.2f} / {statistics.median(steps):5.2f}" if steps else f"{'(as ready)':>15}"
             print(f"{name:<16} {min(helps):6.2f} / {statistics.median(helps):5.2f}   "
-                  f"{min(readies):6.2f} / {statistics.median(readies):5.2f}")
+                  f"{min(readies):6.2f} / {statistics.median(readies):5.2f}   {stepping}")
     sys.stdout.flush()
 
 

@@ -257,6 +257,45 @@ def test_recorded_bag_scores_like_the_plant_and_survives_a_kill(context: Context
     assert report["published /iwm/outputs"] == "100" and report["finished"] == "True"
 
 
+def test_the_plant_waits_for_its_kernel_and_refuses_to_start_when_it_fails(context: Context, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    # the compiled kernel loads in a thread while the plant is discoverable; the first step
+    # waits for it, and a kernel that does not load refuses the start with the reason
+    import threading
+
+    from iwm_core.physics.plant import Plant
+    from iwm_plant.startup import waiting_for
+
+    release = threading.Event()
+    warm_up = Plant.warm_up
+
+    def slow(plant: Plant) -> None:
+        release.wait(10.0)
+        warm_up(plant)
+
+    monkeypatch.setattr(Plant, "warm_up", slow)
+    plant = PlantNode(context=context)
+    try:
+        assert not plant.kernel_ready() and "the compiled kernel (loading)" in waiting_for(plant)
+        release.set()
+        plant._kernel_thread.join(10.0)
+        assert plant.kernel_ready() and plant.kernel_error is None
+        assert "the compiled kernel (loading)" not in waiting_for(plant) and plant.refused_to_start is None
+    finally:
+        plant.destroy_node()
+
+    def broken(plant: Plant) -> None:
+        raise OSError("numba cache unreadable")
+
+    monkeypatch.setattr(Plant, "warm_up", broken)
+    plant = PlantNode(context=context)
+    try:
+        plant._kernel_thread.join(10.0)
+        waiting_for(plant)
+        assert plant.refused_to_start == "the compiled kernel did not load (OSError: numba cache unreadable)"
+    finally:
+        plant.destroy_node()
+
+
 def test_plant_node_takes_optimize_output_as_params_file(context: Context, tmp_path) -> None:  # type: ignore[no-untyped-def]
     best = tmp_path / "best_params.yaml"
     best.write_text("k_s: 23192.0\nc_s: 1680.0\nk_d: 43179.0\nc_d: 1440.0\n")  # the format optimize writes

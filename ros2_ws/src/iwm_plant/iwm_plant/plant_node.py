@@ -20,6 +20,7 @@ it is deserialised, counted per sender, and a flood of it is reported by name.
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import replace
 
@@ -93,7 +94,7 @@ class PlantNode(Node):
         config = node_plant_config(self.cfg.model, self.cfg.params_file, self.cfg.speed_kmh,
                                    self.cfg.radial_force, self.cfg.dt, self.cfg.semi_active, self.cfg.actuation)
         self.plant = Plant(config)
-        self.plant.warm_up()
+        self._start_kernel_load()
         self.model = config.model
         self.passive = self.model.damper_coefficients
         self.forced = config.actuation == FORCE  # a command is then coefficients, then forces
@@ -168,6 +169,32 @@ class PlantNode(Node):
                                           actuation=self.cfg.actuation)
         self._road_wire = road_wire(source=self.road_peer.name)
 
+    def _start_kernel_load(self) -> None:
+        """The compiled kernel loads (``Plant.warm_up``: numba's import and its cached machine
+        code, about 1.5 s here) in a thread while the node is already discoverable and waits
+        for its peers; the first step waits for it (``kernel_ready``, ``begin``)."""
+        self.kernel_error: str | None = None  # the load failed: the start is refused (status 2)
+        self._kernel_thread = threading.Thread(target=self._load_kernel, name="kernel-load", daemon=True)
+        self._kernel_thread.start()
+
+    def _load_kernel(self) -> None:
+        start = time.monotonic()
+        try:
+            self.plant.warm_up()
+        except Exception as exc:  # a broken install or numba cache: said at the start, never raised in a thread
+            self.kernel_error = f"the compiled kernel did not load ({type(exc).__name__}: {exc})"
+            return
+        self.get_logger().info(f"kernel loaded in {time.monotonic() - start:.2f} s")
+
+    def kernel_ready(self) -> bool:
+        """The compiled kernel is loaded (or failed to: ``kernel_error``)."""
+        return not self._kernel_thread.is_alive()
+
+    def _await_kernel(self) -> None:
+        self._kernel_thread.join()
+        if self.kernel_error:
+            raise SimulationError(self.kernel_error)
+
     @property
     def command(self) -> np.ndarray:
         """The command in force (N s/m, before the plant's clipping; force actuation: the
@@ -188,6 +215,7 @@ class PlantNode(Node):
     # -- start-up -----------------------------------------------------------------------
     def begin(self) -> None:
         """State 0 goes out; the loop then waits for its answer (``start_clock``)."""
+        self._await_kernel()
         self.started = True
         self.plant.reset(self.policy.road[0])
         self.policy.last_height = self.policy.road[0]

@@ -48,6 +48,10 @@ def waiting_for(node: PlantNode) -> list[str]:
     """What the plant still waits for before its first step (empty: ready). A peer that
     runs something else than the plant sets ``refused_to_start``."""
     missing = []
+    if not node.kernel_ready():
+        missing.append("the compiled kernel (loading)")
+    elif node.kernel_error:
+        node.refused_to_start = node.kernel_error
     needed = road_needed(node)
     if 0 not in node.policy.road or needed not in node.policy.road:
         missing.append(f"the road's first {needed * node.cfg.dt:g} s on {node.road_sub.topic_name} from "

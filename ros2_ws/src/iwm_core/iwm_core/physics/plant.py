@@ -211,7 +211,9 @@ class Plant:
     def __init__(self, config: PlantConfig, initial_road_height: float = 0.0) -> None:
         self.config = config
         self.arrays = KernelArrays.from_config(config)
-        self._physics = self.arrays.physics()
+        # made at the first step (``warm_up``): it imports numba and the compiled kernel, about
+        # 1.5 s that a node spends while it waits for its peers, not before it is discoverable
+        self._physics: kernel.Physics | None = None
         n = self.arrays.inv_mass.size
         self._work = np.zeros((9, n))
         self._outs = np.zeros(kernel.N_OUTPUTS)
@@ -293,8 +295,11 @@ class Plant:
             push = self._no_push
         before = self.state.copy()
         t = self.time
+        physics = self._physics
+        if physics is None:
+            physics = self._physics = self.arrays.physics()
         status = kernel.rk4_step(self._x, self._v, road_now, road_next, t, self.config.dt, coeff, push,
-                                 self._physics, self._work)
+                                 physics, self._work)
         if status != kernel.OK:
             self.state[:] = before
             reason = "air gap closed" if status == kernel.GAP_CLOSED else "state not finite"
