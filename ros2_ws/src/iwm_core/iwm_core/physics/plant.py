@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from iwm_core.control.law_ids import ACTUATIONS, FORCE, SEMI_ACTIVE
 from iwm_core.errors import ConfigError, SimulationError
 from iwm_core.lazy import lazy_module
-from iwm_core.physics.models import LumpedModel, bearing_stiffness, build_model
+from iwm_core.physics.models import OUTPUT_NAMES, LumpedModel, bearing_stiffness, build_model
 from iwm_core.physics.parameters import SuspensionParameters
 from iwm_core.physics.srm import SrmParameters, StiffnessSummary, check_bearing_margin, radial_force_tables
 
@@ -216,7 +216,7 @@ class Plant:
         self._physics: kernel.Physics | None = None
         n = self.arrays.inv_mass.size
         self._work = np.zeros((9, n))
-        self._outs = np.zeros(kernel.N_OUTPUTS)
+        self._outs = np.zeros(len(OUTPUT_NAMES))  # SMA, TD, SD, MGD (kernel.N_OUTPUTS, without importing it)
         self.reset(initial_road_height)
 
     def reset(self, road_height: float = 0.0) -> None:
