@@ -230,13 +230,18 @@ class TrajectoryWire:
         self._layouts: dict[int, tuple[bytearray, int, dict[str, list[int]], list[tuple[int, int, bytes]]]] = {}
         self._count_at = self._point_count_offset()
 
-    def _point_count_offset(self) -> int:
+    def _header_layout(self) -> _Layout:
+        """The bytes before the point count: stamp, frame id, joint names."""
         layout = _Layout()
         layout.stamp("stamp")
         layout.string(self.frame_id)
         layout.count(len(self.names))
         for name in self.names:
             layout.string(name)
+        return layout
+
+    def _point_count_offset(self) -> int:
+        layout = self._header_layout()
         layout._align(4)
         return len(layout.buffer)
 
@@ -254,12 +259,7 @@ class TrajectoryWire:
         cached = self._layouts.get(n)
         if cached is not None:
             return cached
-        layout = _Layout()
-        layout.stamp("stamp")
-        layout.string(self.frame_id)
-        layout.count(len(self.names))
-        for name in self.names:
-            layout.string(name)
+        layout = self._header_layout()
         layout.count(n)
         offsets: dict[str, list[int]] = {f: [] for f in self.fields}
         for i in range(n):
