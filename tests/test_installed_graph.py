@@ -48,9 +48,15 @@ def test_graph_runs_in_realtime_records_and_scores(tmp_path: Path) -> None:
             assert "fresh commands" in plant.stderr and "TimingReport(" not in plant.stderr  # a readable summary
             assert "XMLPARSER" not in plant.stdout + plant.stderr  # the project's DDS profile was found and loaded
         finally:
-            for p in procs:
+            # road and controller first, the recorder once they are gone: the controller's
+            # final report (its published count, sent as it stops) is then in the bag. Stopped
+            # together, the recorder sometimes closed first and kept the report of a second
+            # before (2,467-2,492 of ~3,000 commands counted; 4 runs in 14 here, 2026-12-17)
+            for p in procs[1:]:
                 p.send_signal(signal.SIGINT)
-            statuses = [p.wait(timeout=30) for p in procs]
+            others = [p.wait(timeout=30) for p in procs[1:]]
+            procs[0].send_signal(signal.SIGINT)
+            statuses = [procs[0].wait(timeout=30), *others]
     assert statuses[1:] == [0, 0] and statuses[0] in (0, 4), statuses  # the recorder's 4: something missing
     score = score_bag(bag)
     timing = bag_timing(bag)
