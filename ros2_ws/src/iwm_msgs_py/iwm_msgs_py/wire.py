@@ -29,7 +29,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-__all__ = ["ARRAY_FIELDS", "POINT_FIELDS", "Decoded", "DecodedBatch", "DecodedPath", "JointStateWire", "PathWire",
+__all__ = ["ARRAY_FIELDS", "POINT_ARRAY", "Decoded", "DecodedBatch", "DecodedPath", "JointStateWire", "PathWire",
            "TrajectoryWire", "batch_span", "encode_diagnostic_array", "frame_id_of"]
 
 Array = NDArray[np.float64]
@@ -171,9 +171,10 @@ class JointStateWire:
         return deserialize_message(data, JointState)  # type: ignore[no-any-return]
 
 
-POINT_FIELDS = ("positions", "velocities", "accelerations", "effort")  # a JointTrajectoryPoint's arrays, in order
-_POINT_FIELD = {"position": "positions", "velocity": "velocities", "effort": "effort"}  # JointState's names for them
-_POINT_SOURCES = ("position", "velocity", None, "effort")  # what fills each of POINT_FIELDS (accelerations: nothing)
+POINT_ARRAY = {"position": "positions", "velocity": "velocities", "effort": "effort"}  # JointState's field -> a point's
+# what fills each of a JointTrajectoryPoint's arrays, in their order (positions, velocities,
+# accelerations, effort): accelerations nothing
+_POINT_SOURCES = ("position", "velocity", None, "effort")
 _BATCH_MAX = 10_000  # points in a batch a decoder reads (a layout is made per size: foreign sizes are bounded)
 
 
@@ -249,7 +250,7 @@ class TrajectoryWire:
         msg = JointTrajectory(joint_names=list(self.names))
         msg.header.frame_id = self.frame_id
         for i in range(n):
-            point = JointTrajectoryPoint(**{_POINT_FIELD[f]: [0.0] * len(self.names) for f in self.fields})
+            point = JointTrajectoryPoint(**{POINT_ARRAY[f]: [0.0] * len(self.names) for f in self.fields})
             point.time_from_start.sec, point.time_from_start.nanosec = divmod(i * self.dt_ns, 1_000_000_000)
             msg.points.append(point)
         return msg
@@ -313,11 +314,6 @@ class TrajectoryWire:
         stamps = sec * 1_000_000_000 + nanosec + self.dt_ns * np.arange(n, dtype=np.int64)
         return DecodedBatch(stamps, {f: np.stack([np.frombuffer(data, np.float64, k, at) for at in offsets[f]])
                                      for f in self.fields})
-
-    @staticmethod
-    def to_message(data: bytes) -> JointTrajectory:
-        """Full deserialisation, for bytes of another layout (the slow path)."""
-        return deserialize_message(data, JointTrajectory)  # type: ignore[no-any-return]
 
 
 @dataclass(frozen=True)

@@ -31,7 +31,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from iwm_core.bag.read import stamp_ns
+from iwm_core.bag.read import stamp_ns, step_records
 from iwm_core.errors import ConfigError
 from iwm_core.graph import (
     ALL_TOPICS,
@@ -44,7 +44,7 @@ from iwm_core.graph import (
 )
 from iwm_core.physics.models import OUTPUT_DISPLAY
 from iwm_msgs_py.node.process import thread_ids
-from iwm_msgs_py.wire import ARRAY_FIELDS, POINT_FIELDS, JointStateWire, TrajectoryWire
+from iwm_msgs_py.wire import ARRAY_FIELDS, POINT_ARRAY, JointStateWire, TrajectoryWire
 
 __all__ = ["CHANNELS", "LiveView", "channel_fields"]
 
@@ -117,16 +117,13 @@ _SERVED: dict[str, tuple[str, Callable[[Fields], dict[str, float]]]] = {
     TOPIC_COMMAND: ("/iwm/live/command", _command)}
 
 
-_POINT_ARRAY = dict(zip(ARRAY_FIELDS, (POINT_FIELDS[0], POINT_FIELDS[1], POINT_FIELDS[3])))  # position -> positions
-
-
 def _batch_layout_of(msg: JointTrajectory) -> TrajectoryWire | None:
     """The fixed layout of a batched stream, learnt from its first message (None: one point
     only, so no step to learn, or arrays not one value per name)."""
     names, points = tuple(msg.joint_names), msg.points
     if not names or len(points) < 2:
         return None
-    lengths = {f: len(getattr(points[0], a)) for f, a in _POINT_ARRAY.items()}
+    lengths = {f: len(getattr(points[0], a)) for f, a in POINT_ARRAY.items()}
     step = points[1].time_from_start
     dt_ns = step.sec * 1_000_000_000 + step.nanosec
     if any(n not in (0, len(names)) for n in lengths.values()) or dt_ns <= 0:
@@ -235,10 +232,8 @@ class LiveView:
                     for i, stamp in enumerate(decoded.stamps_ns)]
         msg = deserialize_message(data, JointTrajectory)
         self._batch_layouts[relative] = _batch_layout_of(msg)
-        start = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        names = tuple(msg.joint_names)
-        return [(start + p.time_from_start.sec * 1_000_000_000 + p.time_from_start.nanosec,
-                 (names, {f: getattr(p, a) for f, a in _POINT_ARRAY.items()})) for p in msg.points]
+        return [(stamp, (tuple(names), dict(zip(ARRAY_FIELDS, arrays))))
+                for stamp, names, *arrays in step_records(msg, BATCH_TYPE)]
 
     def close(self) -> None:
         self._server.stop()

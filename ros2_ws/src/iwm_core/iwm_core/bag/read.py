@@ -49,7 +49,7 @@ from iwm_core.yaml_files import load_yaml
 
 __all__ = ["APPLIED_TOPIC", "COMMAND_TOPIC", "CONFIG_TOPIC", "OUTPUTS_TOPIC", "STATE_TOPIC",
            "BagRun", "BagScore", "bag_channels", "bag_files", "graph_topic", "iter_messages", "read_bag",
-           "score_bag", "score_run", "stamp_ns"]
+           "score_bag", "score_run", "stamp_ns", "step_records"]
 
 # the graph's topic names relative to its namespace: a bag recorded under /fl has /fl/iwm/outputs
 OUTPUTS_TOPIC, COMMAND_TOPIC, STATE_TOPIC = TOPIC_OUTPUTS, TOPIC_COMMAND, TOPIC_STATE
@@ -295,10 +295,22 @@ def _stamp_ns(stamp: Any) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-def _points(msg: Any, msgtype: str) -> Iterator[tuple[int, list[str], Any, Any, Any]]:
-    """Each step a recorded-stream message holds: (stamp ns, names, position, velocity,
-    effort). A batch (``BATCH_TYPE``) holds one per point, at its stamp + time_from_start;
-    a message of an older graph (``BATCHED_BEFORE``) one."""
+def step_records(msg: Any, msgtype: str) -> Iterator[tuple[int, list[str], Any, Any, Any]]:
+    """Each step a recorded-stream message holds.
+
+    Parameters
+    ----------
+    msg : message object
+        Deserialised by rosbags or rclpy (the field names are the same).
+    msgtype : str
+        ``BATCH_TYPE`` (one step per point, at the header's stamp + its time_from_start) or
+        ``BATCHED_BEFORE`` (an older graph's message of one step).
+
+    Yields
+    ------
+    (int, list of str, array, array, array)
+        Stamp (ns), names, position, velocity, effort (JointState's names).
+    """
     if msgtype == BATCH_TYPE:
         start = _stamp_ns(msg.header.stamp)
         for p in msg.points:
@@ -444,7 +456,7 @@ def _take(run: BagRun, gathered: _Gathered, typestore: Any, namespace: str | Non
                         gathered.laws.setdefault(s.hardware_id, []).append((record.log_time,
                                                                             configuration["law.in_force"]))
         elif kind == OUTPUTS_TOPIC:
-            points = list(_points(msg, msgtype))
+            points = list(step_records(msg, msgtype))
             stamps, rows = gathered.outputs.setdefault(topic, ([], []))
             arrivals = gathered.arrivals.setdefault(topic, [])
             for stamp, names, position, _, _ in points:
@@ -455,12 +467,14 @@ def _take(run: BagRun, gathered: _Gathered, typestore: Any, namespace: str | Non
         elif kind == APPLIED_TOPIC:
             # the dampers first, then the timing entries, read by name (a bag with more
             # entries, or fewer of those it does not need, still reads)
-            for stamp, names, position, velocity, effort in _points(msg, msgtype):
+            steps = []  # the whole message or none of it: a bad point makes it unreadable
+            for stamp, names, position, velocity, effort in step_records(msg, msgtype):
                 n = timing_entries_start(names)
                 if n < 1 or not set(_APPLIED_READ) <= set(names[n:]) or len(position) != len(names):
                     raise ValueError(f"{topic}: unexpected names {list(names)}")
-                gathered.applied.setdefault(topic, []).append((stamp * 1e-9, tuple(names), np.array(position),
-                                                               np.array(velocity[:n]), np.array(effort[:n])))
+                steps.append((stamp * 1e-9, tuple(names), np.array(position), np.array(velocity[:n]),
+                              np.array(effort[:n])))
+            gathered.applied.setdefault(topic, []).extend(steps)
         else:  # commands
             gathered.commands.setdefault((topic, msg.header.frame_id), []).append((tuple(msg.name),
                                                                                    tuple(msg.effort)))
