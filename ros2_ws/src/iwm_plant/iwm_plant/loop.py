@@ -161,7 +161,7 @@ def spin_realtime(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
         k += 1
         if report_pending_since < 0 and node.reports.due(now):
             report_pending_since = k
-    node.publish_records()  # a stop mid-batch: the steps taken are kept
+    node.publish_records()  # whatever ended the loop, the steps taken since the last batch are kept
     node.reports.final()
 
 

@@ -294,7 +294,6 @@ class PlantNode(Node):
         except SimulationError as exc:
             self.failed = str(exc)
             self.finished = True
-            self.publish_records()  # the steps before the fault are kept
             self.get_logger().error(f"{exc}; plant stopped")
             return
         self.policy.taken(k, step.z1)
@@ -311,7 +310,6 @@ class PlantNode(Node):
                                 step.fail_safe, step.road_hold)
         if done:
             self.finished = True
-            self.publish_records()
             self.get_logger().info(done_table(self.plant.steps, self.plant.time, self.rms.value()))
 
     def _keep_record(self, k: int, values: tuple[float, ...], timing: tuple[float, ...]) -> None:
@@ -333,7 +331,9 @@ class PlantNode(Node):
             self.publish_records()
 
     def publish_records(self) -> None:
-        """The steps kept since the last batch, on iwm/outputs and iwm/applied (nothing when none)."""
+        """The steps kept since the last batch, on iwm/outputs and iwm/applied (nothing when none).
+        Called when a batch is full, and by the loops when they end (the run done, a fault, an
+        input lost, a stop): every step taken reaches the recorder."""
         rows = self._batch_rows
         if not rows:
             return
@@ -376,7 +376,6 @@ class PlantNode(Node):
         """An input is gone for good: stop, say why, exit with status 4."""
         self.lost = self.lost or why
         self.finished = True
-        self.publish_records()
         self.get_logger().error(f"{why}; plant stopped")
 
     def deliver(self, timeout: float = DELIVER_TIMEOUT) -> list[str]:
