@@ -242,8 +242,7 @@ class RecorderNode(Node):
             return  # not a batch: the readers count it unreadable
         stamp, steps = span
         expected = self._next_stamp.get(topic)
-        self._next_stamp[topic] = stamp + steps * self.dt_ns if expected is None else \
-            max(stamp + steps * self.dt_ns, expected)
+        self._next_stamp[topic] = max(stamp + steps * self.dt_ns, expected or 0)
         if expected is not None and stamp > expected:
             gap = (stamp - expected) // self.dt_ns
             self.lost[topic] += gap

@@ -211,9 +211,6 @@ class Plant:
     def __init__(self, config: PlantConfig, initial_road_height: float = 0.0) -> None:
         self.config = config
         self.arrays = KernelArrays.from_config(config)
-        # made at the first step (``warm_up``): it imports numba and the compiled kernel, about
-        # 1.5 s that a node spends while it waits for its peers, not before it is discoverable
-        self._physics: kernel.Physics | None = None
         n = self.arrays.inv_mass.size
         self._work = np.zeros((9, n))
         self._outs = np.zeros(len(OUTPUT_NAMES))  # SMA, TD, SD, MGD (kernel.N_OUTPUTS, without importing it)
@@ -240,6 +237,13 @@ class Plant:
     @property
     def time(self) -> float:
         return self.steps * self.config.dt
+
+    @cached_property
+    def _physics(self) -> kernel.Physics:
+        """The kernel's arrays, made at the first step (``warm_up``): it imports numba and the
+        compiled kernel, about 1.5 s that a node spends while it waits for its peers, not
+        before it is discoverable."""
+        return self.arrays.physics()
 
     def damper_step(self) -> DamperStep:
         """The dampers' coefficient, relative velocity and force of the step just taken, at
@@ -295,11 +299,8 @@ class Plant:
             push = self._no_push
         before = self.state.copy()
         t = self.time
-        physics = self._physics
-        if physics is None:
-            physics = self._physics = self.arrays.physics()
         status = kernel.rk4_step(self._x, self._v, road_now, road_next, t, self.config.dt, coeff, push,
-                                 physics, self._work)
+                                 self._physics, self._work)
         if status != kernel.OK:
             self.state[:] = before
             reason = "air gap closed" if status == kernel.GAP_CLOSED else "state not finite"
