@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import inspect
 import subprocess
 import sys
 import tempfile
@@ -76,8 +77,11 @@ def main() -> None:
         extra = [np.zeros((b, 0, 2))] * (len(fields) - 6)  # the record's later per-step arrays, unrecorded
         record = mod.BatchRecord(np.array([n_steps], np.int64), sums, *empty, *extra, np.zeros(b, np.int64),
                                  np.zeros(b, np.int64))
+        args = [np.zeros((b, 2 * n)), roads, np.zeros(b, np.int64), config.dt, physics, ctrl, record]
+        if "block" in inspect.signature(mod.run_batch.py_func).parameters:  # the kernel in blocks of lanes
+            args.append(mod.block_size(b))
         start = time.perf_counter()
-        mod.run_batch(np.zeros((b, 2 * n)), roads, np.zeros(b, np.int64), config.dt, physics, ctrl, record)
+        mod.run_batch(*args)
         return time.perf_counter() - start, sums
 
     with tempfile.TemporaryDirectory() as tmp:

@@ -155,3 +155,35 @@ def test_a_mixed_batch_gives_each_run_what_it_gives_alone() -> None:
         run_mixed(configs, np.stack(roads), [0, 1, 3], duration=2.0, controls=controls)
     with pytest.raises(ConfigError, match="one motor"):
         run_mixed([configs[0], replace(configs[1], srm=None)], np.stack(roads), [0, 1], duration=2.0)
+
+
+
+def test_a_run_does_not_depend_on_its_block_of_lanes() -> None:
+    # the kernel's blocks are a layout, not a model: any block size (1, uneven, all in one)
+    # gives every run the same bits, with laws mixed in a block, a delayed state and a run
+    # that fails part-way (its road turns NaN) beside runs that go on
+    from iwm_core.control.gains import load_gains, make_control
+    from iwm_core.physics.plant import KernelArrays
+    from iwm_core.physics.scenario import Scenario, build_scenario, with_damper_limits
+    from iwm_core.physics.simulation import Segment, _execute
+
+    built = build_scenario(Scenario(model="dva", road="D", speed_kmh=80.0, duration=1.0, seed=4))
+    limited = with_damper_limits(built.config)
+    laws = ["passive", "hybrid", "skyhook", "groundhook", "hybrid", "hybrid", "skyhook"]
+    configs = [built.config if law == "passive" else replace(limited, params=replace(limited.params, c_s=c))
+               for law, c in zip(laws, np.linspace(900.0, 3000.0, len(laws)))]
+    controls = [replace(make_control(law, load_gains(), c), delay_steps=2) for law, c in zip(laws, configs)]
+    road = built.road.sample(limited.speed, limited.dt, 1000)
+    broken = road.copy()
+    broken[600:] = np.nan
+    roads, road_of = np.stack([road, broken]), np.array([0, 0, 1, 0, 0, 1, 0])
+    arrays = [KernelArrays.from_config(c) for c in configs]
+    segments = (Segment("a", 0, 300), Segment("b", 300, 1000))
+    results = [_execute(arrays, roads, road_of, limited.dt, segments, controls, True, block)
+               for block in (1, 3, 7, 64)]
+    assert list(results[0][2]) == [kernel.OK, kernel.OK, kernel.NOT_FINITE, kernel.OK, kernel.OK,
+                                   kernel.NOT_FINITE, kernel.OK]
+    assert list(results[0][3]) == [1000, 1000, 600, 1000, 1000, 600, 1000]  # a failed step counts
+    for other in results[1:]:
+        for mine, theirs in zip(results[0], other):
+            np.testing.assert_array_equal(theirs, mine)

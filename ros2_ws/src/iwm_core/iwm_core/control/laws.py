@@ -61,6 +61,7 @@ __all__ = [
     "PASSIVE",
     "SKYHOOK",
     "V_EPS",
+    "command_block",
     "command_coefficients",
     "command_dampers",
     "equivalent_coefficient",
@@ -69,7 +70,7 @@ __all__ = [
 V_EPS = 1e-3  # m/s, regularisation of the division by the relative velocity (assumed)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")  # inlined: a lane loop around it stays SIMD
 def equivalent_coefficient(force, v_rel, c_min, c_max):
     """The coefficient that best realises a force at a relative velocity.
 
@@ -98,94 +99,169 @@ def equivalent_coefficient(force, v_rel, c_min, c_max):
     return mu
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _switched(on, force, v_rel, c_min, c_max):
-    if on:
-        return equivalent_coefficient(force, v_rel, c_min, c_max)
-    return c_min
+    mu = equivalent_coefficient(force, v_rel, c_min, c_max)
+    return mu if on else c_min
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _law_lanes(law, gains, row, x, v, z, idx, passive, c_min, c_max, coeff, force, lo, hi):
+    """One law for lanes lo ... hi - 1 of a block: each lane is candidate ``row + lane``
+    (its gains ``gains[row + lane]``, ranges ``c_min[row + lane]`` ...), its state ``x[:, lane]``,
+    ``v[:, lane]``, ``z[lane]``; writes ``coeff[:, lane]`` (and ``force[:, lane]`` for hybrid-ideal)."""
+    n_damp = coeff.shape[0]
+    body, axle, stator = idx[BODY], idx[AXLE], idx[STATOR]
+    if law == PASSIVE:
+        for d in range(n_damp):
+            for lane in range(lo, hi):
+                coeff[d, lane] = min(max(passive[row + lane, d], c_min[row + lane, d]), c_max[row + lane, d])
+    elif law == CLIPPED_OPTIMAL:
+        n = x.shape[0]
+        for d in range(n_damp):
+            first = d * (2 * n + 1)
+            upper = body if d == S else stator
+            for lane in range(lo, hi):
+                g = gains[row + lane]
+                push = -g[first + 2 * n] * z[lane]
+                for j in range(n):
+                    push -= g[first + j] * x[j, lane] + g[first + n + j] * v[j, lane]
+                coeff[d, lane] = equivalent_coefficient(push, v[upper, lane] - v[axle, lane], c_min[row + lane, d],
+                                                     c_max[row + lane, d])
+    elif law == SKYHOOK:
+        for lane in range(lo, hi):
+            b = row + lane
+            vb, va = v[body, lane], v[axle, lane]
+            v_sp = vb - va
+            coeff[S, lane] = _switched(v_sp * vb > 0.0, gains[b, 0] * v_sp + gains[b, 2] * vb, v_sp,
+                                    c_min[b, S], c_max[b, S])
+        if n_damp > 1:
+            for lane in range(lo, hi):
+                b = row + lane
+                vs, va = v[stator, lane], v[axle, lane]
+                v_dp = vs - va
+                coeff[A, lane] = _switched(v_dp * vs > 0.0, gains[b, 1] * v_dp + gains[b, 3] * vs, v_dp,
+                                        c_min[b, A], c_max[b, A])
+    elif law == GROUNDHOOK:
+        for lane in range(lo, hi):
+            b = row + lane
+            va = v[axle, lane]
+            v_sp = v[body, lane] - va
+            coeff[S, lane] = _switched(-v_sp * va >= 0.0, gains[b, 0] * v_sp - gains[b, 4] * va, v_sp,
+                                    c_min[b, S], c_max[b, S])
+        if n_damp > 1:
+            for lane in range(lo, hi):
+                b = row + lane
+                va = v[axle, lane]
+                v_dp = v[stator, lane] - va
+                coeff[A, lane] = _switched(v_dp * va >= 0.0, gains[b, 1] * v_dp + gains[b, 4] * va, v_dp,
+                                        c_min[b, A], c_max[b, A])
+    elif law == HYBRID:  # eq. 35
+        for lane in range(lo, hi):
+            b = row + lane
+            vb, va = v[body, lane], v[axle, lane]
+            v_sp = vb - va
+            coeff[S, lane] = equivalent_coefficient(gains[b, 0] * v_sp + gains[b, 2] * vb - gains[b, 4] * va, v_sp,
+                                                 c_min[b, S], c_max[b, S])
+        if n_damp > 1:
+            for lane in range(lo, hi):
+                b = row + lane
+                vs, va = v[stator, lane], v[axle, lane]
+                v_dp = vs - va
+                coeff[A, lane] = equivalent_coefficient(gains[b, 1] * v_dp + gains[b, 3] * vs + gains[b, 4] * va,
+                                                     v_dp, c_min[b, A], c_max[b, A])
+    elif law == HYBRID_IDEAL:  # eq. 33 as forces beside the passive dampers c_sp, c_dp (not clipped)
+        for lane in range(lo, hi):
+            b = row + lane
+            coeff[S, lane] = gains[b, 0]
+            force[S, lane] = gains[b, 2] * v[body, lane] - gains[b, 4] * v[axle, lane]
+        if n_damp > 1:
+            for lane in range(lo, hi):
+                b = row + lane
+                coeff[A, lane] = gains[b, 1]
+                force[A, lane] = gains[b, 3] * v[stator, lane] + gains[b, 4] * v[axle, lane]
+
+
+@njit(cache=True, error_model="numpy", inline="always")  # inlined: a call per step costs its arrays' reference counts
+def command_block(laws, gains, row, x, v, z, idx, passive, c_min, c_max, coeff, force, lanes):
+    """Each damper slot's command for a block of lanes: its coefficient into ``coeff`` and its
+    actuator force into ``force``.
+
+    Parameters
+    ----------
+    laws : (B,) int64
+        Each candidate's law id (``LAW_IDS``); a lane is candidate ``row + lane``.
+    gains : (B, g) float64
+        ``GAIN_NAMES`` (N s/m), or the clipped-optimal law's flattened LQR gain.
+    row : int
+        The block's first candidate.
+    x, v : (n, L) float64
+        Positions and velocities of the bodies (m, m/s), lane per column.
+    z : (L,) float64
+        Road height (m).
+    idx : (5,) int64
+        Body, axle, tyre, rotor, stator positions in x.
+    passive, c_min, c_max : (B, dampers) float64
+        Passive coefficients and the coefficient range (N s/m).
+    coeff : (dampers, L) float64
+        Receives the coefficients (N s/m): within [c_min, c_max] for a semi-active law; for
+        hybrid-ideal the passive dampers beside the actuators, c_sp and c_dp (not clipped:
+        they are not the semi-active dampers).
+    force : (dampers, L) or (0, L) float64
+        Receives hybrid-ideal's actuator forces (N, positive pushing the slot's ends apart
+        like a damper's c v): c_sky1 v_b - c_grd v_a and c_sky2 v_s + c_grd v_a. The
+        semi-active laws leave it as it is (zero: they command none).
+    lanes : int
+        Lanes in use.
+    """
+    law = laws[row]
+    one_law = True
+    for lane in range(1, lanes):
+        one_law = one_law and laws[row + lane] == law
+    if one_law:  # a study's usual block: each law's loop over every lane, SIMD
+        _law_lanes(law, gains, row, x, v, z, idx, passive, c_min, c_max, coeff, force, 0, lanes)
+    else:
+        for lane in range(lanes):
+            _law_lanes(laws[row + lane], gains, row, x, v, z, idx, passive, c_min, c_max, coeff, force, lane, lane + 1)
+
+
+@njit(cache=True, error_model="numpy")
+def command_dampers(law, gains, x, v, z, idx, passive, c_min, c_max, coeff, force):
+    """``command_block`` for one candidate: one-dimensional arrays, one law.
+
+    Parameters
+    ----------
+    law : int
+        Any law id.
+    gains : (g,) float64
+        As ``command_block``'s row.
+    x, v : (n,) float64
+        Positions and velocities (m, m/s).
+    z : float
+        Road height (m).
+    idx : (5,) int64
+        Body positions.
+    passive, c_min, c_max : (dampers,) float64
+        Passive coefficients and the coefficient range (N s/m).
+    coeff, force : (dampers,) float64
+        Receive the coefficients (N s/m) and actuator forces (N), as ``command_block``'s.
+    """
+    n, n_damp = x.shape[0], coeff.shape[0]
+    lane_c, lane_u = coeff.reshape((n_damp, 1)), force.reshape((force.shape[0], 1))
+    command_block(np.array([law], np.int64), gains.reshape((1, gains.shape[0])), 0, x.reshape((n, 1)),
+                  v.reshape((n, 1)), np.array([z]), idx, passive.reshape((1, n_damp)), c_min.reshape((1, n_damp)),
+                  c_max.reshape((1, n_damp)), lane_c, lane_u, 1)
 
 
 @njit(cache=True, error_model="numpy")
 def command_coefficients(law, gains, x, v, z, idx, passive, c_min, c_max, out):
-    """Write the commanded coefficient of each damper into ``out``.
+    """The coefficients ``command_dampers`` commands, without its actuator forces.
 
     Parameters
     ----------
-    law : int
-        PASSIVE, SKYHOOK, GROUNDHOOK, HYBRID or CLIPPED_OPTIMAL (a force law's coefficients
-        are ``command_dampers``'s; here any other id leaves ``out`` as it is).
-    gains : (g,) float64
-        ``GAIN_NAMES`` (N s/m), or the clipped-optimal law's flattened LQR gain.
-    x, v : (n,) float64
-        Positions and velocities of the bodies (m, m/s).
-    z : float
-        Road height (m).
-    idx : (5,) int64
-        Body, axle, tyre, rotor, stator positions in x.
-    passive, c_min, c_max : (dampers,) float64
-        Passive coefficients and the coefficient range (N s/m).
+    law, gains, x, v, z, idx, passive, c_min, c_max
+        As ``command_dampers``.
     out : (dampers,) float64
-        Receives the coefficients (N s/m), within [c_min, c_max].
+        Receives the coefficients (N s/m); a force law's actuator forces are dropped.
     """
-    n_damp = out.shape[0]
-    vb, va, vs = v[idx[BODY]], v[idx[AXLE]], v[idx[STATOR]]
-    v_sp, v_dp = vb - va, vs - va
-    if law == PASSIVE:
-        for d in range(n_damp):
-            out[d] = min(max(passive[d], c_min[d]), c_max[d])
-        return
-    if law == CLIPPED_OPTIMAL:
-        n = x.shape[0]
-        for d in range(n_damp):
-            row = d * (2 * n + 1)
-            force = -gains[row + 2 * n] * z
-            for j in range(n):
-                force -= gains[row + j] * x[j] + gains[row + n + j] * v[j]
-            rel = v_sp if d == SUSPENSION else v_dp
-            out[d] = equivalent_coefficient(force, rel, c_min[d], c_max[d])
-        return
-    c_sp, c_dp, c_sky1, c_sky2, c_grd = gains[0], gains[1], gains[2], gains[3], gains[4]
-    if law == SKYHOOK:
-        out[S] = _switched(v_sp * vb > 0.0, c_sp * v_sp + c_sky1 * vb, v_sp, c_min[S], c_max[S])
-        if n_damp > 1:
-            out[A] = _switched(v_dp * vs > 0.0, c_dp * v_dp + c_sky2 * vs, v_dp, c_min[A], c_max[A])
-    elif law == GROUNDHOOK:
-        out[S] = _switched(-v_sp * va >= 0.0, c_sp * v_sp - c_grd * va, v_sp, c_min[S], c_max[S])
-        if n_damp > 1:
-            out[A] = _switched(v_dp * va >= 0.0, c_dp * v_dp + c_grd * va, v_dp, c_min[A], c_max[A])
-    elif law == HYBRID:  # eq. 35
-        out[S] = equivalent_coefficient(c_sp * v_sp + c_sky1 * vb - c_grd * va, v_sp, c_min[S], c_max[S])
-        if n_damp > 1:
-            out[A] = equivalent_coefficient(c_dp * v_dp + c_sky2 * vs + c_grd * va, v_dp,
-                                            c_min[A], c_max[A])
-
-
-
-@njit(cache=True, error_model="numpy", inline="always")  # inlined: as a call of its own it slowed the batch 25 %
-def command_dampers(law, gains, x, v, z, idx, passive, c_min, c_max, coeff, force):
-    """Write each damper slot's command: its coefficient into ``coeff`` and its actuator
-    force into ``force``.
-
-    Parameters
-    ----------
-    law : int
-        Any law id; the semi-active laws leave ``force`` as it is (zero: they command none).
-    gains, x, v, z, idx, passive, c_min, c_max
-        As ``command_coefficients``.
-    coeff : (dampers,) float64
-        Receives the coefficients (N s/m): within [c_min, c_max] for a semi-active law; for
-        hybrid-ideal the passive dampers beside the actuators, c_sp and c_dp (not clipped:
-        they are not the semi-active dampers).
-    force : (dampers,) float64
-        Receives hybrid-ideal's actuator forces (N, positive pushing the slot's ends apart
-        like a damper's c v): c_sky1 v_b - c_grd v_a and c_sky2 v_s + c_grd v_a.
-    """
-    if law != HYBRID_IDEAL:
-        command_coefficients(law, gains, x, v, z, idx, passive, c_min, c_max, coeff)
-        return
-    vb, va, vs = v[idx[BODY]], v[idx[AXLE]], v[idx[STATOR]]
-    coeff[S] = gains[0]
-    force[S] = gains[2] * vb - gains[4] * va
-    if coeff.shape[0] > 1:
-        coeff[A] = gains[1]
-        force[A] = gains[3] * vs + gains[4] * va
+    command_dampers(law, gains, x, v, z, idx, passive, c_min, c_max, out, np.zeros(out.shape[0]))

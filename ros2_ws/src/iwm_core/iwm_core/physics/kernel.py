@@ -1,7 +1,9 @@
-"""Numba kernels: one fixed-step RK4 step, and the run loop built on it (single or batched).
+"""Numba kernels: one fixed-step RK4 step over a block of lanes, and the run loop built on it.
 
-``rk4_step`` is the step the plant node calls every millisecond; ``run_batch`` advances
-many parameter sets at once (one thread per candidate block) by calling the same step.
+The state is laid out as structure of arrays: ``x[i, lane]`` is body i of that lane, so every
+loop over lanes is contiguous and compiles to SIMD. The plant node steps one lane;
+``run_batch`` cuts B candidates into blocks of lanes, one block per thread at a time,
+and calls the same step, so a node's step and a batch's are one piece of code.
 
 Sampled-data conventions, shared by every caller:
 - the damper commands are held over a step (zero-order hold, as a real semi-active
@@ -11,6 +13,10 @@ Sampled-data conventions, shared by every caller:
 - the road height is linear between the samples at the step's ends (first-order hold);
 - the radial force follows the rotor angle continuously (evaluated at every RK4 stage).
 
+Floating point is strict IEEE (no fast-math): each lane's arithmetic is then the same
+whether it is compiled scalar or as SIMD, so a run's bits do not depend on its batch, its
+block size or its lane (tested).
+
 Status codes: OK, GAP_CLOSED (|epsilon cos beta_k| reached l_g), NOT_FINITE.
 """
 
@@ -18,56 +24,76 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import numba
 import numpy as np
 from numba import njit, prange
 
 from iwm_core.control.law_ids import FORCE_LAWS
-from iwm_core.control.laws import PASSIVE, command_dampers
+from iwm_core.control.laws import PASSIVE, command_block
 from iwm_core.physics.indices import AXLE, BODY, ROTOR, STATOR, TYRE
 
-__all__ = ["GAP_CLOSED", "NOT_FINITE", "N_OUTPUTS", "OK", "BatchControl", "BatchPhysics", "BatchRecord",
-           "Physics", "radial_pull", "rk4_step", "run_batch", "step_outputs"]
+__all__ = ["GAP_CLOSED", "NOT_FINITE", "N_OUTPUTS", "OK", "WORK_ROWS", "BatchControl", "BatchPhysics",
+           "BatchRecord", "Physics", "block_size", "rk4_step", "run_batch", "step_outputs"]
 
 FORCE_LAWS_TUPLE = tuple(sorted(FORCE_LAWS))  # as numba reads it (a tuple of constants, not a set)
 OK = 0
 GAP_CLOSED = 1
 NOT_FINITE = 2
 N_OUTPUTS = 4  # SMA, TD, SD, MGD
-# Fast-math without the no-NaN/no-Inf assumptions, so the finiteness check survives.
-_FAST = {"contract", "reassoc", "nsz", "arcp"}
+WORK_ROWS = 10  # rk4_step's scratch: 4 stage accelerations, stage positions, 3 stage velocities, x(t), radial pull
+MAX_LANES = 64  # a block's scratch (WORK_ROWS x n x lanes doubles, 25 KB for 5 DOF) stays in a core's L1 cache
+
+
+def block_size(n_cand: int) -> int:
+    """Lanes per block for a batch: as many blocks as threads (or a multiple), each of at most
+    ``MAX_LANES`` lanes, all about the same size.
+
+    Parameters
+    ----------
+    n_cand : int
+        Candidates in the batch.
+
+    Returns
+    -------
+    int
+        Lanes per block (>= 1).
+    """
+    threads = numba.get_num_threads()
+    blocks = threads * -(-n_cand // (threads * MAX_LANES))
+    return max(1, -(-n_cand // blocks))
 
 
 class Physics(NamedTuple):
-    """One parameter set as the kernel reads it (SI). A new force adds its arrays here and
-    its term in ``_accelerations``; ``plant.KernelArrays.physics`` fills it."""
+    """A block of L parameter sets of one model as the step reads them (SI): the
+    per-candidate arrays carry a trailing lane axis, the topology and motor are shared. A new
+    force adds its arrays here and its term in ``_accelerations``."""
 
-    inv_mass: np.ndarray  # (n,) 1 / mass (1/kg)
-    spring_k: np.ndarray  # (springs,) stiffness (N/m)
+    inv_mass: np.ndarray  # (n, L) 1 / mass (1/kg)
+    spring_k: np.ndarray  # (springs, L) stiffness (N/m)
     spring_ends: np.ndarray  # (springs, 2) int64: upper and lower body, lower -1 for the road
     damper_ends: np.ndarray  # (dampers, 2) int64: upper and lower body
-    force_limit: np.ndarray  # (dampers,) |force| limit (N)
+    force_limit: np.ndarray  # (dampers, L) |force| limit (N)
     idx: np.ndarray  # (5,) int64 body positions, read with ``indices.BODY`` ... ``STATOR``
     radial_weights: np.ndarray  # (groups, samples) SRM table, see ``srm.radial_force_tables``
     radial_c2: np.ndarray  # (groups,) cos^2 of each phase group's angle
     gap: float  # nominal air gap l_g (m)
-    tab_rate: float  # table samples per second (the rotor's electrical speed)
+    tab_rate: np.ndarray  # (L,) table samples per second (the rotor's electrical speed)
 
 
 class BatchPhysics(NamedTuple):
-    """``Physics`` of B parameter sets of one model: ``inv_mass``, ``spring_k`` and
-    ``force_limit`` carry a leading axis B, ``tab_rate`` (the speed's) is one per candidate;
-    the topology and the motor are shared."""
+    """``Physics`` of B parameter sets with the candidate axis first: ``inv_mass`` (B, n),
+    ``spring_k`` (B, springs), ``force_limit`` (B, dampers), ``tab_rate`` (B,)."""
 
-    inv_mass: np.ndarray  # (B, n)
-    spring_k: np.ndarray  # (B, springs)
+    inv_mass: np.ndarray
+    spring_k: np.ndarray
     spring_ends: np.ndarray
     damper_ends: np.ndarray
-    force_limit: np.ndarray  # (B, dampers)
+    force_limit: np.ndarray
     idx: np.ndarray
     radial_weights: np.ndarray
     radial_c2: np.ndarray
     gap: float
-    tab_rate: np.ndarray  # (B,)
+    tab_rate: np.ndarray
 
 
 class BatchControl(NamedTuple):
@@ -102,192 +128,181 @@ class BatchRecord(NamedTuple):
     steps_done: np.ndarray
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST)
-def radial_pull(eps, t, p):
-    """The SRM's net radial force on the rotor at a rotor-stator offset (eqs. 17-18).
-
-    Summed over phases: 2 delta eps sum_k T_k c_k^2 / (l^2 - eps^2 c_k^2), c_k = cos(beta_k);
-    phases are grouped by c_k^2 (the table holds 2 delta sum T_k c_k^2 per group).
-
-    Parameters
-    ----------
-    eps : float
-        Rotor minus stator vertical position (m).
-    t : float
-        Time (s): the rotor angle advances at ``p.tab_rate`` table samples per second.
-    p : Physics
-        The parameter set (its radial-force tables and air gap).
-
-    Returns
-    -------
-    pull : float
-        Force on the rotor (N, positive upwards; the stator takes -pull).
-    status : int
-        GAP_CLOSED when |eps cos beta_k| reached l_g for a phase (the force is then capped), else OK.
-    """
-    status = OK
-    k_tab = int(p.tab_rate * t) % p.radial_weights.shape[1]
-    pull = 0.0
-    for m in range(p.radial_c2.shape[0]):
-        room = p.gap * p.gap - eps * eps * p.radial_c2[m]
-        if room <= 0.0:
-            status = GAP_CLOSED
-            room = 1e-3 * p.gap * p.gap
-        pull += p.radial_weights[m, k_tab] * eps / room
-    return pull, status
-
-
-@njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST)
-def _accelerations(w, pos, vel, acc, z, t, coeff, push, p):
+@njit(cache=True, inline="always", error_model="numpy")
+def _accelerations(w, pos, vel, acc, z0, z1, where, t, coeff, push, p, lanes, status):
     """Accelerations (m/s^2) into row ``acc`` of ``w`` from positions/velocities in rows
-    ``pos``/``vel``, for the ``Physics`` ``p``. Rows, not views: a view costs reference
-    counting on every call. Element lists, not matrices: a 5-DOF chain has 5 springs, not
-    25 stiffness entries."""
+    ``pos``/``vel``, road at ``z0`` (where 0), the mean of ``z0`` and ``z1`` (1) or ``z1``
+    (2). Element lists, not matrices: a 5-DOF chain has 5 springs, not 25 stiffness
+    entries. The SRM's net radial pull on the rotor (eqs. 17-18), summed over phases:
+    2 delta eps sum_k T_k c_k^2 / (lane^2 - eps^2 c_k^2), c_k = cos(beta_k), phases grouped by
+    c_k^2 (the table holds 2 delta sum T_k c_k^2 per group); where |eps c_k| reaches l_g the
+    lane's status gets GAP_CLOSED and the force is capped."""
     n = p.inv_mass.shape[0]
-    forced = push.shape[0] > 0
     for i in range(n):
-        w[acc, i] = 0.0
+        for lane in range(lanes):
+            w[acc, i, lane] = 0.0
     for s in range(p.spring_k.shape[0]):
         upper = p.spring_ends[s, 0]
         lower = p.spring_ends[s, 1]
-        stretch = w[pos, upper] - (z if lower < 0 else w[pos, lower])
-        force = p.spring_k[s] * stretch
-        w[acc, upper] -= force
         if lower >= 0:
-            w[acc, lower] += force
+            for lane in range(lanes):
+                force = p.spring_k[s, lane] * (w[pos, upper, lane] - w[pos, lower, lane])
+                w[acc, upper, lane] -= force
+                w[acc, lower, lane] += force
+        else:  # the tyre on the road
+            for lane in range(lanes):
+                z = z0[lane] if where == 0 else (z1[lane] if where == 2 else 0.5 * (z0[lane] + z1[lane]))
+                w[acc, upper, lane] -= p.spring_k[s, lane] * (w[pos, upper, lane] - z)
+    forced = push.shape[0] > 0
     for d in range(p.damper_ends.shape[0]):
         upper = p.damper_ends[d, 0]
         lower = p.damper_ends[d, 1]
-        force = coeff[d] * (w[vel, upper] - w[vel, lower])
-        if forced:
-            force += push[d]
-        if force > p.force_limit[d]:
-            force = p.force_limit[d]
-        elif force < -p.force_limit[d]:
-            force = -p.force_limit[d]
-        w[acc, upper] -= force
-        w[acc, lower] += force
-    status = OK
-    if p.radial_weights.shape[1] > 0:
+        for lane in range(lanes):
+            force = coeff[d, lane] * (w[vel, upper, lane] - w[vel, lower, lane])
+            if forced:
+                force += push[d, lane]
+            limit = p.force_limit[d, lane]
+            force = min(max(force, -limit), limit)
+            w[acc, upper, lane] -= force
+            w[acc, lower, lane] += force
+    samples = p.radial_weights.shape[1]
+    if samples > 0:
         rotor = p.idx[ROTOR]
         stator = p.idx[STATOR]
-        pull, status = radial_pull(w[pos, rotor] - w[pos, stator], t, p)
-        w[acc, rotor] += pull
-        w[acc, stator] -= pull
+        gap2 = p.gap * p.gap
+        wrap = samples - 1 if samples & (samples - 1) == 0 else -1  # a power of two: a mask, not a division
+        for lane in range(lanes):
+            w[9, 0, lane] = 0.0
+        for m in range(p.radial_c2.shape[0]):
+            c2 = p.radial_c2[m]
+            for lane in range(lanes):
+                turns = int(p.tab_rate[lane] * t)  # t >= 0: a non-negative sample count
+                k_tab = turns & wrap if wrap >= 0 else turns % samples
+                eps = w[pos, rotor, lane] - w[pos, stator, lane]
+                room = gap2 - eps * eps * c2
+                if room <= 0.0:
+                    status[lane] |= GAP_CLOSED
+                    room = 1e-3 * gap2
+                w[9, 0, lane] += p.radial_weights[m, k_tab] * eps / room
+        for lane in range(lanes):
+            w[acc, rotor, lane] += w[9, 0, lane]
+            w[acc, stator, lane] -= w[9, 0, lane]
     for i in range(n):
-        w[acc, i] *= p.inv_mass[i]
-    return status
+        for lane in range(lanes):
+            w[acc, i, lane] *= p.inv_mass[i, lane]
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST)
-def rk4_step(x, v, z0, z1, t, dt, coeff, push, p, work):
-    """Advance positions ``x`` and velocities ``v`` (n each) in place by ``dt`` (s) from ``t``.
+@njit(cache=True, inline="always", error_model="numpy")
+def rk4_step(x, v, z0, z1, t, dt, coeff, push, p, work, lanes, status):
+    """Advance positions ``x`` and velocities ``v`` of ``lanes`` lanes in place by ``dt`` (s) from ``t``.
 
     Parameters
     ----------
-    x, v : (n,) float64
+    x, v : (n, L) float64
         Positions (m) and velocities (m/s), updated in place.
-    z0, z1 : float
+    z0, z1 : (L,) float64
         Road height (m) at t and t + dt; linear in between (first-order hold).
     t, dt : float
         Time (s) at the start of the step, step (s).
-    coeff : (dampers,) float64
+    coeff : (dampers, L) float64
         Damper coefficients (N s/m), held over the step.
-    push : (dampers,) or (0,) float64
+    push : (dampers, L) or (0, L) float64
         Actuator forces (N) beside the dampers, held over the step; empty for semi-active
-        dampers (no force added: the step is the semi-active one, to the last bit and the
-        same speed).
+        dampers (no force added: the semi-active step, to the last bit and the same speed).
     p : Physics
-        The parameter set's arrays.
-    work : (9, n) float64
+        The block's arrays.
+    work : (WORK_ROWS, n, L) float64
         Scratch; on return row 0 holds the accelerations and row 8 the positions at the
         start of the step (time t), from which ``step_outputs`` forms the outputs at t.
-
-    Returns
-    -------
-    int
-        OK, GAP_CLOSED or NOT_FINITE.
+    lanes : int
+        Lanes in use (<= L).
+    status : (L,) int64
+        Each lane's status, OR'ed with GAP_CLOSED and set to NOT_FINITE where it applies.
     """
     n = p.inv_mass.shape[0]
     half = 0.5 * dt
-    zm = 0.5 * (z0 + z1)
-    # rows: 0-3 stage accelerations, 4 stage positions, 5-7 stage velocities, 8 x(t)
+    # rows: 0-3 stage accelerations, 4 stage positions, 5-7 stage velocities, 8 x(t), 9 scratch
     for i in range(n):
-        work[8, i] = x[i]
-        work[4, i] = x[i]
-        work[5, i] = v[i]
-    s = _accelerations(work, 4, 5, 0, z0, t, coeff, push, p)
+        for lane in range(lanes):
+            work[8, i, lane] = x[i, lane]
+            work[4, i, lane] = x[i, lane]
+            work[5, i, lane] = v[i, lane]
+    _accelerations(work, 4, 5, 0, z0, z1, 0, t, coeff, push, p, lanes, status)
     for i in range(n):
-        work[4, i] = x[i] + half * v[i]
-        work[6, i] = v[i] + half * work[0, i]
-    s |= _accelerations(work, 4, 6, 1, zm, t + half, coeff, push, p)
+        for lane in range(lanes):
+            work[4, i, lane] = x[i, lane] + half * v[i, lane]
+            work[6, i, lane] = v[i, lane] + half * work[0, i, lane]
+    _accelerations(work, 4, 6, 1, z0, z1, 1, t + half, coeff, push, p, lanes, status)
     for i in range(n):
-        work[4, i] = x[i] + half * work[6, i]
-        work[7, i] = v[i] + half * work[1, i]
-    s |= _accelerations(work, 4, 7, 2, zm, t + half, coeff, push, p)
+        for lane in range(lanes):
+            work[4, i, lane] = x[i, lane] + half * work[6, i, lane]
+            work[7, i, lane] = v[i, lane] + half * work[1, i, lane]
+    _accelerations(work, 4, 7, 2, z0, z1, 1, t + half, coeff, push, p, lanes, status)
     for i in range(n):
-        work[4, i] = x[i] + dt * work[7, i]
-        work[5, i] = v[i] + dt * work[2, i]
-    s |= _accelerations(work, 4, 5, 3, z1, t + dt, coeff, push, p)
+        for lane in range(lanes):
+            work[4, i, lane] = x[i, lane] + dt * work[7, i, lane]
+            work[5, i, lane] = v[i, lane] + dt * work[2, i, lane]
+    _accelerations(work, 4, 5, 3, z0, z1, 2, t + dt, coeff, push, p, lanes, status)
     sixth = dt / 6.0
-    total = 0.0
+    for lane in range(lanes):
+        work[9, 1, lane] = 0.0
     for i in range(n):
-        x[i] += sixth * (v[i] + 2.0 * (work[6, i] + work[7, i]) + work[5, i])
-        v[i] += sixth * (work[0, i] + 2.0 * (work[1, i] + work[2, i]) + work[3, i])
-        total += x[i] + v[i]
-    if not np.isfinite(total):
-        return NOT_FINITE
-    return s
+        for lane in range(lanes):
+            x[i, lane] += sixth * (v[i, lane] + 2.0 * (work[6, i, lane] + work[7, i, lane]) + work[5, i, lane])
+            v[i, lane] += sixth * (work[0, i, lane] + 2.0 * (work[1, i, lane] + work[2, i, lane]) + work[3, i, lane])
+            work[9, 1, lane] += x[i, lane] + v[i, lane]
+    for lane in range(lanes):
+        if not np.isfinite(work[9, 1, lane]):
+            status[lane] = NOT_FINITE
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST)
-def step_outputs(work, z, idx, out):
+@njit(cache=True, inline="always", error_model="numpy")
+def step_outputs(work, z0, idx, out, lanes):
     """SMA, TD, SD, MGD at the start of the step ``rk4_step`` just took.
 
     Parameters
     ----------
-    work : (9, n) float64
+    work : (WORK_ROWS, n, L) float64
         ``rk4_step``'s scratch after the step (row 0 accelerations, row 8 positions at t).
-    z : float
+    z0 : (L,) float64
         Road height (m) at the step's start.
     idx : (5,) int64
         Body positions (``indices.BODY`` ... ``STATOR``).
-    out : (4,) float64
-        Receives SMA (m/s^2), TD, SD, MGD (m).
+    out : (N_OUTPUTS, L) float64
+        Receives SMA (m/s^2), TD, SD, MGD (m) of each lane.
+    lanes : int
+        Lanes in use.
     """
-    out[0] = work[0, idx[BODY]]  # SMA
-    out[1] = work[8, idx[TYRE]] - z  # TD
-    out[2] = work[8, idx[BODY]] - work[8, idx[AXLE]]  # SD
-    out[3] = work[8, idx[ROTOR]] - work[8, idx[STATOR]]  # MGD
+    body, axle, tyre, rotor, stator = idx[BODY], idx[AXLE], idx[TYRE], idx[ROTOR], idx[STATOR]
+    for lane in range(lanes):
+        out[0, lane] = work[0, body, lane]  # SMA
+        out[1, lane] = work[8, tyre, lane] - z0[lane]  # TD
+        out[2, lane] = work[8, body, lane] - work[8, axle, lane]  # SD
+        out[3, lane] = work[8, rotor, lane] - work[8, stator, lane]  # MGD
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _candidate(bp, b):
-    """Candidate ``b``'s ``Physics`` out of a ``BatchPhysics`` (views, no copies)."""
-    return Physics(bp.inv_mass[b], bp.spring_k[b], bp.spring_ends, bp.damper_ends, bp.force_limit[b],
-                   bp.idx, bp.radial_weights, bp.radial_c2, bp.gap, bp.tab_rate[b])
+@njit(cache=True, error_model="numpy")
+def _block_physics(bp, first, lanes, size):
+    """Candidates ``first`` ... ``first + lanes - 1`` of a ``BatchPhysics`` as a ``Physics`` of
+    ``size`` lanes (unused lanes get unit masses and no springs: finite, never read)."""
+    n = bp.inv_mass.shape[1]
+    inv_mass = np.ones((n, size))
+    spring_k = np.zeros((bp.spring_k.shape[1], size))
+    force_limit = np.ones((bp.force_limit.shape[1], size))
+    tab_rate = np.zeros(size)
+    for lane in range(lanes):
+        b = first + lane
+        inv_mass[:, lane] = bp.inv_mass[b]
+        spring_k[:, lane] = bp.spring_k[b]
+        force_limit[:, lane] = bp.force_limit[b]
+        tab_rate[lane] = bp.tab_rate[b]
+    return Physics(inv_mass, spring_k, bp.spring_ends, bp.damper_ends, force_limit, bp.idx, bp.radial_weights,
+                   bp.radial_c2, bp.gap, tab_rate)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _command(k, law, g_b, x, v, road, idx, p_b, lo_b, hi_b, coeff, push, history, delay_steps):
-    """The law's coefficients (and actuator forces) for step ``k`` into ``coeff`` (``push``),
-    from the state ``delay_steps`` old (kept in the ring buffer ``history`` of measured (x, v, z))."""
-    if delay_steps == 0:
-        command_dampers(law, g_b, x, v, road[k], idx, p_b, lo_b, hi_b, coeff, push)
-        return
-    n = x.shape[0]
-    slot = k % (delay_steps + 1)
-    for i in range(n):
-        history[slot, i] = x[i]
-        history[slot, n + i] = v[i]
-    history[slot, 2 * n] = road[k]
-    old = history[(k - delay_steps) % (delay_steps + 1) if k >= delay_steps else 0]
-    command_dampers(law, g_b, old[:n], old[n:2 * n], old[2 * n], idx, p_b, lo_b, hi_b, coeff, push)
-
-
-@njit(cache=True, parallel=True, error_model="numpy", fastmath=_FAST)
-def run_batch(state0, roads, road_of, dt, physics, control, record):
-    """Run B candidates, each on its road, in parallel (``prange`` over candidates).
+@njit(cache=True, parallel=True, error_model="numpy")
+def run_batch(state0, roads, road_of, dt, physics, control, record, block):
+    """Run B candidates, each on its road, in blocks of ``block`` lanes (``prange`` over blocks).
 
     Parameters
     ----------
@@ -306,58 +321,120 @@ def run_batch(state0, roads, road_of, dt, physics, control, record):
     record : BatchRecord
         Receives the segment sums of squares, the recorded signals (when their second axis
         has length n_steps), each candidate's status and steps taken.
+    block : int
+        Lanes per block (>= 1); a candidate's result does not depend on it.
     """
     n_cand = state0.shape[0]
-    n_steps = roads.shape[1] - 1
-    n = physics.inv_mass.shape[1]
-    n_damp = physics.damper_ends.shape[0]
+    n_blocks = (n_cand + block - 1) // block
     # the record's arrays taken out before the parallel loop: numba's parfor lowering
     # dropped stores through a tuple's attribute inside prange (steps_done stayed 0)
     ends, sums, rec_out, rec_c = record.segment_ends, record.sums, record.outputs, record.coeffs
-    rec_f, rec_v = record.forces, record.velocities
-    status, steps_done = record.status, record.steps_done
+    rec_f, rec_v, status, steps_done = record.forces, record.velocities, record.status, record.steps_done
+    for c in prange(n_blocks):
+        first = c * block
+        _run_block(first, min(block, n_cand - first), block, state0, roads, road_of, dt, physics, control,
+                   ends, sums, rec_out, rec_c, rec_f, rec_v, status, steps_done)
+
+
+@njit(cache=True, error_model="numpy")
+def _run_block(first, lanes, size, state0, roads, road_of, dt, physics, control,
+               ends, sums, rec_out, rec_c, rec_f, rec_v, run_status, steps_done):
+    """``run_batch`` for candidates ``first`` ... ``first + lanes - 1``, as one block of lanes."""
+    n_steps = roads.shape[1] - 1
+    n = physics.inv_mass.shape[1]
+    n_damp = physics.damper_ends.shape[0]
     recording = rec_out.shape[1] == n_steps
-    laws, delay_steps = control.law, control.delay_steps
-    for b in prange(n_cand):
-        p = _candidate(physics, b)
-        road = roads[road_of[b]]
-        law = laws[b]
-        x = state0[b, :n].copy()
-        v = state0[b, n:].copy()
-        work = np.empty((9, n))
-        coeff = control.passive[b].copy()
-        push = np.zeros(n_damp if law in FORCE_LAWS_TUPLE else 0)
-        outs = np.empty(N_OUTPUTS)
-        history = np.zeros((delay_steps + 1, 2 * n + 1))
-        # per-candidate views, taken once: a view per step costs reference counting
-        g_b, p_b = control.gains[b], control.passive[b]
-        lo_b, hi_b = control.c_min[b], control.c_max[b]
-        sums_b = sums[b]
-        seg = 0
-        st = OK
-        done = 0
-        for k in range(n_steps):
-            if law != PASSIVE or k == 0:  # passive: constant coefficients, set at k = 0
-                _command(k, law, g_b, x, v, road, p.idx, p_b, lo_b, hi_b, coeff, push, history, delay_steps)
-            if recording:
+    delay = control.delay_steps
+    p = _block_physics(physics, first, lanes, size)
+    laws, gains, passive, c_min, c_max = control.law, control.gains, control.passive, control.c_min, control.c_max
+    forced = False
+    for lane in range(lanes):
+        forced = forced or control.law[first + lane] in FORCE_LAWS_TUPLE
+    x = np.zeros((n, size))
+    v = np.zeros((n, size))
+    work = np.zeros((WORK_ROWS, n, size))
+    coeff = np.zeros((n_damp, size))
+    push = np.zeros((n_damp if forced else 0, size))
+    z0 = np.zeros(size)
+    z1 = np.zeros(size)
+    out = np.zeros((N_OUTPUTS, size))
+    running = np.zeros((N_OUTPUTS, size))  # this segment's sums of squares so far
+    status = np.zeros(size, np.int64)  # this step's
+    final = np.zeros(size, np.int64)  # the run's: OK, or what stopped it
+    active = np.zeros(size, np.bool_)
+    done = np.zeros(size, np.int64)
+    # the law's view: the measured (x, v, z) of the last delay + 1 steps, lane per column
+    history = np.zeros((delay + 1, 2 * n + 1, size))
+    passive_only = True
+    for lane in range(lanes):
+        passive_only = passive_only and control.law[first + lane] == PASSIVE
+    for lane in range(lanes):
+        x[:, lane] = state0[first + lane, :n]
+        v[:, lane] = state0[first + lane, n:]
+        coeff[:, lane] = control.passive[first + lane]
+        active[lane] = True
+    seg = 0
+    for k in range(n_steps):
+        for lane in range(lanes):
+            z0[lane] = roads[road_of[first + lane], k]
+            z1[lane] = roads[road_of[first + lane], k + 1]
+        if k == 0 or not passive_only:  # passive: constant coefficients, set at k = 0
+            if delay == 0:
+                command_block(laws, gains, first, x, v, z0, p.idx, passive, c_min, c_max, coeff, push, lanes)
+            else:
+                seen = history[k % (delay + 1)]
+                for i in range(n):
+                    for lane in range(lanes):
+                        seen[i, lane] = x[i, lane]
+                        seen[n + i, lane] = v[i, lane]
+                for lane in range(lanes):
+                    seen[2 * n, lane] = z0[lane]
+                old = history[(k - delay) % (delay + 1) if k >= delay else 0]
+                command_block(laws, gains, first, old[:n], old[n:2 * n], old[2 * n], p.idx, passive, c_min, c_max,
+                              coeff, push, lanes)
+        if recording:
+            for lane in range(lanes):
+                if not active[lane]:
+                    continue
+                b = first + lane
                 for d in range(n_damp):
-                    rel = v[p.damper_ends[d, 0]] - v[p.damper_ends[d, 1]]
+                    rel = v[p.damper_ends[d, 0], lane] - v[p.damper_ends[d, 1], lane]
                     rec_v[b, k, d] = rel
-                    f = coeff[d] * rel + (push[d] if push.shape[0] else 0.0)
-                    rec_f[b, k, d] = min(max(f, -p.force_limit[d]), p.force_limit[d])
-            st = rk4_step(x, v, road[k], road[k + 1], k * dt, dt, coeff, push, p, work)
-            step_outputs(work, road[k], p.idx, outs)
+                    force = coeff[d, lane] * rel + (push[d, lane] if forced else 0.0)
+                    rec_f[b, k, d] = min(max(force, -p.force_limit[d, lane]), p.force_limit[d, lane])
+        for lane in range(lanes):
+            status[lane] = OK
+        rk4_step(x, v, z0, z1, k * dt, dt, coeff, push, p, work, lanes, status)
+        step_outputs(work, z0, p.idx, out, lanes)
+        if seg < ends.shape[0] - 1 and k >= ends[seg]:  # a segment ends: its sums out, the next begun
+            for lane in range(lanes):
+                for o in range(N_OUTPUTS):
+                    sums[first + lane, seg, o] = running[o, lane]
+                    running[o, lane] = 0.0
             while seg < ends.shape[0] - 1 and k >= ends[seg]:
                 seg += 1
+        still = 0
+        for lane in range(lanes):
+            on = active[lane]
             for o in range(N_OUTPUTS):
-                sums_b[seg, o] += outs[o] * outs[o]
-            if recording:
-                for o in range(N_OUTPUTS):
-                    rec_out[b, k, o] = outs[o]
-                for d in range(n_damp):
-                    rec_c[b, k, d] = coeff[d]
-            done = k + 1
-            if st != OK:
-                break
-        status[b] = st
-        steps_done[b] = done
+                running[o, lane] = running[o, lane] + out[o, lane] * out[o, lane] if on else running[o, lane]
+            done[lane] = k + 1 if on else done[lane]
+            final[lane] = status[lane] if on else final[lane]
+            active[lane] = on and status[lane] == OK
+            still += 1 if active[lane] else 0
+        if recording:
+            for lane in range(lanes):
+                if done[lane] == k + 1:
+                    b = first + lane
+                    for o in range(N_OUTPUTS):
+                        rec_out[b, k, o] = out[o, lane]
+                    for d in range(n_damp):
+                        rec_c[b, k, d] = coeff[d, lane]
+        if still == 0:
+            break
+    for lane in range(lanes):
+        b = first + lane
+        for o in range(N_OUTPUTS):
+            sums[b, seg, o] = running[o, lane]
+        run_status[b] = final[lane]
+        steps_done[b] = done[lane]

@@ -131,10 +131,10 @@ class KernelArrays:
         return arrays
 
     def physics(self) -> kernel.Physics:
-        """The arrays as ``kernel.rk4_step`` takes them."""
-        return kernel.Physics(self.inv_mass, self.spring_k, self.spring_ends, self.damper_ends,
-                              self.force_limit, self.idx, self.radial_weights, self.radial_c2,
-                              float(self.gap), float(self.tab_rate))
+        """The arrays as ``kernel.rk4_step`` takes them: a block of one lane."""
+        return kernel.Physics(self.inv_mass[:, None].copy(), self.spring_k[:, None].copy(), self.spring_ends,
+                              self.damper_ends, self.force_limit[:, None].copy(), self.idx, self.radial_weights,
+                              self.radial_c2, float(self.gap), np.array([self.tab_rate], float))
 
     def fastest_rate(self, model: LumpedModel) -> float:
         """The fastest mode of the linearised model: what bounds the explicit step.
@@ -212,8 +212,10 @@ class Plant:
         self.config = config
         self.arrays = KernelArrays.from_config(config)
         n = self.arrays.inv_mass.size
-        self._work = np.zeros((9, n))
-        self._outs = np.zeros(len(OUTPUT_NAMES))  # SMA, TD, SD, MGD (kernel.N_OUTPUTS, without importing it)
+        self._work = np.zeros((10, n, 1))  # kernel.WORK_ROWS, one lane (without importing numba here)
+        self._outs = np.zeros((len(OUTPUT_NAMES), 1))  # SMA, TD, SD, MGD (kernel.N_OUTPUTS)
+        self._roads = np.zeros((2, 1))  # the step's road heights at its ends, as the kernel's lanes
+        self._status = np.zeros(1, np.int64)
         self.reset(initial_road_height)
 
     def reset(self, road_height: float = 0.0) -> None:
@@ -227,7 +229,8 @@ class Plant:
         n = self.arrays.inv_mass.size
         self.state = np.zeros(2 * n)
         self.state[:n] = road_height
-        self._x, self._v = self.state[:n], self.state[n:]  # views: the kernel updates state
+        # views, one lane each (n, 1): the kernel updates state
+        self._x, self._v = self.state[:n].reshape(n, 1), self.state[n:].reshape(n, 1)
         self.steps = 0
         self.applied = self.arrays.passive.copy()  # N s/m, the coefficients of the last step
         self.pushed = np.zeros_like(self.applied)  # N, its actuator forces (zero: semi-active)
@@ -299,16 +302,18 @@ class Plant:
             push = self._no_push
         before = self.state.copy()
         t = self.time
-        status = kernel.rk4_step(self._x, self._v, road_now, road_next, t, self.config.dt, coeff, push,
-                                 self._physics, self._work)
-        if status != kernel.OK:
+        roads, status = self._roads, self._status
+        roads[0, 0], roads[1, 0], status[0] = road_now, road_next, kernel.OK
+        kernel.rk4_step(self._x, self._v, roads[0], roads[1], t, self.config.dt, coeff.reshape(-1, 1),
+                        push.reshape(-1, 1), self._physics, self._work, 1, status)
+        if status[0] != kernel.OK:
             self.state[:] = before
-            reason = "air gap closed" if status == kernel.GAP_CLOSED else "state not finite"
+            reason = "air gap closed" if status[0] == kernel.GAP_CLOSED else "state not finite"
             raise SimulationError(f"plant step at t = {t:.3f} s failed: {reason}")
-        kernel.step_outputs(self._work, road_now, a.idx, self._outs)
+        kernel.step_outputs(self._work, roads[0], a.idx, self._outs, 1)
         self.applied, self._before = coeff, before
         if push.size:
             self.pushed = push
         self.steps += 1
-        sma, td, sd, mgd = (float(o) for o in self._outs)
+        sma, td, sd, mgd = (float(o) for o in self._outs[:, 0])
         return PlantOutputs(t, sma, td, sd, mgd)

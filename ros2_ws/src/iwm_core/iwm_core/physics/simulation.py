@@ -1,4 +1,4 @@
-"""Whole runs and batches of the plant over a road, built on ``kernel.rk4_step``."""
+"""Whole runs and batches of the plant over a road, built on ``kernel.run_batch``."""
 
 from __future__ import annotations
 
@@ -142,9 +142,10 @@ def check_actuation(configs: Sequence[PlantConfig], control: Sequence[Control]) 
 
 
 def _execute(arrays: Sequence[KernelArrays], roads: Array, road_of: NDArray[np.int64], dt: float,
-             segments: tuple[Segment, ...], control: Sequence[Control], record: bool
+             segments: tuple[Segment, ...], control: Sequence[Control], record: bool, block: int | None = None
              ) -> tuple[Array, Array, NDArray[np.int64], NDArray[np.int64], Array, Array, Array, Array]:
-    """The kernel batch: candidate b with ``arrays[b]`` and ``control[b]`` on ``roads[road_of[b]]``."""
+    """The kernel batch: candidate b with ``arrays[b]`` and ``control[b]`` on ``roads[road_of[b]]``,
+    in blocks of ``block`` lanes (default ``kernel.block_size``'s; the results do not depend on it)."""
     n_steps = roads.shape[1] - 1
     first = arrays[0]
     n_cand, n = len(arrays), first.inv_mass.size
@@ -177,7 +178,8 @@ def _execute(arrays: Sequence[KernelArrays], roads: Array, road_of: NDArray[np.i
     batch_control = kernel.BatchControl(laws, gains, delays.pop(), _stack(arrays, "passive"),
                                         _stack(arrays, "c_min"), _stack(arrays, "c_max"))
     written = kernel.BatchRecord(ends, sums, rec_out, rec_c, rec_f, rec_v, status, steps_done)
-    kernel.run_batch(state0, roads, road_of, dt, _batch_physics(arrays), batch_control, written)
+    kernel.run_batch(state0, roads, road_of, dt, _batch_physics(arrays), batch_control, written,
+                     block or kernel.block_size(n_cand))
     lengths = np.array([s.end - s.start for s in segments], float)
     seg_rms = np.sqrt(sums / lengths[None, :, None])
     overall = np.sqrt(sums.sum(axis=1) / n_steps)
