@@ -33,7 +33,7 @@ from iwm_core.control.laws import PASSIVE, command_block
 from iwm_core.physics.indices import AXLE, BODY, ROTOR, STATOR, TYRE
 
 __all__ = ["GAP_CLOSED", "NOT_FINITE", "N_OUTPUTS", "OK", "WORK_ROWS", "BatchControl", "BatchPhysics",
-           "BatchRecord", "Physics", "block_size", "rk4_step", "run_batch", "step_outputs"]
+           "BatchRecord", "Physics", "block_size", "plant_step", "rk4_step", "run_batch", "step_outputs"]
 
 FORCE_LAWS_TUPLE = tuple(sorted(FORCE_LAWS))  # as numba reads it (a tuple of constants, not a set)
 OK = 0
@@ -279,6 +279,25 @@ def step_outputs(work, z0, idx, out, lanes):
         out[1, lane] = work[8, tyre, lane] - z0[lane]  # TD
         out[2, lane] = work[8, body, lane] - work[8, axle, lane]  # SD
         out[3, lane] = work[8, rotor, lane] - work[8, stator, lane]  # MGD
+
+
+@njit(cache=True, error_model="numpy")
+def plant_step(x, v, z0, z1, t, dt, coeff, push, p, work, status, out):
+    """The plant node's step: ``rk4_step`` and ``step_outputs`` on one lane, in one call
+    (a call from Python costs its arguments' type dispatch, several microseconds).
+
+    Parameters
+    ----------
+    x, v, z0, z1, t, dt, coeff, push, p, work
+        As ``rk4_step``'s, with L = 1.
+    status : (1,) int64
+        Receives the step's status (OK, GAP_CLOSED or NOT_FINITE).
+    out : (N_OUTPUTS, 1) float64
+        Receives SMA, TD, SD, MGD at the step's start, as ``step_outputs``'s.
+    """
+    status[0] = OK
+    rk4_step(x, v, z0, z1, t, dt, coeff, push, p, work, 1, status)
+    step_outputs(work, z0, p.idx, out, 1)
 
 
 @njit(cache=True, error_model="numpy")

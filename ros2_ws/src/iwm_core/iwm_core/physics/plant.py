@@ -206,7 +206,7 @@ class DamperStep:
 
 
 class Plant:
-    """Stateful wrapper around ``kernel.rk4_step`` for a node ticking at ``config.dt``."""
+    """Stateful wrapper around ``kernel.plant_step`` for a node ticking at ``config.dt``."""
 
     def __init__(self, config: PlantConfig, initial_road_height: float = 0.0) -> None:
         self.config = config
@@ -214,7 +214,7 @@ class Plant:
         n = self.arrays.inv_mass.size
         self._work = np.zeros((10, n, 1))  # kernel.WORK_ROWS, one lane (without importing numba here)
         self._outs = np.zeros((len(OUTPUT_NAMES), 1))  # SMA, TD, SD, MGD (kernel.N_OUTPUTS)
-        self._roads = np.zeros((2, 1))  # the step's road heights at its ends, as the kernel's lanes
+        self._z0, self._z1 = np.zeros(1), np.zeros(1)  # the step's road heights at its ends, one lane
         self._status = np.zeros(1, np.int64)
         self.reset(initial_road_height)
 
@@ -302,18 +302,17 @@ class Plant:
             push = self._no_push
         before = self.state.copy()
         t = self.time
-        roads, status = self._roads, self._status
-        roads[0, 0], roads[1, 0], status[0] = road_now, road_next, kernel.OK
-        kernel.rk4_step(self._x, self._v, roads[0], roads[1], t, self.config.dt, coeff.reshape(-1, 1),
-                        push.reshape(-1, 1), self._physics, self._work, 1, status)
+        self._z0[0], self._z1[0] = road_now, road_next
+        status = self._status
+        kernel.plant_step(self._x, self._v, self._z0, self._z1, t, self.config.dt, coeff.reshape(-1, 1),
+                          push.reshape(-1, 1), self._physics, self._work, status, self._outs)
         if status[0] != kernel.OK:
             self.state[:] = before
             reason = "air gap closed" if status[0] == kernel.GAP_CLOSED else "state not finite"
             raise SimulationError(f"plant step at t = {t:.3f} s failed: {reason}")
-        kernel.step_outputs(self._work, roads[0], a.idx, self._outs, 1)
         self.applied, self._before = coeff, before
         if push.size:
             self.pushed = push
         self.steps += 1
-        sma, td, sd, mgd = (float(o) for o in self._outs[:, 0])
+        sma, td, sd, mgd = self._outs[:, 0].tolist()
         return PlantOutputs(t, sma, td, sd, mgd)
