@@ -97,7 +97,8 @@ def main() -> None:
     print(f"law {args.law}, {b} candidates x {args.duration:g} s: base {args.base} {steps / min(old_t) / 1e6:.2f} M "
           f"candidate-steps/s, this tree {steps / min(new_t) / 1e6:.2f} M; time ratio (this / base) best "
           f"{min(new_t) / min(old_t):.3f}, median {np.median(new_t) / np.median(old_t):.3f}; RMS sums bit-equal: "
-          f"{np.array_equal(old_sums, new_sums)}")
+          f"{np.array_equal(old_sums, new_sums)} (largest relative difference "
+          f"{float(np.max(np.abs(new_sums - old_sums) / np.maximum(np.abs(old_sums), 1e-300))):.1e})")
 
 
 if __name__ == "__main__":

@@ -47,6 +47,28 @@ def test_nothing_outside_the_band() -> None:
     assert above < 1e-4
 
 
+def test_a_road_is_the_stream_drawn_for_every_bin() -> None:
+    # the phases skip the draws below the band (PCG64's advance): the profile is still the
+    # one the stream gives drawing a phase for every bin, as the generator always did
+    from scipy import fft
+
+    from iwm_core.physics.roads import DEFAULT_SPACING, _fft_size, _seed_sequence, class_psd_level
+
+    for road_class, length, seed in (("C", 167.0, 1), ("B", 500.0, 7), ("E", 30.0, 123)):
+        n_fft, n_samples = _fft_size(road_class, length, DEFAULT_SPACING, ISO_BAND)
+        n_bins = n_fft // 2 + 1
+        dn = 1.0 / (n_fft * DEFAULT_SPACING)
+        freqs = np.arange(n_bins) * dn
+        in_band = (freqs >= ISO_BAND[0]) & (freqs <= ISO_BAND[1])
+        phases = np.random.default_rng(_seed_sequence(seed, road_class)).uniform(0.0, 2 * np.pi, n_bins)
+        amplitude = np.sqrt(2 * class_psd_level(road_class) * (freqs[in_band] / 0.1) ** -2.0 * dn)
+        spectrum = np.zeros(n_bins, dtype=np.complex128)
+        spectrum[in_band] = 0.5 * n_fft * amplitude * np.exp(1j * phases[in_band])
+        expected = fft.irfft(spectrum, n=n_fft)[:n_samples]
+        np.testing.assert_allclose(iso8608_profile(road_class, length, seed=seed).heights, expected,
+                                   rtol=0, atol=1e-15)
+
+
 def test_same_seed_same_road_other_seed_other_road() -> None:
     a = iso8608_profile("C", 200.0, seed=1)
     b = iso8608_profile("C", 200.0, seed=1)
