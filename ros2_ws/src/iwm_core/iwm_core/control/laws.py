@@ -128,48 +128,23 @@ def _law_lanes(law, gains, row, x, v, z, idx, passive, c_min, c_max, coeff, forc
                     push -= g[first + j] * x[j, lane] + g[first + n + j] * v[j, lane]
                 coeff[d, lane] = equivalent_coefficient(push, v[upper, lane] - v[axle, lane], c_min[row + lane, d],
                                                      c_max[row + lane, d])
-    elif law == SKYHOOK:
-        for lane in range(lo, hi):
-            b = row + lane
-            vb, va = v[body, lane], v[axle, lane]
-            v_sp = vb - va
-            coeff[S, lane] = _switched(v_sp * vb > 0.0, gains[b, 0] * v_sp + gains[b, 2] * vb, v_sp,
-                                    c_min[b, S], c_max[b, S])
-        if n_damp > 1:
+    elif law == SKYHOOK or law == GROUNDHOOK or law == HYBRID:
+        for d in range(n_damp):
+            # damper S: body to axle, c_sp, c_sky1, and -c_grd; damper A: stator to axle, c_dp, c_sky2, +c_grd
+            upper, c_pass, c_sky, sign = (body, 0, 2, -1.0) if d == S else (stator, 1, 3, 1.0)
             for lane in range(lo, hi):
                 b = row + lane
-                vs, va = v[stator, lane], v[axle, lane]
-                v_dp = vs - va
-                coeff[A, lane] = _switched(v_dp * vs > 0.0, gains[b, 1] * v_dp + gains[b, 3] * vs, v_dp,
-                                        c_min[b, A], c_max[b, A])
-    elif law == GROUNDHOOK:
-        for lane in range(lo, hi):
-            b = row + lane
-            va = v[axle, lane]
-            v_sp = v[body, lane] - va
-            coeff[S, lane] = _switched(-v_sp * va >= 0.0, gains[b, 0] * v_sp - gains[b, 4] * va, v_sp,
-                                    c_min[b, S], c_max[b, S])
-        if n_damp > 1:
-            for lane in range(lo, hi):
-                b = row + lane
-                va = v[axle, lane]
-                v_dp = v[stator, lane] - va
-                coeff[A, lane] = _switched(v_dp * va >= 0.0, gains[b, 1] * v_dp + gains[b, 4] * va, v_dp,
-                                        c_min[b, A], c_max[b, A])
-    elif law == HYBRID:  # eq. 35
-        for lane in range(lo, hi):
-            b = row + lane
-            vb, va = v[body, lane], v[axle, lane]
-            v_sp = vb - va
-            coeff[S, lane] = equivalent_coefficient(gains[b, 0] * v_sp + gains[b, 2] * vb - gains[b, 4] * va, v_sp,
-                                                 c_min[b, S], c_max[b, S])
-        if n_damp > 1:
-            for lane in range(lo, hi):
-                b = row + lane
-                vs, va = v[stator, lane], v[axle, lane]
-                v_dp = vs - va
-                coeff[A, lane] = equivalent_coefficient(gains[b, 1] * v_dp + gains[b, 3] * vs + gains[b, 4] * va,
-                                                     v_dp, c_min[b, A], c_max[b, A])
+                vu, va = v[upper, lane], v[axle, lane]
+                rel = vu - va
+                c = gains[b, c_pass] * rel
+                if law == SKYHOOK:  # eqs. 29-30, modified
+                    coeff[d, lane] = _switched(rel * vu > 0.0, c + gains[b, c_sky] * vu, rel, c_min[b, d], c_max[b, d])
+                elif law == GROUNDHOOK:  # eq. 32 with eq. 35's sign
+                    coeff[d, lane] = _switched(sign * rel * va >= 0.0, c + sign * gains[b, 4] * va, rel,
+                                               c_min[b, d], c_max[b, d])
+                else:  # hybrid, eq. 35
+                    coeff[d, lane] = equivalent_coefficient(c + gains[b, c_sky] * vu + sign * gains[b, 4] * va, rel,
+                                                            c_min[b, d], c_max[b, d])
     elif law == HYBRID_IDEAL:  # eq. 33 as forces beside the passive dampers c_sp, c_dp (not clipped)
         for lane in range(lo, hi):
             b = row + lane
