@@ -150,7 +150,8 @@ def _execute(arrays: Sequence[KernelArrays], roads: Array, road_of: NDArray[np.i
     """The kernel batch: candidate b with ``arrays[b]`` and ``control[b]`` on ``roads[road_of[b]]``,
     in blocks of ``block`` lanes (default ``kernel.block_size``'s; the results do not depend on it).
     The candidates run grouped by law, so that a block is mostly of one law (its commands one
-    SIMD loop, not a law per lane: a study alternating passive and hybrid runs 1.5x faster);
+    SIMD loop, not a law per lane: in a study alternating passive and hybrid the kernel took
+    0.62 s instead of 0.83 s, benchmarks/sweep_speed.py);
     the results come back in the order given."""
     order = np.argsort(np.array([c.law for c in control], dtype=np.int64), kind="stable")
     if road_of.shape != (len(control),) or np.array_equal(order, np.arange(order.size)):
