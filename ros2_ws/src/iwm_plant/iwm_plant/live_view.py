@@ -23,6 +23,7 @@ first message: a served message cost the recorder 87 us with rclpy's deserialisa
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable
 from functools import lru_cache
 from typing import Any
@@ -31,7 +32,8 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from iwm_core.bag.read import stamp_ns, step_records
+from iwm_core.bag.cdr import stamp_ns
+from iwm_core.bag.read import step_records
 from iwm_core.errors import ConfigError
 from iwm_core.graph import (
     ALL_TOPICS,
@@ -235,5 +237,10 @@ class LiveView:
         return [(stamp, (tuple(names), dict(zip(ARRAY_FIELDS, arrays))))
                 for stamp, names, *arrays in step_records(msg, BATCH_TYPE)]
 
-    def close(self) -> None:
+    def close(self, drain_s: float = 1.0) -> None:
+        """Stop serving. With a client subscribed, first ``drain_s`` s for the server's threads
+        to send what is queued: ``stop`` drops a client's queue, so the last samples of a replay
+        were lost now and then (99 of 100 in a CI run)."""
+        if self.subscribed.is_set():
+            time.sleep(drain_s)
         self._server.stop()

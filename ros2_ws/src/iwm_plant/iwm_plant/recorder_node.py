@@ -56,8 +56,8 @@ from rosbags.interfaces import Connection
 from rosbags.rosbag2 import WriterError
 from rosbags.typesys import Stores, get_typestore
 
+from iwm_core.bag.cdr import stamp_ns
 from iwm_core.bag.qos import to_bag_qos
-from iwm_core.bag.read import stamp_ns
 from iwm_core.bag.write import BagWriter, bag_file
 from iwm_core.errors import ConfigError
 from iwm_core.graph import (
@@ -409,10 +409,6 @@ class RecorderNode(Node):
         not raised."""
         if not self._closed:
             self._closed = True
-            if self.live is not None:
-                self.live.close()
-                if self.live.refused:
-                    self.get_logger().warning(f"live view: {self.live.refused} messages would not decode, not served")
             try:
                 if self.write_error is None:
                     missing = self.missing()
@@ -427,6 +423,10 @@ class RecorderNode(Node):
                     self.writer.abort()
             except OSError as exc:
                 self._failed(exc)
+            if self.live is not None:  # after the bag is whole: its close drains the clients' queues
+                self.live.close()
+                if self.live.refused:
+                    self.get_logger().warning(f"live view: {self.live.refused} messages would not decode, not served")
 
 
 def _run(executor: Executor, node: Node, stop: StopRequest) -> None:
