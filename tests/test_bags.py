@@ -289,6 +289,60 @@ def test_a_bag_written_by_rosbags_own_writer_scores_the_same(hybrid_bag: Path, t
     assert theirs.complete and theirs.mean_coefficients == mine.mean_coefficients
 
 
+def test_a_rogues_states_and_commands_in_the_bag_are_not_timed_as_the_loops(hybrid_bag: Path, tmp_path: Path) -> None:
+    # all traffic is recorded, a rogue's too: states stamped a step ahead of the plant's and
+    # arriving first, answered at once under its own name. Timed as the loop's, they made a
+    # quiet run read factor 1.17 and latency p99 3 s; a plant state lost behind a rogue's copy
+    # of its stamp went unsaid. The timing and the step grid are the plant's and its
+    # controller's, told apart by the frame id
+    from rosbags.rosbag2 import Writer
+    from rosbags.rosbag2.enums import StoragePlugin
+    from rosbags.typesys import Stores, get_typestore
+
+    from iwm_core.bag.timing import bag_timing
+
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    channels = bag_channels(hybrid_bag)
+    lost = 500_000_000  # the plant's state of t = 0.5 s is not in either bag
+    command_type = channels["/iwm/damper_command"][0]
+    template = next(typestore.deserialize_cdr(item[2].data, command_type) for item in iter_messages(hybrid_bag)
+                    if isinstance(item, tuple) and item[0] == "/iwm/damper_command")
+    template.header.frame_id, template.effort = "/rogue", np.array([6000.0, 4000.0])
+
+    def write(other: Path, rogue: bool) -> Path:
+        with Writer(other, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+            connections = {t: writer.add_connection(t, m, typestore=typestore) for t, (m, _) in channels.items()}
+            for item in iter_messages(hybrid_bag):
+                if not isinstance(item, tuple):
+                    continue
+                topic, msgtype, record = item
+                if topic == "/iwm/state":
+                    msg = typestore.deserialize_cdr(record.data, msgtype)
+                    stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+                    if rogue:  # the next step's state, before this one arrives, and its answer
+                        ahead = stamp + 1_000_000
+                        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ahead, 1_000_000_000)
+                        msg.header.frame_id = "/rogue"
+                        writer.write(connections[topic], record.log_time - 2_000,
+                                     typestore.serialize_cdr(msg, msgtype))
+                        template.header.stamp.sec, template.header.stamp.nanosec = msg.header.stamp.sec, \
+                            msg.header.stamp.nanosec
+                        writer.write(connections["/iwm/damper_command"], record.log_time - 1_000,
+                                     typestore.serialize_cdr(template, command_type))
+                    if stamp == lost:
+                        continue
+                writer.write(connections[topic], record.log_time, record.data)
+        return other
+
+    clean, hostile = write(tmp_path / "clean", False), write(tmp_path / "hostile", True)
+    assert read_bag(hostile).messages["/iwm/state"] == 2 * read_bag(clean).messages["/iwm/state"] + 1
+    mine, theirs = bag_timing(clean), bag_timing(hostile)
+    for name in ("real_time_factor", "period_us", "latency_us", "answered_before_next"):
+        assert getattr(theirs, name) == getattr(mine, name), name
+    assert "1 of 1000 steps missing (the first at t = 0.500 s)" in read_bag(hostile).missing["/iwm/state"]
+    assert read_bag(hostile).missing == read_bag(clean).missing
+
+
 def test_remapped_streams_are_found_by_the_recorders_own_record(hybrid_bag: Path, tmp_path: Path) -> None:
     # every node of the graph and the recorder remapped alike: the bag names the streams
     # /car/outs and /car/cmd, and says so in its "topics" record, which score reads

@@ -14,6 +14,7 @@ from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from iwm_core.bag.cdr import frame_id_of
 from iwm_msgs_py.interfaces import (
     DamperCommand,
     PlantState,
@@ -28,7 +29,7 @@ from iwm_msgs_py.interfaces import (
     state_to_msg,
     state_wire,
 )
-from iwm_msgs_py.wire import TrajectoryWire, batch_span, encode_diagnostic_array, frame_id_of
+from iwm_msgs_py.wire import TrajectoryWire, batch_span, encode_diagnostic_array
 
 BODIES = ("body", "axle", "wheel", "rotor", "stator")
 DAMPERS = ("suspension", "absorber")

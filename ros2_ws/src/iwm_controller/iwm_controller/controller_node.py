@@ -34,6 +34,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
 from sensor_msgs.msg import JointState
 
+from iwm_core.bag.cdr import frame_id_of
 from iwm_core.control.gains import GAIN_RANGE, ControllerGains, default_gains_file, load_gains, make_control
 from iwm_core.control.law_ids import GAIN_NAMES, LAW_IDS, SEMI_ACTIVE, actuation_of
 from iwm_core.errors import ConfigError
@@ -57,7 +58,7 @@ from iwm_msgs_py.node.rclpy_private import InvalidHandle
 from iwm_msgs_py.node.shared_params import CPU, MODEL, PARAMS_FILE, RADIAL_FORCE, RT_PRIORITY, SPEED_KMH
 from iwm_msgs_py.node.spin import StopRequest, run_node, spin_events
 from iwm_msgs_py.node.throttled import ThrottledWarning
-from iwm_msgs_py.wire import JointStateWire, encode_diagnostic_array, frame_id_of
+from iwm_msgs_py.wire import JointStateWire, encode_diagnostic_array
 
 if TYPE_CHECKING:
     from iwm_core.control import laws

@@ -30,7 +30,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 __all__ = ["ARRAY_FIELDS", "POINT_ARRAY", "Decoded", "DecodedBatch", "DecodedPath", "JointStateWire", "PathWire",
-           "TrajectoryWire", "batch_span", "encode_diagnostic_array", "frame_id_of"]
+           "TrajectoryWire", "batch_span", "encode_diagnostic_array"]
 
 Array = NDArray[np.float64]
 ARRAY_FIELDS = ("position", "velocity", "effort")
@@ -87,21 +87,6 @@ class _Layout:
             else:
                 out.append((lo, hi))
         return out
-
-
-def frame_id_of(data: bytes, limit: int = 256) -> str | None:
-    """The ``header.frame_id`` of a stamped message's CDR (its second field, after the 4-byte
-    encapsulation header and the 8-byte stamp), read without deserialising: how a sender is
-    told apart for a few microseconds. None when the bytes cannot hold one."""
-    if len(data) < 16:
-        return None
-    n = int.from_bytes(data[12:16], "little")
-    if not 1 <= n <= limit or len(data) < 16 + n or data[15 + n] != 0:
-        return None
-    try:
-        return data[16:15 + n].decode()
-    except UnicodeDecodeError:
-        return None
 
 
 @dataclass(frozen=True)

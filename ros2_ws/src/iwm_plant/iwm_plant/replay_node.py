@@ -39,8 +39,9 @@ from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
 from rosbags.rosbag2.metadata import parse_qos
 
+from iwm_core.bag.cdr import stamp_ns
 from iwm_core.bag.qos import replay_qos_of
-from iwm_core.bag.read import bag_channels, iter_messages, stamp_ns
+from iwm_core.bag.read import bag_channels, iter_messages
 from iwm_core.cli.common import CommandParser
 from iwm_core.errors import ConfigError
 from iwm_core.graph import ALL_TOPICS, TOPIC_CLOCK, TOPIC_PARAMETER_EVENTS

@@ -28,7 +28,7 @@ from rclpy.clock import ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from iwm_core.bag.read import stamp_ns
+from iwm_core.bag.cdr import stamp_ns
 from iwm_core.errors import ConfigError
 from iwm_core.graph import ROAD_REPORT, TOPIC_CLOCK, TOPIC_DIAGNOSTICS, TOPIC_ROAD
 from iwm_core.physics.roads import drive_profile

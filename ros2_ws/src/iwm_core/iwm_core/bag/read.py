@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
 
+from iwm_core.bag.cdr import frame_id_of, stamp_ns
 from iwm_core.errors import ConfigError
 from iwm_core.graph import (
     ALL_TOPICS,
@@ -49,7 +50,7 @@ from iwm_core.yaml_files import load_yaml
 
 __all__ = ["APPLIED_TOPIC", "COMMAND_TOPIC", "CONFIG_TOPIC", "OUTPUTS_TOPIC", "STATE_TOPIC",
            "BagRun", "BagScore", "bag_channels", "bag_files", "graph_topic", "iter_messages", "read_bag",
-           "score_bag", "score_run", "stamp_ns", "step_records"]
+           "score_bag", "score_run", "step_records"]
 
 # the graph's topic names relative to its namespace: a bag recorded under /fl has /fl/iwm/outputs
 OUTPUTS_TOPIC, COMMAND_TOPIC, STATE_TOPIC = TOPIC_OUTPUTS, TOPIC_COMMAND, TOPIC_STATE
@@ -321,23 +322,6 @@ def step_records(msg: Any, msgtype: str) -> Iterator[tuple[int, list[str], Any, 
         raise TypeError(f"{msgtype}: not a recorded stream's type")
 
 
-def stamp_ns(data: bytes) -> int:
-    """The header stamp of a stamped message's CDR, read without deserialising.
-
-    Parameters
-    ----------
-    data : bytes
-        The serialised message (its first field, after the 4-byte encapsulation header, is the
-        header's stamp).
-
-    Returns
-    -------
-    int
-        ns.
-    """
-    return int.from_bytes(data[4:8], "little", signed=True) * 1_000_000_000 + int.from_bytes(data[8:12], "little")
-
-
 @dataclass
 class _Gathered:
     """What one pass over a bag collects, per topic, before it becomes arrays."""
@@ -345,6 +329,9 @@ class _Gathered:
     outputs: dict[str, tuple[list[float], list[tuple[float, ...]]]] = field(default_factory=dict)
     applied: dict[str, list[Any]] = field(default_factory=dict)
     arrivals: dict[str, list[tuple[int, int]]] = field(default_factory=dict)  # (stamp, log time) ns
+    senders: dict[str, list[str | None]] = field(default_factory=dict)  # state, command: each arrival's frame id
+    plant_names: dict[str, str] = field(default_factory=dict)  # outputs topic -> its batches' frame id
+    sent: dict[tuple[str, str | None], int] = field(default_factory=dict)  # (state/command topic, sender) -> count
     commands: dict[tuple[str, str], list[Any]] = field(default_factory=dict)  # (topic, sender) -> (names, efforts)
     plant_reports: dict[str, dict[str, str]] = field(default_factory=dict)
     laws: dict[str, list[tuple[int, str]]] = field(default_factory=dict)  # controller -> (log time ns, law)
@@ -408,6 +395,7 @@ def read_bag(path: Path, namespace: str | None = None, topics: Mapping[str, str]
         raise _no_outputs(run, path, namespace)
     run.namespace = outputs_topic[:-len(OUTPUTS_TOPIC) - 1]
     run.plant_report = gathered.plant_reports.get(f"{run.namespace}/iwm_plant")
+    _keep_bound_senders(run, gathered, gathered.plant_names.get(outputs_topic) or f"{run.namespace}/iwm_plant")
     stamps, rows = gathered.outputs[outputs_topic]
     t, v = np.array(stamps), np.array(rows, float).reshape(-1, 4)
     order = np.argsort(t, kind="stable")
@@ -419,7 +407,7 @@ def read_bag(path: Path, namespace: str | None = None, topics: Mapping[str, str]
     run.law_stretches = _law_stretches(gathered.laws.get(f"{run.namespace}/iwm_controller", []),
                                        gathered.arrivals.get(outputs_topic, []))
     run.missing = _missing(run, {topic: np.array(sorted(stamp for stamp, _ in pairs), dtype=np.int64)
-                                 for topic, pairs in gathered.arrivals.items()})
+                                 for topic, pairs in gathered.arrivals.items()}, gathered.sent)
     _set_commands(run, gathered.commands)
     return run
 
@@ -438,6 +426,7 @@ def _take(run: BagRun, gathered: _Gathered, typestore: Any, namespace: str | Non
     try:
         if kind in (STATE_TOPIC, COMMAND_TOPIC):
             gathered.arrivals.setdefault(topic, []).append((stamp_ns(record.data), record.log_time))
+            gathered.senders.setdefault(topic, []).append(frame_id_of(record.data))
         if kind == STATE_TOPIC:
             return
         msg: Any = typestore.deserialize_cdr(record.data, msgtype)
@@ -457,6 +446,7 @@ def _take(run: BagRun, gathered: _Gathered, typestore: Any, namespace: str | Non
                                                                             configuration["law.in_force"]))
         elif kind == OUTPUTS_TOPIC:
             points = list(step_records(msg, msgtype))
+            gathered.plant_names.setdefault(topic, msg.header.frame_id)
             stamps, rows = gathered.outputs.setdefault(topic, ([], []))
             arrivals = gathered.arrivals.setdefault(topic, [])
             for stamp, names, position, _, _ in points:
@@ -555,10 +545,28 @@ def _law_stretches(changes: list[tuple[int, str]], outputs: list[tuple[int, int]
     return stretches
 
 
-def _missing(run: BagRun, stamps: dict[str, NDArray[np.int64]]) -> dict[str, str]:
+def _keep_bound_senders(run: BagRun, gathered: _Gathered, plant: str) -> None:
+    """The state and command arrivals cut to the plant's states and its bound controller's
+    commands: another node's (a rogue's states stamped ahead, its answers) are in the bag,
+    as all traffic is, but timed they would pass for the loop's. ``gathered.sent`` keeps each
+    sender's count. A bag whose stream has no message from that sender (an older graph's
+    frame ids) keeps them all."""
+    controller = (run.plant_report or {}).get("bound controller") or f"{run.namespace}/iwm_controller"
+    for relative, sender in ((STATE_TOPIC, plant), (COMMAND_TOPIC, controller)):
+        topic = graph_name(run.namespace, relative)
+        senders = gathered.senders.get(topic, [])
+        for who in senders:
+            gathered.sent[(topic, who)] = gathered.sent.get((topic, who), 0) + 1
+        if (topic, sender) in gathered.sent:
+            gathered.arrivals[topic] = [a for a, who in zip(gathered.arrivals[topic], senders) if who == sender]
+
+
+def _missing(run: BagRun, stamps: dict[str, NDArray[np.int64]],
+             sent: Mapping[tuple[str, str | None], int]) -> dict[str, str]:
     """What the bag lacks, per topic: gaps in the plant's step grid (state, outputs: one per
     step from the first), fewer than the plant's and the controller's last reports say they
-    published, what the recorder itself found missing."""
+    published (counting that node's own messages where the bag tells senders apart), what
+    the recorder itself found missing."""
     found: dict[str, list[str]] = {}
     dt_ns = int(round(float(run.configuration("iwm_plant").get("dt", "0.001")) * 1e9)) or 1_000_000
     for relative in (STATE_TOPIC, OUTPUTS_TOPIC):
@@ -571,13 +579,15 @@ def _missing(run: BagRun, stamps: dict[str, NDArray[np.int64]]) -> dict[str, str
                 first = (int(steps[where[0] - 1]) + 1 if where[0] else 0) * dt_ns * 1e-9
                 found.setdefault(topic, []).append(f"{expected - steps.size} of {expected} steps missing "
                                                    f"(the first at t = {first:.3f} s)")
-    reports = [v for k, v in run.diagnostics.items() if k.startswith(f"{run.namespace}/")
+    reports = [(k.removesuffix(WHOLE_RUN_REPORT).removesuffix(CONTROLLER_REPORT), v)
+               for k, v in run.diagnostics.items() if k.startswith(f"{run.namespace}/")
                and (k.endswith(WHOLE_RUN_REPORT) or k.endswith(CONTROLLER_REPORT))]
-    for report in reports:
+    for name, report in reports:
         for key, value in report.items():
             topic = key.removeprefix("published ")
-            if key.startswith("published ") and value.isdigit() and int(value) > run.messages.get(topic, 0):
-                found.setdefault(topic, []).append(f"{run.messages.get(topic, 0)} of {value} published recorded")
+            recorded = sent.get((topic, name), run.messages.get(topic, 0))
+            if key.startswith("published ") and value.isdigit() and int(value) > recorded:
+                found.setdefault(topic, []).append(f"{recorded} of {value} published recorded")
     for key, why in (run.recording or {}).items():
         if key.startswith("missing ") and not found.get(key.removeprefix("missing ")):
             found.setdefault(key.removeprefix("missing "), []).append(f"the recorder: {why}")
