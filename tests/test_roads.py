@@ -77,6 +77,23 @@ def test_same_seed_same_road_other_seed_other_road() -> None:
     assert np.corrcoef(a.heights, c.heights)[0, 1] < 0.5
 
 
+def test_profiles_made_in_chunks_are_each_profile_alone(monkeypatch: pytest.MonkeyPatch) -> None:
+    # iso8608_profiles runs its inverse FFTs a few rows a call (FFT_CHUNK_BYTES): made in
+    # chunks of 2 and 3 rows, with repeats and shorter roads of a longer one's class and seed,
+    # every profile is the one made alone, to the bit
+    from iwm_core.physics import roads
+
+    requests = [("C", 150.0, 1), ("B", 90.0, 2), ("C", 150.0, 3), ("C", 60.0, 1), ("D", 150.0, 1),
+                ("C", 150.0, 1), ("E", 40.0, 9)]
+    alone = [iso8608_profile(cls, length, seed=seed).heights for cls, length, seed in requests]
+    n_bins = roads._fft_size("C", 150.0, roads.DEFAULT_SPACING, roads.ISO_BAND)[0] // 2 + 1
+    for rows in (2, 3):
+        monkeypatch.setattr(roads, "FFT_CHUNK_BYTES", rows * 16 * n_bins)
+        for made, expected in zip(roads.iso8608_profiles(requests), alone):
+            np.testing.assert_array_equal(made.heights, expected)
+            assert made.heights.flags.c_contiguous
+
+
 def test_drive_is_continuous_and_its_segments_are_the_class_profiles() -> None:
     speed = 60 / 3.6
     drive = drive_profile(PAPER_DRIVE, speed, seed=4)

@@ -53,6 +53,7 @@ REFERENCE_FREQUENCY = 0.1  # n0 (cycle/m)
 WAVINESS = 2.0  # w
 DEFAULT_SPACING = 0.005  # m between profile samples
 MAX_FFT = 1 << 25  # samples of one profile's FFT (its half-spectrum: 256 MB at most)
+FFT_CHUNK_BYTES = 16 << 20  # half-spectra per inverse FFT call (bytes): rows enough for both cores
 
 
 def class_psd_level(road_class: str) -> float:
@@ -245,15 +246,23 @@ def iso8608_profiles(requests: Sequence[tuple[str, float, int]], *, spacing: flo
     # seed (another speed, another duration) is the start of the same profile
     sizes = [_fft_size(cls, length, spacing, band) for cls, length, _ in requests]
     keys = [(cls.upper(), seed, n_fft) for (cls, _, seed), (n_fft, _) in zip(requests, sizes)]
+    longest: dict[tuple[str, int, int], int] = {}  # the most samples any request takes of it
+    for key, (_, n_samples) in zip(keys, sizes):
+        longest[key] = max(longest.get(key, 0), n_samples)
     heights: dict[tuple[str, int, int], Array] = {}
     for n_fft in sorted({key[2] for key in keys}):
         distinct = list(dict.fromkeys(key for key in keys if key[2] == n_fft))
-        spectra = np.empty((len(distinct), n_fft // 2 + 1), dtype=np.complex128)
-        for row, (cls, seed, _) in zip(spectra, distinct):
-            _spectrum(cls, seed, n_fft, spacing, band, out=row)
-        inverse = fft.irfft(spectra, n=n_fft, axis=-1, workers=-1)
-        heights.update(zip(distinct, inverse))
-    return [RoadProfile(np.ascontiguousarray(heights[key][:n_samples]), spacing)
+        # a few rows a call, in buffers used again: 200 roads at once were 600 MB of spectra
+        # and outputs, first touched in the call (0.72 s cold against 0.31 s warm, 200 C roads)
+        rows = max(1, FFT_CHUNK_BYTES // (16 * (n_fft // 2 + 1)))
+        spectra = np.empty((min(rows, len(distinct)), n_fft // 2 + 1), dtype=np.complex128)
+        for start in range(0, len(distinct), rows):
+            chunk = distinct[start:start + rows]
+            for row, (cls, seed, _) in zip(spectra, chunk):
+                _spectrum(cls, seed, n_fft, spacing, band, out=row)
+            inverse = fft.irfft(spectra[:len(chunk)], n=n_fft, axis=-1, workers=-1)
+            heights.update((key, inverse[i, :longest[key]].copy()) for i, key in enumerate(chunk))
+    return [RoadProfile(heights[key][:n_samples] if n_samples < longest[key] else heights[key], spacing)
             for key, (_, n_samples) in zip(keys, sizes)]
 
 

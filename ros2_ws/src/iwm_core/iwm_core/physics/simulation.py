@@ -319,7 +319,11 @@ def run_mixed(configs: Sequence[PlantConfig], roads: Array, road_of: Sequence[in
     if samples.ndim != 2 or samples.shape[1] != n_steps + 1:
         raise ConfigError(f"batch roads: need (roads, {n_steps + 1}) heights, got {samples.shape}")
     segs = segments or (Segment("all", 0, n_steps),)
-    arrays = [KernelArrays.from_config(c) for c in configs]
+    made: dict[int, KernelArrays] = {}  # a config given for many runs made into arrays once
+    for c in configs:
+        if id(c) not in made:
+            made[id(c)] = KernelArrays.from_config(c)
+    arrays = [made[id(c)] for c in configs]
     ctrl = list(controls) if controls is not None else [Control()] * len(arrays)
     if len(ctrl) != len(arrays) or len(road_of) != len(arrays):
         raise ConfigError(f"batch: {len(arrays)} runs, {len(ctrl)} controls and {len(road_of)} road indices")

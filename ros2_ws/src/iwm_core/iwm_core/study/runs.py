@@ -22,7 +22,7 @@ import numpy as np
 
 from iwm_core.control.gains import make_control
 from iwm_core.physics import kernel
-from iwm_core.physics.limits import load_limits
+from iwm_core.physics.limits import Limits, load_limits
 from iwm_core.physics.parameters import apply_overrides, default_parameters
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import drive_profiles
@@ -65,13 +65,20 @@ def run_group(group: Group) -> list[dict[str, Any]]:
     configs: list[PlantConfig] = []
     controls, limits = [], []
     semi_active = with_damper_limits(passive)
+    # a study's runs share few designs (200 seeds: one): each distinct one built once, its
+    # config the same object for run_mixed, which then makes its kernel arrays once
+    built: dict[tuple[Any, ...], tuple[PlantConfig, Limits]] = {}
     for case, row in zip(group.cases, road_of):
-        susp, _, lim = split_overrides(case.model, dict(case.params.values))
-        base = semi_active if case.semi_active else passive
-        config = replace(base, params=apply_overrides(default_parameters(case.model), susp), speed=speeds[row])
+        key = (case.model, case.params.values, case.semi_active, speeds[row])
+        if key not in built:
+            susp, _, lim = split_overrides(case.model, dict(case.params.values))
+            base = semi_active if case.semi_active else passive
+            built[key] = (replace(base, params=apply_overrides(default_parameters(case.model), susp),
+                                  speed=speeds[row]), load_limits(overrides=lim))
+        config, limit = built[key]
         configs.append(config)
         controls.append(make_control(case.controller, case.controller_gains(), config))
-        limits.append(load_limits(overrides=lim))
+        limits.append(limit)
     batch = run_mixed(configs, samples, road_of, duration=first.total_duration, segments=segments,
                       controls=controls)
     rows = []
