@@ -215,6 +215,74 @@ def test_refused_commands_never_override_the_valid_stream(context: Context) -> N
         executor.shutdown()
 
 
+def test_a_flood_of_states_from_another_node_is_reported_by_name_within_a_second(context: Context) -> None:
+    # the controller refuses a state that is not its plant's by the frame id, before it is
+    # deserialised, counted per sender; a sender over FLOOD_PER_S refused states in a report
+    # period (its 1 s timer) is named in that period's report: at most a second after the
+    # flood begins (the slack below is for a busy CI's timers)
+    from iwm_controller.controller_node import FLOOD_PER_S
+    from iwm_core.graph import TOPIC_STATE
+    from iwm_msgs_py.interfaces import STREAM_QOS, state_wire
+
+    executor = EventsExecutor(context=context)
+    controller = ControllerNode(context=context, parameter_overrides=[Parameter("controller", value="hybrid")])
+    rogue = rclpy.create_node("rogue", context=context)
+    pub = rogue.create_publisher(JointState, TOPIC_STATE, STREAM_QOS)
+    wire = state_wire(("body", "rotor", "stator", "axle", "wheel"), source=rogue.get_fully_qualified_name())
+    zeros = np.zeros(6)
+    for n in (controller, rogue):
+        executor.add_node(n)
+    try:
+        spin_until(executor, lambda: pub.get_subscription_count() > 0, timeout=10.0)
+        began, sent = time.monotonic(), 0
+        while not controller.flood and time.monotonic() - began < 5.0:
+            for _ in range(10):  # about 1 kHz: 10 every 10 ms
+                pub.publish(wire.encode(sent * 1_000_000, position=zeros, velocity=zeros))
+                sent += 1
+            spin_until(executor, lambda: False, timeout=0.01)
+        took = time.monotonic() - began
+        assert controller.flood.startswith("flood: ") and "refused states/s from /rogue" in controller.flood
+        assert took < 1.5, took
+        assert controller.refused_by_source["/rogue"] > FLOOD_PER_S and controller.commands == 0
+    finally:
+        for n in (controller, rogue):
+            n.destroy_node()
+        executor.shutdown()
+
+
+def test_a_flood_of_commands_from_another_node_is_reported_by_name(context: Context) -> None:
+    # the plant refuses a command from another sender than its bound controller by the frame
+    # id, counted per sender; one over FLOOD_PER_S refused a second is named in the next report
+    from iwm_plant.reporting import FLOOD_PER_S
+
+    executor, plant, nodes = _graph(context, [Parameter("mode", value="realtime"),
+                                              Parameter("wait_controller", value=False)], None, 10.0)
+    rogue = rclpy.create_node("rogue", context=context)
+    pub = rogue.create_publisher(JointState, TOPIC_COMMAND, CONTROL_QOS)
+    executor.add_node(rogue)
+    dampers = ("suspension", "absorber")
+    try:
+        end = time.monotonic() + 10.0
+        spin_plant(executor, plant, stop=lambda: plant.plant.steps >= 50 or time.monotonic() > end)
+        began = time.monotonic()
+
+        def flood_said() -> bool:
+            for _ in range(2):  # about 2 a step
+                pub.publish(command_to_msg(DamperCommand(plant.plant.steps * plant.dt_ns, dampers, (900.0, 900.0),
+                                                         "/rogue"), "/rogue"))
+            return bool(plant.counts.flood) or time.monotonic() - began > 5.0
+
+        spin_plant(executor, plant, stop=flood_said)
+        took = time.monotonic() - began
+        assert plant.counts.flood.startswith("flood: ") and "refused commands/s from /rogue" in plant.counts.flood
+        assert took < plant.cfg.diagnostics_period + 0.5, took
+        assert plant.counts.refused_by_source["/rogue"] > FLOOD_PER_S * 0.5
+    finally:
+        for n in [*nodes, rogue]:
+            n.destroy_node()
+        executor.shutdown()
+
+
 def test_recorded_bag_scores_like_the_plant_and_survives_a_kill(context: Context, tmp_path) -> None:  # type: ignore[no-untyped-def]
     from iwm_core.bag.read import score_bag
     from iwm_core.bag.timing import bag_timing
