@@ -105,6 +105,43 @@ def test_too_long_a_step_is_refused(dva: DvaParameters) -> None:
         Plant(PlantConfig(dva, None, SPEED, dt=5e-3))
 
 
+@pytest.mark.parametrize("model", ["traditional", "dva"])
+def test_a_batchs_step_rates_are_each_plants_own_eigenvalues(model: str, srm: SrmParameters) -> None:
+    # a study checks its runs' step in one eigenvalue call (fastest_rates); each rate is the
+    # spectral radius of that plant's own linearised matrix, built from its model's K (the SRM's
+    # peak negative stiffness between rotor and stator) and damper incidence
+    from iwm_core.physics.parameters import apply_overrides, default_parameters
+    from iwm_core.physics.plant import KernelArrays, fastest_rates
+
+    base = default_parameters(model)
+    rng = np.random.default_rng(7)
+    configs = [PlantConfig(apply_overrides(base, {"k_s": base.k_s * f, "c_s": base.c_s * g}),
+                           srm if model == "dva" else None, SPEED, limits=DamperLimits((300.0,) * len(limits),
+                                                                                      limits, (1e9,) * len(limits)))
+               for f, g in rng.uniform(0.3, 3.0, (12, 2))
+               for limits in [(5000.0,) if model == "traditional" else (5000.0, float("inf"))]]
+    arrays = [KernelArrays.from_config(c, check=False) for c in configs]
+    rates = fastest_rates(arrays, configs[0].model)
+    for config, a, rate in zip(configs, arrays, rates):
+        m, n = config.model, config.model.n_dof
+        c_hi = np.where(np.isfinite(a.c_max), a.c_max, a.passive)
+        peak = a.stiffness_summary.peak if a.stiffness_summary is not None else 0.0
+        matrix = np.zeros((2 * n, 2 * n))
+        matrix[:n, n:] = np.eye(n)
+        matrix[n:, :n] = -a.inv_mass[:, None] * m.stiffness_matrix(extra_rotor_stator=-peak)
+        matrix[n:, n:] = -a.inv_mass[:, None] * ((m.damper_incidence.T * c_hi) @ m.damper_incidence)
+        assert rate == pytest.approx(np.abs(np.linalg.eigvals(matrix)).max(), rel=1e-12)
+
+
+def test_a_batch_with_one_step_too_long_is_refused_naming_the_run(dva: DvaParameters) -> None:
+    configs = [PlantConfig(dva, None, SPEED, dt=2e-3), PlantConfig(replace(dva, k_t=dva.k_t * 1e3), None, SPEED,
+                                                                   dt=2e-3)]
+    road = iso8608_profile("C", 20.0, seed=1)
+    with pytest.raises(ConfigError, match=r"too long for the fastest mode of this parameter set \(run 2 of 2\)"):
+        from iwm_core.physics.simulation import run_mixed
+        run_mixed(configs, road.sample(SPEED, 2e-3, 100)[None, :], [0, 0], duration=0.2)
+
+
 def _energy(p: DvaParameters, state: np.ndarray) -> float:
     x, v = state[:5], state[5:]
     m = np.array([p.m_b, p.m_r, p.m_s, p.m_k1, p.m_w1])

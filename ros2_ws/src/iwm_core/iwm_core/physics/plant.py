@@ -7,6 +7,7 @@ in ``simulation`` and use the same kernel step.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 from typing import TYPE_CHECKING
@@ -102,7 +103,9 @@ class KernelArrays:
     stiffness_summary: StiffnessSummary | None = field(default=None, compare=False)
 
     @staticmethod
-    def from_config(config: PlantConfig) -> KernelArrays:
+    def from_config(config: PlantConfig, check: bool = True) -> KernelArrays:
+        """The arrays of a plant; ``check``: refuse a step too long for it (``check_step_stability``;
+        a batch checks its runs in one call instead)."""
         model = config.model
         limits = config.damper_limits
         summary = None
@@ -127,7 +130,8 @@ class KernelArrays:
             radial_weights=weights, radial_c2=c2, gap=gap, tab_rate=rate,
             stiffness_summary=summary,
         )
-        arrays.check_step_stability(model, config.dt)
+        if check:
+            check_step_stability([arrays], model, config.dt)
         return arrays
 
     def physics(self) -> kernel.Physics:
@@ -136,49 +140,64 @@ class KernelArrays:
                               self.damper_ends, self.force_limit[:, None].copy(), self.idx, self.radial_weights,
                               self.radial_c2, float(self.gap), np.array([self.tab_rate], float))
 
-    def fastest_rate(self, model: LumpedModel) -> float:
-        """The fastest mode of the linearised model: what bounds the explicit step.
 
-        At the largest coefficients a step can see and the peak negative stiffness.
+def fastest_rates(arrays: Sequence[KernelArrays], model: LumpedModel) -> Array:
+    """The fastest mode of each plant's linearised model: what bounds the explicit step.
 
-        Parameters
-        ----------
-        model : LumpedModel
-            The model these arrays were built from.
+    At the largest coefficients a step can see and the peak negative stiffness; every plant
+    in one array, one eigenvalue call (a study's thousands of runs: 0.1 ms each in a loop).
 
-        Returns
-        -------
-        float
-            Largest |eigenvalue| (1/s).
-        """
-        n = self.inv_mass.size
-        # the largest coefficient a step can see: c_max, or the passive one when unlimited
-        c_hi = np.where(np.isfinite(self.c_max), self.c_max, self.passive)
-        incidence = model.damper_incidence
-        damping = (incidence.T * c_hi) @ incidence
-        peak = self.stiffness_summary.peak if self.stiffness_summary is not None else 0.0
-        k = model.stiffness_matrix(extra_rotor_stator=-peak)
-        a = np.zeros((2 * n, 2 * n))
-        a[:n, n:] = np.eye(n)
-        a[n:, :n] = -self.inv_mass[:, None] * k
-        a[n:, n:] = -self.inv_mass[:, None] * damping
-        return float(np.max(np.abs(np.linalg.eigvals(a))))
+    Parameters
+    ----------
+    arrays : sequence of KernelArrays
+        The plants, all of ``model``'s structure (bodies, springs, dampers).
+    model : LumpedModel
+        Their structure (any of them: only which bodies each element joins is read).
 
-    def check_step_stability(self, model: LumpedModel, dt: float) -> None:
-        """Refuse a step too long for RK4 on this parameter set.
+    Returns
+    -------
+    (len(arrays),) ndarray
+        Largest |eigenvalue| of each (1/s).
+    """
+    n = model.n_dof
+    springs = np.array([model._incidence(s.upper, s.lower) for s in model.springs])  # (S, n)
+    dampers = model.damper_incidence  # (D, n)
+    gap = model._incidence(model.rotor, model.stator)
+    inv_mass = np.stack([a.inv_mass for a in arrays])
+    # the largest coefficient a step can see: c_max, or the passive one when unlimited
+    c_hi = np.stack([np.where(np.isfinite(a.c_max), a.c_max, a.passive) for a in arrays])
+    peak = np.array([a.stiffness_summary.peak if a.stiffness_summary is not None else 0.0 for a in arrays])
+    stiffness = (np.einsum("bs,si,sj->bij", np.stack([a.spring_k for a in arrays]), springs, springs)
+                 - peak[:, None, None] * np.outer(gap, gap))
+    damping = np.einsum("bd,di,dj->bij", c_hi, dampers, dampers)
+    a = np.zeros((len(arrays), 2 * n, 2 * n))
+    a[:, :n, n:] = np.eye(n)
+    a[:, n:, :n] = -inv_mass[:, :, None] * stiffness
+    a[:, n:, n:] = -inv_mass[:, :, None] * damping
+    rates: Array = np.abs(np.linalg.eigvals(a)).max(axis=1)
+    return rates
 
-        Parameters
-        ----------
-        model : LumpedModel
-            The model these arrays were built from.
-        dt : float
-            The step (s); ConfigError, with the longest stable step, when |lambda| dt > 2.5.
-        """
-        rate = self.fastest_rate(model)
-        if rate * dt > RK4_STABILITY_FRACTION:
-            raise ConfigError(
-                f"dt = {dt:g} s is too long for the fastest mode of this parameter set "
-                f"(|lambda| = {rate:.4g} 1/s): the RK4 step needs dt < {RK4_STABILITY_FRACTION / rate:.3g} s")
+
+def check_step_stability(arrays: Sequence[KernelArrays], model: LumpedModel, dt: float) -> None:
+    """Refuse a step too long for RK4 on any of these plants.
+
+    Parameters
+    ----------
+    arrays : sequence of KernelArrays
+        The plants, as ``fastest_rates`` takes them.
+    model : LumpedModel
+        Their structure.
+    dt : float
+        The step (s); ConfigError, with the longest stable step, when |lambda| dt > 2.5.
+    """
+    rates = fastest_rates(arrays, model)
+    worst = int(np.argmax(rates))
+    rate = float(rates[worst])
+    if rate * dt > RK4_STABILITY_FRACTION:
+        which = f" (run {worst + 1} of {len(arrays)})" if len(arrays) > 1 else ""
+        raise ConfigError(
+            f"dt = {dt:g} s is too long for the fastest mode of this parameter set{which} "
+            f"(|lambda| = {rate:.4g} 1/s): the RK4 step needs dt < {RK4_STABILITY_FRACTION / rate:.3g} s")
 
 
 @dataclass(frozen=True)

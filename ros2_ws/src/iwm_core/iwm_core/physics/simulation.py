@@ -14,7 +14,7 @@ from iwm_core.errors import ConfigError
 from iwm_core.lazy import lazy_module
 from iwm_core.physics.metrics import PerformanceRms
 from iwm_core.physics.parameters import SuspensionParameters
-from iwm_core.physics.plant import KernelArrays, PlantConfig
+from iwm_core.physics.plant import KernelArrays, PlantConfig, check_step_stability
 from iwm_core.physics.roads import DriveSegment, RoadProfile
 
 if TYPE_CHECKING:
@@ -322,7 +322,8 @@ def run_mixed(configs: Sequence[PlantConfig], roads: Array, road_of: Sequence[in
     made: dict[int, KernelArrays] = {}  # a config given for many runs made into arrays once
     for c in configs:
         if id(c) not in made:
-            made[id(c)] = KernelArrays.from_config(c)
+            made[id(c)] = KernelArrays.from_config(c, check=False)
+    check_step_stability(list(made.values()), configs[0].model, dt)  # one call for the batch
     arrays = [made[id(c)] for c in configs]
     ctrl = list(controls) if controls is not None else [Control()] * len(arrays)
     if len(ctrl) != len(arrays) or len(road_of) != len(arrays):
