@@ -1,6 +1,6 @@
 """A serial sweep against the kernel's own time for the same runs.
 
-    python benchmarks/sweep_speed.py [--seeds 200] [--mixed-seeds 25] [--duration 10]
+    python benchmarks/sweep_speed.py [--seeds 200] [--mixed-seeds 25] [--duration 10] [--repeats 3]
 
 Two studies, in process (``sweep``'s serial engine), each timed whole (spec to rows, roads
 generated, the improvement over passive computed) and its kernel calls timed inside it
@@ -10,7 +10,10 @@ generated, the improvement over passive computed) and its kernel calls timed ins
 - mixed: roads B-F x speeds 40, 60, 80, 100 km/h x ``--mixed-seeds`` seeds x passive and
   hybrid (40 x mixed-seeds runs: 1,000 by default).
 Also prints the kernel's rate in candidate-steps per second within each study. A first
-study of 4 runs loads the compiled kernel first.
+study of 4 runs loads the compiled kernel first. Each study runs ``--repeats`` times; the
+row is the repeat with the shortest sweep (its own kernel time beside it) and the first
+repeat's ratio is printed too: this machine's timings vary between runs, the first pays for
+memory first touched.
 """
 
 from __future__ import annotations
@@ -58,6 +61,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=200)
     parser.add_argument("--mixed-seeds", type=int, default=25)
     parser.add_argument("--duration", type=float, default=10.0)
+    parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     timed_study({"road": "C", "duration": 1.0, "seed": {"count": 2}, "controller": ["passive", "hybrid"]})
     studies = {
@@ -68,10 +72,14 @@ def main() -> None:
             {"road": ["B", "C", "D", "E", "F"], "speed_kmh": [40.0, 60.0, 80.0, 100.0], "duration": args.duration,
              "seed": {"count": args.mixed_seeds}, "controller": ["passive", "hybrid"]},
     }
-    print(f"{'study':<72} {'rows':>6} {'sweep (s)':>10} {'kernel (s)':>11} {'ratio':>6} {'M cand-steps/s':>15}")
+    print(f"best of {args.repeats}")
+    print(f"{'study':<72} {'rows':>6} {'sweep (s)':>10} {'kernel (s)':>11} {'ratio':>6} {'first':>6} "
+          f"{'M cand-steps/s':>15}")
     for name, spec in studies.items():
-        rows, wall, clock = timed_study(spec)
-        print(f"{name:<72} {rows:>6} {wall:>10.2f} {clock.seconds:>11.2f} {wall / clock.seconds:>6.2f} "
+        repeats = [timed_study(spec) for _ in range(max(1, args.repeats))]
+        rows, wall, clock = min(repeats, key=lambda r: r[1])
+        first = repeats[0][1] / repeats[0][2].seconds
+        print(f"{name:<72} {rows:>6} {wall:>10.2f} {clock.seconds:>11.2f} {wall / clock.seconds:>6.2f} {first:>6.2f} "
               f"{clock.cand_steps / clock.seconds / 1e6:>15.1f}")
 
 
