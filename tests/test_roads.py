@@ -94,6 +94,38 @@ def test_profiles_made_in_chunks_are_each_profile_alone(monkeypatch: pytest.Monk
             assert made.heights.flags.c_contiguous
 
 
+def test_a_dask_worker_makes_its_roads_on_one_thread(monkeypatch: pytest.MonkeyPatch) -> None:
+    # a worker's kernel runs on one thread (the parallelism is the workers'); its roads' FFTs
+    # too, or two workers on two cores run four FFT threads. The profiles are the same
+    from iwm_core.physics import roads
+    from iwm_core.study.engine import single_threaded
+
+    seen: list[int] = []
+    irfft = roads.fft.irfft
+
+    def spy(*args: object, workers: int, **kwargs: object) -> np.ndarray:
+        seen.append(workers)
+        return irfft(*args, workers=workers, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(roads.fft, "irfft", spy)
+    requests = [("C", 100.0, 1), ("D", 100.0, 2)]
+    in_process = roads.iso8608_profiles(requests)
+    with roads.fft_workers(1):
+        one_thread = roads.iso8608_profiles(requests)
+    monkeypatch.setattr("distributed.get_worker", lambda: object())  # as on a worker
+    import numba
+
+    threads = numba.get_num_threads()
+    try:
+        on_worker = single_threaded(roads.iso8608_profiles, requests)
+    finally:
+        numba.set_num_threads(threads)  # this thread's setting: the tests after this one
+    assert seen == [-1, 1, 1]
+    for a, b, c in zip(in_process, one_thread, on_worker):
+        np.testing.assert_array_equal(a.heights, b.heights)
+        np.testing.assert_array_equal(a.heights, c.heights)
+
+
 def test_drive_is_continuous_and_its_segments_are_the_class_profiles() -> None:
     speed = 60 / 3.6
     drive = drive_profile(PAPER_DRIVE, speed, seed=4)

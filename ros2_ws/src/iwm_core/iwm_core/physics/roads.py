@@ -11,7 +11,9 @@ however short the requested road.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -54,6 +56,18 @@ WAVINESS = 2.0  # w
 DEFAULT_SPACING = 0.005  # m between profile samples
 MAX_FFT = 1 << 25  # samples of one profile's FFT (its half-spectrum: 256 MB at most)
 FFT_CHUNK_BYTES = 16 << 20  # half-spectra per inverse FFT call (bytes): rows enough for both cores
+_FFT_WORKERS: ContextVar[int] = ContextVar("road_fft_workers", default=-1)  # -1: every core
+
+
+@contextmanager
+def fft_workers(n: int) -> Iterator[None]:
+    """The profiles' inverse FFTs on ``n`` threads within the block (this thread's context):
+    a Dask worker runs its tasks on one thread, as its kernel does."""
+    token = _FFT_WORKERS.set(n)
+    try:
+        yield
+    finally:
+        _FFT_WORKERS.reset(token)
 
 
 def class_psd_level(road_class: str) -> float:
@@ -260,7 +274,7 @@ def iso8608_profiles(requests: Sequence[tuple[str, float, int]], *, spacing: flo
             chunk = distinct[start:start + rows]
             for row, (cls, seed, _) in zip(spectra, chunk):
                 _spectrum(cls, seed, n_fft, spacing, band, out=row)
-            inverse = fft.irfft(spectra[:len(chunk)], n=n_fft, axis=-1, workers=-1)
+            inverse = fft.irfft(spectra[:len(chunk)], n=n_fft, axis=-1, workers=_FFT_WORKERS.get())
             heights.update((key, inverse[i, :longest[key]].copy()) for i, key in enumerate(chunk))
     return [RoadProfile(heights[key][:n_samples] if n_samples < longest[key] else heights[key], spacing)
             for key, (_, n_samples) in zip(keys, sizes)]

@@ -4,7 +4,7 @@ machine, or on an existing Dask cluster by its scheduler address (``dask.distrib
 A task is a plain function of picklable arguments; results come back in task order
 whichever way they ran, so a study's results do not depend on where it ran (every run is
 seeded by its own inputs, never by a worker). On a worker each task runs the kernel on one
-thread (``numba.set_num_threads(1)``): the parallelism is the workers', and a worker with
+thread (``numba.set_num_threads(1)``), its roads' FFTs too: the parallelism is the workers', and a worker with
 N threads runs N tasks at once. Workers must run this project's environment (the same
 ``.venv``: they import ``iwm_core`` to run a task).
 """
@@ -35,8 +35,11 @@ def single_threaded(fn: Callable[[T], R], item: T) -> R:
         return fn(item)
     import numba
 
+    from iwm_core.physics.roads import fft_workers
+
     numba.set_num_threads(1)
-    return fn(item)
+    with fft_workers(1):
+        return fn(item)
 
 
 class Engine:
