@@ -104,8 +104,21 @@ class KernelArrays:
 
     @staticmethod
     def from_config(config: PlantConfig, check: bool = True) -> KernelArrays:
-        """The arrays of a plant; ``check``: refuse a step too long for it (``check_step_stability``;
-        a batch checks its runs in one call instead)."""
+        """The arrays the kernel steps a plant with.
+
+        Parameters
+        ----------
+        config : PlantConfig
+            The plant.
+        check : bool, default True
+            Refuse a step too long for it (``check_step_stability``); a batch checks its runs
+            in one call instead.
+
+        Returns
+        -------
+        KernelArrays
+            Its masses, springs, dampers, ranges, outputs and SRM tables (SI).
+        """
         model = config.model
         limits = config.damper_limits
         summary = None
