@@ -11,6 +11,7 @@ from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
@@ -177,12 +178,18 @@ def test_a_force_law_for_semi_active_dampers_refuses_the_start(context: Context)
         executor.shutdown()
 
 
-def test_refused_commands_never_override_the_valid_stream(context: Context) -> None:
+def _plant_and_rogue(context: Context, duration: float) -> tuple[EventsExecutor, PlantNode, list[Node], Publisher]:
+    """A realtime plant with no controller (passive), and a node "rogue" with a command
+    publisher: the graph's nodes (the rogue last) and the publisher."""
     executor, plant, nodes = _graph(context, [Parameter("mode", value="realtime"),
-                                              Parameter("wait_controller", value=False)], None, 5.0)
+                                              Parameter("wait_controller", value=False)], None, duration)
     rogue = rclpy.create_node("rogue", context=context)
-    pub = rogue.create_publisher(JointState, TOPIC_COMMAND, CONTROL_QOS)
     executor.add_node(rogue)
+    return executor, plant, [*nodes, rogue], rogue.create_publisher(JointState, TOPIC_COMMAND, CONTROL_QOS)
+
+
+def test_refused_commands_never_override_the_valid_stream(context: Context) -> None:
+    executor, plant, nodes, pub = _plant_and_rogue(context, 5.0)
     dampers = ("suspension", "absorber")
 
     def spin_while(condition: Callable[[], bool], timeout: float = 5.0) -> None:
@@ -210,7 +217,7 @@ def test_refused_commands_never_override_the_valid_stream(context: Context) -> N
             assert plant.timing.refused == before + 1, bad
             np.testing.assert_array_equal(plant.command, [5000.0, 300.0])  # not overridden, not passive
     finally:
-        for n in [*nodes, rogue]:
+        for n in nodes:
             n.destroy_node()
         executor.shutdown()
 
@@ -255,11 +262,7 @@ def test_a_flood_of_commands_from_another_node_is_reported_by_name(context: Cont
     # id, counted per sender; one over FLOOD_PER_S refused a second is named in the next report
     from iwm_plant.reporting import FLOOD_PER_S
 
-    executor, plant, nodes = _graph(context, [Parameter("mode", value="realtime"),
-                                              Parameter("wait_controller", value=False)], None, 10.0)
-    rogue = rclpy.create_node("rogue", context=context)
-    pub = rogue.create_publisher(JointState, TOPIC_COMMAND, CONTROL_QOS)
-    executor.add_node(rogue)
+    executor, plant, nodes, pub = _plant_and_rogue(context, 10.0)
     dampers = ("suspension", "absorber")
     try:
         end = time.monotonic() + 10.0
@@ -278,7 +281,7 @@ def test_a_flood_of_commands_from_another_node_is_reported_by_name(context: Cont
         assert took < plant.cfg.diagnostics_period + 0.5, took
         assert plant.counts.refused_by_source["/rogue"] > FLOOD_PER_S * 0.5
     finally:
-        for n in [*nodes, rogue]:
+        for n in nodes:
             n.destroy_node()
         executor.shutdown()
 
