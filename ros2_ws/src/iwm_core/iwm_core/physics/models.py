@@ -170,6 +170,16 @@ class LumpedModel:
                         dtype=np.int64)
 
     @property
+    def spring_incidence(self) -> Array:
+        """Rows e_s with e_s . x the stretch of spring s (m), the road's height apart."""
+        return np.array([self._incidence(s.upper, s.lower) for s in self.springs])
+
+    @property
+    def gap_incidence(self) -> Array:
+        """e with e . x the rotor's displacement from the stator (m): where the SRM's pull acts."""
+        return self._incidence(self.rotor, self.stator)
+
+    @property
     def damper_incidence(self) -> Array:
         """Rows e_j with e_j . v the relative velocity across damper j (m/s)."""
         return np.array([self._incidence(d.upper, d.lower) for d in self.dampers])

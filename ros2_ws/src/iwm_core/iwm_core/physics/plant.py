@@ -173,9 +173,7 @@ def fastest_rates(arrays: Sequence[KernelArrays], model: LumpedModel) -> Array:
         Largest |eigenvalue| of each (1/s).
     """
     n = model.n_dof
-    springs = np.array([model._incidence(s.upper, s.lower) for s in model.springs])  # (S, n)
-    dampers = model.damper_incidence  # (D, n)
-    gap = model._incidence(model.rotor, model.stator)
+    springs, dampers, gap = model.spring_incidence, model.damper_incidence, model.gap_incidence  # (S, n), (D, n), (n,)
     inv_mass = np.stack([a.inv_mass for a in arrays])
     # the largest coefficient a step can see: c_max, or the passive one when unlimited
     c_hi = np.stack([np.where(np.isfinite(a.c_max), a.c_max, a.passive) for a in arrays])
