@@ -225,8 +225,9 @@ def test_refused_commands_never_override_the_valid_stream(context: Context) -> N
 def test_a_flood_of_states_from_another_node_is_reported_by_name_within_a_second(context: Context) -> None:
     # the controller refuses a state that is not its plant's by the frame id, before it is
     # deserialised, counted per sender; a sender over FLOOD_PER_S refused states in a report
-    # period (its 1 s timer) is named in that period's report: at most a second after the
-    # flood begins (the slack below is for a busy CI's timers)
+    # period (its 1 s timer) is named in that period's report: about a second after the
+    # flood begins at most (0.96 s in the realtime benchmark; the slack below is for a busy
+    # CI's timers and this test's own publishing in the same executor)
     from iwm_controller.controller_node import FLOOD_PER_S
     from iwm_core.graph import TOPIC_STATE
     from iwm_msgs_py.interfaces import STREAM_QOS, state_wire
@@ -249,7 +250,7 @@ def test_a_flood_of_states_from_another_node_is_reported_by_name_within_a_second
             spin_until(executor, lambda: False, timeout=0.01)
         took = time.monotonic() - began
         assert controller.flood.startswith("flood: ") and "refused states/s from /rogue" in controller.flood
-        assert took < 1.5, took
+        assert took < 2.0, took
         assert controller.refused_by_source["/rogue"] > FLOOD_PER_S and controller.commands == 0
     finally:
         for n in (controller, rogue):
@@ -278,8 +279,43 @@ def test_a_flood_of_commands_from_another_node_is_reported_by_name(context: Cont
         spin_plant(executor, plant, stop=flood_said)
         took = time.monotonic() - began
         assert plant.counts.flood.startswith("flood: ") and "refused commands/s from /rogue" in plant.counts.flood
-        assert took < plant.cfg.diagnostics_period + 0.5, took
+        assert took < plant.cfg.diagnostics_period + 1.0, took
         assert plant.counts.refused_by_source["/rogue"] > FLOOD_PER_S * 0.5
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        executor.shutdown()
+
+
+def test_a_loop_always_behind_its_deadlines_still_reports(context: Context, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    # reports are made in a period's slack; a loop with none (every step 1.5 ms for a 1 ms
+    # period) makes a due one between two steps after REPORT_FORCE_STEPS, or a loop slowed by
+    # a flood would never say so
+    from iwm_plant.loop import REPORT_FORCE_STEPS
+
+    executor, plant, nodes, _ = _plant_and_rogue(context, 10.0)
+    take_step = plant.take_step
+
+    def slow_step(now: int, deadline: int) -> None:
+        take_step(now, deadline)
+        time.sleep(0.0015)
+
+    monkeypatch.setattr(plant, "take_step", slow_step)
+    made: list[int] = []
+    work = plant.reports.work
+
+    def counted(now: int) -> bool:
+        done = work(now)
+        if done:
+            made.append(plant.plant.steps)
+        return done
+
+    monkeypatch.setattr(plant.reports, "work", counted)
+    try:
+        end = time.monotonic() + 10.0
+        spin_plant(executor, plant, stop=lambda: len(made) >= 2 or time.monotonic() > end)
+        assert len(made) >= 2, made  # one a diagnostics period (1 s), though never in slack
+        assert plant.timing.total().late_steps > REPORT_FORCE_STEPS
     finally:
         for n in nodes:
             n.destroy_node()

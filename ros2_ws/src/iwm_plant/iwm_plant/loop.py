@@ -12,7 +12,8 @@ road chunks) with a timeout that ends at the next deadline, t0 + k dt on the ste
 at the deadline it takes the step. When behind, it still drains one ready event per step
 so that commands and road keep flowing, and it catches up step by step (no step is
 skipped, none integrates wall-clock jitter). Diagnostics and the garbage collector's
-young generation run in the slack of a period whose command has already arrived, so they never delay one.
+young generation run in the slack of a period whose command has already arrived, so they never delay one;
+a loop with no slack for REPORT_FORCE_STEPS steps makes its due report between two steps anyway.
 
 Everything else on the executor (other nodes in a test process) is spun by the same loop.
 """
@@ -43,6 +44,10 @@ WAIT_LOG_PERIOD = 3.0  # s of wall time between "waiting for ..." lines
 REPORT_SLACK_NS = 300_000
 # ... or, when no answer comes (no controller), after this many steps anyway.
 REPORT_WAIT_STEPS = 100
+# A loop behind its deadlines has no slack at all: a report due this many steps makes its
+# pieces at the step boundary anyway, or a loop slowed by a flood would never say so (a
+# plant beside 8 busy processes refused 1,900 commands/s for 5 s and reported nothing).
+REPORT_FORCE_STEPS = 500
 # Real time, behind its deadline: ready events taken before the step, at most (none is waited for).
 LATE_EVENTS = 3
 # Lockstep: an answer this overdue (wall time) gets its state published again.
@@ -159,6 +164,10 @@ def spin_realtime(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
             now = time.monotonic_ns()
         node.take_step(now, deadline)
         k += 1
+        if report_pending_since >= 0 and k - report_pending_since > REPORT_FORCE_STEPS:
+            while not node.reports.work(time.monotonic_ns()):
+                pass
+            report_pending_since = -1
         if report_pending_since < 0 and node.reports.due(now):
             report_pending_since = k
     node.publish_records()  # whatever ended the loop, the steps taken since the last batch are kept
