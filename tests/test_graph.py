@@ -358,8 +358,13 @@ def test_recorded_bag_scores_like_the_plant_and_survives_a_kill(context: Context
     assert killed.messages["/iwm/outputs"] >= 90  # at most the last flush period lost
     # the bag alone tells the run's timing: lockstep answers every state before the next
     timing = bag_timing(bag)
-    assert timing.fresh_fraction == 1.0 and timing.messages["/iwm/damper_command"] == 1000
     report = timing.diagnostics["/iwm_plant: timing (whole run)"]
+    # a state whose answer is late (a busy machine) is offered again and answered again:
+    # 1,001-1,003 commands in 2 of 4 runs beside 8 busy processes, each extra a re-offer's
+    reoffers = int(report["state re-offers"])
+    assert timing.fresh_fraction == 1.0
+    assert timing.messages["/iwm/damper_command"] - 1000 in range(reoffers + 1)
+    assert timing.messages["/iwm/state"] == 1000 + reoffers
     assert report["steps"] == "1000" and report["fresh-command fraction"] == "1.00000"
     assert report["published /iwm/outputs"] == "100" and report["finished"] == "True"
 
