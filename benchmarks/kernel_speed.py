@@ -81,20 +81,20 @@ def main() -> None:
     for _ in range(reps):
         run(cfg, road, duration=DURATION, segments=segs, record=False)
     single = (time.perf_counter() - t0) / reps
-    batches = []
-    for _ in range(args.repeats):
-        t0 = time.perf_counter()
-        run_batch(cfg, candidates, road, duration=DURATION, segments=segs)
-        batches.append(time.perf_counter() - t0)
+    def batch_times() -> list[float]:
+        times = []
+        for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            run_batch(cfg, candidates, road, duration=DURATION, segments=segs)
+            times.append(time.perf_counter() - t0)
+        return times
+
+    batches = batch_times()
     batch = min(batches)
     rate = 200 * 30000 / batch
     threads = numba.get_num_threads()
     numba.set_num_threads(1)
-    alone = []
-    for _ in range(args.repeats):
-        t0 = time.perf_counter()
-        run_batch(cfg, candidates, road, duration=DURATION, segments=segs)
-        alone.append(time.perf_counter() - t0)
+    alone = batch_times()
     numba.set_num_threads(threads)
 
     print(f"{'case':<44}{'wall s':>10}{'sim s / wall s':>16}")

@@ -425,8 +425,10 @@ def _take(run: BagRun, gathered: _Gathered, typestore: Any, namespace: str | Non
         return
     try:
         if kind in (STATE_TOPIC, COMMAND_TOPIC):
+            sender = frame_id_of(record.data)
             gathered.arrivals.setdefault(topic, []).append((stamp_ns(record.data), record.log_time))
-            gathered.senders.setdefault(topic, []).append(frame_id_of(record.data))
+            gathered.senders.setdefault(topic, []).append(sender)
+            gathered.sent[(topic, sender)] = gathered.sent.get((topic, sender), 0) + 1
         if kind == STATE_TOPIC:
             return
         msg: Any = typestore.deserialize_cdr(record.data, msgtype)
@@ -548,17 +550,14 @@ def _law_stretches(changes: list[tuple[int, str]], outputs: list[tuple[int, int]
 def _keep_bound_senders(run: BagRun, gathered: _Gathered, plant: str) -> None:
     """The state and command arrivals cut to the plant's states and its bound controller's
     commands: another node's (a rogue's states stamped ahead, its answers) are in the bag,
-    as all traffic is, but timed they would pass for the loop's. ``gathered.sent`` keeps each
-    sender's count. A bag whose stream has no message from that sender (an older graph's
-    frame ids) keeps them all."""
+    as all traffic is, but timed they would pass for the loop's. A bag whose stream has no
+    message from that sender (an older graph's frame ids) keeps them all."""
     controller = (run.plant_report or {}).get("bound controller") or f"{run.namespace}/iwm_controller"
     for relative, sender in ((STATE_TOPIC, plant), (COMMAND_TOPIC, controller)):
         topic = graph_name(run.namespace, relative)
-        senders = gathered.senders.get(topic, [])
-        for who in senders:
-            gathered.sent[(topic, who)] = gathered.sent.get((topic, who), 0) + 1
         if (topic, sender) in gathered.sent:
-            gathered.arrivals[topic] = [a for a, who in zip(gathered.arrivals[topic], senders) if who == sender]
+            gathered.arrivals[topic] = [a for a, who in zip(gathered.arrivals[topic], gathered.senders[topic])
+                                        if who == sender]
 
 
 def _missing(run: BagRun, stamps: dict[str, NDArray[np.int64]],
