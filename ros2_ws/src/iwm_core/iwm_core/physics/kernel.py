@@ -366,9 +366,11 @@ def _run_block(first, lanes, size, state0, roads, road_of, dt, physics, control,
     delay = control.delay_steps
     p = _block_physics(physics, first, lanes, size)
     laws, gains, passive, c_min, c_max = control.law, control.gains, control.passive, control.c_min, control.c_max
-    forced = False
+    forced = False  # a lane with actuator forces: the step adds them
+    passive_only = True  # every lane passive: constant coefficients, set at k = 0
     for lane in range(lanes):
-        forced = forced or control.law[first + lane] in FORCE_LAWS_TUPLE
+        forced = forced or laws[first + lane] in FORCE_LAWS_TUPLE
+        passive_only = passive_only and laws[first + lane] == PASSIVE
     x = np.zeros((n, size))
     v = np.zeros((n, size))
     work = np.zeros((WORK_ROWS, n, size))
@@ -384,20 +386,17 @@ def _run_block(first, lanes, size, state0, roads, road_of, dt, physics, control,
     done = np.zeros(size, np.int64)
     # the law's view: the measured (x, v, z) of the last delay + 1 steps, lane per column
     history = np.zeros((delay + 1, 2 * n + 1, size))
-    passive_only = True
-    for lane in range(lanes):
-        passive_only = passive_only and control.law[first + lane] == PASSIVE
     for lane in range(lanes):
         x[:, lane] = state0[first + lane, :n]
         v[:, lane] = state0[first + lane, n:]
-        coeff[:, lane] = control.passive[first + lane]
+        coeff[:, lane] = passive[first + lane]
         active[lane] = True
     seg = 0
     for k in range(n_steps):
         for lane in range(lanes):
             z0[lane] = roads[road_of[first + lane], k]
             z1[lane] = roads[road_of[first + lane], k + 1]
-        if k == 0 or not passive_only:  # passive: constant coefficients, set at k = 0
+        if k == 0 or not passive_only:
             if delay == 0:
                 command_block(laws, gains, first, x, v, z0, p.idx, passive, c_min, c_max, coeff, push, lanes)
             else:
