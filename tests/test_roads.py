@@ -95,23 +95,35 @@ def test_profiles_made_in_chunks_are_each_profile_alone(monkeypatch: pytest.Monk
 
 
 def test_a_dask_worker_makes_its_roads_on_one_thread(monkeypatch: pytest.MonkeyPatch) -> None:
-    # a worker's kernel runs on one thread (the parallelism is the workers'); its roads' FFTs
-    # too, or two workers on two cores run four FFT threads. The profiles are the same
+    # in process the roads' FFTs run on a thread per core, each FFT on one; a worker's kernel
+    # runs on one thread (the parallelism is the workers'), its roads too, or two workers on
+    # two cores run four FFT threads. The profiles are the same
+    import threading
+
     from iwm_core.physics import roads
     from iwm_core.study.engine import single_threaded
 
-    seen: list[int] = []
+    seen: list[tuple[int, str]] = []
     irfft = roads.fft.irfft
 
     def spy(*args: object, workers: int, **kwargs: object) -> np.ndarray:
-        seen.append(workers)
+        seen.append((workers, threading.current_thread().name))
         return irfft(*args, workers=workers, **kwargs)  # type: ignore[arg-type]
 
     monkeypatch.setattr(roads.fft, "irfft", spy)
-    requests = [("C", 100.0, 1), ("D", 100.0, 2)]
+    requests = [("C", 100.0, 1), ("D", 100.0, 2), ("C", 100.0, 3), ("E", 100.0, 4)]
+    n_bins = roads._fft_size("C", 100.0, roads.DEFAULT_SPACING, roads.ISO_BAND)[0] // 2 + 1
+    monkeypatch.setattr(roads, "FFT_CHUNK_BYTES", 16 * n_bins)  # a road a call: four calls
+    monkeypatch.setattr(roads.os, "sched_getaffinity", lambda _pid: {0, 1})  # two cores
     in_process = roads.iso8608_profiles(requests)
+    assert [w for w, _ in seen] == [1, 1, 1, 1]
+    assert len({name for _, name in seen}) == 2 and all(name.startswith("road_fft") for _, name in seen)
+    here = threading.current_thread().name
+    seen.clear()
     with roads.fft_workers(1):
         one_thread = roads.iso8608_profiles(requests)
+    assert seen == [(1, here)] * 4
+    seen.clear()
     monkeypatch.setattr("distributed.get_worker", lambda: object())  # as on a worker
     import numba
 
@@ -120,7 +132,7 @@ def test_a_dask_worker_makes_its_roads_on_one_thread(monkeypatch: pytest.MonkeyP
         on_worker = single_threaded(roads.iso8608_profiles, requests)
     finally:
         numba.set_num_threads(threads)  # this thread's setting: the tests after this one
-    assert seen == [-1, 1, 1]
+    assert seen == [(1, here)] * 4
     for a, b, c in zip(in_process, one_thread, on_worker):
         np.testing.assert_array_equal(a.heights, b.heights)
         np.testing.assert_array_equal(a.heights, c.heights)
@@ -150,3 +162,30 @@ def test_drive_is_continuous_and_its_segments_are_the_class_profiles() -> None:
 def test_bad_road_input_names_the_field(call, match: str) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(ConfigError, match=match):
         call()
+
+
+def test_many_roads_sampled_at_once_are_np_interp_to_the_bit() -> None:
+    # sample_profiles does np.interp's arithmetic on the uniform grid itself (one bracket
+    # search for every road of a speed): each row equal to height_at of its distances, at
+    # speeds whose distances fall on samples, between them and at the road's very end
+    from iwm_core.physics.roads import RoadProfile, sample_profiles
+
+    rng = np.random.default_rng(7)
+    profiles, speeds, steps = [], [], 400
+    for spacing in (0.005, 0.0071, 0.05):
+        for speed in (5.0, 16.667, 33.1):
+            length = steps * 1e-3 * speed * (1.0 + rng.uniform(0.0, 0.3))
+            size = int(np.ceil(length / spacing)) + 1
+            profiles.append(RoadProfile(rng.standard_normal(size), spacing))
+            speeds.append(speed)
+    end = RoadProfile(rng.standard_normal(81), 0.005)  # the drive ends on its last sample
+    profiles.append(end)
+    speeds.append(end.length / (steps * 1e-3))
+    made = sample_profiles(profiles, speeds, 1e-3, steps)
+    assert made.shape == (len(profiles), steps + 1)
+    for row, profile, speed in zip(made, profiles, speeds):
+        expected = profile.height_at(np.arange(steps + 1) * 1e-3 * speed)
+        np.testing.assert_array_equal(row, expected)
+        np.testing.assert_array_equal(profile.sample(speed, 1e-3, steps), expected)
+    with pytest.raises(ConfigError, match=r"road distance .* must lie in \[0, 0\.400\] m"):
+        sample_profiles([end], [2.0], 1e-3, steps)

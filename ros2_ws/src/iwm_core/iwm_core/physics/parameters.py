@@ -157,13 +157,21 @@ def default_parameters(model: str) -> SuspensionParameters:
     SuspensionParameters
         TraditionalParameters or DvaParameters (SI).
     """
-    cls: type[SuspensionParameters]
-    if model == "traditional":
-        cls = TraditionalParameters
-    elif model == "dva":
-        cls = DvaParameters
-    else:
+    if model not in ("traditional", "dva"):
         raise ConfigError(f"model = {model!r}: must be one of traditional, dva")
+    path = CONFIG_DIR / "suspension.yaml"
+    try:
+        stat = path.stat()
+    except OSError:
+        return _parameter_set.__wrapped__(model, -1, -1)  # reading it says what is wrong with the path
+    return _parameter_set(model, stat.st_mtime_ns, stat.st_size)
+
+
+@lru_cache(maxsize=8)
+def _parameter_set(model: str, _mtime_ns: int, _size: int) -> SuspensionParameters:
+    # a study asks for it twice per run (400 runs: 47 ms of YAML copies and checks); the set is
+    # frozen, so one instance is shared, and an edited file (mtime, size) is read again
+    cls: type[SuspensionParameters] = TraditionalParameters if model == "traditional" else DvaParameters
     values = read_annotated_yaml(CONFIG_DIR / "suspension.yaml", model)
     return cls(**{f.name: float(values[f.name]) for f in fields(cls)})
 

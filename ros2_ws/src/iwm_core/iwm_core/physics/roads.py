@@ -11,10 +11,13 @@ however short the requested road.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from contextvars import ContextVar
 from dataclasses import dataclass
+from functools import partial
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -42,6 +45,7 @@ __all__ = [
     "drive_profiles",
     "iso8608_profile",
     "iso8608_profiles",
+    "sample_profiles",
 ]
 
 Array = NDArray[np.float64]
@@ -55,8 +59,8 @@ REFERENCE_FREQUENCY = 0.1  # n0 (cycle/m)
 WAVINESS = 2.0  # w
 DEFAULT_SPACING = 0.005  # m between profile samples
 MAX_FFT = 1 << 25  # samples of one profile's FFT (its half-spectrum: 256 MB at most)
-FFT_CHUNK_BYTES = 16 << 20  # half-spectra per inverse FFT call (bytes): rows enough for both cores
-_FFT_WORKERS: ContextVar[int] = ContextVar("road_fft_workers", default=-1)  # -1: every core
+FFT_CHUNK_BYTES = 16 << 20  # half-spectra per inverse FFT call (bytes): ~11 rows of a 10 s road, run side by side
+_FFT_WORKERS: ContextVar[int] = ContextVar("road_fft_workers", default=-1)  # threads; -1: every core
 
 
 @contextmanager
@@ -155,7 +159,55 @@ class RoadProfile:
         (n_steps + 1,) ndarray
             Heights (m).
         """
-        return self.height_at(np.arange(n_steps + 1) * dt * speed)
+        return np.asarray(sample_profiles([self], [speed], dt, n_steps)[0])
+
+
+def sample_profiles(profiles: Sequence[RoadProfile], speeds: Sequence[float], dt: float, n_steps: int) -> Array:
+    """Many ``RoadProfile.sample`` at once: ``np.interp``'s arithmetic on the uniform grid,
+    each row equal to ``height_at`` of its distances to the bit (tested). Rows of one speed,
+    spacing and length share the brackets of their distances: 200 roads of 10 s took 28 ms
+    against 65 ms through ``np.interp``, which searches its grid for every row.
+
+    Parameters
+    ----------
+    profiles : sequence of RoadProfile
+        The roads.
+    speeds : sequence of float
+        Each road's speed (m/s).
+    dt : float
+        Time step (s).
+    n_steps : int
+        Steps; heights at k dt for k = 0 ... n_steps.
+
+    Returns
+    -------
+    (len(profiles), n_steps + 1) ndarray
+        Heights (m); ConfigError when a drive runs off its road.
+    """
+    out = np.empty((len(profiles), n_steps + 1))
+    alike: dict[tuple[float, float, int], list[int]] = {}
+    for i, (profile, speed) in enumerate(zip(profiles, speeds, strict=True)):
+        alike.setdefault((float(speed), profile.spacing, profile.heights.size), []).append(i)
+    for (speed, spacing, size), rows in alike.items():
+        s = np.arange(n_steps + 1) * dt * speed
+        length = (size - 1) * spacing
+        if s.size and (np.min(s) < 0 or np.max(s) > length * (1 + 1e-12)):
+            raise ConfigError(f"road distance {np.max(s):.3f} m: must lie in [0, {length:.3f}] m")
+        # j with grid[j] <= s < grid[j + 1], grid = arange(size) * spacing as height_at makes it
+        j = np.minimum((s / spacing).astype(np.int64), size - 1)
+        j -= j * spacing > s
+        j += (j + 1 < size) & ((j + 1) * spacing <= s)
+        last = j == size - 1
+        after = np.where(last, j, j + 1)
+        x0 = j * spacing
+        dx = s - x0
+        width = np.where(last, 1.0, after * spacing - x0)
+        at_sample = (dx == 0) | last  # np.interp returns the sample itself there
+        for i in rows:
+            heights = profiles[i].heights
+            h0 = heights[j]
+            out[i] = np.where(at_sample, h0, (heights[after] - h0) / width * dx + h0)
+    return out
 
 
 def _seed_sequence(seed: int, road_class: str) -> np.random.SeedSequence:
@@ -195,7 +247,7 @@ def iso8608_profile(road_class: str, length: float, *, seed: int,
 def _spectrum(road_class: str, seed: int, n_fft: int, spacing: float, band: tuple[float, float],
               out: NDArray[np.complex128] | None = None) -> NDArray[np.complex128]:
     """``iso8608_profile``'s half-spectrum for an FFT length (irfft of it: the heights),
-    written into ``out`` when given."""
+    written into ``out`` when given: only its band's bins are written, the rest must be 0."""
     level = class_psd_level(road_class)
     n_min, n_max = band
     dn = 1.0 / (n_fft * spacing)
@@ -213,8 +265,9 @@ def _spectrum(road_class: str, seed: int, n_fft: int, spacing: float, band: tupl
     amplitude = np.sqrt(2 * level * (freqs[in_band] / REFERENCE_FREQUENCY) ** -WAVINESS * dn)
     # irfft of (N/2) A e^{i phi} gives sum_k A_k cos(2 pi n_k s + phi_k); A is 0 outside the band
     spectrum = np.zeros(n_bins, dtype=np.complex128) if out is None else out
-    spectrum[:] = 0.0
-    spectrum[k0:k1][in_band] = 0.5 * n_fft * amplitude * np.exp(1j * phases[in_band])
+    band_bins = spectrum[k0:k1]  # the 3 % of the bins written (zeroing a whole row cost 40 % of this)
+    band_bins[:] = 0.0
+    band_bins[in_band] = 0.5 * n_fft * amplitude * np.exp(1j * phases[in_band])
     return spectrum
 
 
@@ -239,10 +292,28 @@ def _fft_size(road_class: str, length: float, spacing: float, band: tuple[float,
     return fft.next_fast_len(n_fft, real=True), n_samples
 
 
+_Key = tuple[str, int, int]  # a profile's class, seed and FFT length
+
+
+def _invert_chunks(chunks: list[list[_Key]], n_fft: int, spacing: float, band: tuple[float, float],
+                   longest: dict[_Key, int]) -> list[tuple[_Key, Array]]:
+    """The profiles of some chunks of keys, a chunk an inverse FFT on this thread, each cut to
+    the samples any request takes of it; the spectra in one buffer, used again."""
+    spectra = np.zeros((max(len(chunk) for chunk in chunks), n_fft // 2 + 1), dtype=np.complex128)
+    made = []
+    for chunk in chunks:
+        for row, (cls, seed, _) in zip(spectra, chunk):
+            _spectrum(cls, seed, n_fft, spacing, band, out=row)
+        inverse = fft.irfft(spectra[:len(chunk)], n=n_fft, axis=-1, workers=1)
+        made += [(key, inverse[i, :longest[key]].copy()) for i, key in enumerate(chunk)]
+    return made
+
+
 def iso8608_profiles(requests: Sequence[tuple[str, float, int]], *, spacing: float = DEFAULT_SPACING,
                      band: tuple[float, float] = ISO_BAND) -> list[RoadProfile]:
-    """Many ``iso8608_profile`` at once: the inverse FFTs of a common length in one call on
-    every core. Each profile equal to ``iso8608_profile`` of its request.
+    """Many ``iso8608_profile`` at once: the inverse FFTs of a common length a few rows a
+    call, on a thread per core (``fft_workers``). Each profile equal to ``iso8608_profile``
+    of its request.
 
     Parameters
     ----------
@@ -259,23 +330,29 @@ def iso8608_profiles(requests: Sequence[tuple[str, float, int]], *, spacing: flo
     # one inverse FFT per class, seed and FFT length: a shorter road of the same class and
     # seed (another speed, another duration) is the start of the same profile
     sizes = [_fft_size(cls, length, spacing, band) for cls, length, _ in requests]
-    keys = [(cls.upper(), seed, n_fft) for (cls, _, seed), (n_fft, _) in zip(requests, sizes)]
-    longest: dict[tuple[str, int, int], int] = {}  # the most samples any request takes of it
+    keys: list[_Key] = [(cls.upper(), seed, n_fft) for (cls, _, seed), (n_fft, _) in zip(requests, sizes)]
+    longest: dict[_Key, int] = {}  # the most samples any request takes of it
     for key, (_, n_samples) in zip(keys, sizes):
         longest[key] = max(longest.get(key, 0), n_samples)
-    heights: dict[tuple[str, int, int], Array] = {}
+    heights: dict[_Key, Array] = {}
+    threads = _FFT_WORKERS.get()
+    threads = len(os.sched_getaffinity(0)) if threads < 1 else threads
     for n_fft in sorted({key[2] for key in keys}):
         distinct = list(dict.fromkeys(key for key in keys if key[2] == n_fft))
         # a few rows a call, in buffers used again: 200 roads at once were 600 MB of spectra
         # and outputs, first touched in the call (0.72 s cold against 0.31 s warm, 200 C roads)
         rows = max(1, FFT_CHUNK_BYTES // (16 * (n_fft // 2 + 1)))
-        spectra = np.empty((min(rows, len(distinct)), n_fft // 2 + 1), dtype=np.complex128)
-        for start in range(0, len(distinct), rows):
-            chunk = distinct[start:start + rows]
-            for row, (cls, seed, _) in zip(spectra, chunk):
-                _spectrum(cls, seed, n_fft, spacing, band, out=row)
-            inverse = fft.irfft(spectra[:len(chunk)], n=n_fft, axis=-1, workers=_FFT_WORKERS.get())
-            heights.update((key, inverse[i, :longest[key]].copy()) for i, key in enumerate(chunk))
+        chunks = [distinct[start:start + rows] for start in range(0, len(distinct), rows)]
+        # each thread its own chunks on one FFT thread: 200 C roads took 0.16 s against 0.24 s
+        # with every chunk on pocketfft's own 2 threads, and the spectra (Python) overlap an FFT
+        shares = [chunks[i::threads] for i in range(min(threads, len(chunks)))]
+        if len(shares) == 1:
+            heights.update(_invert_chunks(shares[0], n_fft, spacing, band, longest))
+        else:
+            with ThreadPoolExecutor(len(shares), thread_name_prefix="road_fft") as pool:
+                for made in pool.map(partial(_invert_chunks, n_fft=n_fft, spacing=spacing, band=band, longest=longest),
+                                     shares):
+                    heights.update(made)
     return [RoadProfile(heights[key][:n_samples] if n_samples < longest[key] else heights[key], spacing)
             for key, (_, n_samples) in zip(keys, sizes)]
 
@@ -350,5 +427,5 @@ def drive_profiles(drives: Sequence[tuple[tuple[DriveSegment, ...], float, int]]
             heights = heights + (offset - heights[0])
             pieces.append(heights if not pieces else heights[1:])
             offset = heights[-1]
-        out.append(RoadProfile(np.concatenate(pieces), spacing))
+        out.append(RoadProfile(pieces[0] if len(pieces) == 1 else np.concatenate(pieces), spacing))
     return out

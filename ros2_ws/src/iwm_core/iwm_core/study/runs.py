@@ -25,7 +25,7 @@ from iwm_core.physics import kernel
 from iwm_core.physics.limits import Limits, load_limits
 from iwm_core.physics.parameters import apply_overrides, default_parameters
 from iwm_core.physics.plant import PlantConfig
-from iwm_core.physics.roads import drive_profiles
+from iwm_core.physics.roads import drive_profiles, sample_profiles
 from iwm_core.physics.scenario import Scenario, plant_and_limits, split_overrides, with_damper_limits
 from iwm_core.physics.simulation import run_mixed, segments_for
 from iwm_core.study.engine import Engine
@@ -51,9 +51,8 @@ def _roads(cases: tuple[Case, ...], dt: float) -> tuple[list[int], list[float], 
             scenarios.append(case.scenario())
         road_of.append(rows[key])
     profiles = drive_profiles([(sc.drive(), sc.speed, sc.seed) for sc in scenarios])
-    samples = np.stack([p.sample(sc.speed, dt, int(round(sc.total_duration / dt)))
-                        for p, sc in zip(profiles, scenarios)])
-    return road_of, [sc.speed for sc in scenarios], samples
+    speeds = [sc.speed for sc in scenarios]
+    return road_of, speeds, sample_profiles(profiles, speeds, dt, int(round(scenarios[0].total_duration / dt)))
 
 
 def run_group(group: Group) -> list[dict[str, Any]]:
