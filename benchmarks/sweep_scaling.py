@@ -7,6 +7,9 @@ Prints, for a local cluster of N = 1 and 2 worker processes (one thread each):
   overhead = 1 - (sum of the tasks' own compute time) / (N x wall time), start-up excluded;
 - the time-domain optimiser (roads B, C, D, 10 s each, per candidate) for --generations
   generations of --nests nests: wall time and seconds per candidate evaluation per worker;
+- the ceiling of the 2-worker speed-up: the kernel's own gain from 2 threads over 1 in this
+  process on one generation's candidates (two workers share the same two vCPUs), and the
+  engine's round trip of empty tasks, paid once per batch of the optimiser;
 - from that per-worker rate, the workers that bring the paper-size run (200 nests x 100
   iterations) under 60 s, and the serial in-process figure for comparison.
 
@@ -20,9 +23,13 @@ import math
 import time
 from typing import Any
 
+import numba
+import numpy as np
+
 from iwm_core.optimize.cuckoo import CuckooSettings, cuckoo_search
 from iwm_core.optimize.matching import MatchingProblem
 from iwm_core.physics.parameters import default_parameters
+from iwm_core.physics.simulation import run_batch
 from iwm_core.physics.srm import load_srm_parameters
 from iwm_core.study.batches import EngineBatches
 from iwm_core.study.engine import Engine
@@ -59,10 +66,54 @@ def optimiser(engine: Engine | None, nests: int, generations: int) -> dict[str, 
         kwargs["batches"] = EngineBatches(engine)
     problem = MatchingProblem(base, load_srm_parameters(), 60 / 3.6, 0.056, **kwargs)  # type: ignore[arg-type]
     settings = CuckooSettings(nests=nests, iterations=generations, seed=1)
+    # the drive made before the clock: the first run paid for scipy.fft's import and the road's
+    # FFT in this process (0.17 s), which flattered the 2-worker speed-up
+    problem._drive  # noqa: B018
     start = time.perf_counter()
     result = cuckoo_search(problem, problem.lower, problem.upper, settings)
     wall = time.perf_counter() - start
-    return {"wall": wall, "evaluations": result.evaluations, "per_eval": wall / result.evaluations}
+    calls = kwargs["batches"].calls if engine is not None else 0
+    return {"wall": wall, "evaluations": result.evaluations, "per_eval": wall / result.evaluations, "calls": calls}
+
+
+def _echo(x: int) -> int:
+    return x
+
+
+def round_trip(engine: Engine, repeats: int = 20) -> float:
+    """The median seconds of one engine.map of a task per worker that does nothing."""
+    engine.map(_echo, list(range(engine.workers)))
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        engine.map(_echo, list(range(engine.workers)))
+        times.append(time.perf_counter() - start)
+    return float(np.median(times))
+
+
+def kernel_gain(nests: int, repeats: int = 3) -> float:
+    """The kernel's own work per second on 2 threads over 1, in this process, on one
+    generation's worth of the optimiser's candidates: the most two workers can gain."""
+    problem = MatchingProblem(default_parameters("dva"), load_srm_parameters(), 60 / 3.6, 0.056,  # type: ignore[arg-type]
+                              evaluator="time", seed=1)
+    config, road, segments = problem._drive
+    x = problem.lower + np.random.default_rng(1).random((nests, 4)) * (problem.upper - problem.lower)
+    candidates = [problem.params_of(row) for row in x]
+    threads = numba.get_num_threads()
+    best = {}
+    try:
+        for n in (1, 2):
+            numba.set_num_threads(n)
+            run_batch(config, candidates[:2], road, duration=30.0, segments=segments)
+            times = []
+            for _ in range(repeats):
+                start = time.perf_counter()
+                run_batch(config, candidates, road, duration=30.0, segments=segments)
+                times.append(time.perf_counter() - start)
+            best[n] = min(times)
+    finally:
+        numba.set_num_threads(threads)
+    return best[1] / best[2]
 
 
 def main() -> None:
@@ -80,7 +131,8 @@ def main() -> None:
             started = time.perf_counter() - t0
             s = study(engine, args.runs, args.duration)
             o = optimiser(engine, args.nests, args.generations)
-        figures[n] = {"start": started, **{f"study_{k}": v for k, v in s.items()},
+            trip = round_trip(engine)
+        figures[n] = {"start": started, "trip": trip, **{f"study_{k}": v for k, v in s.items()},
                       **{f"opt_{k}": v for k, v in o.items()}}
         print(f"{n} worker(s): cluster start {started:.1f} s; study {s['runs']} runs of {args.duration:g} s in "
               f"{s['wall']:.2f} s = {s['rate']:.2f} runs/s ({s['per_run'] * 1e3:.0f} ms of compute per run), "
@@ -90,6 +142,9 @@ def main() -> None:
     speedup = figures[2]["study_rate"] / figures[1]["study_rate"]
     opt_speedup = figures[1]["opt_wall"] / figures[2]["opt_wall"]
     print(f"speed-up with 2 workers: study {speedup:.2f}x (target >= 1.8x), optimiser {opt_speedup:.2f}x")
+    print(f"the ceiling: the kernel on 2 threads does {kernel_gain(args.nests):.2f}x the work of 1 in this process "
+          f"(no engine); an engine.map round trip of empty tasks takes {1e3 * figures[2]['trip']:.1f} ms (2 workers), "
+          f"against {1e3 * figures[2]['opt_wall'] / figures[2]['opt_calls']:.0f} ms per batch of the optimiser")
     serial = optimiser(None, args.nests, args.generations)
     print(f"in process (no engine, numba on every core): optimiser {serial['wall']:.1f} s "
           f"({serial['per_eval'] * 1e3:.1f} ms per evaluation)")

@@ -161,5 +161,6 @@ def test_time_domain_optimiser_on_the_engine_matches_the_serial_path() -> None:
         a = cuckoo_search(serial, serial.lower, serial.upper, settings)
         b = cuckoo_search(spread, spread.lower, spread.upper, settings)
         assert batches.calls > 3
+        assert batches.scattered == 1  # the drive sent to the workers once, not with every task
     np.testing.assert_array_equal(a.best_x, b.best_x)
     assert a.best_objective == b.best_objective and a.evaluations == b.evaluations

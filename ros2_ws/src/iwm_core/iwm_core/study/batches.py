@@ -24,25 +24,41 @@ __all__ = ["EngineBatches"]
 Array = NDArray[np.float64]
 
 
-def _chunk_rms(task: tuple[PlantConfig, list[DvaParameters], Array, float, tuple[Segment, ...]]) -> Array:
-    config, candidates, road, duration, segments = task
+Drive = tuple[PlantConfig, Array, float, tuple[Segment, ...]]  # plant, road samples (m), duration (s), segments
+
+
+def _chunk_rms(task: tuple[Drive, list[DvaParameters]]) -> Array:
+    (config, road, duration, segments), candidates = task
     return run_batch(config, candidates, road, duration=duration, segments=segments).segment_rms
 
 
 class EngineBatches:
-    """A ``MatchingProblem.batches`` runner on ``engine``, ``chunks_per_worker`` chunks each."""
+    """A ``MatchingProblem.batches`` runner on ``engine``, ``chunks_per_worker`` chunks each.
+    The drive (its plant, road and segments, the same every generation) is sent to the
+    workers once (``Engine.scatter``), and again only when it changes; a task carries its
+    candidates. A 30 s drive's road is 240 KB, which each task carried before."""
 
     def __init__(self, engine: Engine, chunks_per_worker: int = 1) -> None:
         self.engine = engine
         self.chunks_per_worker = chunks_per_worker
         self.calls = 0
+        self.scattered = 0  # drives sent to the workers
+        self._drive: tuple[Drive, Any] | None = None  # the last drive and its handle on the workers
+
+    def _shared(self, drive: Drive) -> Any:
+        last = self._drive
+        same = last is not None and all(a is b or (i == 2 and a == b) for i, (a, b) in enumerate(zip(last[0], drive)))
+        if last is None or not same:
+            last = self._drive = (drive, self.engine.scatter(drive))
+            self.scattered += 1
+        return last[1]
 
     def __call__(self, config: PlantConfig, candidates: list[DvaParameters], road: Array, duration: float,
                  segments: tuple[Segment, ...]) -> Array:
         n = max(1, min(len(candidates), self.engine.workers * self.chunks_per_worker))
         bounds = np.linspace(0, len(candidates), n + 1).astype(int)
-        tasks: list[Any] = [(config, candidates[a:b], road, duration, segments) for a, b in pairwise(bounds.tolist())
-                            if b > a]
+        shared = self._shared((config, road, duration, segments))
+        tasks: list[Any] = [(shared, candidates[a:b]) for a, b in pairwise(bounds.tolist()) if b > a]
         self.calls += 1
         parts = self.engine.map(_chunk_rms, tasks, label="optimize: batches")
         return np.concatenate(parts, axis=0)

@@ -124,8 +124,12 @@ class Engine:
         return results
 
     def scatter(self, data: Any) -> Any:
-        """``data`` sent once to every worker (a future to pass to tasks), or itself when serial."""
-        return data if self.client is None else self.client.scatter(data, broadcast=True)
+        """``data`` sent once to every worker (one future, to pass in tasks' arguments), or
+        itself when serial."""
+        if self.client is None:
+            return data
+        [future] = self.client.scatter([data], broadcast=True, hash=False)  # a list: each item a future
+        return future
 
     def close(self) -> None:
         if self.client is not None:
