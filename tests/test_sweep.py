@@ -162,5 +162,10 @@ def test_time_domain_optimiser_on_the_engine_matches_the_serial_path() -> None:
         b = cuckoo_search(spread, spread.lower, spread.upper, settings)
         assert batches.calls > 3
         assert batches.scattered == 1  # the drive sent to the workers once, not with every task
+    # the engine closed, the same runner runs serially (optimize scores the paper's design so,
+    # after its search): the drive is its own again, not a handle of the closed cluster
+    x = np.array([a.best_x])
+    np.testing.assert_array_equal(spread.raw_rms(x), serial.raw_rms(x))
+    assert batches.scattered == 2
     np.testing.assert_array_equal(a.best_x, b.best_x)
     assert a.best_objective == b.best_objective and a.evaluations == b.evaluations

@@ -43,15 +43,18 @@ class EngineBatches:
         self.chunks_per_worker = chunks_per_worker
         self.calls = 0
         self.scattered = 0  # drives sent to the workers
-        self._drive: tuple[Drive, Any] | None = None  # the last drive and its handle on the workers
+        # the last drive, the client it was sent with, and its handle there: a closed engine
+        # runs serially, where a handle of the closed cluster means nothing
+        self._drive: tuple[Drive, Any, Any] | None = None
 
     def _shared(self, drive: Drive) -> Any:
         last = self._drive
-        same = last is not None and all(a is b or (i == 2 and a == b) for i, (a, b) in enumerate(zip(last[0], drive)))
+        same = (last is not None and last[1] is self.engine.client
+                and all(a is b or (i == 2 and a == b) for i, (a, b) in enumerate(zip(last[0], drive))))
         if last is None or not same:
-            last = self._drive = (drive, self.engine.scatter(drive))
+            last = self._drive = (drive, self.engine.client, self.engine.scatter(drive))
             self.scattered += 1
-        return last[1]
+        return last[2]
 
     def __call__(self, config: PlantConfig, candidates: list[DvaParameters], road: Array, duration: float,
                  segments: tuple[Segment, ...]) -> Array:
