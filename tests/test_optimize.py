@@ -122,6 +122,16 @@ def test_optimize_command_writes_its_outputs(tmp_path: Path) -> None:
     assert len((tmp_path / "convergence.csv").read_text().splitlines()) == 4 + 2
 
 
+def test_optimize_on_a_local_cluster_writes_what_it_writes_in_process(tmp_path: Path) -> None:
+    # the time evaluator on two worker processes: the same search and outputs as in process,
+    # and the paper's design scored after the cluster closed (that once raised TypeError)
+    common = ["--evaluator", "time", "--nests", "4", "--iterations", "1", "--no-compare", "--quiet"]
+    assert optimize.main(["--out", str(tmp_path / "serial"), *common]) == 0
+    assert optimize.main(["--out", str(tmp_path / "cluster"), *common, "--workers", "2"]) == 0
+    for name in ("best_params.yaml", "convergence.csv"):
+        assert (tmp_path / "cluster" / name).read_bytes() == (tmp_path / "serial" / name).read_bytes()
+
+
 def test_optimize_refuses_bad_settings(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert optimize.main(["--out", str(tmp_path), "--pa", "3"]) == 2
     assert "pa" in capsys.readouterr().err
