@@ -49,7 +49,7 @@ def timed_group(group: Group) -> tuple[float, int]:
 def study(engine: Engine, runs: int, duration: float) -> dict[str, float]:
     spec = parse_spec({"road": "C", "duration": duration, "seed": {"count": runs // 2},
                        "controller": ["passive", "hybrid"]})
-    groups = batches(spec.groups(), engine.workers)  # as sweep cuts them: one batch per worker
+    groups = batches(spec.groups(), engine.workers, engine.task_overhead())  # as sweep cuts them
     engine.map(timed_group, groups[:engine.workers], label="warm-up")  # each worker loads the kernel once
     start = time.perf_counter()
     results = engine.map(timed_group, groups, label="study")

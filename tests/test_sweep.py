@@ -113,7 +113,8 @@ def test_sweep_writes_the_table_and_plots(spec_file: Path, tmp_path: Path,
     assert pacsv.read_csv(out / "results.csv").num_rows == len(serial_rows)
     for name in ("rms_vs_speed.png", "improvement.png", "seed_spread.png"):
         assert (out / name).stat().st_size > 5000, name
-    assert json.loads((out / "study.json").read_text())["runs"] == 48
+    summary = json.loads((out / "study.json").read_text())
+    assert summary["runs"] == 48 and summary["batches"] >= 1 and summary["task_overhead_s"] == 0.0
 
 
 @pytest.mark.parametrize("spec,field", [
@@ -169,3 +170,41 @@ def test_time_domain_optimiser_on_the_engine_matches_the_serial_path() -> None:
     assert batches.scattered == 2
     np.testing.assert_array_equal(a.best_x, b.best_x)
     assert a.best_objective == b.best_objective and a.evaluations == b.evaluations
+
+
+def _sizes(spec: dict[str, object], workers: int, overhead: float) -> list[int]:
+    from iwm_core.study.runs import batches
+
+    return [len(g.cases) for g in batches(parse_spec(spec).groups(), workers, overhead)]
+
+
+def test_a_cluster_gets_batches_sized_from_its_measured_task_overhead() -> None:
+    from iwm_core.study.runs import MAX_BATCH_BYTES, MIN_TASK_S, RUN_STEP_S, TASK_OVERHEADS
+
+    small = {"road": "C", "duration": 10.0, "seed": {"count": 480}, "controller": ["passive", "hybrid"]}
+    large = {"road": "C", "duration": 30.0, "seed": {"count": 5000}, "controller": ["passive", "hybrid"]}
+    # in process: as few batches as memory allows (256 MB of roads: 1,118 runs of 30 s)
+    assert _sizes(small, 1, 0.0) == [960]
+    assert len(_sizes(large, 1, 0.0)) == math.ceil(10_000 / (MAX_BATCH_BYTES // (8 * 30_001))) == 9
+    # 2 workers, 12 ms a task: 960 runs of 10 s are ~2.4 s of work, one batch a worker
+    assert _sizes(small, 2, 0.012) == [480, 480]
+    # 10,000 runs of 30 s (~75 s of work): a multiple of the workers, each >= 100 x 12 ms
+    sizes = _sizes(large, 2, 0.012)
+    assert len(sizes) % 2 == 0 and len(sizes) > 9 and sum(sizes) == 10_000
+    assert min(sizes) * 30_001 * RUN_STEP_S >= TASK_OVERHEADS * 0.012
+    assert len(_sizes(large, 2, 0.0)) > len(sizes)  # a cheaper task: more, smaller batches
+    assert min(_sizes(large, 2, 0.0)) * 30_001 * RUN_STEP_S >= MIN_TASK_S  # never under 100 ms
+    # an engine whose tasks cost a second: one batch a worker, or memory's 9 made 10 for two
+    # workers; never more batches than runs
+    assert _sizes(small, 2, 1.0) == [480, 480]
+    assert _sizes(large, 2, 1.0) == [1000] * 10
+    assert _sizes({"road": "C", "duration": 1.0, "seed": 1, "controller": ["passive", "hybrid"]}, 3, 0.0) == [1, 1]
+
+
+def test_an_engine_measures_its_task_overhead_once() -> None:
+    with Engine("none") as serial:
+        assert serial.task_overhead() == 0.0
+    with Engine.in_process(2) as engine:
+        first = engine.task_overhead()
+        assert 0.0 < first < 5.0
+        assert engine.task_overhead() == first  # measured once

@@ -11,7 +11,7 @@ from iwm_core.cli.common import MAX_WORKERS, CommandParser, Phases, bounded_int,
 from iwm_core.plots import plot_study
 from iwm_core.study.engine import Engine
 from iwm_core.study.report import write_table
-from iwm_core.study.runs import run_study
+from iwm_core.study.runs import batches, run_study
 from iwm_core.study.spec import KEYS, load_spec
 
 __all__ = ["main"]
@@ -39,13 +39,15 @@ def _main(argv: list[str] | None) -> int:
         engine = Engine(args.scheduler, args.workers, quiet=args.quiet)
     with engine, phases.phase(f"{len(spec.cases)} runs on {engine.where}"):
         rows = run_study(spec, engine)
-        where = engine.where
+        where, overhead = engine.where, engine.task_overhead()
+        n_batches = len(batches(spec.groups(), engine.workers, overhead))
     wall = time.perf_counter() - start
     with phases.phase("the table and the plots"):
         files = write_table(rows, args.out) + plot_study(rows, args.out)
     failed = sum(1 for r in rows if r["segment"] == "all" and r["status"] != "ok")
     summary = {"spec": str(args.spec), "values": spec.values, "runs": len(spec.cases), "rows": len(rows),
-               "failed_runs": failed, "where": where, "wall_time_s": wall,
+               "failed_runs": failed, "where": where, "batches": n_batches, "task_overhead_s": overhead,
+               "wall_time_s": wall,
                "runs_per_s": len(spec.cases) / wall if wall > 0 else None, "files": [str(f) for f in files]}
     (args.out / "study.json").write_text(json.dumps(jsonable(summary), indent=2), encoding="utf-8")
     print(f"sweep: {len(spec.cases)} runs ({failed} failed) in {wall:.1f} s on {where}; "

@@ -12,6 +12,7 @@ N threads runs N tasks at once. Workers must run this project's environment (the
 from __future__ import annotations
 
 import os
+import statistics
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -23,6 +24,13 @@ __all__ = ["Engine", "single_threaded"]
 
 T = TypeVar("T")
 R = TypeVar("R")
+
+
+OVERHEAD_PROBES = 5  # round trips of do-nothing tasks that measure an engine's per-task overhead
+
+
+def _nothing(i: int) -> int:
+    return i
 
 
 def single_threaded(fn: Callable[[T], R], item: T) -> R:
@@ -53,6 +61,7 @@ class Engine:
         self.client: Any = None
         self.cluster: Any = None
         self.quiet = quiet
+        self._overhead: float | None = None
         if scheduler == "none":
             self.where = "serial, in process"
             return
@@ -89,6 +98,21 @@ class Engine:
     @property
     def workers(self) -> int:
         return 1 if self.client is None else max(1, sum(self.client.nthreads().values()))
+
+    def task_overhead(self) -> float:
+        """Seconds a task costs beyond its own work here: the median round trip of a
+        do-nothing task per worker (``OVERHEAD_PROBES`` times, measured once; 10-29 ms on a
+        local 2-worker cluster on this project's 2-core VM); 0 in process."""
+        if self.client is None:
+            return 0.0
+        if self._overhead is None:
+            times = []
+            for _ in range(OVERHEAD_PROBES):
+                start = time.perf_counter()
+                self.client.gather(self.client.map(_nothing, range(self.workers), pure=False))
+                times.append(time.perf_counter() - start)
+            self._overhead = statistics.median(times)
+        return self._overhead
 
     def map(self, fn: Callable[[T], R], items: Sequence[T], label: str = "tasks",
             on_result: Callable[[int, R], None] | None = None) -> list[R]:
@@ -137,6 +161,7 @@ class Engine:
         if self.cluster is not None:
             self.cluster.close()
         self.client = self.cluster = None
+        self._overhead = None
 
     def __enter__(self) -> Engine:
         return self

@@ -7,8 +7,10 @@ study has it. Each run is what ``simulate`` computes for the same inputs (tested
 
 A batch holds any mix of roads, speeds, seeds, laws, gains and designs of one model, motor
 and length (``spec.Group``); each distinct road is generated once per batch. A group is cut
-into batches of at most MAX_BATCH_BYTES of roads (each run counted with its own road, the
-worst case), and into as many batches as the engine has workers when it has more than one.
+into as few batches as memory allows, at most MAX_BATCH_BYTES of roads each (each run
+counted with its own road, the worst case); on an engine of several workers, into a multiple
+of their count, each batch long enough that the engine's measured per-task overhead is at
+most 1 % of it (``batches``).
 """
 
 from __future__ import annotations
@@ -35,6 +37,11 @@ __all__ = ["MAX_BATCH_BYTES", "OUTPUT_KEYS", "batches", "run_group", "run_study"
 
 OUTPUT_KEYS = ("SMA", "TD", "SD", "MGD")
 MAX_BATCH_BYTES = 256 << 20  # of road samples per batch: 1,000 runs of the 30 s drive
+TASK_OVERHEADS = 100  # a batch on a cluster: its estimated work at least 100 x the per-task overhead
+MIN_TASK_S = 0.1  # and at least 100 ms (Dask's guidance for a task)
+# estimated seconds of one run-step on one worker thread (kernel, road, set-up), to size
+# batches only: 960 runs of 10 s took 2.2-2.6 s on one worker (benchmarks/sweep_scaling.py)
+RUN_STEP_S = 2.5e-7
 _STATUS = {kernel.OK: "ok", kernel.GAP_CLOSED: "gap_closed", kernel.NOT_FINITE: "not_finite"}
 
 
@@ -93,15 +100,38 @@ def run_group(group: Group) -> list[dict[str, Any]]:
     return rows
 
 
-def batches(groups: tuple[Group, ...], workers: int) -> tuple[Group, ...]:
-    """The groups cut into kernel batches: at most MAX_BATCH_BYTES of roads each, and at
-    least ``workers`` pieces of a group when ``workers`` > 1 (one per worker)."""
+def batches(groups: tuple[Group, ...], workers: int, overhead: float = 0.0) -> tuple[Group, ...]:
+    """The groups cut into kernel batches.
+
+    Parameters
+    ----------
+    groups : tuple of Group
+        The study's groups (``StudySpec.groups``).
+    workers : int
+        The engine's workers; 1: in process.
+    overhead : float, optional
+        The engine's per-task overhead (s, ``Engine.task_overhead``).
+
+    Returns
+    -------
+    tuple of Group
+        At most MAX_BATCH_BYTES of roads each. With more than one worker, each group in a
+        multiple of ``workers`` batches (one each at least, while it has the runs), as many
+        as keep each batch's estimated work (RUN_STEP_S a run-step) at least
+        max(MIN_TASK_S, TASK_OVERHEADS x overhead): the overhead at most 1 %, the rest
+        spread over the workers as they free up, and the progress line moving.
+    """
     out = []
+    task_s = max(MIN_TASK_S, TASK_OVERHEADS * overhead)
     for group in groups:
         scenario = group.cases[0].scenario()
         steps = scenario.total_duration / scenario.dt + 1
-        per_batch = max(1, int(MAX_BATCH_BYTES // (8 * steps)))
-        pieces = max(math.ceil(len(group.cases) / per_batch), min(workers, len(group.cases)) if workers > 1 else 1)
+        pieces = math.ceil(len(group.cases) / max(1, int(MAX_BATCH_BYTES // (8 * steps))))
+        if workers > 1:
+            # whole runs a batch, so the smallest batch of an even cut has them too
+            by_work = len(group.cases) // math.ceil(task_s / (steps * RUN_STEP_S))
+            pieces = max(workers * math.ceil(pieces / workers), workers * max(1, by_work // workers))
+            pieces = min(len(group.cases), pieces)
         bounds = np.linspace(0, len(group.cases), pieces + 1).astype(int)
         out += [group.cases[a:b] for a, b in pairwise(bounds.tolist()) if b > a]
     return tuple(Group(i, cases) for i, cases in enumerate(out))
@@ -121,7 +151,7 @@ def _add_improvements(rows: list[dict[str, Any]]) -> None:
 
 def run_study(spec: StudySpec, engine: Engine) -> list[dict[str, Any]]:
     """Every run of the study, on ``engine``, as rows in the spec's order."""
-    groups = batches(spec.groups(), engine.workers)
+    groups = batches(spec.groups(), engine.workers, engine.task_overhead())
     per_group = engine.map(run_group, groups, label=f"sweep: {len(spec.cases)} runs in {len(groups)} batches")
     by_case = {}
     for group, group_rows in zip(groups, per_group):
