@@ -174,10 +174,8 @@ def sample_profiles(profiles: Sequence[RoadProfile], speeds: Sequence[float], dt
         The roads.
     speeds : sequence of float
         Each road's speed (m/s).
-    dt : float
-        Time step (s).
-    n_steps : int
-        Steps; heights at k dt for k = 0 ... n_steps.
+    dt, n_steps
+        As ``RoadProfile.sample``: every row holds the heights at k dt, k = 0 ... n_steps.
 
     Returns
     -------
