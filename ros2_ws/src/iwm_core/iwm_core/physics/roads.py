@@ -334,15 +334,16 @@ def iso8608_profiles(requests: Sequence[tuple[str, float, int]], *, spacing: flo
         longest[key] = max(longest.get(key, 0), n_samples)
     heights: dict[_Key, Array] = {}
     threads = _FFT_WORKERS.get()
-    threads = len(os.sched_getaffinity(0)) if threads < 1 else threads
+    if threads < 1:  # the cores this process may run on (sched_getaffinity is Linux's)
+        threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     for n_fft in sorted({key[2] for key in keys}):
         distinct = list(dict.fromkeys(key for key in keys if key[2] == n_fft))
         # a few rows a call, in buffers used again: 200 roads at once were 600 MB of spectra
         # and outputs, first touched in the call (0.72 s cold against 0.31 s warm, 200 C roads)
         rows = max(1, FFT_CHUNK_BYTES // (16 * (n_fft // 2 + 1)))
         chunks = [distinct[start:start + rows] for start in range(0, len(distinct), rows)]
-        # each thread its own chunks on one FFT thread: 200 C roads took 0.16 s against 0.24 s
-        # with every chunk on pocketfft's own 2 threads, and the spectra (Python) overlap an FFT
+        # each thread its own chunks on one FFT thread: ten chunks of 11 C roads took 0.16 s against
+        # 0.24 s each on pocketfft's own 2 threads, and the spectra (Python) overlap an FFT
         shares = [chunks[i::threads] for i in range(min(threads, len(chunks)))]
         if len(shares) == 1:
             heights.update(_invert_chunks(shares[0], n_fft, spacing, band, longest))
