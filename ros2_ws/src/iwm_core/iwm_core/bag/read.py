@@ -10,6 +10,7 @@ bags are analysed on machines without ROS.
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from itertools import pairwise
@@ -331,7 +332,6 @@ class _Gathered:
     arrivals: dict[str, list[tuple[int, int]]] = field(default_factory=dict)  # (stamp, log time) ns
     senders: dict[str, list[str | None]] = field(default_factory=dict)  # state, command: each arrival's frame id
     plant_names: dict[str, str] = field(default_factory=dict)  # outputs topic -> its batches' frame id
-    sent: dict[tuple[str, str | None], int] = field(default_factory=dict)  # (state/command topic, sender) -> count
     commands: dict[tuple[str, str], list[Any]] = field(default_factory=dict)  # (topic, sender) -> (names, efforts)
     plant_reports: dict[str, dict[str, str]] = field(default_factory=dict)
     laws: dict[str, list[tuple[int, str]]] = field(default_factory=dict)  # controller -> (log time ns, law)
@@ -395,7 +395,8 @@ def read_bag(path: Path, namespace: str | None = None, topics: Mapping[str, str]
         raise _no_outputs(run, path, namespace)
     run.namespace = outputs_topic[:-len(OUTPUTS_TOPIC) - 1]
     run.plant_report = gathered.plant_reports.get(f"{run.namespace}/iwm_plant")
-    _keep_bound_senders(run, gathered, gathered.plant_names.get(outputs_topic) or f"{run.namespace}/iwm_plant")
+    sent = Counter((topic, who) for topic, whos in gathered.senders.items() for who in whos)  # (topic, sender) -> n
+    _keep_bound_senders(run, gathered, sent, gathered.plant_names.get(outputs_topic) or f"{run.namespace}/iwm_plant")
     stamps, rows = gathered.outputs[outputs_topic]
     t, v = np.array(stamps), np.array(rows, float).reshape(-1, 4)
     order = np.argsort(t, kind="stable")
@@ -407,7 +408,7 @@ def read_bag(path: Path, namespace: str | None = None, topics: Mapping[str, str]
     run.law_stretches = _law_stretches(gathered.laws.get(f"{run.namespace}/iwm_controller", []),
                                        gathered.arrivals.get(outputs_topic, []))
     run.missing = _missing(run, {topic: np.array(sorted(stamp for stamp, _ in pairs), dtype=np.int64)
-                                 for topic, pairs in gathered.arrivals.items()}, gathered.sent)
+                                 for topic, pairs in gathered.arrivals.items()}, sent)
     _set_commands(run, gathered.commands)
     return run
 
@@ -428,7 +429,6 @@ def _take(run: BagRun, gathered: _Gathered, typestore: Any, namespace: str | Non
             sender = frame_id_of(record.data)
             gathered.arrivals.setdefault(topic, []).append((stamp_ns(record.data), record.log_time))
             gathered.senders.setdefault(topic, []).append(sender)
-            gathered.sent[(topic, sender)] = gathered.sent.get((topic, sender), 0) + 1
         if kind == STATE_TOPIC:
             return
         msg: Any = typestore.deserialize_cdr(record.data, msgtype)
@@ -547,7 +547,8 @@ def _law_stretches(changes: list[tuple[int, str]], outputs: list[tuple[int, int]
     return stretches
 
 
-def _keep_bound_senders(run: BagRun, gathered: _Gathered, plant: str) -> None:
+def _keep_bound_senders(run: BagRun, gathered: _Gathered, sent: Mapping[tuple[str, str | None], int],
+                        plant: str) -> None:
     """The state and command arrivals cut to the plant's states and its bound controller's
     commands: another node's (a rogue's states stamped ahead, its answers) are in the bag,
     as all traffic is, but timed they would pass for the loop's. A bag whose stream has no
@@ -555,7 +556,7 @@ def _keep_bound_senders(run: BagRun, gathered: _Gathered, plant: str) -> None:
     controller = (run.plant_report or {}).get("bound controller") or f"{run.namespace}/iwm_controller"
     for relative, sender in ((STATE_TOPIC, plant), (COMMAND_TOPIC, controller)):
         topic = graph_name(run.namespace, relative)
-        if (topic, sender) in gathered.sent:
+        if (topic, sender) in sent:
             gathered.arrivals[topic] = [a for a, who in zip(gathered.arrivals[topic], gathered.senders[topic])
                                         if who == sender]
 
