@@ -38,15 +38,15 @@ def _main(argv: list[str] | None) -> int:
     with phases.phase(f"{len(spec.cases)} runs: starting the engine ({args.scheduler or 'a local cluster'})"):
         engine = Engine(args.scheduler, args.workers, quiet=args.quiet)
     with engine, phases.phase(f"{len(spec.cases)} runs on {engine.where}"):
-        rows = run_study(spec, engine)
         where, overhead = engine.where, engine.task_overhead()
-        n_batches = len(batches(spec.groups(), engine.workers, overhead))
+        groups = batches(spec.groups(), engine.workers, overhead)
+        rows = run_study(spec, engine, groups)
     wall = time.perf_counter() - start
     with phases.phase("the table and the plots"):
         files = write_table(rows, args.out) + plot_study(rows, args.out)
     failed = sum(1 for r in rows if r["segment"] == "all" and r["status"] != "ok")
     summary = {"spec": str(args.spec), "values": spec.values, "runs": len(spec.cases), "rows": len(rows),
-               "failed_runs": failed, "where": where, "batches": n_batches, "task_overhead_s": overhead,
+               "failed_runs": failed, "where": where, "batches": len(groups), "task_overhead_s": overhead,
                "wall_time_s": wall,
                "runs_per_s": len(spec.cases) / wall if wall > 0 else None, "files": [str(f) for f in files]}
     (args.out / "study.json").write_text(json.dumps(jsonable(summary), indent=2), encoding="utf-8")

@@ -149,9 +149,11 @@ def _add_improvements(rows: list[dict[str, Any]]) -> None:
             r[f"{k}_improvement_pct"] = 100.0 * (base[k] - r[k]) / base[k] if ok and base else math.nan
 
 
-def run_study(spec: StudySpec, engine: Engine) -> list[dict[str, Any]]:
-    """Every run of the study, on ``engine``, as rows in the spec's order."""
-    groups = batches(spec.groups(), engine.workers, engine.task_overhead())
+def run_study(spec: StudySpec, engine: Engine, groups: tuple[Group, ...] | None = None) -> list[dict[str, Any]]:
+    """Every run of the study, on ``engine``, as rows in the spec's order: in ``groups`` when
+    given (its batches, as ``batches`` cuts them), else in the engine's cut."""
+    if groups is None:
+        groups = batches(spec.groups(), engine.workers, engine.task_overhead())
     per_group = engine.map(run_group, groups, label=f"sweep: {len(spec.cases)} runs in {len(groups)} batches")
     by_case = {}
     for group, group_rows in zip(groups, per_group):
