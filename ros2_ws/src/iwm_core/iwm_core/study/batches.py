@@ -49,12 +49,14 @@ class EngineBatches:
 
     def _shared(self, drive: Drive) -> Any:
         last = self._drive
-        same = (last is not None and last[1] is self.engine.client
-                and all(a is b or (i == 2 and a == b) for i, (a, b) in enumerate(zip(last[0], drive))))
-        if last is None or not same:
-            last = self._drive = (drive, self.engine.client, self.engine.scatter(drive))
-            self.scattered += 1
-        return last[2]
+        if last is not None:
+            (config, road, duration, segments), client, handle = last
+            if (client is self.engine.client and config is drive[0] and road is drive[1] and duration == drive[2]
+                    and segments is drive[3]):
+                return handle
+        self._drive = (drive, self.engine.client, self.engine.scatter(drive))
+        self.scattered += 1
+        return self._drive[2]
 
     def __call__(self, config: PlantConfig, candidates: list[DvaParameters], road: Array, duration: float,
                  segments: tuple[Segment, ...]) -> Array:
