@@ -76,21 +76,6 @@ def optimiser(engine: Engine | None, nests: int, generations: int) -> dict[str, 
     return {"wall": wall, "evaluations": result.evaluations, "per_eval": wall / result.evaluations, "calls": calls}
 
 
-def _echo(x: int) -> int:
-    return x
-
-
-def round_trip(engine: Engine, repeats: int = 20) -> float:
-    """The median seconds of one engine.map of a task per worker that does nothing."""
-    engine.map(_echo, list(range(engine.workers)))
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        engine.map(_echo, list(range(engine.workers)))
-        times.append(time.perf_counter() - start)
-    return float(np.median(times))
-
-
 def kernel_gain(nests: int, repeats: int = 3) -> float:
     """The kernel's own work per second on 2 threads over 1, in this process, on one
     generation's worth of the optimiser's candidates: the most two workers can gain."""
@@ -131,7 +116,7 @@ def main() -> None:
             started = time.perf_counter() - t0
             s = study(engine, args.runs, args.duration)
             o = optimiser(engine, args.nests, args.generations)
-            trip = round_trip(engine)
+            trip = engine.task_overhead()  # measured once, before the study: the figure sweep sizes by
         figures[n] = {"start": started, "trip": trip, **{f"study_{k}": v for k, v in s.items()},
                       **{f"opt_{k}": v for k, v in o.items()}}
         print(f"{n} worker(s): cluster start {started:.1f} s; study {s['runs']} runs of {args.duration:g} s in "
@@ -143,7 +128,7 @@ def main() -> None:
     opt_speedup = figures[1]["opt_wall"] / figures[2]["opt_wall"]
     print(f"speed-up with 2 workers: study {speedup:.2f}x (target >= 1.8x), optimiser {opt_speedup:.2f}x")
     print(f"the ceiling: the kernel on 2 threads does {kernel_gain(args.nests):.2f}x the work of 1 in this process "
-          f"(no engine); an engine.map round trip of empty tasks takes {1e3 * figures[2]['trip']:.1f} ms (2 workers), "
+          f"(no engine); the engine's round trip of empty tasks takes {1e3 * figures[2]['trip']:.1f} ms (2 workers), "
           f"against {1e3 * figures[2]['opt_wall'] / figures[2]['opt_calls']:.0f} ms per batch of the optimiser")
     serial = optimiser(None, args.nests, args.generations)
     print(f"in process (no engine, numba on every core): optimiser {serial['wall']:.1f} s "
