@@ -69,8 +69,10 @@ def main() -> None:
     physics = _batch_physics(arrays)
 
     def timed(mod: ModuleType) -> tuple[float, np.ndarray]:
+        extras = len(mod.BatchControl._fields) - 6  # a newer kernel's optional arrays, empty (preview, late, lag)
+        optional = [np.zeros((0, 1, 3)), np.zeros((0, 0), np.uint8), np.zeros(b)][:extras]
         ctrl = mod.BatchControl(laws, gains, 0, _stack(arrays, "passive"), _stack(arrays, "c_min"),
-                                _stack(arrays, "c_max"))
+                                _stack(arrays, "c_max"), *optional)
         sums = np.zeros((b, 1, 4))
         empty = [np.zeros((b, 0, 4)), np.zeros((b, 0, 2))]
         fields = mod.BatchRecord._fields

@@ -33,6 +33,12 @@ def main() -> None:
     out, push = np.zeros(arrays.passive.size), np.zeros(arrays.passive.size)
     laws.command_dampers(LAW_IDS["hybrid"], np.zeros(5), np.zeros(n), np.zeros(n), 0.0, arrays.idx,
                          arrays.passive, arrays.c_min, arrays.c_max, out, push)
+    # the full-state laws' calls from the controller: with the preview term, and the next step's command
+    gains = np.zeros(2 * (2 * n + 1) + 2 * n * (2 * n + 4))
+    laws.command_dampers(LAW_IDS["preview"], gains, np.zeros(n), np.zeros(n), 0.0, arrays.idx, arrays.passive,
+                         arrays.c_min, arrays.c_max, out, push, np.zeros(out.size))
+    laws.command_next(LAW_IDS["preview"], gains, np.zeros(n), np.zeros(n), 0.0, 0.0, arrays.idx, arrays.passive,
+                      arrays.c_min, arrays.c_max, out, np.zeros(out.size), np.zeros(out.size))
     run(config, np.zeros(11), duration=0.01, control=Control())
     print(f"precompile: numba kernels cached in {time.perf_counter() - start:.1f} s")
 

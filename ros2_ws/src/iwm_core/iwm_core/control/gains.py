@@ -2,7 +2,8 @@
 
 A gains file is flat YAML: the hybrid family's coefficients (``laws.GAIN_NAMES``, N s/m)
 and the clipped-optimal law's LQR weights (``lqr_rho_td``, ``lqr_rho_mgd``, ``lqr_rho_sd``,
-``lqr_r``). ``tune`` writes one; the shipped defaults are ``config/gains.yaml`` (tuned for the
+``lqr_r``), and the preview law's (``PREVIEW_KEYS``: its weights and its preview time
+``preview_s``). ``tune`` writes one; the shipped defaults are ``config/gains.yaml`` (tuned for the
 semi-active hybrid law, used by every semi-active law) and ``config/gains_hybrid_ideal.yaml``
 (tuned for hybrid-ideal, ``tune --law hybrid-ideal``): ``default_gains_file`` picks a law's.
 """
@@ -15,20 +16,40 @@ from pathlib import Path
 
 import numpy as np
 
-from iwm_core.control.law_ids import CLIPPED_OPTIMAL, GAIN_NAMES, LAW_IDS, PASSIVE
+from iwm_core.control.law_ids import CLIPPED_OPTIMAL, GAIN_NAMES, LAW_IDS, PASSIVE, PREVIEW
 from iwm_core.control.lqr import LqrWeights, lqr_gains
 from iwm_core.errors import ConfigError
 from iwm_core.physics.parameters import CONFIG_DIR, read_flat_overrides
 from iwm_core.physics.plant import PlantConfig
+from iwm_core.physics.preview_sensor import PreviewSensor
 from iwm_core.physics.simulation import Control
 from iwm_core.physics.spectral import stationary_rms
 
-__all__ = ["DEFAULT_GAINS_FILE", "GAIN_RANGE", "IDEAL_GAINS_FILE", "LQR_KEYS", "ControllerGains",
-           "default_gains_file", "load_gains", "make_control"]
+__all__ = ["DEFAULT_GAINS_FILE", "GAIN_RANGE", "IDEAL_GAINS_FILE", "LQR_KEYS", "PREVIEW_KEYS", "ControllerGains",
+           "PreviewWeights", "default_gains_file", "load_gains", "make_control", "preview_control"]
 
 DEFAULT_GAINS_FILE = CONFIG_DIR / "gains.yaml"
 IDEAL_GAINS_FILE = CONFIG_DIR / "gains_hybrid_ideal.yaml"
 LQR_KEYS = ("lqr_rho_td", "lqr_rho_mgd", "lqr_rho_sd", "lqr_r")
+PREVIEW_KEYS = ("preview_rho_td", "preview_rho_sd", "preview_rho_mgd", "preview_r", "preview_s")
+
+
+@dataclass(frozen=True)
+class PreviewWeights:
+    """The preview law's design: output weights against SMA, effort weight, preview time (s)."""
+
+    rho_td: float = 0.158
+    rho_sd: float = 0.159
+    rho_mgd: float = 1.06
+    r: float = 2.99
+    preview_s: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name, value in zip(PREVIEW_KEYS, (self.rho_td, self.rho_sd, self.rho_mgd, self.r)):
+            if not (math.isfinite(value) and 0 < value <= 1e6):
+                raise ConfigError(f"{name} = {value!r}: must be in (0, 1e6]")
+        if not (math.isfinite(self.preview_s) and 0 <= self.preview_s <= 2.0):
+            raise ConfigError(f"preview_s = {self.preview_s!r} s: must be in [0, 2] s")
 
 
 def default_gains_file(law: str) -> Path:
@@ -59,6 +80,7 @@ class ControllerGains:
     c_sky2: float
     c_grd: float
     lqr: LqrWeights = field(default_factory=LqrWeights)
+    preview: PreviewWeights = field(default_factory=PreviewWeights)
 
     def __post_init__(self) -> None:
         lo, hi = GAIN_RANGE
@@ -86,9 +108,9 @@ def load_gains(path: Path | None = None) -> ControllerGains:
         those absent); ConfigError names an unknown, missing or negative gain.
     """
     values = read_flat_overrides(path or DEFAULT_GAINS_FILE)
-    unknown = sorted(set(values) - set(GAIN_NAMES) - set(LQR_KEYS))
+    unknown = sorted(set(values) - set(GAIN_NAMES) - set(LQR_KEYS) - set(PREVIEW_KEYS))
     if unknown:
-        raise ConfigError(f"unknown gain {unknown[0]!r}: allowed are {', '.join(GAIN_NAMES + LQR_KEYS)}")
+        raise ConfigError(f"unknown gain {unknown[0]!r}: allowed are {', '.join(GAIN_NAMES + LQR_KEYS + PREVIEW_KEYS)}")
     missing = [n for n in GAIN_NAMES if n not in values]
     if missing:
         raise ConfigError(f"gains file {path or DEFAULT_GAINS_FILE}: {missing[0]} is missing")
@@ -101,12 +123,15 @@ def load_gains(path: Path | None = None) -> ControllerGains:
                         ("lqr_rho_sd", lqr.rho_sd), ("lqr_r", lqr.r)):
         if value < 0 or (name == "lqr_r" and value == 0):
             raise ConfigError(f"{name} = {value!r}: must be >= 0 (lqr_r > 0)")
+    shipped = PreviewWeights()
+    preview = PreviewWeights(*(values.get(key, getattr(shipped, name)) for key, name in
+                               zip(PREVIEW_KEYS, ("rho_td", "rho_sd", "rho_mgd", "r", "preview_s"))))
     return ControllerGains(values["c_sp"], values["c_dp"], values["c_sky1"], values["c_sky2"], values["c_grd"],
-                           lqr=lqr)
+                           lqr=lqr, preview=preview)
 
 
 def make_control(controller: str, gains: ControllerGains, config: PlantConfig,
-                 delay_steps: int = 0) -> Control:
+                 delay_steps: int = 0, sensor: PreviewSensor | None = None) -> Control:
     """The kernel's ``Control`` for a named law; the LQR gain is designed here for the plant.
 
     Parameters
@@ -119,6 +144,9 @@ def make_control(controller: str, gains: ControllerGains, config: PlantConfig,
         The plant (the clipped-optimal law's design model).
     delay_steps : int, default 0
         Steps by which the state the law sees is old.
+    sensor : PreviewSensor, optional
+        What the preview law sees of the road ahead; default exact heights, as far as its
+        ``preview_s``.
 
     Returns
     -------
@@ -132,11 +160,48 @@ def make_control(controller: str, gains: ControllerGains, config: PlantConfig,
         return Control(PASSIVE, (), delay_steps)
     if law == CLIPPED_OPTIMAL:
         return Control(law, tuple(lqr_vector(config, gains.lqr)), delay_steps)
+    if law == PREVIEW:
+        return preview_control(config, gains.preview, sensor, delay_steps)
     return Control(law, gains.vector(), delay_steps)
 
 
 def lqr_vector(config: PlantConfig, weights: LqrWeights) -> np.ndarray:
     """The clipped-optimal law's full-state LQR gains for a plant, its outputs normalised by
-    its passive stationary RMS on a C road."""
+    its passive stationary RMS on a C road, then its one-step prediction (``preview.prediction``)."""
+    from iwm_core.control.bounds import active_model
+    from iwm_core.control.preview import prediction, sampled_model
+
     passive = stationary_rms([config.params], config.srm, config.speed, "C")[0]
-    return lqr_gains(config.params, config.srm, config.speed, passive, weights)
+    state = lqr_gains(config.params, config.srm, config.speed, passive, weights)
+    sampled = sampled_model(active_model(config.params, config.srm, config.speed), config.dt)
+    return np.concatenate([state, prediction(config.params, sampled)])
+
+
+def preview_control(config: PlantConfig, weights: PreviewWeights, sensor: PreviewSensor | None = None,
+                    delay_steps: int = 0) -> Control:
+    """The preview law for a plant: the preview LQR of ``weights`` (``preview.design_preview``),
+    its outputs normalised by the passive stationary RMS on a C road.
+
+    Parameters
+    ----------
+    config : PlantConfig
+        The plant (the design model).
+    weights : PreviewWeights
+        The design's weights and preview time.
+    sensor : PreviewSensor, optional
+        What the law sees of the road; default exact heights as far as ``preview_s``.
+    delay_steps : int, default 0
+        Steps by which the state the law sees is old.
+
+    Returns
+    -------
+    Control
+        The law's gain vector (state gains and prediction), its height weights and sensor.
+    """
+    from iwm_core.control.preview import design_preview
+
+    passive = stationary_rms([config.params], config.srm, config.speed, "C")[0]
+    design = design_preview(config.params, config.srm, config.speed, config.dt, passive,
+                            (weights.rho_td, weights.rho_sd, weights.rho_mgd), weights.r, weights.preview_s)
+    seen = sensor or PreviewSensor(preview_m=weights.preview_s * config.speed)
+    return Control(PREVIEW, tuple(map(float, design.vector())), delay_steps, heights=design.heights, sensor=seen)

@@ -28,14 +28,15 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from iwm_core.control.law_ids import FORCE_LAWS
-from iwm_core.control.laws import PASSIVE, command_block
+from iwm_core.control.law_ids import FORCE_LAWS, SEQUENCE_LAWS
+from iwm_core.control.laws import PASSIVE, PREVIEW, command_block, predict_lanes
 from iwm_core.physics.indices import AXLE, BODY, ROTOR, STATOR, TYRE
 
 __all__ = ["GAP_CLOSED", "NOT_FINITE", "N_OUTPUTS", "OK", "WORK_ROWS", "BatchControl", "BatchPhysics",
            "BatchRecord", "Physics", "block_size", "plant_step", "rk4_step", "run_batch", "step_outputs"]
 
 FORCE_LAWS_TUPLE = tuple(sorted(FORCE_LAWS))  # as numba reads it (a tuple of constants, not a set)
+SEQUENCE_LAWS_TUPLE = tuple(sorted(SEQUENCE_LAWS))
 OK = 0
 GAP_CLOSED = 1
 NOT_FINITE = 2
@@ -99,7 +100,15 @@ class BatchPhysics(NamedTuple):
 class BatchControl(NamedTuple):
     """The laws of B candidates: each one's law id (B,) and gains (B, gains), the delay
     (steps) of the state they see, and the passive coefficients and coefficient range
-    (B, dampers), N s/m."""
+    (B, dampers), N s/m.
+
+    Beyond the paper, each optional (an empty first axis: none):
+    - ``preview`` (B, n_steps + 1, dampers + 1): at step k, each damper's road-ahead term
+      sum_j L_j z_{k+j} (N) and, last, the previewed height z_k (m) (``preview.feedforward``);
+    - ``late`` (B, n_steps) uint8: 1 where step k applies the answer to step k - 1 (a late
+      answer in the graph): its prediction for step k for a full-state law, else its command;
+    - ``lag`` (B,) s: the dampers' first-order time constant (0: ideal), the coefficient
+      applied over a step being the response's mean over it."""
 
     law: np.ndarray  # (B,) int64
     gains: np.ndarray
@@ -107,6 +116,9 @@ class BatchControl(NamedTuple):
     passive: np.ndarray
     c_min: np.ndarray
     c_max: np.ndarray
+    preview: np.ndarray
+    late: np.ndarray
+    lag: np.ndarray
 
 
 class BatchRecord(NamedTuple):
@@ -355,6 +367,136 @@ def run_batch(state0, roads, road_of, dt, physics, control, record, block):
                    ends, sums, rec_out, rec_c, rec_f, rec_v, status, steps_done)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _lag_factors(control, first, lanes, size, dt):
+    """Per lane (end, mean) of exp(-t/tau) over a step: a first-order damper's coefficient
+    ends the step at c + (c0 - c) end and averages c + (c0 - c) mean over it (0, 0: ideal)."""
+    f_end = np.zeros(size)
+    f_mean = np.zeros(size)
+    lagged = False
+    for lane in range(lanes):
+        tau = control.lag[first + lane] if control.lag.shape[0] > 0 else 0.0
+        if tau > 0.0:
+            f_end[lane] = np.exp(-dt / tau)
+            f_mean[lane] = tau / dt * (1.0 - f_end[lane])
+            lagged = True
+    return f_end, f_mean, lagged
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _commands(k, first, lanes, x, v, z0, p, control, s):
+    """Step k's commands into ``s.coeff``/``s.push``: the law at the state it sees (``delay``
+    steps old), then, beyond the paper, a late step's older answer and the damper's lag."""
+    n = x.shape[0]
+    delay = control.delay_steps
+    cmd = s.cmd if s.mixed else s.coeff
+    seen_k = max(k - delay, 0)
+    if s.previewed:
+        for d in range(s.ff.shape[0]):
+            for lane in range(lanes):
+                s.ff[d, lane] = control.preview[first + lane, seen_k, d]
+    if delay == 0:
+        command_block(control.law, control.gains, first, x, v, z0, p.idx, control.passive, control.c_min,
+                      control.c_max, s.ff, cmd, s.push, lanes)
+        if s.late_on:
+            _late_and_next(k, seen_k, first, lanes, x, v, z0, p, control, s, cmd)
+    else:
+        seen = s.history[k % (delay + 1)]
+        for i in range(n):
+            for lane in range(lanes):
+                seen[i, lane] = x[i, lane]
+                seen[n + i, lane] = v[i, lane]
+        for lane in range(lanes):
+            seen[2 * n, lane] = z0[lane]
+        old = s.history[(k - delay) % (delay + 1) if k >= delay else 0]
+        command_block(control.law, control.gains, first, old[:n], old[n:2 * n], old[2 * n], p.idx, control.passive,
+                      control.c_min, control.c_max, s.ff, cmd, s.push, lanes)
+        if s.late_on:
+            _late_and_next(k, seen_k, first, lanes, old[:n], old[n:2 * n], old[2 * n], p, control, s, cmd)
+    if s.lagged:
+        for d in range(cmd.shape[0]):
+            for lane in range(lanes):
+                c0, c1 = s.applied[d, lane], cmd[d, lane]
+                s.coeff[d, lane] = c1 + (c0 - c1) * s.f_mean[lane]
+                s.applied[d, lane] = c1 + (c0 - c1) * s.f_end[lane]
+    elif s.mixed:
+        for d in range(cmd.shape[0]):
+            for lane in range(lanes):
+                s.coeff[d, lane] = cmd[d, lane]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _late_and_next(k, seen_k, first, lanes, sx, sv, sz, p, control, s, cmd):
+    """A late step k takes the answer to k - 1 (its prediction of step k for a full-state law,
+    else its command); then this answer's command for step k + 1, at the state predicted
+    from its view (``predict_lanes``), is kept for a late step k + 1."""
+    n_damp = cmd.shape[0]
+    for lane in range(lanes):
+        late = control.late[first + lane, k] != 0 and k > 0
+        for d in range(n_damp):
+            older = s.pred[d, lane] if s.sequence[lane] else s.prev[d, lane]
+            s.prev[d, lane] = cmd[d, lane]
+            if late:
+                cmd[d, lane] = older
+    nxt = min(seen_k + 1, control.preview.shape[1] - 1) if s.previewed else 0
+    for lane in range(lanes):
+        b = first + lane
+        previewing = s.previewed and control.law[b] == PREVIEW
+        s.z_next[lane] = control.preview[b, nxt, n_damp] if previewing else sz[lane]
+        for d in range(n_damp):
+            s.ff_next[d, lane] = control.preview[b, nxt, d] if s.previewed else 0.0
+    for lane in range(lanes):
+        if s.sequence[lane]:
+            predict_lanes(control.gains, first, sx, sv, sz, s.z_next, p.idx, s.prev, s.xp, s.vp, lane, lane + 1)
+    command_block(control.law, control.gains, first, s.xp, s.vp, s.z_next, p.idx, control.passive, control.c_min,
+                  control.c_max, s.ff_next, s.pred, s.push_next, lanes)
+
+
+class _Scratch(NamedTuple):
+    """A block's command arrays: the law's output ``cmd`` before late and lag, what the step
+    applies ``coeff``, and the late, preview and lag state."""
+
+    coeff: np.ndarray
+    push: np.ndarray
+    cmd: np.ndarray
+    ff: np.ndarray
+    history: np.ndarray
+    mixed: bool
+    previewed: bool
+    late_on: bool
+    sequence: np.ndarray
+    prev: np.ndarray
+    pred: np.ndarray
+    xp: np.ndarray
+    vp: np.ndarray
+    z_next: np.ndarray
+    ff_next: np.ndarray
+    push_next: np.ndarray
+    lagged: bool
+    f_end: np.ndarray
+    f_mean: np.ndarray
+    applied: np.ndarray
+
+
+@njit(cache=True, error_model="numpy")
+def _scratch(control, first, lanes, size, n, n_damp, dt, forced):
+    """The block's ``_Scratch``, its coefficients starting passive (the law's first command
+    replaces them at step 0; a lagged damper starts from them)."""
+    f_end, f_mean, lagged = _lag_factors(control, first, lanes, size, dt)
+    late_on = control.late.shape[0] > 0
+    previewed = control.preview.shape[0] > 0
+    coeff = np.zeros((n_damp, size))
+    sequence = np.zeros(size, np.bool_)
+    for lane in range(lanes):
+        coeff[:, lane] = control.passive[first + lane]
+        sequence[lane] = control.law[first + lane] in SEQUENCE_LAWS_TUPLE
+    return _Scratch(coeff, np.zeros((n_damp if forced else 0, size)), coeff.copy(), np.zeros((n_damp, size)),
+                    np.zeros((control.delay_steps + 1, 2 * n + 1, size)), late_on or lagged, previewed, late_on,
+                    sequence, coeff.copy(), coeff.copy(), np.zeros((n, size)), np.zeros((n, size)), np.zeros(size),
+                    np.zeros((n_damp, size)), np.zeros((n_damp if forced else 0, size)), lagged, f_end, f_mean,
+                    coeff.copy())
+
+
 @njit(cache=True, error_model="numpy")
 def _run_block(first, lanes, size, state0, roads, road_of, dt, physics, control,
                ends, sums, rec_out, rec_c, rec_f, rec_v, run_status, steps_done):
@@ -363,19 +505,18 @@ def _run_block(first, lanes, size, state0, roads, road_of, dt, physics, control,
     n = physics.inv_mass.shape[1]
     n_damp = physics.damper_ends.shape[0]
     recording = rec_out.shape[1] == n_steps
-    delay = control.delay_steps
     p = _block_physics(physics, first, lanes, size)
-    laws, gains, passive, c_min, c_max = control.law, control.gains, control.passive, control.c_min, control.c_max
+    laws = control.law
     forced = False  # a lane with actuator forces: the step adds them
     passive_only = True  # every lane passive: constant coefficients, set at k = 0
     for lane in range(lanes):
         forced = forced or laws[first + lane] in FORCE_LAWS_TUPLE
         passive_only = passive_only and laws[first + lane] == PASSIVE
+    s = _scratch(control, first, lanes, size, n, n_damp, dt, forced)
+    coeff, push = s.coeff, s.push
     x = np.zeros((n, size))
     v = np.zeros((n, size))
     work = np.zeros((WORK_ROWS, n, size))
-    coeff = np.zeros((n_damp, size))
-    push = np.zeros((n_damp if forced else 0, size))
     z0 = np.zeros(size)
     z1 = np.zeros(size)
     out = np.zeros((N_OUTPUTS, size))
@@ -384,12 +525,9 @@ def _run_block(first, lanes, size, state0, roads, road_of, dt, physics, control,
     final = np.zeros(size, np.int64)  # the run's: OK, or what stopped it
     active = np.zeros(size, np.bool_)
     done = np.zeros(size, np.int64)
-    # the law's view: the measured (x, v, z) of the last delay + 1 steps, lane per column
-    history = np.zeros((delay + 1, 2 * n + 1, size))
     for lane in range(lanes):
         x[:, lane] = state0[first + lane, :n]
         v[:, lane] = state0[first + lane, n:]
-        coeff[:, lane] = passive[first + lane]
         active[lane] = True
     seg = 0
     for k in range(n_steps):
@@ -397,29 +535,9 @@ def _run_block(first, lanes, size, state0, roads, road_of, dt, physics, control,
             z0[lane] = roads[road_of[first + lane], k]
             z1[lane] = roads[road_of[first + lane], k + 1]
         if k == 0 or not passive_only:
-            if delay == 0:
-                command_block(laws, gains, first, x, v, z0, p.idx, passive, c_min, c_max, coeff, push, lanes)
-            else:
-                seen = history[k % (delay + 1)]
-                for i in range(n):
-                    for lane in range(lanes):
-                        seen[i, lane] = x[i, lane]
-                        seen[n + i, lane] = v[i, lane]
-                for lane in range(lanes):
-                    seen[2 * n, lane] = z0[lane]
-                old = history[(k - delay) % (delay + 1) if k >= delay else 0]
-                command_block(laws, gains, first, old[:n], old[n:2 * n], old[2 * n], p.idx, passive, c_min, c_max,
-                              coeff, push, lanes)
+            _commands(k, first, lanes, x, v, z0, p, control, s)
         if recording:
-            for lane in range(lanes):
-                if not active[lane]:
-                    continue
-                b = first + lane
-                for d in range(n_damp):
-                    rel = v[p.damper_ends[d, 0], lane] - v[p.damper_ends[d, 1], lane]
-                    rec_v[b, k, d] = rel
-                    force = coeff[d, lane] * rel + (push[d, lane] if forced else 0.0)
-                    rec_f[b, k, d] = min(max(force, -p.force_limit[d, lane]), p.force_limit[d, lane])
+            _record_forces(k, first, lanes, v, coeff, push, forced, p, active, rec_f, rec_v)
         for lane in range(lanes):
             status[lane] = OK
         rk4_step(x, v, z0, z1, k * dt, dt, coeff, push, p, work, lanes, status)
@@ -456,3 +574,17 @@ def _run_block(first, lanes, size, state0, roads, road_of, dt, physics, control,
             sums[b, seg, o] = running[o, lane]
         run_status[b] = final[lane]
         steps_done[b] = done[lane]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _record_forces(k, first, lanes, v, coeff, push, forced, p, active, rec_f, rec_v):
+    """Each slot's relative velocity and (limited) force at step k's start, of the active lanes."""
+    for lane in range(lanes):
+        if not active[lane]:
+            continue
+        b = first + lane
+        for d in range(p.damper_ends.shape[0]):
+            rel = v[p.damper_ends[d, 0], lane] - v[p.damper_ends[d, 1], lane]
+            rec_v[b, k, d] = rel
+            force = coeff[d, lane] * rel + (push[d, lane] if forced else 0.0)
+            rec_f[b, k, d] = min(max(force, -p.force_limit[d, lane]), p.force_limit[d, lane])

@@ -57,7 +57,9 @@ class PlantConfig:
     ``actuation`` is what a damper slot is: ``"semi-active"``, a damper commanded a
     coefficient (clipped to [c_min, c_max]); ``"force"``, a passive damper commanded its
     coefficient (>= 0) beside an ideal actuator commanded a force. Either way the slot's force
-    c v + u is limited to f_max."""
+    c v + u is limited to f_max. ``damper_lag_s`` is the dampers' first-order response time
+    (beyond the paper; 0: ideal, the coefficient applied as commanded; an MR damper settles in
+    about 5-15 ms)."""
 
     params: SuspensionParameters
     srm: SrmParameters | None  # None: radial force off
@@ -65,6 +67,7 @@ class PlantConfig:
     dt: float = 1e-3  # s
     limits: DamperLimits | None = None
     actuation: str = SEMI_ACTIVE
+    damper_lag_s: float = 0.0  # s
 
     def __post_init__(self) -> None:
         if self.actuation not in ACTUATIONS:
@@ -73,6 +76,8 @@ class PlantConfig:
             raise ConfigError(f"speed = {self.speed!r} m/s: must be > 0")
         if not np.isfinite(self.dt) or not 0 < self.dt <= 0.01:
             raise ConfigError(f"dt = {self.dt!r} s: must be in (0, 0.01] s")
+        if not np.isfinite(self.damper_lag_s) or not 0 <= self.damper_lag_s <= 1.0:
+            raise ConfigError(f"damper_lag_s = {self.damper_lag_s!r} s: must be in [0, 1] s")
 
     @cached_property
     def model(self) -> LumpedModel:
@@ -101,6 +106,8 @@ class KernelArrays:
     gap: float  # l_g (m)
     tab_rate: float  # table samples per second (rotor speed)
     stiffness_summary: StiffnessSummary | None = field(default=None, compare=False)
+    speed: float = 0.0  # m/s (the preview sensor's step of road)
+    damper_lag: float = 0.0  # s, the dampers' first-order time constant (0: ideal)
 
     @staticmethod
     def from_config(config: PlantConfig, check: bool = True) -> KernelArrays:
@@ -141,7 +148,7 @@ class KernelArrays:
             force_limit=np.array(limits.f_max, float),
             idx=np.array(model.output_indices(), dtype=np.int64),
             radial_weights=weights, radial_c2=c2, gap=gap, tab_rate=rate,
-            stiffness_summary=summary,
+            stiffness_summary=summary, speed=config.speed, damper_lag=config.damper_lag_s,
         )
         if check:
             check_step_stability([arrays], model, config.dt)
@@ -266,6 +273,7 @@ class Plant:
         self.pushed = np.zeros_like(self.applied)  # N, its actuator forces (zero: semi-active)
         self._no_push = np.zeros(0)  # what the kernel takes for semi-active dampers
         self._before = self.state.copy()
+        self._lagged = self.arrays.passive.copy()  # N s/m, a lagged damper's coefficient now (its response's state)
 
     @property
     def time(self) -> float:
@@ -330,6 +338,10 @@ class Plant:
         else:
             coeff = np.minimum(np.maximum(np.asarray(coefficients, float), a.c_min), a.c_max)
             push = self._no_push
+        if self.config.damper_lag_s > 0:  # the kernel's first-order response, the same arithmetic
+            end = float(np.exp(-self.config.dt / self.config.damper_lag_s))
+            mean = self.config.damper_lag_s / self.config.dt * (1.0 - end)
+            coeff, self._lagged = coeff + (self._lagged - coeff) * mean, coeff + (self._lagged - coeff) * end
         before = self.state.copy()
         t = self.time
         self._z0[0], self._z1[0] = road_now, road_next

@@ -3,18 +3,19 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from iwm_core.control.law_ids import LAW_IDS, PASSIVE, actuation_of
+from iwm_core.control.law_ids import LAW_IDS, PASSIVE, PREVIEW_LAWS, actuation_of
 from iwm_core.errors import ConfigError
 from iwm_core.lazy import lazy_module
 from iwm_core.physics.metrics import PerformanceRms
 from iwm_core.physics.parameters import SuspensionParameters
 from iwm_core.physics.plant import KernelArrays, PlantConfig, check_step_stability
+from iwm_core.physics.preview_sensor import PreviewSensor, sensed_heights
 from iwm_core.physics.roads import DriveSegment, RoadProfile
 
 if TYPE_CHECKING:
@@ -94,11 +95,49 @@ class BatchResult:
 
 @dataclass(frozen=True)
 class Control:
-    """A control law by id with its gain vector; passive by default."""
+    """A control law by id with its gain vector; passive by default.
+
+    Beyond the paper: a preview law's height weights (dampers, N + 1) and the sensor that
+    sees the road for it; ``late_share`` of the steps (drawn from ``late_seed``) applying the
+    answer to the step before, as a late answer in the graph does."""
 
     law: int = PASSIVE
     gains: tuple[float, ...] = ()
     delay_steps: int = 0
+    heights: Array | None = field(default=None, compare=False)
+    sensor: PreviewSensor = field(default_factory=PreviewSensor)
+    late_share: float = 0.0
+    late_seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.law in PREVIEW_LAWS and self.heights is None:
+            raise ConfigError("the preview law needs its height weights")
+        if not 0.0 <= self.late_share <= 1.0:
+            raise ConfigError(f"late_share = {self.late_share!r}: must be in [0, 1]")
+
+
+def _preview_arrays(arrays: Sequence[KernelArrays], roads: Array, road_of: NDArray[np.int64], dt: float,
+                    control: Sequence[Control]) -> tuple[Array, NDArray[np.uint8], Array]:
+    """The kernel's optional preview (B, n_steps + 1, dampers + 1), late (B, n_steps) and lag
+    (B,) arrays, each empty when no run needs it."""
+    from iwm_core.control.preview import feedforward
+
+    n_cand, n_steps = len(control), roads.shape[1] - 1
+    n_damp = arrays[0].damper_ends.shape[0]
+    previewed = [b for b, c in enumerate(control) if c.heights is not None]
+    preview = np.zeros((n_cand if previewed else 0, n_steps + 1, n_damp + 1))
+    for b in previewed:
+        c, a = control[b], arrays[b]
+        assert c.heights is not None
+        sensed = sensed_heights(roads[road_of[b]], c.sensor, a.speed, dt, c.heights.shape[1], int(road_of[b]))
+        preview[b] = feedforward(sensed, c.heights, n_steps)
+    lates = [b for b, c in enumerate(control) if c.late_share > 0]
+    late = np.zeros((n_cand if lates else 0, n_steps), np.uint8)
+    for b in lates:
+        rng = np.random.default_rng([control[b].late_seed, int(road_of[b])])
+        late[b] = rng.random(n_steps) < control[b].late_share
+    lag = np.array([a.damper_lag for a in arrays], float)
+    return preview, late, lag
 
 
 def _stack(arrays: Sequence[KernelArrays], name: str) -> Array:
@@ -198,7 +237,8 @@ def _execute_in_order(arrays: Sequence[KernelArrays], roads: Array, road_of: NDA
     ends = np.array([s.end for s in segments], dtype=np.int64)
     laws = np.array([c.law for c in control], dtype=np.int64)
     batch_control = kernel.BatchControl(laws, gains, delays.pop(), _stack(arrays, "passive"),
-                                        _stack(arrays, "c_min"), _stack(arrays, "c_max"))
+                                        _stack(arrays, "c_min"), _stack(arrays, "c_max"),
+                                        *_preview_arrays(arrays, roads, road_of, dt, control))
     written = kernel.BatchRecord(ends, sums, rec_out, rec_c, rec_f, rec_v, status, steps_done)
     kernel.run_batch(state0, roads, road_of, dt, _batch_physics(arrays), batch_control, written,
                      block or kernel.block_size(n_cand))
