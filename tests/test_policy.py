@@ -107,3 +107,18 @@ def test_a_steps_timing_entries_follow_the_graph_contracts_names() -> None:
     values = dict(zip(APPLIED_TIMING_ENTRIES, step.timing(lateness_ns=250_000)))
     assert values == {"command_age": 3.0, "fail_safe": 1.0, "lateness": pytest.approx(250e-6)}
     assert step.timing(lateness_ns=-5)[APPLIED_TIMING_ENTRIES.index("lateness")] == 0.0  # early is on time
+
+
+def test_a_late_answer_is_covered_by_the_older_answers_prediction_of_its_step() -> None:
+    p = policy()
+    assert p.accept(5 * DT_NS, command((3000.0, 500.0)), 5, following=command((2500.0, 600.0)))
+    fresh = p.next_step(5, 0)
+    assert fresh is not None and list(fresh.coefficients) == [3000.0, 500.0] and not fresh.predicted
+    late = p.next_step(6, 0)  # the answer to state 6 is not in: the answer to 5's prediction of step 6
+    assert late is not None and late.age == 2 and late.predicted and list(late.coefficients) == [2500.0, 600.0]
+    older = p.next_step(7, 0)  # two steps late: the command itself is held, as for any law
+    assert older is not None and older.age == 3 and not older.predicted and list(older.coefficients) == [3000.0, 500.0]
+    assert p.accept(7 * DT_NS, command((1.0, 2.0)), 7)  # a plain command drops the prediction
+    assert p.following is None
+    with pytest.raises(CommandRefusedError, match="non-finite"):
+        p.accept(8 * DT_NS, command(), 8, following=command((np.nan, 1.0)))

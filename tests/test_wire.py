@@ -185,10 +185,26 @@ def test_a_command_names_its_kind_and_a_plant_refuses_the_other() -> None:
                                                              effort=force.forces)
     semi_bytes = command_wire(dampers, me).encode(semi.stamp_ns, effort=semi.coefficients)
     assert command_from_msg(deserialize_message(force_bytes, JointState)) == force  # the fast layout is the message
-    stamp, values = decode_command(force_bytes, command_wire(dampers, me, "force"), me, dampers, "force")
+    stamp, values, _ = decode_command(force_bytes, command_wire(dampers, me, "force"), me, dampers, "force")
     assert stamp == force.stamp_ns and list(values) == [268.0, 1407.0, -55.5, 12.25]
     with pytest.raises(CommandRefusedError, match=r"a force command \(position: N s/m, effort: N\) to semi-active "
                                                   r"dampers: the plant's actuation is semi-active"):
         decode_command(force_bytes, command_wire(dampers, me), me, dampers, "semi-active")
     with pytest.raises(CommandRefusedError, match=r"a semi-active command \(effort: N s/m\) to force dampers"):
         decode_command(semi_bytes, command_wire(dampers, me, "force"), me, dampers, "force")
+
+
+def test_a_sequence_command_carries_the_next_steps_coefficients() -> None:
+    from iwm_plant.inputs import decode_command
+
+    dampers = ("suspension", "absorber")
+    me = "/iwm_controller"
+    sequence = command_wire(dampers, me, sequence=True)
+    data = sequence.encode(9_000_000, effort=[1500.0, 900.0, 1400.0, 950.0])
+    message = deserialize_message(data, JointState)
+    assert list(message.name) == ["suspension", "absorber", "suspension@next", "absorber@next"]
+    for wire, seq in ((command_wire(dampers, me), sequence), (command_wire(dampers, me), None)):  # fast, then full
+        stamp, values, following = decode_command(data, wire, me, dampers, "semi-active", seq)
+        assert stamp == 9_000_000 and list(values) == [1500.0, 900.0] and list(following) == [1400.0, 950.0]
+    plain = command_wire(dampers, me).encode(9_000_000, effort=[1500.0, 900.0])
+    assert decode_command(plain, command_wire(dampers, me), me, dampers, "semi-active", sequence)[2] is None

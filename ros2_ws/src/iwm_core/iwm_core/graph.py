@@ -20,6 +20,7 @@ __all__ = [
     "BATCH_TYPE",
     "CONFIGURATION_SUFFIX",
     "CONTROLLER_REPORT",
+    "NEXT_STEP_SUFFIX",
     "OUTPUT_NAMES",
     "RECORDING_REPORT",
     "ROAD_ENTRY",
@@ -34,6 +35,7 @@ __all__ = [
     "TOPIC_OUTPUTS",
     "TOPIC_PARAMETER_EVENTS",
     "TOPIC_ROAD",
+    "TOPIC_ROAD_AHEAD",
     "TOPIC_STATE",
     "WHOLE_RUN_REPORT",
     "WINDOW_REPORT",
@@ -47,6 +49,10 @@ TOPIC_STATE = "iwm/state"
 TOPIC_OUTPUTS = "iwm/outputs"
 TOPIC_COMMAND = "iwm/damper_command"
 TOPIC_ROAD = "iwm/road_preview"
+# what a look-ahead sensor sees of the road (beyond the paper): nav_msgs/Path strips of the
+# sensed heights as they come into its window, for the preview law (not recorded: they follow
+# from the road's seed and the sensor's parameters on iwm/config)
+TOPIC_ROAD_AHEAD = "iwm/road_ahead"
 TOPIC_APPLIED = "iwm/applied"
 TOPIC_CONFIG = "iwm/config"
 TOPIC_DIAGNOSTICS = "/diagnostics"
@@ -67,6 +73,9 @@ ALL_TOPICS = {TOPIC_CLOCK: "rosgraph_msgs/msg/Clock", TOPIC_STATE: "sensor_msgs/
 TOPICS_RECORD = "topics"
 
 ROAD_ENTRY = "road"  # the last entry of a state: the road height under the wheel
+# a full-state law's command also names the next step's coefficients, entries "<damper>@next"
+# after the dampers': what the plant applies when the next answer is late
+NEXT_STEP_SUFFIX = "@next"
 ROAD_FRAME = "road"  # frame_id of the road preview's poses
 APPLIED_TIMING_ENTRIES = ("command_age", "fail_safe", "lateness")  # after the dampers on iwm/applied
 

@@ -64,6 +64,7 @@ from iwm_core.bag.qos import ReplayQos
 from iwm_core.control.law_ids import FORCE, SEMI_ACTIVE
 from iwm_core.graph import (  # the contract's names, one source for the message package and the bag tools
     APPLIED_TIMING_ENTRIES,
+    NEXT_STEP_SUFFIX,
     OUTPUT_NAMES,
     ROAD_ENTRY,
     ROAD_FRAME,
@@ -97,6 +98,7 @@ __all__ = [
     "record_qos_for",
     "replay_qos",
     "road_from_msg",
+    "road_ahead_qos",
     "road_qos",
     "road_to_msg",
     "road_wire",
@@ -273,10 +275,30 @@ def state_wire(bodies: tuple[str, ...], source: str = "") -> JointStateWire:
     return JointStateWire((*bodies, ROAD_ENTRY), ("position", "velocity"), frame_id=source)
 
 
-def command_wire(dampers: tuple[str, ...], source: str = "", actuation: str = SEMI_ACTIVE) -> JointStateWire:
-    """The pre-serialised layout of /iwm/damper_command for these dampers; ``source`` (the
-    header's frame_id) names the controller that sends it, its fully qualified node name;
-    ``actuation`` the kind (semi-active: effort only; force: position and effort)."""
+def command_wire(dampers: tuple[str, ...], source: str = "", actuation: str = SEMI_ACTIVE,
+                 sequence: bool = False) -> JointStateWire:
+    """The pre-serialised layout of /iwm/damper_command for these dampers.
+
+    Parameters
+    ----------
+    dampers : tuple of str
+        The damper names.
+    source : str, default ""
+        The header's frame_id: the sending controller's fully qualified node name.
+    actuation : str, default semi-active
+        The kind (semi-active: effort only; force: position and effort).
+    sequence : bool, default False
+        Semi-active only: the next step's coefficients too, as entries ``<damper>@next``
+        (``NEXT_STEP_SUFFIX``) after the dampers, what a full-state law commands.
+
+    Returns
+    -------
+    JointStateWire
+        The layout.
+    """
+    if sequence:
+        names = (*dampers, *(f"{d}{NEXT_STEP_SUFFIX}" for d in dampers))
+        return JointStateWire(names, ("effort",), frame_id=source)
     return JointStateWire(dampers, ("effort",) if actuation == SEMI_ACTIVE else ("position", "effort"), frame_id=source)
 
 
@@ -289,6 +311,12 @@ def applied_wire(dampers: tuple[str, ...], dt_ns: int, source: str = "") -> Traj
     """The pre-serialised layout of /iwm/applied for these dampers."""
     return TrajectoryWire((*dampers, *APPLIED_TIMING_ENTRIES), ("position", "velocity", "effort"), dt_ns,
                           frame_id=source)
+
+
+def road_ahead_qos(depth: int) -> QoSProfile:
+    """The look-ahead sensor's strips: reliable and latched, ``depth`` of them kept (a
+    controller that joins gets the window)."""
+    return road_qos(depth)
 
 
 def road_wire(source: str = "") -> PathWire:

@@ -4,12 +4,15 @@ deserialising when it comes from anyone else, and checked field by field otherwi
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from nav_msgs.msg import Path as PathMsg
 from rclpy.serialization import deserialize_message
 
 from iwm_core.bag.cdr import frame_id_of
 from iwm_core.control.law_ids import FORCE, SEMI_ACTIVE
+from iwm_core.graph import NEXT_STEP_SUFFIX
 from iwm_core.loop.policy import CommandRefusedError
 from iwm_core.loop.road_buffer import RoadChunkError
 from iwm_msgs_py.interfaces import command_from_msg, road_from_msg
@@ -30,17 +33,48 @@ _KINDS = {SEMI_ACTIVE: "semi-active command (effort: N s/m)",
           FORCE: "force command (position: N s/m, effort: N)"}
 
 
-def decode_command(data: bytes, wire: JointStateWire, controller: str,
-                   dampers: tuple[str, ...], actuation: str = SEMI_ACTIVE) -> tuple[int, np.ndarray]:
-    """(stamp in ns, values) of a command from ``controller`` to dampers of ``actuation``:
-    the coefficients (N s/m), then for force actuation the forces (N). Raises
-    ``CommandRefusedError`` (a command of the other kind among them), ``ForeignCommandError``
-    when it is another sender's."""
+def decode_command(data: bytes, wire: JointStateWire, controller: str, dampers: tuple[str, ...],
+                   actuation: str = SEMI_ACTIVE, sequence: JointStateWire | None = None
+                   ) -> tuple[int, np.ndarray, np.ndarray | None]:
+    """A command from ``controller`` to dampers of ``actuation``.
+
+    Parameters
+    ----------
+    data : bytes
+        The serialised JointState.
+    wire, sequence : JointStateWire
+        The controller's layouts: its plain command, and (semi-active) its command with the
+        next step's coefficients (``interfaces.command_wire(..., sequence=True)``).
+    controller : str
+        The bound controller's name; another sender's command raises ``ForeignCommandError``.
+    dampers : tuple of str
+        The plant's dampers.
+    actuation : str, default semi-active
+        The plant's slots.
+
+    Returns
+    -------
+    stamp_ns : int
+        The stamp of the state it answers.
+    values : ndarray
+        The coefficients (N s/m), then for force actuation the forces (N).
+    following : ndarray or None
+        The next step's coefficients (N s/m) of a sequence command, else None.
+
+    Raises
+    ------
+    CommandRefusedError
+        A command of the other kind, or malformed.
+    """
     decoded = wire.decode(data)
     if decoded is not None:
         if actuation == SEMI_ACTIVE:
-            return decoded.stamp_ns, decoded.arrays["effort"]
-        return decoded.stamp_ns, np.concatenate([decoded.arrays["position"], decoded.arrays["effort"]])
+            return decoded.stamp_ns, decoded.arrays["effort"], None
+        return decoded.stamp_ns, np.concatenate([decoded.arrays["position"], decoded.arrays["effort"]]), None
+    decoded = sequence.decode(data) if sequence is not None else None
+    if decoded is not None:
+        both = decoded.arrays["effort"]
+        return decoded.stamp_ns, both[:len(dampers)], both[len(dampers):]
     source = frame_id_of(data)
     if source != controller:  # refused by its sender, before any deserialising
         raise ForeignCommandError(f"from {source or 'an unnamed sender'!r}, not the controller {controller}",
@@ -49,14 +83,19 @@ def decode_command(data: bytes, wire: JointStateWire, controller: str,
         command = command_from_msg(JointStateWire.to_message(data))
     except (ValueError, RuntimeError) as exc:
         raise CommandRefusedError(str(exc)) from None
+    following = None
+    if command.actuation == SEMI_ACTIVE and command.dampers == (*dampers, *(f"{d}{NEXT_STEP_SUFFIX}" for d in dampers)):
+        n = len(dampers)
+        command, following = replace(command, dampers=dampers, coefficients=command.coefficients[:n]), \
+            np.array(command.coefficients[n:])
     if command.dampers != dampers:
         raise CommandRefusedError(f"dampers {command.dampers}, expected {dampers}")
     if command.actuation != actuation:
         raise CommandRefusedError(f"a {_KINDS[command.actuation]} to {actuation} dampers: the plant's actuation "
                                   f"is {actuation}, it takes a {_KINDS[actuation]}")
     if command.forces is None:
-        return command.stamp_ns, np.array(command.coefficients)
-    return command.stamp_ns, np.array(command.coefficients + command.forces)
+        return command.stamp_ns, np.array(command.coefficients), following
+    return command.stamp_ns, np.array(command.coefficients + command.forces), None
 
 
 def decode_road(data: bytes, wire: PathWire, road_node: str, dt_ns: int) -> DecodedPath:

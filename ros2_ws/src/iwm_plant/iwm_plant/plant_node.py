@@ -34,7 +34,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from iwm_core.control.law_ids import FORCE
+from iwm_core.control.law_ids import FORCE, SEMI_ACTIVE
 from iwm_core.errors import SimulationError
 from iwm_core.graph import (
     TOPIC_APPLIED,
@@ -91,8 +91,9 @@ class PlantNode(Node):
         super().__init__("iwm_plant", **kwargs)  # type: ignore[arg-type]
         self.cfg = declare_parameters(self)
         accept_integers(self, lambda: PARAMETERS)
-        config = node_plant_config(self.cfg.model, self.cfg.params_file, self.cfg.speed_kmh,
-                                   self.cfg.radial_force, self.cfg.dt, self.cfg.semi_active, self.cfg.actuation)
+        config = replace(node_plant_config(self.cfg.model, self.cfg.params_file, self.cfg.speed_kmh,
+                                           self.cfg.radial_force, self.cfg.dt, self.cfg.semi_active,
+                                           self.cfg.actuation), damper_lag_s=self.cfg.damper_lag_s)
         self.plant = Plant(config)
         self._start_kernel_load()
         self.model = config.model
@@ -167,6 +168,8 @@ class PlantNode(Node):
         self.counts.controller, self.counts.road = self.controller.name, self.road_peer.name
         self._command_wire = command_wire(self.model.damper_names, source=self.controller.name,
                                           actuation=self.cfg.actuation)
+        self._sequence_wire = command_wire(self.model.damper_names, source=self.controller.name, sequence=True) \
+            if self.cfg.actuation == SEMI_ACTIVE else None
         self._road_wire = road_wire(source=self.road_peer.name)
 
     def _start_kernel_load(self) -> None:
@@ -247,9 +250,10 @@ class PlantNode(Node):
         received_ns = time.monotonic_ns()
         newest = self.plant.steps if self.started else -1
         try:
-            stamp_ns, values = decode_command(data, self._command_wire, self.controller.name, self.model.damper_names,
-                                              self.cfg.actuation)
-            if not self.policy.accept(stamp_ns, values, newest):
+            stamp_ns, values, following = decode_command(data, self._command_wire, self.controller.name,
+                                                         self.model.damper_names, self.cfg.actuation,
+                                                         self._sequence_wire)
+            if not self.policy.accept(stamp_ns, values, newest, following):
                 return  # a repeat or an older answer than the one in force
         except CommandRefusedError as exc:
             if isinstance(exc, ForeignCommandError):
@@ -297,6 +301,7 @@ class PlantNode(Node):
             self.get_logger().error(f"{exc}; plant stopped")
             return
         self.policy.taken(k, step.z1)
+        self.counts.predicted += step.predicted
         self.progress_ns = start_ns
         self.reoffers_this_step = 0
         done = bool(self.cfg.duration) and self.plant.time >= self.cfg.duration - 1e-12

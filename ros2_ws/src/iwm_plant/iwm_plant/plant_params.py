@@ -26,6 +26,7 @@ class PlantNodeConfig:
     command_timeout: float  # s of sim time
     semi_active: bool  # damper ranges of dampers.yaml (else the passive model only)
     actuation: str  # semi-active dampers, or force: passive dampers beside ideal actuators
+    damper_lag_s: float  # s, the dampers' first-order response time (0: ideal)
     clock_every: int  # steps between /clock messages
     record_every: int  # steps per message of the recorded streams (iwm/outputs, iwm/applied)
     wait_subscribers: int  # outputs subscribers needed before the first step
@@ -50,6 +51,9 @@ PARAMETERS = (
     Param("actuation", SEMI_ACTIVE, "what a damper slot is: semi-active (commanded a coefficient) or force (a passive "
                                     "damper beside an ideal actuator, commanded a coefficient and a force: the "
                                     "hybrid-ideal law's plant)", choices=ACTUATIONS),
+    Param("damper_lag_s", 0.0, "the dampers' first-order response time: the coefficient applied follows the command "
+                               "with this time constant (s; 0: ideal; an MR damper settles in about 5-15 ms)",
+          range=(0.0, 1.0)),
     Param("wait_subscribers", 0, "start only once the outputs have this many subscribers (1: a recorder)",
           range=(0, 100)),
     Param("wait_controller", True, "start only once a controller (publishing commands, subscribed to states) "

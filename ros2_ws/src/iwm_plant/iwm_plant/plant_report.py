@@ -25,6 +25,7 @@ class PlantCounts:
     road_refused: int = 0
     refused_by_source: dict[str, int] = field(default_factory=dict)  # commands refused, by sender
     reoffers: int = 0
+    predicted: int = 0  # late steps covered by the older answer's prediction of them
     controller: str = ""
     road: str = ""
     foreign: tuple[str, ...] = ()
@@ -45,6 +46,7 @@ def report_entries(name: str, window: TimingReport, total: TimingReport, counts:
     return [(int(window.level), f"{name}{WINDOW_REPORT}", window.message, name, window.key_values()),
             (level, f"{name}{WHOLE_RUN_REPORT}", message, name,
              [*total.key_values(), ("road chunks refused", str(counts.road_refused)),
+              ("late steps on a prediction", str(counts.predicted)),
               *((f"published {topic}", str(n)) for topic, n in counts.published.items()),
               ("cpu (% of a core)", f"{cpu:.0f}"), ("finished", str(finished)), ("failed", failed),
               ("final", str(final)),

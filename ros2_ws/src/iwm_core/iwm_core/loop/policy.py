@@ -12,7 +12,9 @@ callbacks wrote. The rules:
 - **Age.** The command applied at step k answers state j: its age is k + 1 - j steps
   (1 = the answer to the state just before, "fresh"); 0 when no command has arrived yet.
 - **Hold and fail-safe.** The newest accepted command is held while its age is within
-  1 + ``command_timeout_steps``; beyond that the dampers go passive (fail-safe). In real
+  1 + ``command_timeout_steps``; beyond that the dampers go passive (fail-safe). A command
+  that also names the next step's coefficients (a full-state law's prediction) has those
+  applied at age 2, when the next answer is late (``Step.predicted``). In real
   time, ``stall_timeout_ns`` of wall time on the fail-safe loses the controller.
 - **Road.** A step needs the road samples of k and k+1. Lockstep waits for them; real
   time holds the last height (counted) and loses the road after ``road_timeout_steps``
@@ -60,6 +62,7 @@ class Step:
     age: int  # steps (NO_COMMAND: none yet)
     fail_safe: bool  # the passive coefficients replace the command
     road_hold: bool  # a road sample was missing: the last height is held
+    predicted: bool = False  # a late answer covered by the older answer's prediction of this step
 
     def timing(self, lateness_ns: int) -> tuple[float, ...]:
         """The step's entries on iwm/applied after the dampers, in ``APPLIED_TIMING_ENTRIES``
@@ -78,6 +81,7 @@ class StepPolicy:
         self.passive = np.array(passive, dtype=float)
         self.command = self.passive.copy()
         self.command_step: int | None = None  # the state the command in force answers
+        self.following: NDArray[np.float64] | None = None  # its prediction of the step after, if it gave one
         self.road = RoadBuffer(config.dt_ns)
         self.last_height = 0.0  # m, the height the last step ended on
         self.lost: str | None = None
@@ -94,10 +98,13 @@ class StepPolicy:
                                    c.road_timeout_steps if road_timeout_steps is None else road_timeout_steps,
                                    c.stall_timeout_ns if stall_timeout_ns is None else stall_timeout_ns, c.lockstep)
 
-    def accept(self, stamp_ns: int, values: NDArray[np.float64], newest_state: int) -> bool:
+    def accept(self, stamp_ns: int, values: NDArray[np.float64], newest_state: int,
+               following: NDArray[np.float64] | None = None) -> bool:
         """Take a command answering the state stamped ``stamp_ns`` (``newest_state``: the
-        newest state published, -1 before the first). True when it is now the command in
-        force; False for a repeat or an older answer. Raises CommandRefusedError."""
+        newest state published, -1 before the first), with its coefficients for the step
+        after (``following``, a full-state law's prediction) if it gives them. True when it
+        is now the command in force; False for a repeat or an older answer. Raises
+        CommandRefusedError."""
         step, off_grid = divmod(stamp_ns, self.config.dt_ns)
         if off_grid:
             raise CommandRefusedError(f"stamp {stamp_ns} ns is not on the {self.config.dt_ns} ns step grid")
@@ -105,12 +112,13 @@ class StepPolicy:
             raise CommandRefusedError(f"stamp of step {step} answers no state published yet (newest {newest_state})")
         if step < newest_state - self.config.command_timeout_steps:
             raise CommandRefusedError(f"stale: answers step {step}, newest state {newest_state}")
-        if not np.all(np.isfinite(values)):
+        if not np.all(np.isfinite(values)) or (following is not None and not np.all(np.isfinite(following))):
             raise CommandRefusedError("non-finite coefficient")
         if self.command_step is not None and step <= self.command_step:
             return False
         self.command[:] = values
         self.command_step = step
+        self.following = None if following is None else np.array(following, dtype=float)
         return True
 
     def answered(self, k: int) -> bool:
@@ -152,6 +160,8 @@ class StepPolicy:
             self.lost = (f"controller lost: no fresh command since t = {began:.3f} s of sim time (passive for "
                          f"{(now_ns - self._fail_safe_since[1]) * 1e-9:.1f} s of wall time)")
             return None
+        if not fail_safe and age == 2 and self.following is not None:
+            return Step(z0, z1, self.following, age, False, road_hold, predicted=True)
         return Step(z0, z1, self.passive if fail_safe else self.command, age, fail_safe, road_hold)
 
     def taken(self, k: int, z1: float) -> None:

@@ -150,6 +150,8 @@ def design_values(config: PlantConfig) -> dict[str, float]:
     for i, name in enumerate(config.model.damper_names):
         values |= {f"dampers.{name}.c_min": limits.c_min[i], f"dampers.{name}.c_max": limits.c_max[i],
                    f"dampers.{name}.f_max": limits.f_max[i]}
+    if config.damper_lag_s:
+        values["dampers.lag_s"] = config.damper_lag_s
     if config.srm is not None:
         values |= {f"motor.{key}": float(getattr(config.srm, key)) for key in SRM_OVERRIDE_KEYS
                    if hasattr(config.srm, key)}
