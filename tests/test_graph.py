@@ -6,6 +6,7 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
@@ -48,10 +49,12 @@ def run_plant(executor: EventsExecutor, plant: PlantNode, timeout: float) -> Non
 
 
 def _graph(context: Context, plant_params: list[Parameter], controller: str | None, duration: float,
-           road: str = "C", every_node: tuple[Parameter, ...] = ()) -> tuple[EventsExecutor, PlantNode, list[Node]]:
+           road: str = "C", every_node: tuple[Parameter, ...] = (), road_params: tuple[Parameter, ...] = ()
+           ) -> tuple[EventsExecutor, PlantNode, list[Node]]:
     executor = EventsExecutor(context=context)
     road_node = RoadNode(context=context, parameter_overrides=[
-        Parameter("road", value=road), Parameter("duration", value=duration), Parameter("seed", value=3), *every_node])
+        Parameter("road", value=road), Parameter("duration", value=duration), Parameter("seed", value=3), *every_node,
+        *road_params])
     plant = PlantNode(context=context, parameter_overrides=[Parameter("duration", value=duration), *plant_params,
                                                             *every_node])
     nodes: list[Node] = [road_node, plant]
@@ -75,6 +78,28 @@ def test_lockstep_graph_reproduces_the_offline_run_exactly(context: Context) -> 
             n.destroy_node()
         executor.shutdown()
     np.testing.assert_allclose(online, _offline_rms("hybrid", duration), rtol=1e-12)
+
+
+@pytest.mark.parametrize("controller", ["preview", "clipped-optimal"])
+def test_lockstep_graph_of_a_full_state_law_reproduces_the_offline_run(context: Context, controller: str) -> None:
+    # the preview law reads the road node's look-ahead sensor (15 m: the law's 0.5 s is 8.3 m);
+    # both full-state laws send the next step's command beside this one's (never applied in lockstep)
+    duration = 1.0
+    executor, plant, nodes = _graph(context, [Parameter("mode", value="lockstep")], controller, duration,
+                                    road_params=(Parameter("preview_m", value=15.0),))
+    controller_node = nodes[2]
+    assert isinstance(controller_node, ControllerNode)
+    try:
+        run_plant(executor, plant, timeout=60.0)
+        assert plant.finished and plant.failed is None
+        online = plant.rms.value().as_array()
+        assert controller_node.short_preview == 0 and plant.counts.predicted == 0
+        assert controller_node.ahead.strips > 0 or controller == "clipped-optimal"
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        executor.shutdown()
+    np.testing.assert_allclose(online, _offline_rms(controller, duration), rtol=1e-9)
 
 
 def test_realtime_plant_without_controller_falls_back_to_passive(context: Context) -> None:

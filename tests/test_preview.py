@@ -190,3 +190,25 @@ def test_preview_weights_refuse_bad_values() -> None:
         PreviewWeights(preview_s=5.0)
     with pytest.raises(ConfigError, match="preview_r"):
         PreviewWeights(r=0.0)
+
+
+def test_the_controllers_window_of_the_sensed_road() -> None:
+    from iwm_core.loop.road_ahead import AheadBuffer
+
+    dt_ns = 1_000_000
+    buffer = AheadBuffer(dt_ns, keep_steps=10)
+    heights, whole = buffer.window(0, 3)
+    assert not whole and list(heights) == [0.0, 0.0, 0.0]  # nothing sensed yet
+    assert buffer.add(np.arange(0, 5, dtype=np.int64) * dt_ns, np.arange(5.0))
+    assert buffer.add(np.arange(3, 8, dtype=np.int64) * dt_ns, np.arange(3.0, 8.0))  # overlapping: the new part
+    heights, whole = buffer.window(2, 4)
+    assert whole and list(heights) == [2.0, 3.0, 4.0, 5.0]
+    heights, whole = buffer.window(6, 4)
+    assert not whole and list(heights) == [6.0, 7.0, 7.0, 7.0]  # past the sensed: the last height held
+    assert not buffer.add(np.arange(20, 22, dtype=np.int64) * dt_ns, np.zeros(2))  # a gap
+    assert not buffer.add(np.array([8 * dt_ns + 1]), np.zeros(1))  # off the grid
+    assert not buffer.add(np.array([8 * dt_ns]), np.array([np.nan]))
+    assert buffer.refused == 3
+    for k in range(8, 60):
+        assert buffer.add(np.array([k * dt_ns]), np.array([float(k)]))
+    assert list(buffer.window(55, 3)[0]) == [55.0, 56.0, 57.0] and buffer.first > 0  # passed road dropped

@@ -13,6 +13,12 @@ non-finite state is refused with a throttled warning and counted (no command ans
 the plant holds the last one, then its watchdog goes passive). Counters go to
 /diagnostics at 1 Hz and once more when the node stops.
 
+Beyond the paper: the full-state laws (clipped-optimal, preview) also send the next step's
+coefficients, at the state they predict (entries ``<damper>@next``), which the plant applies
+when the next answer is late; the preview law reads the look-ahead sensor's strips on
+``iwm/road_ahead`` (the road node's ``preview_m``) and counts the states it answered with a
+window shorter than its horizon (the last sensed height held past what was seen).
+
 Run-time changes of the law and gains are taken together: the parameters of one request
 (or of a burst of requests) are applied as one change, before the next state is answered,
 and the configuration on ``iwm/config`` is published once it is in force.
@@ -27,23 +33,36 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Path as PathMsg
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 from iwm_core.bag.cdr import frame_id_of
 from iwm_core.control.gains import GAIN_RANGE, ControllerGains, default_gains_file, load_gains, make_control
-from iwm_core.control.law_ids import GAIN_NAMES, LAW_IDS, SEMI_ACTIVE, actuation_of
+from iwm_core.control.law_ids import GAIN_NAMES, LAW_IDS, PREVIEW, SEMI_ACTIVE, SEQUENCE_LAWS, actuation_of
 from iwm_core.errors import ConfigError
-from iwm_core.graph import CONTROLLER_REPORT, TOPIC_COMMAND, TOPIC_DIAGNOSTICS, TOPIC_STATE
+from iwm_core.graph import CONTROLLER_REPORT, TOPIC_COMMAND, TOPIC_DIAGNOSTICS, TOPIC_ROAD_AHEAD, TOPIC_STATE
 from iwm_core.lazy import lazy_module
+from iwm_core.loop.road_ahead import AheadBuffer
 from iwm_core.physics.plant import KernelArrays
 from iwm_core.physics.scenario import design_values, node_plant_config
 from iwm_msgs_py.configuration import ConfigurationPublisher
-from iwm_msgs_py.interfaces import CONTROL_QOS, DIAGNOSTICS_QOS, STREAM_QOS, command_wire, state_from_msg, state_wire
+from iwm_msgs_py.interfaces import (
+    CONTROL_QOS,
+    DIAGNOSTICS_QOS,
+    ROAD_QOS,
+    STREAM_QOS,
+    command_wire,
+    road_from_msg,
+    road_wire,
+    state_from_msg,
+    state_wire,
+)
 from iwm_msgs_py.node.params import (
     Param,
     accept_integers,
@@ -144,9 +163,20 @@ class ControllerNode(Node):
         self._state_wire = state_wire(self.bodies, source=self.plant_name)
         self._command_wire = command_wire(self.dampers, source=self.get_fully_qualified_name(),
                                           actuation=self.actuation)
+        self._sequence_wire = command_wire(self.dampers, source=self.get_fully_qualified_name(), sequence=True)
+        self.out_next = np.zeros(len(self.dampers))  # N s/m, a full-state law's next step
+        self.ff, self.ff_next = np.zeros(len(self.dampers)), np.zeros(len(self.dampers))  # N, the road-ahead term
+        self.dt_ns = int(round(config.dt * 1e9))
+        self.ahead = AheadBuffer(self.dt_ns, keep_steps=1000)
+        self.short_preview = 0  # states answered with less of the road ahead than the law's horizon
+        self._road_ahead_wire = road_wire()
+        self.create_subscription(PathMsg, TOPIC_ROAD_AHEAD, self._on_road_ahead, ROAD_QOS, raw=True)
         # load the compiled law now, not on the first state (hundreds of ms)
         laws.command_dampers(self.control.law, self.gains, self._x, self._v, 0.0, self.idx, self.passive,
-                             self.c_min, self.c_max, self.out, self.push)
+                             self.c_min, self.c_max, self.out, self.push, self.ff)
+        if self.control.law in SEQUENCE_LAWS:
+            laws.command_next(self.control.law, self.gains, self._x, self._v, 0.0, 0.0, self.idx, self.passive,
+                              self.c_min, self.c_max, self.out, self.ff_next, self.out_next)
         self.commands = 0
         self.refused = 0
         self.refused_by_source: dict[str, int] = {}
@@ -211,10 +241,16 @@ class ControllerNode(Node):
             self._warn_state(f"state refused: {exc}")
             return
         z = z if np.isfinite(z) else 0.0  # the plant sends NaN when it has no road sample
-        laws.command_dampers(self.control.law, self.gains, self._x, self._v, z, self.idx, self.passive,
-                             self.c_min, self.c_max, self.out, self.push)
+        law = self.control.law
+        z_next = self._road_ahead(stamp_ns // self.dt_ns, z) if law == PREVIEW else z
+        laws.command_dampers(law, self.gains, self._x, self._v, z, self.idx, self.passive,
+                             self.c_min, self.c_max, self.out, self.push, self.ff)
         try:
-            if self.actuation == SEMI_ACTIVE:
+            if law in SEQUENCE_LAWS and self.actuation == SEMI_ACTIVE:
+                laws.command_next(law, self.gains, self._x, self._v, z, z_next, self.idx, self.passive, self.c_min,
+                                  self.c_max, self.out, self.ff_next, self.out_next)
+                data = self._sequence_wire.encode(stamp_ns, effort=np.concatenate([self.out, self.out_next]))
+            elif self.actuation == SEMI_ACTIVE:
                 data = self._command_wire.encode(stamp_ns, effort=self.out)
             else:
                 data = self._command_wire.encode(stamp_ns, position=self.out, effort=self.push)
@@ -222,6 +258,35 @@ class ControllerNode(Node):
         except InvalidHandle:  # the EventsExecutor may still deliver a state to a node it destroyed
             return
         self.commands += 1
+
+    def _road_ahead(self, step: int, z: float) -> float:
+        """The preview law's road-ahead terms for this step and the next into ``ff``/``ff_next``;
+        returns the sensed height at the next step."""
+        weights = self.control.heights
+        assert weights is not None
+        window, whole = self.ahead.window(step, weights.shape[1] + 1)
+        if not whole:
+            self.short_preview += 1
+            if self.ahead.heights.size == 0:
+                window = np.full(window.size, z)  # nothing sensed yet: a flat road at the wheel's height
+        np.dot(weights, window[:-1], out=self.ff)
+        np.dot(weights, window[1:], out=self.ff_next)
+        return float(window[1])
+
+    def _on_road_ahead(self, data: bytes) -> None:
+        decoded = self._road_ahead_wire.decode(data)
+        if decoded is None:
+            try:
+                chunk = road_from_msg(deserialize_message(data, PathMsg), self.dt_ns)
+            except (ValueError, RuntimeError) as exc:
+                self.ahead.refused += 1
+                self._warn_state(f"road ahead refused: {exc}")
+                return
+            times, heights = np.array(chunk.times_ns, np.int64), np.array(chunk.heights, float)
+        else:
+            times, heights = decoded.times_ns, decoded.heights
+        if not self.ahead.add(times, heights):
+            self._warn_state("road ahead refused: off the step grid, not finite or after a gap")
 
     # -- run-time parameters: checked all together, applied between two states ------------
     def _gains_from_parameters(self) -> ControllerGains:
@@ -287,6 +352,7 @@ class ControllerNode(Node):
         entry = (1 if self.refused else 0, f"{name}{CONTROLLER_REPORT}", message or "ok", name, [
             ("law", self.cfg.controller), *((f"{n} (N s/m)", f"{getattr(self.gain_values, n):g}") for n in GAIN_NAMES),
             ("parameter changes", str(self.changes)), ("bound plant", self.plant_name),
+            ("road ahead strips", str(self.ahead.strips)), ("states with a short preview", str(self.short_preview)),
             (f"published {self.publisher.topic_name}", str(self.commands)), ("states refused", str(self.refused)),
             ("refused states by sender", ", ".join(f"{s or '(unnamed)'} {n}"
                                                    for s, n in sorted(self.refused_by_source.items())))])

@@ -14,6 +14,12 @@ goes out at start: with 10 s, a road node at normal priority beside 8 busy proce
 Every chunk stays latched (transient local, the whole profile
 up to MAX_LATCHED_CHUNKS): a plant started against a running road node receives the road
 from its first sample, and a plant already running drops the repeats it has stepped past.
+
+Beyond the paper, the road node is also the look-ahead sensor of the preview law: with
+``preview_m`` > 0 it publishes on ``iwm/road_ahead`` what a sensor ``preview_m`` metres long
+sees ahead of the wheel (``physics.preview_sensor``: its grid, height noise and position
+error), as strips of the sensed heights entering the window, one at start and one each time
+the plant's clock passes a sensor frame (``preview_rate``), never beyond the window.
 """
 
 from __future__ import annotations
@@ -30,11 +36,12 @@ from rosgraph_msgs.msg import Clock
 
 from iwm_core.bag.cdr import stamp_ns
 from iwm_core.errors import ConfigError
-from iwm_core.graph import ROAD_REPORT, TOPIC_CLOCK, TOPIC_DIAGNOSTICS, TOPIC_ROAD
+from iwm_core.graph import ROAD_REPORT, TOPIC_CLOCK, TOPIC_DIAGNOSTICS, TOPIC_ROAD, TOPIC_ROAD_AHEAD
+from iwm_core.physics.preview_sensor import PreviewSensor, sensed_heights
 from iwm_core.physics.roads import drive_profile
 from iwm_core.physics.scenario import ROADS, Scenario
 from iwm_msgs_py.configuration import ConfigurationPublisher
-from iwm_msgs_py.interfaces import CONTROL_QOS, DIAGNOSTICS_QOS, road_qos, road_wire
+from iwm_msgs_py.interfaces import CONTROL_QOS, DIAGNOSTICS_QOS, road_ahead_qos, road_qos, road_wire
 from iwm_msgs_py.node.params import Param, ParameterError, accept_integers, declare, help_text, parameter_types
 from iwm_msgs_py.node.shared_params import DT, SPEED_KMH
 from iwm_msgs_py.node.spin import StopRequest, run_node
@@ -52,6 +59,11 @@ class RoadNodeConfig:
     dt: float
     preview: float  # s
     chunk: float  # s
+    preview_m: float  # m the look-ahead sensor sees (0: none)
+    preview_spacing: int  # its grid, in steps of road
+    preview_noise_m: float  # m RMS height error per grid point
+    preview_offset_m: float  # m, the profile's position error
+    preview_rate: float  # Hz, sensor frames (at most the plant's clock rate)
 
 
 PARAMETERS = (
@@ -63,6 +75,14 @@ PARAMETERS = (
     Param("preview", 3600.0, "road published ahead of the plant's sim time (s; the default sends the whole road "
                               "of a run up to an hour at start)", range=(0.002, 3600.0)),
     Param("chunk", 0.1, "seconds of road per message (s)", range=(0.001, 10.0)),
+    Param("preview_m", 0.0, "the look-ahead sensor for the preview law: metres of road it sees ahead of the wheel, "
+                            "published on iwm/road_ahead (m; 0: no sensor)", range=(0.0, 100.0)),
+    Param("preview_spacing", 1, "the sensor's grid: a point every N steps of road (1 step = speed * dt)",
+          range=(1, 1000)),
+    Param("preview_noise_m", 0.0, "RMS height error of each sensed point (m)", range=(0.0, 0.1)),
+    Param("preview_offset_m", 0.0, "the sensed profile's position error along the road (m)", range=(-10.0, 10.0)),
+    Param("preview_rate", 100.0, "sensor frames per second of sim time, paced by the plant's clock (Hz)",
+          range=(1.0, 1000.0)),
 )
 SUMMARY = ("Road node: synthesises an ISO 8608 profile once and publishes it ahead of the plant as "
            "latched nav_msgs/Path chunks, the whole profile kept for plants that join later.")
@@ -118,10 +138,16 @@ class RoadNode(Node):
         self.create_timer(1.0, self._report, clock=RosClock(clock_type=ClockType.STEADY_TIME))
         self.create_subscription(Clock, TOPIC_CLOCK, self._on_clock, CONTROL_QOS, raw=True)
         self._publish_up_to(self.preview_steps + 1)
+        self.sensor = SensorStrips(self, scenario.speed, self.cfg, self.heights) if self.cfg.preview_m > 0 else None
+        if self.sensor is not None:
+            self.sensor.publish_until(0)
         segments = scenario.drive()
         self.configuration = ConfigurationPublisher(self, lambda: {
             "road.segments": ", ".join(f"{s.road_class} {s.duration:g} s" for s in segments),
-            "road.samples": int(self.heights.size), "road.rms_height": float(np.sqrt(np.mean(self.heights ** 2)))})
+            "road.samples": int(self.heights.size), "road.rms_height": float(np.sqrt(np.mean(self.heights ** 2))),
+            **({"sensor.preview_m": self.cfg.preview_m, "sensor.spacing_steps": self.cfg.preview_spacing,
+                "sensor.noise_m": self.cfg.preview_noise_m, "sensor.offset_m": self.cfg.preview_offset_m,
+                "sensor.rate_hz": self.cfg.preview_rate} if self.sensor is not None else {})})
         self.get_logger().info(f"road {self.cfg.road}, seed {self.cfg.seed}, {scenario.total_duration:g} s, "
                                f"{self.cfg.speed_kmh:g} km/h")
 
@@ -130,6 +156,8 @@ class RoadNode(Node):
         step = self._sim_step = stamp_ns(data) // self.dt_ns
         if self.published_until - step < self.preview_steps:
             self._publish_up_to(step + self.preview_steps + self.chunk_steps)
+        if self.sensor is not None:
+            self.sensor.publish_until(step)
 
     def _report(self) -> None:
         if not self.context.ok():
@@ -140,7 +168,8 @@ class RoadNode(Node):
                  [("road", self.cfg.road), ("seed", str(self.cfg.seed)),
                   (f"published {self.publisher.topic_name}", str(self.chunks_published)),
                   ("preview until (s)", f"{self.published_until * self.cfg.dt:.3f}"),
-                  ("ahead of sim time (s)", f"{ahead:.3f}")])
+                  ("ahead of sim time (s)", f"{ahead:.3f}"),
+                  *(self.sensor.key_values() if self.sensor is not None else [])])
         self.diagnostics_pub.publish(encode_diagnostic_array(self.get_clock().now().nanoseconds, [entry]))
 
     def _publish_up_to(self, end: int) -> None:
@@ -152,6 +181,45 @@ class RoadNode(Node):
             self.publisher.publish(self._wire.encode(times, self.distances[first:last], self.heights[first:last]))
             self.chunks_published += 1
             self.published_until = last
+
+
+class SensorStrips:
+    """The look-ahead sensor's output: the sensed road (``preview_sensor.sensed_heights``,
+    computed once) published in strips as its window moves, ``preview_m`` ahead of the step."""
+
+    def __init__(self, node: RoadNode, speed: float, cfg: RoadNodeConfig, heights: np.ndarray) -> None:
+        self.sensor = PreviewSensor(cfg.preview_m, cfg.preview_spacing, cfg.preview_noise_m, cfg.preview_offset_m,
+                                    seed=0)
+        self.window_steps = self.sensor.horizon_steps(speed, cfg.dt)
+        # the road past the run's end held, as an offline run sees it (a window at the last step reaches there)
+        self.heights = sensed_heights(heights, self.sensor, speed, cfg.dt, self.window_steps + 2)
+        self.distances = np.arange(self.heights.size, dtype=np.float64) * (cfg.dt * speed)
+        self.dt_ns = node.dt_ns
+        self.frame_steps = max(1, int(round(1.0 / (cfg.preview_rate * cfg.dt))))
+        self.until = 0  # exclusive step index published
+        self.frames = 0
+        self._next_frame = 0
+        depth = -(-self.window_steps // self.frame_steps) + 4  # a window's worth of strips, latched
+        self.publisher = node.create_publisher(PathMsg, TOPIC_ROAD_AHEAD, road_ahead_qos(depth))
+        self._wire = road_wire(source=node.get_fully_qualified_name())
+
+    def publish_until(self, step: int) -> None:
+        """The strip entering the window of the frame at ``step`` (none between frames)."""
+        if step < self._next_frame:
+            return
+        self._next_frame = (step // self.frame_steps + 1) * self.frame_steps
+        end = min(step + self.window_steps + 1, self.heights.size)
+        if end <= self.until:
+            return
+        times = np.arange(self.until, end, dtype=np.int64) * self.dt_ns
+        self.publisher.publish(self._wire.encode(times, self.distances[self.until:end], self.heights[self.until:end]))
+        self.until = end
+        self.frames += 1
+
+    def key_values(self) -> list[tuple[str, str]]:
+        return [(f"published {self.publisher.topic_name}", str(self.frames)),
+                ("sensor window (m)", f"{self.sensor.preview_m:g}"),
+                ("sensed until (s)", f"{self.until * self.dt_ns * 1e-9:.3f}")]
 
 
 def _exit(node: Node, _stop: StopRequest) -> int:
