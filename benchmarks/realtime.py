@@ -3,7 +3,10 @@ them, DURATION s of sim time (default 60), figures from the plant's own counters
 the bag; quiet, and beside a load of normal-priority busy processes (and a disk writer).
 
     python benchmarks/realtime.py [--duration 60] [--runs 1] [--load 0 4 8] [--no-disk] [--rogue='ARGS']
-                                  [--foxglove] [--plant-args ...]
+                                  [--foxglove] [--controller LAW] [--plant-args ...]
+
+``--controller preview`` runs the preview law, its road node a look-ahead sensor of
+``PREVIEW_M`` m (the law's 0.5 s is 8.3 m at 60 km/h; a frame every 10 steps comes on top).
 
 Each ``--load N`` is one condition: N busy processes (``benchmarks/load.py``), plus a process
 writing to disk unless ``--no-disk`` (N = 0: a quiet machine). Prints, per run: real-time
@@ -41,6 +44,7 @@ from tests.foxglove_client import Client, free_port
 TOP = Path(__file__).resolve().parents[1]
 INSTALL = TOP / "ros2_ws" / "install"
 DESIGN = INSTALL / "iwm_core" / "share" / "iwm_core" / "config" / "paper_table3.yaml"
+PREVIEW_M = 10.0  # m, the road node's sensor for --controller preview
 TICK = os.sysconf("SC_CLK_TCK")
 
 
@@ -57,20 +61,23 @@ def cpu_seconds(pid: int) -> float:
 
 
 def run(duration: float, load: int, disk: bool, plant_args: list[str], workdir: Path, rt: bool = True,
-        rogue: list[str] | None = None, disk_rate: float = DISK_RATE, foxglove: bool = False) -> dict[str, object]:
+        rogue: list[str] | None = None, disk_rate: float = DISK_RATE, foxglove: bool = False,
+        controller: str = "hybrid") -> dict[str, object]:
     bag = workdir / f"realtime_load{load}_{time.time_ns()}"  # a bag folder
     env = graph_environment(60 + load)
     quiet = ["--log-level", "warn"]
     no_rt = [] if rt else ["-p", "rt_priority:=0"]
     segment = f"{duration / 3:.6g}"
     with Load(load, disk and load > 0, disk_rate) as running:
-        result = _run(duration, load, bag, env, quiet, no_rt, segment, plant_args, workdir, rt, rogue, foxglove)
+        result = _run(duration, load, bag, env, quiet, no_rt, segment, plant_args, workdir, rt, rogue, foxglove,
+                      controller)
     return {**result, "disk": disk and load > 0, "load_text": running.describe()}
 
 
 def _run(duration: float, load: int, bag: Path, env: dict[str, str], quiet: list[str], no_rt: list[str],
          segment: str, plant_args: list[str], workdir: Path, rt: bool, rogue: list[str] | None,
-         foxglove: bool = False) -> dict[str, object]:
+         foxglove: bool = False, controller: str = "hybrid") -> dict[str, object]:
+    sensor = ["-p", f"preview_m:={PREVIEW_M}"] if controller == "preview" else []
     hostile = subprocess.Popen([sys.executable, str(Path(__file__).with_name("rogue.py")), *rogue], env=env,
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) if rogue is not None else None
     port = free_port() if foxglove else 0
@@ -82,9 +89,10 @@ def _run(duration: float, load: int, bag: Path, env: dict[str, str], quiet: list
                                       "-p", f"foxglove:={port}", *quiet], env=env, cwd=workdir),
         "road": subprocess.Popen([exe("iwm_road", "road_node"), "--ros-args", "--params-file",
                                   str(INSTALL / "iwm_road/share/iwm_road/config/road.yaml"),
-                                  "-p", f"duration:={segment}", *quiet], env=env, cwd=workdir),
+                                  "-p", f"duration:={segment}", *sensor, *quiet], env=env, cwd=workdir),
         "controller": subprocess.Popen([exe("iwm_controller", "controller_node"), "--ros-args",
-                                        "-p", f"params_file:={DESIGN}", *no_rt, *quiet], env=env, cwd=workdir),
+                                        "-p", f"params_file:={DESIGN}", "-p", f"controller:={controller}", *no_rt,
+                                        *quiet], env=env, cwd=workdir),
     }
     plant = subprocess.Popen([exe("iwm_plant", "plant_node"), "--ros-args", "-p", f"duration:={duration}",
                               "-p", "wait_subscribers:=1", "-p", f"params_file:={DESIGN}", *no_rt, *plant_args],
@@ -115,7 +123,7 @@ def _run(duration: float, load: int, bag: Path, env: dict[str, str], quiet: list
     # the plant's CPU: children's times are gone once it exited, so read its own summary instead
     cpu = {name: 100 * (end_cpu[name] - start_cpu[name]) / t_run for name in others}
     offline = subprocess.run([exe("iwm_core", "simulate"), "--model", "dva", "--road", "drive", "--duration", segment,
-                              "--seed", "1", "--params", str(DESIGN), "--controller", "hybrid", "--json"],
+                              "--seed", "1", "--params", str(DESIGN), "--controller", controller, "--json"],
                              capture_output=True, text=True, check=True)
     return {"bag": bag, "plant_stderr": plant_err, "plant_status": plant.returncode, "cpu": cpu,
             "wall": t_run, "load": load, "rt": rt, "rogue": rogue, "offline": json.loads(offline.stdout),
@@ -219,6 +227,8 @@ def main() -> None:
     p.add_argument("--foxglove", action="store_true",
                    help="the recorder serves the live view (-p foxglove:=PORT) to a client connected all run")
     p.add_argument("--keep", type=Path, default=None, metavar="DIR", help="keep the bags in DIR")
+    p.add_argument("--controller", default="hybrid", metavar="LAW",
+                   help="the controller's law (default hybrid; preview: the road node a look-ahead sensor too)")
     p.add_argument("--plant-args", nargs=argparse.REMAINDER, default=[], help="extra plant --ros-args")
     args = p.parse_args()
     rogue = None if args.rogue is None else shlex.split(args.rogue)
@@ -230,7 +240,7 @@ def main() -> None:
             for _ in range(args.runs):
                 rows.append(report(run(args.duration, load, not args.no_disk, args.plant_args, workdir.resolve(),
                                        rt=not args.no_rt, rogue=rogue, disk_rate=args.disk_rate,
-                                       foxglove=args.foxglove)))
+                                       foxglove=args.foxglove, controller=args.controller)))
     summary(rows)
 
 

@@ -98,6 +98,7 @@ class ControllerNodeConfig:
     rt_priority: int  # SCHED_FIFO priority, 0 = normal scheduling
     cpu: int  # CPU to pin to, -1 = any
     plant_node: str  # the node whose states are answered (resolved in the controller's namespace)
+    road_node: str  # the node whose look-ahead sensor the preview law reads
 
 
 PARAMETERS = (
@@ -109,6 +110,8 @@ PARAMETERS = (
     RT_PRIORITY, CPU,
     Param("plant_node", "iwm_plant", "the node whose states are answered (its name, resolved in the controller's "
                                      "namespace); states from any other sender are refused and reported"),
+    Param("road_node", "iwm_road", "the node whose look-ahead sensor (iwm/road_ahead) the preview law reads (resolved "
+                                   "in the controller's namespace); strips from any other sender are refused"),
 )
 FLOOD_PER_S = 100.0  # refused states per second from one sender reported as a flood
 
@@ -169,7 +172,9 @@ class ControllerNode(Node):
         self.dt_ns = int(round(config.dt * 1e9))
         self.ahead = AheadBuffer(self.dt_ns, keep_steps=1000)
         self.short_preview = 0  # states answered with less of the road ahead than the law's horizon
-        self._road_ahead_wire = road_wire()
+        self.road_name = self.cfg.road_node if self.cfg.road_node.startswith("/") else \
+            f"{self.get_namespace().rstrip('/')}/{self.cfg.road_node}"
+        self._road_ahead_wire = road_wire(source=self.road_name)
         self.create_subscription(PathMsg, TOPIC_ROAD_AHEAD, self._on_road_ahead, ROAD_QOS, raw=True)
         # load the compiled law now, not on the first state (hundreds of ms)
         laws.command_dampers(self.control.law, self.gains, self._x, self._v, 0.0, self.idx, self.passive,
@@ -276,6 +281,12 @@ class ControllerNode(Node):
     def _on_road_ahead(self, data: bytes) -> None:
         decoded = self._road_ahead_wire.decode(data)
         if decoded is None:
+            source = frame_id_of(data)
+            if source != self.road_name:  # refused by its sender, before any deserialising
+                self.ahead.refused += 1
+                self._warn_state(f"road ahead refused: from {source or 'an unnamed sender'!r}, not the road node "
+                                 f"{self.road_name}")
+                return
             try:
                 chunk = road_from_msg(deserialize_message(data, PathMsg), self.dt_ns)
             except (ValueError, RuntimeError) as exc:

@@ -50,8 +50,8 @@ TOPIC_OUTPUTS = "iwm/outputs"
 TOPIC_COMMAND = "iwm/damper_command"
 TOPIC_ROAD = "iwm/road_preview"
 # what a look-ahead sensor sees of the road (beyond the paper): nav_msgs/Path strips of the
-# sensed heights as they come into its window, for the preview law (not recorded: they follow
-# from the road's seed and the sensor's parameters on iwm/config)
+# sensed heights as they come into its window, for the preview law (recorded: 10 poses a
+# strip at 100 Hz, what the law saw)
 TOPIC_ROAD_AHEAD = "iwm/road_ahead"
 TOPIC_APPLIED = "iwm/applied"
 TOPIC_CONFIG = "iwm/config"
@@ -63,7 +63,7 @@ BATCH_TYPE = "trajectory_msgs/msg/JointTrajectory"
 BATCHED_BEFORE = "sensor_msgs/msg/JointState"
 ALL_TOPICS = {TOPIC_CLOCK: "rosgraph_msgs/msg/Clock", TOPIC_STATE: "sensor_msgs/msg/JointState",
               TOPIC_OUTPUTS: BATCH_TYPE, TOPIC_COMMAND: "sensor_msgs/msg/JointState",
-              TOPIC_ROAD: "nav_msgs/msg/Path", TOPIC_APPLIED: BATCH_TYPE,
+              TOPIC_ROAD: "nav_msgs/msg/Path", TOPIC_ROAD_AHEAD: "nav_msgs/msg/Path", TOPIC_APPLIED: BATCH_TYPE,
               TOPIC_CONFIG: "diagnostic_msgs/msg/DiagnosticArray",
               TOPIC_DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
               TOPIC_PARAMETER_EVENTS: "rcl_interfaces/msg/ParameterEvent"}

@@ -71,6 +71,7 @@ from iwm_core.graph import (  # the contract's names, one source for the message
     TOPIC_COMMAND,
     TOPIC_CONFIG,
     TOPIC_ROAD,
+    TOPIC_ROAD_AHEAD,
     TOPIC_STATE,
 )
 
@@ -181,7 +182,7 @@ def message_class(msgtype: str) -> type:
 def record_qos_for(topic: str) -> QoSProfile:
     """The recorder's QoS for a topic: latched for the road and the configurations (to get
     what was sent before it started), deep for everything else."""
-    return ROAD_QOS if topic in (TOPIC_ROAD, TOPIC_CONFIG) else RECORD_QOS
+    return ROAD_QOS if topic in (TOPIC_ROAD, TOPIC_ROAD_AHEAD, TOPIC_CONFIG) else RECORD_QOS
 
 
 def to_time(nanoseconds: int) -> Time:
