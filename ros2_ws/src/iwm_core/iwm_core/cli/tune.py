@@ -1,6 +1,9 @@
 """``tune``: Pareto tuning of the hybrid skyhook/groundhook coefficients (paper eq. 36).
 
 ``--law hybrid`` (default) tunes the semi-active hybrid law (eq. 35, dissipative dampers);
+``--law preview`` the preview law's four weights for ``--preview`` s of road ahead (beyond the
+paper: a differential evolution of ``--evaluations`` runs, then the fresh-road check; it writes
+gains.yaml, the shipped gains with these weights, results.json and results.md);
 ``--law hybrid-ideal`` the ideal hybrid law (eq. 33's forces, actuators beside passive
 dampers), and reports the price of its figures: how often each actuator injects power,
 P(F v < 0), and its force RMS beside the passive dampers' on the same road.
@@ -97,9 +100,13 @@ def build_parser() -> CommandParser:
                    help="how the design is chosen: closest (to Table 5, default) or max-min")
     p.add_argument("--objectives", type=int, choices=(2, 4), default=4,
                    help="NSGA-II objectives: 4 (SMA, TD, SD, MGD; default) or 2 (eq. 36: SMA, TD)")
-    p.add_argument("--law", choices=("hybrid", "hybrid-ideal"), default="hybrid",
-                   help="the law tuned: hybrid (semi-active, eq. 35; default) or hybrid-ideal (force actuators, "
-                        "eq. 33)")
+    p.add_argument("--law", choices=("hybrid", "hybrid-ideal", "preview"), default="hybrid",
+                   help="the law tuned: hybrid (semi-active, eq. 35; default), hybrid-ideal (force actuators, "
+                        "eq. 33) or preview (the preview LQR's weights, beyond the paper)")
+    p.add_argument("--preview", type=bounded_float(0.0, 2.0, "s"), default=0.5, metavar="S",
+                   help="--law preview: seconds of road the law sees ahead, in [0, 2] (default 0.5)")
+    p.add_argument("--evaluations", type=bounded_int(20, 100_000), default=400,
+                   help="--law preview: runs of the weights' search, in [20, 100000] (default 400)")
     p.add_argument("--quiet", action="store_true")
     return p
 
@@ -407,9 +414,67 @@ def write_outputs(out: Path, t: TuneRun, res: dict[str, Any], runs: dict[str, Ru
     (out / "results.md").write_text(_markdown(t, res), encoding="utf-8")
 
 
+def _tune_preview(args: argparse.Namespace) -> dict[str, Any]:
+    """``--law preview``: the weights' search on the tuning road, its check on fresh roads, the files."""
+    from iwm_core.control.gains import PREVIEW_KEYS, load_gains, preview_control
+    from iwm_core.control.tuning import preview_search
+
+    design = read_flat_overrides(args.params) if args.params else paper.TABLE3
+    config = with_damper_limits(PlantConfig(apply_overrides(default_parameters("dva"), design),
+                                            load_srm_parameters(), args.speed / 3.6))
+    problem = TuningProblem(config, iso8608_profile("C", args.duration * config.speed, seed=args.seed),
+                            args.duration, load_limits())
+    phases = Phases("tune", args.quiet)
+    with phases.phase(f"passive reference, {args.duration:g} s of C road"):
+        passive = problem.passive()
+    with phases.phase(f"preview law, {args.preview:g} s ahead: its weights searched by the {args.rule} rule "
+                      f"(differential evolution, {args.evaluations} runs)"):
+        weights, improvement = preview_search(problem, passive, args.preview, evaluations=args.evaluations,
+                                              seed=args.seed, rule=args.rule,
+                                              progress=lambda done, total: phases.step(done, total, "runs"))
+    seeds = [args.seed + 1000 + i for i in range(args.check_seeds)]
+    with phases.phase(f"check on {len(seeds)} fresh roads of {args.check_duration:g} s"):
+        check = _check_on_fresh_roads(config, preview_control(config, weights), seeds, args.check_duration) \
+            if seeds else np.full(4, np.nan)
+    values = (weights.rho_td, weights.rho_sd, weights.rho_mgd, weights.r, weights.preview_s)
+    res = {"law": "preview", "rule": args.rule, "preview_s": args.preview, "tuning_road_s": args.duration,
+           "weights": dict(zip(PREVIEW_KEYS, map(float, values))),
+           "improvement": dict(zip(KEYS, map(float, improvement))), "check_seeds": seeds,
+           "check_duration_s": args.check_duration, "check_improvement": dict(zip(KEYS, map(float, check))),
+           "check_worst_ratio": float(rule_score(check[None], "closest")[0]) if seeds else None,
+           "command": " ".join(["tune", *sys.argv[1:]])}
+    shipped = load_gains()
+    body = {**{k: float(getattr(shipped, k)) for k in GAIN_NAMES},
+            **dict(zip(LQR_KEYS, (shipped.lqr.rho_td, shipped.lqr.rho_mgd, shipped.lqr.rho_sd, shipped.lqr.r))),
+            **{k: float(f"{v:.4g}") for k, v in res["weights"].items()}}
+    header = (f"# tune --law preview: the preview law's weights ({args.preview:g} s ahead) by the rule {args.rule}\n"
+              f"#   (written by: {res['command']}); the other gains are the shipped ones\n"
+              "# improvements against passive (%), tuning road: "
+              + ", ".join(f"{k} {v:.1f}" for k, v in res["improvement"].items())
+              + f"\n#   fresh seeds ({len(seeds)} C roads of {args.check_duration:g} s): "
+              + ", ".join(f"{k} {v:.1f}" for k, v in res["check_improvement"].items()) + "\n")
+    (args.out / "gains.yaml").write_text(header + yaml.safe_dump(body, sort_keys=False), encoding="utf-8")
+    (args.out / "results.json").write_text(json.dumps(jsonable(res), indent=2), encoding="utf-8")
+    lines = [f"Preview law, {args.preview:g} s of road ahead, weights " + ", ".join(
+        f"{k} {v:.4g}" for k, v in res["weights"].items() if k != "preview_s"), "",
+        "| road | SMA | TD | SD | MGD | worst ratio to Table 5 |", "|---|---|---|---|---|---|",
+        f"| tuning road ({args.duration:g} s, seed {args.seed}) | "
+        + " | ".join(f"{improvement[i]:.2f} %" for i in range(4))
+        + f" | {float(rule_score(improvement[None], 'closest')[0]):.3f} |"]
+    if seeds:
+        lines.append(f"| {len(seeds)} fresh roads of {args.check_duration:g} s | "
+                     + " | ".join(f"{check[i]:.2f} %" for i in range(4)) + f" | {res['check_worst_ratio']:.3f} |")
+    (args.out / "results.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    print("\n".join(lines))
+    return res
+
+
 def _main(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
     make_out_dir(args.out)
+    if args.law == "preview":
+        _tune_preview(args)
+        return 0
     t = compute(args)
     runs = tuning_road_runs(t)
     t = replace(t, actuators=actuator_report(t, runs))

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from iwm_core import paper
-from iwm_core.control.gains import lqr_vector
+from iwm_core.control.gains import PreviewWeights, lqr_vector, preview_control
 from iwm_core.control.law_ids import CLIPPED_OPTIMAL, GAIN_NAMES, HYBRID, HYBRID_IDEAL
 from iwm_core.control.lqr import LqrWeights
 from iwm_core.physics.limits import Limits
@@ -38,6 +38,7 @@ __all__ = [
     "choose_design",
     "clipped_optimal_search",
     "lqr_front",
+    "preview_search",
     "rule_score",
     "tune_hybrid",
 ]
@@ -352,6 +353,59 @@ def clipped_optimal_search(problem: TuningProblem, passive: Array, *, evaluation
     rms = np.concatenate(results)
     feasible = np.all(problem.constraints(rms) <= 0, axis=1) & np.all(np.isfinite(rms), axis=1)
     return ParetoFront(np.array(weights), rms, feasible, rms)
+
+
+PREVIEW_LOG_BOX = ((-2.0, 2.0), (-2.0, 2.0), (-2.0, 2.0), (-3.0, 1.0))  # log10 of rho_td, rho_sd, rho_mgd, r
+
+
+def preview_search(problem: TuningProblem, passive: Array, preview_s: float, *, evaluations: int = 400,
+                   seed: int = 1, rule: str = "closest", progress: Callable[[int, int], None] | None = None
+                   ) -> tuple[PreviewWeights, Array]:
+    """The preview law's four weights searched (differential evolution over their logarithms,
+    ``PREVIEW_LOG_BOX``) for a rule's best time-domain score on the tuning road, the law
+    seeing ``preview_s`` s of the road ahead.
+
+    Parameters
+    ----------
+    problem : TuningProblem
+        The tuning road, the semi-active design and the constraints.
+    passive : (4,) ndarray
+        The passive RMS.
+    preview_s : float
+        Preview time (s).
+    evaluations : int, default 400
+        Budget of runs (400 found the weights shipped, 43 s here).
+    seed : int, default 1
+        The search's seed.
+    rule : str, default "closest"
+        A rule of ``RULES``.
+    progress : callable, optional
+        Called after each generation with (evaluations so far, the budget).
+
+    Returns
+    -------
+    weights : PreviewWeights
+        The best weights found, with ``preview_s``.
+    improvement : (4,) ndarray
+        Their improvements (%) on the tuning road.
+    """
+    from iwm_core.optimize.baseline import run_differential_evolution
+
+    def weights_of(logs: Array) -> PreviewWeights:
+        w = 10.0 ** np.asarray(logs)
+        return PreviewWeights(rho_td=float(w[0]), rho_sd=float(w[1]), rho_mgd=float(w[2]), r=float(w[3]),
+                              preview_s=preview_s)
+
+    def objective(candidates: Array) -> tuple[Array, Array]:
+        rms = problem.simulate([preview_control(problem.config, weights_of(c)) for c in candidates])
+        return _rule_objective(problem, rms, passive, rule)
+
+    lower, upper = (np.array(bound) for bound in zip(*PREVIEW_LOG_BOX))
+    result = run_differential_evolution(objective, lower, upper, evaluations=evaluations, population=20, seed=seed,
+                                        progress=_counts_only(progress))
+    best = weights_of(result.best_x)
+    rms = problem.simulate([preview_control(problem.config, best)])[0]
+    return best, 100 * (1 - rms / passive)
 
 
 def best_all_round(problem: TuningProblem, passive: Array, *, evaluations: int = 2400, seed: int = 1,
