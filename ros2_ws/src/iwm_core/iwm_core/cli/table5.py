@@ -10,7 +10,8 @@ bound (the linearised plant, ideal actuators, full-state LQR closest to Table 5,
 2 min); the semi-active ceiling is ``ceiling``'s (one road, full preview, minutes).
 
 Beyond the paper, ``--preview S ...`` adds the preview law (dissipative: clipped to what each
-damper can give) seeing S s of road ahead, with its shipped weights, for each damper lag of
+damper can give) seeing S s of road ahead, with the weights tuned for S (``config/preview_weights.yaml``,
+``tune --law preview``; the shipped ones where none were), for each damper lag of
 ``--lag`` (s) and, with ``--noise M``, with M m RMS height error in the preview; ``--late P``
 adds each full-state law with a share P of the steps applying the answer to the step before
 (its prediction); ``--bound`` then also gives the ideal-actuator bound with each preview.
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -27,7 +29,7 @@ import numpy as np
 from iwm_core import paper
 from iwm_core.cli.common import CommandParser, Phases, bounded_float, bounded_int, jsonable, run_command
 from iwm_core.control.bounds import active_model, refine_closest, sweep_active
-from iwm_core.control.gains import default_gains_file, load_gains, make_control, preview_control
+from iwm_core.control.gains import default_gains_file, load_gains, make_control, preview_control, tuned_preview
 from iwm_core.control.tuning import PAPER_TARGET, rule_score
 from iwm_core.physics.parameters import apply_overrides, default_parameters
 from iwm_core.physics.plant import PlantConfig
@@ -53,12 +55,16 @@ def build_parser() -> CommandParser:
                                                         "the bound with each preview too)")
     p.add_argument("--preview", type=bounded_float(0.0, 2.0, "s"), nargs="+", default=[], metavar="S",
                    help="also the preview law seeing S s of road ahead, each in [0, 2] (default none)")
-    p.add_argument("--lag", type=bounded_float(0.0, 0.1, "s"), nargs="+", default=[0.0], metavar="S",
+    p.add_argument("--lag", type=bounded_float(0.0, 0.1, "s"), nargs="+", default=[0.0], metavar="S",  # 0 first
                    help="the dampers' first-order lag (s) of the preview rows, each in [0, 0.1] (default 0)")
     p.add_argument("--noise", type=bounded_float(0.0, 0.01, "m"), default=0.0, metavar="M",
                    help="also each preview row with M m RMS error in the previewed heights, in [0, 0.01] (default 0)")
     p.add_argument("--late", type=bounded_float(0.0, 0.5, ""), default=0.0, metavar="P",
                    help="also the full-state laws with a share P of late steps, in [0, 0.5] (default 0)")
+    p.add_argument("--plot", type=Path, metavar="FILE",
+                   help="with --preview: draw the worst ratio against the preview length (PNG)")
+    p.add_argument("--ceiling", type=bounded_float(0.0, 10.0, ""), metavar="R",
+                   help="the semi-active ceiling's worst ratio to draw on --plot (what `ceiling` prints)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--markdown", action="store_true", help="print the table as Markdown")
     p.add_argument("--quiet", action="store_true")
@@ -104,11 +110,15 @@ def compute(seeds: list[int], duration: float, bound: bool, phases: Phases, prev
     if bound:
         with phases.phase("the active H2 bound (linearised plant, stationary)"):
             model = active_model(params, srm, base.speed, "C")
-            _, improvement, ratio = refine_closest(model, sweep_active(model, samples=1500, seed=1), PAPER_TARGET)
+            weights, improvement, ratio = refine_closest(model, sweep_active(model, samples=1500, seed=1), PAPER_TARGET)
         result["active_bound"] = {"improvement": dict(zip(KEYS, map(float, improvement))), "worst_ratio": ratio}
-        for horizon in preview or []:
+        chain = [np.log10(weights), np.log10([0.158, 0.159, 1.06, 2.99])]
+        for horizon in sorted(preview or []):
+            tuned, _ = tuned_preview(horizon)
+            starts = [*chain, np.log10([tuned.rho_td, tuned.rho_sd, tuned.rho_mgd, tuned.r])]
             with phases.phase(f"the active bound with {horizon:g} s of preview (sampled linear plant)"):
-                imp, ratio = preview_bound(params, srm, base.speed, base.dt, horizon)
+                imp, ratio, logs = preview_bound(params, srm, base.speed, base.dt, horizon, starts)
+            chain = [chain[0], logs]
             result[f"active_bound_preview_{horizon:g}"] = {"improvement": dict(zip(KEYS, map(float, imp))),
                                                            "worst_ratio": ratio, "preview_s": horizon}
     return result
@@ -127,15 +137,17 @@ def _extra_runs(semi: PlantConfig, shipped: Any, preview: list[float], lags: lis
 
     runs: dict[str, tuple[str, PlantConfig, Control]] = {}
     for horizon in preview:
-        weights = replace(shipped.preview, preview_s=horizon)
+        weights, _ = tuned_preview(horizon)
         for lag in lags:
             config = replace(semi, damper_lag_s=lag)
             tag = f"preview {horizon:g} s, lag {lag * 1e3:g} ms"
-            runs[tag] = ("semi-active preview LQR, clipped", config, preview_control(config, weights))
+            lagged, tuned = tuned_preview(horizon, lag) if lag else (weights, True)
+            what = "semi-active preview LQR, clipped" + ("" if tuned else " (weights tuned without lag)")
+            runs[tag] = (what, config, preview_control(config, lagged))
             if noise > 0:
                 sensor = PreviewSensor(preview_m=horizon * semi.speed, noise_m=noise, seed=1)
                 runs[f"{tag}, noise {noise * 1e3:g} mm"] = ("with preview noise", config,
-                                                            preview_control(config, weights, sensor))
+                                                            preview_control(config, lagged, sensor))
         if late > 0:
             control = replace(preview_control(semi, weights), late_share=late, late_seed=1)
             runs[f"preview {horizon:g} s, {late * 100:g} % late"] = ("late steps: the prediction", semi, control)
@@ -145,10 +157,16 @@ def _extra_runs(semi: PlantConfig, shipped: Any, preview: list[float], lags: lis
     return runs
 
 
-def preview_bound(params: Any, srm: Any, speed: float, dt: float, horizon: float) -> tuple[Any, float]:
+def preview_bound(params: Any, srm: Any, speed: float, dt: float, horizon: float,
+                  starts: list[Any]) -> tuple[Any, float, Any]:
     """The ideal-actuator bound with ``horizon`` s of preview: the preview LQR's stationary RMS
-    on the sampled linear plant, its weights searched (Nelder-Mead on their logarithms from the
-    shipped preview weights) for the largest worst ratio to Table 5."""
+    on the sampled linear plant, its weights searched for the largest worst ratio to Table 5.
+
+    Nelder-Mead on the weights' logarithms from each of ``starts`` (log10 of rho_td, rho_sd,
+    rho_mgd, r): the worst ratio is not smooth and has local optima, so the caller passes the
+    bound without preview's weights and the shorter horizon's best (a longer preview can do
+    what a shorter one does). Returns the improvement (%), the worst ratio and the best logs.
+    """
     from scipy.optimize import minimize
 
     from iwm_core.control.preview import preview_gains, preview_rms, sampled_model
@@ -170,11 +188,10 @@ def preview_bound(params: Any, srm: Any, speed: float, dt: float, horizon: float
             return 1e3
         return -value if np.isfinite(value) else 1e3
 
-    best = min((minimize(score, start, method="Nelder-Mead", options={"xatol": 1e-2, "fatol": 1e-4, "maxiter": 150})
-                for start in (np.log10([0.158, 0.159, 1.06, 2.99]), np.array([0.0, 0.0, 0.0, -3.0]))),
-               key=lambda r: r.fun)
+    best = min((minimize(score, start, method="Nelder-Mead", options={"xatol": 1e-2, "fatol": 1e-4, "maxiter": 200})
+                for start in starts), key=lambda r: r.fun)
     imp = improvement(best.x)
-    return imp, float(np.min(imp / PAPER_TARGET))
+    return imp, float(np.min(imp / PAPER_TARGET)), best.x
 
 
 def format_table(res: dict[str, Any], markdown: bool) -> str:
@@ -205,7 +222,31 @@ def _main(argv: list[str] | None) -> int:
     res = compute([1001 + i for i in range(args.seeds)], args.duration, args.bound, Phases("table5", args.quiet),
                   args.preview, args.lag, args.noise, args.late)
     print(json.dumps(jsonable(res), indent=2) if args.json else format_table(res, args.markdown))
+    if args.plot and args.preview:
+        _plot(args.plot, res, args.preview, args.lag, args.noise, args.ceiling)
     return 0
+
+
+def _plot(path: Path, res: dict[str, Any], horizons: list[float], lags: list[float], noise: float,
+          ceiling: float | None) -> None:
+    from iwm_core.plots import plot_preview
+
+    rows = res["laws"]
+
+    def ratios(suffix: str, lag: float = 0.0) -> Any:  # nan where --lag left this lag out
+        return np.array([rows.get(f"preview {h:g} s, lag {lag * 1e3:g} ms{suffix}", {}).get("worst_ratio", np.nan)
+                         for h in horizons])
+
+    exact = ratios("")
+    noisy = ratios(f", noise {noise * 1e3:g} mm") if noise > 0 else None
+    lag = max(lags)
+    bound = np.array([res[f"active_bound_preview_{h:g}"]["worst_ratio"] for h in horizons]) \
+        if "active_bound" in res else None
+    plain = res["active_bound"]["worst_ratio"] if "active_bound" in res else None
+    road = res["road"]
+    plot_preview(path, np.array(horizons), exact, noisy, bound, plain, ceiling, noise,
+                 f"{len(road['seeds'])} C roads of {road['duration_s']:g} s, {road['speed_kmh']:g} km/h",
+                 ratios("", lag) if lag > 0 else None, lag)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -105,6 +105,9 @@ def build_parser() -> CommandParser:
                         "eq. 33) or preview (the preview LQR's weights, beyond the paper)")
     p.add_argument("--preview", type=bounded_float(0.0, 2.0, "s"), default=0.5, metavar="S",
                    help="--law preview: seconds of road the law sees ahead, in [0, 2] (default 0.5)")
+    p.add_argument("--lag", type=bounded_float(0.0, 0.1, "s"), default=0.0, metavar="S",
+                   help="--law preview: the dampers' first-order lag (s) tuned and checked with, in [0, 0.1] "
+                        "(default 0)")
     p.add_argument("--evaluations", type=bounded_int(20, 100_000), default=400,
                    help="--law preview: runs of the weights' search, in [20, 100000] (default 400)")
     p.add_argument("--quiet", action="store_true")
@@ -421,7 +424,7 @@ def _tune_preview(args: argparse.Namespace) -> dict[str, Any]:
 
     design = read_flat_overrides(args.params) if args.params else paper.TABLE3
     config = with_damper_limits(PlantConfig(apply_overrides(default_parameters("dva"), design),
-                                            load_srm_parameters(), args.speed / 3.6))
+                                            load_srm_parameters(), args.speed / 3.6, damper_lag_s=args.lag))
     problem = TuningProblem(config, iso8608_profile("C", args.duration * config.speed, seed=args.seed),
                             args.duration, load_limits())
     phases = Phases("tune", args.quiet)
@@ -437,7 +440,8 @@ def _tune_preview(args: argparse.Namespace) -> dict[str, Any]:
         check = _check_on_fresh_roads(config, preview_control(config, weights), seeds, args.check_duration) \
             if seeds else np.full(4, np.nan)
     values = (weights.rho_td, weights.rho_sd, weights.rho_mgd, weights.r, weights.preview_s)
-    res = {"law": "preview", "rule": args.rule, "preview_s": args.preview, "tuning_road_s": args.duration,
+    res = {"law": "preview", "rule": args.rule, "preview_s": args.preview, "damper_lag_s": args.lag,
+           "tuning_road_s": args.duration,
            "weights": dict(zip(PREVIEW_KEYS, map(float, values))),
            "improvement": dict(zip(KEYS, map(float, improvement))), "check_seeds": seeds,
            "check_duration_s": args.check_duration, "check_improvement": dict(zip(KEYS, map(float, check))),

@@ -15,3 +15,11 @@ lqr_rho_td: 0.6547
 lqr_rho_mgd: 0.727
 lqr_rho_sd: 0.4096
 lqr_r: 0.8023
+# preview_*: the preview law's weights and preview time (beyond the paper), from
+#   `tune --law preview --preview 0.5` (30 s of C road, seed 1; 57 s here, 2026-12-23)
+#   fresh seeds (8 C roads of 60 s): SMA 40.3, TD 15.5, SD 21.0, MGD 30.2 (worst ratio 1.158)
+preview_rho_td: 0.1583
+preview_rho_sd: 0.1594
+preview_rho_mgd: 1.065
+preview_r: 2.988
+preview_s: 0.5

@@ -11,7 +11,7 @@ semi-active hybrid law, used by every semi-active law) and ``config/gains_hybrid
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +26,7 @@ from iwm_core.physics.simulation import Control
 from iwm_core.physics.spectral import stationary_rms
 
 __all__ = ["DEFAULT_GAINS_FILE", "GAIN_RANGE", "IDEAL_GAINS_FILE", "LQR_KEYS", "PREVIEW_KEYS", "ControllerGains",
-           "PreviewWeights", "default_gains_file", "load_gains", "make_control", "preview_control"]
+           "PreviewWeights", "default_gains_file", "load_gains", "make_control", "preview_control", "tuned_preview"]
 
 DEFAULT_GAINS_FILE = CONFIG_DIR / "gains.yaml"
 IDEAL_GAINS_FILE = CONFIG_DIR / "gains_hybrid_ideal.yaml"
@@ -36,12 +36,13 @@ PREVIEW_KEYS = ("preview_rho_td", "preview_rho_sd", "preview_rho_mgd", "preview_
 
 @dataclass(frozen=True)
 class PreviewWeights:
-    """The preview law's design: output weights against SMA, effort weight, preview time (s)."""
+    """The preview law's design: output weights against SMA, effort weight, preview time (s);
+    the defaults are config/gains.yaml's (``tune --law preview``)."""
 
-    rho_td: float = 0.158
-    rho_sd: float = 0.159
-    rho_mgd: float = 1.06
-    r: float = 2.99
+    rho_td: float = 0.1583
+    rho_sd: float = 0.1594
+    rho_mgd: float = 1.065
+    r: float = 2.988
     preview_s: float = 0.5
 
     def __post_init__(self) -> None:
@@ -67,6 +68,40 @@ def default_gains_file(law: str) -> Path:
         semi-active hybrid's (``DEFAULT_GAINS_FILE``).
     """
     return IDEAL_GAINS_FILE if law == "hybrid-ideal" else DEFAULT_GAINS_FILE
+
+
+PREVIEW_SCHEDULE_FILE = CONFIG_DIR / "preview_weights.yaml"
+
+
+def tuned_preview(preview_s: float, lag_s: float = 0.0, path: Path | None = None) -> tuple[PreviewWeights, bool]:
+    """The preview law's weights tuned for a preview time (and damper lag), where tuned.
+
+    The best weights depend on how far ahead the law sees (tuned at 0.5 s, the law at 0.1 s
+    reached 0.54 of Table 5; tuned there, 1.04): ``config/preview_weights.yaml`` keeps each
+    ``tune --law preview --preview S [--lag L]`` result.
+
+    Parameters
+    ----------
+    preview_s, lag_s : float
+        The preview time and damper lag (s).
+    path : Path, optional
+        Default the shipped schedule.
+
+    Returns
+    -------
+    weights : PreviewWeights
+        The tuned set with this preview time and lag, or the shipped weights (config/gains.yaml)
+        with ``preview_s`` when none was tuned there.
+    tuned : bool
+        Whether a tuned set was found.
+    """
+    from iwm_core.yaml_files import load_yaml
+
+    rows = load_yaml(path or PREVIEW_SCHEDULE_FILE, "preview schedule").get("tuned", [])
+    for row in rows:
+        if abs(row["preview_s"] - preview_s) < 1e-9 and abs(row.get("lag_s", 0.0) - lag_s) < 1e-9:
+            return PreviewWeights(row["rho_td"], row["rho_sd"], row["rho_mgd"], row["r"], preview_s), True
+    return replace(load_gains().preview, preview_s=preview_s), False
 
 
 GAIN_RANGE = (0.0, 1e5)  # N s/m: every gain, offline and in the controller node (a damper's c_max is 6,000)

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from iwm_core.physics.models import OUTPUT_DISPLAY, OUTPUT_NAMES
 from iwm_core.plots.runs import pyplot
 
-__all__ = ["plot_bound", "plot_convergence", "plot_front", "plot_study"]
+__all__ = ["plot_bound", "plot_convergence", "plot_front", "plot_preview", "plot_study"]
 
 Array = NDArray[np.float64]
 
@@ -231,5 +231,37 @@ def _seed_spread(whole: list[dict[str, Any]], path: Path) -> Path:
     ax.grid(alpha=0.3, axis="y")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_preview(path: Path, horizons: Array, exact: Array, noisy: Array | None, bound: Array | None,
+                 no_preview_bound: float | None, ceiling: float | None, noise_m: float = 0.0,
+                 road: str = "8 C roads of 60 s, 60 km/h", lagged: Array | None = None, lag_s: float = 0.0) -> Path:
+    """Worst ratio to Table 5 against the preview length (s): the dissipative preview law with
+    exact and with noisy heights (and with a damper lag), the ideal-actuator bound with the same preview, the bound
+    without preview and the semi-active ceiling (a known road) as lines; 1 is Table 5 in
+    every index at once."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(10.0, 4.6))
+    ax.plot(horizons, exact, "o-", color="C0", label="preview law, dissipative (simulated, nonlinear plant)")
+    if noisy is not None:
+        ax.plot(horizons, noisy, "s--", color="C1", label=f"the same, {noise_m * 1e3:g} mm RMS height noise")
+    if lagged is not None:
+        ax.plot(horizons, lagged, "v-.", color="C4", label=f"the same, dampers lagging {lag_s * 1e3:g} ms")
+    if bound is not None:
+        ax.plot(horizons, bound, "^-", color="C3", label="ideal actuators with the same preview (linear bound)")
+    if no_preview_bound is not None:
+        ax.axhline(no_preview_bound, color="C3", ls=":", label=f"ideal actuators, no preview ({no_preview_bound:.3f})")
+    if ceiling is not None:
+        ax.axhline(ceiling, color="C2", ls="-.", label=f"semi-active ceiling, whole road known ({ceiling:.3f})")
+    ax.axhline(1.0, color="k", lw=0.8, label="paper Table 5 (every index)")
+    ax.set_xlabel("preview (s of road ahead)")
+    ax.set_ylabel("worst ratio of improvement to Table 5")
+    ax.set_title(f"What the road ahead is worth, {road}", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
