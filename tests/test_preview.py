@@ -9,7 +9,7 @@ import pytest
 
 from iwm_core import paper
 from iwm_core.control.bounds import active_model
-from iwm_core.control.gains import PreviewWeights, load_gains, make_control, preview_control
+from iwm_core.control.gains import PreviewWeights, load_gains, make_control, preview_control, tuned_preview
 from iwm_core.control.law_ids import CLIPPED_OPTIMAL, HYBRID
 from iwm_core.control.preview import (
     augmented_preview_gains,
@@ -212,3 +212,16 @@ def test_the_controllers_window_of_the_sensed_road() -> None:
     for k in range(8, 60):
         assert buffer.add(np.array([k * dt_ns]), np.array([float(k)]))
     assert list(buffer.window(55, 3)[0]) == [55.0, 56.0, 57.0] and buffer.first > 0  # passed road dropped
+
+
+def test_the_tuned_schedule_and_the_shipped_weights_agree(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    shipped = load_gains().preview
+    weights, tuned = tuned_preview(shipped.preview_s)
+    assert tuned and weights == shipped  # config/gains.yaml's preview_* are the schedule's entry at its preview
+    lagged, tuned = tuned_preview(0.5, 0.01)
+    assert tuned and lagged != shipped and lagged.r > shipped.r  # a lagged damper is asked for less
+    fallback, tuned = tuned_preview(0.123)
+    assert not tuned and fallback == replace(shipped, preview_s=0.123)
+    own = tmp_path / "schedule.yaml"
+    own.write_text("tuned:\n  - {preview_s: 0.2, lag_s: 0, rho_td: 1, rho_sd: 2, rho_mgd: 3, r: 4}\n")
+    assert tuned_preview(0.2, path=own) == (PreviewWeights(1.0, 2.0, 3.0, 4.0, 0.2), True)
