@@ -33,6 +33,7 @@ from pathlib import Path
 
 from iwm_core.bag.read import score_bag
 from iwm_core.bag.timing import bag_timing
+from iwm_core.paper import TABLE5_IMPROVEMENT
 from iwm_msgs_py.node.environment import graph_environment
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -122,13 +123,20 @@ def _run(duration: float, load: int, bag: Path, env: dict[str, str], quiet: list
         hostile.wait()
     # the plant's CPU: children's times are gone once it exited, so read its own summary instead
     cpu = {name: 100 * (end_cpu[name] - start_cpu[name]) / t_run for name in others}
-    offline = subprocess.run([exe("iwm_core", "simulate"), "--model", "dva", "--road", "drive", "--duration", segment,
-                              "--seed", "1", "--params", str(DESIGN), "--controller", controller, "--json"],
-                             capture_output=True, text=True, check=True)
+    offline, passive = (json.loads(subprocess.run(
+        [exe("iwm_core", "simulate"), "--model", "dva", "--road", "drive", "--duration", segment, "--seed", "1",
+         "--params", str(DESIGN), "--controller", law, "--json"], capture_output=True, text=True, check=True).stdout)
+        for law in (controller, "passive"))
     return {"bag": bag, "plant_stderr": plant_err, "plant_status": plant.returncode, "cpu": cpu,
-            "wall": t_run, "load": load, "rt": rt, "rogue": rogue, "offline": json.loads(offline.stdout),
+            "wall": t_run, "load": load, "rt": rt, "rogue": rogue, "offline": offline, "passive": passive,
+            "segment": float(segment),
             "statuses": statuses,
             "viewer": None if viewer is None else ({t: len(m) for t, m in viewer.messages.items()}, viewer.error)}
+
+
+def worst_ratio(rms: dict[str, float], passive: dict[str, float]) -> float:
+    """The smallest improvement over passive (%) relative to Table 5's."""
+    return min(100 * (1 - rms[k] / passive[k]) / TABLE5_IMPROVEMENT[k] for k in ("SMA", "TD", "SD", "MGD"))
 
 
 def plant_cpu_percent(stderr: str) -> float:
@@ -185,11 +193,17 @@ def report(result: dict[str, object]) -> dict[str, object]:
             "callbacks (s)", "flushes (s)", "disk writes (s)", "longest disk write (s)")))
     print("CPU % of a core: " + ", ".join(f"{k} {v:.0f}" for k, v in cpu.items())
           + f"; total {sum(cpu.values()):.0f} of 200")
-    online = score_bag(bag).overall
+    scored = score_bag(bag, float(result["segment"]))  # type: ignore[arg-type]
+    online = scored.overall
     offline = dict(result["offline"])  # type: ignore[call-overload]
     if online is not None:
         print("RMS of the bag vs the offline run (same seed, design, law): " + ", ".join(
             f"{k} {100 * (getattr(online, k) / offline[k] - 1):+.3f} %" for k in ("SMA", "TD", "SD", "MGD")))
+    c_road = [seg for seg in dict(result["passive"])["segments"] if seg["road"] == "C"]  # type: ignore[call-overload]
+    if online is not None and c_road and len(scored.segments) == 3:
+        print("worst ratio to Table 5 on the drive's C segment (one 10 s road, against the offline passive run): "
+              f"bag {worst_ratio(scored.segments[1][2].as_dict(), c_road[0]):.3f}, offline "
+              f"{worst_ratio(dict(result['offline'])['segments'][1], c_road[0]):.3f}")  # type: ignore[call-overload]
     return {"load": result["load"], "factor": float(plant.get("real-time factor", "nan")),
             "fresh": float(plant.get("fresh-command fraction", "nan")),
             "latency_p99": float(plant.get("command latency p99 (us)", "nan")), "lost": lost, "verdict": verdict,
