@@ -61,6 +61,10 @@ def files(tmp_path: Path) -> dict[str, Path]:
     made["huge"].write_text(HUGE_NUMBER)
     made["secret"].write_text(SECRET + "\nbin:x:1:1::/bin:/usr/sbin/nologin\n")
     made["dup"].write_text("k_s: 1.0\nk_s: 2.0\n")
+    made["empty"] = tmp_path / "empty.yaml"
+    made["empty"].write_text("# nothing here\n")
+    made["tilde"] = tmp_path / "tilde.yaml"
+    made["tilde"].write_text("~\n")
     return made
 
 
@@ -70,6 +74,10 @@ def files(tmp_path: Path) -> dict[str, Path]:
     (simulate.main, ["--params", "{huge}"], ["more than 64 characters"]),
     (simulate.main, ["--params", "{dup}"], ["twice"]),
     (simulate.main, ["--params", "{secret}"], ["parameter file"]),
+    (simulate.main, ["--params", "{empty}"], ["holds no overrides"]),
+    (simulate.main, ["--params", "{tilde}"], ["holds no overrides"]),
+    (simulate.main, ["--out", "{tmp}/o", "--window", "-5", "-1"], ["--window", "must lie in the run"]),
+    (simulate.main, ["--out", "{tmp}/o", "--window", "0", "1e9"], ["--window", "must lie in the run"]),
     (tune.main, ["--params", "{bomb}"], ["aliases"]),
     (sweep.main, ["{bomb}", "--out", "{tmp}/s"], ["aliases"]),
     (score.main, ["/proc/self/mem"], ["cannot be read"]),
@@ -175,6 +183,36 @@ def test_bad_params_files_are_refused_before_rcl_reads_them(tmp_path: Path, text
     assert _ros_args_problem(["x", "--ros-args", "--params-file", str(good)], lambda: PLANT_TYPES, "iwm_plant") is None
     assert _ros_args_problem(["x", "--ros-args", "--params-file", str(good), "--params-file", str(path)],
                              lambda: PLANT_TYPES, "iwm_plant") is not None
+
+
+def test_one_params_file_for_the_whole_graph(tmp_path: Path) -> None:
+    """A ``/**`` section may hold other nodes' parameters (a ROS habit); a name no node has, a
+    section named for this node, and a ``-p`` of another node's parameter are still refused."""
+    from iwm_controller.controller_node import parameter_types_of_node
+
+    controller = parameter_types_of_node()
+    shared = tmp_path / "graph.yaml"
+    shared.write_text("/**:\n  ros__parameters:\n    duration: 30.0\n    road: C\n    output: bags/x\n"
+                      "    c_sky1: 3000\n")
+    assert params_file_problem(shared, controller, "iwm_controller") is None
+    typo = tmp_path / "typo.yaml"
+    typo.write_text("/**:\n  ros__parameters:\n    durration: 30.0\n")
+    assert "did you mean duration" in str(params_file_problem(typo, controller, "iwm_controller"))
+    own = tmp_path / "own.yaml"
+    own.write_text("iwm_controller:\n  ros__parameters:\n    duration: 30.0\n")
+    assert "unknown parameter 'duration'" in str(params_file_problem(own, controller, "iwm_controller"))
+    assert "unknown parameter 'duration'" in str(override_problem(
+        ["controller_node", "--ros-args", "-p", "duration:=30.0"], controller))
+    bad_type = tmp_path / "bad.yaml"
+    bad_type.write_text("/**:\n  ros__parameters:\n    duration: 30.0\n    c_sky1: fast\n")
+    assert "c_sky1 must be a float" in str(params_file_problem(bad_type, controller, "iwm_controller"))
+
+
+def test_an_empty_params_file_is_refused(tmp_path: Path) -> None:
+    for text in ("", "# nothing\n", "{}\n"):
+        path = tmp_path / "empty.yaml"
+        path.write_text(text)
+        assert "empty" in str(params_file_problem(path, PLANT_TYPES, "iwm_plant"))
 
 
 def test_another_nodes_section_of_a_shared_params_file_is_left_to_that_node(tmp_path: Path) -> None:

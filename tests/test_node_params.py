@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import time
 from pathlib import Path
@@ -173,6 +174,7 @@ def test_help_prints_the_parameters_and_touches_nothing(package: str, name: str,
     ("iwm_controller", "controller_node", ["-p", "gains_file:=no/such/gains.yaml"], "gains.yaml"),
     ("iwm_plant", "plant_node", ["-p", "params_file:=no/such/params.yaml"], "params.yaml"),
     ("iwm_road", "road_node", ["-p", "duration:=100000.0"], "road samples"),
+    ("iwm_plant", "recorder", ["-p", "output:=''"], "output = '': empty"),
 ])
 def test_start_up_errors_are_one_line_and_status_2_from_any_directory(package: str, name: str, args: list[str],
                                                                        expected: str, tmp_path: Path) -> None:
@@ -183,3 +185,24 @@ def test_start_up_errors_are_one_line_and_status_2_from_any_directory(package: s
     errors = [line for line in result.stderr.splitlines() if "error" in line.lower()]
     assert len(errors) == 1 and expected in errors[0], result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_a_node_started_with_the_graphs_shared_params_file_ignores_the_others_parameters(tmp_path: Path) -> None:
+    shared = tmp_path / "graph.yaml"
+    shared.write_text("/**:\n  ros__parameters:\n    duration: 2.0\n    road: C\n    c_sky1: 3000\n")
+    node = subprocess.Popen([exe("iwm_controller", "controller_node"), "--ros-args", "--params-file", str(shared)],
+                            stderr=subprocess.PIPE, text=True, cwd=tmp_path, env=graph_environment(31))
+    assert node.stderr is not None
+    seen = []
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        line = node.stderr.readline()
+        seen.append(line)
+        if not line or "ignoring" in line:
+            break
+    node.send_signal(signal.SIGINT)
+    rest = node.communicate(timeout=30)[1]
+    text = "".join(seen) + rest
+    assert node.returncode == 0, text
+    assert "ignoring duration, road: parameters of other nodes of the graph" in text, text
+    assert "unknown parameter" not in text

@@ -122,3 +122,22 @@ def test_road_buffer_accepts_only_what_it_can_step_on(heights: list[float], firs
         return
     values = np.array(list(road.heights.values()))
     assert values.size == len(heights) and np.all(np.isfinite(values)) and np.all(np.abs(values) <= 10.0)
+
+
+def test_the_bags_real_time_factor_counts_from_the_first_step_not_the_start_up_wait() -> None:
+    from pathlib import Path
+
+    from iwm_core.bag.read import COMMAND_TOPIC, OUTPUTS_TOPIC, STATE_TOPIC, BagRun
+    from iwm_core.bag.timing import timing_of
+
+    dt, wait, steps = 1_000_000, 900_000_000, 2000  # ns: 1 ms steps, a 0.9 s wait for the first answer
+    # state 0 offered at 0, 50 ms, ... until its answer; stepping starts then at exactly real time
+    offers = np.arange(0, wait + 1, 50_000_000)
+    states = [(0, int(t)) for t in offers] + [(k * dt, wait + k * dt) for k in range(1, steps)]
+    answers = [(k * dt, wait + k * dt + 300_000) for k in range(steps)]
+    run = BagRun(path=Path("x"), arrivals={STATE_TOPIC: np.array(states, np.int64),
+                                           COMMAND_TOPIC: np.array(answers, np.int64),
+                                           OUTPUTS_TOPIC: np.zeros((0, 2), np.int64)})
+    timing = timing_of(run)
+    assert timing.real_time_factor == pytest.approx(1.0, abs=1e-9)  # counted from state 0: 0.69
+    assert timing.start_wait_s == pytest.approx(0.9, abs=1e-9)

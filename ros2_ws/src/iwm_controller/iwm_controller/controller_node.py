@@ -383,11 +383,12 @@ def _exit(node: Node, _stop: StopRequest) -> int:
     return 0
 
 
-def _types() -> dict[str, type]:
+def parameter_types_of_node() -> dict[str, type]:
+    """The controller node's parameters (its gains included), by name: their types."""
     return parameter_types(PARAMETERS, gain_parameters(load_gains()))
 
 
 def main(args: list[str] | None = None) -> None:
     run_node(ControllerNode, "controller_node", args, loop=_run, on_exit=_exit, config_errors=(ConfigError,),
              help_text=lambda: help_text("controller_node", SUMMARY, (*PARAMETERS, *gain_parameters(load_gains()))),
-             parameter_types=_types, node_name="iwm_controller")
+             parameter_types=parameter_types_of_node, node_name="iwm_controller")

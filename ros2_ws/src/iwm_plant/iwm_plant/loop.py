@@ -28,12 +28,12 @@ from rclpy.executors import Executor
 from rclpy.node import Node
 
 from iwm_core.errors import ConfigError
-from iwm_msgs_py.node.params import help_text, parameter_types
+from iwm_msgs_py.node.params import help_text
 from iwm_msgs_py.node.process import apply_process_settings, collect_young
 from iwm_msgs_py.node.spin import StopRequest, run_node
 
 from .plant_node import DELIVER_TIMEOUT, PlantNode
-from .plant_params import PARAMETERS, SUMMARY
+from .plant_params import PARAMETERS, SUMMARY, parameter_types_of_node
 from .startup import waiting_for
 
 __all__ = ["main", "spin_lockstep", "spin_plant", "spin_realtime", "wait_for_first_answer", "wait_until_ready"]
@@ -246,4 +246,4 @@ def _exit(node: Node, stop: StopRequest) -> int:
 def main(args: list[str] | None = None) -> None:
     run_node(PlantNode, "plant_node", args, loop=_run, on_exit=_exit, config_errors=(ConfigError,),
              help_text=lambda: help_text("plant_node", SUMMARY, PARAMETERS),
-             parameter_types=lambda: parameter_types(PARAMETERS), node_name="iwm_plant")
+             parameter_types=parameter_types_of_node, node_name="iwm_plant")

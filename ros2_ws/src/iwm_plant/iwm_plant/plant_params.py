@@ -8,7 +8,7 @@ from rclpy.node import Node
 
 from iwm_core.control.law_ids import ACTUATIONS, SEMI_ACTIVE
 from iwm_core.loop.policy import PolicyConfig
-from iwm_msgs_py.node.params import Param, declare
+from iwm_msgs_py.node.params import Param, declare, parameter_types
 from iwm_msgs_py.node.shared_params import CPU, DT, MODEL, PARAMS_FILE, RADIAL_FORCE, RT_PRIORITY, SPEED_KMH
 
 __all__ = ["PARAMETERS", "SUMMARY", "PlantNodeConfig", "declare_parameters"]
@@ -73,6 +73,11 @@ PARAMETERS = (
 )
 SUMMARY = ("Plant node: integrates the IWM-suspension and SRM air-gap dynamics at a fixed step, publishes "
            "state, outputs, /clock and /diagnostics, applies the damper commands.")
+
+
+def parameter_types_of_node() -> dict[str, type]:
+    """The plant node's parameters, by name: their types (for ``--params-file`` checks)."""
+    return parameter_types(PARAMETERS)
 
 
 def declare_parameters(node: Node) -> PlantNodeConfig:

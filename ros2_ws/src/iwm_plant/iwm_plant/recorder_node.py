@@ -79,8 +79,17 @@ from iwm_core.graph import (
 )
 from iwm_msgs_py.configuration import ConfigurationPublisher
 from iwm_msgs_py.interfaces import DIAGNOSTICS_QOS, message_class, record_qos_for
-from iwm_msgs_py.node.params import Param, ParameterError, accept_integers, change_checker, declare, help_text
+from iwm_msgs_py.node.params import (
+    Param,
+    ParameterError,
+    accept_integers,
+    change_checker,
+    declare,
+    help_text,
+    parameter_types,
+)
 from iwm_msgs_py.node.process import apply_process_settings, collect_young
+from iwm_msgs_py.node.rclpy_private import overrides
 from iwm_msgs_py.node.spin import StopRequest, run_node, spin_events
 from iwm_msgs_py.node.throttled import ThrottledWarning
 from iwm_msgs_py.wire import batch_span, encode_diagnostic_array
@@ -145,9 +154,13 @@ class RecorderNode(Node):
 
     def __init__(self, **kwargs: object) -> None:
         super().__init__("iwm_recorder", **kwargs)  # type: ignore[arg-type]
+        given = overrides(self).get("output")  # before declare: what the user passed, if anything
         values = declare(self, PARAMETERS)
         accept_integers(self, lambda: PARAMETERS)
         self.rt_priority, self.cpu = int(values["rt_priority"]), int(values["cpu"])
+        if given is not None and not str(given.value).strip():  # output:='' would record into ./bags of any cwd
+            raise ParameterError(f"output = {given.value!r}: empty; name the bag folder, or leave output out for "
+                                 "bags/iwm_<UTC time> in the current directory")
         self.path = bag_folder(str(values["output"]))
         self.flush_period = float(values["flush_period"])
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -459,10 +472,13 @@ def _close(node: Node, _stop: StopRequest) -> int:
     return 0
 
 
-def main(args: list[str] | None = None) -> None:
-    from iwm_msgs_py.node.params import parameter_types
+def parameter_types_of_node() -> dict[str, type]:
+    """The recorder's parameters, by name: their types (for ``--params-file`` checks)."""
+    return parameter_types(PARAMETERS)
 
+
+def main(args: list[str] | None = None) -> None:
     run_node(RecorderNode, "recorder", args, loop=_run, on_exit=_close, config_errors=(OSError, ParameterError),
              stop_grace=STOP_GRACE,
              help_text=lambda: help_text("recorder", SUMMARY, PARAMETERS),
-             parameter_types=lambda: parameter_types(PARAMETERS), node_name="iwm_recorder")
+             parameter_types=parameter_types_of_node, node_name="iwm_recorder")

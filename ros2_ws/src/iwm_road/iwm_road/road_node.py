@@ -90,6 +90,11 @@ MAX_SAMPLES = 10_000_000  # a longer road is refused before any allocation (80 M
 MAX_LATCHED_CHUNKS = 6000  # chunks kept for late-joining plants (10 min of road at 0.1 s chunks)
 
 
+def parameter_types_of_node() -> dict[str, type]:
+    """The road node's parameters, by name: their types (for ``--params-file`` checks)."""
+    return parameter_types(PARAMETERS)
+
+
 def declare_parameters(node: Node) -> RoadNodeConfig:
     cfg = RoadNodeConfig(**declare(node, PARAMETERS))  # type: ignore[arg-type]
     segments = 3 if cfg.road == "drive" else 1
@@ -231,4 +236,4 @@ def _exit(node: Node, _stop: StopRequest) -> int:
 def main(args: list[str] | None = None) -> None:
     run_node(RoadNode, "road_node", args, config_errors=(ConfigError,), on_exit=_exit,
              help_text=lambda: help_text("road_node", SUMMARY, PARAMETERS),
-             parameter_types=lambda: parameter_types(PARAMETERS), node_name="iwm_road")
+             parameter_types=parameter_types_of_node, node_name="iwm_road")

@@ -3,8 +3,10 @@
 The recorder stamps every message with its arrival time (log time, wall clock, ns); the
 state and command messages carry the sim time of the state (their header stamp). From these:
 
-- real-time factor: sim time spanned by the states over the wall time they took to arrive
-  (the outputs when a bag has no states);
+- real-time factor: sim time spanned by the states over the wall time they took to arrive,
+  from state 1 on (the outputs when a bag has no states): state 0 is offered again until its
+  first answer arrives, when the plant's clock starts (its t0), so counting from its first
+  arrival would charge the start-up wait to the loop; that wait is ``start_wait_s``;
 - state period: intervals between the arrivals of consecutive states (p50/p99/max, us);
 - command latency: arrival of the command answering state k minus arrival of state k;
 - answered before the next: states whose answer reached the recorder before the next state
@@ -35,6 +37,7 @@ LATE_S = 500e-6  # a step that begins more than half a period after its deadline
 class BagTiming:
     messages: dict[str, int] = field(default_factory=dict)
     real_time_factor: float = float("nan")
+    start_wait_s: float = float("nan")  # first arrival of state 0 to that of state 1, less a step: the start-up wait
     period_us: tuple[float, float, float] = (float("nan"),) * 3  # p50, p99, max
     latency_us: tuple[float, float, float] = (float("nan"),) * 3
     fresh_fraction: float = float("nan")  # of steps, the applied command answered the state before (the plant's)
@@ -81,6 +84,10 @@ def timing_of(run: BagRun) -> BagTiming:
         _, first = np.unique(states[:, 0], return_index=True)
         states = states[first]
     paced = states if len(states) > 1 else outputs
+    if len(states) > 2 and states[0, 0] < states[1, 0]:  # stepping began when state 0 was answered
+        step_ns = states[1, 0] - states[0, 0]
+        result.start_wait_s = max(float(states[1, 1] - states[0, 1] - step_ns) * 1e-9, 0.0)
+        paced = states[1:]
     if len(paced) > 1:
         sim = paced[:, 0].max() - paced[:, 0].min()
         wall = paced[:, 1].max() - paced[:, 1].min()

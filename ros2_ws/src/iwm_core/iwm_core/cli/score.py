@@ -96,7 +96,8 @@ def _bag_data(label: str, s: BagScore, timing: BagTiming | None, limits: Any) ->
                       "gap_ok": limits.gap_ok(r.MGD)} for a, b, r in s.segments]}
     if timing is not None:
         data["timing"] = {
-            "real_time_factor": timing.real_time_factor, "fresh_fraction": timing.fresh_fraction,
+            "real_time_factor": timing.real_time_factor, "start_wait_s": timing.start_wait_s,
+            "fresh_fraction": timing.fresh_fraction,
             "answered_before_next": timing.answered_before_next,
             "latency_us_p50_p99_max": timing.latency_us, "period_us_p50_p99_max": timing.period_us,
             "steps": timing.steps, "command_age_steps_counts": timing.command_age_counts,
@@ -211,7 +212,8 @@ def _table(data: dict[str, Any], markdown: bool, limits: Any) -> str:
                 lines.append(f"the plant's last report: {level} ({report.get('message', '')})")
             age = t["command_age_steps_counts"]
             ages = ", ".join(f"{a}: {n}" for a, n in sorted(age.items())[:6]) + (" ..." if len(age) > 6 else "")
-            lines.append(f"timing: real-time factor {t['real_time_factor']:.5f}, fresh commands "
+            lines.append(f"timing: real-time factor {t['real_time_factor']:.5f} (from the first step; the start-up "
+                         f"wait for the first answer {t['start_wait_s']:.3f} s), fresh commands "
                          f"{100 * t['fresh_fraction']:.3f} % (steps applying the answer to the state before), "
                          f"command latency p50/p99/max "
                          f"{'/'.join(f'{v:.0f}' for v in t['latency_us_p50_p99_max'])} us (recorder arrivals); "

@@ -180,6 +180,9 @@ def _main(argv: list[str] | None) -> int:
                         duration=args.duration, seed=args.seed, dt=args.dt,
                         radial_force=not args.no_radial_force)
     built = build_scenario(scenario, overrides)
+    if args.window is not None and not 0.0 <= args.window[0] < args.window[1] <= scenario.total_duration:
+        raise ConfigError(f"--window {args.window[0]:g} {args.window[1]:g}: must lie in the run, "
+                          f"0 <= T0 < T1 <= {scenario.total_duration:g} s")
     gains = load_gains(args.gains or default_gains_file(args.controller))
     semi_active = args.controller != "passive"
     built = replace(built, config=for_law(built.config, args.controller))

@@ -121,11 +121,14 @@ def read_flat_overrides(path: Path) -> dict[str, float]:
     Returns
     -------
     dict of str to float
-        The values by symbol (SI); ConfigError names a non-number or a bad file.
+        The values by symbol (SI); ConfigError names a non-number or a bad file, and an empty
+        one (a design file that changes nothing is a mistake more often than a wish: the
+        defaults need no file).
     """
     data = _load_yaml(path)
-    if data is None:
-        return {}
+    if data is None or data == {}:
+        raise ConfigError(f"parameter file {path}: holds no overrides (empty); give symbol: number lines, "
+                          "or no file for the defaults")
     if not isinstance(data, dict):
         raise ConfigError(f"parameter file {path}: must be a flat mapping of symbol: number")
     overrides: dict[str, float] = {}

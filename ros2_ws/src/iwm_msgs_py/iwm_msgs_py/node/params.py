@@ -13,6 +13,11 @@ range or choices, run-time or read-only). From that table:
   ``-p NAME:=VALUE`` before rcl reads them, with the project's strict YAML rules (no
   aliases, decimal numbers, no key twice) and the table's types.
 
+One parameter file for the whole graph is a ROS habit: a ``/**`` (or ``*``) section may hold
+another node's parameters (the road's and plant's ``duration`` beside the controller's gains);
+each node ignores those, saying so once. A name no node of the graph has is still refused,
+with its close matches, as is one in a section named for this node, or a ``-p`` of another node.
+
 ROS habits are accepted: an integer where a double is declared (``-p duration:=5``, a
 file's ``c_sky1: 3000``, a parameter client setting 3000) is that double.
 """
@@ -20,6 +25,7 @@ file's ``c_sky1: 3000``, a parameter client setting 3000) is that double.
 from __future__ import annotations
 
 import difflib
+import importlib
 import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
@@ -36,7 +42,8 @@ from iwm_core.yaml_files import load_yaml, loads_yaml
 from .rclpy_private import overrides
 
 __all__ = ["AUTOMATIC", "Param", "ParameterError", "accept_integers", "as_declared", "change_checker", "check",
-           "declare", "declare_one", "help_text", "override_problem", "parameter_types", "params_file_problem"]
+           "declare", "declare_one", "graph_parameter_names", "help_text", "override_problem", "parameter_types",
+           "params_file_problem"]
 
 ParamValue = bool | int | float | str
 # parameters rclpy declares on every node
@@ -109,6 +116,29 @@ def _type_problem(name: str, value: Any, types: Mapping[str, type], where: str) 
     return None
 
 
+# where each node of the graph keeps its parameters' types: "module:function" (read only when a
+# shared file's section holds a name this node does not have)
+GRAPH_TABLES = ("iwm_plant.plant_params:parameter_types_of_node", "iwm_road.road_node:parameter_types_of_node",
+                "iwm_controller.controller_node:parameter_types_of_node",
+                "iwm_plant.recorder_node:parameter_types_of_node")
+
+
+def graph_parameter_names() -> frozenset[str]:
+    """Every parameter some node of the graph declares (the nodes installed here)."""
+    names: set[str] = set(AUTOMATIC)
+    for where in GRAPH_TABLES:
+        module, _, function = where.partition(":")
+        try:
+            names |= set(getattr(importlib.import_module(module), function)())
+        except ImportError:  # a node package not installed: its parameters are nobody's here
+            continue
+    return frozenset(names)
+
+
+def _wildcard(key: str) -> bool:
+    return key.strip("/").split("/")[-1] in ("**", "*")
+
+
 def _applies(key: str, node_name: str) -> bool:
     """A parameter file's top-level key names this node (wildcards, any namespace)."""
     last = key.strip("/").split("/")[-1]
@@ -134,8 +164,8 @@ def params_file_problem(path: Path, types: Mapping[str, type] | None, node_name:
         document = load_yaml(path, "--params-file")
     except ConfigError as exc:
         return str(exc)
-    if document is None:
-        return None
+    if document is None or document == {}:
+        return f"{where}: empty (no node's ros__parameters); give the parameters, or no file"
     if not isinstance(document, dict):
         return f"{where}: must map node names to ros__parameters"
     for key, section in document.items():
@@ -144,6 +174,13 @@ def params_file_problem(path: Path, types: Mapping[str, type] | None, node_name:
         if types is None or not _applies(str(key), node_name):
             continue
         for name, value in _flatten(section.get("ros__parameters") or {}).items():
+            if name not in types and _wildcard(str(key)) and not name.startswith("qos_overrides."):
+                graph = graph_parameter_names()
+                if name in graph:
+                    continue  # another node's, in a file shared by the graph
+                close = difflib.get_close_matches(name, sorted(graph), n=3)
+                return (f"{where}: unknown parameter {name!r}: no node of the graph has it"
+                        + (f"; did you mean {', '.join(close)}?" if close else ""))
             problem = _type_problem(name, value, types, where)
             if problem:
                 return problem
@@ -215,6 +252,12 @@ def declare(node: Node, table: tuple[Param, ...], extra: tuple[str, ...] = ()) -
     known = {p.name for p in table} | set(AUTOMATIC) | set(extra)
     given = overrides(node)
     unknown = sorted(name for name in given if name not in known and not name.startswith("qos_overrides."))
+    if unknown:  # other nodes' parameters (only a shared file gets them here: a -p is refused before)
+        graph = graph_parameter_names()
+        others = [name for name in unknown if name in graph]
+        unknown = [name for name in unknown if name not in graph]
+        if others and not unknown:
+            node.get_logger().info(f"ignoring {', '.join(others)}: parameters of other nodes of the graph")
     if unknown:
         name = unknown[0]
         close = difflib.get_close_matches(name, sorted(known), n=3)
