@@ -44,7 +44,6 @@ from tests.foxglove_client import Client, free_port
 
 TOP = Path(__file__).resolve().parents[1]
 INSTALL = TOP / "ros2_ws" / "install"
-DESIGN = INSTALL / "iwm_core" / "share" / "iwm_core" / "config" / "paper_table3.yaml"
 PREVIEW_M = 10.0  # m, the road node's sensor for --controller preview
 TICK = os.sysconf("SC_CLK_TCK")
 
@@ -92,11 +91,11 @@ def _run(duration: float, load: int, bag: Path, env: dict[str, str], quiet: list
                                   str(INSTALL / "iwm_road/share/iwm_road/config/road.yaml"),
                                   "-p", f"duration:={segment}", *sensor, *quiet], env=env, cwd=workdir),
         "controller": subprocess.Popen([exe("iwm_controller", "controller_node"), "--ros-args",
-                                        "-p", f"params_file:={DESIGN}", "-p", f"controller:={controller}", *no_rt,
+                                        "-p", "design:=table3", "-p", f"controller:={controller}", *no_rt,
                                         *quiet], env=env, cwd=workdir),
     }
     plant = subprocess.Popen([exe("iwm_plant", "plant_node"), "--ros-args", "-p", f"duration:={duration}",
-                              "-p", "wait_subscribers:=1", "-p", f"params_file:={DESIGN}", *no_rt, *plant_args],
+                              "-p", "wait_subscribers:=1", "-p", "design:=table3", *no_rt, *plant_args],
                              env=env, cwd=workdir, stderr=subprocess.PIPE, text=True)
     procs = {"plant": plant, **others}
     start_cpu = {name: cpu_seconds(p.pid) for name, p in procs.items()}
@@ -125,7 +124,7 @@ def _run(duration: float, load: int, bag: Path, env: dict[str, str], quiet: list
     cpu = {name: 100 * (end_cpu[name] - start_cpu[name]) / t_run for name in others}
     offline, passive = (json.loads(subprocess.run(
         [exe("iwm_core", "simulate"), "--model", "dva", "--road", "drive", "--duration", segment, "--seed", "1",
-         "--params", str(DESIGN), "--controller", law, "--json"], capture_output=True, text=True, check=True).stdout)
+         "--design", "table3", "--controller", law, "--json"], capture_output=True, text=True, check=True).stdout)
         for law in (controller, "passive"))
     return {"bag": bag, "plant_stderr": plant_err, "plant_status": plant.returncode, "cpu": cpu,
             "wall": t_run, "load": load, "rt": rt, "rogue": rogue, "offline": offline, "passive": passive,

@@ -206,3 +206,16 @@ def test_a_node_started_with_the_graphs_shared_params_file_ignores_the_others_pa
     assert node.returncode == 0, text
     assert "ignoring duration, road: parameters of other nodes of the graph" in text, text
     assert "unknown parameter" not in text
+
+
+def test_the_design_by_name_is_the_shipped_design_file() -> None:
+    from iwm_core.errors import ConfigError
+    from iwm_core.physics.scenario import design_values, node_plant_config
+    from iwm_core.yaml_files import CONFIG_DIR
+
+    by_name = node_plant_config("dva", "", 60.0, True, design="table3")
+    by_file = node_plant_config("dva", str(CONFIG_DIR / "paper_table3.yaml"), 60.0, True)
+    assert design_values(by_name) == design_values(by_file)
+    assert design_values(by_name) != design_values(node_plant_config("dva", "", 60.0, True))
+    with pytest.raises(ConfigError, match="Table 3 optimum is of the dva model"):
+        node_plant_config("traditional", "", 60.0, True, design="table3")

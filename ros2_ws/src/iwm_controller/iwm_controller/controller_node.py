@@ -74,7 +74,7 @@ from iwm_msgs_py.node.params import (
 )
 from iwm_msgs_py.node.process import apply_process_settings, collect_young
 from iwm_msgs_py.node.rclpy_private import InvalidHandle
-from iwm_msgs_py.node.shared_params import CPU, MODEL, PARAMS_FILE, RADIAL_FORCE, RT_PRIORITY, SPEED_KMH
+from iwm_msgs_py.node.shared_params import CPU, DESIGN, MODEL, PARAMS_FILE, RADIAL_FORCE, RT_PRIORITY, SPEED_KMH
 from iwm_msgs_py.node.spin import StopRequest, run_node, spin_events
 from iwm_msgs_py.node.throttled import ThrottledWarning
 from iwm_msgs_py.wire import JointStateWire, encode_diagnostic_array
@@ -92,6 +92,7 @@ class ControllerNodeConfig:
     controller: str
     gains_file: str
     model: str
+    design: str
     params_file: str
     speed_kmh: float
     radial_force: bool
@@ -106,7 +107,7 @@ PARAMETERS = (
     Param("gains_file", "", "flat YAML of the law's gains (tune writes one; empty: the law's shipped tuned "
                             "gains, config/gains_hybrid_ideal.yaml for hybrid-ideal, config/gains.yaml for the "
                             "others); the c_* parameters start from it"),
-    MODEL, PARAMS_FILE, SPEED_KMH, RADIAL_FORCE,  # the design model (LQR, clipping): the plant's
+    MODEL, DESIGN, PARAMS_FILE, SPEED_KMH, RADIAL_FORCE,  # the design model (LQR, clipping): the plant's
     RT_PRIORITY, CPU,
     Param("plant_node", "iwm_plant", "the node whose states are answered (its name, resolved in the controller's "
                                      "namespace); states from any other sender are refused and reported"),
@@ -138,7 +139,7 @@ class ControllerNode(Node):
         self.cfg = declare_parameters(self)
         self.actuation = actuation_of(self.cfg.controller)
         config = node_plant_config(self.cfg.model, self.cfg.params_file, self.cfg.speed_kmh,
-                                   self.cfg.radial_force, actuation=self.actuation)
+                                   self.cfg.radial_force, actuation=self.actuation, design=self.cfg.design)
         model = config.model
         self.config = config
         self.gains_path = str(Path(self.cfg.gains_file) if self.cfg.gains_file

@@ -93,7 +93,7 @@ class PlantNode(Node):
         accept_integers(self, lambda: PARAMETERS)
         config = replace(node_plant_config(self.cfg.model, self.cfg.params_file, self.cfg.speed_kmh,
                                            self.cfg.radial_force, self.cfg.dt, self.cfg.semi_active,
-                                           self.cfg.actuation), damper_lag_s=self.cfg.damper_lag_s)
+                                           self.cfg.actuation, self.cfg.design), damper_lag_s=self.cfg.damper_lag_s)
         self.plant = Plant(config)
         self._start_kernel_load()
         self.model = config.model

@@ -9,7 +9,7 @@ from rclpy.node import Node
 from iwm_core.control.law_ids import ACTUATIONS, SEMI_ACTIVE
 from iwm_core.loop.policy import PolicyConfig
 from iwm_msgs_py.node.params import Param, declare, parameter_types
-from iwm_msgs_py.node.shared_params import CPU, DT, MODEL, PARAMS_FILE, RADIAL_FORCE, RT_PRIORITY, SPEED_KMH
+from iwm_msgs_py.node.shared_params import CPU, DESIGN, DT, MODEL, PARAMS_FILE, RADIAL_FORCE, RT_PRIORITY, SPEED_KMH
 
 __all__ = ["PARAMETERS", "SUMMARY", "PlantNodeConfig", "declare_parameters"]
 
@@ -17,6 +17,7 @@ __all__ = ["PARAMETERS", "SUMMARY", "PlantNodeConfig", "declare_parameters"]
 @dataclass(frozen=True)
 class PlantNodeConfig:
     model: str
+    design: str
     params_file: str
     radial_force: bool
     speed_kmh: float
@@ -41,7 +42,7 @@ class PlantNodeConfig:
 
 
 PARAMETERS = (
-    MODEL, PARAMS_FILE, RADIAL_FORCE, SPEED_KMH, DT,
+    MODEL, DESIGN, PARAMS_FILE, RADIAL_FORCE, SPEED_KMH, DT,
     Param("mode", "realtime", "realtime (steady-clock deadlines) or lockstep (deterministic)",
           choices=("realtime", "lockstep")),
     Param("duration", 0.0, "sim seconds to run, 0 = until stopped (s)", range=(0.0, 1e6)),

@@ -26,7 +26,8 @@ _DESCRIBE = (("iwm_road", "road", "road"), ("iwm_road", "road.segments", "segmen
              ("iwm_controller", "gains_file", "gains"), ("iwm_controller", "gains.file", "gains"),
              ("iwm_plant", "actuation", "dampers"),
              ("iwm_plant", "mode", "mode"),
-             ("iwm_plant", "model", "model"), ("iwm_plant", "params_file", "design"))
+             ("iwm_plant", "model", "model"), ("iwm_plant", "design", "design"),
+             ("iwm_plant", "params_file", "design file"))
 
 
 def build_parser() -> CommandParser:
@@ -74,7 +75,7 @@ def _describe(score: BagScore) -> dict[str, str]:
         value = score.run.configuration(node).get(key)
         if value is not None:
             value = value.strip("'")
-            found[label] = Path(value).name if label in ("gains", "design") and value else value or "-"
+            found[label] = Path(value).name if label in ("gains", "design file") and value else value or "-"
     return found
 
 

@@ -5,17 +5,20 @@ core's ranges."""
 
 from __future__ import annotations
 
-from iwm_core.physics.scenario import MAX_SPEED_KMH, MODELS
+from iwm_core.physics.scenario import DESIGNS, MAX_SPEED_KMH, MODELS
 
 from .params import Param
 
-__all__ = ["CPU", "DT", "MODEL", "PARAMS_FILE", "RADIAL_FORCE", "RT_PRIORITY", "SPEED_KMH"]
+__all__ = ["CPU", "DESIGN", "DT", "MODEL", "PARAMS_FILE", "RADIAL_FORCE", "RT_PRIORITY", "SPEED_KMH"]
 
 MIN_NODE_SPEED_KMH = 1.0  # below walking pace a road of 10 s is a few metres: refused
 
 MODEL = Param("model", "dva", "suspension model", choices=MODELS)
-PARAMS_FILE = Param("params_file", "", "flat YAML of parameter overrides (e.g. optimize's best_params.yaml); "
-                                       "empty: Table 1")
+DESIGN = Param("design", "table1", "the passive design params_file starts from: table1 (the paper's Table 1) or "
+                                   "table3 (its Table 3 optimum, the design of its Table 5 and of the main job; dva)",
+               choices=DESIGNS)
+PARAMS_FILE = Param("params_file", "", "flat YAML of parameter overrides on the design (e.g. optimize's "
+                                       "best_params.yaml); empty: the design as it is")
 RADIAL_FORCE = Param("radial_force", True, "SRM unbalanced radial force between rotor and stator")
 SPEED_KMH = Param("speed_kmh", 60.0, "vehicle speed (km/h)", range=(MIN_NODE_SPEED_KMH, MAX_SPEED_KMH))
 DT = Param("dt", 0.001, "the plant's fixed step (s)", range=(1e-4, 0.01))
