@@ -14,7 +14,10 @@ factor, fresh-command fraction, command latency and period p50/p99/max, late ste
 fail-safe steps (plant: /diagnostics, last whole-run report in the bag; bag: recorder arrival
 times), messages published vs recorded per topic with the recorder's verdict and exit status
 (a loss must be reported: "reported" when the recorder exited 4 naming it, "SILENT" when it
-did not), and CPU % of a core per process (utime + stime from /proc over the run's wall time).
+did not), CPU % of a core per process (utime + stime from /proc over the run's wall time), and
+the machine's own timer floor under the same load (``timer_floor.py``, ``--floor`` s before and
+after the run: a bare SCHED_FIFO 1 kHz sleep loop's wake-ups more than 1 ms late, beside the
+graph's steps not fresh).
 The last lines sum up every run per condition.
 """
 
@@ -39,6 +42,7 @@ from iwm_msgs_py.node.environment import graph_environment
 sys.path.insert(0, str(Path(__file__).parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from load import DISK_RATE, Load
+from timer_floor import probe_process
 
 from tests.foxglove_client import Client, free_port
 
@@ -62,16 +66,19 @@ def cpu_seconds(pid: int) -> float:
 
 def run(duration: float, load: int, disk: bool, plant_args: list[str], workdir: Path, rt: bool = True,
         rogue: list[str] | None = None, disk_rate: float = DISK_RATE, foxglove: bool = False,
-        controller: str = "hybrid") -> dict[str, object]:
+        controller: str = "hybrid", floor_s: float = 5.0) -> dict[str, object]:
     bag = workdir / f"realtime_load{load}_{time.time_ns()}"  # a bag folder
     env = graph_environment(60 + load)
     quiet = ["--log-level", "warn"]
     no_rt = [] if rt else ["-p", "rt_priority:=0"]
     segment = f"{duration / 3:.6g}"
+    priority = 50 if rt else 0
     with Load(load, disk and load > 0, disk_rate) as running:
+        before = probe_process(floor_s, priority) if floor_s > 0 else None  # the machine's own, the same load
         result = _run(duration, load, bag, env, quiet, no_rt, segment, plant_args, workdir, rt, rogue, foxglove,
                       controller)
-    return {**result, "disk": disk and load > 0, "load_text": running.describe()}
+        after = probe_process(floor_s, priority) if floor_s > 0 else None
+    return {**result, "disk": disk and load > 0, "load_text": running.describe(), "floor": (before, after)}
 
 
 def _run(duration: float, load: int, bag: Path, env: dict[str, str], quiet: list[str], no_rt: list[str],
@@ -175,6 +182,15 @@ def report(result: dict[str, object]) -> dict[str, object]:
     for key in ("lateness p99 (us)", "late steps", "stalls", "fail-safe steps", "road holds", "refused commands"):
         print(f"{key:40}{plant.get(key, '?'):>22}")
     print(f"level: {plant.get('level', '?')} ({plant.get('message', '?')})")
+    floor = [f for f in result.get("floor", (None, None)) if f is not None]  # type: ignore[union-attr]
+    machine = float("nan")
+    if floor:
+        machine = sum(int(f["late_1ms"]) for f in floor) / sum(int(f["wakeups"]) for f in floor)
+        print(f"the machine's timer floor (a bare 1 kHz sleep loop, {floor[0]['scheduling']}, "
+              f"{floor[0]['wakeups'] / 1000:g} s before and after the run): wake-ups > 1 ms late "
+              + " and ".join(f"{f['late_1ms']}" for f in floor) + f" of {floor[0]['wakeups']} each "
+              f"({100 * machine:.2f} %), > 0.5 ms " + " and ".join(f"{f['late_0.5ms']}" for f in floor)
+              + f"; the graph's steps not fresh: {100 * (1 - t.fresh_fraction):.2f} %")
     published = {k.removeprefix("published "): v for d in (plant, controller, road) for k, v in d.items()
                  if k.startswith("published ")}
     print(f"{'topic':40}{'published':>22}{'recorded':>22}")
@@ -204,7 +220,7 @@ def report(result: dict[str, object]) -> dict[str, object]:
               f"bag {worst_ratio(scored.segments[1][2].as_dict(), c_road[0]):.3f}, offline "
               f"{worst_ratio(dict(result['offline'])['segments'][1], c_road[0]):.3f}")  # type: ignore[call-overload]
     return {"load": result["load"], "factor": float(plant.get("real-time factor", "nan")),
-            "fresh": float(plant.get("fresh-command fraction", "nan")),
+            "fresh": float(plant.get("fresh-command fraction", "nan")), "machine_late": machine,
             "latency_p99": float(plant.get("command latency p99 (us)", "nan")), "lost": lost, "verdict": verdict,
             "plant_status": result["plant_status"], "recorder_status": statuses["recorder"]}
 
@@ -220,7 +236,8 @@ def summary(rows: list[dict[str, object]]) -> None:
         print(f"load {load:2}: {len(these)} runs; factor >= {min(float(r['factor']) for r in these):.5f}; "  # type: ignore[arg-type]
               f"fresh {100 * min(fresh):.3f}-{100 * max(fresh):.3f} %; latency p99 <= "
               f"{max(float(r['latency_p99']) for r in these):.0f} us; lossy {len(lossy) - len(silent)} reported / "  # type: ignore[arg-type]
-              f"{len(silent)} silent; plant exits {sorted({r['plant_status'] for r in these})}")  # type: ignore[type-var]
+              f"{len(silent)} silent; plant exits {sorted({r['plant_status'] for r in these})}"  # type: ignore[type-var]
+              f"; machine timer late > 1 ms {100 * max(float(r['machine_late']) for r in these):.2f} % at most")  # type: ignore[arg-type]
 
 
 def main() -> None:
@@ -242,6 +259,8 @@ def main() -> None:
     p.add_argument("--keep", type=Path, default=None, metavar="DIR", help="keep the bags in DIR")
     p.add_argument("--controller", default="hybrid", metavar="LAW",
                    help="the controller's law (default hybrid; preview: the road node a look-ahead sensor too)")
+    p.add_argument("--floor", type=float, default=5.0, metavar="S",
+                   help="s of the machine's timer-floor probe before and after each run (0: none; default 5)")
     p.add_argument("--plant-args", nargs=argparse.REMAINDER, default=[], help="extra plant --ros-args")
     args = p.parse_args()
     rogue = None if args.rogue is None else shlex.split(args.rogue)
@@ -253,7 +272,7 @@ def main() -> None:
             for _ in range(args.runs):
                 rows.append(report(run(args.duration, load, not args.no_disk, args.plant_args, workdir.resolve(),
                                        rt=not args.no_rt, rogue=rogue, disk_rate=args.disk_rate,
-                                       foxglove=args.foxglove, controller=args.controller)))
+                                       foxglove=args.foxglove, controller=args.controller, floor_s=args.floor)))
     summary(rows)
 
 

@@ -1,0 +1,84 @@
+"""The machine's own timer floor: a bare 1 kHz sleep loop at the plant's scheduling, nothing else.
+
+    python benchmarks/timer_floor.py [--seconds 5] [--priority 50] [--json]
+
+Sleeps to absolute 1 ms deadlines on the steady clock for SECONDS (SCHED_FIFO at PRIORITY when
+the system allows, timer slack 1 ns, as the plant node runs) and counts the wake-ups later
+than 0.5 ms and 1 ms past their deadline. Nothing of the graph runs in it: what it misses,
+the machine missed, so beside a graph run (``realtime.py`` probes before and after each run)
+it says how many of the graph's stale steps the machine alone would have caused.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import json
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+__all__ = ["probe", "probe_process"]
+
+PERIOD_NS = 1_000_000
+PR_SET_TIMERSLACK = 29
+
+
+def probe(seconds: float, priority: int = 50) -> dict[str, float | int | str]:
+    """Run the loop here; its wake-ups' lateness figures (and the scheduling it got)."""
+    scheduling = "normal"
+    if priority > 0:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+            scheduling = f"SCHED_FIFO {priority}"
+        except (PermissionError, OSError):
+            scheduling = "normal (SCHED_FIFO not allowed)"
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_TIMERSLACK, 1, 0, 0, 0)
+    except (OSError, AttributeError):
+        pass
+    n = int(round(seconds * 1e9 / PERIOD_NS))
+    late = np.empty(n, np.int64)
+    start = time.monotonic_ns() + PERIOD_NS
+    for k in range(n):
+        deadline = start + k * PERIOD_NS
+        wait = deadline - time.monotonic_ns()
+        if wait > 0:
+            time.sleep(wait * 1e-9)
+        late[k] = time.monotonic_ns() - deadline
+    return {"wakeups": n, "late_0.5ms": int((late > 500_000).sum()), "late_1ms": int((late > 1_000_000).sum()),
+            "p99_us": float(np.percentile(late, 99) / 1e3), "max_us": float(late.max() / 1e3),
+            "scheduling": scheduling}
+
+
+def probe_process(seconds: float, priority: int = 50) -> dict[str, float | int | str]:
+    """The same loop in a process of its own (its scheduling apart from the caller's)."""
+    out = subprocess.run([sys.executable, __file__, "--seconds", str(seconds), "--priority", str(priority), "--json"],
+                         capture_output=True, text=True, check=True, timeout=seconds * 3 + 30)
+    return json.loads(out.stdout)  # type: ignore[no-any-return]
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--seconds", type=float, default=5.0, help="s of 1 kHz wake-ups (default 5)")
+    p.add_argument("--priority", type=int, default=50, help="SCHED_FIFO priority (0: normal; default 50)")
+    p.add_argument("--json", action="store_true")
+    args = p.parse_args()
+    if not 0.01 <= args.seconds <= 3600:
+        p.error(f"--seconds {args.seconds:g}: must be in [0.01, 3600]")
+    res = probe(args.seconds, args.priority)
+    if args.json:
+        print(json.dumps(res))
+        return
+    n = int(res["wakeups"])
+    half, one = int(res["late_0.5ms"]), int(res["late_1ms"])
+    print(f"{n} wake-ups at 1 kHz ({res['scheduling']}): late > 0.5 ms {half} ({100 * half / n:.2f} %), "
+          f"> 1 ms {one} ({100 * one / n:.2f} %); "
+          f"lateness p99 {res['p99_us']:.0f} us, max {res['max_us']:.0f} us")
+
+
+if __name__ == "__main__":
+    main()
