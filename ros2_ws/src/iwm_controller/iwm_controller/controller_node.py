@@ -27,6 +27,7 @@ and the configuration on ``iwm/config`` is published once it is in force.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -102,6 +103,8 @@ class ControllerNodeConfig:
     road_node: str  # the node whose look-ahead sensor the preview law reads
 
 
+AHEAD_WAIT = 3.0  # s of wall time the preview law waits for its first strip before answering without
+
 PARAMETERS = (
     Param("controller", "hybrid", "control law", choices=tuple(LAW_IDS), dynamic=True),
     Param("gains_file", "", "flat YAML of the law's gains (tune writes one; empty: the law's shipped tuned "
@@ -173,6 +176,8 @@ class ControllerNode(Node):
         self.dt_ns = int(round(config.dt * 1e9))
         self.ahead = AheadBuffer(self.dt_ns, keep_steps=1000)
         self.short_preview = 0  # states answered with less of the road ahead than the law's horizon
+        self._ahead_wait_since: float | None = None  # when the preview law began waiting for its first strip
+        self._ahead_wait_told = False
         self.road_name = self.cfg.road_node if self.cfg.road_node.startswith("/") else \
             f"{self.get_namespace().rstrip('/')}/{self.cfg.road_node}"
         self._road_ahead_wire = road_wire(source=self.road_name)
@@ -248,6 +253,8 @@ class ControllerNode(Node):
             return
         z = z if np.isfinite(z) else 0.0  # the plant sends NaN when it has no road sample
         law = self.control.law
+        if law == PREVIEW and self._awaiting_road_ahead():
+            return  # unanswered: the plant offers the state again (and starts its clock on the answer)
         z_next = self._road_ahead(stamp_ns // self.dt_ns, z) if law == PREVIEW else z
         laws.command_dampers(law, self.gains, self._x, self._v, z, self.idx, self.passive,
                              self.c_min, self.c_max, self.out, self.push, self.ff)
@@ -264,6 +271,26 @@ class ControllerNode(Node):
         except InvalidHandle:  # the EventsExecutor may still deliver a state to a node it destroyed
             return
         self.commands += 1
+
+    def _awaiting_road_ahead(self) -> bool:
+        """Whether the preview law still waits for its first strip of the road ahead: up to
+        AHEAD_WAIT s from the first state, so a first strip late on the wire (a large sample,
+        resent after a heartbeat) is not answered as a flat road; past that it answers what it
+        has (a road node without a sensor: short previews, counted) and says so once."""
+        if self.ahead.strips:
+            return False
+        now = time.monotonic()
+        if self._ahead_wait_since is None:
+            self._ahead_wait_since = now
+            self.get_logger().info(f"waiting for the road ahead (iwm/road_ahead from {self.road_name}) before the "
+                                   "first answer")
+        if now - self._ahead_wait_since < AHEAD_WAIT:
+            return True
+        if not self._ahead_wait_told:
+            self._ahead_wait_told = True
+            self.get_logger().warning(f"no road ahead from {self.road_name} within {AHEAD_WAIT:g} s (its preview_m "
+                                      "0?): the preview law answers with a flat road ahead, counted as short previews")
+        return False
 
     def _road_ahead(self, step: int, z: float) -> float:
         """The preview law's road-ahead terms for this step and the next into ``ff``/``ff_next``;
