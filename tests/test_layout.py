@@ -9,9 +9,18 @@ from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "ros2_ws" / "src"
 PACKAGES = ("iwm_core", "iwm_msgs_py", "iwm_road", "iwm_plant", "iwm_controller")
-# package -> the project's packages it may import
+# package -> the project's packages it may import (iwm_plant's harness.py starts the whole graph in
+# one process for a user's tests: the one place a node package imports the other nodes)
 ALLOWED = {"iwm_core": set(), "iwm_msgs_py": {"iwm_core"}, "iwm_road": {"iwm_core", "iwm_msgs_py"},
-           "iwm_plant": {"iwm_core", "iwm_msgs_py"}, "iwm_controller": {"iwm_core", "iwm_msgs_py"}}
+           "iwm_plant": {"iwm_core", "iwm_msgs_py", "iwm_road", "iwm_controller"},
+           "iwm_controller": {"iwm_core", "iwm_msgs_py"}}
+HARNESS = "iwm_plant.harness"
+
+
+def test_only_the_harness_imports_other_nodes() -> None:
+    others = sorted(a for a, targets in graph().items() if a.split(".")[0] == "iwm_plant" and a != HARNESS
+                    for b in targets if b.split(".")[0] in ("iwm_road", "iwm_controller"))
+    assert not others, others
 
 
 def module_name(path: Path) -> str:

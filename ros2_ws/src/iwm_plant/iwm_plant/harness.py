@@ -31,6 +31,7 @@ from typing import Any
 
 import rclpy
 from rclpy.context import Context
+from rclpy.executors import Executor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -114,7 +115,7 @@ class InProcessGraph:
         if controller == "preview":  # the law's look-ahead sensor: the road node's (0.5 s is 8.3 m at 60 km/h)
             self.road_params.setdefault("preview_m", 15.0)
         self.context: Context | None = None
-        self.executor: EventsExecutor | None = None
+        self.executor: Executor | None = None
         self.nodes: list[Node] = []
         self.plant: PlantNode | None = None
         self.controller_node: ControllerNode | None = None
