@@ -13,6 +13,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/iwm_plant/config', glob('iwm_plant/config/*.yaml') + glob('iwm_plant/config/*.json')),
+        ('share/iwm_plant/launch', glob('launch/*.launch.xml')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -465,10 +465,14 @@ def _close(node: Node, _stop: StopRequest) -> int:
         print(f"recorder: error: {node.write_error}", file=sys.stderr, flush=True)
         return 3
     missing = node.missing()
+    received = sum(node.counts.values())
     if missing:
         for topic, why in missing.items():
             print(f"recorder: error: {topic}: {why}; the bag {node.path} is incomplete", file=sys.stderr, flush=True)
+        print(f"recorder: {received} messages in {node.path}, INCOMPLETE", file=sys.stderr, flush=True)
         return 4
+    print(f"recorder: {received} messages in {node.path}, complete"
+          + ("" if node.plant_finished() is True else " (no finished plant run in it)"), file=sys.stderr, flush=True)
     return 0
 
 

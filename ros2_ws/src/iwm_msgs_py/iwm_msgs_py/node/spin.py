@@ -63,8 +63,11 @@ class StopRequest:
         self.watchdog: StopWatchdog | None = None
 
     def install(self, prog: str = "", stop_grace: float = 10.0) -> StopRequest:
+        from . import entry
+
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._handle)
+        self.signals += entry.early_signals  # one swallowed before this handler (entry.py) still stands
         sys.unraisablehook = self._unraisable(sys.unraisablehook)
         self.watchdog = StopWatchdog(prog, stop_grace).start()
         return self
