@@ -396,3 +396,21 @@ def test_a_stop_request_raised_where_python_cannot_take_it_prints_no_traceback(s
                            text=True, timeout=60)
     assert probe.returncode == 0 and "went on" in probe.stdout, probe.stderr
     assert ("Traceback" not in probe.stderr) == quiet, probe.stderr
+
+
+def test_every_commands_option_has_help_and_its_default() -> None:
+    import importlib
+    import pkgutil
+
+    import iwm_core.cli as cli
+
+    for info in pkgutil.iter_modules(cli.__path__):
+        parser = getattr(importlib.import_module(f"iwm_core.cli.{info.name}"), "build_parser", None)
+        if parser is None:
+            continue
+        p = parser()
+        missing = [a.option_strings or [a.dest] for a in p._actions if not a.help and a.dest != "help"]
+        assert not missing, (info.name, missing)
+        text = p.format_help()
+        if info.name == "tune":
+            assert "in [0, 2000] (default 60)" in text and "(default 40)" in text  # --population, --generations

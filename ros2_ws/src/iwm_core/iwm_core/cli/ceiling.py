@@ -50,7 +50,7 @@ def build_parser() -> CommandParser:
                    help="optimisation steps per 1 ms (default 4: 0.25 ms, the discretisation within 1 %%)")
     p.add_argument("--iterations", type=bounded_int(1, 5000), default=300, help="L-BFGS-B iterations (default 300)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     return p
 
 

@@ -26,8 +26,25 @@ MAX_WORKERS = 256
 MAX_SEED = 2**32 - 1
 
 
+class _DefaultsShown(argparse.HelpFormatter):
+    """Each option's default after its help, unless the help names it already or it has none."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        default = action.default
+        if (not action.option_strings or default in (None, False, argparse.SUPPRESS) or "default" in text
+                or (isinstance(default, list) and not default)):
+            return text
+        return f"{text} (default {default})".lstrip()
+
+
 class CommandParser(argparse.ArgumentParser):
-    """argparse with a single clear error line (no usage dump) and exit status 2."""
+    """argparse with a single clear error line (no usage dump) and exit status 2; --help shows
+    every option's default."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", _DefaultsShown)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message}\n")

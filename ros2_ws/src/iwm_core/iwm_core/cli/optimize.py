@@ -67,10 +67,10 @@ def build_parser() -> CommandParser:
                    help="spectral: exact stationary RMS (default); time: the 30 s drive through "
                         "the nonlinear plant")
     p.add_argument("--speed", type=bounded_float(0.0, MAX_SPEED_KMH, "km/h", open_low=True), default=60.0,
-                   metavar="KMH")
+                   metavar="KMH", help="vehicle speed, in (0, 250] km/h (default 60, the paper's)")
     p.add_argument("--stroke-limit", type=bounded_float(0.0, 1.0, "m", open_low=True), default=None, metavar="M",
                    help="maximum suspension stroke f_sd (default: limits.yaml)")
-    p.add_argument("--no-radial-force", action="store_true")
+    p.add_argument("--no-radial-force", action="store_true", help="without the SRM's unbalanced radial force")
     p.add_argument("--no-compare", action="store_true",
                    help="skip differential evolution on the same budget")
     p.add_argument("--quiet", action="store_true", help="no per-generation progress")

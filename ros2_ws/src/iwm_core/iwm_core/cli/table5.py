@@ -67,7 +67,7 @@ def build_parser() -> CommandParser:
                    help="the semi-active ceiling's worst ratio to draw on --plot (what `ceiling` prints)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--markdown", action="store_true", help="print the table as Markdown")
-    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     return p
 
 

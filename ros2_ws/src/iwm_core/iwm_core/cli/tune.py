@@ -81,7 +81,8 @@ KEYS = paper.OUTPUTS
 
 def build_parser() -> CommandParser:
     p = CommandParser(prog="tune", description=__doc__.splitlines()[0])
-    p.add_argument("--out", type=Path, default=Path("."), metavar="DIR")
+    p.add_argument("--out", type=Path, default=Path("."), metavar="DIR",
+                   help="output folder: gains.yaml, results.json/.md and the plots (default: the current one)")
     p.add_argument("--params", type=Path, metavar="FILE",
                    help="passive design (flat YAML); default: the paper's Table 3 optimum")
     p.add_argument("--population", type=bounded_int(0, 2000), default=60, help="in [0, 2000]")
@@ -89,7 +90,7 @@ def build_parser() -> CommandParser:
     p.add_argument("--duration", type=bounded_float(0.0, 600.0, "s", open_low=True), default=30.0, metavar="S",
                    help="seconds of C road per evaluation, in (0, 600] (default 30)")
     p.add_argument("--speed", type=bounded_float(0.0, MAX_SPEED_KMH, "km/h", open_low=True), default=60.0,
-                   metavar="KMH")
+                   metavar="KMH", help="vehicle speed, in (0, 250] km/h (default 60, the paper's)")
     p.add_argument("--seed", type=non_negative_int, default=1, help="road and NSGA-II seed")
     p.add_argument("--check-seeds", type=bounded_int(0, 1000), default=8,
                    help="fresh road seeds the chosen design is re-checked on, in [0, 1000]")
@@ -110,7 +111,7 @@ def build_parser() -> CommandParser:
                         "(default 0)")
     p.add_argument("--evaluations", type=bounded_int(20, 100_000), default=400,
                    help="--law preview: runs of the weights' search, in [20, 100000] (default 400)")
-    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     return p
 
 
