@@ -141,3 +141,14 @@ def test_the_bags_real_time_factor_counts_from_the_first_step_not_the_start_up_w
     timing = timing_of(run)
     assert timing.real_time_factor == pytest.approx(1.0, abs=1e-9)  # counted from state 0: 0.69
     assert timing.start_wait_s == pytest.approx(0.9, abs=1e-9)
+
+
+def test_a_segment_of_a_cut_bag_ends_where_its_data_ends() -> None:
+    from pathlib import Path
+
+    from iwm_core.bag.read import BagRun, score_run
+
+    t = np.arange(4400) * 1e-3  # 4.4 s of a 10 s run, 1 ms steps
+    run = BagRun(path=Path("x"), t=t, outputs=np.ones((t.size, 4)))
+    segments = score_run(run, segment_seconds=2.0).segments
+    assert [(round(a, 6), round(b, 6)) for a, b, _ in segments] == [(0.0, 2.0), (2.0, 4.0), (4.0, 4.4)]

@@ -658,10 +658,12 @@ def score_run(run: BagRun, segment_seconds: float | None = None) -> BagScore:
             raise ConfigError(f"segment = {segment_seconds:g} s: more than {MAX_SEGMENTS} segments in "
                               f"{t[-1] - t[0]:g} s of sim time")
         edges = np.arange(t[0], t[-1] + segment_seconds, segment_seconds)
+        step = float(np.median(np.diff(t))) if t.size > 1 else 0.0
         for a, b in pairwise(edges):
             inside = (t >= a - 1e-12) & (t < b - 1e-12)
-            if inside.any():
-                result.segments.append((float(a), float(b), _rms(v[inside])))
+            if inside.any():  # a segment a cut bag holds only part of ends where its data ends
+                end = min(float(b), float(t[inside][-1]) + step)
+                result.segments.append((float(a), end, _rms(v[inside])))
     return result
 
 
