@@ -27,19 +27,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
 from iwm_core.control.bounds import ActiveModel
-from iwm_core.lazy import lazy_module
-
-if TYPE_CHECKING:
-    from scipy import linalg
-else:
-    linalg = lazy_module("scipy.linalg")
+from iwm_core.control.preview import sampled_model
 
 __all__ = ["CeilingModel", "CeilingResult", "ceiling_model", "optimise_ceiling"]
 
@@ -82,16 +76,12 @@ def ceiling_model(active: ActiveModel, heights: Array, dt: float) -> CeilingMode
     CeilingModel
         The exact zero-order-hold discretisation for the forces and the road velocity.
     """
-    m, nd = active.a.shape[0], active.b.shape[1]
-    aug = np.zeros((m + nd + 1, m + nd + 1))
-    aug[:m, :m] = active.a
-    aug[:m, m:m + nd] = active.b
-    aug[:m, m + nd] = active.g
-    phi = linalg.expm(aug * dt)
+    sampled = sampled_model(active, dt)  # the preview law's exact discretisation, the same one
+    m, nd = sampled.bd.shape
     rel = np.zeros((nd, m))
     rel[:, active.n:] = active.incidence
-    return CeilingModel(np.ascontiguousarray(phi[:m, :m]), np.ascontiguousarray(phi[:m, m:m + nd]),
-                        np.ascontiguousarray(phi[:m, m + nd]), active.c.copy(), active.d.copy(), rel,
+    return CeilingModel(np.ascontiguousarray(sampled.ad), np.ascontiguousarray(sampled.bd),
+                        np.ascontiguousarray(sampled.gd), active.c.copy(), active.d.copy(), rel,
                         np.diff(np.asarray(heights, float)) / dt, dt)
 
 
