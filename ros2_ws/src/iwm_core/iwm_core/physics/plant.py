@@ -274,6 +274,10 @@ class Plant:
         self._no_push = np.zeros(0)  # what the kernel takes for semi-active dampers
         self._before = self.state.copy()
         self._lagged = self.arrays.passive.copy()  # N s/m, a lagged damper's coefficient now (its response's state)
+        # the kernel's first-order response (kernel._lag_factors, the same arithmetic), once, not every step
+        lag, dt = self.config.damper_lag_s, self.config.dt
+        self._lag_end = float(np.exp(-dt / lag)) if lag > 0 else 0.0
+        self._lag_mean = lag / dt * (1.0 - self._lag_end) if lag > 0 else 0.0
 
     @property
     def time(self) -> float:
@@ -338,10 +342,9 @@ class Plant:
         else:
             coeff = np.minimum(np.maximum(np.asarray(coefficients, float), a.c_min), a.c_max)
             push = self._no_push
-        if self.config.damper_lag_s > 0:  # the kernel's first-order response, the same arithmetic
-            end = float(np.exp(-self.config.dt / self.config.damper_lag_s))
-            mean = self.config.damper_lag_s / self.config.dt * (1.0 - end)
-            coeff, self._lagged = coeff + (self._lagged - coeff) * mean, coeff + (self._lagged - coeff) * end
+        if self.config.damper_lag_s > 0:
+            coeff, self._lagged = (coeff + (self._lagged - coeff) * self._lag_mean,
+                                   coeff + (self._lagged - coeff) * self._lag_end)
         before = self.state.copy()
         t = self.time
         self._z0[0], self._z1[0] = road_now, road_next
