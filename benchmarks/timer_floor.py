@@ -3,8 +3,8 @@
     python benchmarks/timer_floor.py [--seconds 5] [--priority 50] [--json]
 
 Sleeps to absolute 1 ms deadlines on the steady clock for SECONDS (SCHED_FIFO at PRIORITY when
-the system allows, timer slack 1 ns, as the plant node runs) and counts the wake-ups later
-than 0.5 ms and 1 ms past their deadline. Nothing of the graph runs in it: what it misses,
+the system allows, timer slack 1 ns, the collector frozen: the plant node's process settings)
+and counts the wake-ups later than 0.5 ms and 1 ms past their deadline. Nothing of the graph runs in it: what it misses,
 the machine missed, so beside a graph run (``realtime.py`` probes before and after each run)
 it says how many of the graph's stale steps the machine alone would have caused.
 """
@@ -12,34 +12,26 @@ it says how many of the graph's stale steps the machine alone would have caused.
 from __future__ import annotations
 
 import argparse
-import ctypes
 import json
-import os
 import subprocess
 import sys
 import time
 
 import numpy as np
 
+from iwm_msgs_py.node.process import apply_process_settings
+
 __all__ = ["probe", "probe_process"]
 
 PERIOD_NS = 1_000_000
-PR_SET_TIMERSLACK = 29
 
 
 def probe(seconds: float, priority: int = 50) -> dict[str, float | int | str]:
-    """Run the loop here; its wake-ups' lateness figures (and the scheduling it got)."""
-    scheduling = "normal"
-    if priority > 0:
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-            scheduling = f"SCHED_FIFO {priority}"
-        except (PermissionError, OSError):
-            scheduling = "normal (SCHED_FIFO not allowed)"
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_TIMERSLACK, 1, 0, 0, 0)
-    except (OSError, AttributeError):
-        pass
+    """Run the loop here, with the plant node's process settings (``apply_process_settings``:
+    SCHED_FIFO, timer slack, the collector frozen); its wake-ups' lateness figures and the
+    scheduling it got."""
+    notes = apply_process_settings(priority, -1)
+    scheduling = next((note for note in notes if "SCHED_FIFO" in note), "normal")
     n = int(round(seconds * 1e9 / PERIOD_NS))
     late = np.empty(n, np.int64)
     start = time.monotonic_ns() + PERIOD_NS
