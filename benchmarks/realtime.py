@@ -34,9 +34,11 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from iwm_core.bag.read import score_bag
 from iwm_core.bag.timing import bag_timing
-from iwm_core.paper import TABLE5_IMPROVEMENT
+from iwm_core.control.tuning import rule_score
 from iwm_msgs_py.node.environment import graph_environment
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -141,8 +143,10 @@ def _run(duration: float, load: int, bag: Path, env: dict[str, str], quiet: list
 
 
 def worst_ratio(rms: dict[str, float], passive: dict[str, float]) -> float:
-    """The smallest improvement over passive (%) relative to Table 5's."""
-    return min(100 * (1 - rms[k] / passive[k]) / TABLE5_IMPROVEMENT[k] for k in ("SMA", "TD", "SD", "MGD"))
+    """The smallest improvement over passive (%) relative to Table 5's (the tuner's rule)."""
+    keys = ("SMA", "TD", "SD", "MGD")
+    improvement = np.array([100 * (1 - rms[k] / passive[k]) for k in keys])
+    return float(rule_score(improvement[None], "closest")[0])
 
 
 def plant_cpu_percent(stderr: str) -> float:
