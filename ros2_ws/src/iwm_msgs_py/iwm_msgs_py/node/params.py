@@ -29,6 +29,7 @@ import importlib
 import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -123,6 +124,7 @@ GRAPH_TABLES = ("iwm_plant.plant_params:parameter_types_of_node", "iwm_road.road
                 "iwm_plant.recorder_node:parameter_types_of_node")
 
 
+@cache  # a process's installed nodes do not change; a file checks each of its names against them
 def graph_parameter_names() -> frozenset[str]:
     """Every parameter some node of the graph declares (the nodes installed here)."""
     names: set[str] = set(AUTOMATIC)
