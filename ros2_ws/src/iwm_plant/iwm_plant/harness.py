@@ -52,6 +52,8 @@ from .recorder_node import RecorderNode
 
 __all__ = ["GraphResult", "InProcessGraph"]
 
+SENSOR_M = 15.0  # m the road node senses ahead for the preview law (its 0.5 s is 8.3 m at 60 km/h)
+
 
 @dataclass(frozen=True)
 class GraphResult:
@@ -112,8 +114,8 @@ class InProcessGraph:
         self.plant_params = dict(plant_params or {})
         self.controller_params = dict(controller_params or {})
         self.road_params = dict(road_params or {})
-        if controller == "preview":  # the law's look-ahead sensor: the road node's (0.5 s is 8.3 m at 60 km/h)
-            self.road_params.setdefault("preview_m", 15.0)
+        if controller == "preview":  # the law's look-ahead sensor: the road node's
+            self.road_params.setdefault("preview_m", SENSOR_M)
         self.context: Context | None = None
         self.executor: Executor | None = None
         self.nodes: list[Node] = []
@@ -202,7 +204,7 @@ class InProcessGraph:
         config = node_plant_config("dva", "", speed_kmh, True, design=self.design)
         config = for_law(config, law)
         road = drive_profile((DriveSegment(self.road, self.duration),), config.speed, seed=self.seed)
-        sensor = PreviewSensor(float(self.road_params.get("preview_m", 15.0)),
+        sensor = PreviewSensor(float(self.road_params.get("preview_m", SENSOR_M)),
                                int(self.road_params.get("preview_spacing", 1)),
                                float(self.road_params.get("preview_noise_m", 0.0)),
                                float(self.road_params.get("preview_offset_m", 0.0)), seed=0)
