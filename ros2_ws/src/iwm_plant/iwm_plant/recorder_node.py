@@ -7,8 +7,17 @@ The bag is a folder in the layout ``ros2 bag`` expects: ``<name>_0.mcap`` and
 the ROS 2 message definitions of rosbags' Jazzy typestore; a topic's channel is made when
 its first message arrives, with the QoS profiles its publishers offer (as rosbag2 records
 them: a replay of the road preview is latched again). Log time = arrival time on the
-recorder's clock, as rosbag2 records it (wall time; the /clock time under ``use_sim_time``);
-the header stamps carry sim time. Each node's configuration (``iwm/config``) is also written
+recorder's clock, as rosbag2 records it: wall time, when the message reached the recorder's
+reader (DDS's reception time, whenever the main thread took it); under ``use_sim_time`` the
+ROS clock at that reception: the last /clock received by then. The header stamps carry sim
+time.
+
+The recorded topics are not on the executor: their messages wait in the readers' histories
+(``RECORD_DEPTH``) and a timer takes them all every ``TAKE_PERIOD``, each reader in turn
+(whatever executor spins the node: its own process's, or a test's). Measured (``benchmarks/take_speed.py``):
+a message so taken costs the main thread a fifth of one delivered by the EventsExecutor, a
+wake-up and a callback each; only timers, parameter services and the live view's clients
+are on the executor. Each node's configuration (``iwm/config``) is also written
 as an MCAP metadata record. Of the global topics (``/diagnostics``, ``/parameter_events``)
 only what the nodes of the recorder's own namespace publish is kept: two graphs side by
 side do not mix in each other's bag.
@@ -38,6 +47,7 @@ it a complete bag again.
 
 from __future__ import annotations
 
+import bisect
 import sys
 import time
 from collections.abc import Callable
@@ -51,7 +61,6 @@ from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
 from rclpy.serialization import deserialize_message
-from rclpy.subscription import Subscription
 from rosbags.interfaces import Connection
 from rosbags.rosbag2 import WriterError
 from rosbags.typesys import Stores, get_typestore
@@ -66,6 +75,7 @@ from iwm_core.graph import (
     CONTROLLER_REPORT,
     RECORDING_REPORT,
     TOPIC_APPLIED,
+    TOPIC_CLOCK,
     TOPIC_COMMAND,
     TOPIC_CONFIG,
     TOPIC_DIAGNOSTICS,
@@ -89,7 +99,7 @@ from iwm_msgs_py.node.params import (
     parameter_types,
 )
 from iwm_msgs_py.node.process import apply_process_settings, collect_young
-from iwm_msgs_py.node.rclpy_private import overrides
+from iwm_msgs_py.node.rclpy_private import TakenSubscription, overrides
 from iwm_msgs_py.node.spin import StopRequest, run_node, spin_events
 from iwm_msgs_py.node.throttled import ThrottledWarning
 from iwm_msgs_py.wire import batch_span, encode_diagnostic_array
@@ -105,6 +115,8 @@ DRAIN_QUIET = 0.3  # s of wall time without a message: nothing more is in flight
 # shared-memory queue in a burst) is sent again after the writer's next heartbeat, 0.25 s apart
 DRAIN_MAX = 5.0  # s of wall time at most for the drain
 STOP_GRACE = 30.0  # s from a stop signal to a forced exit (spin.StopWatchdog): the drain, then the bag closed
+TAKE_PERIOD = 0.01  # s of wall time at most between two takes of every recorded topic
+CLOCKS_KEPT = 1000  # /clock messages remembered for the log times under use_sim_time (10 s at 100 Hz)
 GRID_TOPICS = (TOPIC_STATE, TOPIC_OUTPUTS, TOPIC_APPLIED)  # every plant step, in order
 BATCHED_TOPICS = (TOPIC_OUTPUTS, TOPIC_APPLIED)  # a message holds consecutive steps, one point each
 
@@ -175,8 +187,9 @@ class RecorderNode(Node):
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
         # log time = arrival on the recorder's clock, as rosbag2 records it: wall time, or
         # the ROS clock (the plant's /clock) under use_sim_time
-        sim_time = bool(self.get_parameter("use_sim_time").value)
-        self._now = (lambda: self.get_clock().now().nanoseconds) if sim_time else time.time_ns
+        self.sim_time = bool(self.get_parameter("use_sim_time").value)
+        self._clock_received: list[int] = []  # of the recent /clock messages: their reception (wall ns) ...
+        self._clock_values: list[int] = []  # ... and their time (ns)
         self.namespace = self.get_namespace()
         self.counts: dict[str, int] = {}  # received and written, by the topic names actually subscribed
         self.lost: dict[str, int] = {}  # steps missing in the grid of the 1 kHz streams, as they arrive
@@ -193,7 +206,8 @@ class RecorderNode(Node):
         self.reports: dict[str, dict[str, str]] = {}  # the last status per name, of this namespace's nodes
         self._closed = False
         self._connections: dict[str, Connection] = {}  # made at a topic's first message
-        self._recorded: dict[str, Subscription] = {}
+        self._recorded: dict[str, TakenSubscription] = {}
+        self._takes: list[tuple[TakenSubscription, Callable[[bytes, int], None]]] = []  # each reader, its writer
         for topic in ALL_TOPICS:
             self.counts[self.resolve_topic_name(topic)] = 0
             if topic != TOPIC_OUTPUTS:
@@ -207,9 +221,10 @@ class RecorderNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)  # a recorder with use_sim_time still works on wall time
         self._announce_timer = self.create_timer(0.02, self._announce, clock=steady)
         self.write_error: str | None = None  # the first failed write: the recorder stops, status 3
-        # flushed by the timer when the graph is idle, and by the message that finds the period
-        # over when it is busy: a timer's event waits behind every message queued before it
+        # flushed by the timer when the graph is idle, and by the take that finds the period over
+        # when it is busy
         self._flush_timer = self.create_timer(self.flush_period, self._flush, clock=steady)
+        self.create_timer(TAKE_PERIOD, self.take_all, clock=steady)
         self._next_flush = time.monotonic() + self.flush_period
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, DIAGNOSTICS_QOS)
         self.create_timer(1.0, self._report, clock=steady)
@@ -244,9 +259,36 @@ class RecorderNode(Node):
     def _subscribe(self, topic: str) -> None:
         name = self.resolve_topic_name(topic)
         self.lost[name] = 0
-        self._recorded[topic] = self.create_subscription(
-            message_class(ALL_TOPICS[topic]), topic, self._writer_for(topic, name, ALL_TOPICS[topic]),
-            record_qos_for(topic), raw=True)
+        reader = TakenSubscription(self, message_class(ALL_TOPICS[topic]), topic, record_qos_for(topic))
+        self._recorded[topic] = reader
+        taken = (reader, self._writer_for(topic, name, ALL_TOPICS[topic]))
+        # /clock first in each round: a log time under use_sim_time needs the clocks received before it
+        self._takes.insert(0, taken) if topic == TOPIC_CLOCK else self._takes.append(taken)
+
+    def take_all(self) -> int:
+        """Everything waiting in the recorded topics' readers, written (reader by reader, in
+        arrival order within each); the file flushed when its period is over. Returns how
+        many messages were taken."""
+        start = time.monotonic()
+        taken = 0
+        for reader, write in self._takes:
+            while (message := reader.take()) is not None:
+                write(*message)
+                taken += 1
+        now = time.monotonic()
+        if taken:
+            self.last_arrival = now
+            self.callback_seconds += now - start
+        if now > self._next_flush:
+            self._flush()
+        return taken
+
+    def destroy_node(self) -> None:
+        """The readers first (no executor knows them), then the node."""
+        for reader, _ in self._takes:
+            reader.destroy()
+        self._takes.clear()
+        super().destroy_node()
 
     def _check_grid(self, topic: str, data: bytes, batched: bool) -> None:
         """Steps missing between two messages of a stream of every step: counted, said at once."""
@@ -319,16 +361,16 @@ class RecorderNode(Node):
             return _in_namespace(deserialize_message(data, ParameterEvent).node, self.namespace)
         return True
 
-    def _writer_for(self, relative: str, topic: str, msgtype: str) -> Callable[[bytes], None]:
-        configuration = relative == TOPIC_CONFIG
+    def _writer_for(self, relative: str, topic: str, msgtype: str) -> Callable[[bytes, int], None]:
+        configuration, clock = relative == TOPIC_CONFIG, relative == TOPIC_CLOCK
         filtered = relative in (TOPIC_DIAGNOSTICS, TOPIC_PARAMETER_EVENTS)
         grid, batched = relative in GRID_TOPICS, relative in BATCHED_TOPICS
 
-        def write(data: bytes) -> None:
+        def write(data: bytes, received_ns: int) -> None:
             if self.write_error is not None:
                 return
-            start = time.monotonic()
-            self.last_arrival = start
+            if clock and self.sim_time:
+                self._saw_clock(data, received_ns)
             if filtered and not self._keep(relative, data):
                 self.foreign[topic] = self.foreign.get(topic, 0) + 1
                 return
@@ -336,7 +378,7 @@ class RecorderNode(Node):
                 self._check_grid(topic, data, batched)
             try:
                 connection = self._connections.get(topic) or self._connection(topic, msgtype)
-                self.writer.write(connection, self._now(), data)
+                self.writer.write(connection, self._log_time(received_ns), data)
                 if configuration:
                     self._write_configuration(data)
             except OSError as exc:
@@ -345,10 +387,25 @@ class RecorderNode(Node):
             self.counts[topic] += 1
             if self.live is not None:
                 self.live.offer(relative, data)
-            self.callback_seconds += time.monotonic() - start
-            if start > self._next_flush:
-                self._flush()
         return write
+
+    def _log_time(self, received_ns: int) -> int:
+        """A message's log time (ns): its reception on the wall clock (now, when the reader
+        gave none); under ``use_sim_time`` the ROS clock then, the last /clock received by
+        then (0 before the first, as rclpy's clock)."""
+        received_ns = received_ns or time.time_ns()
+        if not self.sim_time:
+            return received_ns
+        at = bisect.bisect_right(self._clock_received, received_ns)
+        return self._clock_values[at - 1] if at else 0
+
+    def _saw_clock(self, data: bytes, received_ns: int) -> None:
+        """A /clock message, remembered for the log times of what arrives after it (the
+        clock's reader is taken first in each round)."""
+        self._clock_received.append(received_ns or time.time_ns())
+        self._clock_values.append(stamp_ns(data))
+        if len(self._clock_received) > 2 * CLOCKS_KEPT:
+            del self._clock_received[:CLOCKS_KEPT], self._clock_values[:CLOCKS_KEPT]
 
     def _write_configuration(self, data: bytes) -> None:
         """A node's configuration as an MCAP metadata record named after the node; the
@@ -415,6 +472,7 @@ class RecorderNode(Node):
         while self.context.ok() and time.monotonic() < end and (
                 time.monotonic() - self.last_arrival < DRAIN_QUIET or self.missing()):
             executor.spin_once(timeout_sec=0.02)
+            self.take_all()
 
     def close(self) -> None:
         """Finish the bag (the check of what is missing as metadata record ``recording``,

@@ -9,6 +9,11 @@
   override of a parameter the node does not declare (rclpy ignores those silently) and to
   take an integer for a declared double.
 - ``declared_names(node)``: the names the node declared, in ``Node._parameters``.
+- ``TakenSubscription``: a subscription no executor sees, taken from by hand in batches
+  (``rclpy._rclpy_pybind11.Subscription``, what ``Node.create_subscription`` wraps): rclpy
+  offers no subscription outside its executors. Measured (``benchmarks/take_speed.py``):
+  a 1 kHz stream costs its reader's main thread ~50 us a message through the
+  EventsExecutor (a wake-up and a callback each), ~12 us taken 10 at a time.
 """
 
 from __future__ import annotations
@@ -16,9 +21,12 @@ from __future__ import annotations
 from typing import Any
 
 from rclpy._rclpy_pybind11 import InvalidHandle, RCLError
+from rclpy._rclpy_pybind11 import Subscription as _Subscription
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.type_support import check_for_type_support
 
-__all__ = ["InvalidHandle", "RCLError", "declared_names", "overrides"]
+__all__ = ["InvalidHandle", "RCLError", "TakenSubscription", "declared_names", "overrides"]
 
 
 def overrides(node: Node) -> dict[str, Any]:
@@ -30,3 +38,45 @@ def overrides(node: Node) -> dict[str, Any]:
 def declared_names(node: Node) -> list[str]:
     """The names of the parameters the node declared, sorted."""
     return sorted(getattr(node, "_parameters", {}))
+
+
+class TakenSubscription:
+    """A raw subscription of ``node`` that no executor sees: messages wait in its reader's
+    history (``qos``'s depth) until ``take`` takes them, one per call. Its name is expanded
+    and remapped as any of the node's; ``destroy`` it before the node.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node it belongs to (its name, namespace and remappings).
+    msg_type : type
+        The message class (its type support is loaded here).
+    topic : str
+        The topic, relative or absolute.
+    qos : rclpy.qos.QoSProfile
+        Its QoS; the depth is what can wait between two takes.
+    """
+
+    def __init__(self, node: Node, msg_type: type, topic: str, qos: QoSProfile) -> None:
+        check_for_type_support(msg_type)
+        with node.handle:
+            self.handle = _Subscription(node.handle, msg_type, topic, qos.get_c_qos_profile())
+        self.msg_type = msg_type
+        self.topic_name: str = self.handle.get_topic_name()
+
+    def take(self) -> tuple[bytes, int] | None:
+        """The oldest message waiting, raw, and when its reader received it (ns, the system
+        clock); None when none waits."""
+        taken = self.handle.take_message(self.msg_type, True)
+        if taken is None:
+            return None
+        data, info = taken
+        return data, int(info["received_timestamp"])
+
+    def get_publisher_count(self) -> int:
+        """The publishers matched (as ``Subscription.get_publisher_count``)."""
+        return int(self.handle.get_publisher_count())
+
+    def destroy(self) -> None:
+        """Ends the subscription (before its node is destroyed)."""
+        self.handle.destroy_when_not_in_use()
