@@ -66,8 +66,10 @@ def _refusals(plant: PlantNode) -> list[tuple[str, float]]:
     rogue_state = state_wire(controller.bodies, source="/rogue").encode(0, position=np.zeros(n + 1),
                                                                         velocity=np.zeros(n + 1))
     gains = iter(range(10**9))
-    rows = [("refused command (another sender), plant", per_call_us(lambda: plant._on_command(foreign))),
-            ("accepted command (the controller's), plant", per_call_us(lambda: plant._on_command(valid))),
+    rows = [("refused command (another sender), plant",
+             per_call_us(lambda: plant._on_command(foreign, time.time_ns()))),
+            ("accepted command (the controller's), plant",
+             per_call_us(lambda: plant._on_command(valid, time.time_ns()))),
             ("refused state (another sender), controller", per_call_us(lambda: controller._on_state(rogue_state))),
             ("parameter change c_sky1 (check, apply), controller",
              per_call_us(lambda: (controller.set_parameters([RosParameter("c_sky1", value=float(next(gains) % 5000))]),

@@ -81,6 +81,7 @@ __all__ = [
     "CONFIG_QOS",
     "CONTROL_QOS",
     "DIAGNOSTICS_QOS",
+    "POLLED_CONTROL_QOS",
     "RECORD_DEPTH",
     "RECORD_QOS",
     "ROAD_QOS",
@@ -140,6 +141,9 @@ STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH, rel
 # that fell behind answered 25-90 steps late for the rest of the run, 6 % fresh). Another
 # node's samples share the 4 places; each is dropped by its sender's name for a few us.
 CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4, reliability=ReliabilityPolicy.RELIABLE)
+# The plant's commands in real time, taken at each deadline: everything that came in the period
+# is there (another node's flood as well as the answer), and only the newest answer is applied.
+POLLED_CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=64, reliability=ReliabilityPolicy.RELIABLE)
 # The recorder's readers: deep, so a burst or a stall of the recorder loses nothing.
 RECORD_DEPTH = 10000
 RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=RECORD_DEPTH, reliability=ReliabilityPolicy.RELIABLE)

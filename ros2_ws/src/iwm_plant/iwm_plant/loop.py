@@ -7,13 +7,17 @@ again every REOFFER_NS) and starts its clock when it arrives: step 0 applies a c
 like every other step, none is a fail-safe step for want of a first answer.
 
 The real-time loop owns the executor on the main thread (the fastest executor measured
-here: EventsExecutor with ``spin_once``): between deadlines it runs callbacks (commands,
-road chunks) with a timeout that ends at the next deadline, t0 + k dt on the steady clock;
-at the deadline it takes the step. When behind, it still drains one ready event per step
-so that commands and road keep flowing, and it catches up step by step (no step is
-skipped, none integrates wall-clock jitter). Diagnostics and the garbage collector's
-young generation run in the slack of a period whose command has already arrived, so they never delay one;
-a loop with no slack for REPORT_FORCE_STEPS steps makes its due report between two steps anyway.
+here: EventsExecutor with ``spin_once``): between deadlines it runs callbacks (road chunks,
+parameter requests) with a timeout that ends at the next deadline, t0 + k dt on the steady
+clock; at the deadline it takes the commands that came in the period (not the executor's:
+``PlantNode.take_commands``, so the loop wakes once a step, not also on each answer) and
+the step. A command that arrived before its deadline is applied at it, as when it was
+taken on arrival. When behind, it still lets one ready event in per step so that the road
+keeps flowing, and it catches up step by step (no step is skipped, none integrates
+wall-clock jitter). Diagnostics and the garbage collector's young generation run in the
+slack of a period, REPORT_SLACK_NS before its deadline at the latest, so they never delay a
+step; a loop with no slack for REPORT_FORCE_STEPS steps makes its due report between two
+steps anyway.
 
 Everything else on the executor (other nodes in a test process) is spun by the same loop.
 """
@@ -39,17 +43,13 @@ from .startup import waiting_for
 __all__ = ["main", "spin_lockstep", "spin_plant", "spin_realtime", "wait_for_first_answer", "wait_until_ready"]
 
 WAIT_LOG_PERIOD = 3.0  # s of wall time between "waiting for ..." lines
-# A /diagnostics report is made in pieces of about 0.1-0.2 ms, each in a period whose
-# command is already in and with at least this much time left before the deadline ...
+# A /diagnostics report is made in pieces of about 0.1-0.2 ms, each with at least this much
+# time left before the deadline.
 REPORT_SLACK_NS = 300_000
-# ... or, when no answer comes (no controller), after this many steps anyway.
-REPORT_WAIT_STEPS = 100
 # A loop behind its deadlines has no slack at all: a report due this many steps makes its
 # pieces at the step boundary anyway, or a loop slowed by a flood would never say so (a
 # plant beside 8 busy processes refused 1,900 commands/s for 5 s and reported nothing).
 REPORT_FORCE_STEPS = 500
-# Real time, behind its deadline: ready events taken before the step, at most (none is waited for).
-LATE_EVENTS = 3
 # Lockstep: an answer this overdue (wall time) gets its state published again.
 REOFFER_NS = 50_000_000
 
@@ -105,6 +105,7 @@ def wait_for_first_answer(executor: Executor, node: PlantNode, stop: Callable[[]
         return True
     start = last = time.monotonic_ns()
     while _keep_going(node, stop):
+        node.take_commands()
         if node.answered():
             return True
         now = time.monotonic_ns()
@@ -117,7 +118,7 @@ def wait_for_first_answer(executor: Executor, node: PlantNode, stop: Callable[[]
         if now - last > REOFFER_NS:
             node.reoffer_state()
             last = now
-        executor.spin_once(timeout_sec=0.005)
+        executor.spin_once(timeout_sec=0.001)
     return False
 
 
@@ -144,24 +145,19 @@ def spin_realtime(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
         deadline = t0 + k * dt_ns
         now = time.monotonic_ns()
         if now >= deadline:
-            # behind: still let in what is ready (never wait), up to the answer to the state
-            # just published (in one process that takes two events: the controller's state,
-            # then our command)
-            for _ in range(LATE_EVENTS):
-                executor.spin_once(timeout_sec=0.0)
-                if node.answered():
-                    break
+            # behind: still let in what is ready (never wait): a road chunk, or (in one
+            # process) the controller's state, which the answer taken below needs
+            executor.spin_once(timeout_sec=0.0)
             now = time.monotonic_ns()
         while now < deadline:
-            if report_pending_since >= 0 and deadline - now > REPORT_SLACK_NS and (
-                    node.answered() or k - report_pending_since > REPORT_WAIT_STEPS):
-                # the answer is in (or long overdue): the rest of the period is free
+            if report_pending_since >= 0 and deadline - now > REPORT_SLACK_NS:
                 if node.reports.work(now):
                     collect_young()
                     report_pending_since = -1
             else:
                 executor.spin_once(timeout_sec=(deadline - now) * 1e-9)
             now = time.monotonic_ns()
+        node.take_commands()
         node.take_step(now, deadline)
         k += 1
         if report_pending_since >= 0 and k - report_pending_since > REPORT_FORCE_STEPS:

@@ -30,6 +30,7 @@ from nav_msgs.msg import Path as PathMsg
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
+from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -54,6 +55,7 @@ from iwm_core.physics.scenario import design_values, node_plant_config
 from iwm_msgs_py.configuration import ConfigurationPublisher, configurations_of
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
+    POLLED_CONTROL_QOS,
     ROAD_QOS,
     STREAM_QOS,
     applied_wire,
@@ -63,6 +65,7 @@ from iwm_msgs_py.interfaces import (
     state_wire,
 )
 from iwm_msgs_py.node.params import accept_integers, change_checker
+from iwm_msgs_py.node.rclpy_private import TakenSubscription
 from iwm_msgs_py.node.throttled import ThrottledWarning
 
 from .inputs import ForeignCommandError, decode_command, decode_road
@@ -97,6 +100,7 @@ class PlantNode(Node):
         self.plant = Plant(config)
         self._start_kernel_load()
         self.model = config.model
+        self.dampers = self.model.damper_names  # once: the model's property builds the tuple each call
         self.passive = self.model.damper_coefficients
         self.forced = config.actuation == FORCE  # a command is then coefficients, then forces
         self.dt_ns = int(round(self.cfg.dt * 1e9))
@@ -158,9 +162,16 @@ class PlantNode(Node):
                           "clock": self.clock_pub.topic_name, "applied": self.applied_pub.topic_name}
 
     def _init_inputs(self) -> None:
-        """Commands and road, each from one named peer (refused by sender before decoding)."""
-        self.command_sub = self.create_subscription(JointState, TOPIC_COMMAND, self._on_command, CONTROL_QOS,
-                                                    raw=True)
+        """Commands and road, each from one named peer (refused by sender before decoding).
+        Real time takes the commands at each deadline (``take_commands``), so the loop wakes
+        once a step, at the deadline, not also when the answer arrives; lockstep steps on the
+        answer, so its commands are the executor's callbacks."""
+        self.command_sub: TakenSubscription | Subscription
+        if self.cfg.mode == "realtime":
+            self.command_sub = TakenSubscription(self, JointState, TOPIC_COMMAND, POLLED_CONTROL_QOS)
+        else:
+            self.command_sub = self.create_subscription(JointState, TOPIC_COMMAND, self._on_command_now, CONTROL_QOS,
+                                                        raw=True)
         self.road_sub = self.create_subscription(PathMsg, TOPIC_ROAD, self._on_road, ROAD_QOS, raw=True)
         self.controller = Peer("controller", qualified_name(self, self.cfg.controller_node),
                                self.command_sub.topic_name, listens=self.state_pub.topic_name)
@@ -246,12 +257,23 @@ class PlantNode(Node):
             self.counts.road_refused += 1
             self._warn_road(f"road chunk refused: {exc}")
 
-    def _on_command(self, data: bytes) -> None:
-        received_ns = time.monotonic_ns()
+    def take_commands(self) -> None:
+        """Real time: the commands waiting, oldest first, into the step policy."""
+        reader = self.command_sub
+        if isinstance(reader, TakenSubscription):
+            while (message := reader.take()) is not None:
+                self._on_command(*message)
+
+    def _on_command_now(self, data: bytes) -> None:
+        self._on_command(data, time.time_ns())
+
+    def _on_command(self, data: bytes, received_ns: int) -> None:
+        """A command received at ``received_ns`` (wall clock, ns): decoded, checked, taken
+        by the policy; lockstep steps on the answer to the newest state."""
         newest = self.plant.steps if self.started else -1
         try:
             stamp_ns, values, following = decode_command(data, self._command_wire, self.controller.name,
-                                                         self.model.damper_names, self.cfg.actuation,
+                                                         self.dampers, self.cfg.actuation,
                                                          self._sequence_wire)
             if not self.policy.accept(stamp_ns, values, newest, following):
                 return  # a repeat or an older answer than the one in force
@@ -267,7 +289,8 @@ class PlantNode(Node):
         self.command_latency_ns = received_ns - self._sent_ns[step % _SENT_RING] if newest - step < _SENT_RING \
             else None
         if self.cfg.mode == "lockstep" and step == newest and self.clock_started:
-            self.take_step(received_ns, received_ns)
+            now = time.monotonic_ns()
+            self.take_step(now, now)
 
     # -- stepping -----------------------------------------------------------------------
     def step_if_answered(self, now_ns: int) -> None:
@@ -357,7 +380,7 @@ class PlantNode(Node):
         self._velocity[:n] = self.plant.state[n:]
         data = self._last_state = self._state_wire.encode(k * self.dt_ns, position=self._position,
                                                           velocity=self._velocity)
-        self._sent_ns[k % _SENT_RING] = time.monotonic_ns()
+        self._sent_ns[k % _SENT_RING] = time.time_ns()  # the wall clock, as the commands' reception times
         self.state_pub.publish(data)
         self.counts.published[self._topic_of["state"]] += 1
         if k % self.cfg.clock_every == 0:
@@ -382,6 +405,12 @@ class PlantNode(Node):
         self.lost = self.lost or why
         self.finished = True
         self.get_logger().error(f"{why}; plant stopped")
+
+    def destroy_node(self) -> None:
+        """A polled command reader first (no executor knows it), then the node."""
+        if isinstance(self.command_sub, TakenSubscription):
+            self.command_sub.destroy()
+        super().destroy_node()
 
     def deliver(self, timeout: float = DELIVER_TIMEOUT) -> list[str]:
         """Wait until every subscriber has acknowledged what was published (the last

@@ -390,10 +390,9 @@ class RecorderNode(Node):
         return write
 
     def _log_time(self, received_ns: int) -> int:
-        """A message's log time (ns): its reception on the wall clock (now, when the reader
-        gave none); under ``use_sim_time`` the ROS clock then, the last /clock received by
-        then (0 before the first, as rclpy's clock)."""
-        received_ns = received_ns or time.time_ns()
+        """A message's log time (ns): its reception on the wall clock; under ``use_sim_time``
+        the ROS clock then, the last /clock received by then (0 before the first, as rclpy's
+        clock)."""
         if not self.sim_time:
             return received_ns
         at = bisect.bisect_right(self._clock_received, received_ns)
@@ -402,7 +401,7 @@ class RecorderNode(Node):
     def _saw_clock(self, data: bytes, received_ns: int) -> None:
         """A /clock message, remembered for the log times of what arrives after it (the
         clock's reader is taken first in each round)."""
-        self._clock_received.append(received_ns or time.time_ns())
+        self._clock_received.append(received_ns)
         self._clock_values.append(stamp_ns(data))
         if len(self._clock_received) > 2 * CLOCKS_KEPT:
             del self._clock_received[:CLOCKS_KEPT], self._clock_values[:CLOCKS_KEPT]

@@ -112,7 +112,8 @@ class StepPolicy:
             raise CommandRefusedError(f"stamp of step {step} answers no state published yet (newest {newest_state})")
         if step < newest_state - self.config.command_timeout_steps:
             raise CommandRefusedError(f"stale: answers step {step}, newest state {newest_state}")
-        if not np.all(np.isfinite(values)) or (following is not None and not np.all(np.isfinite(following))):
+        # the method, not np.all: the same answer without numpy's dispatch (5 us a call here)
+        if not np.isfinite(values).all() or (following is not None and not np.isfinite(following).all()):
             raise CommandRefusedError("non-finite coefficient")
         if self.command_step is not None and step <= self.command_step:
             return False

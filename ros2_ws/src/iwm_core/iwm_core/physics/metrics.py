@@ -81,7 +81,9 @@ class RunningRms:
 
     def __init__(self) -> None:
         self.count = 0
-        self._sum_squares = np.zeros(4)
+        # Python floats, not an array: one step's add is four multiply-adds (numpy took 4 us a
+        # step for the array, its square and the sum); the same IEEE doubles either way
+        self._sums = [0.0, 0.0, 0.0, 0.0]
 
     def add(self, sma: float, td: float, sd: float, mgd: float) -> None:
         """Add one sample of the four outputs.
@@ -94,12 +96,16 @@ class RunningRms:
             Tyre deflection, suspension deflection, magnetic gap deformation (m).
         """
         self.count += 1
-        self._sum_squares += np.array([sma, td, sd, mgd]) ** 2
+        sums = self._sums
+        sums[0] += sma * sma
+        sums[1] += td * td
+        sums[2] += sd * sd
+        sums[3] += mgd * mgd
 
     def value(self) -> PerformanceRms:
         if self.count == 0:
             return PerformanceRms(math.nan, math.nan, math.nan, math.nan)
-        return PerformanceRms.from_array(np.sqrt(self._sum_squares / self.count))
+        return PerformanceRms.from_array(np.sqrt(np.array(self._sums) / self.count))
 
 
 def welch_psd(x: ArrayLike, sample_rate: float, segment_seconds: float = 4.0

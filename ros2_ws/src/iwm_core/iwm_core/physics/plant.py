@@ -253,6 +253,8 @@ class Plant:
         self._outs = np.zeros((len(OUTPUT_NAMES), 1))  # SMA, TD, SD, MGD (kernel.N_OUTPUTS)
         self._z0, self._z1 = np.zeros(1), np.zeros(1)  # the step's road heights at its ends, one lane
         self._status = np.zeros(1, np.int64)
+        # each damper's upper and lower body, as index arrays made once (slicing damper_ends each step cost 2 us)
+        self._upper, self._lower = self.arrays.damper_ends[:, 0].copy(), self.arrays.damper_ends[:, 1].copy()
         self.reset(initial_road_height)
 
     def reset(self, road_height: float = 0.0) -> None:
@@ -295,7 +297,7 @@ class Plant:
         its start (where the outputs are too)."""
         a = self.arrays
         v = self._before[a.inv_mass.size:]
-        rel = v[a.damper_ends[:, 0]] - v[a.damper_ends[:, 1]]
+        rel = v[self._upper] - v[self._lower]
         # minimum/maximum, not np.clip: the same values at half the cost (6 us against 3 here, twice a step)
         force = np.minimum(np.maximum(self.applied * rel + self.pushed, -a.force_limit), a.force_limit)
         return DamperStep(self.applied, rel, force, self.pushed)

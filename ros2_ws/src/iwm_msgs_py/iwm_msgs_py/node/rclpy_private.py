@@ -18,6 +18,7 @@
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 from rclpy._rclpy_pybind11 import InvalidHandle, RCLError
@@ -66,12 +67,12 @@ class TakenSubscription:
 
     def take(self) -> tuple[bytes, int] | None:
         """The oldest message waiting, raw, and when its reader received it (ns, the system
-        clock); None when none waits."""
+        clock; now, when the middleware does not say); None when none waits."""
         taken = self.handle.take_message(self.msg_type, True)
         if taken is None:
             return None
         data, info = taken
-        return data, int(info["received_timestamp"])
+        return data, int(info.get("received_timestamp") or time.time_ns())
 
     def get_publisher_count(self) -> int:
         """The publishers matched (as ``Subscription.get_publisher_count``)."""
