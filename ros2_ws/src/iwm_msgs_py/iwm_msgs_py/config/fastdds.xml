@@ -16,6 +16,15 @@
   alternating runs, 2026-12-16): beside 8 busy processes, 0.1 s lost nothing in 3 of 3 runs,
   3 s lost 21,183 and 27,746 messages in 2 of 3; quiet, 0 of 2 against 1 of 2 (5,054). But
   0.1 s cost 15-20 % of a core more (plant and recorder acknowledging), hence 0.25 s.
+
+  A writer ignores a reader's repair requests for a sample during nackSupressionDuration
+  after sending it (the sample is "underway"); Fast DDS's default 0 arms a timer of the
+  writer's event thread for every sample to every reliable reader, and the thread woke 2,000
+  times a second in the plant and the controller. An armed timer is not armed again, so
+  10 ms lets one wake-up cover ten samples; a lost sample is still repaired at the next
+  heartbeat, 0.25 s apart. Measured (benchmarks/realtime.py-like run, quiet, 2026-12-24
+  00:20): the event threads' CPU fell from 2.0 to 0.7 % of a core (plant) and 1.8 to 0.5 %
+  (controller).
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <participant profile_name="iwm_participant" is_default_profile="true">
@@ -31,6 +40,7 @@
   <data_writer profile_name="iwm_writer" is_default_profile="true">
     <times>
       <heartbeatPeriod><sec>0</sec><nanosec>250000000</nanosec></heartbeatPeriod>
+      <nackSupressionDuration><sec>0</sec><nanosec>10000000</nanosec></nackSupressionDuration>
     </times>
   </data_writer>
 </profiles>
