@@ -33,7 +33,7 @@ from rclpy.node import Node
 
 from iwm_core.errors import ConfigError
 from iwm_msgs_py.node.params import help_text
-from iwm_msgs_py.node.process import apply_process_settings, collect_young
+from iwm_msgs_py.node.process import apply_process_settings, collect_young, freeze_long_lived
 from iwm_msgs_py.node.spin import StopRequest, run_node
 
 from .plant_node import DELIVER_TIMEOUT, PlantNode
@@ -130,6 +130,7 @@ def spin_realtime(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
         if not wait_until_ready(executor, node, stop):
             return
         node.begin()
+        freeze_long_lived()  # the kernel is loaded: its objects out of the young collections
     if not node.clock_started:
         if not wait_for_first_answer(executor, node, stop):
             if node.lost:
@@ -177,6 +178,7 @@ def spin_lockstep(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
             return
         node.start_clock(time.monotonic_ns())
         node.begin()
+        freeze_long_lived()
     while _keep_going(node, stop):
         executor.spin_once(timeout_sec=0.01)
         now = time.monotonic_ns()

@@ -20,7 +20,7 @@ import threading
 from collections.abc import Collection
 from pathlib import Path
 
-__all__ = ["apply_process_settings", "collect_young", "thread_ids"]
+__all__ = ["apply_process_settings", "collect_young", "freeze_long_lived", "thread_ids"]
 
 _PR_SET_TIMERSLACK = 29
 
@@ -78,6 +78,16 @@ def apply_process_settings(rt_priority: int, cpu: int, normal_threads: Collectio
     gc.disable()
     notes.append("garbage collector frozen, collected in the loop's slack")
     return notes
+
+
+def freeze_long_lived() -> None:
+    """What start-up made after ``apply_process_settings`` joins the frozen generation too
+    (the plant's kernel loads in a thread meanwhile: numba's import, about 10^5 objects); the
+    first young collection would otherwise walk all of it (measured: 42 ms, a stall of 40
+    steps at the plant's first report). Only where the settings froze the collector (a
+    node's own process, never a test's)."""
+    if not gc.isenabled():
+        gc.freeze()
 
 
 def collect_young() -> None:
