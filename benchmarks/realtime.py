@@ -14,7 +14,9 @@ factor, fresh-command fraction, command latency and period p50/p99/max, late ste
 fail-safe steps (plant: /diagnostics, last whole-run report in the bag; bag: recorder arrival
 times), messages published vs recorded per topic with the recorder's verdict and exit status
 (a loss must be reported: "reported" when the recorder exited 4 naming it, "SILENT" when it
-did not), CPU % of a core per process (utime + stime from /proc over the run's wall time), and
+did not), CPU % of a core per process (utime + stime from /proc, all its threads, sampled every
+``CPU_SAMPLE_S`` while the plant runs: over the run's steady part, its last DURATION - 2 s
+before the plant's exit, without the start-up's imports and the end's drain), and
 the machine's own timer floor under the same load (``timer_floor.py``, ``--floor`` s before and
 after the run: a bare SCHED_FIFO 1 kHz sleep loop's wake-ups more than 1 ms late, beside the
 graph's steps not fresh).
@@ -31,6 +33,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -52,6 +55,7 @@ TOP = Path(__file__).resolve().parents[1]
 INSTALL = TOP / "ros2_ws" / "install"
 PREVIEW_M = 10.0  # m, the road node's sensor for --controller preview
 TICK = os.sysconf("SC_CLK_TCK")
+CPU_SAMPLE_S = 0.25  # s between two readings of every process's CPU time
 
 
 def exe(package: str, name: str) -> str:
@@ -107,14 +111,16 @@ def _run(duration: float, load: int, bag: Path, env: dict[str, str], quiet: list
                               "-p", "wait_subscribers:=1", "-p", "design:=table3", *no_rt, *plant_args],
                              env=env, cwd=workdir, stderr=subprocess.PIPE, text=True)
     procs = {"plant": plant, **others}
-    start_cpu = {name: cpu_seconds(p.pid) for name, p in procs.items()}
+    samples: list[tuple[float, dict[str, float]]] = []  # (monotonic s, CPU s per process)
+    sampler = threading.Thread(target=_sample_cpu, args=(procs, plant, samples), daemon=True)
     t_start = time.monotonic()
+    sampler.start()
     _, plant_err = plant.communicate(timeout=duration * 3 + 120)
     t_run = time.monotonic() - t_start
+    sampler.join()
     if viewer is not None:
         viewer.stop.set()
         viewer.join(timeout=5.0)
-    end_cpu = {name: cpu_seconds(p.pid) for name, p in others.items()}
     time.sleep(1.5)  # the controller's and road node's next 1 Hz report, recorded
     for p in others.values():
         p.send_signal(signal.SIGINT)
@@ -129,8 +135,7 @@ def _run(duration: float, load: int, bag: Path, env: dict[str, str], quiet: list
     if hostile is not None:
         hostile.kill()
         hostile.wait()
-    # the plant's CPU: children's times are gone once it exited, so read its own summary instead
-    cpu = {name: 100 * (end_cpu[name] - start_cpu[name]) / t_run for name in others}
+    cpu = steady_cpu(samples, duration)
     offline, passive = (json.loads(subprocess.run(
         [exe("iwm_core", "simulate"), "--model", "dva", "--road", "drive", "--duration", segment, "--seed", "1",
          "--design", "table3", "--controller", law, "--json"], capture_output=True, text=True, check=True).stdout)
@@ -142,18 +147,35 @@ def _run(duration: float, load: int, bag: Path, env: dict[str, str], quiet: list
             "viewer": None if viewer is None else ({t: len(m) for t, m in viewer.messages.items()}, viewer.error)}
 
 
+def _sample_cpu(procs: dict[str, subprocess.Popen[str] | subprocess.Popen[bytes]], plant: subprocess.Popen[str],
+                samples: list[tuple[float, dict[str, float]]]) -> None:
+    """Every process's CPU time, every CPU_SAMPLE_S, until the plant ends."""
+    while plant.poll() is None:
+        reading = {name: cpu_seconds(p.pid) for name, p in procs.items()}
+        if plant.poll() is None:  # a plant gone mid-reading reads as nothing
+            samples.append((time.monotonic(), reading))
+        time.sleep(CPU_SAMPLE_S)
+
+
+def steady_cpu(samples: list[tuple[float, dict[str, float]]], duration: float) -> dict[str, float]:
+    """CPU % of a core per process over the run's steady part: from DURATION - 1.5 s before
+    the last reading (the plant's clock started about DURATION s before its exit) to 0.5 s
+    before it."""
+    if len(samples) < 2:
+        return {}
+    end_t = samples[-1][0]
+    window = [s for s in samples if end_t - duration + 1.5 <= s[0] <= end_t - 0.5] or samples
+    (t0, first), (t1, last) = window[0], window[-1]
+    if t1 <= t0:
+        return {name: float("nan") for name in first}
+    return {name: 100 * (last[name] - first[name]) / (t1 - t0) for name in first}
+
+
 def worst_ratio(rms: dict[str, float], passive: dict[str, float]) -> float:
     """The smallest improvement over passive (%) relative to Table 5's (the tuner's rule)."""
     keys = ("SMA", "TD", "SD", "MGD")
     improvement = np.array([100 * (1 - rms[k] / passive[k]) for k in keys])
     return float(rule_score(improvement[None], "closest")[0])
-
-
-def plant_cpu_percent(stderr: str) -> float:
-    for line in stderr.splitlines():
-        if line.strip().startswith("cpu "):
-            return float(line.split()[1])
-    return float("nan")
 
 
 def report(result: dict[str, object]) -> dict[str, object]:
@@ -164,7 +186,6 @@ def report(result: dict[str, object]) -> dict[str, object]:
     controller = next((v for k, v in t.diagnostics.items() if k.endswith(": commands")), {})
     road = next((v for k, v in t.diagnostics.items() if k.endswith(": preview")), {})
     cpu = dict(result["cpu"])  # type: ignore[call-overload]
-    cpu["plant"] = plant_cpu_percent(str(result["plant_stderr"]))
     statuses = dict(result["statuses"])  # type: ignore[call-overload]
     title = (f"beside {result['load_text']}" if result["load"] else "quiet machine") + (
         "" if result["rt"] else ", normal scheduling (rt_priority 0)") + (
@@ -210,8 +231,8 @@ def report(result: dict[str, object]) -> dict[str, object]:
     if recording:
         print("recorder's time (s): " + ", ".join(f"{k} {recording.get(k, '?')}" for k in (
             "callbacks (s)", "flushes (s)", "disk writes (s)", "longest disk write (s)")))
-    print("CPU % of a core: " + ", ".join(f"{k} {v:.0f}" for k, v in cpu.items())
-          + f"; total {sum(cpu.values()):.0f} of 200")
+    print("CPU % of a core over the run's steady part (all threads, /proc): "
+          + ", ".join(f"{k} {v:.1f}" for k, v in cpu.items()) + f"; total {sum(cpu.values()):.1f} of 200")
     scored = score_bag(bag, float(result["segment"]))  # type: ignore[arg-type]
     online = scored.overall
     offline = dict(result["offline"])  # type: ignore[call-overload]
@@ -226,7 +247,8 @@ def report(result: dict[str, object]) -> dict[str, object]:
     return {"load": result["load"], "factor": float(plant.get("real-time factor", "nan")),
             "fresh": float(plant.get("fresh-command fraction", "nan")), "machine_late": machine,
             "latency_p99": float(plant.get("command latency p99 (us)", "nan")), "lost": lost, "verdict": verdict,
-            "plant_status": result["plant_status"], "recorder_status": statuses["recorder"]}
+            "plant_status": result["plant_status"], "recorder_status": statuses["recorder"],
+            "cpu_total": sum(cpu.values()) if cpu else float("nan")}
 
 
 def summary(rows: list[dict[str, object]]) -> None:
@@ -241,7 +263,9 @@ def summary(rows: list[dict[str, object]]) -> None:
               f"fresh {100 * min(fresh):.3f}-{100 * max(fresh):.3f} %; latency p99 <= "
               f"{max(float(r['latency_p99']) for r in these):.0f} us; lossy {len(lossy) - len(silent)} reported / "  # type: ignore[arg-type]
               f"{len(silent)} silent; plant exits {sorted({r['plant_status'] for r in these})}"  # type: ignore[type-var]
-              f"; machine timer late > 1 ms {100 * max(float(r['machine_late']) for r in these):.2f} % at most")  # type: ignore[arg-type]
+              f"; machine timer late > 1 ms {100 * max(float(r['machine_late']) for r in these):.2f} % at most"  # type: ignore[arg-type]
+              f"; graph CPU {min(float(r['cpu_total']) for r in these):.1f}-"  # type: ignore[arg-type]
+              f"{max(float(r['cpu_total']) for r in these):.1f} % of a core")  # type: ignore[arg-type]
 
 
 def main() -> None:
