@@ -19,7 +19,8 @@ did not), CPU % of a core per process (utime + stime from /proc, all its threads
 before the plant's exit, without the start-up's imports and the end's drain), and
 the machine's own timer floor under the same load (``timer_floor.py``, ``--floor`` s before and
 after the run: a bare SCHED_FIFO 1 kHz sleep loop's wake-ups more than 1 ms late, beside the
-graph's steps not fresh).
+graph's steps not fresh), and during it (the plant's own probe thread, its ``timer_probe``
+parameter, reported in its /diagnostics).
 The last lines sum up every run per condition.
 """
 
@@ -216,6 +217,12 @@ def report(result: dict[str, object]) -> dict[str, object]:
               + " and ".join(f"{f['late_1ms']}" for f in floor) + f" of {floor[0]['wakeups']} each "
               f"({100 * machine:.2f} %), > 0.5 ms " + " and ".join(f"{f['late_0.5ms']}" for f in floor)
               + f"; the graph's steps not fresh: {100 * (1 - t.fresh_fraction):.2f} %")
+    probed = int(plant.get("machine timer wake-ups probed", "0") or 0)
+    in_run = int(plant.get("machine timer wake-ups > 1 ms late", "0") or 0) / probed if probed else float("nan")
+    if probed:
+        print(f"the machine's timer during the run (the plant's probe thread, timer_probe): {in_run * 100:.2f} % of "
+              f"{probed} wake-ups > 1 ms late; the graph's steps not fresh {100 * (1 - t.fresh_fraction):.2f} %")
+        machine = in_run  # the same minutes as the steps: the summary's figure
     published = {k.removeprefix("published "): v for d in (plant, controller, road) for k, v in d.items()
                  if k.startswith("published ")}
     print(f"{'topic':40}{'published':>22}{'recorded':>22}")

@@ -2,7 +2,8 @@
 
     python benchmarks/timer_floor.py [--seconds 5] [--priority 50] [--json]
 
-Sleeps to absolute 1 ms deadlines on the steady clock for SECONDS (SCHED_FIFO at PRIORITY when
+Sleeps to absolute 1 ms deadlines on the steady clock (``iwm_core.loop.timer_probe.sleep_loop``,
+the loop the plant's own probe thread runs) for SECONDS (SCHED_FIFO at PRIORITY when
 the system allows, timer slack 1 ns, the collector frozen: the plant node's process settings)
 and counts the wake-ups later than 0.5 ms and 1 ms past their deadline. Nothing of the graph runs in it: what it misses,
 the machine missed, so beside a graph run (``realtime.py`` probes before and after each run)
@@ -15,15 +16,13 @@ import argparse
 import json
 import subprocess
 import sys
-import time
 
 import numpy as np
 
+from iwm_core.loop.timer_probe import PERIOD_NS, TimerProbe, sleep_loop
 from iwm_msgs_py.node.process import apply_process_settings
 
 __all__ = ["probe", "probe_process"]
-
-PERIOD_NS = 1_000_000
 
 
 def probe(seconds: float, priority: int = 50) -> dict[str, float | int | str]:
@@ -33,14 +32,8 @@ def probe(seconds: float, priority: int = 50) -> dict[str, float | int | str]:
     notes = apply_process_settings(priority, -1)
     scheduling = next((note for note in notes if "SCHED_FIFO" in note), "normal")
     n = int(round(seconds * 1e9 / PERIOD_NS))
-    late = np.empty(n, np.int64)
-    start = time.monotonic_ns() + PERIOD_NS
-    for k in range(n):
-        deadline = start + k * PERIOD_NS
-        wait = deadline - time.monotonic_ns()
-        if wait > 0:
-            time.sleep(wait * 1e-9)
-        late[k] = time.monotonic_ns() - deadline
+    TimerProbe.load()  # compiled before the first deadline
+    late = sleep_loop(n)  # the plant's probe thread's loop (timer_probe), here in a process of its own
     return {"wakeups": n, "late_0.5ms": int((late > 500_000).sum()), "late_1ms": int((late > 1_000_000).sum()),
             "p99_us": float(np.percentile(late, 99) / 1e3), "max_us": float(late.max() / 1e3),
             "scheduling": scheduling}

@@ -168,6 +168,7 @@ def spin_realtime(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
         if report_pending_since < 0 and node.reports.due(now):
             report_pending_since = k
     node.publish_records()  # whatever ended the loop, the steps taken since the last batch are kept
+    node.stop_probe()
     node.reports.final()
 
 

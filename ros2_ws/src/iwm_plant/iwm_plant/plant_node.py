@@ -48,6 +48,7 @@ from iwm_core.graph import (
 )
 from iwm_core.loop.policy import CommandRefusedError, StepPolicy
 from iwm_core.loop.road_buffer import RoadChunkError
+from iwm_core.loop.timer_probe import TimerProbe
 from iwm_core.loop.timing import StepTiming
 from iwm_core.physics.metrics import RunningRms
 from iwm_core.physics.plant import Plant
@@ -188,6 +189,8 @@ class PlantNode(Node):
         code, about 1.5 s here) in a thread while the node is already discoverable and waits
         for its peers; the first step waits for it (``kernel_ready``, ``begin``)."""
         self.kernel_error: str | None = None  # the load failed: the start is refused (status 2)
+        self.timer_probe: TimerProbe | None = None  # the machine's timer floor beside the run (real time)
+        self._probe_error: str | None = None
         self._kernel_thread = threading.Thread(target=self._load_kernel, name="kernel-load", daemon=True)
         self._kernel_thread.start()
 
@@ -198,6 +201,8 @@ class PlantNode(Node):
         except Exception as exc:  # a broken install or numba cache: said at the start, never raised in a thread
             self.kernel_error = f"the compiled kernel did not load ({type(exc).__name__}: {exc})"
             return
+        if self.cfg.mode == "realtime" and self.cfg.timer_probe > 0:
+            self._probe_error = TimerProbe.load()  # compiled now: in the loop it would hold the GIL
         self.get_logger().info(f"kernel loaded in {time.monotonic() - start:.2f} s")
 
     def kernel_ready(self) -> bool:
@@ -236,7 +241,13 @@ class PlantNode(Node):
         self._publish_state()
 
     def start_clock(self, now_ns: int) -> None:
-        """Time origin of the run (steady clock, ns): step k is due at now + k dt."""
+        """Time origin of the run (steady clock, ns): step k is due at now + k dt. In real
+        time the timer probe starts with it (a thread: the process's scheduling)."""
+        if self.cfg.mode == "realtime" and self.cfg.timer_probe > 0:
+            if self._probe_error:
+                self.get_logger().warning(f"{self._probe_error}: the report has no timer floor")
+            else:
+                self.timer_probe = TimerProbe(self.cfg.timer_probe).start()
         self.clock_started = True
         self.progress_ns = now_ns
         self.timing.start(now_ns)
@@ -406,8 +417,14 @@ class PlantNode(Node):
         self.finished = True
         self.get_logger().error(f"{why}; plant stopped")
 
+    def stop_probe(self) -> None:
+        """The timer probe ends (within a burst); its counts stay for the last report."""
+        if self.timer_probe is not None:
+            self.timer_probe.stop()
+
     def destroy_node(self) -> None:
         """A polled command reader first (no executor knows it), then the node."""
+        self.stop_probe()
         if isinstance(self.command_sub, TakenSubscription):
             self.command_sub.destroy()
         super().destroy_node()

@@ -33,6 +33,7 @@ class PlantNodeConfig:
     wait_subscribers: int  # outputs subscribers needed before the first step
     wait_controller: bool  # start only once a controller is matched
     diagnostics_period: float  # s of wall time between /diagnostics reports
+    timer_probe: float  # share of the wall time a thread probes the machine's timer (realtime; 0: none)
     stall_timeout: float  # s of wall time
     road_timeout: float  # s of sim time
     rt_priority: int  # SCHED_FIFO priority, 0 = normal scheduling
@@ -63,6 +64,9 @@ PARAMETERS = (
     Param("record_every", 10, "steps per message of iwm/outputs and iwm/applied (JointTrajectory batches, one point "
                               "a step; 10: 100 messages a second)", range=(1, 1000)),
     Param("diagnostics_period", 1.0, "wall seconds between /diagnostics reports (s)", range=(0.05, 60.0)),
+    Param("timer_probe", 0.2, "realtime: the share of the run's wall time a thread of the plant spends as a bare 1 kHz "
+                              "sleep loop, in 0.25 s bursts, so the report says how many stale steps the machine's own "
+                              "timer would have caused (about 11 us of CPU a wake-up; 0: none)", range=(0.0, 1.0)),
     Param("stall_timeout", 10.0, "a run without progress (lockstep) or on the fail-safe (realtime) this long "
                                  "stops with status 4 (s of wall time)", range=(0.1, 3600.0), dynamic=True),
     Param("road_timeout", 0.5, "realtime: holding the last road height this long stops the run with status 4 "

@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from iwm_core.graph import WHOLE_RUN_REPORT, WINDOW_REPORT
+from iwm_core.loop.timer_probe import ProbeCounts
 from iwm_core.loop.timing import Level, TimingReport, summary_text
 from iwm_core.physics.metrics import PerformanceRms
 from iwm_core.physics.models import OUTPUT_NAMES
@@ -36,10 +37,21 @@ class PlantCounts:
         self.refused_by_source[source] = self.refused_by_source.get(source, 0) + 1
 
 
+def probe_values(probe: ProbeCounts | None) -> list[tuple[str, str]]:
+    """The machine's timer floor measured beside the run (``TimerProbe``), as report values."""
+    if probe is None:
+        return []
+    return [("machine timer wake-ups probed", str(probe.wakeups)),
+            ("machine timer wake-ups > 1 ms late", str(probe.late_1ms)),
+            ("machine timer wake-ups > 0.5 ms late", str(probe.late_half_ms))]
+
+
 def report_entries(name: str, window: TimingReport, total: TimingReport, counts: PlantCounts, cpu: float,
-                   finished: bool, failed: str, final: bool = False) -> list[DiagnosticEntry]:
+                   finished: bool, failed: str, final: bool = False,
+                   probe: ProbeCounts | None = None) -> list[DiagnosticEntry]:
     """The two statuses of a report: the last period's timing, the whole run's with counts
-    (``final``: the report made when the run ended, not one made while it ran)."""
+    and the machine's timer floor beside it (``final``: the report made when the run ended,
+    not one made while it ran)."""
     findings = [*(f"two nodes named {c}" for c in counts.conflicts), *([counts.flood] if counts.flood else [])]
     level = max(int(total.level), int(Level.WARN) if findings else 0)
     message = "; ".join([total.message, *findings])
@@ -55,7 +67,7 @@ def report_entries(name: str, window: TimingReport, total: TimingReport, counts:
               ("refused commands by sender", ", ".join(f"{s or '(unnamed)'} {n}"
                                                        for s, n in sorted(counts.refused_by_source.items()))),
               ("name conflicts", " ".join(counts.conflicts)),
-              ("state re-offers", str(counts.reoffers))])]
+              ("state re-offers", str(counts.reoffers)), *probe_values(probe)])]
 
 
 def done_table(steps: int, sim_time: float, rms: PerformanceRms) -> str:
@@ -65,10 +77,15 @@ def done_table(steps: int, sim_time: float, rms: PerformanceRms) -> str:
     return f"done: {steps} steps ({sim_time:.3f} s of sim time); RMS {cells}"
 
 
-def summary(total: TimingReport, title: str, cpu: float, counts: PlantCounts) -> str:
+def summary(total: TimingReport, title: str, cpu: float, counts: PlantCounts, probe: ProbeCounts | None = None,
+            duty: float = 0.0) -> str:
     """The readable timing summary printed when the plant ends (also on Ctrl-C)."""
     lines = [summary_text(total, title), f"  cpu              {cpu:.0f} % of a core",
              "  published        " + ", ".join(f"{t} {n}" for t, n in counts.published.items())]
+    if probe is not None and probe.wakeups and total.steps:
+        lines.append(f"  machine timer    {probe.late_1ms} of {probe.wakeups} wake-ups > 1 ms late "
+                     f"({100 * probe.late_share:.2f} %), a bare 1 kHz sleep loop in a thread of the plant, "
+                     f"{100 * duty:.0f} % of the run; the steps not fresh {100 * (1 - total.fresh_fraction):.2f} %")
     if counts.refused_by_source:
         lines.append("  refused from     " + ", ".join(f"{s or '(unnamed)'} {n}"
                                                       for s, n in sorted(counts.refused_by_source.items())))

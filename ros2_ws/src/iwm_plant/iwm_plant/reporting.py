@@ -105,13 +105,15 @@ class PlantReporter:
 
     def summary(self) -> str:
         node = self.node
+        probe = node.timer_probe.counts if node.timer_probe is not None else None
         return summary(node.timing.close(), f"{node.get_name()} ({node.cfg.mode}) timing", self.cpu_percent(),
-                       node.counts)
+                       node.counts, probe, node.cfg.timer_probe)
 
     def _entries(self, window: TimingReport, total: TimingReport, final: bool = False) -> list[DiagnosticEntry]:
         node = self.node
         return report_entries(node.get_fully_qualified_name(), window, total, node.counts, self.cpu_percent(),
-                              node.finished, node.failed or node.lost or "", final)
+                              node.finished, node.failed or node.lost or "", final,
+                              node.timer_probe.counts if node.timer_probe is not None else None)
 
     def _publish(self, entries: list[DiagnosticEntry]) -> None:
         if self.node.context.ok():
