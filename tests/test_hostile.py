@@ -23,7 +23,7 @@ from iwm_core.cli.common import bounded_float, bounded_int
 from iwm_core.errors import ConfigError
 from iwm_msgs_py.node.environment import graph_environment
 from iwm_msgs_py.node.params import override_problem, parameter_types, params_file_problem
-from iwm_msgs_py.node.spin import _ros_args_problem
+from iwm_msgs_py.node.spin import StopWatchdog, _ros_args_problem
 
 from .test_installed_graph import exe
 
@@ -327,6 +327,9 @@ class Stuck(Node):
     def destroy_node(self):
         if where == "cleanup":
             time.sleep(3600)  # a node that never finishes going away
+        if where == "gil":  # ... in a C call that keeps the GIL (rclpy's destroy calls do)
+            import ctypes
+            ctypes.PyDLL(None).sleep(3600)
         return super().destroy_node()
 
 def hold_forever(executor, node, stop):
@@ -364,6 +367,21 @@ def test_a_stop_that_hangs_is_ended_with_the_stacks_printed(where: str, status: 
     what = "the stop signal" if where == "loop" else "the end of the run"
     assert "stuck_node: error: not ended" in err and f"after {what}: leaving now (exit status {status})" in err, err
     assert ("hold_forever" if where == "loop" else "destroy_node") in err, err  # the stack says where it hung
+
+
+def test_a_cleanup_that_keeps_the_gil_is_ended_by_the_c_watchdog(tmp_path: Path) -> None:
+    """A destroy call that hangs in C holding the GIL (a road node of four graphs at once hung
+    14 min in Fast DDS's shutdown): the Python watchdog cannot run, faulthandler's can; the
+    process ends GIL_BACKSTOP s after the Python watchdog's deadline, status 1, stacks printed."""
+    script = tmp_path / "stuck.py"
+    script.write_text(_STUCK_NODE)
+    start = time.monotonic()
+    proc = subprocess.run([sys.executable, str(script), "gil"], env=graph_environment(92), capture_output=True,
+                          text=True, timeout=60)
+    took = time.monotonic() - start
+    assert proc.returncode == 1, proc.stderr
+    assert "Timeout" in proc.stderr and "destroy_node" in proc.stderr, proc.stderr  # faulthandler's dump
+    assert took < 1.0 + StopWatchdog.GIL_BACKSTOP + 15.0, took  # CLEANUP_GRACE 1 s here, start-up on top
 
 
 _UNRAISABLE = """

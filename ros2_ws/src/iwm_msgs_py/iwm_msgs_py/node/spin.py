@@ -21,6 +21,14 @@ handler, whatever the main thread is doing). If the process has not ended ``stop
 after the first signal (``StopWatchdog.CLEANUP_GRACE`` s once the node's exit work, e.g. closing a bag,
 is done), the watchdog prints every thread's stack to stderr and ends the process: with
 the node's exit status if its exit work finished, else 1.
+
+That watchdog is Python: it needs the GIL, and rclpy's destroy calls keep it. Measured: a
+road node of four graphs at once hung 14 min in ``executor.shutdown()`` (Fast DDS's
+``ResourceEvent::unregister_timer`` waiting, destroying a service's reader) holding the GIL,
+the watchdog thread waiting for it. So the cleanup is also bounded by faulthandler's
+watchdog, a C thread that needs no GIL: ``CLEANUP_GRACE + GIL_BACKSTOP`` s after the exit
+work (and ``stop_grace`` + that after the cleanup begins), it prints every thread's stack
+and ends the process with status 1.
 """
 
 from __future__ import annotations
@@ -102,6 +110,7 @@ class StopWatchdog:
 
     SECOND_SIGNAL_GRACE = 2.0  # s
     CLEANUP_GRACE = 10.0  # s: destroying the node and shutting down rclpy
+    GIL_BACKSTOP = 2.0  # s after the Python watchdog's deadline: faulthandler's C watchdog ends it
 
     def __init__(self, prog: str, stop_grace: float) -> None:
         self.prog, self.stop_grace = prog or os.path.basename(sys.argv[0]), stop_grace
@@ -123,6 +132,13 @@ class StopWatchdog:
             self.status = status
             self.since = self.since or ("the end of the run", time.monotonic())
             self.deadline = time.monotonic() + self.CLEANUP_GRACE
+        self.backstop(self.CLEANUP_GRACE + self.GIL_BACKSTOP)
+
+    @staticmethod
+    def backstop(seconds: float) -> None:
+        """In ``seconds``, whatever holds the GIL: every thread's stack to stderr and exit
+        status 1 (faulthandler's C watchdog; a later call replaces an earlier one)."""
+        faulthandler.dump_traceback_later(seconds, exit=True, file=sys.stderr)
 
     def _watch(self) -> None:
         while True:
@@ -221,6 +237,8 @@ def run_node(make: Callable[[], Node], prog: str, args: list[str] | None = None,
         status = 2
     finally:
         stop.urgent = False  # from here a first signal only asks; the cleanup below is bounded
+        if stop.watchdog is not None:  # ... even when a C call keeps the GIL from the watchdog
+            stop.watchdog.backstop(stop.watchdog.stop_grace + StopWatchdog.CLEANUP_GRACE + StopWatchdog.GIL_BACKSTOP)
         try:
             if node is not None and on_exit is not None:
                 status = on_exit(node, stop) or status
@@ -235,4 +253,5 @@ def run_node(make: Callable[[], Node], prog: str, args: list[str] | None = None,
         except KeyboardInterrupt:  # a second signal during the cleanup: leave now
             pass
         rclpy.try_shutdown()
+    faulthandler.cancel_dump_traceback_later()
     sys.exit(status)
