@@ -13,5 +13,6 @@
     wait_controller: true    # first step only once a controller is matched
     wait_subscribers: 0      # ... and this many subscribers of the outputs (1: a recorder)
     diagnostics_period: 1.0  # s of wall time between /diagnostics reports
+    timer_probe: 0.2         # share of the run a thread probes the machine's own 1 kHz timer (0: none)
     rt_priority: 50          # SCHED_FIFO priority when the system allows; 0 = normal scheduling
     cpu: -1                  # CPU to pin to; -1 = any
