@@ -50,9 +50,9 @@ def test_stale_commands_and_late_steps_raise_the_level() -> None:
     _run(timing, 5, age=2)  # 0.5 % not fresh: WARN (>= 99 %)
     assert timing.report().level == Level.WARN
     _run(timing, 980)
-    _run(timing, 20, age=3)  # 2 % not fresh: ERROR
+    _run(timing, 20, age=3)  # 2 % not fresh: still WARN, deadlines missed, nothing lost
     window = timing.report()
-    assert window.level == Level.ERROR and "fresh commands 98.00 %" in window.message
+    assert window.level == Level.WARN and "fresh commands 98.00 %" in window.message
     _run(timing, 10, lateness_ns=5_000_000)  # 5 ms late: stalls, counted as late too
     window = timing.report()
     assert window.stalls == 10 and window.late_steps == 10 and "stalls" in window.message
@@ -152,3 +152,21 @@ def test_a_segment_of_a_cut_bag_ends_where_its_data_ends() -> None:
     run = BagRun(path=Path("x"), t=t, outputs=np.ones((t.size, 4)))
     segments = score_run(run, segment_seconds=2.0).segments
     assert [(round(a, 6), round(b, 6)) for a, b, _ in segments] == [(0.0, 2.0), (2.0, 4.0), (4.0, 4.4)]
+
+
+def test_missed_deadlines_are_a_warning_a_fault_is_an_error() -> None:
+    """The plant's whole-run status: a run that kept everything but missed deadlines (2 %
+    stale, the fail-safe covering some) is WARN, as score accepts its bag; a lost input or
+    recording makes it ERROR whatever the timing."""
+    from iwm_plant.plant_report import PlantCounts, report_entries
+
+    timing = StepTiming(1e-3)
+    timing.start(0)
+    _run(timing, 980)
+    _run(timing, 20, age=30)  # answers 30 steps old: the fail-safe covered them
+    total = timing.close()
+    assert total.failsafe_steps == 20 and total.level == Level.WARN, total.message
+    entries = report_entries("/iwm_plant", total, total, PlantCounts(), 30.0, True, "")
+    assert entries[1][0] == Level.WARN, entries[1][2]
+    lost = report_entries("/iwm_plant", total, total, PlantCounts(), 30.0, False, "recording lost at t = 1.000 s")
+    assert lost[1][0] == Level.ERROR and "recording lost" in lost[1][2]

@@ -53,8 +53,9 @@ def report_entries(name: str, window: TimingReport, total: TimingReport, counts:
     and the machine's timer floor beside it (``final``: the report made when the run ended,
     not one made while it ran)."""
     findings = [*(f"two nodes named {c}" for c in counts.conflicts), *([counts.flood] if counts.flood else [])]
-    level = max(int(total.level), int(Level.WARN) if findings else 0)
-    message = "; ".join([total.message, *findings])
+    # a fault (an input or the recording lost, the physics failed) is an ERROR whatever the timing
+    level = max(int(total.level), int(Level.WARN) if findings else 0, int(Level.ERROR) if failed else 0)
+    message = "; ".join([total.message, *findings, *([failed] if failed else [])])
     return [(int(window.level), f"{name}{WINDOW_REPORT}", window.message, name, window.key_values()),
             (level, f"{name}{WHOLE_RUN_REPORT}", message, name,
              [*total.key_values(), ("road chunks refused", str(counts.road_refused)),

@@ -11,14 +11,22 @@ report uses: the plant's summary, its ``/diagnostics`` and ``score --timing`` on
 
 Thresholds (``TimingThresholds``; the levels of ``/diagnostics``), real time:
 
-| check                         | OK          | WARN          | ERROR      |
-|-------------------------------|-------------|---------------|------------|
-| real-time factor              | >= 0.999    | >= 0.99       | below      |
-| fresh-command fraction        | >= 99.9 %   | >= 99 %       | below      |
-| command latency p99           | <= 1000 us  | <= 5000 us    | above      |
-| fail-safe steps               | 0           | < 1 %         | >= 1 %     |
-| road holds                    | 0           | < 1 %         | >= 1 %     |
-| stalls (step > 4 ms late)     | 0           | any           | -          |
+| check                         | OK          | WARN          | ERROR                 |
+|-------------------------------|-------------|---------------|-----------------------|
+| real-time factor              | >= 0.999    | >= 0.99       | below                 |
+| fresh-command fraction        | >= 99.9 %   | below         | -                     |
+| command latency p99           | <= 1000 us  | above         | no command received   |
+| fail-safe steps               | 0           | any           | -                     |
+| road holds                    | 0           | < 1 %         | >= 1 %                |
+| stalls (step > 4 ms late)     | 0           | any           | -                     |
+
+WARN is a run that missed deadlines: stale answers, the fail-safe covering late ones, steps
+started late; its data are whole and it goes on. ERROR is what makes a run's result wrong or
+ends it: time not kept, the road missing under the wheel, no controller at all (and, in the
+plant's whole-run status, an input or the recording lost, or the physics failed), the same
+line ``score`` draws between a bag it accepts with warnings and one it calls incomplete. (A
+loaded machine put every real-time run at ERROR with 98 % fresh commands while ``score``
+called the bag complete: a monitor at red for a run nothing was wrong with.)
 
 Lockstep promises something else: every step applies the answer to the state before it
 (the run equals the offline run bit for bit), as fast as the graph goes. It is judged on
@@ -55,10 +63,7 @@ class TimingThresholds:
     rtf_warn: float = 0.999
     rtf_error: float = 0.99
     fresh_warn: float = 0.999
-    fresh_error: float = 0.99
     latency_p99_warn_us: float = 1000.0
-    latency_p99_error_us: float = 5000.0
-    failsafe_error_fraction: float = 0.01
     road_hold_error_fraction: float = 0.01
     late_us: float = 500.0
     stall_us: float = 4000.0
@@ -287,15 +292,13 @@ def assess(r: TimingReport, th: TimingThresholds, lockstep: bool = False, reoffe
 
     check(r.real_time_factor, r.real_time_factor < th.rtf_warn, r.real_time_factor < th.rtf_error,
           "real-time factor {:.4f}")
-    check(100 * r.fresh_fraction, r.fresh_fraction < th.fresh_warn, r.fresh_fraction < th.fresh_error,
-          "fresh commands {:.2f} %")
+    check(100 * r.fresh_fraction, r.fresh_fraction < th.fresh_warn, False, "fresh commands {:.2f} %")
     lat = r.latency_p99
     if np.isnan(lat):
         findings.append((Level.ERROR, "no command received"))
     else:
-        check(lat, lat > th.latency_p99_warn_us, lat > th.latency_p99_error_us, "command latency p99 {:.0f} us")
-    check(r.failsafe_steps, r.failsafe_steps > 0, r.failsafe_steps >= th.failsafe_error_fraction * r.steps,
-          "{} fail-safe steps")
+        check(lat, lat > th.latency_p99_warn_us, False, "command latency p99 {:.0f} us")
+    check(r.failsafe_steps, r.failsafe_steps > 0, False, "{} fail-safe steps")
     check(r.road_holds, r.road_holds > 0, r.road_holds >= th.road_hold_error_fraction * r.steps, "{} road holds")
     check(r.stalls, r.stalls > 0, False, "{} stalls (steps over 4 ms late)")
     if not findings:
