@@ -42,3 +42,27 @@ def test_progress_of_differential_evolution_changes_nothing() -> None:
     np.testing.assert_array_equal(quiet.best_x, told.best_x)
     assert len(calls) == len(told.history) and [c[0] for c in calls] == sorted(c[0] for c in calls)
     assert calls[-1][0] == told.evaluations <= calls[-1][1] and calls[-1][2] == told.best_score
+
+
+def test_in_a_terminal_progress_is_one_line_updated_in_place_with_the_time_left(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    phases = Phases("ceiling", quiet=False, every=0.0, live=True)
+    with phases.phase("coefficients optimised"):
+        for done in (1, 1, 2, 3):  # a repeated count is not said again
+            phases.step(done, 4, "iterations")
+    err = capsys.readouterr().err
+    lines = err.split("\n")
+    progress = [line for line in lines if "iterations" in line]
+    assert len(progress) == 1 and progress[0].count("\r") == 3  # three updates of one line
+    assert "s left" in progress[0] and "1/4 iterations" in progress[0] and "3/4 iterations" in progress[0]
+    assert "coefficients optimised: done in" in lines[-2]  # the phase's end on its own line
+
+
+def test_in_a_log_file_a_line_only_when_the_count_moved(capsys: pytest.CaptureFixture[str]) -> None:
+    phases = Phases("ceiling", quiet=False, every=0.0, live=False)
+    with phases.phase("optimised"):
+        for done in (1, 1, 1, 2):
+            phases.step(done, 2, "iterations")
+    lines = [line for line in capsys.readouterr().err.splitlines() if "/2 iterations" in line]
+    assert [line.split(": ")[2].split(" (")[0] for line in lines] == ["1/2 iterations", "2/2 iterations"]
+    assert "\r" not in "".join(lines)

@@ -139,26 +139,37 @@ def jsonable(obj: Any) -> Any:
 
 
 class Phases:
-    """What a long command is doing, on stderr, one line per unit of work: each phase when it
-    starts and how long it took, and ``step`` lines inside a phase at most every ``every``
-    seconds (a count, its total and the rate). Silent when ``quiet``. Plain lines, no bar:
-    the same in a terminal and in a log file."""
+    """What a long command is doing, on stderr: each phase when it starts and how long it
+    took, and inside a phase its progress (a count, its total, the rate and the time left) at
+    most every ``every`` seconds. In a terminal the progress is one line updated in place; in
+    a log file (stderr not a terminal) a line each time, only when the count moved. Silent
+    when ``quiet``."""
 
-    def __init__(self, command: str, quiet: bool, every: float = 2.0) -> None:
+    def __init__(self, command: str, quiet: bool, every: float = 2.0, live: bool | None = None) -> None:
         self.command, self.quiet, self.every = command, quiet, every
+        self.live = sys.stderr.isatty() if live is None else live  # one line updated in place
         self.start = time.perf_counter()
         self._phase: tuple[str, float] | None = None
         self._said = 0.0
+        self._last_done = -1
+        self._open_line = False  # a live progress line is on screen, unfinished
 
     def say(self, text: str) -> None:
         if not self.quiet:
+            self._end_line()
             print(f"{self.command}: {text}  [{time.perf_counter() - self.start:.1f} s]", file=sys.stderr, flush=True)
+
+    def _end_line(self) -> None:
+        if self._open_line:
+            print(file=sys.stderr, flush=True)
+            self._open_line = False
 
     @contextmanager
     def phase(self, what: str) -> Iterator[None]:
         self.say(f"{what} ...")
         began = self._said = time.perf_counter()
         self._phase = (what, began)
+        self._last_done = -1
         try:
             yield
         finally:
@@ -168,9 +179,17 @@ class Phases:
     def step(self, done: int, total: int, unit: str) -> None:
         """Inside a phase: ``done`` of ``total`` ``unit``, said when ``every`` s have passed."""
         now = time.perf_counter()
-        if self._phase is None or (now - self._said < self.every and done < total):
+        if self.quiet or self._phase is None or done == self._last_done or (
+                now - self._said < self.every and done < total):
             return
-        self._said = now
+        self._said, self._last_done = now, done
         what, began = self._phase
         rate = done / max(now - began, 1e-9)
-        self.say(f"{what}: {done}/{total} {unit} ({rate:.0f} {unit}/s)")
+        left = f", about {(total - done) / rate:.0f} s left" if 0 < done < total else ""
+        text = f"{self.command}: {what}: {done}/{total} {unit} ({rate:.3g} {unit}/s{left})  " \
+               f"[{now - self.start:.1f} s]"
+        if self.live:
+            print(f"\r{text}\033[K", end="", file=sys.stderr, flush=True)
+            self._open_line = True
+        else:
+            print(text, file=sys.stderr, flush=True)
