@@ -11,13 +11,14 @@ GIL up to its 5 ms switch interval). It costs about 11 us of CPU a wake-up here.
 ``TimerProbe`` runs it in a thread in bursts (``burst_s`` every ``burst_s / duty``), so a
 run's report can say, for the same minutes and the same scheduling, how many of its stale
 steps the machine alone would have caused. A thread inherits its creator's scheduling
-(SCHED_FIFO, timer slack): start it after the process settings. Linux only (libc's
+(SCHED_FIFO, timer slack; it takes one priority below): start it after the process settings. Linux only (libc's
 ``clock_nanosleep``); elsewhere ``TimerProbe.error`` says why it does not run.
 """
 
 from __future__ import annotations
 
 import ctypes
+import os
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -109,6 +110,21 @@ class ProbeCounts:
         return self.late_1ms / self.wakeups if self.wakeups else float("nan")
 
 
+def _below_creator() -> None:
+    """This thread one SCHED_FIFO priority below what it inherited, so the loop it measures
+    beside always goes first (measured: at the loop's own priority the plant's command
+    latency p99 was 448-450 us against 349-383 without the probe, the same hour); the
+    machine's lateness over 1 ms is still the machine's. Nothing under normal scheduling."""
+    try:
+        tid = threading.get_native_id()
+        if os.sched_getscheduler(tid) == os.SCHED_FIFO:
+            priority = os.sched_getparam(tid).sched_priority
+            if priority > 1:
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority - 1))
+    except (OSError, AttributeError):
+        pass
+
+
 class TimerProbe:
     """``sleep_loop`` in a thread of its own, ``burst_s`` at a time, a share ``duty`` of the
     wall time (0.2: 0.25 s in every 1.25 s); ``counts`` so far (the whole run), ``stop`` ends it within
@@ -149,6 +165,7 @@ class TimerProbe:
         return self
 
     def _run(self) -> None:
+        _below_creator()
         rest = self.burst * PERIOD_NS * 1e-9 * (1.0 / self.duty - 1.0)
         while not self._stop.is_set():
             self.counts.add(sleep_loop(self.burst))
