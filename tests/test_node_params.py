@@ -175,6 +175,8 @@ def test_help_prints_the_parameters_and_touches_nothing(package: str, name: str,
     ("iwm_plant", "plant_node", ["-p", "params_file:=no/such/params.yaml"], "params.yaml"),
     ("iwm_road", "road_node", ["-p", "duration:=100000.0"], "road samples"),
     ("iwm_plant", "recorder", ["-p", "output:=''"], "output = '': empty"),
+    ("iwm_plant", "recorder", ["-p", "output:=/proc/no/such/bag"], "'/proc/no/such/bag': cannot make the folder"),
+    ("iwm_plant", "plant_node", ["-p", "timer_probe:=2.0"], "timer_probe"),
 ])
 def test_start_up_errors_are_one_line_and_status_2_from_any_directory(package: str, name: str, args: list[str],
                                                                        expected: str, tmp_path: Path) -> None:

@@ -175,7 +175,11 @@ class RecorderNode(Node):
                                  "bags/iwm_<UTC time> in the current directory")
         self.path = bag_folder(str(values["output"]))
         self.flush_period = float(values["flush_period"])
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:  # a parent that cannot be made: the parameter named, not an errno
+            raise ParameterError(f"output = {str(values['output'])!r}: cannot make the folder {self.path.parent} "
+                                 f"({exc.strerror or exc})") from None
         self.writer = BagWriter(self.path)
         try:
             self.writer.open()
