@@ -116,7 +116,7 @@ def _run(duration: float, load: int, bag: Path, env: dict[str, str], quiet: list
     sampler = threading.Thread(target=_sample_cpu, args=(procs, plant, samples), daemon=True)
     t_start = time.monotonic()
     sampler.start()
-    _, plant_err = plant.communicate(timeout=duration * 3 + 120)
+    plant.communicate(timeout=duration * 3 + 120)  # its stderr read, so the pipe never fills
     t_run = time.monotonic() - t_start
     sampler.join()
     if viewer is not None:
@@ -141,7 +141,7 @@ def _run(duration: float, load: int, bag: Path, env: dict[str, str], quiet: list
         [exe("iwm_core", "simulate"), "--model", "dva", "--road", "drive", "--duration", segment, "--seed", "1",
          "--design", "table3", "--controller", law, "--json"], capture_output=True, text=True, check=True).stdout)
         for law in (controller, "passive"))
-    return {"bag": bag, "plant_stderr": plant_err, "plant_status": plant.returncode, "cpu": cpu,
+    return {"bag": bag, "plant_status": plant.returncode, "cpu": cpu,
             "wall": t_run, "load": load, "rt": rt, "rogue": rogue, "offline": offline, "passive": passive,
             "segment": float(segment),
             "statuses": statuses,

@@ -190,6 +190,7 @@ class PlantNode(Node):
         for its peers; the first step waits for it (``kernel_ready``, ``begin``)."""
         self.kernel_error: str | None = None  # the load failed: the start is refused (status 2)
         self.timer_probe: TimerProbe | None = None  # the machine's timer floor beside the run (real time)
+        self._probing = self.cfg.mode == "realtime" and self.cfg.timer_probe > 0
         self._probe_error: str | None = None
         self._kernel_thread = threading.Thread(target=self._load_kernel, name="kernel-load", daemon=True)
         self._kernel_thread.start()
@@ -201,7 +202,7 @@ class PlantNode(Node):
         except Exception as exc:  # a broken install or numba cache: said at the start, never raised in a thread
             self.kernel_error = f"the compiled kernel did not load ({type(exc).__name__}: {exc})"
             return
-        if self.cfg.mode == "realtime" and self.cfg.timer_probe > 0:
+        if self._probing:
             self._probe_error = TimerProbe.load()  # compiled now: in the loop it would hold the GIL
         self.get_logger().info(f"kernel loaded in {time.monotonic() - start:.2f} s")
 
@@ -243,7 +244,7 @@ class PlantNode(Node):
     def start_clock(self, now_ns: int) -> None:
         """Time origin of the run (steady clock, ns): step k is due at now + k dt. In real
         time the timer probe starts with it (a thread: the process's scheduling)."""
-        if self.cfg.mode == "realtime" and self.cfg.timer_probe > 0:
+        if self._probing:
             if self._probe_error:
                 self.get_logger().warning(f"{self._probe_error}: the report has no timer floor")
             else:

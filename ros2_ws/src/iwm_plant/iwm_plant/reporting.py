@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 from diagnostic_msgs.msg import DiagnosticArray
 
 from iwm_core.graph import TOPIC_DIAGNOSTICS
+from iwm_core.loop.timer_probe import ProbeCounts
 from iwm_core.loop.timing import TimingReport
 from iwm_msgs_py.interfaces import DIAGNOSTICS_QOS
 from iwm_msgs_py.wire import encode_diagnostic_array
@@ -105,15 +106,18 @@ class PlantReporter:
 
     def summary(self) -> str:
         node = self.node
-        probe = node.timer_probe.counts if node.timer_probe is not None else None
         return summary(node.timing.close(), f"{node.get_name()} ({node.cfg.mode}) timing", self.cpu_percent(),
-                       node.counts, probe, node.cfg.timer_probe)
+                       node.counts, self._probe_counts(), node.cfg.timer_probe)
 
     def _entries(self, window: TimingReport, total: TimingReport, final: bool = False) -> list[DiagnosticEntry]:
         node = self.node
         return report_entries(node.get_fully_qualified_name(), window, total, node.counts, self.cpu_percent(),
-                              node.finished, node.failed or node.lost or "", final,
-                              node.timer_probe.counts if node.timer_probe is not None else None)
+                              node.finished, node.failed or node.lost or "", final, self._probe_counts())
+
+    def _probe_counts(self) -> ProbeCounts | None:
+        """The machine's timer floor measured so far (None without a probe)."""
+        probe = self.node.timer_probe
+        return probe.counts if probe is not None else None
 
     def _publish(self, entries: list[DiagnosticEntry]) -> None:
         if self.node.context.ok():

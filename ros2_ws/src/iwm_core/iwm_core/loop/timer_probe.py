@@ -112,9 +112,10 @@ class ProbeCounts:
 
 def _below_creator() -> None:
     """This thread one SCHED_FIFO priority below what it inherited, so the loop it measures
-    beside always goes first (measured: at the loop's own priority the plant's command
-    latency p99 was 448-450 us against 349-383 without the probe, the same hour); the
-    machine's lateness over 1 ms is still the machine's. Nothing under normal scheduling."""
+    beside never waits for one of its wake-ups (measured with the probe off and on,
+    alternating, the same hour: no difference in the plant's latency or CPU beyond this VM's
+    spread either way); a wake-up over 1 ms late is still the machine's. Nothing under normal
+    scheduling."""
     try:
         tid = threading.get_native_id()
         if os.sched_getscheduler(tid) == os.SCHED_FIFO:
@@ -149,15 +150,16 @@ class TimerProbe:
 
     @staticmethod
     def load() -> str | None:
-        """Compile (or load from numba's cache) the loop now, before a real-time loop needs
-        the GIL; the reason when it cannot run here, else None."""
+        """Compile the loop now (no wake-up: it reads the clock once), before a real-time
+        loop needs the GIL; the reason when it cannot run here, else None."""
         try:
-            sleep_loop(1)
+            _compile()(0, PERIOD_NS, np.zeros(2, np.int64), np.zeros(0, np.int64))
         except (OSError, AttributeError, ImportError) as exc:
             return f"the timer probe cannot run here ({type(exc).__name__}: {exc})"
         return None
 
     def start(self) -> TimerProbe:
+        """The thread started (the loop compiled first when it is not yet: ``load``)."""
         self.error = self.load()
         if self.error is None:
             self._thread = threading.Thread(target=self._run, name="timer-probe", daemon=True)
