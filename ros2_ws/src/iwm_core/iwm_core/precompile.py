@@ -7,7 +7,7 @@ plant node took 8.3 s to be ready instead of 2.1 s, the first controller 3.2 s i
 1.6 s (``benchmarks/startup.py`` with an empty ``NUMBA_CACHE_DIR``). ``scripts/setup``
 runs this after every build; it compiles what the nodes call (the plant's step and
 outputs, the laws called from Python) and the whole-run kernel of the offline commands,
-with the argument types they use.
+with the argument types they use, and the full car's run loop.
 """
 
 from __future__ import annotations
@@ -40,6 +40,11 @@ def main() -> None:
     laws.command_next(LAW_IDS["preview"], gains, np.zeros(n), np.zeros(n), 0.0, 0.0, arrays.idx, arrays.passive,
                       arrays.c_min, arrays.c_max, out, np.zeros(out.size), np.zeros(out.size))
     run(config, np.zeros(11), duration=0.01, control=Control())
+    from iwm_core.physics.car import CarGeometry
+    from iwm_core.physics.car_simulation import CarConfig, run_car_inputs
+
+    run_car_inputs(CarConfig.uniform(CarGeometry(), config), np.zeros((4, 11)), law="hybrid",
+                   gains=np.zeros(5))  # the full car's run loop (simulate --model full_car)
     print(f"precompile: numba kernels cached in {time.perf_counter() - start:.1f} s")
 
 
