@@ -168,3 +168,20 @@ def test_bad_car_inputs_are_refused_naming_the_field() -> None:
         run_car_inputs(CarConfig.uniform(CarGeometry(), config), np.zeros((4, 11)), law="clipped-optimal")
     with pytest.raises(ConfigError, match="wheel inputs of shape"):
         run_car_inputs(CarConfig.uniform(CarGeometry(), config), np.zeros((3, 11)))
+
+
+def test_simulate_full_car_reports_corners_body_and_comfort(capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from iwm_core.cli import simulate
+
+    assert simulate.main(["--model", "full_car", "--road", "C", "--duration", "3", "--controller", "modal-skyhook",
+                          "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["design"] == "table3" and data["corner_model"] == "dva"
+    assert set(data["controlled"]["corners"]) == {"fl", "fr", "rl", "rr"}
+    assert data["controlled"]["comfort"]["a_v"] < data["passive"]["comfort"]["a_v"]
+    assert data["controlled"]["improvement_percent"]["body"]["heave_acc"] > 10
+    assert data["gains"]["c_heave"] == pytest.approx(4 * data["gains"]["c_sky1"])
+    assert simulate.main(["--controller", "modal-skyhook"]) == 2
+    assert "a law of the full car" in capsys.readouterr().err

@@ -41,8 +41,11 @@ def build_parser() -> CommandParser:
         description="Simulate the IWM-suspension on an ISO 8608 road and print the RMS of "
                     "sprung-mass acceleration (SMA), tyre deflection (TD), suspension "
                     "deflection (SD) and magnetic gap deformation (MGD).")
-    parser.add_argument("--model", choices=MODELS, default="dva",
-                        help="traditional 3-DOF (eq. 19) or DVA 5-DOF (eq. 20); default dva")
+    parser.add_argument("--model", choices=(*MODELS, "full_car"), default="dva",
+                        help="traditional 3-DOF (eq. 19), DVA 5-DOF (eq. 20), or full_car: the whole vehicle, "
+                             "heave, pitch and roll on four corners of --corner (beyond the paper); default dva")
+    parser.add_argument("--corner", choices=MODELS, default="dva",
+                        help="full_car: each corner's model (default dva)")
     parser.add_argument("--road", choices=ROADS, default="drive", metavar="{A..H,drive}",
                         help="ISO 8608 class, or drive: the paper's B, C, D sequence (default)")
     parser.add_argument("--speed", type=bounded_float(0.0, MAX_SPEED_KMH, "km/h", open_low=True), default=60.0,
@@ -54,17 +57,19 @@ def build_parser() -> CommandParser:
                         help="road seed (default 1)")
     parser.add_argument("--dt", type=positive_float("s"), default=1e-3, metavar="S",
                         help="integrator step in s (default 0.001, the plant node's rate)")
-    parser.add_argument("--design", choices=("table1", "table3"), default="table1",
-                        help="the passive design: table1 (the paper's Table 1, default) or table3 (its Table 3 "
-                             "optimum, the design of its Table 5; DVA model); --params overrides either")
+    parser.add_argument("--design", choices=("table1", "table3"), default=None,
+                        help="the passive design: table1 (the paper's Table 1, the quarter car's default) or table3 "
+                             "(its Table 3 optimum, the design of its Table 5; DVA model; the full car's default); "
+                             "--params overrides either")
     parser.add_argument("--params", type=Path, metavar="FILE",
                         help="flat YAML of overrides keyed by the paper's symbols (k_s: 23192.0)")
     parser.add_argument("--no-radial-force", action="store_true",
                         help="leave the SRM unbalanced radial force out")
-    parser.add_argument("--controller", choices=tuple(LAW_IDS), default="passive",
+    parser.add_argument("--controller", choices=(*LAW_IDS, "modal-skyhook"), default="passive",
                         help="damper law (default passive); semi-active laws use the damper ranges "
                              "of dampers.yaml, hybrid-ideal force actuators beside passive dampers (same f_max); "
-                             "each reports its improvement over passive")
+                             "each reports its improvement over passive; modal-skyhook: the full car's body-modal "
+                             "skyhook")
     parser.add_argument("--gains", type=Path, metavar="FILE",
                         help="gains YAML as written by tune (default: the shipped tuned gains of the law: "
                              "config/gains_hybrid_ideal.yaml for hybrid-ideal, config/gains.yaml for the others)")
@@ -170,6 +175,14 @@ def _write_out(args: argparse.Namespace, built: BuiltScenario, result: RunResult
 
 def _main(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
+    if args.model == "full_car":
+        from iwm_core.cli.simulate_car import run_full_car
+
+        args.design = args.design or "table3"
+        return run_full_car(args)
+    args.design = args.design or "table1"
+    if args.controller == "modal-skyhook":
+        raise ConfigError("--controller modal-skyhook: a law of the full car (--model full_car)")
     if args.window is not None and not args.window[0] < args.window[1]:
         raise ConfigError(f"--window {args.window[0]:g} {args.window[1]:g}: T0 must be below T1 (s)")
     if args.design == "table3" and args.model != "dva":

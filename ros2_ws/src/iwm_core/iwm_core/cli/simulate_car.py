@@ -1,0 +1,132 @@
+"""``simulate --model full_car``: one offline run of the whole vehicle, per corner and body.
+
+The car (``physics.car``) on two coherent tracks (``physics.tracks``), each corner the Table 3
+DVA design by default (``--design``, ``--params`` as for the quarter car; ``car.*`` keys of the
+params file set the body, e.g. ``car.pitch_inertia: 2200``); a semi-active law runs beside
+the passive car on the same road and reports its improvement, as the quarter car's does.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import asdict, replace
+from typing import Any
+
+from iwm_core import paper
+from iwm_core.cli.common import jsonable
+from iwm_core.control.car_laws import CAR_LAWS, MODAL_GAIN_NAMES, modal_gains
+from iwm_core.control.gains import default_gains_file, load_gains
+from iwm_core.control.law_ids import GAIN_NAMES
+from iwm_core.errors import ConfigError, SimulationError
+from iwm_core.physics.car import BODY_MODES, CORNERS, CarGeometry
+from iwm_core.physics.car_simulation import CarConfig, CarRunResult, run_car
+from iwm_core.physics.models import OUTPUT_NAMES
+from iwm_core.physics.parameters import read_flat_overrides
+from iwm_core.physics.scenario import Scenario, for_law, plant_and_limits
+from iwm_core.physics.simulation import segments_for
+from iwm_core.physics.tracks import drive_tracks
+
+__all__ = ["run_full_car"]
+
+UNITS = {"SMA": "m/s^2", "TD": "m", "SD": "m", "MGD": "m", "heave_acc": "m/s^2", "pitch_acc": "rad/s^2",
+         "roll_acc": "rad/s^2", "seat_acc": "m/s^2"}
+
+
+def _config(args: argparse.Namespace) -> tuple[CarConfig, Scenario]:
+    corner_model = args.corner
+    if args.design == "table3" and corner_model != "dva":
+        raise ConfigError("--design table3: the paper's Table 3 optimum is of the dva model")
+    from_file = read_flat_overrides(args.params) if args.params else {}
+    car_keys = {k: v for k, v in from_file.items() if k.startswith("car.")}
+    overrides = {**(paper.TABLE3 if args.design == "table3" else {}),
+                 **{k: v for k, v in from_file.items() if not k.startswith("car.")}}
+    scenario = Scenario(model=corner_model, road=args.road, speed_kmh=args.speed, duration=args.duration,
+                        seed=args.seed, dt=args.dt, radial_force=not args.no_radial_force)
+    corner, _ = plant_and_limits(scenario, overrides)
+    corner = for_law(corner, "hybrid" if args.controller == "modal-skyhook" else args.controller)
+    return CarConfig.uniform(CarGeometry.from_mapping(car_keys), corner), scenario
+
+
+def _block(result: CarRunResult, base: CarRunResult | None) -> dict[str, Any]:
+    corners = {c: {o: result.rms(f"{c}.{o}") for o in OUTPUT_NAMES} for c in CORNERS}
+    body = {f"{m}_acc": result.rms(f"{m}_acc") for m in BODY_MODES}
+    body["seat_acc"] = result.rms("seat_acc")
+    out: dict[str, Any] = {"corners": corners, "body": body, "comfort": result.comfort().as_dict()}
+    if base is not None:
+        out["improvement_percent"] = {
+            "corners": {c: {o: 100 * (1 - corners[c][o] / base.rms(f"{c}.{o}")) for o in OUTPUT_NAMES}
+                        for c in CORNERS},
+            "body": {k: 100 * (1 - v / base.rms(k)) for k, v in body.items()},
+            "a_v": 100 * (1 - out["comfort"]["a_v"] / base.comfort().a_v)}
+    return out
+
+
+def _table(data: dict[str, Any]) -> str:
+    lines = [f"full car ({data['corner_model']} corners, design {data['design']}), road {data['road']}, "
+             f"{data['speed_kmh']:g} km/h, seed {data['seed']}, law {data['controller']}, "
+             f"radial force {'on' if data['radial_force'] else 'off'}"]
+    runs = [("passive", data["passive"])] + ([(data["controller"], data["controlled"])]
+                                              if "controlled" in data else [])
+    for label, block in runs:
+        lines.append(f"{label}:")
+        lines.append(f"  {'corner':<8}{'SMA m/s^2':>11}{'TD mm':>9}{'SD mm':>9}{'MGD um':>9}")
+        for c in CORNERS:
+            r = block["corners"][c]
+            imp = block.get("improvement_percent", {}).get("corners", {}).get(c)
+            tail = "" if imp is None else "   " + " ".join(f"{imp[o]:+.1f}%" for o in OUTPUT_NAMES)
+            lines.append(f"  {c:<8}{r['SMA']:>11.4f}{1e3 * r['TD']:>9.3f}{1e3 * r['SD']:>9.3f}"
+                         f"{1e6 * r['MGD']:>9.2f}{tail}")
+        b, cf = block["body"], block["comfort"]
+        lines.append(f"  body: heave {b['heave_acc']:.4f} m/s^2, pitch {b['pitch_acc']:.4f} rad/s^2, roll "
+                     f"{b['roll_acc']:.4f} rad/s^2; seat {b['seat_acc']:.4f} m/s^2")
+        w = cf["weighted_rms"]
+        lines.append(f"  ISO 2631-1 seat: Wk vertical {w['vertical']:.4f} m/s^2, We roll {w['roll']:.4f} and pitch "
+                     f"{w['pitch']:.4f} rad/s^2; a_v {cf['a_v']:.4f} m/s^2 ({cf['comfort']}); VDV vertical "
+                     f"{cf['vdv']['vertical']:.3f} m/s^1.75")
+        if "improvement_percent" in block:
+            imp = block["improvement_percent"]
+            lines.append("  against passive: " + ", ".join(f"{k} {v:+.1f} %" for k, v in imp["body"].items())
+                         + f", a_v {imp['a_v']:+.1f} % (positive = better)")
+    return "\n".join(lines)
+
+
+def run_full_car(args: argparse.Namespace) -> int:
+    """``simulate``'s run for ``--model full_car`` (its parsed arguments)."""
+    if args.controller not in CAR_LAWS:
+        raise ConfigError(f"--controller {args.controller}: the full car runs {', '.join(CAR_LAWS)}")
+    if args.out is not None or args.window is not None:
+        raise ConfigError("--out/--window: not written for the full car yet; use --json")
+    car, scenario = _config(args)
+    drive = scenario.drive()
+    geometry = car.geometry
+    tracks = drive_tracks(drive, scenario.speed, seed=scenario.seed, track=geometry.track,
+                          wheelbase=geometry.wheelbase)
+    segments = segments_for(drive, scenario.dt)
+    gains_set = load_gains(args.gains or default_gains_file(
+        "hybrid" if args.controller == "modal-skyhook" else args.controller))
+    gains = gains_set.vector()
+    passive_car = replace(car, corners=tuple(replace(c, limits=None, actuation="semi-active")
+                                             for c in car.corners))  # type: ignore[arg-type]
+    base = run_car(passive_car, tracks, scenario.total_duration, segments)
+    data: dict[str, Any] = {
+        "model": "full_car", "corner_model": scenario.model, "road": scenario.road, "speed_kmh": scenario.speed_kmh,
+        "seed": scenario.seed, "dt_s": scenario.dt, "radial_force": scenario.radial_force,
+        "design": args.design + (f" + {args.params}" if args.params else ""), "controller": args.controller,
+        "geometry": asdict(geometry), "units": UNITS, "passive": _block(base, None)}
+    results = [base]
+    if args.controller != "passive":
+        controlled = run_car(car, tracks, scenario.total_duration, segments, args.controller, gains)
+        data["controlled"] = _block(controlled, base)
+        data["gains"] = dict(zip(GAIN_NAMES, gains))
+        if args.controller == "modal-skyhook":
+            data["gains"] |= dict(zip(MODAL_GAIN_NAMES, modal_gains(gains[2], geometry.corner_positions())))
+        results.append(controlled)
+    data["status"] = ["ok" if r.status == 0 else "failed" for r in results]
+    print(json.dumps(jsonable(data), indent=2) if args.json else _table(data))
+    failed = [r for r in results if r.status != 0]
+    if failed:
+        raise SimulationError(f"the car run stopped at t = {(failed[0].steps_done - 1) * scenario.dt:.3f} s "
+                              f"(status {failed[0].status}); results up to then are not scored")
+    return 0
+
