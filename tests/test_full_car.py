@@ -185,3 +185,27 @@ def test_simulate_full_car_reports_corners_body_and_comfort(capsys: pytest.Captu
     assert data["gains"]["c_heave"] == pytest.approx(4 * data["gains"]["c_sky1"])
     assert simulate.main(["--controller", "modal-skyhook"]) == 2
     assert "a law of the full car" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("law", ["passive", "modal-skyhook"])
+def test_the_node_plant_and_commander_step_as_the_offline_run(law: str) -> None:
+    from iwm_core.control.car_commander import CarCommander
+    from iwm_core.physics.car_plant import CarPlant
+
+    corner = for_law(_corner()[0], "hybrid")
+    geometry = CarGeometry()
+    car = CarConfig.uniform(geometry, corner)
+    tracks = track_pair("C", 60.0, seed=4, track=geometry.track, wheelbase=geometry.wheelbase)
+    z = tracks.wheel_inputs(corner.speed, corner.dt, 2000)
+    gains = load_gains().vector()
+    offline = run_car_inputs(car, z, law=law, gains=gains)
+    plant, commander = CarPlant(car), CarCommander(car, law, gains)
+    plant.reset(z[:, 0])
+    n = plant.mechanism.n_dof
+    rows = []
+    for k in range(2000):
+        coefficients = commander.command(plant.state[:n], plant.state[n:], z[:, k])
+        rows.append(plant.step(z[:, k], z[:, k + 1], coefficients).values)
+        np.testing.assert_array_equal(plant.damper_step().coefficients, offline.coefficients[k])
+    np.testing.assert_allclose(np.array(rows), offline.outputs, rtol=0, atol=1e-12)
+    assert plant.model.damper_names[:2] == ("fl.suspension", "fl.absorber")

@@ -27,12 +27,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from iwm_core.graph import APPLIED_TIMING_ENTRIES
-from iwm_core.loop.road_buffer import RoadBuffer
+from iwm_core.loop.road_buffer import RoadBuffer, WheelRoads
 
 __all__ = ["NO_COMMAND", "CommandRefusedError", "PolicyConfig", "Step", "StepPolicy"]
 
@@ -56,8 +57,8 @@ class PolicyConfig:
 class Step:
     """What step k -> k+1 is taken with."""
 
-    z0: float  # m, road height at step k
-    z1: float  # m, at step k + 1
+    z0: Any  # m, road height at step k (a float; an array in wheel order for several wheels)
+    z1: Any  # m, at step k + 1
     coefficients: NDArray[np.float64]  # N s/m, before the plant's clipping
     age: int  # steps (NO_COMMAND: none yet)
     fail_safe: bool  # the passive coefficients replace the command
@@ -76,14 +77,15 @@ class Step:
 class StepPolicy:
     """Command acceptance, age, hold, fail-safe and road hold of the plant's loop."""
 
-    def __init__(self, config: PolicyConfig, passive: NDArray[np.float64]) -> None:
+    def __init__(self, config: PolicyConfig, passive: NDArray[np.float64], wheels: int = 1) -> None:
         self.config = config
         self.passive = np.array(passive, dtype=float)
         self.command = self.passive.copy()
         self.command_step: int | None = None  # the state the command in force answers
         self.following: NDArray[np.float64] | None = None  # its prediction of the step after, if it gave one
-        self.road = RoadBuffer(config.dt_ns)
-        self.last_height = 0.0  # m, the height the last step ended on
+        # one wheel's road (the quarter car), or every wheel's, read as one (the full car)
+        self.road: Any = RoadBuffer(config.dt_ns) if wheels == 1 else WheelRoads(config.dt_ns, wheels)
+        self.last_height: Any = 0.0 if wheels == 1 else np.zeros(wheels)  # m, the height(s) the last step ended on
         self.lost: str | None = None
         self._holds_in_a_row = 0
         self._fail_safe_since: tuple[int, int] | None = None  # (step, wall ns) the current stretch began
@@ -165,11 +167,11 @@ class StepPolicy:
             return Step(z0, z1, self.following, age, False, road_hold, predicted=True)
         return Step(z0, z1, self.passive if fail_safe else self.command, age, fail_safe, road_hold)
 
-    def taken(self, k: int, z1: float) -> None:
+    def taken(self, k: int, z1: Any) -> None:
         """Step ``k`` was taken, ending on height ``z1``."""
         self.road.pop(k)
         self.last_height = z1
 
-    def start_height(self) -> float:
-        """The road height at step 0 (NaN before the first chunk)."""
+    def start_height(self) -> Any:
+        """The road height at step 0 (NaN before the first chunk; an array for several wheels)."""
         return self.road.get(0, math.nan)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["HEIGHT_LIMIT", "SLOPE_LIMIT", "RoadBuffer", "RoadChunkError"]
+__all__ = ["HEIGHT_LIMIT", "SLOPE_LIMIT", "RoadBuffer", "RoadChunkError", "WheelRoads"]
 
 HEIGHT_LIMIT = 10.0  # m; an ISO class H road has about 0.5 m rms (assumed bound, not physics)
 SLOPE_LIMIT = 5.0  # dz/ds; class H at 1 mm spacing has about 0.5 rms (assumed bound)
@@ -76,3 +76,40 @@ class RoadBuffer:
 
     def __getitem__(self, step: int) -> float:
         return self.heights[step]
+
+
+class WheelRoads:
+    """The road under several wheels (a full car's four), one ``RoadBuffer`` each, read as
+    one: a step is in when every wheel's sample is, and its heights are an array in wheel order.
+
+    Each wheel's chunks are checked as a single wheel's (``RoadBuffer.add``)."""
+
+    def __init__(self, dt_ns: int, wheels: int) -> None:
+        if wheels < 1:
+            raise ValueError(f"wheels = {wheels}: must be >= 1")
+        self.dt_ns = dt_ns
+        self.wheels = tuple(RoadBuffer(dt_ns) for _ in range(wheels))
+
+    @property
+    def consumed(self) -> int:
+        return min(w.consumed for w in self.wheels)
+
+    def add(self, times_ns: NDArray[np.int64], distances: NDArray[np.float64], heights: NDArray[np.float64],
+            wheel: int = 0) -> int:
+        """Check and buffer a chunk of one wheel's road; returns its new samples. Raises RoadChunkError."""
+        if not 0 <= wheel < len(self.wheels):
+            raise RoadChunkError(f"wheel {wheel}: the plant has wheels 0 to {len(self.wheels) - 1}")
+        return self.wheels[wheel].add(times_ns, distances, heights)
+
+    def pop(self, step: int) -> None:
+        for w in self.wheels:
+            w.pop(step)
+
+    def __contains__(self, step: int) -> bool:
+        return all(step in w for w in self.wheels)
+
+    def get(self, step: int, default: object) -> object:
+        return self[step] if step in self else default
+
+    def __getitem__(self, step: int) -> NDArray[np.float64]:
+        return np.array([w[step] for w in self.wheels])

@@ -159,6 +159,22 @@ class Mechanism:
         """(n, roads): generalised force per metre of each road input (N/m)."""
         return np.asarray((self.spring_rows.T * self.spring_k) @ self.spring_road)
 
+    def static_equilibrium(self, road: Array) -> Array:
+        """The positions at rest on road inputs ``road`` (m): K x = R z (the SRM's pull, zero at
+        a centred gap, left out). A quarter car on a road at height h: every body at h.
+
+        Parameters
+        ----------
+        road : (roads,) array_like
+            Each road input's height (m).
+
+        Returns
+        -------
+        (n,) ndarray
+            Generalised positions (m, rad).
+        """
+        return np.asarray(np.linalg.solve(self.stiffness_matrix(), self.road_matrix() @ np.asarray(road, float)))
+
     def corner_tyre_rows(self) -> Array:
         """(corners, n): the tyre body's height of each corner (TD = that - its road)."""
         tyre = self.corner_model.index(self.corner_model.tyre)

@@ -205,7 +205,7 @@ class CarRunResult:
 def run_car(config: CarConfig, tracks: CarTracks, duration: float, segments: Sequence[Segment] | None = None,
             law: str = "passive", gains: Sequence[float] = (), body_gains: Sequence[float] | None = None
             ) -> CarRunResult:
-    """Run the car from rest over its tracks.
+    """Run the car from rest (its static equilibrium on the wheels' first heights) over its tracks.
 
     Parameters
     ----------
@@ -247,7 +247,7 @@ def run_car_inputs(config: CarConfig, roads: Array, segments: Sequence[Segment] 
     names = car_output_names()
     control = car_control(config, law, gains, body_gains)
     mech = config.mechanism
-    x, v = np.zeros(mech.n_dof), np.zeros(mech.n_dof)
+    x, v = mech.static_equilibrium(roads[:, 0]), np.zeros(mech.n_dof)  # at rest where the wheels start
     sums = np.zeros((len(segs), len(names)))
     outputs = np.zeros((n_steps, len(names)))
     coeffs = np.zeros((n_steps, len(mech.damper_names)))
