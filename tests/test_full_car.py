@@ -23,11 +23,10 @@ from iwm_core.physics.car_simulation import CarConfig, _output_rows, car_output_
 from iwm_core.physics.car_spectral import car_state_space, stationary_car_rms, stationary_comfort
 from iwm_core.physics.models import build_model
 from iwm_core.physics.plant import PlantConfig
-from iwm_core.physics.roads import displacement_psd, iso8608_profile
+from iwm_core.physics.roads import DriveSegment, displacement_psd, iso8608_profile
 from iwm_core.physics.scenario import Scenario, build_scenario, for_law, plant_and_limits
 from iwm_core.physics.simulation import run
 from iwm_core.physics.tracks import coherence, drive_tracks, track_pair
-from iwm_core.physics.roads import DriveSegment
 
 SPEED = 60.0 / 3.6
 
@@ -155,18 +154,18 @@ def test_drive_tracks_join_their_classes() -> None:
 
 
 def test_bad_car_inputs_are_refused_naming_the_field() -> None:
-    with pytest.raises(ConfigError, match="car.pitch_inertia"):
+    with pytest.raises(ConfigError, match=r"car\.pitch_inertia"):
         CarGeometry(pitch_inertia=-1.0)
-    with pytest.raises(ConfigError, match="car.seat_y"):
+    with pytest.raises(ConfigError, match=r"car\.seat_y"):
         CarGeometry(seat_y=2.0)
-    with pytest.raises(ConfigError, match="unknown car parameter 'car.mas'"):
+    with pytest.raises(ConfigError, match=r"unknown car parameter 'car\.mas'"):
         CarGeometry.from_mapping({"car.mas": 1.0})
-    with pytest.raises(ConfigError, match="none for F-H"):
+    with pytest.raises(ConfigError, match=r"none for F-H"):
         track_pair("F", 100.0, seed=1, track=1.6, wheelbase=2.7)
     config = _corner()[0]
-    with pytest.raises(ConfigError, match="car law 'clipped-optimal'"):
+    with pytest.raises(ConfigError, match=r"car law 'clipped-optimal'"):
         run_car_inputs(CarConfig.uniform(CarGeometry(), config), np.zeros((4, 11)), law="clipped-optimal")
-    with pytest.raises(ConfigError, match="wheel inputs of shape"):
+    with pytest.raises(ConfigError, match=r"wheel inputs of shape"):
         run_car_inputs(CarConfig.uniform(CarGeometry(), config), np.zeros((3, 11)))
 
 

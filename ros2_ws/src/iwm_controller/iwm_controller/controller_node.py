@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -44,14 +44,16 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 from iwm_core.bag.cdr import frame_id_of
+from iwm_core.control.car_laws import CAR_LAWS, MODAL_GAIN_NAMES, modal_gains
 from iwm_core.control.gains import GAIN_RANGE, ControllerGains, default_gains_file, load_gains, make_control
 from iwm_core.control.law_ids import GAIN_NAMES, LAW_IDS, PREVIEW, SEMI_ACTIVE, SEQUENCE_LAWS, actuation_of
 from iwm_core.errors import ConfigError
 from iwm_core.graph import CONTROLLER_REPORT, TOPIC_COMMAND, TOPIC_DIAGNOSTICS, TOPIC_ROAD_AHEAD, TOPIC_STATE
 from iwm_core.lazy import lazy_module
 from iwm_core.loop.road_ahead import AheadBuffer
+from iwm_core.physics.car import CORNERS
 from iwm_core.physics.plant import KernelArrays
-from iwm_core.physics.scenario import design_values, node_plant_config
+from iwm_core.physics.scenario import FULL_CAR, design_values, node_plant_config
 from iwm_msgs_py.configuration import ConfigurationPublisher
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
@@ -66,6 +68,7 @@ from iwm_msgs_py.interfaces import (
 )
 from iwm_msgs_py.node.params import (
     Param,
+    ParameterError,
     accept_integers,
     change_checker,
     declare,
@@ -82,6 +85,7 @@ from iwm_msgs_py.wire import JointStateWire, encode_diagnostic_array
 
 if TYPE_CHECKING:
     from iwm_core.control import laws
+    from iwm_core.control.car_commander import CarCommander
 else:  # numba and the compiled laws load when the node is made, not for --help
     laws = lazy_module("iwm_core.control.laws")
 
@@ -106,7 +110,8 @@ class ControllerNodeConfig:
 AHEAD_WAIT = 3.0  # s of wall time the preview law waits for its first strip before answering without
 
 PARAMETERS = (
-    Param("controller", "hybrid", "control law", choices=tuple(LAW_IDS), dynamic=True),
+    Param("controller", "hybrid", "control law (modal-skyhook: the full car's body-modal skyhook; the full car runs "
+                                  f"{', '.join(CAR_LAWS)})", choices=(*LAW_IDS, "modal-skyhook"), dynamic=True),
     Param("gains_file", "", "flat YAML of the law's gains (tune writes one; empty: the law's shipped tuned "
                             "gains, config/gains_hybrid_ideal.yaml for hybrid-ideal, config/gains.yaml for the "
                             "others); the c_* parameters start from it"),
@@ -140,9 +145,20 @@ class ControllerNode(Node):
     def __init__(self, **kwargs: object) -> None:
         super().__init__("iwm_controller", **kwargs)  # type: ignore[arg-type]
         self.cfg = declare_parameters(self)
-        self.actuation = actuation_of(self.cfg.controller)
-        config = node_plant_config(self.cfg.model, self.cfg.params_file, self.cfg.speed_kmh,
-                                   self.cfg.radial_force, actuation=self.actuation, design=self.cfg.design)
+        self.actuation = actuation_of(_quarter_law(self.cfg.controller))
+        self.car_config = None
+        design = {}
+        if self.cfg.model == FULL_CAR:  # the whole car: its eight dampers by its own laws
+            from iwm_core.physics.car_scenario import node_car_config
+
+            self.car_config = node_car_config(self.cfg.params_file, self.cfg.speed_kmh, self.cfg.radial_force,
+                                              actuation=self.actuation, design=self.cfg.design)
+            config = self.car_config.corners[0]
+            design = {f"car.{k}": v for k, v in asdict(self.car_config.geometry).items()}
+        else:
+            config = node_plant_config(self.cfg.model, self.cfg.params_file, self.cfg.speed_kmh,
+                                       self.cfg.radial_force, actuation=self.actuation, design=self.cfg.design)
+        self._check_law_for_model(self.cfg.controller)
         model = config.model
         self.config = config
         self.gains_path = str(Path(self.cfg.gains_file) if self.cfg.gains_file
@@ -154,10 +170,16 @@ class ControllerNode(Node):
         accept_integers(self, lambda: (*PARAMETERS, *self.gain_specs))
         self.file_gains = file_gains
         self.gain_values = self._gains_from_parameters()
-        self.control = make_control(self.cfg.controller, self.gain_values, config)
+        self.control = make_control(_quarter_law(self.cfg.controller), self.gain_values, config)
         arrays = KernelArrays.from_config(config)
-        self.bodies = model.bodies
-        self.dampers = model.damper_names
+        self.car: CarCommander | None = None
+        if self.car_config is not None:
+            self.car = self._car_commander(self.cfg.controller, self.gain_values)
+            mech = self.car_config.mechanism
+            self.bodies, self.dampers = mech.coordinates, mech.damper_names
+        else:
+            self.bodies, self.dampers = model.bodies, model.damper_names
+        self.wheels: tuple[str, ...] = CORNERS if self.car is not None else ()
         self.idx, self.passive = arrays.idx, arrays.passive
         self.c_min, self.c_max = arrays.c_min, arrays.c_max
         self.gains = np.array(self.control.gains if self.control.gains else (0.0,), dtype=float)
@@ -167,7 +189,8 @@ class ControllerNode(Node):
         self._x, self._v = np.zeros(n), np.zeros(n)
         self.plant_name = self.cfg.plant_node if self.cfg.plant_node.startswith("/") else \
             f"{self.get_namespace().rstrip('/')}/{self.cfg.plant_node}"
-        self._state_wire = state_wire(self.bodies, source=self.plant_name)
+        self._state_wire = state_wire(self.bodies, source=self.plant_name, wheels=self.wheels)
+        self._z = np.zeros(len(self.wheels) or 1)  # m, the road under each wheel
         self._command_wire = command_wire(self.dampers, source=self.get_fully_qualified_name(),
                                           actuation=self.actuation)
         self._sequence_wire = command_wire(self.dampers, source=self.get_fully_qualified_name(), sequence=True)
@@ -183,11 +206,14 @@ class ControllerNode(Node):
         self._road_ahead_wire = road_wire(source=self.road_name)
         self.create_subscription(PathMsg, TOPIC_ROAD_AHEAD, self._on_road_ahead, ROAD_QOS, raw=True)
         # load the compiled law now, not on the first state (hundreds of ms)
-        laws.command_dampers(self.control.law, self.gains, self._x, self._v, 0.0, self.idx, self.passive,
-                             self.c_min, self.c_max, self.out, self.push, self.ff)
-        if self.control.law in SEQUENCE_LAWS:
-            laws.command_next(self.control.law, self.gains, self._x, self._v, 0.0, 0.0, self.idx, self.passive,
-                              self.c_min, self.c_max, self.out, self.ff_next, self.out_next)
+        if self.car is not None:
+            self.car.command(self._x, self._v, self._z)
+        else:
+            laws.command_dampers(self.control.law, self.gains, self._x, self._v, 0.0, self.idx, self.passive,
+                                 self.c_min, self.c_max, self.out, self.push, self.ff)
+            if self.control.law in SEQUENCE_LAWS:
+                laws.command_next(self.control.law, self.gains, self._x, self._v, 0.0, 0.0, self.idx, self.passive,
+                                  self.c_min, self.c_max, self.out, self.ff_next, self.out_next)
         self.commands = 0
         self.refused = 0
         self.refused_by_source: dict[str, int] = {}
@@ -210,25 +236,52 @@ class ControllerNode(Node):
                                                      DIAGNOSTICS_QOS)
         self.create_subscription(JointState, TOPIC_STATE, self._on_state, CONTROL_QOS, raw=True)
         self.create_timer(1.0, self._report, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        model_name = FULL_CAR if self.car is not None else model.name
         self.configuration = ConfigurationPublisher(self, lambda: {
-            "model.name": model.name, "law.in_force": self.cfg.controller, "actuation": self.actuation,
+            "model.name": model_name, "law.in_force": self.cfg.controller, "actuation": self.actuation,
             "gains.file": self.gains_path,
-            **{f"gains.{n}": getattr(self.gain_values, n) for n in GAIN_NAMES}, **design_values(config)})
-        self.get_logger().info(f"controller {self.cfg.controller} for {model.name}, dampers {self.dampers}")
+            **{f"gains.{n}": getattr(self.gain_values, n) for n in GAIN_NAMES}, **self._body_gains(),
+            **design_values(config), **design})
+        self.get_logger().info(f"controller {self.cfg.controller} for {model_name}, dampers {self.dampers}")
+
+    def _check_law_for_model(self, law: str) -> None:
+        """A law the model runs: the full car its own (``CAR_LAWS``), the quarter car all but the modal skyhook."""
+        if self.cfg.model == FULL_CAR and law not in CAR_LAWS:
+            raise ParameterError(f"controller = {law!r}: the full car runs {', '.join(CAR_LAWS)}")
+        if self.cfg.model != FULL_CAR and law == "modal-skyhook":
+            raise ParameterError("controller = 'modal-skyhook': a law of the full car (model full_car)")
+
+    def _car_commander(self, law: str, gains: ControllerGains) -> CarCommander:
+        from iwm_core.control.car_commander import CarCommander
+
+        assert self.car_config is not None
+        return CarCommander(self.car_config, law, gains.vector() if law != "passive" else ())
+
+    def _body_gains(self) -> dict[str, float]:
+        """The modal skyhook's body gains in force (derived from c_sky1 and the geometry)."""
+        if self.car_config is None or self.cfg.controller != "modal-skyhook":
+            return {}
+        return dict(zip((f"gains.{n}" for n in MODAL_GAIN_NAMES),
+                        modal_gains(self.gain_values.c_sky1, self.car_config.geometry.corner_positions())))
 
     def _read_state(self, data: bytes) -> tuple[int, float]:
-        """Positions and velocities into ``_x``, ``_v``; returns the stamp (ns) and road height (m)."""
+        """Positions and velocities into ``_x``, ``_v`` (a full car's road heights into ``_z``);
+        returns the stamp (ns) and road height (m; a full car's first wheel's)."""
         n = len(self.bodies)
         decoded = self._state_wire.decode(data)
         if decoded is not None:
             position, velocity = decoded.arrays["position"], decoded.arrays["velocity"]
             self._x[:], self._v[:] = position[:n], velocity[:n]
+            self._z[:] = position[n:]
             stamp_ns, z = decoded.stamp_ns, float(position[n])
         else:  # another sender (refused by its name, not deserialised), or another layout
             source = frame_id_of(data)
             if source != self.plant_name:
                 self.refused_by_source[source or ""] = self.refused_by_source.get(source or "", 0) + 1
                 raise ValueError(f"from {source or 'an unnamed sender'!r}, not the plant {self.plant_name}")
+            if self.car is not None:
+                raise ValueError(f"not the full car's state layout (bodies {list(self.bodies)}, then "
+                                 f"{', '.join(f'road.{w}' for w in self.wheels)})")
             try:
                 state = state_from_msg(JointStateWire.to_message(data))
             except (ValueError, RuntimeError) as exc:
@@ -252,6 +305,9 @@ class ControllerNode(Node):
             self._warn_state(f"state refused: {exc}")
             return
         z = z if np.isfinite(z) else 0.0  # the plant sends NaN when it has no road sample
+        if self.car is not None:
+            self._answer_car(stamp_ns)
+            return
         law = self.control.law
         if law == PREVIEW and self._awaiting_road_ahead():
             return  # unanswered: the plant offers the state again (and starts its clock on the answer)
@@ -269,6 +325,21 @@ class ControllerNode(Node):
                 data = self._command_wire.encode(stamp_ns, position=self.out, effort=self.push)
             self.publisher.publish(data)
         except InvalidHandle:  # the EventsExecutor may still deliver a state to a node it destroyed
+            return
+        self.commands += 1
+
+    def _answer_car(self, stamp_ns: int) -> None:
+        """The full car's eight dampers, by its law, for the state just read."""
+        assert self.car is not None
+        np.nan_to_num(self._z, copy=False, nan=0.0)  # the plant sends NaN where it has no road sample
+        out = self.car.command(self._x, self._v, self._z)
+        try:
+            if self.actuation == SEMI_ACTIVE:
+                data = self._command_wire.encode(stamp_ns, effort=out)
+            else:
+                data = self._command_wire.encode(stamp_ns, position=out, effort=self.car.forces)
+            self.publisher.publish(data)
+        except InvalidHandle:
             return
         self.commands += 1
 
@@ -334,6 +405,11 @@ class ControllerNode(Node):
 
     def _check_actuation(self, params: list[RosParameter]) -> SetParametersResult:
         for p in params:
+            if p.name == "controller":
+                try:
+                    self._check_law_for_model(str(p.value))
+                except ParameterError as exc:
+                    return SetParametersResult(successful=False, reason=str(exc))
             if p.name == "controller" and p.value in LAW_IDS and p.value != "passive" \
                     and actuation_of(p.value) != self.actuation:
                 return SetParametersResult(successful=False, reason=(
@@ -357,7 +433,9 @@ class ControllerNode(Node):
         self._pending_change = set()
         law = self.get_parameter("controller").value
         gains = self._gains_from_parameters()
-        control = make_control(law, gains, self.config)
+        control = make_control(_quarter_law(law), gains, self.config)
+        if self.car is not None:
+            self.car = self._car_commander(law, gains)
         old = (self.cfg.controller, self.gain_values.vector())
         self.control, self.gain_values = control, gains
         self.cfg = replace(self.cfg, controller=law)
@@ -396,6 +474,11 @@ class ControllerNode(Node):
             ("refused states by sender", ", ".join(f"{s or '(unnamed)'} {n}"
                                                    for s, n in sorted(self.refused_by_source.items())))])
         self.diagnostics_pub.publish(encode_diagnostic_array(self.get_clock().now().nanoseconds, [entry]))
+
+
+def _quarter_law(law: str) -> str:
+    """The quarter-car law whose gains a law takes: the modal skyhook the hybrid's (and its own from c_sky1)."""
+    return "hybrid" if law == "modal-skyhook" else law
 
 
 def _run(executor: Executor, node: Node, stop: StopRequest) -> None:

@@ -100,6 +100,7 @@ __all__ = [
     "record_qos_for",
     "replay_qos",
     "road_ahead_qos",
+    "road_entries",
     "road_from_msg",
     "road_qos",
     "road_to_msg",
@@ -274,10 +275,17 @@ def command_from_msg(msg: JointState) -> DamperCommand:
 
 
 
-def state_wire(bodies: tuple[str, ...], source: str = "") -> JointStateWire:
+def state_wire(bodies: tuple[str, ...], source: str = "", wheels: tuple[str, ...] = ()) -> JointStateWire:
     """The pre-serialised layout of /iwm/state for these bodies (see ``state_to_msg``);
-    ``source`` names the plant that sends it, its fully qualified node name."""
-    return JointStateWire((*bodies, ROAD_ENTRY), ("position", "velocity"), frame_id=source)
+    ``source`` names the plant that sends it, its fully qualified node name. After the bodies
+    the road height under the wheel, ``road``; a full car's ``wheels`` each their own,
+    ``road.<wheel>`` (``road_entries``)."""
+    return JointStateWire((*bodies, *road_entries(wheels)), ("position", "velocity"), frame_id=source)
+
+
+def road_entries(wheels: tuple[str, ...] = ()) -> tuple[str, ...]:
+    """The state's road entries: ``road`` for one wheel, ``road.<wheel>`` for each of several."""
+    return tuple(f"{ROAD_ENTRY}.{w}" for w in wheels) if wheels else (ROAD_ENTRY,)
 
 
 def command_wire(dampers: tuple[str, ...], source: str = "", actuation: str = SEMI_ACTIVE,
@@ -307,9 +315,9 @@ def command_wire(dampers: tuple[str, ...], source: str = "", actuation: str = SE
     return JointStateWire(dampers, ("effort",) if actuation == SEMI_ACTIVE else ("position", "effort"), frame_id=source)
 
 
-def outputs_wire(dt_ns: int, source: str = "") -> TrajectoryWire:
-    """The pre-serialised layout of /iwm/outputs."""
-    return TrajectoryWire(OUTPUT_NAMES, ("position",), dt_ns, frame_id=source)
+def outputs_wire(dt_ns: int, source: str = "", names: tuple[str, ...] = OUTPUT_NAMES) -> TrajectoryWire:
+    """The pre-serialised layout of /iwm/outputs (a full car's: ``car_output_names``)."""
+    return TrajectoryWire(names, ("position",), dt_ns, frame_id=source)
 
 
 def applied_wire(dampers: tuple[str, ...], dt_ns: int, source: str = "") -> TrajectoryWire:
@@ -324,10 +332,11 @@ def road_ahead_qos(depth: int) -> QoSProfile:
     return road_qos(depth)
 
 
-def road_wire(source: str = "") -> PathWire:
+def road_wire(source: str = "", wheel: str = "") -> PathWire:
     """The pre-serialised layout of /iwm/road_preview sent by the road node ``source`` (see
-    ``road_to_msg``)."""
-    return PathWire(ROAD_FRAME, source=source)
+    ``road_to_msg``): the poses in frame ``road``, or for a full car's ``wheel`` (``fl`` ...) in
+    ``road/<wheel>``, each wheel's road a chunk of its own."""
+    return PathWire(f"{ROAD_FRAME}/{wheel}" if wheel else ROAD_FRAME, source=source)
 
 
 def road_to_msg(chunk: RoadChunk, frame_id: str = ROAD_FRAME) -> Path:

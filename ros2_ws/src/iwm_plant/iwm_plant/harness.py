@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -69,6 +69,7 @@ class GraphResult:
     real_time_factor: float  # sim time over wall time (lockstep: as fast as it goes)
     command_ages: dict[int, int] = field(default_factory=dict)  # age (steps) -> steps applied at it
     bag: Path | None = None  # the recorded bag folder, when ``record`` was given
+    outputs: dict[str, float] = field(default_factory=dict)  # RMS of every output by name (a full car's 20)
 
 
 def _parameters(values: Mapping[str, Any]) -> list[Parameter]:
@@ -92,6 +93,8 @@ class InProcessGraph:
         The road's seed.
     design : {"table1", "table3"}, default "table3"
         The passive design of plant and controller (the main job's: the paper's Table 3).
+    model : {"dva", "traditional", "full_car"}, default "dva"
+        The plant's model, for every node (full_car: the whole vehicle, its road's four wheels).
     plant_params, controller_params, road_params : mapping, optional
         More ``-p`` parameters of each node (their names and ranges as ``--help`` prints).
     record : Path, optional
@@ -99,7 +102,7 @@ class InProcessGraph:
     """
 
     def __init__(self, duration: float = 1.0, *, mode: str = "lockstep", controller: str | None = "hybrid",
-                 road: str = "C", seed: int = 1, design: str = "table3",
+                 road: str = "C", seed: int = 1, design: str = "table3", model: str = "dva",
                  plant_params: Mapping[str, Any] | None = None, controller_params: Mapping[str, Any] | None = None,
                  road_params: Mapping[str, Any] | None = None, record: Path | None = None) -> None:
         if not 0.0 < duration <= 3600.0:
@@ -110,7 +113,7 @@ class InProcessGraph:
             raise ConfigError("controller = None: lockstep steps on the controller's answers; give a law, or "
                               "mode='realtime'")
         self.duration, self.mode, self.controller, self.road, self.seed = duration, mode, controller, road, seed
-        self.design, self.record = design, record
+        self.design, self.record, self.model = design, record, model
         self.plant_params = dict(plant_params or {})
         self.controller_params = dict(controller_params or {})
         self.road_params = dict(road_params or {})
@@ -137,15 +140,17 @@ class InProcessGraph:
     def _make_nodes(self, context: Context) -> None:
         self.executor = EventsExecutor(context=context)
         self._add(RoadNode(context=context, parameter_overrides=_parameters(
-            {"road": self.road, "duration": self.duration, "seed": self.seed, **self.road_params})))
-        plant = {"duration": self.duration, "mode": self.mode, "design": self.design,
+            {"road": self.road, "duration": self.duration, "seed": self.seed, "model": self.model,
+             **self.road_params})))
+        plant = {"duration": self.duration, "mode": self.mode, "design": self.design, "model": self.model,
                  **({"wait_controller": False} if self.controller is None else {}),
                  **({"wait_subscribers": 1} if self.record is not None else {}), **self.plant_params}
         self.plant = PlantNode(context=context, parameter_overrides=_parameters(plant))
         self._add(self.plant)
         if self.controller is not None:
             self.controller_node = ControllerNode(context=context, parameter_overrides=_parameters(
-                {"controller": self.controller, "design": self.design, **self.controller_params}))
+                {"controller": self.controller, "design": self.design, "model": self.model,
+                 **self.controller_params}))
             self._add(self.controller_node)
         if self.record is not None:
             self.recorder = RecorderNode(context=context, parameter_overrides=_parameters(
@@ -189,18 +194,21 @@ class InProcessGraph:
             self.recorder.close()
         plant = self.plant
         total = plant.timing.close()
+        outputs = dict(zip(plant.output_names(), plant.rms.values().tolist())) if plant.rms.count else {}
         return GraphResult(finished=plant.finished and plant.failed is None and plant.lost is None,
                            failure=plant.failed, lost=plant.lost,
                            rms=plant.rms.value() if plant.rms.count else None, steps=total.steps,
                            fresh_fraction=total.fresh_fraction, failsafe_steps=total.failsafe_steps,
                            real_time_factor=total.real_time_factor, command_ages=dict(plant.timing.age_counts()),
-                           bag=self.record)
+                           bag=self.record, outputs=outputs)
 
     def offline_rms(self, controller: str | None = None) -> PerformanceRms:
         """The same run offline (the batch kernel, no ROS): this graph's road, design and law
         (or ``controller``), with the law's shipped gains and the road node's sensor."""
         law = controller or self.controller or "passive"
         speed_kmh = float(self.plant_params.get("speed_kmh", 60.0))
+        if self.model == "full_car":
+            return PerformanceRms.from_array(self.offline_outputs(law)[:4])
         config = node_plant_config("dva", "", speed_kmh, True, design=self.design)
         config = for_law(config, law)
         road = drive_profile((DriveSegment(self.road, self.duration),), config.speed, seed=self.seed)
@@ -211,3 +219,24 @@ class InProcessGraph:
         control = make_control(law, load_gains(default_gains_file(law)), config,
                                sensor=sensor if law == "preview" else None)
         return run(config, road, duration=self.duration, control=control).overall
+
+    def offline_outputs(self, controller: str | None = None) -> Any:
+        """The RMS of every output of the same run offline, in the plant's output order (a full
+        car's ``car_output_names``: its corner fl's four first)."""
+        law = controller or self.controller or "passive"
+        speed_kmh = float(self.plant_params.get("speed_kmh", 60.0))
+        if self.model != "full_car":
+            return self.offline_rms(law).as_array()
+        from iwm_core.physics.car_scenario import node_car_config
+        from iwm_core.physics.car_simulation import run_car
+        from iwm_core.physics.tracks import drive_tracks
+
+        car = node_car_config("", speed_kmh, True, design=self.design,
+                              actuation="force" if law == "hybrid-ideal" else "semi-active")
+        car = replace(car, corners=tuple(for_law(c, "hybrid" if law == "modal-skyhook" else law)
+                                         for c in car.corners))
+        g = car.geometry
+        tracks = drive_tracks((DriveSegment(self.road, self.duration),), car.speed, seed=self.seed, track=g.track,
+                              wheelbase=g.wheelbase)
+        gains = load_gains(default_gains_file("hybrid" if law == "modal-skyhook" else law)).vector()
+        return run_car(car, tracks, self.duration, law=law, gains=gains if law != "passive" else ()).overall

@@ -18,7 +18,7 @@ from iwm_core.loop.road_buffer import RoadChunkError
 from iwm_msgs_py.interfaces import command_from_msg, road_from_msg
 from iwm_msgs_py.wire import DecodedPath, JointStateWire, PathWire
 
-__all__ = ["ForeignCommandError", "decode_command", "decode_road"]
+__all__ = ["ForeignCommandError", "decode_command", "decode_road", "decode_wheel_road"]
 
 
 class ForeignCommandError(CommandRefusedError):
@@ -113,3 +113,29 @@ def decode_road(data: bytes, wire: PathWire, road_node: str, dt_ns: int) -> Deco
         raise RoadChunkError(str(exc)) from None
     return DecodedPath(np.array(chunk.times_ns, np.int64), np.array(chunk.distances, float),
                        np.array(chunk.heights, float))
+
+
+def decode_wheel_road(data: bytes, wires: list[PathWire], road_node: str, dt_ns: int) -> tuple[int, DecodedPath]:
+    """Which wheel's road a chunk is (its poses' frame: ``road``, or ``road/<wheel>`` of a full
+    car, the wires in wheel order) and its samples; raises ``RoadChunkError``."""
+    for wheel, wire in enumerate(wires):
+        decoded = wire.decode(data)
+        if decoded is not None:
+            return wheel, decoded
+    if len(wires) == 1:
+        return 0, decode_road(data, wires[0], road_node, dt_ns)
+    source = frame_id_of(data)
+    if source != road_node:
+        raise RoadChunkError(f"from {source or 'an unnamed sender'!r}, not the road node {road_node}")
+    try:
+        msg = deserialize_message(data, PathMsg)
+        chunk = road_from_msg(msg, dt_ns)
+    except (ValueError, RuntimeError) as exc:
+        raise RoadChunkError(str(exc)) from None
+    frames = {p.header.frame_id for p in msg.poses}
+    known = [w.frame_id for w in wires]
+    if len(frames) != 1 or next(iter(frames)) not in known:
+        raise RoadChunkError(f"poses in frame(s) {sorted(frames)}: a chunk is one wheel's, in one of {known}")
+    return known.index(next(iter(frames))), DecodedPath(np.array(chunk.times_ns, np.int64),
+                                                        np.array(chunk.distances, float),
+                                                        np.array(chunk.heights, float))

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import replace
+from dataclasses import asdict, replace
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
@@ -38,6 +38,7 @@ from trajectory_msgs.msg import JointTrajectory
 from iwm_core.control.law_ids import FORCE, SEMI_ACTIVE
 from iwm_core.errors import SimulationError
 from iwm_core.graph import (
+    OUTPUT_NAMES,
     TOPIC_APPLIED,
     TOPIC_CLOCK,
     TOPIC_COMMAND,
@@ -50,9 +51,11 @@ from iwm_core.loop.policy import CommandRefusedError, StepPolicy
 from iwm_core.loop.road_buffer import RoadChunkError
 from iwm_core.loop.timer_probe import TimerProbe
 from iwm_core.loop.timing import StepTiming
+from iwm_core.physics.car import CORNERS
+from iwm_core.physics.car_plant import CarPlant
 from iwm_core.physics.metrics import RunningRms
 from iwm_core.physics.plant import Plant
-from iwm_core.physics.scenario import design_values, node_plant_config
+from iwm_core.physics.scenario import FULL_CAR, design_values, node_plant_config
 from iwm_msgs_py.configuration import ConfigurationPublisher, configurations_of
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
@@ -69,10 +72,10 @@ from iwm_msgs_py.node.params import accept_integers, change_checker
 from iwm_msgs_py.node.rclpy_private import TakenSubscription
 from iwm_msgs_py.node.throttled import ThrottledWarning
 
-from .inputs import ForeignCommandError, decode_command, decode_road
+from .inputs import ForeignCommandError, decode_command, decode_wheel_road
 from .peers import Peer, qualified_name
 from .plant_params import PARAMETERS, declare_parameters, policy_config
-from .plant_report import PlantCounts, done_table
+from .plant_report import PlantCounts, car_done_table, done_table
 from .reporting import PlantReporter
 
 __all__ = ["PlantNode"]
@@ -95,19 +98,18 @@ class PlantNode(Node):
         super().__init__("iwm_plant", **kwargs)  # type: ignore[arg-type]
         self.cfg = declare_parameters(self)
         accept_integers(self, lambda: PARAMETERS)
-        config = replace(node_plant_config(self.cfg.model, self.cfg.params_file, self.cfg.speed_kmh,
-                                           self.cfg.radial_force, self.cfg.dt, self.cfg.semi_active,
-                                           self.cfg.actuation, self.cfg.design), damper_lag_s=self.cfg.damper_lag_s)
-        self.plant = Plant(config)
+        self.wheels: tuple[str, ...] = CORNERS if self.cfg.model == FULL_CAR else ()  # a full car's, each a road
+        self.plant, design = self._make_plant()
         self._start_kernel_load()
-        self.model = config.model
+        self.model = self.plant.model
         self.dampers = self.model.damper_names  # once: the model's property builds the tuple each call
         self.passive = self.model.damper_coefficients
+        config = self.plant.config.corners[0] if isinstance(self.plant, CarPlant) else self.plant.config
         self.forced = config.actuation == FORCE  # a command is then coefficients, then forces
         self.dt_ns = int(round(self.cfg.dt * 1e9))
         # the fail-safe: the passive coefficients (and no actuator force)
         fail_safe = np.concatenate([self.passive, np.zeros_like(self.passive)]) if self.forced else self.passive
-        self.policy = StepPolicy(policy_config(self.cfg), fail_safe)
+        self.policy = StepPolicy(policy_config(self.cfg), fail_safe, wheels=len(self.wheels) or 1)
         self.add_on_set_parameters_callback(change_checker(lambda: PARAMETERS))
         self.add_post_set_parameters_callback(self._apply_change)
         self._init_run_state()
@@ -118,15 +120,34 @@ class PlantNode(Node):
         self.create_subscription(DiagnosticArray, TOPIC_CONFIG,
                                  lambda msg: self.peer_configs.update(configurations_of(msg)), ROAD_QOS)
         self.configuration = ConfigurationPublisher(self, lambda: {"model.name": self.model.name,
-                                                                   **design_values(config)})
+                                                                   "road.wheels": ", ".join(self.wheels) or "1",
+                                                                   **design})
         self.get_logger().info(f"plant {self.model.name}, {self.cfg.speed_kmh:g} km/h, dt {self.cfg.dt:g} s, "
                                f"mode {self.cfg.mode}; controller {self.controller.name}, road {self.road_peer.name}")
+
+    def _make_plant(self) -> tuple[Plant | CarPlant, dict[str, float]]:
+        """The quarter car's plant, or the full car's (``model`` full_car), and the design it runs
+        by name (what iwm/config says of it)."""
+        c = self.cfg
+        if self.wheels:
+            from iwm_core.physics.car_scenario import node_car_config
+            from iwm_msgs_py.node.params import ParameterError
+
+            if c.damper_lag_s:
+                raise ParameterError(f"damper_lag_s = {c.damper_lag_s:g} s: the full car models ideal dampers (0)")
+            car = node_car_config(c.params_file, c.speed_kmh, c.radial_force, c.dt, c.semi_active, c.actuation,
+                                  c.design)
+            values = {**design_values(car.corners[0]), **{f"car.{k}": v for k, v in asdict(car.geometry).items()}}
+            return CarPlant(car), values
+        config = replace(node_plant_config(c.model, c.params_file, c.speed_kmh, c.radial_force, c.dt, c.semi_active,
+                                           c.actuation, c.design), damper_lag_s=c.damper_lag_s)
+        return Plant(config), design_values(config)
 
     def _init_run_state(self) -> None:
         self.counts = PlantCounts()
         self.command_latency_ns: int | None = None
         self._sent_ns = [0] * _SENT_RING
-        self.rms = RunningRms()
+        self.rms = RunningRms(len(self.output_names()))
         self.timing = StepTiming(self.cfg.dt, lockstep=self.cfg.mode == "lockstep")
         self.finished = self.started = self.clock_started = False
         self.failed: str | None = None  # the physics left its valid region: exit status 1
@@ -141,16 +162,16 @@ class PlantNode(Node):
     def _init_outputs(self) -> None:
         """The recorded streams' wires, buffers and publishers, and their counts."""
         me = self.get_fully_qualified_name()
-        self._state_wire = state_wire(self.model.bodies, source=me)
-        self._outputs_wire = outputs_wire(self.dt_ns, source=me)
+        self._state_wire = state_wire(self.model.bodies, source=me, wheels=self.wheels)
+        self._outputs_wire = outputs_wire(self.dt_ns, source=me, names=self.output_names())
         self._applied_wire = applied_wire(self.model.damper_names, self.dt_ns, source=me)
         batch, n_applied = self.cfg.record_every, len(self._applied_wire.names)
         # the batch being filled: step batch_start + i in row i, batch_rows rows so far
         self._outputs = np.zeros((batch, len(self._outputs_wire.names)))
         self._applied = {f: np.zeros((batch, n_applied)) for f in ("position", "velocity", "effort")}
         self._batch_start = self._batch_rows = 0
-        n = self.model.n_dof
-        self._position, self._velocity = np.zeros(n + 1), np.zeros(n + 1)
+        n = self.model.n_dof + (len(self.wheels) or 1)  # the bodies, then the road under each wheel
+        self._position, self._velocity = np.zeros(n), np.zeros(n)
         self._clock_msg = Clock()
         self.clock_pub = self.create_publisher(Clock, TOPIC_CLOCK, STREAM_QOS)
         self.state_pub = self.create_publisher(JointState, TOPIC_STATE, STREAM_QOS)
@@ -182,7 +203,7 @@ class PlantNode(Node):
                                           actuation=self.cfg.actuation)
         self._sequence_wire = command_wire(self.model.damper_names, source=self.controller.name, sequence=True) \
             if self.cfg.actuation == SEMI_ACTIVE else None
-        self._road_wire = road_wire(source=self.road_peer.name)
+        self._road_wires = [road_wire(source=self.road_peer.name, wheel=w) for w in self.wheels or ("",)]
 
     def _start_kernel_load(self) -> None:
         """The compiled kernel loads (``Plant.warm_up``: numba's import and its cached machine
@@ -263,8 +284,11 @@ class PlantNode(Node):
     # -- inputs -------------------------------------------------------------------------
     def _on_road(self, data: bytes) -> None:
         try:
-            chunk = decode_road(data, self._road_wire, self.road_peer.name, self.dt_ns)
-            self.policy.road.add(chunk.times_ns, chunk.distances, chunk.heights)
+            wheel, chunk = decode_wheel_road(data, self._road_wires, self.road_peer.name, self.dt_ns)
+            if self.wheels:
+                self.policy.road.add(chunk.times_ns, chunk.distances, chunk.heights, wheel=wheel)
+            else:
+                self.policy.road.add(chunk.times_ns, chunk.distances, chunk.heights)
         except RoadChunkError as exc:
             self.counts.road_refused += 1
             self._warn_road(f"road chunk refused: {exc}")
@@ -342,15 +366,19 @@ class PlantNode(Node):
         done = bool(self.cfg.duration) and self.plant.time >= self.cfg.duration - 1e-12
         if not done:
             self._publish_state()  # first: the controller is waiting for it
-        values = (out.sprung_mass_acceleration, out.tyre_deflection, out.suspension_deflection,
-                  out.magnetic_gap_deformation)
+        values = out.values
         self._keep_record(k, values, step.timing(start_ns - deadline_ns))
-        self.rms.add(*values)
+        if self.wheels:
+            self.rms.add_values(values)
+        else:
+            self.rms.add(*values)
         self.timing.record_step(start_ns, deadline_ns, step.age, None if step.fail_safe else self.command_latency_ns,
                                 step.fail_safe, step.road_hold)
         if done:
             self.finished = True
-            self.get_logger().info(done_table(self.plant.steps, self.plant.time, self.rms.value()))
+            self.get_logger().info(car_done_table(self.plant.steps, self.plant.time, self.output_names(),
+                                                  self.rms.values()) if self.wheels else
+                                   done_table(self.plant.steps, self.plant.time, self.rms.value()))
 
     def _keep_record(self, k: int, values: tuple[float, ...], timing: tuple[float, ...]) -> None:
         """Step k's outputs, its dampers' step (coefficient applied, relative velocity, force)
@@ -384,11 +412,15 @@ class PlantNode(Node):
         self.applied_pub.publish(self._applied_wire.encode(stamp, **{f: a[:rows] for f, a in self._applied.items()}))
         self.counts.published[self._topic_of["applied"]] += 1
 
+    def output_names(self) -> tuple[str, ...]:
+        """The outputs' names, in the order of iwm/outputs."""
+        return self.model.output_names if isinstance(self.plant, CarPlant) else OUTPUT_NAMES
+
     def _publish_state(self) -> None:
         k = self.plant.steps
         n = self.model.n_dof
         self._position[:n] = self.plant.state[:n]
-        self._position[n] = self.policy.road.get(k, float("nan"))
+        self._position[n:] = self.policy.road.get(k, float("nan"))  # the height under each wheel
         self._velocity[:n] = self.plant.state[n:]
         data = self._last_state = self._state_wire.encode(k * self.dt_ns, position=self._position,
                                                           velocity=self._velocity)

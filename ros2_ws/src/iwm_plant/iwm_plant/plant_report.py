@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from iwm_core.graph import WHOLE_RUN_REPORT, WINDOW_REPORT
 from iwm_core.loop.timer_probe import ProbeCounts
 from iwm_core.loop.timing import Level, TimingReport, summary_text
@@ -76,6 +78,15 @@ def done_table(steps: int, sim_time: float, rms: PerformanceRms) -> str:
     values = rms.as_dict()
     cells = "  ".join(f"{k} {values[k]:.4g} {UNITS[k]}" for k in OUTPUT_NAMES)
     return f"done: {steps} steps ({sim_time:.3f} s of sim time); RMS {cells}"
+
+
+def car_done_table(steps: int, sim_time: float, names: tuple[str, ...], rms: np.ndarray) -> str:
+    """The full car's last line: each corner's SMA, the body's modes and the seat (RMS)."""
+    value = dict(zip(names, rms.tolist()))
+    corners = " ".join(f"{c} {value[f'{c}.SMA']:.4g}" for c in ("fl", "fr", "rl", "rr"))
+    return (f"done: {steps} steps ({sim_time:.3f} s of sim time); RMS SMA {corners} m/s^2, heave "
+            f"{value['heave_acc']:.4g} m/s^2, pitch {value['pitch_acc']:.4g} rad/s^2, roll {value['roll_acc']:.4g} "
+            f"rad/s^2, seat {value['seat_acc']:.4g} m/s^2")
 
 
 def summary(total: TimingReport, title: str, cpu: float, counts: PlantCounts, probe: ProbeCounts | None = None,

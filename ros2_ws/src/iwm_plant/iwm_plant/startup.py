@@ -22,7 +22,7 @@ __all__ = ["CONTROLLER_AGREES", "ROAD_AGREES", "START_AHEAD", "road_needed", "wa
 
 # what the peers must run as the plant does (their latched iwm/config)
 CONTROLLER_AGREES = ("model.name", "speed_kmh", "radial_force", "actuation")
-ROAD_AGREES = ("speed_kmh", "dt")
+ROAD_AGREES = ("speed_kmh", "dt", "road.wheels")  # road.wheels: one wheel's road, or the full car's four
 # s of road buffered before the first step: a road node starved of the CPU at start (normal
 # priority beside a busy machine) delivered its first 10 s so slowly that a plant started on
 # the first chunk held the road for 0.5 s at t = 1 s and stopped (measured under 8 busy processes)

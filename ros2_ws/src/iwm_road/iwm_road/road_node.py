@@ -37,13 +37,14 @@ from rosgraph_msgs.msg import Clock
 from iwm_core.bag.cdr import stamp_ns
 from iwm_core.errors import ConfigError
 from iwm_core.graph import ROAD_REPORT, TOPIC_CLOCK, TOPIC_DIAGNOSTICS, TOPIC_ROAD, TOPIC_ROAD_AHEAD
+from iwm_core.physics.car import CORNERS
 from iwm_core.physics.preview_sensor import PreviewSensor, sensed_heights
 from iwm_core.physics.roads import drive_profile
-from iwm_core.physics.scenario import ROADS, Scenario
+from iwm_core.physics.scenario import FULL_CAR, ROADS, Scenario
 from iwm_msgs_py.configuration import ConfigurationPublisher
 from iwm_msgs_py.interfaces import CONTROL_QOS, DIAGNOSTICS_QOS, road_ahead_qos, road_qos, road_wire
 from iwm_msgs_py.node.params import Param, ParameterError, accept_integers, declare, help_text, parameter_types
-from iwm_msgs_py.node.shared_params import DT, SPEED_KMH
+from iwm_msgs_py.node.shared_params import DT, MODEL, PARAMS_FILE, SPEED_KMH
 from iwm_msgs_py.node.spin import StopRequest, run_node
 from iwm_msgs_py.wire import encode_diagnostic_array
 
@@ -64,6 +65,8 @@ class RoadNodeConfig:
     preview_noise_m: float  # m RMS height error per grid point
     preview_offset_m: float  # m, the profile's position error
     preview_rate: float  # Hz, sensor frames (at most the plant's clock rate)
+    model: str  # full_car: the four wheels' roads, else one wheel's
+    params_file: str  # the design file; a full car's track and wheelbase from its car.* keys
 
 
 PARAMETERS = (
@@ -83,6 +86,7 @@ PARAMETERS = (
     Param("preview_offset_m", 0.0, "the sensed profile's position error along the road (m)", range=(-10.0, 10.0)),
     Param("preview_rate", 100.0, "sensor frames per second of sim time, paced by the plant's clock (Hz)",
           range=(1.0, 1000.0)),
+    MODEL, PARAMS_FILE,
 )
 SUMMARY = ("Road node: synthesises an ISO 8608 profile once and publishes it ahead of the plant as "
            "latched nav_msgs/Path chunks, the whole profile kept for plants that join later.")
@@ -97,6 +101,9 @@ def parameter_types_of_node() -> dict[str, type]:
 
 def declare_parameters(node: Node) -> RoadNodeConfig:
     cfg = RoadNodeConfig(**declare(node, PARAMETERS))  # type: ignore[arg-type]
+    if cfg.model == FULL_CAR and cfg.preview_m > 0:
+        raise ParameterError(f"preview_m = {cfg.preview_m:g} m: the full car's look-ahead sensor is not built yet "
+                             "(preview_m must be 0 with model full_car)")
     segments = 3 if cfg.road == "drive" else 1
     samples = segments * cfg.duration / cfg.dt
     if samples > MAX_SAMPLES:
@@ -116,45 +123,51 @@ class RoadNode(Node):
         scenario = Scenario(road=self.cfg.road, speed_kmh=self.cfg.speed_kmh, duration=self.cfg.duration,
                             seed=self.cfg.seed, dt=self.cfg.dt)
         n_steps = int(round(scenario.total_duration / self.cfg.dt))
-        profile = drive_profile(scenario.drive(), scenario.speed, seed=self.cfg.seed)
-        self.heights = profile.sample(scenario.speed, self.cfg.dt, n_steps)
-        self.distances = np.arange(n_steps + 1, dtype=np.float64) * (self.cfg.dt * scenario.speed)
+        # one row per wheel: one wheel's road, or the full car's four (its two tracks, the rear
+        # wheels a wheelbase behind the front), each sent in chunks of its own (frame road/<wheel>)
+        self.wheels: tuple[str, ...] = CORNERS if self.cfg.model == FULL_CAR else ()
+        self.heights, self.distances = _wheel_roads(self.cfg, scenario, n_steps)
         self.dt_ns = int(round(self.cfg.dt * 1e9))
         self.chunk_steps = max(1, int(round(self.cfg.chunk / self.cfg.dt)))
         self.preview_steps = max(2, int(round(self.cfg.preview / self.cfg.dt)))
         self.published_until = 0  # exclusive step index
         self._sim_step = 0  # the plant's, from /clock
-        self._wire = road_wire(source=self.get_fully_qualified_name())  # building 100 PoseStamped objects costs ms
+        # building 100 PoseStamped objects costs ms: the chunks are written into a layout made once
+        self._wires = [road_wire(source=self.get_fully_qualified_name(), wheel=w) for w in self.wheels or ("",)]
         self.chunks_published = 0
         # Latched: the whole profile (up to MAX_LATCHED_CHUNKS), so that a plant started
         # against a running road node gets its road from the start.
-        total_chunks = -(-self.heights.size // self.chunk_steps)
+        self.steps = self.heights.shape[1]
+        total_chunks = -(-self.steps // self.chunk_steps) * len(self._wires)
         self.latched_chunks = min(total_chunks, MAX_LATCHED_CHUNKS)
         self.publisher = self.create_publisher(PathMsg, TOPIC_ROAD, road_qos(self.latched_chunks))
         # never more ahead than the history holds: a chunk pushed out of it before a reader
         # took it would be lost to that reader
-        self.preview_steps = min(self.preview_steps, max(2, self.latched_chunks * self.chunk_steps - 1))
+        self.preview_steps = min(self.preview_steps,
+                                 max(2, self.latched_chunks // len(self._wires) * self.chunk_steps - 1))
         if total_chunks > MAX_LATCHED_CHUNKS:
             self.get_logger().warning(
                 f"the profile has {total_chunks} chunks, {MAX_LATCHED_CHUNKS} are kept: a plant that joins after "
-                f"{MAX_LATCHED_CHUNKS * self.chunk_steps * self.cfg.dt:g} s of road cannot get it from the start")
+                f"{MAX_LATCHED_CHUNKS // len(self._wires) * self.chunk_steps * self.cfg.dt:g} s of road cannot get it "
+                "from the start")
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS,
                                                      DIAGNOSTICS_QOS)
         self.create_timer(1.0, self._report, clock=RosClock(clock_type=ClockType.STEADY_TIME))
         self.create_subscription(Clock, TOPIC_CLOCK, self._on_clock, CONTROL_QOS, raw=True)
         self._publish_up_to(self.preview_steps + 1)
-        self.sensor = SensorStrips(self, scenario.speed, self.cfg, self.heights) if self.cfg.preview_m > 0 else None
+        self.sensor = SensorStrips(self, scenario.speed, self.cfg, self.heights[0]) if self.cfg.preview_m > 0 else None
         if self.sensor is not None:
             self.sensor.publish_until(0)
         segments = scenario.drive()
         self.configuration = ConfigurationPublisher(self, lambda: {
             "road.segments": ", ".join(f"{s.road_class} {s.duration:g} s" for s in segments),
-            "road.samples": int(self.heights.size), "road.rms_height": float(np.sqrt(np.mean(self.heights ** 2))),
+            "road.samples": int(self.steps), "road.rms_height": float(np.sqrt(np.mean(self.heights ** 2))),
+            "road.wheels": ", ".join(self.wheels) or "1",
             **({"sensor.preview_m": self.cfg.preview_m, "sensor.spacing_steps": self.cfg.preview_spacing,
                 "sensor.noise_m": self.cfg.preview_noise_m, "sensor.offset_m": self.cfg.preview_offset_m,
                 "sensor.rate_hz": self.cfg.preview_rate} if self.sensor is not None else {})})
         self.get_logger().info(f"road {self.cfg.road}, seed {self.cfg.seed}, {scenario.total_duration:g} s, "
-                               f"{self.cfg.speed_kmh:g} km/h")
+                               f"{self.cfg.speed_kmh:g} km/h" + (", the full car's four wheels" if self.wheels else ""))
 
     def _on_clock(self, data: bytes) -> None:
         # raw: a rosgraph_msgs/Clock is its stamp, read without building a message (100 Hz)
@@ -178,14 +191,31 @@ class RoadNode(Node):
         self.diagnostics_pub.publish(encode_diagnostic_array(self.get_clock().now().nanoseconds, [entry]))
 
     def _publish_up_to(self, end: int) -> None:
-        end = min(end, self.heights.size)
+        end = min(end, self.steps)
         while self.published_until < end:
             first = self.published_until
-            last = min(first + self.chunk_steps, self.heights.size)
+            last = min(first + self.chunk_steps, self.steps)
             times = np.arange(first, last, dtype=np.int64) * self.dt_ns
-            self.publisher.publish(self._wire.encode(times, self.distances[first:last], self.heights[first:last]))
-            self.chunks_published += 1
+            for wire, distances, heights in zip(self._wires, self.distances, self.heights):
+                self.publisher.publish(wire.encode(times, distances[first:last], heights[first:last]))
+                self.chunks_published += 1
             self.published_until = last
+
+
+def _wheel_roads(cfg: RoadNodeConfig, scenario: Scenario, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """(wheels, n_steps + 1) heights (m) and distances along each wheel's track (m)."""
+    s = np.arange(n_steps + 1, dtype=np.float64) * (cfg.dt * scenario.speed)
+    if cfg.model != FULL_CAR:
+        profile = drive_profile(scenario.drive(), scenario.speed, seed=cfg.seed)
+        return profile.sample(scenario.speed, cfg.dt, n_steps)[None, :], s[None, :]
+    from iwm_core.physics.car_scenario import node_car_geometry
+    from iwm_core.physics.tracks import drive_tracks
+
+    geometry = node_car_geometry(cfg.params_file)
+    tracks = drive_tracks(scenario.drive(), scenario.speed, seed=cfg.seed, track=geometry.track,
+                          wheelbase=geometry.wheelbase)
+    front = s + geometry.wheelbase  # the front wheels a wheelbase along the tracks, the rear at their start
+    return tracks.wheel_inputs(scenario.speed, cfg.dt, n_steps), np.vstack([front, front, s, s])
 
 
 class SensorStrips:

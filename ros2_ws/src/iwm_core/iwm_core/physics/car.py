@@ -198,7 +198,6 @@ def _corner_view(model: LumpedModel, n: int, body_row: Array, first: int) -> tup
 
 def _assemble(name: str, coordinates: list[str], inertia: list[float], corners: Sequence[LumpedModel],
               views: list[Array], corner_names: Sequence[str], body_rows: Array) -> Mechanism:
-    n = len(coordinates)
     springs, roads, rates, dampers, coeffs, damper_names, gaps = [], [], [], [], [], [], []
     corner_dampers = []
     for c, (model, view) in enumerate(zip(corners, views)):

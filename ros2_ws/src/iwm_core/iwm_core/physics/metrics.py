@@ -79,11 +79,11 @@ def improvement_percent(controlled: PerformanceRms, baseline: PerformanceRms) ->
 class RunningRms:
     """Streaming RMS of the four outputs, for the recorder and for scoring bags."""
 
-    def __init__(self) -> None:
+    def __init__(self, outputs: int = 4) -> None:
         self.count = 0
         # Python floats, not an array: one step's add is four multiply-adds (numpy took 4 us a
         # step for the array, its square and the sum); the same IEEE doubles either way
-        self._sums = [0.0, 0.0, 0.0, 0.0]
+        self._sums = [0.0] * outputs
 
     def add(self, sma: float, td: float, sd: float, mgd: float) -> None:
         """Add one sample of the four outputs.
@@ -101,6 +101,19 @@ class RunningRms:
         sums[1] += td * td
         sums[2] += sd * sd
         sums[3] += mgd * mgd
+
+    def add_values(self, values: tuple[float, ...]) -> None:
+        """Add one sample of every output (a full car's ``car_output_names``)."""
+        self.count += 1
+        sums = self._sums
+        for i, x in enumerate(values):
+            sums[i] += x * x
+
+    def values(self) -> Array:
+        """The RMS of every output (NaN before the first sample)."""
+        if self.count == 0:
+            return np.full(len(self._sums), math.nan)
+        return np.asarray(np.sqrt(np.array(self._sums) / self.count))
 
     def value(self) -> PerformanceRms:
         if self.count == 0:

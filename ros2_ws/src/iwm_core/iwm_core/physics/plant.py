@@ -228,6 +228,12 @@ class PlantOutputs:
     suspension_deflection: float  # m
     magnetic_gap_deformation: float  # m
 
+    @property
+    def values(self) -> tuple[float, float, float, float]:
+        """SMA, TD, SD, MGD (``OUTPUT_NAMES`` order)."""
+        return (self.sprung_mass_acceleration, self.tyre_deflection, self.suspension_deflection,
+                self.magnetic_gap_deformation)
+
 
 @dataclass(frozen=True)
 class DamperStep:
@@ -284,6 +290,10 @@ class Plant:
     @property
     def time(self) -> float:
         return self.steps * self.config.dt
+
+    @property
+    def model(self) -> LumpedModel:
+        return self.config.model
 
     @cached_property
     def _physics(self) -> kernel.Physics:

@@ -14,10 +14,13 @@ from iwm_core.physics.roads import PAPER_DRIVE, ROAD_CLASSES, DriveSegment, Road
 from iwm_core.physics.simulation import Segment, segments_for
 from iwm_core.physics.srm import SRM_OVERRIDE_KEYS, SrmParameters, load_srm_parameters
 
-__all__ = ["DESIGNS", "MODELS", "ROADS", "BuiltScenario", "Scenario", "build_scenario", "design_values", "for_law",
+__all__ = ["DESIGNS", "FULL_CAR", "MODELS", "NODE_MODELS",
+           "ROADS", "BuiltScenario", "Scenario", "build_scenario", "design_values", "for_law",
            "plant_and_limits", "split_overrides"]
 
 MODELS = ("traditional", "dva")
+FULL_CAR = "full_car"  # the whole vehicle on four dva corners (physics.car), beyond the paper
+NODE_MODELS = (*MODELS, FULL_CAR)  # what the nodes' model parameter takes
 DESIGNS = ("table1", "table3")  # the passive designs by name: the paper's Table 1, its Table 3 optimum
 ROADS = (*ROAD_CLASSES, "drive")
 LIMIT_KEYS = ("stroke_limit", "gap_limit")
@@ -120,19 +123,21 @@ def for_law(config: PlantConfig, law: str) -> PlantConfig:
 
 
 def node_plant_config(model: str, params_file: str, speed_kmh: float, radial_force: bool, dt: float = 1e-3,
-                      semi_active: bool = True, actuation: str = SEMI_ACTIVE, design: str = "table1") -> PlantConfig:
+                      semi_active: bool = True, actuation: str = SEMI_ACTIVE, design: str = "table1",
+                      overrides: dict[str, float] | None = None) -> PlantConfig:
     """The plant a node runs or controls, from its parameters (``design`` by name, then
-    ``params_file``'s overrides on it; "" none): semi-active dampers, force-actuated slots
-    (``actuation`` "force", the same f_max), or the passive model only (``semi_active`` False,
-    no damper ranges)."""
+    ``params_file``'s overrides on it; "" none; or ``overrides`` already read): semi-active
+    dampers, force-actuated slots (``actuation`` "force", the same f_max), or the passive model
+    only (``semi_active`` False, no damper ranges)."""
     from iwm_core import paper
 
     if design not in DESIGNS:
         raise ConfigError(f"design = {design!r}: must be one of {', '.join(DESIGNS)}")
     if design == "table3" and model != "dva":
         raise ConfigError("design = 'table3': the paper's Table 3 optimum is of the dva model")
-    overrides = {**(paper.TABLE3 if design == "table3" else {}),
-                 **(read_flat_overrides(Path(params_file)) if params_file else {})}
+    if overrides is None:
+        overrides = read_flat_overrides(Path(params_file)) if params_file else {}
+    overrides = {**(paper.TABLE3 if design == "table3" else {}), **overrides}
     config, _ = plant_and_limits(Scenario(model=model, speed_kmh=speed_kmh, dt=dt, radial_force=radial_force),
                                   overrides)
     if actuation == FORCE:

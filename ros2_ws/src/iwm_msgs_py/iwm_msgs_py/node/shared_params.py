@@ -5,7 +5,7 @@ core's ranges."""
 
 from __future__ import annotations
 
-from iwm_core.physics.scenario import DESIGNS, MAX_SPEED_KMH, MODELS
+from iwm_core.physics.scenario import DESIGNS, MAX_SPEED_KMH, NODE_MODELS
 
 from .params import Param
 
@@ -13,7 +13,9 @@ __all__ = ["CPU", "DESIGN", "DT", "MODEL", "PARAMS_FILE", "RADIAL_FORCE", "RT_PR
 
 MIN_NODE_SPEED_KMH = 1.0  # below walking pace a road of 10 s is a few metres: refused
 
-MODEL = Param("model", "dva", "suspension model", choices=MODELS)
+MODEL = Param("model", "dva", "suspension model: traditional 3-DOF (eq. 19), dva 5-DOF (eq. 20), or full_car: the "
+                               "whole vehicle, heave, pitch and roll on four dva corners (beyond the paper)",
+              choices=NODE_MODELS)
 DESIGN = Param("design", "table1", "the passive design params_file starts from: table1 (the paper's Table 1) or "
                                    "table3 (its Table 3 optimum, the design of its Table 5 and of the main job; dva)",
                choices=DESIGNS)
