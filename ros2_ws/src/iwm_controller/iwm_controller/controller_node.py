@@ -44,7 +44,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 from iwm_core.bag.cdr import frame_id_of
-from iwm_core.control.car_laws import CAR_LAWS, MODAL_GAIN_NAMES, modal_gains
+from iwm_core.control.car_modal import CAR_LAWS, MODAL_GAIN_NAMES, modal_gains
 from iwm_core.control.gains import GAIN_RANGE, ControllerGains, default_gains_file, load_gains, make_control
 from iwm_core.control.law_ids import GAIN_NAMES, LAW_IDS, PREVIEW, SEMI_ACTIVE, SEQUENCE_LAWS, actuation_of
 from iwm_core.errors import ConfigError

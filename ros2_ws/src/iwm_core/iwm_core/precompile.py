@@ -44,7 +44,7 @@ def main() -> None:
     from iwm_core.physics.car_simulation import CarConfig, run_car_inputs
 
     run_car_inputs(CarConfig.uniform(CarGeometry(), config), np.zeros((4, 11)), law="hybrid",
-                   gains=np.zeros(5))  # the full car's run loop (simulate --model full_car)
+                   gains=(0.0,) * 5)  # the full car's run loop (simulate --model full_car)
     print(f"precompile: numba kernels cached in {time.perf_counter() - start:.1f} s")
 
 

@@ -233,8 +233,8 @@ class InProcessGraph:
 
         car = node_car_config("", speed_kmh, True, design=self.design,
                               actuation="force" if law == "hybrid-ideal" else "semi-active")
-        car = replace(car, corners=tuple(for_law(c, "hybrid" if law == "modal-skyhook" else law)
-                                         for c in car.corners))
+        corner = for_law(car.corners[0], "hybrid" if law == "modal-skyhook" else law)
+        car = replace(car, corners=(corner, corner, corner, corner))
         g = car.geometry
         tracks = drive_tracks((DriveSegment(self.road, self.duration),), car.speed, seed=self.seed, track=g.track,
                               wheelbase=g.wheelbase)

@@ -414,7 +414,7 @@ class PlantNode(Node):
 
     def output_names(self) -> tuple[str, ...]:
         """The outputs' names, in the order of iwm/outputs."""
-        return self.model.output_names if isinstance(self.plant, CarPlant) else OUTPUT_NAMES
+        return self.plant.model.output_names if isinstance(self.plant, CarPlant) else OUTPUT_NAMES
 
     def _publish_state(self) -> None:
         k = self.plant.steps

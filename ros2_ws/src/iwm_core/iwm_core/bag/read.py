@@ -244,7 +244,8 @@ class BagRun:
     damage: str = ""  # why the file could not be read to its end
     log_span_ns: tuple[int, int] = (0, 0)  # first and last log time of any message
     t: Array = field(default_factory=lambda: np.zeros(0))  # s, sim time of each output sample
-    outputs: Array = field(default_factory=lambda: np.zeros((0, 4)))  # SMA, TD, SD, MGD (SI)
+    outputs: Array = field(default_factory=lambda: np.zeros((0, 4)))  # SMA, TD, SD, MGD (SI); a car's: output_names
+    output_names: tuple[str, ...] = OUTPUT_NAMES  # the columns of outputs
     applied_t: Array = field(default_factory=lambda: np.zeros(0))  # s
     dampers: tuple[str, ...] = ()
     coefficients: Array = field(default_factory=lambda: np.zeros((0, 0)))  # N s/m, applied by the plant
@@ -271,7 +272,13 @@ class BagRun:
 
     @property
     def complete(self) -> bool:
-        return self.file_complete and self.run_finished is True and not self.missing
+        # outputs read: a stream whose every batch was unreadable (another layout) is not a complete run
+        return self.file_complete and self.run_finished is True and not self.missing and self.t.size > 0
+
+    @property
+    def full_car(self) -> bool:
+        """The outputs are a full car's (each corner's four, the body's, the seat's)."""
+        return self.output_names != OUTPUT_NAMES
 
     @property
     def sim_duration(self) -> float:
@@ -332,6 +339,7 @@ class _Gathered:
     arrivals: dict[str, list[tuple[int, int]]] = field(default_factory=dict)  # (stamp, log time) ns
     senders: dict[str, list[str | None]] = field(default_factory=dict)  # state, command: each arrival's frame id
     plant_names: dict[str, str] = field(default_factory=dict)  # outputs topic -> its batches' frame id
+    output_names: dict[str, tuple[str, ...]] = field(default_factory=dict)  # outputs topic -> the names read
     commands: dict[tuple[str, str], list[Any]] = field(default_factory=dict)  # (topic, sender) -> (names, efforts)
     plant_reports: dict[str, dict[str, str]] = field(default_factory=dict)
     laws: dict[str, list[tuple[int, str]]] = field(default_factory=dict)  # controller -> (log time ns, law)
@@ -398,7 +406,9 @@ def read_bag(path: Path, namespace: str | None = None, topics: Mapping[str, str]
     sent = Counter((topic, who) for topic, whos in gathered.senders.items() for who in whos)  # (topic, sender) -> n
     _keep_bound_senders(run, gathered, sent, gathered.plant_names.get(outputs_topic) or f"{run.namespace}/iwm_plant")
     stamps, rows = gathered.outputs[outputs_topic]
-    t, v = np.array(stamps), np.array(rows, float).reshape(-1, 4)
+    names = gathered.output_names.get(outputs_topic, OUTPUT_NAMES)
+    t, v = np.array(stamps), np.array(rows, float).reshape(-1, len(names))
+    run.output_names = names
     order = np.argsort(t, kind="stable")
     run.t, run.outputs = t[order], v[order]
     for relative in _RELATIVES:
@@ -451,9 +461,12 @@ def _take(run: BagRun, gathered: _Gathered, typestore: Any, namespace: str | Non
             gathered.plant_names.setdefault(topic, msg.header.frame_id)
             stamps, rows = gathered.outputs.setdefault(topic, ([], []))
             arrivals = gathered.arrivals.setdefault(topic, [])
+            # the quarter car's four outputs by name; a full car's every output, in its plant's order
+            wanted = gathered.output_names.setdefault(topic, OUTPUT_NAMES if not points or set(OUTPUT_NAMES) <= set(
+                points[0][1]) else tuple(points[0][1]))
             for stamp, names, position, _, _ in points:
                 named = dict(zip(names, position))
-                rows.append(tuple(float(named[k]) for k in OUTPUT_NAMES))
+                rows.append(tuple(float(named[k]) for k in wanted))
                 stamps.append(stamp * 1e-9)
                 arrivals.append((stamp, record.log_time))
         elif kind == APPLIED_TOPIC:
@@ -598,7 +611,8 @@ def _missing(run: BagRun, stamps: dict[str, NDArray[np.int64]],
 class BagScore:
     path: Path
     messages: dict[str, int] = field(default_factory=dict)
-    overall: PerformanceRms | None = None
+    overall: PerformanceRms | None = None  # a full car's: its corners pooled (``_rms``)
+    outputs: dict[str, float] = field(default_factory=dict)  # RMS of every output by name (a full car's 20)
     segments: list[tuple[float, float, PerformanceRms]] = field(default_factory=list)  # (t0, t1, rms) s
     sim_duration: float = 0.0  # s, from the outputs' stamps
     mean_coefficients: dict[str, float] = field(default_factory=dict)  # N s/m
@@ -614,7 +628,14 @@ class BagScore:
 
 
 def _rms(values: Array) -> PerformanceRms:
-    return PerformanceRms.from_array(np.sqrt(np.mean(values ** 2, axis=0)) if len(values) else [np.nan] * 4)
+    """SMA, TD, SD, MGD of the quarter car's columns; a full car's (4 corners x 4 first) pooled
+    over its corners: each output's mean square over the four, its root."""
+    if not len(values):
+        return PerformanceRms.from_array([np.nan] * 4)
+    squares = np.mean(values ** 2, axis=0)
+    if values.shape[1] > 4:
+        squares = squares[:16].reshape(4, 4).mean(axis=0)
+    return PerformanceRms.from_array(np.sqrt(squares))
 
 
 def score_run(run: BagRun, segment_seconds: float | None = None) -> BagScore:
@@ -653,6 +674,8 @@ def score_run(run: BagRun, segment_seconds: float | None = None) -> BagScore:
         result.mean_coefficients = {k: v / n_commands for k, v in totals.items()} if n_commands else {}
     t, v = run.t, run.outputs
     result.overall = _rms(v)
+    if len(v):
+        result.outputs = dict(zip(run.output_names, np.sqrt(np.mean(v ** 2, axis=0)).tolist()))
     if segment_seconds:
         if (t[-1] - t[0]) / segment_seconds > MAX_SEGMENTS:
             raise ConfigError(f"segment = {segment_seconds:g} s: more than {MAX_SEGMENTS} segments in "

@@ -11,6 +11,7 @@ from typing import Any
 from iwm_core.bag.read import BagScore, read_bag, score_run
 from iwm_core.bag.timing import BagTiming, timing_of
 from iwm_core.cli.common import CommandParser, jsonable, positive_float, run_command
+from iwm_core.cli.score_car import car_block, car_improvements, car_lines
 from iwm_core.errors import ConfigError
 from iwm_core.physics.limits import load_limits
 from iwm_core.physics.metrics import improvement_percent
@@ -95,6 +96,11 @@ def _bag_data(label: str, s: BagScore, timing: BagTiming | None, limits: Any) ->
         "segments": [{"t0_s": a, "t1_s": b, "road": _road_class(s, a, b), **r.as_dict(),
                       "stroke_ok": limits.stroke_ok(r.SD),
                       "gap_ok": limits.gap_ok(r.MGD)} for a, b, r in s.segments]}
+    car = car_block(s)
+    if car is not None:  # a full car: its corners' columns above are pooled; each corner, the body, the seat here
+        data["car"] = car
+        data["stroke_ok"] = all(limits.stroke_ok(r["SD"]) for r in car["corners"].values())
+        data["gap_ok"] = all(limits.gap_ok(r["MGD"]) for r in car["corners"].values())
     if timing is not None:
         data["timing"] = {
             "real_time_factor": timing.real_time_factor, "start_wait_s": timing.start_wait_s,
@@ -201,7 +207,11 @@ def _table(data: dict[str, Any], markdown: bool, limits: Any) -> str:
         rows = [(segment_label(s), s) for s in d["segments"]] + [("all", d)]
         body = [[label, *(f"{r[k]:.4g}" for k in OUTPUT_NAMES), "yes" if r["stroke_ok"] else "NO",
                  "yes" if r["gap_ok"] else "NO"] for label, r in rows]
+        if "car" in d:
+            lines.append("(the full car: the columns pool its four corners; each corner, the body and the seat below)")
         lines += _format(cols, body, markdown)
+        if "car" in d:
+            lines += car_lines(d)
         if d["mean_coefficients"]:
             lines.append("mean coefficients applied: " + ", ".join(f"{k} {v:.0f} N s/m"
                                                                     for k, v in d["mean_coefficients"].items()))
@@ -295,6 +305,8 @@ def _main(argv: list[str] | None) -> int:
     bags = [_bag_data(label, s, t, limits) for label, s, t in zip(labels, scores, timings)]
     for d, s in zip(bags[1:], scores[1:]):
         d["improvement_percent"] = _improvements(scores[0], s, bags[0])
+        if "car" in d and "car" in bags[0]:
+            d["car_improvement_percent"] = car_improvements(bags[0]["car"], d["car"])
     data: dict[str, Any] = {"bags": bags, "reference": labels[0],
                             "limits_m": {"stroke": limits.stroke_limit, "gap": limits.gap_limit},
                             "road_warning": _road_warning(labels, scores)}

@@ -15,7 +15,7 @@ from typing import Any
 
 from iwm_core import paper
 from iwm_core.cli.common import jsonable
-from iwm_core.control.car_laws import CAR_LAWS, MODAL_GAIN_NAMES, modal_gains
+from iwm_core.control.car_modal import CAR_LAWS, MODAL_GAIN_NAMES, modal_gains
 from iwm_core.control.gains import default_gains_file, load_gains
 from iwm_core.control.law_ids import GAIN_NAMES
 from iwm_core.errors import ConfigError, SimulationError

@@ -145,13 +145,34 @@ class Mechanism:
         return int(self.spring_road.shape[1])
 
     def stiffness_matrix(self, gap_stiffness: float = 0.0) -> Array:
-        """K (N/m, N m/rad ...), with ``gap_stiffness`` (N/m, negative: the SRM's linearised
-        pull) across every air gap."""
+        """The stiffness matrix.
+
+        Parameters
+        ----------
+        gap_stiffness : float, default 0.0
+            A spring across every air gap (N/m; negative: the SRM's linearised pull).
+
+        Returns
+        -------
+        (n, n) ndarray
+            K (N/m, N/rad, N m/rad by coordinate).
+        """
         k = (self.spring_rows.T * self.spring_k) @ self.spring_rows
         return np.asarray(k + gap_stiffness * self.gap_rows.T @ self.gap_rows)
 
     def damping_matrix(self, coefficients: Array | None = None) -> Array:
-        """C from the dampers' coefficients (N s/m; default the passive ones)."""
+        """The damping matrix.
+
+        Parameters
+        ----------
+        coefficients : (dampers,) array_like, optional
+            Each damper's coefficient (N s/m); default the passive ones.
+
+        Returns
+        -------
+        (n, n) ndarray
+            C.
+        """
         c = self.damper_c if coefficients is None else np.asarray(coefficients, float)
         return np.asarray((self.damper_rows.T * c) @ self.damper_rows)
 
@@ -198,8 +219,14 @@ def _corner_view(model: LumpedModel, n: int, body_row: Array, first: int) -> tup
 
 def _assemble(name: str, coordinates: list[str], inertia: list[float], corners: Sequence[LumpedModel],
               views: list[Array], corner_names: Sequence[str], body_rows: Array) -> Mechanism:
-    springs, roads, rates, dampers, coeffs, damper_names, gaps = [], [], [], [], [], [], []
-    corner_dampers = []
+    springs: list[Array] = []
+    roads: list[Array] = []
+    dampers: list[Array] = []
+    gaps: list[Array] = []
+    rates: list[float] = []
+    coeffs: list[float] = []
+    damper_names: list[str] = []
+    corner_dampers: list[list[int]] = []
     for c, (model, view) in enumerate(zip(corners, views)):
         for s, row in zip(model.springs, model.spring_incidence):
             springs.append(row @ view)
@@ -207,7 +234,7 @@ def _assemble(name: str, coordinates: list[str], inertia: list[float], corners: 
             road[c] = 1.0 if s.lower == ROAD else 0.0
             roads.append(road)
             rates.append(s.stiffness)
-        mine = []
+        mine: list[int] = []
         for d, row in zip(model.dampers, model.damper_incidence):
             mine.append(len(dampers))
             dampers.append(row @ view)

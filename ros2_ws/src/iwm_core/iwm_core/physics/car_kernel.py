@@ -19,7 +19,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from iwm_core.control.car_laws import MODAL_SKYHOOK, modal_suspension
+from iwm_core.control.car_laws import modal_suspension
+from iwm_core.control.car_modal import MODAL_SKYHOOK
 from iwm_core.control.law_ids import HYBRID, PASSIVE
 from iwm_core.control.laws import command_block
 from iwm_core.physics.kernel import GAP_CLOSED, NOT_FINITE, OK
@@ -155,7 +156,19 @@ def car_step(p, x, v, z0, z1, t, dt, coeff, push, work, status):
 
 @njit(cache=True, error_model="numpy")
 def car_outputs(p, work, z0, out):
-    """The outputs at the start of the step ``car_step`` just took into ``out`` (outputs,)."""
+    """The outputs at the start of the step ``car_step`` just took.
+
+    Parameters
+    ----------
+    p : CarPhysics
+        The mechanism and its output rows.
+    work : (9, n) float64
+        ``car_step``'s scratch after the step.
+    z0 : (roads,) float64
+        Road heights (m) at the step's start.
+    out : (outputs,) float64
+        Receives the outputs (SI).
+    """
     for o in range(out.shape[0]):
         y = 0.0
         for j in range(work.shape[1]):

@@ -80,7 +80,13 @@ class CarPlant:
         return self.config.physics()
 
     def reset(self, road_heights: ArrayLike = 0.0) -> None:
-        """At rest on the wheels' heights (m; one for all, or one per wheel in fl, fr, rl, rr order)."""
+        """At rest on the wheels' road heights.
+
+        Parameters
+        ----------
+        road_heights : float or (4,) array_like, default 0.0
+            One height for all wheels, or one per wheel in fl, fr, rl, rr order (m).
+        """
         n = self.mechanism.n_dof
         z = np.broadcast_to(np.asarray(road_heights, float), (self.mechanism.n_roads,))
         self.state = np.zeros(2 * n)

@@ -22,13 +22,35 @@ CAR_KEY_PREFIX = "car."
 
 
 def split_car_keys(overrides: dict[str, float]) -> tuple[dict[str, float], dict[str, float]]:
-    """(corner overrides, ``car.*`` keys) of a design file's values."""
+    """A design file's values split into the corners' and the body's.
+
+    Parameters
+    ----------
+    overrides : dict of str to float
+        The file's values by key.
+
+    Returns
+    -------
+    (dict, dict)
+        The corner symbols' values, and the ``car.*`` keys' (SI).
+    """
     car = {k: v for k, v in overrides.items() if k.startswith(CAR_KEY_PREFIX)}
     return {k: v for k, v in overrides.items() if k not in car}, car
 
 
 def node_car_geometry(params_file: str) -> CarGeometry:
-    """The body of a design file's ``car.*`` keys (the defaults where it has none, or no file)."""
+    """The car body a design file sets.
+
+    Parameters
+    ----------
+    params_file : str
+        The file ("" none).
+
+    Returns
+    -------
+    CarGeometry
+        Its ``car.*`` keys on the defaults.
+    """
     values = read_flat_overrides(Path(params_file)) if params_file else {}
     return CarGeometry.from_mapping(split_car_keys(values)[1])
 

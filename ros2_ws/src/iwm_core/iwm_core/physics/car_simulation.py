@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from iwm_core.control.car_laws import CAR_LAWS, MODAL_SKYHOOK, modal_distribution, modal_gains
+from iwm_core.control.car_modal import CAR_LAWS, MODAL_SKYHOOK, modal_distribution, modal_gains
 from iwm_core.control.law_ids import FORCE_LAWS, GAIN_NAMES, LAW_IDS, PASSIVE
 from iwm_core.errors import ConfigError
 from iwm_core.lazy import lazy_module
@@ -59,7 +59,20 @@ class CarConfig:
 
     @staticmethod
     def uniform(geometry: CarGeometry, corner: PlantConfig) -> CarConfig:
-        """Four equal corners."""
+        """A car of four equal corners.
+
+        Parameters
+        ----------
+        geometry : CarGeometry
+            The body.
+        corner : PlantConfig
+            Every corner's plant.
+
+        Returns
+        -------
+        CarConfig
+            The car.
+        """
         return CarConfig(geometry, (corner, corner, corner, corner))
 
     @property
@@ -192,9 +205,33 @@ class CarRunResult:
     steps_done: int
 
     def rms(self, name: str) -> float:
+        """The whole run's RMS of an output.
+
+        Parameters
+        ----------
+        name : str
+            One of ``names`` (``fl.SMA``, ``seat_acc`` ...).
+
+        Returns
+        -------
+        float
+            SI.
+        """
         return float(self.overall[self.names.index(name)])
 
     def signal(self, name: str) -> Array:
+        """An output at every step.
+
+        Parameters
+        ----------
+        name : str
+            One of ``names``.
+
+        Returns
+        -------
+        (steps,) ndarray
+            SI.
+        """
         return np.asarray(self.outputs[:, self.names.index(name)])
 
     def comfort(self) -> RideComfort:
@@ -234,7 +271,22 @@ def run_car(config: CarConfig, tracks: CarTracks, duration: float, segments: Seq
 
 def run_car_inputs(config: CarConfig, roads: Array, segments: Sequence[Segment] | None = None, law: str = "passive",
                    gains: Sequence[float] = (), body_gains: Sequence[float] | None = None) -> CarRunResult:
-    """``run_car`` on given wheel inputs: (4, n_steps + 1) heights (m) under fl, fr, rl, rr."""
+    """``run_car`` on given wheel inputs.
+
+    Parameters
+    ----------
+    config : CarConfig
+        The car.
+    roads : (4, n_steps + 1) array_like
+        Heights (m) under fl, fr, rl, rr at the steps' ends.
+    segments, law, gains, body_gains
+        As ``run_car``'s.
+
+    Returns
+    -------
+    CarRunResult
+        As ``run_car``'s.
+    """
     dt = config.dt
     roads = np.ascontiguousarray(roads, dtype=float)
     if roads.ndim != 2 or roads.shape[0] != len(CORNERS) or roads.shape[1] < 2:

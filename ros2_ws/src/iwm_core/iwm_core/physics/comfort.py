@@ -116,14 +116,38 @@ def weighted(signal: ArrayLike, dt: float, name: str) -> Array:
 
 
 def vdv(weighted_signal: ArrayLike, dt: float) -> float:
-    """The vibration dose value (ISO 2631-1 eq. 5), (integral of a_w^4 dt)^(1/4) in m/s^1.75."""
+    """The vibration dose value (ISO 2631-1 eq. 5).
+
+    Parameters
+    ----------
+    weighted_signal : array_like
+        A weighted acceleration (m/s^2 or rad/s^2).
+    dt : float
+        Its sample interval (s).
+
+    Returns
+    -------
+    float
+        (integral of a_w^4 dt)^(1/4), m/s^1.75 (rad/s^1.75).
+    """
     a = np.asarray(weighted_signal, float)
     return float((np.sum(a ** 4) * dt) ** 0.25)
 
 
 def comfort_class(a_v: float) -> str:
-    """The likely reaction to a total value a_v (m/s^2), Annex C.2.3: where the standard's bands
-    overlap, both ("a little uncomfortable to fairly uncomfortable")."""
+    """The likely reaction to a vibration total value (Annex C.2.3).
+
+    Parameters
+    ----------
+    a_v : float
+        The total value (m/s^2), >= 0.
+
+    Returns
+    -------
+    str
+        The class; where the standard's bands overlap, both ("a little uncomfortable to
+        fairly uncomfortable").
+    """
     if not np.isfinite(a_v) or a_v < 0:
         raise ConfigError(f"a_v = {a_v!r} m/s^2: must be a finite value >= 0")
     names = [name for lo, hi, name in COMFORT_CLASSES if lo <= a_v < hi]

@@ -103,7 +103,13 @@ class RunningRms:
         sums[3] += mgd * mgd
 
     def add_values(self, values: tuple[float, ...]) -> None:
-        """Add one sample of every output (a full car's ``car_output_names``)."""
+        """Add one sample of every output.
+
+        Parameters
+        ----------
+        values : tuple of float
+            One value per output, in order (a full car's ``car_output_names``), SI.
+        """
         self.count += 1
         sums = self._sums
         for i, x in enumerate(values):

@@ -73,7 +73,22 @@ COHERENCE_MODELS = {"A": CoherenceModel(8.5, 3.5), "B": CoherenceModel(5.3, 2.2)
 
 
 def coherence(road_class: str, n: ArrayLike, track: float) -> Array:
-    """The left-right coherency of a class (``COHERENCE_MODELS``) at ``n`` cycle/m, ``track`` m apart."""
+    """The left-right coherency of a road class.
+
+    Parameters
+    ----------
+    road_class : str
+        A to E (``COHERENCE_MODELS``).
+    n : array_like
+        Spatial frequencies (cycle/m).
+    track : float
+        The tracks' distance apart (m).
+
+    Returns
+    -------
+    ndarray
+        coh(n), in [0, 1].
+    """
     model = COHERENCE_MODELS.get(road_class.upper())
     if model is None:
         raise ConfigError(f"road class {road_class!r}: the car's two tracks need a coherence model, given for "
@@ -90,8 +105,23 @@ class CarTracks:
     wheelbase: float
 
     def wheel_inputs(self, speed: float, dt: float, n_steps: int) -> Array:
-        """(4, n_steps + 1) heights (m) under fl, fr, rl, rr at k dt: the front wheels start
-        a wheelbase along the tracks, the rear at their start."""
+        """The heights under the four wheels driving at a constant speed.
+
+        Parameters
+        ----------
+        speed : float
+            m/s.
+        dt : float
+            Step (s).
+        n_steps : int
+            Steps; heights at k dt for k = 0 ... n_steps.
+
+        Returns
+        -------
+        (4, n_steps + 1) ndarray
+            Heights (m) under fl, fr, rl, rr: the front wheels start a wheelbase along the
+            tracks, the rear at their start.
+        """
         lead = int(round(self.wheelbase / (speed * dt)))
         if not np.isclose(lead * speed * dt, self.wheelbase, rtol=0, atol=1e-9):
             return self._interpolated(speed, dt, n_steps)
