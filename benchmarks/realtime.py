@@ -3,7 +3,11 @@ them, DURATION s of sim time (default 60), figures from the plant's own counters
 the bag; quiet, and beside a load of normal-priority busy processes (and a disk writer).
 
     python benchmarks/realtime.py [--duration 60] [--runs 1] [--load 0 4 8] [--no-disk] [--rogue='ARGS']
-                                  [--foxglove] [--controller LAW] [--plant-args ...]
+                                  [--foxglove] [--controller LAW] [--model dva full_car] [--plant-args ...]
+
+``--model full_car`` runs the whole car (one plant, controller and road node for it; the
+bag scored per corner); several models alternate run by run within each condition, so their
+figures come from the same minutes.
 
 ``--controller preview`` runs the preview law, its road node a look-ahead sensor of
 ``PREVIEW_M`` m (the law's 0.5 s is 8.3 m at 60 km/h; a frame every 10 steps comes on top).
@@ -73,7 +77,7 @@ def cpu_seconds(pid: int) -> float:
 
 def run(duration: float, load: int, disk: bool, plant_args: list[str], workdir: Path, rt: bool = True,
         rogue: list[str] | None = None, disk_rate: float = DISK_RATE, foxglove: bool = False,
-        controller: str = "hybrid", floor_s: float = 5.0) -> dict[str, object]:
+        controller: str = "hybrid", floor_s: float = 5.0, model: str = "dva") -> dict[str, object]:
     bag = workdir / f"realtime_load{load}_{time.time_ns()}"  # a bag folder
     env = graph_environment(60 + load)
     quiet = ["--log-level", "warn"]
@@ -83,15 +87,16 @@ def run(duration: float, load: int, disk: bool, plant_args: list[str], workdir: 
     with Load(load, disk and load > 0, disk_rate) as running:
         before = probe_process(floor_s, priority) if floor_s > 0 else None  # the machine's own, the same load
         result = _run(duration, load, bag, env, quiet, no_rt, segment, plant_args, workdir, rt, rogue, foxglove,
-                      controller)
+                      controller, model)
         after = probe_process(floor_s, priority) if floor_s > 0 else None
     return {**result, "disk": disk and load > 0, "load_text": running.describe(), "floor": (before, after)}
 
 
 def _run(duration: float, load: int, bag: Path, env: dict[str, str], quiet: list[str], no_rt: list[str],
          segment: str, plant_args: list[str], workdir: Path, rt: bool, rogue: list[str] | None,
-         foxglove: bool = False, controller: str = "hybrid") -> dict[str, object]:
+         foxglove: bool = False, controller: str = "hybrid", model: str = "dva") -> dict[str, object]:
     sensor = ["-p", f"preview_m:={PREVIEW_M}"] if controller == "preview" else []
+    sensor += ["-p", f"model:={model}"]  # the road node's wheels
     hostile = subprocess.Popen([sys.executable, str(Path(__file__).with_name("rogue.py")), *rogue], env=env,
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) if rogue is not None else None
     port = free_port() if foxglove else 0
@@ -105,11 +110,12 @@ def _run(duration: float, load: int, bag: Path, env: dict[str, str], quiet: list
                                   str(INSTALL / "iwm_road/share/iwm_road/config/road.yaml"),
                                   "-p", f"duration:={segment}", *sensor, *quiet], env=env, cwd=workdir),
         "controller": subprocess.Popen([exe("iwm_controller", "controller_node"), "--ros-args",
-                                        "-p", "design:=table3", "-p", f"controller:={controller}", *no_rt,
-                                        *quiet], env=env, cwd=workdir),
+                                        "-p", "design:=table3", "-p", f"controller:={controller}",
+                                        "-p", f"model:={model}", *no_rt, *quiet], env=env, cwd=workdir),
     }
     plant = subprocess.Popen([exe("iwm_plant", "plant_node"), "--ros-args", "-p", f"duration:={duration}",
-                              "-p", "wait_subscribers:=1", "-p", "design:=table3", *no_rt, *plant_args],
+                              "-p", "wait_subscribers:=1", "-p", "design:=table3", "-p", f"model:={model}", *no_rt,
+                              *plant_args],
                              env=env, cwd=workdir, stderr=subprocess.PIPE, text=True)
     procs = {"plant": plant, **others}
     samples: list[tuple[float, dict[str, float]]] = []  # (monotonic s, CPU s per process)
@@ -138,10 +144,10 @@ def _run(duration: float, load: int, bag: Path, env: dict[str, str], quiet: list
         hostile.wait()
     cpu = steady_cpu(samples, duration)
     offline, passive = (json.loads(subprocess.run(
-        [exe("iwm_core", "simulate"), "--model", "dva", "--road", "drive", "--duration", segment, "--seed", "1",
+        [exe("iwm_core", "simulate"), "--model", model, "--road", "drive", "--duration", segment, "--seed", "1",
          "--design", "table3", "--controller", law, "--json"], capture_output=True, text=True, check=True).stdout)
         for law in (controller, "passive"))
-    return {"bag": bag, "plant_status": plant.returncode, "cpu": cpu,
+    return {"bag": bag, "plant_status": plant.returncode, "cpu": cpu, "model": model,
             "wall": t_run, "load": load, "rt": rt, "rogue": rogue, "offline": offline, "passive": passive,
             "segment": float(segment),
             "statuses": statuses,
@@ -188,7 +194,8 @@ def report(result: dict[str, object]) -> dict[str, object]:
     road = next((v for k, v in t.diagnostics.items() if k.endswith(": preview")), {})
     cpu = dict(result["cpu"])  # type: ignore[call-overload]
     statuses = dict(result["statuses"])  # type: ignore[call-overload]
-    title = (f"beside {result['load_text']}" if result["load"] else "quiet machine") + (
+    title = (f"{result['model']}, " if result["model"] != "dva" else "") + (
+        f"beside {result['load_text']}" if result["load"] else "quiet machine") + (
         "" if result["rt"] else ", normal scheduling (rt_priority 0)") + (
         f", hostile publisher ({' '.join(result['rogue']) or 'mixed'})" if result["rogue"] is not None else "") + (
         ", a Foxglove client connected" if result.get("viewer") is not None else "")
@@ -243,15 +250,22 @@ def report(result: dict[str, object]) -> dict[str, object]:
     scored = score_bag(bag, float(result["segment"]))  # type: ignore[arg-type]
     online = scored.overall
     offline = dict(result["offline"])  # type: ignore[call-overload]
-    if online is not None:
+    if result["model"] == "full_car":  # the offline car's every corner against the bag's
+        block = offline.get("controlled", offline["passive"])
+        pairs = [(f"{c}.{k}", v) for c, row in block["corners"].items() for k, v in row.items()]
+        worst = max((abs(scored.outputs.get(name, float("nan")) / v - 1) for name, v in pairs), default=float("nan"))
+        print(f"RMS of the bag vs the offline car run (same seed, design, law): every corner's outputs within "
+              f"{100 * worst:.3f} %")
+        online = None
+    elif online is not None:
         print("RMS of the bag vs the offline run (same seed, design, law): " + ", ".join(
             f"{k} {100 * (getattr(online, k) / offline[k] - 1):+.3f} %" for k in ("SMA", "TD", "SD", "MGD")))
-    c_road = [seg for seg in dict(result["passive"])["segments"] if seg["road"] == "C"]  # type: ignore[call-overload]
+    c_road = [seg for seg in dict(result["passive"]).get("segments", ()) if seg["road"] == "C"]  # type: ignore[call-overload]
     if online is not None and c_road and len(scored.segments) == 3:
         print("worst ratio to Table 5 on the drive's C segment (one 10 s road, against the offline passive run): "
               f"bag {worst_ratio(scored.segments[1][2].as_dict(), c_road[0]):.3f}, offline "
               f"{worst_ratio(dict(result['offline'])['segments'][1], c_road[0]):.3f}")  # type: ignore[call-overload]
-    return {"load": result["load"], "factor": float(plant.get("real-time factor", "nan")),
+    return {"load": result["load"], "model": result["model"], "factor": float(plant.get("real-time factor", "nan")),
             "fresh": float(plant.get("fresh-command fraction", "nan")), "machine_late": machine,
             "latency_p99": float(plant.get("command latency p99 (us)", "nan")), "lost": lost, "verdict": verdict,
             "plant_status": result["plant_status"], "recorder_status": statuses["recorder"],
@@ -261,12 +275,12 @@ def report(result: dict[str, object]) -> dict[str, object]:
 def summary(rows: list[dict[str, object]]) -> None:
     print("\n== summary (per condition: runs; real-time factor min; fresh min-max; latency p99 max; runs that lost "
           "data: reported / silent)")
-    for load in sorted({int(r["load"]) for r in rows}):  # type: ignore[call-overload]
-        these = [r for r in rows if r["load"] == load]
+    for load, model in sorted({(int(r["load"]), str(r["model"])) for r in rows}):  # type: ignore[call-overload]
+        these = [r for r in rows if r["load"] == load and r["model"] == model]
         fresh = [float(r["fresh"]) for r in these]  # type: ignore[arg-type]
         lossy = [r for r in these if r["lost"]]
         silent = [r for r in lossy if r["recorder_status"] != 4]
-        print(f"load {load:2}: {len(these)} runs; factor >= {min(float(r['factor']) for r in these):.5f}; "  # type: ignore[arg-type]
+        print(f"load {load:2}, {model}: {len(these)} runs; factor >= {min(float(r['factor']) for r in these):.5f}; "  # type: ignore[arg-type]
               f"fresh {100 * min(fresh):.3f}-{100 * max(fresh):.3f} %; latency p99 <= "
               f"{max(float(r['latency_p99']) for r in these):.0f} us; lossy {len(lossy) - len(silent)} reported / "  # type: ignore[arg-type]
               f"{len(silent)} silent; plant exits {sorted({r['plant_status'] for r in these})}"  # type: ignore[type-var]
@@ -294,6 +308,8 @@ def main() -> None:
     p.add_argument("--keep", type=Path, default=None, metavar="DIR", help="keep the bags in DIR")
     p.add_argument("--controller", default="hybrid", metavar="LAW",
                    help="the controller's law (default hybrid; preview: the road node a look-ahead sensor too)")
+    p.add_argument("--model", nargs="+", default=["dva"], choices=("dva", "traditional", "full_car"),
+                   help="the plant's model; several alternate run by run in each condition (default dva)")
     p.add_argument("--floor", type=float, default=5.0, metavar="S",
                    help="s of the machine's timer-floor probe before and after each run (0: none; default 5)")
     p.add_argument("--plant-args", nargs=argparse.REMAINDER, default=[], help="extra plant --ros-args")
@@ -305,9 +321,11 @@ def main() -> None:
         workdir.mkdir(parents=True, exist_ok=True)
         for load in args.load:
             for _ in range(args.runs):
-                rows.append(report(run(args.duration, load, not args.no_disk, args.plant_args, workdir.resolve(),
-                                       rt=not args.no_rt, rogue=rogue, disk_rate=args.disk_rate,
-                                       foxglove=args.foxglove, controller=args.controller, floor_s=args.floor)))
+                for model in args.model:
+                    rows.append(report(run(args.duration, load, not args.no_disk, args.plant_args,
+                                           workdir.resolve(), rt=not args.no_rt, rogue=rogue,
+                                           disk_rate=args.disk_rate, foxglove=args.foxglove,
+                                           controller=args.controller, floor_s=args.floor, model=model)))
     summary(rows)
 
 

@@ -72,7 +72,9 @@ def waiting_for(node: PlantNode) -> list[str]:
     for peer in (node.controller, node.road_peer) if node.cfg.wait_controller else (node.road_peer,):
         if peer.name not in node.peer_configs:
             missing.append(f"the configuration of {peer.name} on {node.resolve_topic_name(TOPIC_CONFIG)}")
-    if not missing:
+    # a peer whose configuration is in and runs something else refuses the start at once, not
+    # only once the rest is in (a road node of one wheel never sends what a full car waits for)
+    if node.peer_configs:
         own = dict(node.configuration.entries())
         problems = agreement_problems(own, node.peer_configs, {node.controller.name: CONTROLLER_AGREES + tuple(
             k for k in own if k.startswith(("design.", "motor."))), node.road_peer.name: ROAD_AGREES})
