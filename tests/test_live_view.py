@@ -10,21 +10,30 @@ from typing import Any
 
 from rclpy.parameter import Parameter
 
-from iwm_plant.live_view import CHANNELS, channel_fields
+from iwm_plant.live_view import CAR_CHANNELS, CHANNELS, channel_fields
 
 from .foxglove_client import Client, free_port
 from .test_bags import _record
 
-LAYOUT = Path(__file__).resolve().parents[1] / "ros2_ws" / "src" / "iwm_plant" / "iwm_plant" / "config" / \
-    "foxglove_layout.json"
+CONFIG = Path(__file__).resolve().parents[1] / "ros2_ws" / "src" / "iwm_plant" / "iwm_plant" / "config"
+LAYOUT = CONFIG / "foxglove_layout.json"
+CAR_LAYOUT = CONFIG / "foxglove_layout_car.json"  # the full car's channels
 
 
-def test_the_shipped_layout_plots_only_what_the_live_view_serves() -> None:
-    layout = json.loads(LAYOUT.read_text())
-    paths = {p["value"] for panel in layout["configById"].values() for p in panel.get("paths", [])}
-    assert paths and paths <= channel_fields(), paths - channel_fields()
-    # every series of the three channels is plotted, t_s (the x value) aside
-    assert {f for f in channel_fields() if not f.endswith(".t_s")} <= paths
+def _paths(layout: Path) -> set[str]:
+    return {p["value"] for panel in json.loads(layout.read_text())["configById"].values()
+            for p in panel.get("paths", [])}
+
+
+def test_the_shipped_layouts_plot_only_what_the_live_view_serves() -> None:
+    quarter, car = _paths(LAYOUT), _paths(CAR_LAYOUT)
+    served = channel_fields()
+    assert quarter and quarter <= served, quarter - served
+    assert car and car <= served, car - served
+    car_channels = set(CAR_CHANNELS.values())
+    # every series is plotted, t_s (the x value) aside: the quarter car's in one layout, the full car's in the other
+    assert {f for f in served if not f.endswith(".t_s") and f.split(".")[0] not in car_channels} <= quarter
+    assert {f for f in served if not f.endswith(".t_s") and f.split(".")[0] in car_channels} <= car
 
 
 def test_a_foxglove_client_sees_the_channels_and_receives_the_run(context: Any, tmp_path: Path) -> None:
@@ -92,3 +101,24 @@ def test_a_port_already_taken_is_one_error_naming_it() -> None:
         port = taken.getsockname()[1]
         with pytest.raises(ConfigError, match=f"foxglove = {port}: no live view on 127.0.0.1:{port}"):
             LiveView(port)
+
+
+def test_a_full_cars_run_is_served_on_the_car_channels(tmp_path: Path) -> None:
+    from iwm_plant.harness import InProcessGraph
+
+    port = free_port()
+    client = Client(port)
+    client.start()
+    with InProcessGraph(duration=1.0, model="full_car", controller="modal-skyhook", record=tmp_path / "car",
+                        recorder_params={"foxglove": port}) as graph:
+        assert graph.run(timeout=60.0).finished
+    client.stop.set()
+    client.join(timeout=5.0)
+    assert client.error is None, client.error
+    car = client.messages.get("/iwm/live/car", [])
+    assert 10 <= len(car) <= 100, len(car)
+    assert all(set(m) == set(CHANNELS["/iwm/live/car"]) for m in car)
+    dampers = client.messages.get("/iwm/live/car_dampers", [])
+    assert dampers and all(set(m) == set(CHANNELS["/iwm/live/car_dampers"]) for m in dampers)
+    assert client.messages.get("/iwm/live/car_command")
+    assert not client.messages.get("/iwm/live/outputs")  # nothing of the car passed off as a quarter car

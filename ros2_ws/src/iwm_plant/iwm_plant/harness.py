@@ -95,8 +95,9 @@ class InProcessGraph:
         The passive design of plant and controller (the main job's: the paper's Table 3).
     model : {"dva", "traditional", "full_car"}, default "dva"
         The plant's model, for every node (full_car: the whole vehicle, its road's four wheels).
-    plant_params, controller_params, road_params : mapping, optional
-        More ``-p`` parameters of each node (their names and ranges as ``--help`` prints).
+    plant_params, controller_params, road_params, recorder_params : mapping, optional
+        More ``-p`` parameters of each node (their names and ranges as ``--help`` prints; the
+        recorder's, e.g. ``foxglove`` for the live view, with ``record``).
     record : Path, optional
         A bag folder to record into (the recorder node); the plant then waits for it.
     """
@@ -104,7 +105,8 @@ class InProcessGraph:
     def __init__(self, duration: float = 1.0, *, mode: str = "lockstep", controller: str | None = "hybrid",
                  road: str = "C", seed: int = 1, design: str = "table3", model: str = "dva",
                  plant_params: Mapping[str, Any] | None = None, controller_params: Mapping[str, Any] | None = None,
-                 road_params: Mapping[str, Any] | None = None, record: Path | None = None) -> None:
+                 road_params: Mapping[str, Any] | None = None, record: Path | None = None,
+                 recorder_params: Mapping[str, Any] | None = None) -> None:
         if not 0.0 < duration <= 3600.0:
             raise ConfigError(f"duration = {duration!r} s: must be in (0, 3600]")
         if mode not in ("lockstep", "realtime"):
@@ -117,6 +119,7 @@ class InProcessGraph:
         self.plant_params = dict(plant_params or {})
         self.controller_params = dict(controller_params or {})
         self.road_params = dict(road_params or {})
+        self.recorder_params = dict(recorder_params or {})
         if controller == "preview":  # the law's look-ahead sensor: the road node's
             self.road_params.setdefault("preview_m", SENSOR_M)
         self.context: Context | None = None
@@ -154,7 +157,7 @@ class InProcessGraph:
             self._add(self.controller_node)
         if self.record is not None:
             self.recorder = RecorderNode(context=context, parameter_overrides=_parameters(
-                {"output": str(self.record), "flush_period": 0.05}))
+                {"output": str(self.record), "flush_period": 0.05, **self.recorder_params}))
             self._add(self.recorder)
 
     def _add(self, node: Node) -> None:

@@ -9,7 +9,12 @@ What is served (JSON channels; ``t_s`` is the sim time of the step, s):
 - ``/iwm/live/outputs``: SMA_m_s2, TD_mm, SD_mm, MGD_um (the paper's four indices);
 - ``/iwm/live/dampers``: c_<damper>_Ns_m (coefficient applied), F_<damper>_N (force),
   command_age_steps, fail_safe (1/0), lateness_ms (the loop's start past its deadline);
-- ``/iwm/live/command``: c_<damper>_Ns_m as the controller commanded them.
+- ``/iwm/live/command``: c_<damper>_Ns_m as the controller commanded them;
+- a full car's (``model:=full_car``), beside them: ``/iwm/live/car`` (each corner's
+  <corner>_SMA_m_s2, _TD_mm, _SD_mm, _MGD_um; the body's heave_acc_m_s2, pitch_acc_rad_s2,
+  roll_acc_rad_s2; seat_acc_m_s2), ``/iwm/live/car_dampers`` and ``/iwm/live/car_command``
+  (each damper as c_<corner>_<damper>_Ns_m ...); the layout
+  ``share/iwm_plant/config/foxglove_layout_car.json`` plots them.
 
 Why decimated: a plot reads well at ``rate`` (default 100 Hz of sim time per stream), and the
 recorder is the graph's soft spot under load. The commands (1 kHz) are decoded only when
@@ -44,13 +49,15 @@ from iwm_core.graph import (
     TOPIC_OUTPUTS,
     timing_entries_start,
 )
+from iwm_core.physics.car import BODY_MODES, CORNERS
 from iwm_core.physics.models import OUTPUT_DISPLAY
 from iwm_msgs_py.node.process import thread_ids
 from iwm_msgs_py.wire import ARRAY_FIELDS, POINT_ARRAY, JointStateWire, TrajectoryWire
 
-__all__ = ["CHANNELS", "LiveView", "channel_fields"]
+__all__ = ["CAR_CHANNELS", "CHANNELS", "LiveView", "channel_fields"]
 
 DAMPERS = ("suspension", "absorber")  # the DVA's; a traditional model serves the first only
+CAR_DAMPERS = tuple(f"{c}_{d}" for c in CORNERS for d in DAMPERS)  # a full car's, as fields name them
 # output -> the field serving it, in the unit the plots draw it in (models.OUTPUT_DISPLAY)
 _OUTPUT_FIELDS = {"SMA": "SMA_m_s2", "TD": "TD_mm", "SD": "SD_mm", "MGD": "MGD_um"}
 # channel -> {field: (unit, meaning)}; the layout file plots "<channel>.<field>"
@@ -71,7 +78,31 @@ CHANNELS: dict[str, dict[str, tuple[str, str]]] = {
         "t_s": ("s", "sim time of the state answered"),
         **{f"c_{d}_Ns_m": ("N s/m", f"{d} damper: coefficient commanded") for d in DAMPERS},
     },
+    "/iwm/live/car": {
+        "t_s": ("s", "sim time of the step"),
+        **{f"{c}_{_OUTPUT_FIELDS[k]}": (unit, f"{c} corner: {long}") for c in CORNERS
+           for k, (long, _, unit) in OUTPUT_DISPLAY.items()},
+        **{f"{m}_acc_{'m_s2' if m == 'heave' else 'rad_s2'}": ("m/s²" if m == "heave" else "rad/s²",
+                                                              f"the body's {m} acceleration") for m in BODY_MODES},
+        "seat_acc_m_s2": ("m/s²", "the driver's seat's vertical acceleration"),
+    },
+    "/iwm/live/car_dampers": {
+        "t_s": ("s", "sim time of the step"),
+        **{f"c_{d}_Ns_m": ("N s/m", f"{d} damper: coefficient applied") for d in CAR_DAMPERS},
+        **{f"F_{d}_N": ("N", f"{d} damper: force") for d in CAR_DAMPERS},
+        "command_age_steps": ("steps", "age of the command applied (1: the answer to the state before)"),
+        "fail_safe": ("1/0", "the passive coefficients replaced the command"),
+        "lateness_ms": ("ms", "the loop's start past the step's deadline"),
+    },
+    "/iwm/live/car_command": {
+        "t_s": ("s", "sim time of the state answered"),
+        **{f"c_{d}_Ns_m": ("N s/m", f"{d} damper: coefficient commanded") for d in CAR_DAMPERS},
+    },
 }
+# a full car's streams go to channels of their own (their fields are the car's)
+CAR_CHANNELS = {"/iwm/live/outputs": "/iwm/live/car", "/iwm/live/dampers": "/iwm/live/car_dampers",
+                "/iwm/live/command": "/iwm/live/car_command"}
+_CAR_UNITS = {"heave_acc": "m_s2", "pitch_acc": "rad_s2", "roll_acc": "rad_s2", "seat_acc": "m_s2"}
 
 
 def channel_fields() -> set[str]:
@@ -89,9 +120,18 @@ def _schema(channel: str) -> dict[str, Any]:
 Fields = tuple[tuple[str, ...], dict[str, Any]]
 
 
+def _is_car(msg: Fields) -> bool:
+    """A full car's message: its names are a corner's (``fl.SMA``, ``fl.suspension``)."""
+    return bool(msg[0]) and "." in msg[0][0]
+
+
 def _outputs(msg: Fields) -> dict[str, float]:
     names, arrays = msg
     named = dict(zip(names, arrays["position"]))
+    if _is_car(msg):
+        out = {f"{c}_{_OUTPUT_FIELDS[k]}": float(named[f"{c}.{k}"]) * OUTPUT_DISPLAY[k][1] for c in CORNERS
+               for k in OUTPUT_NAMES}
+        return out | {f"{k}_{unit}": float(named[k]) for k, unit in _CAR_UNITS.items()}
     return {_OUTPUT_FIELDS[k]: float(named[k]) * OUTPUT_DISPLAY[k][1] for k in OUTPUT_NAMES}
 
 
@@ -101,6 +141,7 @@ def _dampers(msg: Fields) -> dict[str, float]:
     position, effort = arrays["position"], arrays["effort"]
     out: dict[str, float] = {}
     for i, damper in enumerate(names[:first]):
+        damper = damper.replace(".", "_")  # a full car's fl.suspension: a field name without a path's dot
         out[f"c_{damper}_Ns_m"] = float(position[i])
         out[f"F_{damper}_N"] = float(effort[i])
     timing = {n: float(position[first + j]) for j, n in enumerate(names[first:])}
@@ -111,7 +152,7 @@ def _dampers(msg: Fields) -> dict[str, float]:
 
 def _command(msg: Fields) -> dict[str, float]:
     names, arrays = msg
-    return {f"c_{d}_Ns_m": float(c) for d, c in zip(names, arrays["effort"])}
+    return {f"c_{d.replace('.', '_')}_Ns_m": float(c) for d, c in zip(names, arrays["effort"])}
 
 
 _SERVED: dict[str, tuple[str, Callable[[Fields], dict[str, float]]]] = {
@@ -210,7 +251,8 @@ class LiveView:
             for stamp, fields in points:
                 if stamp >= self._next_ns.get(relative, 0):
                     self._next_ns[relative] = stamp - stamp % self._period_ns + self._period_ns
-                    self._channels[channel].log({"t_s": stamp * 1e-9, **convert(fields)})
+                    target = CAR_CHANNELS[channel] if _is_car(fields) else channel
+                    self._channels[target].log({"t_s": stamp * 1e-9, **convert(fields)})
         except (KeyError, IndexError, ValueError, TypeError, AttributeError):
             self.refused += 1
 
