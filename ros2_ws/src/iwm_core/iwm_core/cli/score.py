@@ -261,11 +261,14 @@ def _plot(out: Path, labels: list[str], scores: list[BagScore], window: tuple[fl
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ConfigError(f"--plot {out}: cannot make the folder: {exc.strerror or exc}") from None
-    traces = []
+    traces, tables = [], []
     for label, s in zip(labels, scores):
         r = s.run
         assert r is not None
-        traces.append(Trace(label, r.t, r.outputs, r.applied_t, r.coefficients, r.dampers))
+        # a full car's plots draw its front-left corner (its first four columns); its CSV holds every output
+        traces.append(Trace(f"{label}, corner fl" if r.full_car else label, r.t, r.outputs[:, :4], r.applied_t,
+                            r.coefficients, r.dampers))
+        tables.append(Trace(label, r.t, r.outputs, r.applied_t, r.coefficients, r.dampers, r.output_names))
     window = window or default_window(traces)
     ran = _describe(scores[0])
     road = (f"road {ran.get('segments') or ran.get('road', '?')}, {ran.get('km/h', '?')} km/h, "
@@ -276,7 +279,7 @@ def _plot(out: Path, labels: list[str], scores: list[BagScore], window: tuple[fl
                                 f"Time responses: {bags} (cf. paper Fig. 7)\n{road}"
                                 + (f"; class {in_window} in the window" if in_window else "")),
                plot_psd(traces, out / "psd.png", f"PSD of the responses: {bags} (cf. paper Fig. 8)\n{road}")]
-    written += [write_series_csv(tr, out / f"{tr.label}.csv") for tr in traces]
+    written += [write_series_csv(tr, out / f"{tr.label}.csv") for tr in tables]
     if all(t is not None for t in timings):
         written.append(plot_timing(labels, [t.latencies_us for t in timings if t is not None],
                                    [t.command_age_counts for t in timings if t is not None], out / "timing.png"))

@@ -45,6 +45,7 @@ class Trace:
     coeff_t: Array = field(default_factory=lambda: np.zeros(0))
     coefficients: Array = field(default_factory=lambda: np.zeros((0, 0)))
     dampers: tuple[str, ...] = ()
+    names: tuple[str, ...] = OUTPUT_NAMES  # the outputs' columns (a full car's for its CSV; plots draw the first four)
 
 
 def pyplot():  # type: ignore[no-untyped-def]
@@ -199,8 +200,13 @@ def write_series_csv(trace: Trace, path: Path) -> Path:
         coeff = trace.coefficients[index]
     with open(path, "w", newline="", encoding="utf-8") as f:
         writer = csv.writer(f)
-        units = {"SMA": "m/s^2", "TD": "m", "SD": "m", "MGD": "m"}
-        writer.writerow(["t_s", *(f"{n}_{units[n].replace('/', '_per_').replace('^2', '2')}" for n in OUTPUT_NAMES),
+        units = {"SMA": "m/s^2", "TD": "m", "SD": "m", "MGD": "m", "heave_acc": "m/s^2", "pitch_acc": "rad/s^2",
+                 "roll_acc": "rad/s^2", "seat_acc": "m/s^2"}
+
+        def unit(name: str) -> str:  # fl.SMA: a corner's SMA
+            return units[name.split(".")[-1]].replace("/", "_per_").replace("^2", "2")
+
+        writer.writerow(["t_s", *(f"{n}_{unit(n)}" for n in trace.names),
                          *(f"c_{d}_Ns_per_m" for d in (trace.dampers if coeff is not None else ()))])
         for i in range(trace.t.size):
             row = [f"{trace.t[i]:.6f}", *(f"{v:.9g}" for v in trace.outputs[i])]
