@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+import rclpy
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 
@@ -528,3 +529,102 @@ def _a_state_flushed(bag: Path) -> bool:
         return any(isinstance(item, tuple) and item[0] == "/iwm/state" for item in iter_messages(bag))
     except ConfigError:  # not even the magic flushed yet
         return False
+
+
+def _replay_node(context: Context, bag: Path, *args: str) -> ReplayNode:
+    return ReplayNode(parse_options(["replay", str(bag), *args]), context=context)
+
+
+def test_replay_leaves_out_what_it_is_told_and_plays_a_window_of_the_bag(context: Context, hybrid_bag: Path) -> None:
+    from rclpy.experimental import EventsExecutor
+
+    executor = EventsExecutor(context=context)
+    # --no-clock means no clock, even with every topic chosen; --exclude leaves topics out
+    everything = _replay_node(context, hybrid_bag, "--no-clock", "--exclude", "/iwm/road_preview", "--rate", "0")
+    assert "/clock" not in everything.publishers_by_topic and "/iwm/road_preview" not in everything.publishers_by_topic
+    assert "/iwm/state" in everything.publishers_by_topic
+    everything.destroy_node()
+    remapped = ReplayNode(parse_options(["replay", str(hybrid_bag), "--topics", "/iwm/state", "--no-clock"]),
+                          context=context, cli_args=["--ros-args", "-r", "/iwm/state:=/car/state"])
+    assert "/iwm/state -> /car/state 0" in remapped.summary()  # the summary names where it went
+    remapped.destroy_node()
+    with pytest.raises(ConfigError, match="no topic /nope"):
+        _replay_node(context, hybrid_bag, "--exclude", "/nope")
+    with pytest.raises(ConfigError, match="--start-offset -1: must be in"):
+        parse_options(["replay", str(hybrid_bag), "--start-offset", "-1"])
+    # a window of the bag's recorded time (from its first message): its second quarter of states
+    run = read_bag(hybrid_bag)
+    log, start = np.sort(run.arrivals["iwm/state"][:, 1]), int(run.log_span_ns[0])
+    offset, length = (log[len(log) // 4] - start) * 1e-9, (log[len(log) // 2] - log[len(log) // 4]) * 1e-9
+    node = _replay_node(context, hybrid_bag, "--topics", "/iwm/state", "--no-clock", "--rate", "0",
+                        "--start-offset", f"{offset:.9f}", "--playback-duration", f"{length:.9f}")
+    executor.add_node(node)
+    try:
+        node.replay(executor, StopRequest())
+    finally:
+        node.destroy_node()
+    lo, hi = int(float(f"{offset:.9f}") * 1e9), int(float(f"{offset:.9f}") * 1e9) + int(float(f"{length:.9f}") * 1e9)
+    expected = int(np.sum((log - start >= lo) & (log - start < hi)))
+    assert node.published["/iwm/state"] == expected and 0 < expected < len(log)
+    executor.shutdown()
+
+
+def test_replay_loops_until_stopped(context: Context, hybrid_bag: Path) -> None:
+    from rclpy.experimental import EventsExecutor
+
+    executor = EventsExecutor(context=context)
+    node = _replay_node(context, hybrid_bag, "--topics", "/iwm/outputs", "--no-clock", "--rate", "0", "--loop")
+    executor.add_node(node)
+    try:
+        node.replay(executor, lambda: node.passes > 3)  # type: ignore[arg-type]
+        summary = node.summary()
+    finally:
+        node.destroy_node()
+        executor.shutdown()
+    recorded = read_bag(hybrid_bag).messages["/iwm/outputs"]
+    assert node.passes == 4 and node.published["/iwm/outputs"] == 3 * recorded  # the fourth pass stopped at once
+    assert "(4 passes)" in summary
+
+
+def test_replay_pauses_steps_and_resumes_over_its_services(context: Context, hybrid_bag: Path) -> None:
+    import threading
+
+    from rclpy.experimental import EventsExecutor
+    from std_srvs.srv import Trigger
+
+    executor = EventsExecutor(context=context)
+    node = _replay_node(context, hybrid_bag, "--topics", "/iwm/outputs", "--no-clock", "--rate", "1",
+                        "--start-paused")
+    executor.add_node(node)
+    client_node = rclpy.create_node("replay_client", context=context)
+    client_executor = EventsExecutor(context=context)
+    client_executor.add_node(client_node)
+    clients = {name: client_node.create_client(Trigger, f"/iwm_replay/{name}")
+               for name in ("pause", "resume", "toggle_paused", "play_next", "is_paused")}
+
+    def call(name: str) -> Trigger.Response:
+        assert clients[name].wait_for_service(timeout_sec=10.0)
+        future = clients[name].call_async(Trigger.Request())
+        client_executor.spin_until_future_complete(future, timeout_sec=10.0)
+        assert future.done()
+        return future.result()  # type: ignore[return-value]
+
+    player = threading.Thread(target=node.replay, args=(executor, StopRequest()), daemon=True)
+    player.start()
+    try:
+        assert call("is_paused").success
+        for _ in range(3):
+            assert call("play_next").success
+        spin_until(client_executor, lambda: node.published["/iwm/outputs"] >= 3, timeout=5.0)
+        time.sleep(0.3)
+        assert node.published["/iwm/outputs"] == 3  # paused: three steps, three messages
+        assert call("resume").success and not call("is_paused").success
+        assert not call("play_next").success  # only a paused replay steps
+        player.join(timeout=30.0)
+        assert not player.is_alive()
+        assert node.published["/iwm/outputs"] == read_bag(hybrid_bag).messages["/iwm/outputs"]
+    finally:
+        node.destroy_node()
+        client_node.destroy_node()
+        executor.shutdown()
+        client_executor.shutdown()

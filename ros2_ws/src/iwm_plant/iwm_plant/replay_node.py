@@ -1,6 +1,8 @@
 """``replay``: publish a recorded bag's topics again, with their recorded timing and QoS.
 
-    replay BAG [--topics T [T ...]] [--rate R] [--answers TOPIC] [--wait-subscribers N] [--ros-args ...]
+    replay BAG [--topics T [T ...]] [--exclude T [T ...]] [--rate R] [--start-offset S]
+               [--playback-duration S] [--loop] [--start-paused] [--answers TOPIC] [--no-clock]
+               [--wait-subscribers N] [--ros-args ...]
 
 Each chosen topic is published as the raw CDR recorded (no deserialisation), with the QoS
 its publishers offered when it was recorded (a latched topic, the road preview, is latched
@@ -12,7 +14,15 @@ goes as fast as the subscriber takes them. Without it a subscriber with a shallo
 (the controller keeps 4 states) can drop samples of a burst: a lockstep run's recorded
 timing (about 2 kHz) measured 69 of 3000 states dropped that way. /clock is replayed with
 the chosen topics whenever the bag holds it, so nodes on ``use_sim_time`` follow the
-recorded sim time (``--no-clock`` leaves it out).
+recorded sim time (``--no-clock`` leaves it out, whatever else is chosen).
+
+As ``ros2 bag play`` does: ``--start-offset`` skips the bag's first seconds, ``--playback-duration``
+plays that many seconds of it, ``--loop`` plays it again until stopped, ``--exclude`` leaves
+topics out, and the node offers rosbag2's player services (``std_srvs/Trigger``, as no
+rosbag2_interfaces wheel exists here): ``~/pause``, ``~/resume``, ``~/toggle_paused``,
+``~/play_next`` (one message while paused) and ``~/is_paused`` (success = paused); a pause
+stops the replay's clock, so resuming keeps the recorded spacing. ``--start-paused`` waits for
+``~/resume`` (or steps) before the first message.
 
 The use case it is built for: rerun a controller, with the same or another law and gains,
 against the states a run recorded, and record its commands::
@@ -38,6 +48,7 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
 from rosbags.rosbag2.metadata import parse_qos
+from std_srvs.srv import Trigger
 
 from iwm_core.bag.cdr import stamp_ns
 from iwm_core.bag.qos import replay_qos_of
@@ -70,8 +81,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("bag", type=Path, help="a bag folder (rosbag2 layout) or an .mcap file")
     p.add_argument("--topics", nargs="+", metavar="T", default=None,
                    help="topics to publish, as recorded (default: all but /parameter_events)")
+    p.add_argument("--exclude", nargs="+", metavar="T", default=[],
+                   help="topics to leave out, as recorded (of --topics, or of all)")
     p.add_argument("--rate", type=float, default=1.0, metavar="R",
                    help="speed factor on the recorded timing; 0: as fast as the subscribers take them (default 1)")
+    p.add_argument("--start-offset", type=float, default=0.0, metavar="S",
+                   help="skip the bag's first S s (of its recorded time; default 0)")
+    p.add_argument("--playback-duration", type=float, default=0.0, metavar="S",
+                   help="play S s of the bag from the offset (0: to its end; default 0)")
+    p.add_argument("--loop", action="store_true", help="play the bag again from the offset until stopped (Ctrl-C)")
+    p.add_argument("--start-paused", action="store_true",
+                   help="wait for ~/resume (or ~/play_next) before the first message")
     p.add_argument("--answers", default=None, metavar="TOPIC",
                    help="wait, after each stamped message, for the message on TOPIC with the same header stamp "
                         "(e.g. /iwm/damper_command: a controller's answer to each state)")
@@ -100,6 +120,12 @@ def parse_options(argv: list[str]) -> argparse.Namespace:
         raise ReplayError(f"--wait-subscribers {args.wait_subscribers}: must be in [0, 100]")
     if not 0 < args.wait_timeout <= 3600 or not 0 <= args.settle <= 60:
         raise ReplayError("--wait-timeout must be in (0, 3600] s and --settle in [0, 60] s")
+    for name in ("start_offset", "playback_duration"):
+        value = getattr(args, name)
+        if not (value == value and 0 <= value <= 1e6):  # NaN fails the first
+            raise ReplayError(f"--{name.replace('_', '-')} {value:g}: must be in [0, 1e6] s")
+    if args.loop and args.answers:
+        raise ReplayError("--loop with --answers: a rerun answers each state once; loop without --answers")
     return args
 
 
@@ -112,7 +138,7 @@ class ReplayNode(Node):
         self.options = options
         channels = bag_channels(options.bag)
         wanted = list(options.topics) if options.topics else [t for t in channels if t not in SKIPPED]
-        missing = [t for t in wanted if t not in channels]
+        missing = [t for t in [*wanted, *options.exclude] if t not in channels]
         if missing:
             raise ReplayError(f"bag {options.bag}: no topic {', '.join(missing)}; it holds "
                               f"{', '.join(sorted(channels))}")
@@ -121,6 +147,12 @@ class ReplayNode(Node):
         clocks = {c if c.startswith("/") else f"/{c}" for c in clocks}
         if not options.no_clock:
             wanted += sorted(c for c in clocks if c in channels and c not in wanted)
+        else:  # no clock at all, even one the bag's "all topics" would bring
+            wanted = [t for t in wanted if t.rsplit("/", 1)[-1] != TOPIC_CLOCK]
+        wanted = [t for t in wanted if t not in options.exclude]
+        if not wanted:
+            raise ReplayError(f"bag {options.bag}: nothing left to replay (--topics {options.topics}, --exclude "
+                              f"{options.exclude}, --no-clock {options.no_clock})")
         self.clock_topics = {t for t in wanted if t.rsplit("/", 1)[-1] == TOPIC_CLOCK}
         self.publishers_by_topic: dict[str, Publisher] = {}
         for topic in wanted:
@@ -145,12 +177,55 @@ class ReplayNode(Node):
                 or "sensor_msgs/msg/JointState"
             self.create_subscription(message_class(msgtype), options.answers, self._on_answer, ANSWER_QOS, raw=True)
         self.failed: str | None = None
+        self.paused = bool(options.start_paused)
+        self._steps = 0  # ~/play_next requests not yet played
+        self.passes = 0  # times the bag was played (--loop: more than once)
+        self._bag_start: int | None = None
+        for name, handler in (("pause", self._pause), ("resume", self._resume), ("toggle_paused", self._toggle),
+                              ("play_next", self._play_next), ("is_paused", self._is_paused)):
+            self.create_service(Trigger, f"~/{name}", handler)
         self.live = LiveView(options.foxglove, name=f"iwm replay {options.bag.name}") if options.foxglove else None
         if self.live is not None:
             self.get_logger().info(f"live view for Foxglove on ws://localhost:{self.live.port}: the replay starts when "
                                    "a client has subscribed")
         self.get_logger().info(f"replaying {', '.join(self.publishers_by_topic)} from {options.bag} at rate "
                                f"{options.rate:g}")
+
+    # -- rosbag2's player services (std_srvs/Trigger) ------------------------------------
+    def _pause(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.paused, response.success, response.message = True, True, "paused"
+        return response
+
+    def _resume(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.paused, response.success, response.message = False, True, "playing"
+        return response
+
+    def _toggle(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.paused = not self.paused
+        response.success, response.message = True, "paused" if self.paused else "playing"
+        return response
+
+    def _play_next(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        # rosbag2 plays the next message only while paused
+        if not self.paused:
+            response.success, response.message = False, "not paused: ~/play_next steps a paused replay"
+            return response
+        self._steps += 1
+        response.success, response.message = True, "the next message goes out"
+        return response
+
+    def _is_paused(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        response.success, response.message = self.paused, "paused" if self.paused else "playing"
+        return response
+
+    def _hold(self, executor: Executor, stop: StopRequest) -> int:
+        """While paused (and no step asked for): serve the services. Returns the ns spent paused."""
+        began = time.monotonic_ns()
+        while self.paused and not self._steps and not stop():
+            executor.spin_once(timeout_sec=0.02)
+        if self.paused and self._steps:
+            self._steps -= 1
+        return time.monotonic_ns() - began
 
     def _on_answer(self, data: bytes) -> None:
         self.answered.add(stamp_ns(data))
@@ -199,42 +274,75 @@ class ReplayNode(Node):
         return False
 
     def replay(self, executor: Executor, stop: StopRequest) -> None:
+        """Play the bag (from ``--start-offset``, for ``--playback-duration``; again with ``--loop``)."""
+        while not stop() and not self.failed:
+            self.passes += 1
+            if not self._play_once(executor, stop) or not self.options.loop:
+                break
+        for publisher in self.publishers_by_topic.values():
+            publisher.wait_for_all_acked(Duration(seconds=2.0))
+        if self.live is not None:
+            self.live.close()
+
+    def _earliest_log(self) -> int:
+        """The bag's earliest log time (ns) of any message (cached after the first pass)."""
+        if self._bag_start is None:
+            times = [item[2].log_time for item in iter_messages(self.options.bag) if isinstance(item, tuple)]
+            self._bag_start = min(times) if times else 0
+        return self._bag_start
+
+    def _play_once(self, executor: Executor, stop: StopRequest) -> bool:
+        """One pass over the bag's window; False when it ended early (damaged, no answer) or was stopped."""
         rate = self.options.rate
-        first_log: int | None = None
+        offset_ns, length_ns = int(self.options.start_offset * 1e9), int(self.options.playback_duration * 1e9)
+        # the window counts from the bag's earliest log time (any topic); the file holds each topic's
+        # messages in the order they were taken, not in one order of log time, so it is looked up
+        bag_start = self._earliest_log() if offset_ns or length_ns else None
+        first_log: int | None = None  # the window's first message
         start = time.monotonic_ns()
         for n, item in enumerate(iter_messages(self.options.bag)):
             if isinstance(item, str):
                 self.get_logger().warning(f"the bag ends early ({item}): replayed up to there")
-                break
+                return False
             if not isinstance(item, tuple):
                 continue
             if stop():
-                break
+                return False
             topic, msgtype, record = item
+            if bag_start is not None and not (offset_ns <= record.log_time - bag_start < (
+                    offset_ns + length_ns if length_ns else 1 << 62)):
+                continue
             publisher = self.publishers_by_topic.get(topic)
             if publisher is None:
                 continue
             first_log = record.log_time if first_log is None else first_log
-            if rate > 0:
+            start += self._hold(executor, stop)  # a pause stops the replay's clock
+            if rate > 0 and not self.paused:
                 due = start + int((record.log_time - first_log) / rate)
                 while (wait := due - time.monotonic_ns()) > 0 and not stop():
-                    time.sleep(min(wait * 1e-9, 0.1))  # Ctrl-C is heard within 0.1 s
+                    executor.spin_once(timeout_sec=min(wait * 1e-9, 0.05))  # services, and Ctrl-C within 50 ms
+                    if self.paused:
+                        start += self._hold(executor, stop)
+                        due = start + int((record.log_time - first_log) / rate)
             publisher.publish(record.data)
             self.published[topic] += 1
             if self.live is not None:
                 self.live.offer(topic, record.data, msgtype)
             if self.options.answers and topic not in self.clock_topics:
                 if not self._await_answer(executor, publisher, record.data, stamp_ns(record.data)):
-                    break
+                    return False
             elif n % 256 == 0:
                 executor.spin_once(timeout_sec=0.0)
-        for publisher in self.publishers_by_topic.values():
-            publisher.wait_for_all_acked(Duration(seconds=2.0))
-        if self.live is not None:
-            self.live.close()
+        return not stop()
 
     def summary(self) -> str:
-        return "replay: published " + ", ".join(f"{t} {n}" for t, n in self.published.items()) + (
+        """What went out, by the names it went out under (a remapped topic: recorded -> published)."""
+        def name(topic: str) -> str:
+            actual = self.publishers_by_topic[topic].topic_name
+            return topic if actual == topic else f"{topic} -> {actual}"
+
+        loops = f" ({self.passes} passes)" if self.passes > 1 else ""
+        return "replay: published " + ", ".join(f"{name(t)} {n}" for t, n in self.published.items()) + loops + (
             f"; {self.answers} answers on {self.options.answers}" if self.options.answers else "")
 
 
