@@ -17,11 +17,12 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
 from iwm_controller.controller_node import ControllerNode
+from iwm_core import paper
 from iwm_core.control.gains import default_gains_file, load_gains, make_control
 from iwm_core.control.law_ids import actuation_of
 from iwm_core.graph import TOPIC_COMMAND
 from iwm_core.physics.limits import load_damper_limits
-from iwm_core.physics.parameters import default_parameters
+from iwm_core.physics.parameters import apply_overrides, default_parameters
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import DriveSegment, drive_profile
 from iwm_core.physics.simulation import run
@@ -161,7 +162,8 @@ def test_realtime_graph_in_one_process_keeps_time_and_accounts_for_every_step(co
 
 
 def _offline_rms(controller: str, duration: float, seed: int = 3) -> np.ndarray:
-    params = default_parameters("dva")
+    # the nodes' default design (the paper's Table 3, the main job's)
+    params = apply_overrides(default_parameters("dva"), dict(paper.TABLE3))
     config = PlantConfig(params, load_srm_parameters(), SPEED_KMH / 3.6,
                          limits=load_damper_limits(("suspension", "absorber")), actuation=actuation_of(controller))
     road = drive_profile((DriveSegment("C", duration),), config.speed, seed=seed)

@@ -78,7 +78,16 @@ from iwm_msgs_py.node.params import (
 )
 from iwm_msgs_py.node.process import apply_process_settings, collect_young
 from iwm_msgs_py.node.rclpy_private import InvalidHandle
-from iwm_msgs_py.node.shared_params import CPU, DESIGN, MODEL, PARAMS_FILE, RADIAL_FORCE, RT_PRIORITY, SPEED_KMH
+from iwm_msgs_py.node.shared_params import (
+    CPU,
+    DESIGN,
+    MODEL,
+    PARAMS_FILE,
+    RADIAL_FORCE,
+    RT_PRIORITY,
+    SPEED_KMH,
+    with_model_design,
+)
 from iwm_msgs_py.node.spin import StopRequest, run_node, spin_events
 from iwm_msgs_py.node.throttled import ThrottledWarning
 from iwm_msgs_py.wire import JointStateWire, encode_diagnostic_array
@@ -134,7 +143,7 @@ SUMMARY = ("Controller node: body, stator and axle velocities in, clipped damper
 
 
 def declare_parameters(node: Node) -> ControllerNodeConfig:
-    return ControllerNodeConfig(**declare(node, PARAMETERS, extra=GAIN_NAMES))  # type: ignore[arg-type]
+    return ControllerNodeConfig(**declare(node, with_model_design(node, PARAMETERS), extra=GAIN_NAMES))  # type: ignore[arg-type]
 
 
 class ControllerNode(Node):

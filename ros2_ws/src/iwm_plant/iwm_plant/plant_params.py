@@ -9,7 +9,17 @@ from rclpy.node import Node
 from iwm_core.control.law_ids import ACTUATIONS, SEMI_ACTIVE
 from iwm_core.loop.policy import PolicyConfig
 from iwm_msgs_py.node.params import Param, declare, parameter_types
-from iwm_msgs_py.node.shared_params import CPU, DESIGN, DT, MODEL, PARAMS_FILE, RADIAL_FORCE, RT_PRIORITY, SPEED_KMH
+from iwm_msgs_py.node.shared_params import (
+    CPU,
+    DESIGN,
+    DT,
+    MODEL,
+    PARAMS_FILE,
+    RADIAL_FORCE,
+    RT_PRIORITY,
+    SPEED_KMH,
+    with_model_design,
+)
 
 __all__ = ["PARAMETERS", "SUMMARY", "PlantNodeConfig", "declare_parameters"]
 
@@ -86,7 +96,7 @@ def parameter_types_of_node() -> dict[str, type]:
 
 
 def declare_parameters(node: Node) -> PlantNodeConfig:
-    return PlantNodeConfig(**declare(node, PARAMETERS))  # type: ignore[arg-type]
+    return PlantNodeConfig(**declare(node, with_model_design(node, PARAMETERS)))  # type: ignore[arg-type]
 
 
 def policy_config(cfg: PlantNodeConfig) -> PolicyConfig:

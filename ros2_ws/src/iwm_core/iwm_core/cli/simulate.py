@@ -26,7 +26,7 @@ from iwm_core.errors import ConfigError, SimulationError
 from iwm_core.physics import kernel
 from iwm_core.physics.metrics import PerformanceRms, improvement_percent, slot_report
 from iwm_core.physics.parameters import read_flat_overrides
-from iwm_core.physics.scenario import MODELS, ROADS, BuiltScenario, Scenario, build_scenario, for_law
+from iwm_core.physics.scenario import DEFAULT_DESIGN, MODELS, ROADS, BuiltScenario, Scenario, build_scenario, for_law
 from iwm_core.physics.simulation import RunResult, run
 from iwm_core.plots import Trace, plot_psd, plot_time_series, write_series_csv
 
@@ -58,9 +58,9 @@ def build_parser() -> CommandParser:
     parser.add_argument("--dt", type=positive_float("s"), default=1e-3, metavar="S",
                         help="integrator step in s (default 0.001, the plant node's rate)")
     parser.add_argument("--design", choices=("table1", "table3"), default=None,
-                        help="the passive design: table1 (the paper's Table 1, the quarter car's default) or table3 "
-                             "(its Table 3 optimum, the design of its Table 5; DVA model; the full car's default); "
-                             "--params overrides either")
+                        help="the passive design: table3 (the paper's Table 3 optimum, the design of its Table 5 and "
+                             "of the main job; the default for dva and full_car) or table1 (its Table 1; the "
+                             "traditional model's only design, its default); --params overrides either")
     parser.add_argument("--params", type=Path, metavar="FILE",
                         help="flat YAML of overrides keyed by the paper's symbols (k_s: 23192.0)")
     parser.add_argument("--no-radial-force", action="store_true",
@@ -180,7 +180,7 @@ def _main(argv: list[str] | None) -> int:
 
         args.design = args.design or "table3"
         return run_full_car(args)
-    args.design = args.design or "table1"
+    args.design = args.design or DEFAULT_DESIGN[args.model]
     if args.controller == "modal-skyhook":
         raise ConfigError("--controller modal-skyhook: a law of the full car (--model full_car)")
     if args.window is not None and not args.window[0] < args.window[1]:

@@ -56,7 +56,7 @@ def node_car_geometry(params_file: str) -> CarGeometry:
 
 
 def node_car_config(params_file: str, speed_kmh: float, radial_force: bool, dt: float = 1e-3,
-                    semi_active: bool = True, actuation: str = SEMI_ACTIVE, design: str = "table1") -> CarConfig:
+                    semi_active: bool = True, actuation: str = SEMI_ACTIVE, design: str = "table3") -> CarConfig:
     """The car of a node's parameters: four equal dva corners (``scenario.node_plant_config`` of
     the design and the file's corner symbols), the body of its ``car.*`` keys.
 

@@ -14,7 +14,7 @@ from iwm_core.physics.roads import PAPER_DRIVE, ROAD_CLASSES, DriveSegment, Road
 from iwm_core.physics.simulation import Segment, segments_for
 from iwm_core.physics.srm import SRM_OVERRIDE_KEYS, SrmParameters, load_srm_parameters
 
-__all__ = ["DESIGNS", "FULL_CAR", "MODELS", "NODE_MODELS",
+__all__ = ["DEFAULT_DESIGN", "DESIGNS", "FULL_CAR", "MODELS", "NODE_MODELS",
            "ROADS", "BuiltScenario", "Scenario", "build_scenario", "design_values", "for_law",
            "plant_and_limits", "split_overrides"]
 
@@ -22,6 +22,9 @@ MODELS = ("traditional", "dva")
 FULL_CAR = "full_car"  # the whole vehicle on four dva corners (physics.car), beyond the paper
 NODE_MODELS = (*MODELS, FULL_CAR)  # what the nodes' model parameter takes
 DESIGNS = ("table1", "table3")  # the passive designs by name: the paper's Table 1, its Table 3 optimum
+# the design a model runs unless told: the main job's Table 3 (the dva model's optimum, the full
+# car's corners); the traditional model has the paper's Table 1 only
+DEFAULT_DESIGN = {"dva": "table3", FULL_CAR: "table3", "traditional": "table1"}
 ROADS = (*ROAD_CLASSES, "drive")
 LIMIT_KEYS = ("stroke_limit", "gap_limit")
 
@@ -123,14 +126,16 @@ def for_law(config: PlantConfig, law: str) -> PlantConfig:
 
 
 def node_plant_config(model: str, params_file: str, speed_kmh: float, radial_force: bool, dt: float = 1e-3,
-                      semi_active: bool = True, actuation: str = SEMI_ACTIVE, design: str = "table1",
+                      semi_active: bool = True, actuation: str = SEMI_ACTIVE, design: str | None = None,
                       overrides: dict[str, float] | None = None) -> PlantConfig:
-    """The plant a node runs or controls, from its parameters (``design`` by name, then
+    """The plant a node runs or controls, from its parameters (``design`` by name, default the
+    model's ``DEFAULT_DESIGN``, then
     ``params_file``'s overrides on it; "" none; or ``overrides`` already read): semi-active
     dampers, force-actuated slots (``actuation`` "force", the same f_max), or the passive model
     only (``semi_active`` False, no damper ranges)."""
     from iwm_core import paper
 
+    design = DEFAULT_DESIGN.get(model, "table1") if design is None else design
     if design not in DESIGNS:
         raise ConfigError(f"design = {design!r}: must be one of {', '.join(DESIGNS)}")
     if design == "table3" and model != "dva":
