@@ -28,11 +28,11 @@ def free_port() -> int:
 
 class Client(threading.Thread):
     """Connects (retrying while the recorder starts), subscribes to every advertised channel,
-    keeps each channel's decoded JSON messages."""
+    keeps each channel's decoded JSON messages (a CDR channel's: the raw bytes)."""
 
-    def __init__(self, port: int, connect_within: float = 60.0) -> None:
+    def __init__(self, port: int, connect_within: float = 60.0, subprotocol: str = SUBPROTOCOL) -> None:
         super().__init__(daemon=True)
-        self.port, self.connect_within = port, connect_within
+        self.port, self.connect_within, self.subprotocol = port, connect_within, subprotocol
         self.stop = threading.Event()
         self.channels: dict[int, dict[str, Any]] = {}
         self.messages: dict[str, list[dict[str, Any]]] = {}
@@ -46,7 +46,7 @@ class Client(threading.Thread):
             while True:
                 try:
                     ws = websocket.create_connection(f"ws://127.0.0.1:{self.port}",
-                                                     subprotocols=[SUBPROTOCOL], timeout=0.5)
+                                                     subprotocols=[self.subprotocol], timeout=0.5)
                     break
                 except OSError:
                     if time.monotonic() > deadline or self.stop.is_set():
@@ -72,7 +72,9 @@ class Client(threading.Thread):
                         ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
                 elif frame and frame[0] == MESSAGE_DATA:
                     sub, _ = struct.unpack_from("<IQ", frame, 1)
-                    self.messages.setdefault(topics[sub], []).append(json.loads(frame[13:]))
+                    cdr = self.channels[sub].get("encoding") == "cdr"
+                    self.messages.setdefault(topics[sub], []).append(
+                        {"cdr": bytes(frame[13:])} if cdr else json.loads(frame[13:]))
             ws.close()
         except Exception as exc:  # reported by the test, not lost in a thread
             self.error = exc

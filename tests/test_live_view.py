@@ -45,8 +45,22 @@ def test_a_foxglove_client_sees_the_channels_and_receives_the_run(context: Any, 
     client.join(timeout=5.0)
     assert client.error is None, client.error
     advertised = {c["topic"]: c for c in client.channels.values()}
-    assert set(advertised) == set(CHANNELS)
-    for topic, channel in advertised.items():
+    # the derived channels, and the graph's own ROS topics as recorded, each with its ROS schema
+    raw = {"/iwm/state", "/iwm/damper_command", "/iwm/outputs", "/iwm/applied", "/diagnostics"}
+    assert set(advertised) == set(CHANNELS) | raw, set(advertised) ^ (set(CHANNELS) | raw)
+    for topic in raw:
+        assert advertised[topic]["encoding"] == "cdr" and advertised[topic]["schemaEncoding"] == "ros2msg"
+        assert advertised[topic]["schemaName"] in ("sensor_msgs/msg/JointState", "trajectory_msgs/msg/JointTrajectory",
+                                                   "diagnostic_msgs/msg/DiagnosticArray")
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    states = client.messages.get("/iwm/state", [])
+    assert 10 <= len(states) <= 110, len(states)  # 1 kHz decimated to 100 Hz of sim time
+    state = deserialize_message(states[-1]["cdr"], JointState)  # what a ROS panel reads: the state itself
+    assert list(state.name)[:5] == ["body", "rotor", "stator", "axle", "wheel"]
+    assert client.messages.get("/iwm/outputs") and client.messages.get("/diagnostics")
+    for topic, channel in ((t, c) for t, c in advertised.items() if t in CHANNELS):
         assert channel["encoding"] == "json"
         properties = json.loads(channel["schema"])["properties"]
         assert set(properties) == set(CHANNELS[topic])  # named series, each with its unit

@@ -14,7 +14,11 @@ What is served (JSON channels; ``t_s`` is the sim time of the step, s):
   <corner>_SMA_m_s2, _TD_mm, _SD_mm, _MGD_um; the body's heave_acc_m_s2, pitch_acc_rad_s2,
   roll_acc_rad_s2; seat_acc_m_s2), ``/iwm/live/car_dampers`` and ``/iwm/live/car_command``
   (each damper as c_<corner>_<damper>_Ns_m ...); the layout
-  ``share/iwm_plant/config/foxglove_layout_car.json`` plots them.
+  ``share/iwm_plant/config/foxglove_layout_car.json`` plots them;
+- the graph's own ROS topics, as recorded (CDR, each with its ``ros2msg`` schema, so the panels a
+  user built for ROS messages read them): ``iwm/state`` and ``iwm/damper_command`` decimated
+  to ``rate`` like the rest, ``iwm/outputs`` and ``iwm/applied`` (batches of steps, 100 Hz)
+  and ``/diagnostics`` whole, under the names they were recorded under (``/fl/iwm/state``).
 
 Why decimated: a plot reads well at ``rate`` (default 100 Hz of sim time per stream), and the
 recorder is the graph's soft spot under load. The commands (1 kHz) are decoded only when
@@ -46,7 +50,9 @@ from iwm_core.graph import (
     OUTPUT_NAMES,
     TOPIC_APPLIED,
     TOPIC_COMMAND,
+    TOPIC_DIAGNOSTICS,
     TOPIC_OUTPUTS,
+    TOPIC_STATE,
     timing_entries_start,
 )
 from iwm_core.physics.car import BODY_MODES, CORNERS
@@ -190,6 +196,26 @@ def _layout_of(msg: JointState) -> JointStateWire | None:
         return None
 
 
+# the graph's ROS topics served as they are (CDR with their schemas): topic -> decimated to ``rate``
+RAW_TOPICS = {TOPIC_STATE: True, TOPIC_COMMAND: True, TOPIC_OUTPUTS: False, TOPIC_APPLIED: False,
+              TOPIC_DIAGNOSTICS: False}
+
+
+@lru_cache(maxsize=64)
+def _raw_topic(topic: str) -> str | None:
+    """The graph's name of ``topic`` when it is served as it is (``RAW_TOPICS``), else None."""
+    return next((k for k in RAW_TOPICS if topic == k or topic.lstrip("/") == k or topic.endswith("/" + k)), None)
+
+
+@lru_cache(maxsize=16)
+def _ros_schema(msgtype: str) -> tuple[str, bytes]:
+    """A message type's ``ros2msg`` definition (its dependencies appended, as rosbag2 writes it)."""
+    from rosbags.typesys import Stores, get_typestore
+
+    text, _ = get_typestore(Stores.ROS2_JAZZY).generate_msgdef(msgtype, ros_version=2)
+    return msgtype, text.encode()
+
+
 @lru_cache(maxsize=64)
 def _served_topic(topic: str) -> str | None:
     """The graph's relative name of ``topic`` (relative, or as a bag names it: ``/fl/iwm/outputs``)
@@ -227,15 +253,20 @@ class LiveView:
         self.refused = 0  # messages that would not decode (counted, never raised into the recorder)
         self._layouts: dict[str, JointStateWire | None] = {}  # per stream, learnt from its first message
         self._batch_layouts: dict[str, TrajectoryWire | None] = {}
+        self._foxglove = foxglove
+        self._raw_channels: dict[str, Any] = {}  # full topic name -> its CDR channel, made at its first message
+        self._raw_next_ns: dict[str, int] = {}
 
     @property
     def port(self) -> int:
         return int(self._server.port)
 
-    def offer(self, topic: str, data: bytes, msgtype: str | None = None) -> None:
+    def offer(self, topic: str, data: bytes, msgtype: str | None = None, full_name: str | None = None) -> None:
         """A raw CDR message of the graph's ``topic`` (relative, or as a bag names it:
         ``/fl/iwm/outputs``) of type ``msgtype`` (default the graph's: ``ALL_TOPICS``); each
-        step it holds served when its sim stamp is due."""
+        step it holds served when its sim stamp is due, and the message itself on its ROS
+        channel (``full_name``: the topic's full name, default ``topic``)."""
+        self._offer_raw(topic, full_name or topic, data, msgtype)
         relative = _served_topic(topic)
         if relative is None:
             return
@@ -253,6 +284,27 @@ class LiveView:
                     self._next_ns[relative] = stamp - stamp % self._period_ns + self._period_ns
                     target = CAR_CHANNELS[channel] if _is_car(fields) else channel
                     self._channels[target].log({"t_s": stamp * 1e-9, **convert(fields)})
+        except (KeyError, IndexError, ValueError, TypeError, AttributeError):
+            self.refused += 1
+
+    def _offer_raw(self, topic: str, name: str, data: bytes, msgtype: str | None) -> None:
+        """The message as it is, on its ROS channel (made at its first message)."""
+        key = _raw_topic(topic)
+        if key is None:
+            return
+        try:
+            if RAW_TOPICS[key]:  # 1 kHz: served at ``rate`` by its sim stamp
+                stamp = stamp_ns(data)
+                if stamp < self._raw_next_ns.get(name, 0):
+                    return
+                self._raw_next_ns[name] = stamp - stamp % self._period_ns + self._period_ns
+            channel = self._raw_channels.get(name)
+            if channel is None:
+                schema_name, definition = _ros_schema(msgtype or ALL_TOPICS[key])
+                channel = self._raw_channels[name] = self._foxglove.Channel(
+                    name if name.startswith("/") else f"/{name}", message_encoding="cdr", context=self._context,
+                    schema=self._foxglove.Schema(name=schema_name, encoding="ros2msg", data=definition))
+            channel.log(data)
         except (KeyError, IndexError, ValueError, TypeError, AttributeError):
             self.refused += 1
 

@@ -390,7 +390,7 @@ class RecorderNode(Node):
                 return
             self.counts[topic] += 1
             if self.live is not None:
-                self.live.offer(relative, data)
+                self.live.offer(relative, data, full_name=topic)
         return write
 
     def _log_time(self, received_ns: int) -> int:
