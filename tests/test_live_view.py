@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+import pytest
 from rclpy.parameter import Parameter
 
 from iwm_plant.live_view import CAR_CHANNELS, CHANNELS, channel_fields
@@ -36,9 +37,11 @@ def test_the_shipped_layouts_plot_only_what_the_live_view_serves() -> None:
     assert {f for f in served if not f.endswith(".t_s") and f.split(".")[0] in car_channels} <= car
 
 
-def test_a_foxglove_client_sees_the_channels_and_receives_the_run(context: Any, tmp_path: Path) -> None:
+@pytest.mark.parametrize("subprotocol", ["foxglove.sdk.v1", "foxglove.websocket.v1"])
+def test_a_foxglove_client_sees_the_channels_and_receives_the_run(context: Any, tmp_path: Path,
+                                                                  subprotocol: str) -> None:
     port = free_port()
-    client = Client(port)
+    client = Client(port, subprotocol=subprotocol)  # the SDK's name, and the older clients' (Lichtblick)
     client.start()
     _record(context, tmp_path / "live", "hybrid", recorder_params=(Parameter("foxglove", value=port),))
     client.stop.set()  # the run is over (the recorder closed: the server is gone)

@@ -18,6 +18,7 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>  <!-- replay: the player services -->
+  <exec_depend>python3-websockets</exec_depend>  <!-- foxglove_relay: both subprotocols on one port -->
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 

@@ -2,7 +2,9 @@
 Foxglove's websocket protocol with ``foxglove-sdk``, as named series with their units.
 
 Open Foxglove, connect to ``ws://localhost:PORT`` ("Foxglove WebSocket"), and import the
-layout ``share/iwm_plant/config/foxglove_layout.json``: it plots every series below.
+layout ``share/iwm_plant/config/foxglove_layout.json``: it plots every series below. A client
+of either of the protocol's names connects (``foxglove.sdk.v1``, what the SDK serves, and
+``foxglove.websocket.v1``, older Foxglove and Lichtblick): ``foxglove_relay``.
 
 What is served (JSON channels; ``t_s`` is the sim time of the step, s):
 
@@ -239,12 +241,19 @@ class LiveView:
 
         self._context = foxglove.Context()
         before = set(thread_ids())
-        try:
-            self._server = foxglove.start_server(name=name, host=host, port=port, context=self._context,
+        try:  # the SDK's server on a loopback port of its own; clients connect through the relay
+            self._server = foxglove.start_server(name=name, host="127.0.0.1", port=0, context=self._context,
                                                  server_listener=Listener())
-        except (OSError, RuntimeError) as exc:  # e.g. the port taken: foxglove raises RuntimeError
+        except (OSError, RuntimeError) as exc:
+            raise ConfigError(f"foxglove = {port}: no live view ({exc})") from None
+        from .foxglove_relay import FoxgloveRelay
+
+        try:  # both of the protocol's names on the user's port (foxglove.sdk.v1, foxglove.websocket.v1)
+            self._relay = FoxgloveRelay(host, port, int(self._server.port))
+        except (OSError, RuntimeError) as exc:  # e.g. the port taken
+            self._server.stop()
             raise ConfigError(f"foxglove = {port}: no live view on {host}:{port} ({exc})") from None
-        # the server's worker threads: to be left at normal scheduling (apply_process_settings)
+        # the server's and the relay's threads: to be left at normal scheduling (apply_process_settings)
         self.threads = frozenset(set(thread_ids()) - before)
         self._channels = {channel: foxglove.Channel(channel, schema=_schema(channel), message_encoding="json",
                                                     context=self._context) for channel in CHANNELS}
@@ -259,7 +268,8 @@ class LiveView:
 
     @property
     def port(self) -> int:
-        return int(self._server.port)
+        """Where clients connect (the relay's port)."""
+        return int(self._relay.port)
 
     def offer(self, topic: str, data: bytes, msgtype: str | None = None, full_name: str | None = None) -> None:
         """A raw CDR message of the graph's ``topic`` (relative, or as a bag names it:
@@ -337,4 +347,5 @@ class LiveView:
         were lost now and then (99 of 100 in a CI run)."""
         if self.subscribed.is_set():
             time.sleep(drain_s)
+        self._relay.close()
         self._server.stop()
