@@ -628,3 +628,24 @@ def test_replay_pauses_steps_and_resumes_over_its_services(context: Context, hyb
         client_node.destroy_node()
         executor.shutdown()
         client_executor.shutdown()
+
+
+def test_a_bag_whose_metadata_lies_is_not_complete(hybrid_bag: Path, tmp_path: Path) -> None:
+    import shutil
+
+    assert score_bag(hybrid_bag).complete
+    meta = (hybrid_bag / "metadata.yaml").read_text()
+    cases = {
+        "version": (meta.replace("  version: 9", "  version: 999"), "version 999"),
+        "counts": (meta.replace("  message_count: ", "  message_count: 1", 1), "message_count [1"),
+        "type": (meta.replace("type: trajectory_msgs/msg/JointTrajectory", "type: trajectory_msgs/msg/JointTrajectorz"),
+                 "'trajectory_msgs/msg/JointTrajectorz', the graph's is"),
+    }
+    for name, (text, said) in cases.items():
+        assert text != meta, name
+        bag = tmp_path / name
+        shutil.copytree(hybrid_bag, bag)
+        (bag / "metadata.yaml").write_text(text)
+        scored = score_bag(bag)
+        assert not scored.complete, name
+        assert said in scored.missing["metadata.yaml"], (name, scored.missing)

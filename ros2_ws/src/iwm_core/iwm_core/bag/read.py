@@ -26,6 +26,7 @@ from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
 
 from iwm_core.bag.cdr import frame_id_of, stamp_ns
+from iwm_core.bag.metadata_check import metadata_problems
 from iwm_core.errors import ConfigError
 from iwm_core.graph import (
     ALL_TOPICS,
@@ -419,6 +420,10 @@ def read_bag(path: Path, namespace: str | None = None, topics: Mapping[str, str]
                                        gathered.arrivals.get(outputs_topic, []))
     run.missing = _missing(run, {topic: np.array(sorted(stamp for stamp, _ in pairs), dtype=np.int64)
                                  for topic, pairs in gathered.arrivals.items()}, sent)
+    if run.file_complete:  # a cut file's counts differ from any index: the reader says the cut already
+        lies = metadata_problems(path, run.messages, {t: c[0] for t, c in bag_channels(path).items()})
+        if lies:
+            run.missing["metadata.yaml"] = "; ".join(lies)
     _set_commands(run, gathered.commands)
     return run
 
