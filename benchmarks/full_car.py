@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import time
+
 import numpy as np
 
 from iwm_core import paper
@@ -69,9 +70,11 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|")
     body = [f"{m}_acc" for m in BODY_MODES] + ["seat_acc"]
     for law in ("passive", *args.laws):
-        vals = " | ".join(
-            f"{rms[law][b]:.4f}" + ("" if law == "passive" else f" ({100 * (1 - rms[law][b] / rms['passive'][b]):+.1f} %)")
-            for b in body)
+        def cell(b: str, law: str = law) -> str:
+            return f"{rms[law][b]:.4f}" + (
+                "" if law == "passive" else f" ({100 * (1 - rms[law][b] / rms['passive'][b]):+.1f} %)")
+
+        vals = " | ".join(cell(b) for b in body)
         a_v = seat[law]["a_v"]
         imp = "" if law == "passive" else f"{100 * (1 - a_v / seat['passive']['a_v']):+.1f}"
         print(f"| {law} | {vals} | {a_v:.4f} | {seat[law]['vdv']:.3f} | {comfort_class(a_v)} | {imp} |")

@@ -106,7 +106,7 @@ def test_a_bag_says_what_was_run_and_what_the_dampers_did(hybrid_bag: Path) -> N
     assert {"/iwm_plant", "/iwm_controller", "/iwm_road", "/iwm_recorder"} <= set(run.configurations)
     assert run.configuration("iwm_road")["road"] == "C" and run.configuration("iwm_road")["seed"] == "3"
     assert run.configuration("iwm_controller")["law.in_force"] == "hybrid"
-    assert float(run.configuration("iwm_plant")["design.k_s"]) == 24000.0  # Table 1 (no params_file)
+    assert float(run.configuration("iwm_plant")["design.k_s"]) == 23192.0  # the default design, Table 3
     # the plant's per-step record: coefficients in their ranges, forces = clip(c v, f_max)
     assert run.dampers == ("suspension", "absorber") and run.coefficients.shape == (1000, 2)
     limits = node_plant_config("dva", "", 60.0, True).damper_limits

@@ -45,7 +45,7 @@ def test_a_segment_duration_off_the_step_grid_is_rounded_to_whole_steps() -> Non
 def test_table_output_and_params_override(tmp_path: Path) -> None:
     params = tmp_path / "table3.yaml"
     params.write_text("k_s: 23192.0\nc_s: 1680.0\nk_d: 43179.0\nc_d: 1440.0\n")
-    base = json.loads(_run("--road", "C", "--json").stdout)
+    base = json.loads(_run("--road", "C", "--json", "--design", "table1").stdout)  # the paper's Table 1
     tuned = json.loads(_run("--road", "C", "--json", "--params", str(params)).stdout)
     assert tuned["parameters"]["k_s"] == 23192.0
     params.write_text("k_t: 2.2e5\n")  # YAML 1.1 reads this as a string; it is a number

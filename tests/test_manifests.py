@@ -15,7 +15,7 @@ SRC = Path(__file__).resolve().parents[1] / "ros2_ws" / "src"
 PACKAGES = sorted(p.name for p in SRC.iterdir() if (p / "package.xml").is_file())
 # import name -> rosdep key (ROS packages are their own key)
 ROSDEP = {"numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml", "numba": "python3-numba",
-          "matplotlib": "python3-matplotlib"}
+          "matplotlib": "python3-matplotlib", "websockets": "python3-websockets"}
 PIP_NAME = {"foxglove": "foxglove-sdk"}  # import name -> PyPI name, where they differ
 
 

@@ -218,6 +218,7 @@ def test_the_design_by_name_is_the_shipped_design_file() -> None:
     by_name = node_plant_config("dva", "", 60.0, True, design="table3")
     by_file = node_plant_config("dva", str(CONFIG_DIR / "paper_table3.yaml"), 60.0, True)
     assert design_values(by_name) == design_values(by_file)
-    assert design_values(by_name) != design_values(node_plant_config("dva", "", 60.0, True))
+    assert design_values(by_name) == design_values(node_plant_config("dva", "", 60.0, True))  # the default
+    assert design_values(by_name) != design_values(node_plant_config("dva", "", 60.0, True, design="table1"))
     with pytest.raises(ConfigError, match="Table 3 optimum is of the dva model"):
         node_plant_config("traditional", "", 60.0, True, design="table3")

@@ -93,7 +93,7 @@ def _simulate_json(*args: str) -> dict:
 def test_time_domain_simulate_matches_oracle_within_5_percent(model: str) -> None:
     # 3 seeds x 400 s of C road at 60 km/h, radial force off; mean square averaged over seeds
     runs = [_simulate_json("--model", model, "--road", "C", "--duration", "400", "--seed", str(s),
-                           "--no-radial-force") for s in (1, 2, 3)]
+                           "--no-radial-force", "--design", "table1") for s in (1, 2, 3)]  # the oracle's Table 1
     keys = ("SMA", "TD", "SD", "MGD")
     measured = np.sqrt([np.mean([r[k] ** 2 for r in runs]) for k in keys])
     p = default_parameters(model)
@@ -105,7 +105,7 @@ def test_time_domain_simulate_matches_oracle_within_5_percent(model: str) -> Non
 def test_any_speed_matches_the_oracle(speed_kmh: float) -> None:
     # the road's temporal band moves with speed (0.011-2.83 cycle/m): at 120 km/h up to 94 Hz
     runs = [_simulate_json("--road", "C", "--duration", "300", "--seed", str(s), "--speed", str(speed_kmh),
-                           "--no-radial-force") for s in (4, 5)]
+                           "--no-radial-force", "--design", "table1") for s in (4, 5)]
     measured = np.sqrt([np.mean([r[k] ** 2 for r in runs]) for k in ("SMA", "TD", "SD", "MGD")])
     p = default_parameters("dva")
     np.testing.assert_allclose(measured, oracle_rms(eq20_matrices(p), "C", speed_kmh / 3.6),  # type: ignore[arg-type]

@@ -14,9 +14,22 @@ from iwm_core.physics.roads import PAPER_DRIVE, ROAD_CLASSES, DriveSegment, Road
 from iwm_core.physics.simulation import Segment, segments_for
 from iwm_core.physics.srm import SRM_OVERRIDE_KEYS, SrmParameters, load_srm_parameters
 
-__all__ = ["DEFAULT_DESIGN", "DESIGNS", "FULL_CAR", "MODELS", "NODE_MODELS",
-           "ROADS", "BuiltScenario", "Scenario", "build_scenario", "design_values", "for_law",
-           "plant_and_limits", "split_overrides"]
+__all__ = [
+    "DEFAULT_DESIGN",
+    "DESIGNS",
+    "FULL_CAR",
+    "MODELS",
+    "NODE_MODELS",
+    "ROADS",
+    "BuiltScenario",
+    "Scenario",
+    "build_scenario",
+    "default_design_values",
+    "design_values",
+    "for_law",
+    "plant_and_limits",
+    "split_overrides",
+]
 
 MODELS = ("traditional", "dva")
 FULL_CAR = "full_car"  # the whole vehicle on four dva corners (physics.car), beyond the paper
@@ -123,6 +136,24 @@ def for_law(config: PlantConfig, law: str) -> PlantConfig:
     if law == "passive":
         return config
     return replace(with_damper_limits(config), actuation=actuation_of(law))
+
+
+def default_design_values(model: str) -> dict[str, float]:
+    """The overrides of a model's default design on Table 1's values (``DEFAULT_DESIGN``).
+
+    Parameters
+    ----------
+    model : str
+        One of ``MODELS``.
+
+    Returns
+    -------
+    dict of str to float
+        The paper's Table 3 symbols for dva, nothing for the traditional model (N/m, N s/m).
+    """
+    from iwm_core import paper
+
+    return dict(paper.TABLE3) if DEFAULT_DESIGN.get(model) == "table3" else {}
 
 
 def node_plant_config(model: str, params_file: str, speed_kmh: float, radial_force: bool, dt: float = 1e-3,

@@ -28,7 +28,13 @@ from iwm_core.physics.limits import Limits, load_limits
 from iwm_core.physics.parameters import apply_overrides, default_parameters
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import drive_profiles, sample_profiles
-from iwm_core.physics.scenario import Scenario, plant_and_limits, split_overrides, with_damper_limits
+from iwm_core.physics.scenario import (
+    Scenario,
+    default_design_values,
+    plant_and_limits,
+    split_overrides,
+    with_damper_limits,
+)
 from iwm_core.physics.simulation import run_mixed, segments_for
 from iwm_core.study.engine import Engine
 from iwm_core.study.spec import Case, Group, StudySpec
@@ -79,7 +85,8 @@ def run_group(group: Group) -> list[dict[str, Any]]:
         if key not in built:
             susp, _, lim = split_overrides(case.model, dict(case.params.values))
             base = semi_active if case.semi_active else passive
-            built[key] = (replace(base, params=apply_overrides(default_parameters(case.model), susp),
+            design = {**default_design_values(case.model), **susp}  # params: null is the default design
+            built[key] = (replace(base, params=apply_overrides(default_parameters(case.model), design),
                                   speed=speeds[row]), load_limits(overrides=lim))
         config, limit = built[key]
         configs.append(config)

@@ -8,7 +8,8 @@ is their product::
     speed_kmh: [40.0, 60.0, 80.0]  # (0, 250]
     seed: {count: 8}               # a seed, a list, or {count: N[, first: S]}: S, S+1, ...
     duration: 10.0                 # s (for drive: per segment)
-    params: [null, paper_table3.yaml, {k_s: 23192.0}]   # Table 1, a design file, overrides
+    params: [null, paper_table3.yaml, {k_s: 23192.0}]   # the default design (Table 3; traditional: Table 1),
+                                                        # a design file, overrides on the default design
     controller: [passive, hybrid]  # the laws of simulate --controller
     gains: null                    # the shipped gains, a gains file, or {c_sky1: 1500.0, ...}
 
@@ -163,7 +164,7 @@ def _design(value: Any, base: Path, model: str) -> Choice:
             overrides[str(k)] = float(v)
         label = ",".join(f"{k}={v:g}" for k, v in overrides.items())
     else:
-        raise ConfigError(f"spec: params = {value!r}: must be null (Table 1), a design file or a mapping "
+        raise ConfigError(f"spec: params = {value!r}: must be null (the default design), a design file or a mapping "
                           "symbol: number")
     split_overrides(model, overrides)  # unknown symbols refused, naming the allowed ones
     return Choice(label, tuple(overrides.items()))
