@@ -62,7 +62,8 @@ def test_a_foxglove_client_sees_the_channels_and_receives_the_run(context: Any, 
     assert 10 <= len(states) <= 110, len(states)  # 1 kHz decimated to 100 Hz of sim time
     state = deserialize_message(states[-1]["cdr"], JointState)  # what a ROS panel reads: the state itself
     assert list(state.name)[:5] == ["body", "rotor", "stator", "axle", "wheel"]
-    assert client.messages.get("/iwm/outputs") and client.messages.get("/diagnostics")
+    # (the 1 Hz /diagnostics of a lockstep second may go out before the client subscribes: advertised above)
+    assert client.messages.get("/iwm/outputs")
     for topic, channel in ((t, c) for t, c in advertised.items() if t in CHANNELS):
         assert channel["encoding"] == "json"
         properties = json.loads(channel["schema"])["properties"]
