@@ -137,13 +137,14 @@ def test_log_time_is_the_recorders_clock_wall_or_sim(context: Context, hybrid_ba
     assert np.all(gap_ns <= 10_000_000 + 1), gap_ns.max()
 
 
-def _rerun(context: Context, bag: Path, out: Path, gains: dict[str, float]) -> ReplayNode:
-    """Replay ``bag``'s states into a fresh controller with ``gains``, recording into ``out``."""
+def _rerun(context: Context, bag: Path, out: Path, gains: dict[str, float], **controller_params: Any) -> ReplayNode:
+    """Replay ``bag``'s states into a fresh controller with ``gains`` (the hybrid law unless
+    ``controller_params`` say otherwise, e.g. a full car's), recording into ``out``."""
     from rclpy.experimental import EventsExecutor
 
     executor = EventsExecutor(context=context)
-    controller = ControllerNode(context=context, parameter_overrides=[
-        Parameter("controller", value="hybrid"), *(Parameter(k, value=v) for k, v in gains.items())])
+    values = {"controller": "hybrid", **controller_params, **gains}
+    controller = ControllerNode(context=context, parameter_overrides=[Parameter(k, value=v) for k, v in values.items()])
     recorder = RecorderNode(context=context, parameter_overrides=[Parameter("output", value=str(out)),
                                                                   Parameter("flush_period", value=0.05)])
     options = parse_options(["replay", str(bag), "--topics", "/iwm/state", "--answers", "/iwm/damper_command",

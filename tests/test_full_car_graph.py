@@ -12,7 +12,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from rclpy.context import Context
-from rclpy.parameter import Parameter
 
 from iwm_core.bag.read import score_bag
 from iwm_core.cli import score
@@ -75,41 +74,13 @@ def test_a_plant_of_the_car_refuses_a_road_node_of_one_wheel() -> None:
 
 def test_a_car_bags_states_replayed_into_a_fresh_car_controller_give_its_commands(context: Context,
                                                                                    tmp_path: Path) -> None:
-    from rclpy.experimental import EventsExecutor
-
-    from iwm_controller.controller_node import ControllerNode
-    from iwm_msgs_py.node.spin import StopRequest
-    from iwm_plant.recorder_node import RecorderNode
-    from iwm_plant.replay_node import ReplayNode, parse_options
-
-    from .test_bags import _commands
-    from .test_graph import spin_until
+    from .test_bags import _commands, _rerun
 
     with InProcessGraph(duration=0.5, model="full_car", controller="modal-skyhook", record=tmp_path / "run") as graph:
         assert graph.run(timeout=60.0).finished
-    executor = EventsExecutor(context=context)
-    controller = ControllerNode(context=context, parameter_overrides=[
-        Parameter("controller", value="modal-skyhook"), Parameter("model", value="full_car"),
-        Parameter("design", value="table3")])
-    recorder = RecorderNode(context=context, parameter_overrides=[Parameter("output", value=str(tmp_path / "again")),
-                                                                  Parameter("flush_period", value=0.05)])
-    replay = ReplayNode(parse_options(["replay", str(tmp_path / "run"), "--topics", "/iwm/state", "--answers",
-                                       "/iwm/damper_command", "--rate", "0", "--wait-subscribers", "2",
-                                       "--settle", "0.5"]), context=context)
-    nodes = (controller, recorder, replay)
-    for n in nodes:
-        executor.add_node(n)
-    try:
-        assert replay.wait_for_subscribers(executor)
-        replay.replay(executor, StopRequest())
-        assert replay.failed is None
-        spin_until(executor, lambda: recorder.counts["/iwm/damper_command"] >= replay.published["/iwm/state"],
-                   timeout=5.0)
-        recorder.close()
-    finally:
-        for n in nodes:
-            n.destroy_node()
-        executor.shutdown()
+    replay = _rerun(context, tmp_path / "run", tmp_path / "again", {}, controller="modal-skyhook", model="full_car",
+                    design="table3")
+    assert replay.published["/iwm/state"] == replay.answers == 500
     original, again = _commands(tmp_path / "run"), _commands(tmp_path / "again")
     assert len(original) == 500 and again == original  # eight dampers a step, bit for bit
     assert len(next(iter(again.values()))) == 8
