@@ -14,14 +14,13 @@ from typing import Any
 import numpy as np
 
 from iwm_core.bag.read import BagScore
-from iwm_core.physics.car import BODY_MODES, CORNERS
+from iwm_core.cli.car_report import BODY, BODY_UNITS, car_improvements
+from iwm_core.cli.car_report import car_lines as report_lines
+from iwm_core.physics.car import CORNERS
 from iwm_core.physics.comfort import ride_comfort
 from iwm_core.physics.models import OUTPUT_NAMES
 
 __all__ = ["car_block", "car_improvements", "car_lines"]
-
-BODY = (*(f"{m}_acc" for m in BODY_MODES), "seat_acc")
-BODY_UNITS = {"heave_acc": "m/s^2", "pitch_acc": "rad/s^2", "roll_acc": "rad/s^2", "seat_acc": "m/s^2"}
 
 
 def car_block(s: BagScore) -> dict[str, Any] | None:
@@ -38,38 +37,6 @@ def car_block(s: BagScore) -> dict[str, Any] | None:
             "comfort": comfort.as_dict() if comfort is not None else None}
 
 
-def car_improvements(reference: dict[str, Any], other: dict[str, Any]) -> dict[str, Any]:
-    """Per corner, body output and a_v: 100 (1 - other / reference), positive = better."""
-    def imp(a: float, b: float) -> float:
-        return 100.0 * (1.0 - b / a) if a else float("nan")
-
-    out: dict[str, Any] = {
-        "corners": {c: {o: imp(reference["corners"][c][o], other["corners"][c][o]) for o in OUTPUT_NAMES}
-                    for c in CORNERS},
-        "body": {b: imp(reference["body"][b], other["body"][b]) for b in BODY}}
-    if reference["comfort"] and other["comfort"]:
-        out["a_v"] = imp(reference["comfort"]["a_v"], other["comfort"]["a_v"])
-    return out
-
-
 def car_lines(d: dict[str, Any]) -> list[str]:
-    """The car's lines under its bag's header."""
-    car = d["car"]
-    lines = [f"  {'corner':<7}{'SMA m/s^2':>10}{'TD mm':>9}{'SD mm':>9}{'MGD um':>9}"]
-    for c in CORNERS:
-        r = car["corners"][c]
-        lines.append(f"  {c:<7}{r['SMA']:>10.4f}{1e3 * r['TD']:>9.3f}{1e3 * r['SD']:>9.3f}{1e6 * r['MGD']:>9.2f}")
-    b = car["body"]
-    lines.append(f"  body: heave {b['heave_acc']:.4f} m/s^2, pitch {b['pitch_acc']:.4f} rad/s^2, roll "
-                 f"{b['roll_acc']:.4f} rad/s^2; seat {b['seat_acc']:.4f} m/s^2")
-    cf = car["comfort"]
-    if cf:
-        w = cf["weighted_rms"]
-        lines.append(f"  ISO 2631-1 seat: Wk vertical {w['vertical']:.4f} m/s^2, We roll {w['roll']:.4f} and pitch "
-                     f"{w['pitch']:.4f} rad/s^2; a_v {cf['a_v']:.4f} m/s^2 ({cf['comfort']}); VDV vertical "
-                     f"{cf['vdv']['vertical']:.3f} m/s^1.75")
-    if "car_improvement_percent" in d:
-        imp = d["car_improvement_percent"]
-        lines.append("  against the first bag: " + ", ".join(f"{k} {v:+.1f} %" for k, v in imp["body"].items())
-                     + (f", a_v {imp['a_v']:+.1f} %" if "a_v" in imp else "") + " (positive = better)")
-    return lines
+    """The car's lines under its bag's header (``car_report.car_lines``)."""
+    return report_lines(d["car"], d.get("car_improvement_percent"), "the first bag")

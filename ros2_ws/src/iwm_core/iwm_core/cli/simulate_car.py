@@ -14,12 +14,13 @@ from dataclasses import asdict, replace
 from typing import Any
 
 from iwm_core import paper
+from iwm_core.cli.car_report import BODY, car_improvements, car_lines
 from iwm_core.cli.common import jsonable
 from iwm_core.control.car_modal import CAR_LAWS, MODAL_GAIN_NAMES, modal_gains
 from iwm_core.control.gains import default_gains_file, load_gains
 from iwm_core.control.law_ids import GAIN_NAMES
 from iwm_core.errors import ConfigError, SimulationError
-from iwm_core.physics.car import BODY_MODES, CORNERS, CarGeometry
+from iwm_core.physics.car import CORNERS, CarGeometry
 from iwm_core.physics.car_simulation import CarConfig, CarRunResult, run_car
 from iwm_core.physics.models import OUTPUT_NAMES
 from iwm_core.physics.parameters import read_flat_overrides
@@ -48,18 +49,9 @@ def _config(args: argparse.Namespace) -> tuple[CarConfig, Scenario]:
     return CarConfig.uniform(CarGeometry.from_mapping(car_keys), corner), scenario
 
 
-def _block(result: CarRunResult, base: CarRunResult | None) -> dict[str, Any]:
-    corners = {c: {o: result.rms(f"{c}.{o}") for o in OUTPUT_NAMES} for c in CORNERS}
-    body = {f"{m}_acc": result.rms(f"{m}_acc") for m in BODY_MODES}
-    body["seat_acc"] = result.rms("seat_acc")
-    out: dict[str, Any] = {"corners": corners, "body": body, "comfort": result.comfort().as_dict()}
-    if base is not None:
-        out["improvement_percent"] = {
-            "corners": {c: {o: 100 * (1 - corners[c][o] / base.rms(f"{c}.{o}")) for o in OUTPUT_NAMES}
-                        for c in CORNERS},
-            "body": {k: 100 * (1 - v / base.rms(k)) for k, v in body.items()},
-            "a_v": 100 * (1 - out["comfort"]["a_v"] / base.comfort().a_v)}
-    return out
+def _block(result: CarRunResult) -> dict[str, Any]:
+    return {"corners": {c: {o: result.rms(f"{c}.{o}") for o in OUTPUT_NAMES} for c in CORNERS},
+            "body": {b: result.rms(b) for b in BODY}, "comfort": result.comfort().as_dict()}
 
 
 def _table(data: dict[str, Any]) -> str:
@@ -70,24 +62,7 @@ def _table(data: dict[str, Any]) -> str:
                                               if "controlled" in data else [])
     for label, block in runs:
         lines.append(f"{label}:")
-        lines.append(f"  {'corner':<8}{'SMA m/s^2':>11}{'TD mm':>9}{'SD mm':>9}{'MGD um':>9}")
-        for c in CORNERS:
-            r = block["corners"][c]
-            imp = block.get("improvement_percent", {}).get("corners", {}).get(c)
-            tail = "" if imp is None else "   " + " ".join(f"{imp[o]:+.1f}%" for o in OUTPUT_NAMES)
-            lines.append(f"  {c:<8}{r['SMA']:>11.4f}{1e3 * r['TD']:>9.3f}{1e3 * r['SD']:>9.3f}"
-                         f"{1e6 * r['MGD']:>9.2f}{tail}")
-        b, cf = block["body"], block["comfort"]
-        lines.append(f"  body: heave {b['heave_acc']:.4f} m/s^2, pitch {b['pitch_acc']:.4f} rad/s^2, roll "
-                     f"{b['roll_acc']:.4f} rad/s^2; seat {b['seat_acc']:.4f} m/s^2")
-        w = cf["weighted_rms"]
-        lines.append(f"  ISO 2631-1 seat: Wk vertical {w['vertical']:.4f} m/s^2, We roll {w['roll']:.4f} and pitch "
-                     f"{w['pitch']:.4f} rad/s^2; a_v {cf['a_v']:.4f} m/s^2 ({cf['comfort']}); VDV vertical "
-                     f"{cf['vdv']['vertical']:.3f} m/s^1.75")
-        if "improvement_percent" in block:
-            imp = block["improvement_percent"]
-            lines.append("  against passive: " + ", ".join(f"{k} {v:+.1f} %" for k, v in imp["body"].items())
-                         + f", a_v {imp['a_v']:+.1f} % (positive = better)")
+        lines += car_lines(block, block.get("improvement_percent"))
     return "\n".join(lines)
 
 
@@ -113,11 +88,12 @@ def run_full_car(args: argparse.Namespace) -> int:
         "model": "full_car", "corner_model": scenario.model, "road": scenario.road, "speed_kmh": scenario.speed_kmh,
         "seed": scenario.seed, "dt_s": scenario.dt, "radial_force": scenario.radial_force,
         "design": args.design + (f" + {args.params}" if args.params else ""), "controller": args.controller,
-        "geometry": asdict(geometry), "units": UNITS, "passive": _block(base, None)}
+        "geometry": asdict(geometry), "units": UNITS, "passive": _block(base)}
     results = [base]
     if args.controller != "passive":
         controlled = run_car(car, tracks, scenario.total_duration, segments, args.controller, gains)
-        data["controlled"] = _block(controlled, base)
+        data["controlled"] = _block(controlled)
+        data["controlled"]["improvement_percent"] = car_improvements(data["passive"], data["controlled"])
         data["gains"] = dict(zip(GAIN_NAMES, gains))
         if args.controller == "modal-skyhook":
             data["gains"] |= dict(zip(MODAL_GAIN_NAMES, modal_gains(gains[2], geometry.corner_positions())))
