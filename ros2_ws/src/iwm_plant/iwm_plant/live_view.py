@@ -68,24 +68,32 @@ DAMPERS = ("suspension", "absorber")  # the DVA's; a traditional model serves th
 CAR_DAMPERS = tuple(f"{c}_{d}" for c in CORNERS for d in DAMPERS)  # a full car's, as fields name them
 # output -> the field serving it, in the unit the plots draw it in (models.OUTPUT_DISPLAY)
 _OUTPUT_FIELDS = {"SMA": "SMA_m_s2", "TD": "TD_mm", "SD": "SD_mm", "MGD": "MGD_um"}
+
+
+def _dampers_fields(dampers: tuple[str, ...]) -> dict[str, tuple[str, str]]:
+    """The applied dampers' channel of a model's dampers: coefficients, forces, the step's timing."""
+    return {"t_s": ("s", "sim time of the step"),
+            **{f"c_{d}_Ns_m": ("N s/m", f"{d} damper: coefficient applied") for d in dampers},
+            **{f"F_{d}_N": ("N", f"{d} damper: force") for d in dampers},
+            "command_age_steps": ("steps", "age of the command applied (1: the answer to the state before)"),
+            "fail_safe": ("1/0", "the passive coefficients replaced the command"),
+            "lateness_ms": ("ms", "the loop's start past the step's deadline")}
+
+
+def _command_fields(dampers: tuple[str, ...]) -> dict[str, tuple[str, str]]:
+    """The commands' channel of a model's dampers."""
+    return {"t_s": ("s", "sim time of the state answered"),
+            **{f"c_{d}_Ns_m": ("N s/m", f"{d} damper: coefficient commanded") for d in dampers}}
+
+
 # channel -> {field: (unit, meaning)}; the layout file plots "<channel>.<field>"
 CHANNELS: dict[str, dict[str, tuple[str, str]]] = {
     "/iwm/live/outputs": {
         "t_s": ("s", "sim time of the step"),
         **{_OUTPUT_FIELDS[k]: (unit, long) for k, (long, _, unit) in OUTPUT_DISPLAY.items()},
     },
-    "/iwm/live/dampers": {
-        "t_s": ("s", "sim time of the step"),
-        **{f"c_{d}_Ns_m": ("N s/m", f"{d} damper: coefficient applied") for d in DAMPERS},
-        **{f"F_{d}_N": ("N", f"{d} damper: force") for d in DAMPERS},
-        "command_age_steps": ("steps", "age of the command applied (1: the answer to the state before)"),
-        "fail_safe": ("1/0", "the passive coefficients replaced the command"),
-        "lateness_ms": ("ms", "the loop's start past the step's deadline"),
-    },
-    "/iwm/live/command": {
-        "t_s": ("s", "sim time of the state answered"),
-        **{f"c_{d}_Ns_m": ("N s/m", f"{d} damper: coefficient commanded") for d in DAMPERS},
-    },
+    "/iwm/live/dampers": _dampers_fields(DAMPERS),
+    "/iwm/live/command": _command_fields(DAMPERS),
     "/iwm/live/car": {
         "t_s": ("s", "sim time of the step"),
         **{f"{c}_{_OUTPUT_FIELDS[k]}": (unit, f"{c} corner: {long}") for c in CORNERS
@@ -94,18 +102,8 @@ CHANNELS: dict[str, dict[str, tuple[str, str]]] = {
                                                               f"the body's {m} acceleration") for m in BODY_MODES},
         "seat_acc_m_s2": ("m/s²", "the driver's seat's vertical acceleration"),
     },
-    "/iwm/live/car_dampers": {
-        "t_s": ("s", "sim time of the step"),
-        **{f"c_{d}_Ns_m": ("N s/m", f"{d} damper: coefficient applied") for d in CAR_DAMPERS},
-        **{f"F_{d}_N": ("N", f"{d} damper: force") for d in CAR_DAMPERS},
-        "command_age_steps": ("steps", "age of the command applied (1: the answer to the state before)"),
-        "fail_safe": ("1/0", "the passive coefficients replaced the command"),
-        "lateness_ms": ("ms", "the loop's start past the step's deadline"),
-    },
-    "/iwm/live/car_command": {
-        "t_s": ("s", "sim time of the state answered"),
-        **{f"c_{d}_Ns_m": ("N s/m", f"{d} damper: coefficient commanded") for d in CAR_DAMPERS},
-    },
+    "/iwm/live/car_dampers": _dampers_fields(CAR_DAMPERS),
+    "/iwm/live/car_command": _command_fields(CAR_DAMPERS),
 }
 # a full car's streams go to channels of their own (their fields are the car's)
 CAR_CHANNELS = {"/iwm/live/outputs": "/iwm/live/car", "/iwm/live/dampers": "/iwm/live/car_dampers",
