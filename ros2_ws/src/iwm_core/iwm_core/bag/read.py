@@ -383,6 +383,7 @@ def read_bag(path: Path, namespace: str | None = None, topics: Mapping[str, str]
     run, gathered = BagRun(path), _Gathered()
     given = _renames(topics or {}, namespace)
     renames = dict(given)  # name in the bag -> the graph's name (graph.graph_name)
+    types: dict[str, str] = {}  # each topic's type in the file's schemas, as read
     for item in iter_messages(path):
         if isinstance(item, str):
             run.file_complete, run.damage = False, item
@@ -397,6 +398,7 @@ def read_bag(path: Path, namespace: str | None = None, topics: Mapping[str, str]
             continue
         topic, msgtype, record = item
         run.messages[topic] = run.messages.get(topic, 0) + 1
+        types.setdefault(topic, msgtype)
         _take(run, gathered, typestore, namespace, renames.get(topic, topic), msgtype, record)
     run.log_span_ns = (gathered.first_log or 0, gathered.last_log or 0)
     outputs_topic = graph_topic(gathered.outputs, OUTPUTS_TOPIC, namespace, path)
@@ -421,7 +423,7 @@ def read_bag(path: Path, namespace: str | None = None, topics: Mapping[str, str]
     run.missing = _missing(run, {topic: np.array(sorted(stamp for stamp, _ in pairs), dtype=np.int64)
                                  for topic, pairs in gathered.arrivals.items()}, sent)
     if run.file_complete:  # a cut file's counts differ from any index: the reader says the cut already
-        lies = metadata_problems(path, run.messages, {t: c[0] for t, c in bag_channels(path).items()})
+        lies = metadata_problems(path, run.messages, types)
         if lies:
             run.missing["metadata.yaml"] = "; ".join(lies)
     _set_commands(run, gathered.commands)

@@ -21,7 +21,7 @@ from numba import njit
 
 from iwm_core.control.car_laws import modal_suspension
 from iwm_core.control.car_modal import MODAL_SKYHOOK
-from iwm_core.control.law_ids import HYBRID, PASSIVE
+from iwm_core.control.law_ids import PASSIVE
 from iwm_core.control.laws import command_block
 from iwm_core.physics.kernel import GAP_CLOSED, NOT_FINITE, OK
 
@@ -48,13 +48,15 @@ class CarPhysics(NamedTuple):
 
 
 class CarControl(NamedTuple):
-    """The law of every corner: one law id, each corner's gains (corners, g) (``GAIN_NAMES``,
-    then for the modal skyhook its heave, pitch and roll gains), the corners' passive
+    """The law of every corner: one law id, the quarter law each corner runs (``lanes``: the
+    law's, the hybrid's for the modal skyhook, made once, not each step), each corner's gains
+    (corners, g) (``GAIN_NAMES``, then for the modal skyhook its heave, pitch and roll gains), the corners' passive
     coefficients and ranges (corners, dampers per corner), their views (corners, m, n),
     dampers (corners, dampers per corner) and roads (corners,), the corner model's ``idx``
     and the modal law's distribution (corners, 3) from body forces to suspension forces."""
 
     law: int
+    lanes: np.ndarray  # (corners,) int64
     gains: np.ndarray
     passive: np.ndarray
     c_min: np.ndarray
@@ -194,8 +196,7 @@ def car_commands(c, x, v, z0, coeff, push, scratch_x, scratch_v, scratch_z, corn
             scratch_x[i, k] = px
             scratch_v[i, k] = pv
         scratch_z[k] = z0[c.roads[k]]
-    laws = np.full(corners, HYBRID if c.law == MODAL_SKYHOOK else c.law, np.int64)
-    command_block(laws, c.gains, 0, scratch_x, scratch_v, scratch_z, c.idx, c.passive, c.c_min, c.c_max, ff,
+    command_block(c.lanes, c.gains, 0, scratch_x, scratch_v, scratch_z, c.idx, c.passive, c.c_min, c.c_max, ff,
                   corner_c, corner_u, corners)
     if c.law == MODAL_SKYHOOK:
         modal_suspension(c.gains, c.distribution, v, scratch_v, c.idx, c.c_min, c.c_max, corner_c)

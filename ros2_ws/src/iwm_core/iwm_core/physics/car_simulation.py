@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from iwm_core.control.car_modal import CAR_LAWS, MODAL_SKYHOOK, modal_distribution, modal_gains
-from iwm_core.control.law_ids import FORCE_LAWS, GAIN_NAMES, LAW_IDS, PASSIVE
+from iwm_core.control.law_ids import FORCE_LAWS, GAIN_NAMES, HYBRID, LAW_IDS, PASSIVE
 from iwm_core.errors import ConfigError
 from iwm_core.lazy import lazy_module
 from iwm_core.physics.car import BODY_MODES, CORNERS, CarGeometry, Mechanism, full_car_mechanism
@@ -182,8 +182,9 @@ def car_control(config: CarConfig, law: str, gains: Sequence[float] = (),
         positions = config.geometry.corner_positions()
         vector[len(GAIN_NAMES):] = body_gains if body_gains is not None else modal_gains(gains[2], positions)
     corners = len(CORNERS)
+    lanes = np.full(corners, HYBRID if law_id == MODAL_SKYHOOK else law_id, np.int64)
     return car_kernel.CarControl(
-        law_id, np.tile(vector, (corners, 1)), np.stack([a.passive for a in arrays]),
+        law_id, lanes, np.tile(vector, (corners, 1)), np.stack([a.passive for a in arrays]),
         np.stack([a.c_min for a in arrays]), np.stack([a.c_max for a in arrays]), mech.corner_views,
         mech.corner_dampers, mech.corner_road, arrays[0].idx,
         modal_distribution(config.geometry.corner_positions()))
