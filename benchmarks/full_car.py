@@ -19,11 +19,11 @@ import numpy as np
 from iwm_core import paper
 from iwm_core.control.gains import load_gains
 from iwm_core.physics.car import BODY_MODES, CORNERS, CarGeometry
-from iwm_core.physics.car_simulation import CarConfig, car_output_names, run_car
 from iwm_core.physics.comfort import SEAT_AXES, comfort_class
 from iwm_core.physics.models import OUTPUT_NAMES
-from iwm_core.physics.scenario import Scenario, for_law, plant_and_limits
 from iwm_core.physics.tracks import track_pair
+from iwm_core.sim.car_simulation import CarConfig, car_output_names, run_car
+from iwm_core.sim.scenario import Scenario, for_law, plant_and_limits
 
 
 def main() -> None:

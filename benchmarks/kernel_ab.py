@@ -25,13 +25,13 @@ import numpy as np
 
 from iwm_core import paper
 from iwm_core.control.gains import default_gains_file, load_gains, make_control
-from iwm_core.physics import kernel as new_kernel
 from iwm_core.physics.parameters import apply_overrides, default_parameters
 from iwm_core.physics.plant import KernelArrays, PlantConfig
 from iwm_core.physics.roads import iso8608_profile
-from iwm_core.physics.scenario import for_law
-from iwm_core.physics.simulation import _batch_physics, _stack
 from iwm_core.physics.srm import load_srm_parameters
+from iwm_core.sim import batch_kernel as new_kernel
+from iwm_core.sim.scenario import for_law
+from iwm_core.sim.simulation import _batch_physics, _stack
 
 TOP = Path(__file__).resolve().parents[1]
 CORE = "ros2_ws/src/iwm_core/iwm_core"

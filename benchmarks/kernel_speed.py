@@ -26,8 +26,8 @@ from iwm_core.physics.indices import ROTOR, STATOR
 from iwm_core.physics.parameters import default_parameters
 from iwm_core.physics.plant import KernelArrays, PlantConfig
 from iwm_core.physics.roads import PAPER_DRIVE, drive_profile
-from iwm_core.physics.simulation import run, run_batch, segments_for
 from iwm_core.physics.srm import load_srm_parameters
+from iwm_core.sim.simulation import run, run_batch, segments_for
 
 SPEED = 60 / 3.6
 DURATION = 30.0

@@ -20,9 +20,9 @@ from iwm_core import paper
 from iwm_core.physics.parameters import apply_overrides, default_parameters
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import PAPER_DRIVE, drive_profile
-from iwm_core.physics.simulation import run_batch, segments_for
 from iwm_core.physics.spectral import stationary_rms
 from iwm_core.physics.srm import load_srm_parameters
+from iwm_core.sim.simulation import run_batch, segments_for
 
 SPEED = 60 / 3.6
 KEYS = paper.OUTPUTS

@@ -46,7 +46,7 @@ import numpy as np
 
 from iwm_core.bag.read import score_bag
 from iwm_core.bag.timing import bag_timing
-from iwm_core.control.tuning import rule_score
+from iwm_core.optimize.tuning import rule_score
 from iwm_msgs_py.node.environment import graph_environment
 
 sys.path.insert(0, str(Path(__file__).parent))

@@ -29,8 +29,8 @@ import numpy as np
 from iwm_core.optimize.cuckoo import CuckooSettings, cuckoo_search
 from iwm_core.optimize.matching import MatchingProblem
 from iwm_core.physics.parameters import default_parameters
-from iwm_core.physics.simulation import run_batch
 from iwm_core.physics.srm import load_srm_parameters
+from iwm_core.sim.simulation import run_batch
 from iwm_core.study.batches import EngineBatches
 from iwm_core.study.engine import Engine
 from iwm_core.study.runs import batches, run_group

@@ -4,7 +4,7 @@
 
 Two studies, in process (``sweep``'s serial engine), each timed whole (spec to rows, roads
 generated, the improvement over passive computed) and its kernel calls timed inside it
-(``kernel.run_batch``, wrapped): the ratio says what the work around the kernel costs.
+(``batch_kernel.run_batch``, wrapped): the ratio says what the work around the kernel costs.
 - seeds: ``--seeds`` seeds x ``--duration`` s of hybrid control on the C road at 60 km/h,
   each with its passive reference (2 x seeds runs);
 - mixed: roads B-F x speeds 40, 60, 80, 100 km/h x ``--mixed-seeds`` seeds x passive and
@@ -22,17 +22,17 @@ import argparse
 import time
 from typing import Any
 
-from iwm_core.physics import simulation
+from iwm_core.sim import simulation
 from iwm_core.study.engine import Engine
 from iwm_core.study.runs import run_study
 from iwm_core.study.spec import parse_spec
 
 
 class KernelClock:
-    """``kernel.run_batch`` wrapped: the seconds and candidate-steps of its calls."""
+    """``batch_kernel.run_batch`` wrapped: the seconds and candidate-steps of its calls."""
 
     def __init__(self) -> None:
-        self.inner = simulation.kernel.run_batch
+        self.inner = simulation.batch_kernel.run_batch
         self.seconds = 0.0
         self.cand_steps = 0
 
@@ -45,14 +45,14 @@ class KernelClock:
 
 def timed_study(spec: dict[str, Any]) -> tuple[int, float, KernelClock]:
     clock = KernelClock()
-    simulation.kernel.run_batch = clock  # type: ignore[misc]
+    simulation.batch_kernel.run_batch = clock  # type: ignore[misc]
     try:
         with Engine("none", quiet=True) as engine:
             start = time.perf_counter()
             rows = run_study(parse_spec(spec), engine)
             wall = time.perf_counter() - start
     finally:
-        simulation.kernel.run_batch = clock.inner  # type: ignore[misc]
+        simulation.batch_kernel.run_batch = clock.inner  # type: ignore[misc]
     return len(rows), wall, clock
 
 

@@ -7,7 +7,7 @@ import pytest
 
 from iwm_core import paper
 from iwm_core.control.bounds import active_model, closest_to, refine_closest, sweep_active
-from iwm_core.control.tuning import PAPER_TARGET, rule_score
+from iwm_core.optimize.tuning import PAPER_TARGET, rule_score
 from iwm_core.physics.parameters import DvaParameters, apply_overrides
 from iwm_core.physics.spectral import stationary_rms
 from iwm_core.physics.srm import SrmParameters

@@ -26,7 +26,7 @@ from iwm_core.control.gains import load_gains, make_control
 from iwm_core.control.laws import command_coefficients
 from iwm_core.errors import ConfigError
 from iwm_core.physics.plant import KernelArrays
-from iwm_core.physics.scenario import node_plant_config
+from iwm_core.sim.scenario import node_plant_config
 from iwm_msgs_py.node.environment import graph_environment
 from iwm_msgs_py.node.spin import StopRequest
 from iwm_plant.recorder_node import RecorderNode

@@ -17,9 +17,9 @@ from iwm_core.control.gains import load_gains, make_control
 from iwm_core.physics.parameters import DvaParameters
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import iso8608_profile
-from iwm_core.physics.scenario import for_law
-from iwm_core.physics.simulation import run
 from iwm_core.physics.srm import SrmParameters
+from iwm_core.sim.scenario import for_law
+from iwm_core.sim.simulation import run
 
 from .conftest import SPEED
 

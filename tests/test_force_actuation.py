@@ -15,12 +15,13 @@ import numpy as np
 import pytest
 
 from iwm_core.control.law_ids import FORCE, HYBRID, HYBRID_IDEAL, SEMI_ACTIVE, actuation_of
+from iwm_core.control.spec import Control
 from iwm_core.errors import ConfigError
 from iwm_core.physics.parameters import DvaParameters
 from iwm_core.physics.plant import Plant, PlantConfig
 from iwm_core.physics.roads import iso8608_profile
-from iwm_core.physics.scenario import for_law
-from iwm_core.physics.simulation import Control, run, run_mixed
+from iwm_core.sim.scenario import for_law
+from iwm_core.sim.simulation import run, run_mixed
 
 from .conftest import SPEED
 from .test_oracle import eq20_matrices, oracle_rms

@@ -19,14 +19,14 @@ from iwm_core import paper
 from iwm_core.control.gains import load_gains, make_control
 from iwm_core.errors import ConfigError
 from iwm_core.physics.car import CarGeometry, full_car_mechanism, quarter_mechanism
-from iwm_core.physics.car_simulation import CarConfig, _output_rows, car_output_names, run_car, run_car_inputs
 from iwm_core.physics.car_spectral import car_state_space, stationary_car_rms, stationary_comfort
 from iwm_core.physics.models import build_model
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import DriveSegment, displacement_psd, iso8608_profile
-from iwm_core.physics.scenario import Scenario, build_scenario, for_law, plant_and_limits
-from iwm_core.physics.simulation import run
 from iwm_core.physics.tracks import coherence, drive_tracks, track_pair
+from iwm_core.sim.car_simulation import CarConfig, _output_rows, car_output_names, run_car, run_car_inputs
+from iwm_core.sim.scenario import Scenario, build_scenario, for_law, plant_and_limits
+from iwm_core.sim.simulation import run
 
 SPEED = 60.0 / 3.6
 
@@ -188,8 +188,8 @@ def test_simulate_full_car_reports_corners_body_and_comfort(capsys: pytest.Captu
 
 @pytest.mark.parametrize("law", ["passive", "modal-skyhook"])
 def test_the_node_plant_and_commander_step_as_the_offline_run(law: str) -> None:
-    from iwm_core.control.car_commander import CarCommander
-    from iwm_core.physics.car_plant import CarPlant
+    from iwm_core.sim.car_commander import CarCommander
+    from iwm_core.sim.car_plant import CarPlant
 
     corner = for_law(_corner()[0], "hybrid")
     geometry = CarGeometry()

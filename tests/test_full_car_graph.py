@@ -15,7 +15,7 @@ from rclpy.context import Context
 
 from iwm_core.bag.read import score_bag
 from iwm_core.cli import score
-from iwm_core.physics.car_simulation import car_output_names
+from iwm_core.sim.car_simulation import car_output_names
 from iwm_msgs_py.node.params import ParameterError
 from iwm_plant.harness import InProcessGraph
 

@@ -25,8 +25,8 @@ from iwm_core.physics.limits import load_damper_limits
 from iwm_core.physics.parameters import apply_overrides, default_parameters
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import DriveSegment, drive_profile
-from iwm_core.physics.simulation import run
 from iwm_core.physics.srm import load_srm_parameters
+from iwm_core.sim.simulation import run
 from iwm_msgs_py.interfaces import CONTROL_QOS, DamperCommand, command_to_msg
 from iwm_plant.loop import spin_plant
 from iwm_plant.plant_node import PlantNode

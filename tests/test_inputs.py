@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from iwm_core.bag.read import score_bag
 from iwm_core.errors import ConfigError
 from iwm_core.physics.parameters import read_flat_overrides
-from iwm_core.physics.scenario import Scenario, check_size
+from iwm_core.sim.scenario import Scenario, check_size
 from iwm_core.yaml_files import MAX_BYTES, load_yaml
 
 from .test_installed_graph import exe

@@ -14,8 +14,8 @@ from iwm_core.physics import kernel
 from iwm_core.physics.parameters import DvaParameters
 from iwm_core.physics.plant import DamperLimits, Plant, PlantConfig
 from iwm_core.physics.roads import PAPER_DRIVE, drive_profile, iso8608_profile
-from iwm_core.physics.simulation import run, run_batch, segments_for
 from iwm_core.physics.srm import SrmParameters
+from iwm_core.sim.simulation import run, run_batch, segments_for
 
 from .conftest import SPEED
 
@@ -138,7 +138,7 @@ def test_a_batch_with_one_step_too_long_is_refused_naming_the_run(dva: DvaParame
                                                                    dt=2e-3)]
     road = iso8608_profile("C", 20.0, seed=1)
     with pytest.raises(ConfigError, match=r"too long for the fastest mode of this parameter set \(run 2 of 2\)"):
-        from iwm_core.physics.simulation import run_mixed
+        from iwm_core.sim.simulation import run_mixed
         run_mixed(configs, road.sample(SPEED, 2e-3, 100)[None, :], [0, 0], duration=0.2)
 
 
@@ -171,8 +171,8 @@ def test_a_mixed_batch_gives_each_run_what_it_gives_alone() -> None:
     # one batch of three runs, each its own speed, road, seed, design and law: each equal to
     # its own run to the last bit (the kernel advances candidates independently)
     from iwm_core.control.gains import load_gains, make_control
-    from iwm_core.physics.scenario import Scenario, build_scenario, with_damper_limits
-    from iwm_core.physics.simulation import run_mixed
+    from iwm_core.sim.scenario import Scenario, build_scenario, with_damper_limits
+    from iwm_core.sim.simulation import run_mixed
 
     cases = [("A", 40.0, 1, "passive", 1500.0), ("C", 80.0, 2, "hybrid", 1680.0), ("C", 60.0, 2, "skyhook", 1200.0)]
     configs, roads, controls, alone = [], [], [], []
@@ -201,8 +201,8 @@ def test_a_run_does_not_depend_on_its_block_of_lanes() -> None:
     # that fails part-way (its road turns NaN) beside runs that go on
     from iwm_core.control.gains import load_gains, make_control
     from iwm_core.physics.plant import KernelArrays
-    from iwm_core.physics.scenario import Scenario, build_scenario, with_damper_limits
-    from iwm_core.physics.simulation import Segment, _execute
+    from iwm_core.sim.scenario import Scenario, build_scenario, with_damper_limits
+    from iwm_core.sim.simulation import Segment, _execute
 
     built = build_scenario(Scenario(model="dva", road="D", speed_kmh=80.0, duration=1.0, seed=4))
     limited = with_damper_limits(built.config)

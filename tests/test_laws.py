@@ -16,13 +16,14 @@ from iwm_core import paper
 from iwm_core.cli import simulate, tune
 from iwm_core.control.gains import load_gains, make_control
 from iwm_core.control.laws import CLIPPED_OPTIMAL, GROUNDHOOK, HYBRID, PASSIVE, SKYHOOK, V_EPS, command_coefficients
+from iwm_core.control.spec import Control
 from iwm_core.errors import ConfigError
 from iwm_core.physics.limits import load_damper_limits
 from iwm_core.physics.parameters import DvaParameters, apply_overrides
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import iso8608_profile
-from iwm_core.physics.simulation import Control, run
 from iwm_core.physics.srm import SrmParameters
+from iwm_core.sim.simulation import run
 
 from .conftest import SPEED
 

@@ -106,13 +106,34 @@ def test_no_module_import_cycle() -> None:
             raise AssertionError(" -> ".join(cycle))
 
 
+# the core's rooms, bottom to top: a module imports another room's only from a lower rank (no
+# arrow up, none sideways); the laws (control) sit below the closed loop (sim) that runs them
+CORE_RANKS = {"": 0, "errors": 0, "lazy": 0, "yaml_files": 1, "physics": 2, "paper": 3, "control": 3, "graph": 3,
+              "sim": 4, "loop": 4, "bag": 4, "optimize": 5, "study": 5, "plots": 5, "cli": 6, "precompile": 7}
+
+
+def core_room(module: str) -> str:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else ""
+
+
+def test_the_core_imports_down_its_rooms() -> None:
+    edges = graph()
+    rooms = {core_room(a) for a in edges if a.startswith("iwm_core")}
+    assert rooms <= set(CORE_RANKS), sorted(rooms - set(CORE_RANKS))  # a new room gets its rank here
+    up = sorted(f"{a} -> {b}" for a, targets in edges.items() if a.startswith("iwm_core") for b in targets
+                if b.startswith("iwm_core") and core_room(a) != core_room(b)
+                and CORE_RANKS[core_room(b)] >= CORE_RANKS[core_room(a)])
+    assert not up, up
+
+
 def test_the_graph_is_read_from_the_sources() -> None:  # the two tests above see something
     edges = graph()
     assert "iwm_core.physics.plant" in edges and "iwm_core.physics.kernel" in edges["iwm_core.physics.plant"]
     assert any(t.startswith("iwm_core") for t in edges["iwm_plant.plant_node"])
 
 
-DOCUMENTED = ("physics", "control", "optimize", "bag")  # numpydoc on every public callable
+DOCUMENTED = ("physics", "control", "sim", "optimize", "bag")  # numpydoc on every public callable
 
 
 def test_the_science_core_has_numpydoc_parameters_on_every_public_callable() -> None:

@@ -212,7 +212,7 @@ def test_a_node_started_with_the_graphs_shared_params_file_ignores_the_others_pa
 
 def test_the_design_by_name_is_the_shipped_design_file() -> None:
     from iwm_core.errors import ConfigError
-    from iwm_core.physics.scenario import design_values, node_plant_config
+    from iwm_core.sim.scenario import design_values, node_plant_config
     from iwm_core.yaml_files import CONFIG_DIR
 
     by_name = node_plant_config("dva", "", 60.0, True, design="table3")

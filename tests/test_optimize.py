@@ -17,9 +17,9 @@ from iwm_core.optimize.matching import VARIABLES, MatchingProblem
 from iwm_core.physics.parameters import DvaParameters, read_flat_overrides
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import iso8608_profile
-from iwm_core.physics.simulation import run_batch
 from iwm_core.physics.spectral import stationary_rms
 from iwm_core.physics.srm import SrmParameters
+from iwm_core.sim.simulation import run_batch
 
 from .conftest import SPEED
 

@@ -9,9 +9,9 @@ from iwm_core import paper
 from iwm_core.physics.parameters import apply_overrides, default_parameters
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import PAPER_DRIVE, drive_profile, iso8608_profile
-from iwm_core.physics.simulation import run_batch, segments_for
 from iwm_core.physics.spectral import stationary_rms
 from iwm_core.physics.srm import SrmParameters
+from iwm_core.sim.simulation import run_batch, segments_for
 
 from .conftest import SPEED
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from iwm_controller import controller_node
-from iwm_core.physics.scenario import MAX_SPEED_KMH
+from iwm_core.sim.scenario import MAX_SPEED_KMH
 from iwm_msgs_py.node import shared_params
 from iwm_msgs_py.node.params import check, parameter_types, params_file_problem
 from iwm_plant import plant_params

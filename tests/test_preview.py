@@ -20,15 +20,16 @@ from iwm_core.control.preview import (
     preview_rms,
     sampled_model,
 )
-from iwm_core.control.tuning import rule_score
+from iwm_core.control.spec import Control
 from iwm_core.errors import ConfigError
+from iwm_core.optimize.tuning import rule_score
 from iwm_core.physics.parameters import apply_overrides, default_parameters
 from iwm_core.physics.plant import DamperLimits, Plant, PlantConfig
 from iwm_core.physics.preview_sensor import PreviewSensor, sensed_heights
 from iwm_core.physics.roads import iso8608_profile
-from iwm_core.physics.scenario import with_damper_limits
-from iwm_core.physics.simulation import Control, run_mixed
 from iwm_core.physics.srm import load_srm_parameters
+from iwm_core.sim.scenario import with_damper_limits
+from iwm_core.sim.simulation import run_mixed
 
 SPEED = 60 / 3.6
 RHO, R = (0.5, 0.5, 1.0), 1e-2

@@ -53,7 +53,7 @@ from iwm_core.lazy import lazy_module
 from iwm_core.loop.road_ahead import AheadBuffer
 from iwm_core.physics.car import CORNERS
 from iwm_core.physics.plant import KernelArrays
-from iwm_core.physics.scenario import FULL_CAR, design_values, node_plant_config
+from iwm_core.sim.scenario import FULL_CAR, design_values, node_plant_config
 from iwm_msgs_py.configuration import ConfigurationPublisher
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
@@ -94,7 +94,7 @@ from iwm_msgs_py.wire import JointStateWire, encode_diagnostic_array
 
 if TYPE_CHECKING:
     from iwm_core.control import laws
-    from iwm_core.control.car_commander import CarCommander
+    from iwm_core.sim.car_commander import CarCommander
 else:  # numba and the compiled laws load when the node is made, not for --help
     laws = lazy_module("iwm_core.control.laws")
 
@@ -158,7 +158,7 @@ class ControllerNode(Node):
         self.car_config = None
         design = {}
         if self.cfg.model == FULL_CAR:  # the whole car: its eight dampers by its own laws
-            from iwm_core.physics.car_scenario import node_car_config
+            from iwm_core.sim.car_scenario import node_car_config
 
             self.car_config = node_car_config(self.cfg.params_file, self.cfg.speed_kmh, self.cfg.radial_force,
                                               actuation=self.actuation, design=self.cfg.design)
@@ -261,7 +261,7 @@ class ControllerNode(Node):
             raise ParameterError("controller = 'modal-skyhook': a law of the full car (model full_car)")
 
     def _car_commander(self, law: str, gains: ControllerGains) -> CarCommander:
-        from iwm_core.control.car_commander import CarCommander
+        from iwm_core.sim.car_commander import CarCommander
 
         assert self.car_config is not None
         return CarCommander(self.car_config, law, gains.vector() if law != "passive" else ())

@@ -18,9 +18,10 @@ import numpy as np
 
 from iwm_core.control import laws
 from iwm_core.control.law_ids import LAW_IDS
+from iwm_core.control.spec import Control
 from iwm_core.physics.plant import Plant
-from iwm_core.physics.scenario import node_plant_config
-from iwm_core.physics.simulation import Control, run
+from iwm_core.sim.scenario import node_plant_config
+from iwm_core.sim.simulation import run
 
 
 def main() -> None:
@@ -41,7 +42,7 @@ def main() -> None:
                       arrays.c_min, arrays.c_max, out, np.zeros(out.size), np.zeros(out.size))
     run(config, np.zeros(11), duration=0.01, control=Control())
     from iwm_core.physics.car import CarGeometry
-    from iwm_core.physics.car_simulation import CarConfig, run_car_inputs
+    from iwm_core.sim.car_simulation import CarConfig, run_car_inputs
 
     run_car_inputs(CarConfig.uniform(CarGeometry(), config), np.zeros((4, 11)), law="hybrid",
                    gains=(0.0,) * 5)  # the full car's run loop (simulate --model full_car)

@@ -42,8 +42,8 @@ from iwm_core.errors import ConfigError
 from iwm_core.physics.metrics import PerformanceRms
 from iwm_core.physics.preview_sensor import PreviewSensor
 from iwm_core.physics.roads import DriveSegment, drive_profile
-from iwm_core.physics.scenario import for_law, node_plant_config
-from iwm_core.physics.simulation import run
+from iwm_core.sim.scenario import for_law, node_plant_config
+from iwm_core.sim.simulation import run
 from iwm_road.road_node import RoadNode
 
 from .loop import spin_plant
@@ -230,9 +230,9 @@ class InProcessGraph:
         speed_kmh = float(self.plant_params.get("speed_kmh", 60.0))
         if self.model != "full_car":
             return self.offline_rms(law).as_array()
-        from iwm_core.physics.car_scenario import node_car_config
-        from iwm_core.physics.car_simulation import run_car
         from iwm_core.physics.tracks import drive_tracks
+        from iwm_core.sim.car_scenario import node_car_config
+        from iwm_core.sim.car_simulation import run_car
 
         car = node_car_config("", speed_kmh, True, design=self.design,
                               actuation="force" if law == "hybrid-ideal" else "semi-active")

@@ -52,10 +52,10 @@ from iwm_core.loop.road_buffer import RoadChunkError
 from iwm_core.loop.timer_probe import TimerProbe
 from iwm_core.loop.timing import StepTiming
 from iwm_core.physics.car import CORNERS
-from iwm_core.physics.car_plant import CarPlant
 from iwm_core.physics.metrics import RunningRms
 from iwm_core.physics.plant import Plant
-from iwm_core.physics.scenario import FULL_CAR, design_values, node_plant_config
+from iwm_core.sim.car_plant import CarPlant
+from iwm_core.sim.scenario import FULL_CAR, design_values, node_plant_config
 from iwm_msgs_py.configuration import ConfigurationPublisher, configurations_of
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
@@ -130,7 +130,7 @@ class PlantNode(Node):
         by name (what iwm/config says of it)."""
         c = self.cfg
         if self.wheels:
-            from iwm_core.physics.car_scenario import node_car_config
+            from iwm_core.sim.car_scenario import node_car_config
             from iwm_msgs_py.node.params import ParameterError
 
             if c.damper_lag_s:

@@ -11,7 +11,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from iwm_core.graph import TOPIC_CONFIG
-from iwm_core.physics.scenario import Scenario
+from iwm_core.sim.scenario import Scenario
 
 from .peers import agreement_problems
 

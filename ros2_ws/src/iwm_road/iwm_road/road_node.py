@@ -40,7 +40,7 @@ from iwm_core.graph import ROAD_REPORT, TOPIC_CLOCK, TOPIC_DIAGNOSTICS, TOPIC_RO
 from iwm_core.physics.car import CORNERS
 from iwm_core.physics.preview_sensor import PreviewSensor, sensed_heights
 from iwm_core.physics.roads import drive_profile
-from iwm_core.physics.scenario import FULL_CAR, ROADS, Scenario
+from iwm_core.sim.scenario import FULL_CAR, ROADS, Scenario
 from iwm_msgs_py.configuration import ConfigurationPublisher
 from iwm_msgs_py.interfaces import CONTROL_QOS, DIAGNOSTICS_QOS, road_ahead_qos, road_qos, road_wire
 from iwm_msgs_py.node.params import Param, ParameterError, accept_integers, declare, help_text, parameter_types
@@ -208,8 +208,8 @@ def _wheel_roads(cfg: RoadNodeConfig, scenario: Scenario, n_steps: int) -> tuple
     if cfg.model != FULL_CAR:
         profile = drive_profile(scenario.drive(), scenario.speed, seed=cfg.seed)
         return profile.sample(scenario.speed, cfg.dt, n_steps)[None, :], s[None, :]
-    from iwm_core.physics.car_scenario import node_car_geometry
     from iwm_core.physics.tracks import drive_tracks
+    from iwm_core.sim.car_scenario import node_car_geometry
 
     geometry = node_car_geometry(cfg.params_file)
     tracks = drive_tracks(scenario.drive(), scenario.speed, seed=cfg.seed, track=geometry.track,

@@ -28,13 +28,13 @@ from iwm_core.cli.common import (
 from iwm_core.control.bounds import active_model
 from iwm_core.control.ceiling import ceiling_model, mean_squares, optimise_ceiling
 from iwm_core.control.gains import load_gains, make_control
-from iwm_core.control.tuning import PAPER_TARGET
+from iwm_core.optimize.tuning import PAPER_TARGET
 from iwm_core.physics.parameters import apply_overrides, default_parameters
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import iso8608_profile
-from iwm_core.physics.scenario import for_law
-from iwm_core.physics.simulation import run
 from iwm_core.physics.srm import load_srm_parameters
+from iwm_core.sim.scenario import for_law
+from iwm_core.sim.simulation import run
 
 __all__ = ["build_parser", "main"]
 KEYS = paper.OUTPUTS

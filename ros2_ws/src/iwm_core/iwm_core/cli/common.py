@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from iwm_core.errors import ConfigError, SimulationError
-from iwm_core.physics.scenario import MAX_SPEED_KMH  # the nodes' bound too
+from iwm_core.sim.scenario import MAX_SPEED_KMH  # the nodes' bound too
 
 __all__ = ["MAX_SPEED_KMH", "CommandParser", "Phases", "bounded_float", "bounded_int", "finite_or_none",
            "non_negative_int", "positive_float", "run_command"]

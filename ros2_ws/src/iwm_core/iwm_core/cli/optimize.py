@@ -41,9 +41,9 @@ from iwm_core.physics.limits import load_limits
 from iwm_core.physics.parameters import DvaParameters, default_parameters
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import PAPER_DRIVE, drive_profile
-from iwm_core.physics.simulation import run_batch, segments_for
 from iwm_core.physics.srm import load_srm_parameters
 from iwm_core.plots import plot_convergence
+from iwm_core.sim.simulation import run_batch, segments_for
 from iwm_core.study.batches import EngineBatches
 from iwm_core.study.engine import Engine
 

@@ -26,9 +26,9 @@ from iwm_core.errors import ConfigError, SimulationError
 from iwm_core.physics import kernel
 from iwm_core.physics.metrics import PerformanceRms, improvement_percent, slot_report
 from iwm_core.physics.parameters import read_flat_overrides
-from iwm_core.physics.scenario import DEFAULT_DESIGN, MODELS, ROADS, BuiltScenario, Scenario, build_scenario, for_law
-from iwm_core.physics.simulation import RunResult, run
 from iwm_core.plots import Trace, plot_psd, plot_time_series, write_series_csv
+from iwm_core.sim.scenario import DEFAULT_DESIGN, MODELS, ROADS, BuiltScenario, Scenario, build_scenario, for_law
+from iwm_core.sim.simulation import RunResult, run
 
 __all__ = ["build_parser", "main", "summarise"]
 

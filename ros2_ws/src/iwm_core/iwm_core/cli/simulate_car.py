@@ -21,12 +21,12 @@ from iwm_core.control.gains import default_gains_file, load_gains
 from iwm_core.control.law_ids import GAIN_NAMES
 from iwm_core.errors import ConfigError, SimulationError
 from iwm_core.physics.car import CORNERS, CarGeometry
-from iwm_core.physics.car_simulation import CarConfig, CarRunResult, run_car
 from iwm_core.physics.models import OUTPUT_NAMES
 from iwm_core.physics.parameters import read_flat_overrides
-from iwm_core.physics.scenario import Scenario, for_law, plant_and_limits
-from iwm_core.physics.simulation import segments_for
 from iwm_core.physics.tracks import drive_tracks
+from iwm_core.sim.car_simulation import CarConfig, CarRunResult, run_car
+from iwm_core.sim.scenario import Scenario, for_law, plant_and_limits
+from iwm_core.sim.simulation import segments_for
 
 __all__ = ["run_full_car"]
 

@@ -30,14 +30,15 @@ from iwm_core import paper
 from iwm_core.cli.common import CommandParser, Phases, bounded_float, bounded_int, jsonable, run_command
 from iwm_core.control.bounds import active_model, refine_closest, sweep_active
 from iwm_core.control.gains import default_gains_file, load_gains, make_control, preview_control, tuned_preview
-from iwm_core.control.tuning import PAPER_TARGET, rule_score
+from iwm_core.control.spec import Control
+from iwm_core.optimize.tuning import PAPER_TARGET, rule_score
 from iwm_core.physics.parameters import apply_overrides, default_parameters
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.preview_sensor import PreviewSensor
 from iwm_core.physics.roads import iso8608_profile
-from iwm_core.physics.scenario import for_law, with_damper_limits
-from iwm_core.physics.simulation import Control, run_mixed
 from iwm_core.physics.srm import load_srm_parameters
+from iwm_core.sim.scenario import for_law, with_damper_limits
+from iwm_core.sim.simulation import run_mixed
 
 __all__ = ["LAWS", "build_parser", "compute", "main"]
 KEYS = paper.OUTPUTS

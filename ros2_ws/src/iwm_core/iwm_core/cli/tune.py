@@ -51,7 +51,9 @@ from iwm_core.control.bounds import active_model, refine_closest, sweep_active
 from iwm_core.control.gains import LQR_KEYS, lqr_vector
 from iwm_core.control.law_ids import CLIPPED_OPTIMAL, GAIN_NAMES, LAW_IDS
 from iwm_core.control.lqr import LqrWeights
-from iwm_core.control.tuning import (
+from iwm_core.control.spec import Control
+from iwm_core.errors import ConfigError
+from iwm_core.optimize.tuning import (
     PAPER_TARGET,
     RULES,
     ParetoFront,
@@ -63,16 +65,15 @@ from iwm_core.control.tuning import (
     rule_score,
     tune_hybrid,
 )
-from iwm_core.errors import ConfigError
 from iwm_core.physics.limits import Limits, load_limits
 from iwm_core.physics.metrics import slot_report
 from iwm_core.physics.parameters import apply_overrides, default_parameters, read_flat_overrides
 from iwm_core.physics.plant import DamperLimits, PlantConfig
 from iwm_core.physics.roads import RoadProfile, iso8608_profile
-from iwm_core.physics.scenario import for_law, with_damper_limits
-from iwm_core.physics.simulation import Control, RunResult, run
 from iwm_core.physics.srm import load_srm_parameters
 from iwm_core.plots import Trace, plot_bound, plot_front, plot_psd, plot_time_series
+from iwm_core.sim.scenario import for_law, with_damper_limits
+from iwm_core.sim.simulation import RunResult, run
 
 __all__ = ["TuneRun", "actuator_report", "build_parser", "compute", "main", "summarise", "tuning_road_runs",
            "write_outputs"]
@@ -421,7 +422,7 @@ def write_outputs(out: Path, t: TuneRun, res: dict[str, Any], runs: dict[str, Ru
 def _tune_preview(args: argparse.Namespace) -> dict[str, Any]:
     """``--law preview``: the weights' search on the tuning road, its check on fresh roads, the files."""
     from iwm_core.control.gains import PREVIEW_KEYS, load_gains, preview_control
-    from iwm_core.control.tuning import preview_search
+    from iwm_core.optimize.tuning import preview_search
 
     design = read_flat_overrides(args.params) if args.params else paper.TABLE3
     config = with_damper_limits(PlantConfig(apply_overrides(default_parameters("dva"), design),

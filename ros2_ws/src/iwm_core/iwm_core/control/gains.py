@@ -18,11 +18,11 @@ import numpy as np
 
 from iwm_core.control.law_ids import CLIPPED_OPTIMAL, GAIN_NAMES, LAW_IDS, PASSIVE, PREVIEW
 from iwm_core.control.lqr import LqrWeights, lqr_gains
+from iwm_core.control.spec import Control
 from iwm_core.errors import ConfigError
 from iwm_core.physics.parameters import CONFIG_DIR, read_flat_overrides
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.preview_sensor import PreviewSensor
-from iwm_core.physics.simulation import Control
 from iwm_core.physics.spectral import stationary_rms
 
 __all__ = ["DEFAULT_GAINS_FILE", "GAIN_RANGE", "IDEAL_GAINS_FILE", "LQR_KEYS", "PREVIEW_KEYS", "ControllerGains",

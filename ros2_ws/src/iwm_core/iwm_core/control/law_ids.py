@@ -10,6 +10,8 @@ passive damper, commanded that damper's coefficient and a force (it may inject p
 
 from __future__ import annotations
 
+from iwm_core.physics.actuation import ACTUATIONS, FORCE, SEMI_ACTIVE
+
 __all__ = ["ACTUATIONS", "CLIPPED_OPTIMAL", "FORCE", "FORCE_LAWS", "GAIN_NAMES", "GROUNDHOOK", "HYBRID",
            "HYBRID_IDEAL", "LAW_IDS", "PASSIVE", "PREVIEW", "PREVIEW_LAWS", "SEMI_ACTIVE", "SEQUENCE_LAWS", "SKYHOOK",
            "actuation_of"]
@@ -19,8 +21,6 @@ LAW_IDS = {"passive": PASSIVE, "skyhook": SKYHOOK, "groundhook": GROUNDHOOK, "hy
            "clipped-optimal": CLIPPED_OPTIMAL, "hybrid-ideal": HYBRID_IDEAL, "preview": PREVIEW}
 GAIN_NAMES = ("c_sp", "c_dp", "c_sky1", "c_sky2", "c_grd")
 
-SEMI_ACTIVE, FORCE = "semi-active", "force"
-ACTUATIONS = (SEMI_ACTIVE, FORCE)
 FORCE_LAWS = frozenset({HYBRID_IDEAL})  # the laws that command forces; passive runs on either kind
 # the full-state laws, which predict the state a step ahead and command that step too (a late
 # answer is covered by the prediction, not by the stale command: see ``laws``)

@@ -31,9 +31,9 @@ from iwm_core.errors import ConfigError
 from iwm_core.physics.parameters import DvaParameters
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import DriveSegment, class_psd_level, drive_profile
-from iwm_core.physics.simulation import Segment, run_batch, segments_for
 from iwm_core.physics.spectral import stationary_rms
 from iwm_core.physics.srm import SrmParameters
+from iwm_core.sim.simulation import Segment, run_batch, segments_for
 
 __all__ = ["DEFAULT_LOWER", "DEFAULT_UPPER", "VARIABLES", "Evaluation", "MatchingProblem"]
 

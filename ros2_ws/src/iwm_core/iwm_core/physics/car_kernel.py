@@ -1,4 +1,4 @@
-"""Numba kernel of a ``car.Mechanism``: one RK4 step, the outputs, and the run loop with its laws.
+"""Numba kernel of a ``car.Mechanism``'s physics: one RK4 step and the outputs.
 
 The same sampled-data conventions as ``kernel`` (the quarter car's): the damper commands held
 over a step (zero-order hold), a slot's force c v + u limited to |F| <= f_max, the road
@@ -6,10 +6,6 @@ inputs linear between the step's ends, the SRM's pull on each corner's gap follo
 rotor angle at every RK4 stage (every corner's motor at the same angle: the four run at one
 speed; their relative phase is not modelled). The rows are dense: a full car's 20 springs on
 19 coordinates are 380 products a pass, a few microseconds a step.
-
-The laws: the quarter car's, corner by corner (``laws.command_block`` with the corners as its
-lanes: each corner's own body point, stator and axle), and the body-modal skyhook of
-``car_laws``.
 """
 
 from __future__ import annotations
@@ -19,14 +15,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from iwm_core.control.car_laws import modal_suspension
-from iwm_core.control.car_modal import MODAL_SKYHOOK
-from iwm_core.control.law_ids import PASSIVE
-from iwm_core.control.laws import command_block
-from iwm_core.physics.kernel import GAP_CLOSED, NOT_FINITE, OK
+from iwm_core.physics.kernel import GAP_CLOSED, NOT_FINITE
 
-__all__ = ["CarControl", "CarPhysics", "car_outputs", "car_step", "run_car"]
-
+__all__ = ["CarPhysics", "car_outputs", "car_step"]
 
 class CarPhysics(NamedTuple):
     """A mechanism's arrays as the step reads them (SI); see ``car.Mechanism``."""
@@ -45,27 +36,6 @@ class CarPhysics(NamedTuple):
     out_acc: np.ndarray  # (outputs, n): outputs = out_acc @ a + out_pos @ x + out_road @ z
     out_pos: np.ndarray  # (outputs, n)
     out_road: np.ndarray  # (outputs, roads)
-
-
-class CarControl(NamedTuple):
-    """The law of every corner: one law id, the quarter law each corner runs (``lanes``: the
-    law's, the hybrid's for the modal skyhook, made once, not each step), each corner's gains
-    (corners, g) (``GAIN_NAMES``, then for the modal skyhook its heave, pitch and roll gains), the corners' passive
-    coefficients and ranges (corners, dampers per corner), their views (corners, m, n),
-    dampers (corners, dampers per corner) and roads (corners,), the corner model's ``idx``
-    and the modal law's distribution (corners, 3) from body forces to suspension forces."""
-
-    law: int
-    lanes: np.ndarray  # (corners,) int64
-    gains: np.ndarray
-    passive: np.ndarray
-    c_min: np.ndarray
-    c_max: np.ndarray
-    views: np.ndarray
-    dampers: np.ndarray
-    roads: np.ndarray
-    idx: np.ndarray
-    distribution: np.ndarray
 
 
 @njit(cache=True, error_model="numpy")
@@ -178,94 +148,3 @@ def car_outputs(p, work, z0, out):
         for r in range(z0.shape[0]):
             y += p.out_road[o, r] * z0[r]
         out[o] = y
-
-
-@njit(cache=True, error_model="numpy")
-def car_commands(c, x, v, z0, coeff, push, scratch_x, scratch_v, scratch_z, corner_c, corner_u, ff):
-    """Every damper's command for this step into ``coeff`` (and ``push``): the quarter law at
-    each corner's own bodies, the modal skyhook's suspension forces from the body's modes."""
-    corners, m = c.views.shape[0], c.views.shape[1]
-    n = x.shape[0]
-    for k in range(corners):
-        for i in range(m):
-            px = 0.0
-            pv = 0.0
-            for j in range(n):
-                px += c.views[k, i, j] * x[j]
-                pv += c.views[k, i, j] * v[j]
-            scratch_x[i, k] = px
-            scratch_v[i, k] = pv
-        scratch_z[k] = z0[c.roads[k]]
-    command_block(c.lanes, c.gains, 0, scratch_x, scratch_v, scratch_z, c.idx, c.passive, c.c_min, c.c_max, ff,
-                  corner_c, corner_u, corners)
-    if c.law == MODAL_SKYHOOK:
-        modal_suspension(c.gains, c.distribution, v, scratch_v, c.idx, c.c_min, c.c_max, corner_c)
-    for k in range(corners):
-        for d in range(c.dampers.shape[1]):
-            coeff[c.dampers[k, d]] = corner_c[d, k]
-            if push.shape[0] > 0:
-                push[c.dampers[k, d]] = corner_u[d, k]
-
-
-@njit(cache=True, error_model="numpy")
-def run_car(x, v, roads, dt, p, c, forced, segment_ends, sums, rec_out, rec_coeff):
-    """Run one car over its road inputs from state (x, v), updated in place.
-
-    Parameters
-    ----------
-    x, v : (n,) float64
-        Initial generalised positions and velocities.
-    roads : (roads, n_steps + 1) float64
-        Each road input's heights (m) at the steps' ends.
-    dt : float
-        Step (s).
-    p : CarPhysics
-        The mechanism.
-    c : CarControl
-        The law.
-    forced : bool
-        Force-actuated slots (hybrid-ideal): the law's forces are applied.
-    segment_ends : (segments,) int64
-        The step each segment ends at (exclusive), the last = n_steps.
-    sums : (segments, outputs) float64
-        Receives each segment's sum of squares of every output.
-    rec_out : (n_steps, outputs) or (0, outputs) float64
-        Receives the outputs at each step's start (length 0: not recorded).
-    rec_coeff : (n_steps, dampers) or (0, dampers) float64
-        Receives the applied coefficients.
-
-    Returns
-    -------
-    (int, int)
-        Status (OK, GAP_CLOSED or NOT_FINITE) and the steps taken (a failed step counts).
-    """
-    n, n_steps = x.shape[0], roads.shape[1] - 1
-    corners, m, n_damp = c.views.shape[0], c.views.shape[1], p.damper_rows.shape[0]
-    dpc = c.dampers.shape[1]
-    coeff = np.zeros(n_damp)
-    push = np.zeros(n_damp if forced else 0)
-    sx, sv, sz = np.zeros((m, corners)), np.zeros((m, corners)), np.zeros(corners)
-    corner_c, corner_u = np.zeros((dpc, corners)), np.zeros((dpc if forced else 0, corners))
-    ff = np.zeros((dpc, corners))
-    work = np.zeros((9, n))
-    out = np.zeros(p.out_acc.shape[0])
-    status = np.zeros(1, np.int64)
-    recording = rec_out.shape[0] == n_steps
-    seg = 0
-    for k in range(n_steps):
-        z0, z1 = roads[:, k], roads[:, k + 1]
-        if k == 0 or c.law != PASSIVE:
-            car_commands(c, x, v, z0, coeff, push, sx, sv, sz, corner_c, corner_u, ff)
-        status[0] = OK
-        car_step(p, x, v, z0, z1, k * dt, dt, coeff, push, work, status)
-        car_outputs(p, work, z0, out)
-        while k >= segment_ends[seg]:
-            seg += 1
-        for o in range(out.shape[0]):
-            sums[seg, o] += out[o] * out[o]
-        if recording:
-            rec_out[k] = out
-            rec_coeff[k] = coeff
-        if status[0] != OK:
-            return status[0], k + 1
-    return OK, n_steps

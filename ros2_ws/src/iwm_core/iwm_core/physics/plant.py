@@ -15,9 +15,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from iwm_core.control.law_ids import ACTUATIONS, FORCE, SEMI_ACTIVE
 from iwm_core.errors import ConfigError, SimulationError
 from iwm_core.lazy import lazy_module
+from iwm_core.physics.actuation import ACTUATIONS, FORCE, SEMI_ACTIVE
 from iwm_core.physics.models import OUTPUT_NAMES, LumpedModel, bearing_stiffness, build_model
 from iwm_core.physics.parameters import SuspensionParameters
 from iwm_core.physics.srm import SrmParameters, StiffnessSummary, check_bearing_margin, radial_force_tables

@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from iwm_core.physics.parameters import DvaParameters
 from iwm_core.physics.plant import PlantConfig
-from iwm_core.physics.simulation import Segment, run_batch
+from iwm_core.sim.simulation import Segment, run_batch
 from iwm_core.study.engine import Engine
 
 __all__ = ["EngineBatches"]

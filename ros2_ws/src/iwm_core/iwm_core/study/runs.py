@@ -28,14 +28,14 @@ from iwm_core.physics.limits import Limits, load_limits
 from iwm_core.physics.parameters import apply_overrides, default_parameters
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import drive_profiles, sample_profiles
-from iwm_core.physics.scenario import (
+from iwm_core.sim.scenario import (
     Scenario,
     default_design_values,
     plant_and_limits,
     split_overrides,
     with_damper_limits,
 )
-from iwm_core.physics.simulation import run_mixed, segments_for
+from iwm_core.sim.simulation import run_mixed, segments_for
 from iwm_core.study.engine import Engine
 from iwm_core.study.spec import Case, Group, StudySpec
 

@@ -34,7 +34,7 @@ from iwm_core.control.gains import ControllerGains, load_gains
 from iwm_core.control.law_ids import GAIN_NAMES, LAW_IDS
 from iwm_core.errors import ConfigError
 from iwm_core.physics.parameters import read_flat_overrides
-from iwm_core.physics.scenario import MAX_SPEED_KMH, MODELS, ROADS, Scenario, check_size, split_overrides
+from iwm_core.sim.scenario import MAX_SPEED_KMH, MODELS, ROADS, Scenario, check_size, split_overrides
 from iwm_core.yaml_files import load_yaml
 
 __all__ = ["KEYS", "Case", "Group", "StudySpec", "load_spec", "parse_spec"]

@@ -9,7 +9,7 @@ from dataclasses import replace
 
 from rclpy.node import Node
 
-from iwm_core.physics.scenario import DEFAULT_DESIGN, DESIGNS, MAX_SPEED_KMH, NODE_MODELS
+from iwm_core.sim.scenario import DEFAULT_DESIGN, DESIGNS, MAX_SPEED_KMH, NODE_MODELS
 
 from .params import Param
 from .rclpy_private import overrides

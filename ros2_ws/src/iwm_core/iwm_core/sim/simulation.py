@@ -1,27 +1,30 @@
-"""Whole runs and batches of the plant over a road, built on ``kernel.run_batch``."""
+"""Whole runs and batches of the plant over a road, built on ``batch_kernel.run_batch``."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from iwm_core.control.law_ids import LAW_IDS, PASSIVE, PREVIEW_LAWS, actuation_of
+from iwm_core.control.law_ids import LAW_IDS, PASSIVE, actuation_of
+from iwm_core.control.spec import Control
 from iwm_core.errors import ConfigError
 from iwm_core.lazy import lazy_module
 from iwm_core.physics.metrics import PerformanceRms
 from iwm_core.physics.parameters import SuspensionParameters
 from iwm_core.physics.plant import KernelArrays, PlantConfig, check_step_stability
-from iwm_core.physics.preview_sensor import PreviewSensor, sensed_heights
+from iwm_core.physics.preview_sensor import sensed_heights
 from iwm_core.physics.roads import DriveSegment, RoadProfile
 
 if TYPE_CHECKING:
     from iwm_core.physics import kernel
+    from iwm_core.sim import batch_kernel
 else:  # numba and the compiled kernel load on the first step, not on import (see iwm_core.lazy)
     kernel = lazy_module("iwm_core.physics.kernel")
+    batch_kernel = lazy_module("iwm_core.sim.batch_kernel")
 
 __all__ = ["BatchResult", "RunResult", "Segment", "check_actuation", "run", "run_batch", "run_mixed", "segments_for"]
 
@@ -91,29 +94,6 @@ class BatchResult:
     segment_rms: Array  # (B, n_segments, 4)
     overall: Array  # (B, 4)
     status: NDArray[np.int64]  # (B,)
-
-
-@dataclass(frozen=True)
-class Control:
-    """A control law by id with its gain vector; passive by default.
-
-    Beyond the paper: a preview law's height weights (dampers, N + 1) and the sensor that
-    sees the road for it; ``late_share`` of the steps (drawn from ``late_seed``) applying the
-    answer to the step before, as a late answer in the graph does."""
-
-    law: int = PASSIVE
-    gains: tuple[float, ...] = ()
-    delay_steps: int = 0
-    heights: Array | None = field(default=None, compare=False)
-    sensor: PreviewSensor = field(default_factory=PreviewSensor)
-    late_share: float = 0.0
-    late_seed: int = 0
-
-    def __post_init__(self) -> None:
-        if self.law in PREVIEW_LAWS and self.heights is None:
-            raise ConfigError("the preview law needs its height weights")
-        if not 0.0 <= self.late_share <= 1.0:
-            raise ConfigError(f"late_share = {self.late_share!r}: must be in [0, 1]")
 
 
 def _preview_arrays(arrays: Sequence[KernelArrays], roads: Array, road_of: NDArray[np.int64], dt: float,
@@ -187,7 +167,7 @@ def _execute(arrays: Sequence[KernelArrays], roads: Array, road_of: NDArray[np.i
              segments: tuple[Segment, ...], control: Sequence[Control], record: bool, block: int | None = None
              ) -> _Executed:
     """The kernel batch: candidate b with ``arrays[b]`` and ``control[b]`` on ``roads[road_of[b]]``,
-    in blocks of ``block`` lanes (default ``kernel.block_size``'s; the results do not depend on it).
+    in blocks of ``block`` lanes (default ``batch_kernel.block_size``'s; the results do not depend on it).
     The candidates run grouped by law, so that a block is mostly of one law (its commands one
     SIMD loop, not a law per lane: in a study alternating passive and hybrid the kernel took
     0.62 s instead of 0.83 s, benchmarks/sweep_speed.py);
@@ -236,12 +216,12 @@ def _execute_in_order(arrays: Sequence[KernelArrays], roads: Array, road_of: NDA
     steps_done = np.zeros(n_cand, dtype=np.int64)
     ends = np.array([s.end for s in segments], dtype=np.int64)
     laws = np.array([c.law for c in control], dtype=np.int64)
-    batch_control = kernel.BatchControl(laws, gains, delays.pop(), _stack(arrays, "passive"),
+    batch_control = batch_kernel.BatchControl(laws, gains, delays.pop(), _stack(arrays, "passive"),
                                         _stack(arrays, "c_min"), _stack(arrays, "c_max"),
                                         *_preview_arrays(arrays, roads, road_of, dt, control))
-    written = kernel.BatchRecord(ends, sums, rec_out, rec_c, rec_f, rec_v, status, steps_done)
-    kernel.run_batch(state0, roads, road_of, dt, _batch_physics(arrays), batch_control, written,
-                     block or kernel.block_size(n_cand))
+    written = batch_kernel.BatchRecord(ends, sums, rec_out, rec_c, rec_f, rec_v, status, steps_done)
+    batch_kernel.run_batch(state0, roads, road_of, dt, _batch_physics(arrays), batch_control, written,
+                     block or batch_kernel.block_size(n_cand))
     lengths = np.array([s.end - s.start for s in segments], float)
     seg_rms = np.sqrt(sums / lengths[None, :, None])
     overall = np.sqrt(sums.sum(axis=1) / n_steps)

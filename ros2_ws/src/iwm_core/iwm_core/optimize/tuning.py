@@ -20,10 +20,11 @@ from iwm_core import paper
 from iwm_core.control.gains import PreviewWeights, lqr_vector, preview_control
 from iwm_core.control.law_ids import CLIPPED_OPTIMAL, GAIN_NAMES, HYBRID, HYBRID_IDEAL
 from iwm_core.control.lqr import LqrWeights
+from iwm_core.control.spec import Control
 from iwm_core.physics.limits import Limits
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import RoadProfile
-from iwm_core.physics.simulation import Control, run_batch
+from iwm_core.sim.simulation import run_batch
 
 __all__ = [
     "GAIN_LOWER",

@@ -1,4 +1,4 @@
-"""Whole runs of the full car (``car``) over its two tracks, built on ``car_kernel.run_car``."""
+"""Whole runs of the full car (``car``) over its two tracks, built on ``car_batch_kernel.run_car``."""
 
 from __future__ import annotations
 
@@ -19,13 +19,17 @@ from iwm_core.physics.comfort import RideComfort, ride_comfort
 from iwm_core.physics.indices import AXLE, BODY, ROTOR, STATOR, TYRE
 from iwm_core.physics.models import OUTPUT_NAMES
 from iwm_core.physics.plant import RK4_STABILITY_FRACTION, KernelArrays, PlantConfig
-from iwm_core.physics.simulation import Segment
 from iwm_core.physics.tracks import CarTracks
+from iwm_core.sim.simulation import Segment
 
 if TYPE_CHECKING:
+    from iwm_core.control import car_laws
     from iwm_core.physics import car_kernel
+    from iwm_core.sim import car_batch_kernel
 else:  # numba loads on the first run, not on import
     car_kernel = lazy_module("iwm_core.physics.car_kernel")
+    car_laws = lazy_module("iwm_core.control.car_laws")
+    car_batch_kernel = lazy_module("iwm_core.sim.car_batch_kernel")
 
 __all__ = ["CarConfig", "CarRunResult", "car_control", "car_output_names", "run_car", "run_car_inputs"]
 
@@ -150,7 +154,7 @@ def _output_rows(mech: Mechanism, geometry: CarGeometry) -> tuple[Array, Array, 
 
 
 def car_control(config: CarConfig, law: str, gains: Sequence[float] = (),
-                body_gains: Sequence[float] | None = None) -> car_kernel.CarControl:
+                body_gains: Sequence[float] | None = None) -> car_laws.CarControl:
     """The kernel's law arrays for a named car law (``CAR_LAWS``).
 
     Parameters
@@ -183,7 +187,7 @@ def car_control(config: CarConfig, law: str, gains: Sequence[float] = (),
         vector[len(GAIN_NAMES):] = body_gains if body_gains is not None else modal_gains(gains[2], positions)
     corners = len(CORNERS)
     lanes = np.full(corners, HYBRID if law_id == MODAL_SKYHOOK else law_id, np.int64)
-    return car_kernel.CarControl(
+    return car_laws.CarControl(
         law_id, lanes, np.tile(vector, (corners, 1)), np.stack([a.passive for a in arrays]),
         np.stack([a.c_min for a in arrays]), np.stack([a.c_max for a in arrays]), mech.corner_views,
         mech.corner_dampers, mech.corner_road, arrays[0].idx,
@@ -307,7 +311,7 @@ def run_car_inputs(config: CarConfig, roads: Array, segments: Sequence[Segment] 
     forced = control.law in FORCE_LAWS
     if forced != (config.corners[0].actuation == "force"):
         raise ConfigError(f"car law {law}: its dampers must be {'force' if forced else 'semi-active'} slots")
-    status, done = car_kernel.run_car(x, v, roads, dt, config.physics(), control, forced,
+    status, done = car_batch_kernel.run_car(x, v, roads, dt, config.physics(), control, forced,
                                       np.array([s.end for s in segs], np.int64), sums, outputs, coeffs)
     lengths = np.array([max(min(s.end, done) - s.start, 1) for s in segs], float)
     segment_rms = np.sqrt(sums / lengths[:, None])

@@ -17,8 +17,8 @@ from numpy.typing import ArrayLike, NDArray
 from iwm_core.control.law_ids import FORCE
 from iwm_core.errors import ConfigError, SimulationError
 from iwm_core.lazy import lazy_module
-from iwm_core.physics.car_simulation import CarConfig, car_output_names
 from iwm_core.physics.plant import DamperStep
+from iwm_core.sim.car_simulation import CarConfig, car_output_names
 
 if TYPE_CHECKING:
     from iwm_core.physics import car_kernel

@@ -1,6 +1,6 @@
 """The full car's law as the controller node runs it: a state in, eight dampers' commands out.
 
-The same compiled function as the offline run's (``car_kernel.car_commands``), so a graph's
+The same compiled function as the offline run's (``car_laws.car_commands``), so a graph's
 answers equal the offline law's.
 """
 
@@ -14,12 +14,12 @@ from numpy.typing import NDArray
 
 from iwm_core.control.law_ids import FORCE_LAWS
 from iwm_core.lazy import lazy_module
-from iwm_core.physics.car_simulation import CarConfig, car_control
+from iwm_core.sim.car_simulation import CarConfig, car_control
 
 if TYPE_CHECKING:
-    from iwm_core.physics import car_kernel
+    from iwm_core.control import car_laws
 else:
-    car_kernel = lazy_module("iwm_core.physics.car_kernel")
+    car_laws = lazy_module("iwm_core.control.car_laws")
 
 __all__ = ["CarCommander"]
 
@@ -57,6 +57,6 @@ class CarCommander:
         (8,) ndarray
             ``coefficients``, written in place.
         """
-        car_kernel.car_commands(self.control, x, v, z, self.coefficients, self.forces, self._sx, self._sv,
+        car_laws.car_commands(self.control, x, v, z, self.coefficients, self.forces, self._sx, self._sv,
                                 self._sz, self._cc, self._cu, self._ff)
         return self.coefficients

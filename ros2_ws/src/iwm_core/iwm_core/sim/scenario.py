@@ -11,8 +11,8 @@ from iwm_core.physics.limits import Limits, load_damper_limits, load_limits
 from iwm_core.physics.parameters import SuspensionParameters, apply_overrides, default_parameters, read_flat_overrides
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import PAPER_DRIVE, ROAD_CLASSES, DriveSegment, RoadProfile, drive_profile
-from iwm_core.physics.simulation import Segment, segments_for
 from iwm_core.physics.srm import SRM_OVERRIDE_KEYS, SrmParameters, load_srm_parameters
+from iwm_core.sim.simulation import Segment, segments_for
 
 __all__ = [
     "DEFAULT_DESIGN",

@@ -12,9 +12,9 @@ from pathlib import Path
 
 from iwm_core.control.law_ids import SEMI_ACTIVE
 from iwm_core.physics.car import CarGeometry
-from iwm_core.physics.car_simulation import CarConfig
 from iwm_core.physics.parameters import read_flat_overrides
-from iwm_core.physics.scenario import node_plant_config
+from iwm_core.sim.car_simulation import CarConfig
+from iwm_core.sim.scenario import node_plant_config
 
 __all__ = ["CAR_KEY_PREFIX", "node_car_config", "node_car_geometry", "split_car_keys"]
 
