@@ -21,8 +21,8 @@ import threading
 import time
 from pathlib import Path
 
-from iwm_core.bag.timing import bag_timing
-from iwm_msgs_py.node.environment import graph_environment
+from iwm_bag.timing import bag_timing
+from iwm_runtime.environment import graph_environment
 
 sys.path.insert(0, str(Path(__file__).parent))
 from load import Load
@@ -35,7 +35,7 @@ def start_corner(ns: str, seed: int, duration: float, workdir: Path, env: dict[s
                  ) -> dict[str, subprocess.Popen[bytes]]:
     remap = ["-r", f"__ns:=/{ns}", "--log-level", "warn"]
     return {
-        "recorder": subprocess.Popen([exe("iwm_plant", "recorder"), "--ros-args", "-p", f"output:={workdir / ns}",
+        "recorder": subprocess.Popen([exe("iwm_bag", "recorder"), "--ros-args", "-p", f"output:={workdir / ns}",
                                       *remap], env=env, cwd=workdir),
         "road": subprocess.Popen([exe("iwm_road", "road_node"), "--ros-args", "--params-file",
                                   str(INSTALL / "iwm_road/share/iwm_road/config/road.yaml"), "-p", f"seed:={seed}",

@@ -23,7 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from iwm_msgs_py.node.environment import graph_environment
+from iwm_runtime.environment import graph_environment
 
 INSTALL = Path(__file__).resolve().parents[1] / "ros2_ws" / "install"
 ORDERS = list(itertools.permutations(("plant", "road", "controller")))
@@ -46,7 +46,7 @@ def one_run(order: tuple[str, ...], duration: float, timeout: float, domain: int
     }
     if bag is not None:
         order = (*order, "recorder")
-        commands["recorder"] = [exe("iwm_plant", "recorder"), "--ros-args", "-p", f"output:={bag}", *quiet]
+        commands["recorder"] = [exe("iwm_bag", "recorder"), "--ros-args", "-p", f"output:={bag}", *quiet]
         commands["plant"] += ["-p", "wait_subscribers:=1"]
     procs: dict[str, subprocess.Popen[str]] = {}
     start = time.monotonic()
@@ -85,7 +85,7 @@ def one_run(order: tuple[str, ...], duration: float, timeout: float, domain: int
 
 def _lost(bag: Path) -> dict[str, tuple[int, int]]:
     """Topics whose recorded count differs from the count their publisher reports."""
-    from iwm_core.bag.timing import bag_timing
+    from iwm_bag.timing import bag_timing
 
     t = bag_timing(bag)
     published = {k.removeprefix("published "): int(v) for d in t.diagnostics.values() for k, v in d.items()

@@ -44,10 +44,10 @@ from pathlib import Path
 
 import numpy as np
 
-from iwm_core.bag.read import score_bag
-from iwm_core.bag.timing import bag_timing
+from iwm_bag.read import score_bag
+from iwm_bag.timing import bag_timing
 from iwm_core.optimize.tuning import rule_score
-from iwm_msgs_py.node.environment import graph_environment
+from iwm_runtime.environment import graph_environment
 
 sys.path.insert(0, str(Path(__file__).parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -104,7 +104,7 @@ def _run(duration: float, load: int, bag: Path, env: dict[str, str], quiet: list
     if viewer is not None:
         viewer.start()
     others = {
-        "recorder": subprocess.Popen([exe("iwm_plant", "recorder"), "--ros-args", "-p", f"output:={bag}",
+        "recorder": subprocess.Popen([exe("iwm_bag", "recorder"), "--ros-args", "-p", f"output:={bag}",
                                       "-p", f"foxglove:={port}", *quiet], env=env, cwd=workdir),
         "road": subprocess.Popen([exe("iwm_road", "road_node"), "--ros-args", "--params-file",
                                   str(INSTALL / "iwm_road/share/iwm_road/config/road.yaml"),

@@ -26,7 +26,7 @@ import rclpy
 from rclpy.experimental import EventsExecutor
 from sensor_msgs.msg import JointState
 
-from iwm_core.graph import TOPIC_COMMAND, TOPIC_STATE
+from iwm_msgs_py.graph import TOPIC_COMMAND, TOPIC_STATE
 from iwm_msgs_py.interfaces import CONTROL_QOS, STREAM_QOS, DamperCommand, command_to_msg, command_wire, state_wire
 
 DAMPERS = ("suspension", "absorber")

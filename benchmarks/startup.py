@@ -24,7 +24,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from iwm_msgs_py.node.environment import graph_environment
+from iwm_runtime.environment import graph_environment
 
 sys.path.insert(0, str(Path(__file__).parent))
 from lockstep_starts import exe  # the installed executable, as ros2 run finds it
@@ -33,7 +33,7 @@ EXECUTABLES = {
     "plant_node": ("iwm_plant", []),
     "road_node": ("iwm_road", []),
     "controller_node": ("iwm_controller", []),
-    "recorder": ("iwm_plant", ["-p", "output:={scratch}/bag"]),
+    "recorder": ("iwm_bag", ["-p", "output:={scratch}/bag"]),
 }
 READY_TIMEOUT = 60.0  # s
 # the line after which a node can do its work, when that is later than being made: the plant

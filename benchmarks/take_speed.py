@@ -26,7 +26,7 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
 from iwm_msgs_py.interfaces import RECORD_QOS, STREAM_QOS
-from iwm_msgs_py.node.rclpy_private import TakenSubscription
+from iwm_runtime.rclpy_private import TakenSubscription
 
 TOPIC = "take_speed"
 

@@ -20,7 +20,7 @@ import sys
 import numpy as np
 
 from iwm_core.loop.timer_probe import PERIOD_NS, TimerProbe, sleep_loop
-from iwm_msgs_py.node.process import apply_process_settings
+from iwm_runtime.process import apply_process_settings
 
 __all__ = ["probe", "probe_process"]
 

@@ -8,7 +8,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from iwm_msgs_py.node.environment import graph_environment
+from iwm_runtime.environment import graph_environment
 
 os.environ.update(graph_environment(offset=0))  # the in-process graphs' contexts read it at init
 

@@ -16,10 +16,12 @@ import rclpy
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 
+from iwm_bag.read import bag_channels, iter_messages, read_bag, score_bag
+from iwm_bag.recorder_node import RecorderNode
+from iwm_bag.recovery import recover
+from iwm_bag.replay_node import ReplayNode, parse_options
+from iwm_bag.write import bag_file
 from iwm_controller.controller_node import ControllerNode
-from iwm_core.bag.read import bag_channels, iter_messages, read_bag, score_bag
-from iwm_core.bag.recovery import recover
-from iwm_core.bag.write import bag_file
 from iwm_core.cli import score as score_cli
 from iwm_core.cli import simulate as simulate_cli
 from iwm_core.control.gains import load_gains, make_control
@@ -27,10 +29,8 @@ from iwm_core.control.laws import command_coefficients
 from iwm_core.errors import ConfigError
 from iwm_core.physics.plant import KernelArrays
 from iwm_core.sim.scenario import node_plant_config
-from iwm_msgs_py.node.environment import graph_environment
-from iwm_msgs_py.node.spin import StopRequest
-from iwm_plant.recorder_node import RecorderNode
-from iwm_plant.replay_node import ReplayNode, parse_options
+from iwm_runtime.environment import graph_environment
+from iwm_runtime.spin import StopRequest
 
 from .test_graph import _graph, run_plant, spin_until
 from .test_installed_graph import exe
@@ -301,7 +301,7 @@ def test_a_rogues_states_and_commands_in_the_bag_are_not_timed_as_the_loops(hybr
     from rosbags.rosbag2.enums import StoragePlugin
     from rosbags.typesys import Stores, get_typestore
 
-    from iwm_core.bag.timing import bag_timing
+    from iwm_bag.timing import bag_timing
 
     typestore = get_typestore(Stores.ROS2_JAZZY)
     channels = bag_channels(hybrid_bag)
@@ -458,7 +458,7 @@ def test_kill_9_of_the_recorder_then_recover(tmp_path: Path) -> None:
     common = ["--ros-args", "--log-level", "warn"]
     flush = 0.2
     recorder_log = open(tmp_path / "recorder.log", "w", encoding="utf-8")  # closed in the finally below
-    recorder = subprocess.Popen([exe("iwm_plant", "recorder"), *common, "-p", f"output:={bag}",
+    recorder = subprocess.Popen([exe("iwm_bag", "recorder"), *common, "-p", f"output:={bag}",
                                  "-p", f"flush_period:={flush}"], env=env, stderr=recorder_log)
     others = [subprocess.Popen([exe("iwm_road", "road_node"), *common, "-p", "road:=C", "-p", "duration:=12.0"],
                                env=env),

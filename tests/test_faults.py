@@ -19,7 +19,7 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
 from iwm_controller.controller_node import ControllerNode
-from iwm_core.graph import TOPIC_COMMAND, TOPIC_ROAD, TOPIC_STATE
+from iwm_msgs_py.graph import TOPIC_COMMAND, TOPIC_ROAD, TOPIC_STATE
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
     ROAD_QOS,

@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 from rclpy.context import Context
 
-from iwm_core.bag.read import score_bag
+from iwm_bag.read import score_bag
+from iwm_bringup.harness import InProcessGraph
 from iwm_core.cli import score
 from iwm_core.sim.car_simulation import car_output_names
-from iwm_msgs_py.node.params import ParameterError
-from iwm_plant.harness import InProcessGraph
+from iwm_runtime.params import ParameterError
 
 
 @pytest.mark.parametrize("law", ["modal-skyhook", "passive"])

@@ -20,13 +20,13 @@ from iwm_controller.controller_node import ControllerNode
 from iwm_core import paper
 from iwm_core.control.gains import default_gains_file, load_gains, make_control
 from iwm_core.control.law_ids import actuation_of
-from iwm_core.graph import TOPIC_COMMAND
 from iwm_core.physics.limits import load_damper_limits
 from iwm_core.physics.parameters import apply_overrides, default_parameters
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import DriveSegment, drive_profile
 from iwm_core.physics.srm import load_srm_parameters
 from iwm_core.sim.simulation import run
+from iwm_msgs_py.graph import TOPIC_COMMAND
 from iwm_msgs_py.interfaces import CONTROL_QOS, DamperCommand, command_to_msg
 from iwm_plant.loop import spin_plant
 from iwm_plant.plant_node import PlantNode
@@ -256,7 +256,7 @@ def test_a_flood_of_states_from_another_node_is_reported_by_name_within_a_second
     # flood begins at most (0.96 s in the realtime benchmark; the slack below is for a busy
     # CI's timers and this test's own publishing in the same executor)
     from iwm_controller.controller_node import FLOOD_PER_S
-    from iwm_core.graph import TOPIC_STATE
+    from iwm_msgs_py.graph import TOPIC_STATE
     from iwm_msgs_py.interfaces import STREAM_QOS, state_wire
 
     executor = EventsExecutor(context=context)
@@ -351,10 +351,10 @@ def test_a_loop_always_behind_its_deadlines_still_reports(context: Context, monk
 
 
 def test_recorded_bag_scores_like_the_plant_and_survives_a_kill(context: Context, tmp_path) -> None:  # type: ignore[no-untyped-def]
-    from iwm_core.bag.read import score_bag
-    from iwm_core.bag.timing import bag_timing
-    from iwm_core.bag.write import bag_file
-    from iwm_plant.recorder_node import RecorderNode
+    from iwm_bag.read import score_bag
+    from iwm_bag.recorder_node import RecorderNode
+    from iwm_bag.timing import bag_timing
+    from iwm_bag.write import bag_file
 
     bag = tmp_path / "run"
     lockstep = [Parameter("mode", value="lockstep"), Parameter("wait_subscribers", value=1)]  # waits for the recorder
@@ -470,8 +470,8 @@ def test_late_road_holds_the_last_height(context: Context) -> None:
 def test_two_namespaced_graphs_side_by_side_each_score_like_their_offline_run(context: Context, tmp_path) -> None:  # type: ignore[no-untyped-def]
     """Two wheel corners, /fl and /fr, in lockstep on one executor: different seeds and laws,
     their traffic apart (relative topic names), each bag named by its namespace."""
-    from iwm_core.bag.read import score_bag
-    from iwm_plant.recorder_node import RecorderNode
+    from iwm_bag.read import score_bag
+    from iwm_bag.recorder_node import RecorderNode
 
     duration = 0.5
     corners = {"/fl": (3, "hybrid"), "/fr": (4, "skyhook")}
@@ -523,7 +523,7 @@ def test_two_namespaced_graphs_side_by_side_each_score_like_their_offline_run(co
 
 
 def test_a_remapped_topic_is_recorded_under_the_name_subscribed(context: Context, tmp_path) -> None:  # type: ignore[no-untyped-def]
-    from iwm_plant.recorder_node import RecorderNode
+    from iwm_bag.recorder_node import RecorderNode
 
     bag = tmp_path / "remap"
     recorder = RecorderNode(context=context, cli_args=["--ros-args", "-r", "iwm/outputs:=/elsewhere/outputs"],

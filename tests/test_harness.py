@@ -1,4 +1,4 @@
-"""The public in-process harness (iwm_plant.harness) as a user's test would use it."""
+"""The public in-process harness (iwm_bringup.harness) as a user's test would use it."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from iwm_core.bag.read import score_bag
+from iwm_bag.read import score_bag
+from iwm_bringup.harness import InProcessGraph
 from iwm_core.errors import ConfigError
-from iwm_plant.harness import InProcessGraph
 
 
 def test_a_lockstep_graph_equals_its_offline_run_and_records_its_bag(tmp_path: Path) -> None:

@@ -21,9 +21,9 @@ from hypothesis import strategies as st
 from iwm_core.cli import optimize, recover, score, simulate, sweep, tune
 from iwm_core.cli.common import bounded_float, bounded_int
 from iwm_core.errors import ConfigError
-from iwm_msgs_py.node.environment import graph_environment
-from iwm_msgs_py.node.params import override_problem, parameter_types, params_file_problem
-from iwm_msgs_py.node.spin import StopWatchdog, _ros_args_problem
+from iwm_runtime.environment import graph_environment
+from iwm_runtime.params import override_problem, parameter_types, params_file_problem
+from iwm_runtime.spin import StopWatchdog, _ros_args_problem
 
 from .test_installed_graph import exe
 
@@ -132,8 +132,8 @@ def test_gains_beyond_the_range_are_refused_offline_as_by_the_node(tmp_path: Pat
 
 
 def test_replay_refuses_a_rate_that_would_wait_forever(tmp_path: Path) -> None:
+    from iwm_bag.replay_node import parse_options
     from iwm_core.errors import ConfigError
-    from iwm_plant.replay_node import parse_options
 
     with pytest.raises(ConfigError, match=r"--rate 1e-09: must be 0 \(no delay\) or in \[0.001, 1000\]"):
         parse_options(["replay", str(tmp_path), "--rate", "1e-9"])
@@ -263,8 +263,9 @@ def test_a_bounded_int_accepts_exactly_its_range(text: str) -> None:
 
 
 def _node_tables() -> list[tuple[str, dict[str, type]]]:
+    from iwm_bag import recorder_node
     from iwm_controller import controller_node
-    from iwm_plant import plant_params, recorder_node
+    from iwm_plant import plant_params
     from iwm_road import road_node
 
     return [(module.__name__, parameter_types(module.PARAMETERS))
@@ -295,7 +296,7 @@ def test_any_override_of_any_node_parameter_is_taken_or_refused_by_its_type(tabl
 
 # -- processes: Ctrl-C honoured during start-up, one line, no traceback --------------------
 @pytest.mark.parametrize(("package", "name"), [("iwm_plant", "plant_node"), ("iwm_controller", "controller_node"),
-                                               ("iwm_road", "road_node"), ("iwm_plant", "recorder")])
+                                               ("iwm_road", "road_node"), ("iwm_bag", "recorder")])
 def test_ctrl_c_during_start_up_ends_the_node_at_once(package: str, name: str, tmp_path: Path) -> None:
     args = ["-p", f"output:={tmp_path / 'bag'}"] if name == "recorder" else []
     proc = subprocess.Popen([exe(package, name), "--ros-args", "--log-level", "warn", *args],
@@ -315,7 +316,7 @@ def test_ctrl_c_during_start_up_ends_the_node_at_once(package: str, name: str, t
 _STUCK_NODE = """
 import sys, time
 from rclpy.node import Node
-from iwm_msgs_py.node.spin import StopWatchdog, run_node
+from iwm_runtime.spin import StopWatchdog, run_node
 
 StopWatchdog.CLEANUP_GRACE = 1.0
 where = sys.argv[1]
@@ -386,7 +387,7 @@ def test_a_cleanup_that_keeps_the_gil_is_ended_by_the_c_watchdog(tmp_path: Path)
 
 _UNRAISABLE = """
 import weakref
-from iwm_msgs_py.node.spin import StopRequest
+from iwm_runtime.spin import StopRequest
 
 stop = StopRequest()
 stop.signals = {signals}  # as after a Ctrl-C during start-up

@@ -13,7 +13,7 @@ import yaml
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from iwm_core.bag.read import score_bag
+from iwm_bag.read import score_bag
 from iwm_core.errors import ConfigError
 from iwm_core.physics.parameters import read_flat_overrides
 from iwm_core.sim.scenario import Scenario, check_size
@@ -129,7 +129,7 @@ def recorded_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
     from rclpy.context import Context
     from rclpy.parameter import Parameter
 
-    from iwm_plant.recorder_node import RecorderNode
+    from iwm_bag.recorder_node import RecorderNode
 
     from .test_graph import _graph, run_plant
 
@@ -155,7 +155,7 @@ def recorded_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
         executor.shutdown()
     finally:
         rclpy.try_shutdown(context=ctx)
-    from iwm_core.bag.write import bag_file
+    from iwm_bag.write import bag_file
 
     return bag_file(folder)  # the .mcap file itself: these tests cut and damage it
 

@@ -8,9 +8,9 @@ import subprocess
 import time
 from pathlib import Path
 
-from iwm_core.bag.read import score_bag
-from iwm_core.bag.timing import bag_timing
-from iwm_msgs_py.node.environment import DDS_PROFILE, PROFILE_VARIABLE, graph_environment
+from iwm_bag.read import score_bag
+from iwm_bag.timing import bag_timing
+from iwm_runtime.environment import DDS_PROFILE, PROFILE_VARIABLE, graph_environment
 
 TOP = Path(__file__).resolve().parents[1]
 INSTALL = TOP / "ros2_ws" / "install"
@@ -34,7 +34,7 @@ def test_graph_runs_in_realtime_records_and_scores(tmp_path: Path) -> None:
     recorder_log = tmp_path / "recorder.log"
     with open(recorder_log, "w", encoding="utf-8") as log:
         procs = [
-            subprocess.Popen([exe("iwm_plant", "recorder"), *common, "-p", f"output:={bag}"], env=env, stderr=log),
+            subprocess.Popen([exe("iwm_bag", "recorder"), *common, "-p", f"output:={bag}"], env=env, stderr=log),
             subprocess.Popen([exe("iwm_road", "road_node"), *common, "-p", "road:=C"], env=env),
             subprocess.Popen([exe("iwm_controller", "controller_node"), *common], env=env),
         ]
@@ -103,7 +103,7 @@ def test_lockstep_across_processes_records_everything_published(tmp_path: Path) 
                           "-p", "wait_subscribers:=1"], env=env, stderr=subprocess.PIPE, text=True),
         subprocess.Popen([exe("iwm_controller", "controller_node"), *common], env=env),
         subprocess.Popen([exe("iwm_road", "road_node"), *common, "-p", "road:=C"], env=env),
-        subprocess.Popen([exe("iwm_plant", "recorder"), *common, "-p", f"output:={bag}"], env=env),
+        subprocess.Popen([exe("iwm_bag", "recorder"), *common, "-p", f"output:={bag}"], env=env),
     ]
     try:
         _, err = procs[0].communicate(timeout=120)

@@ -7,17 +7,17 @@ import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+from iwm_bag.recorder_node import parameter_types_of_node as recorder_types
 from iwm_controller.controller_node import parameter_types_of_node as controller_types
-from iwm_msgs_py.node.params import params_file_problem
 from iwm_plant.plant_params import parameter_types_of_node as plant_types
-from iwm_plant.recorder_node import parameter_types_of_node as recorder_types
 from iwm_road.road_node import parameter_types_of_node as road_types
+from iwm_runtime.params import params_file_problem
 
 from .test_installed_graph import exe
 
 TOP = Path(__file__).resolve().parents[1]
-LAUNCH = TOP / "ros2_ws" / "src" / "iwm_plant" / "launch" / "graph.launch.xml"
-TYPES = {("iwm_plant", "plant_node"): plant_types, ("iwm_plant", "recorder"): recorder_types,
+LAUNCH = TOP / "ros2_ws" / "src" / "iwm_bringup" / "launch" / "graph.launch.xml"
+TYPES = {("iwm_plant", "plant_node"): plant_types, ("iwm_bag", "recorder"): recorder_types,
          ("iwm_road", "road_node"): road_types, ("iwm_controller", "controller_node"): controller_types}
 
 
@@ -46,4 +46,5 @@ def test_the_launch_file_starts_the_four_nodes_with_parameters_they_declare() ->
                 assert param.get("name") in types, (key, param.get("name"))
     plant = next(n for n in nodes if n.get("exec") == "plant_node")
     assert plant.get("on_exit") == "shutdown"  # the run ends with the plant's
-    assert (TOP / "ros2_ws" / "install" / "iwm_plant" / "share" / "iwm_plant" / "launch" / "graph.launch.xml").is_file()
+    installed = TOP / "ros2_ws" / "install" / "iwm_bringup" / "share" / "iwm_bringup"
+    assert (installed / "launch" / "graph.launch.xml").is_file()

@@ -8,19 +8,39 @@ import ast
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "ros2_ws" / "src"
-PACKAGES = ("iwm_core", "iwm_msgs_py", "iwm_road", "iwm_plant", "iwm_controller")
-# package -> the project's packages it may import (iwm_plant's harness.py starts the whole graph in
-# one process for a user's tests: the one place a node package imports the other nodes)
-ALLOWED = {"iwm_core": set(), "iwm_msgs_py": {"iwm_core"}, "iwm_road": {"iwm_core", "iwm_msgs_py"},
-           "iwm_plant": {"iwm_core", "iwm_msgs_py", "iwm_road", "iwm_controller"},
-           "iwm_controller": {"iwm_core", "iwm_msgs_py"}}
-HARNESS = "iwm_plant.harness"
+PACKAGES = ("iwm_core", "iwm_msgs_py", "iwm_runtime", "iwm_road", "iwm_plant", "iwm_controller", "iwm_bag",
+            "iwm_bringup")
+NODE_BASE = {"iwm_core", "iwm_msgs_py", "iwm_runtime"}
+# package -> the project's packages it may import: the 1 kHz nodes import none of each other nor the
+# bag package; iwm_bringup (the launch file and the in-process harness) is the one that takes them all
+ALLOWED = {"iwm_core": set(), "iwm_msgs_py": {"iwm_core"}, "iwm_runtime": {"iwm_core", "iwm_msgs_py"},
+           "iwm_road": NODE_BASE, "iwm_plant": NODE_BASE, "iwm_controller": NODE_BASE, "iwm_bag": NODE_BASE,
+           "iwm_bringup": NODE_BASE | {"iwm_road", "iwm_plant", "iwm_controller", "iwm_bag"}}
+NODES = ("iwm_road", "iwm_plant", "iwm_controller")
+# the bag package's offline half: read on machines without ROS, so no rclpy (nor the node runtime)
+OFFLINE_BAG = ("read", "decode", "scoring", "write", "timing", "recovery", "metadata_check", "qos", "cli")
 
 
-def test_only_the_harness_imports_other_nodes() -> None:
-    others = sorted(a for a, targets in graph().items() if a.split(".")[0] == "iwm_plant" and a != HARNESS
-                    for b in targets if b.split(".")[0] in ("iwm_road", "iwm_controller"))
-    assert not others, others
+def test_the_nodes_import_no_bag_and_no_other_node() -> None:
+    wrong = sorted((a, b) for a, targets in graph().items() if a.split(".")[0] in NODES for b in targets
+                   if b.split(".")[0] in (*NODES, "iwm_bag", "iwm_bringup") and b.split(".")[0] != a.split(".")[0])
+    assert not wrong, wrong
+
+
+def test_the_offline_bag_tools_import_no_rclpy() -> None:
+    found, offline = [], []
+    for name, path in modules().items():
+        parts = name.split(".")
+        if parts[0] == "iwm_bag" and len(parts) > 1 and parts[1] in OFFLINE_BAG:
+            offline.append(name)
+            tree = ast.parse(path.read_text())
+            roots = {alias.name.split(".")[0] for node in ast.walk(tree) if isinstance(node, ast.Import)
+                     for alias in node.names}
+            roots |= {node.module.split(".")[0] for node in ast.walk(tree)
+                      if isinstance(node, ast.ImportFrom) and node.module and node.level == 0}
+            found += [f"{name}: {r}" for r in sorted(roots & {"rclpy", "iwm_runtime"})]
+    assert not found, found
+    assert "iwm_bag.read" in offline and "iwm_bag.cli.score" in offline  # the test sees them
 
 
 def module_name(path: Path) -> str:
@@ -131,6 +151,7 @@ def test_the_graph_is_read_from_the_sources() -> None:  # the two tests above se
     edges = graph()
     assert "iwm_core.physics.plant" in edges and "iwm_core.physics.kernel" in edges["iwm_core.physics.plant"]
     assert any(t.startswith("iwm_core") for t in edges["iwm_plant.plant_node"])
+    assert "iwm_bag.recorder_node" in edges["iwm_bringup.harness"]
 
 
 DOCUMENTED = ("physics", "control", "sim", "optimize", "bag")  # numpydoc on every public callable
@@ -168,7 +189,7 @@ def test_the_node_modules_leave_numba_and_scipy_for_first_use() -> None:
     import sys
 
     heavy = ("numba", "scipy.fft", "scipy.linalg")
-    code = ("import sys, iwm_plant.loop, iwm_road.road_node, iwm_plant.recorder_node, iwm_controller.controller_node\n"
+    code = ("import sys, iwm_plant.loop, iwm_road.road_node, iwm_bag.recorder_node, iwm_controller.controller_node\n"
             f"print([m for m in {heavy!r} if m in sys.modules])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"

@@ -11,12 +11,12 @@ from typing import Any
 import pytest
 from rclpy.parameter import Parameter
 
-from iwm_plant.live_view import CAR_CHANNELS, CHANNELS, channel_fields
+from iwm_bag.live_view import CAR_CHANNELS, CHANNELS, channel_fields
 
 from .foxglove_client import Client, free_port
 from .test_bags import _record
 
-CONFIG = Path(__file__).resolve().parents[1] / "ros2_ws" / "src" / "iwm_plant" / "iwm_plant" / "config"
+CONFIG = Path(__file__).resolve().parents[1] / "ros2_ws" / "src" / "iwm_bag" / "iwm_bag" / "config"
 LAYOUT = CONFIG / "foxglove_layout.json"
 CAR_LAYOUT = CONFIG / "foxglove_layout_car.json"  # the full car's channels
 
@@ -84,13 +84,13 @@ def test_a_foxglove_client_sees_the_channels_and_receives_the_run(context: Any, 
 def test_replay_serves_a_bag_to_foxglove_once_a_client_subscribes(context: Any, tmp_path: Path) -> None:
     import subprocess
 
-    from iwm_msgs_py.node.environment import graph_environment
+    from iwm_runtime.environment import graph_environment
 
     from .test_installed_graph import exe
 
     bag = _record(context, tmp_path / "bag", "hybrid")
     port = free_port()
-    replay = subprocess.Popen([exe("iwm_plant", "replay"), str(bag), "--rate", "5", "--topics", "/iwm/outputs",
+    replay = subprocess.Popen([exe("iwm_bag", "replay"), str(bag), "--rate", "5", "--topics", "/iwm/outputs",
                                "/iwm/applied", "--foxglove", str(port)], env=graph_environment(97),
                               stderr=subprocess.PIPE, text=True)
     client = Client(port)
@@ -110,8 +110,8 @@ def test_a_port_already_taken_is_one_error_naming_it() -> None:
 
     import pytest
 
+    from iwm_bag.live_view import LiveView
     from iwm_core.errors import ConfigError
-    from iwm_plant.live_view import LiveView
 
     with socket.socket() as taken:
         taken.bind(("127.0.0.1", 0))
@@ -122,7 +122,7 @@ def test_a_port_already_taken_is_one_error_naming_it() -> None:
 
 
 def test_a_full_cars_run_is_served_on_the_car_channels(tmp_path: Path) -> None:
-    from iwm_plant.harness import InProcessGraph
+    from iwm_bringup.harness import InProcessGraph
 
     port = free_port()
     client = Client(port)

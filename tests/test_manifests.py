@@ -22,7 +22,7 @@ PIP_NAME = {"foxglove": "foxglove-sdk"}  # import name -> PyPI name, where they 
 def imported_modules(package: str) -> set[str]:
     names: set[str] = set()
     if package == "iwm_msgs_py":  # message_class imports the recorded topics' types by name
-        from iwm_core.graph import ALL_TOPICS
+        from iwm_msgs_py.graph import ALL_TOPICS
 
         names |= {msgtype.split("/")[0] for msgtype in ALL_TOPICS.values()}
     for path in (SRC / package / package).rglob("*.py"):
@@ -42,7 +42,8 @@ def declared(package: str) -> tuple[set[str], set[str]]:
 
 
 def test_every_package_is_found() -> None:
-    assert PACKAGES == ["iwm_controller", "iwm_core", "iwm_msgs_py", "iwm_plant", "iwm_road"]
+    assert PACKAGES == ["iwm_bag", "iwm_bringup", "iwm_controller", "iwm_core", "iwm_msgs_py", "iwm_plant", "iwm_road",
+                        "iwm_runtime"]
 
 
 @pytest.mark.parametrize("package", PACKAGES)

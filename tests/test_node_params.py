@@ -16,10 +16,10 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
 from iwm_controller.controller_node import ControllerNode
-from iwm_msgs_py.node.environment import graph_environment
 from iwm_plant.loop import spin_plant
 from iwm_plant.plant_node import PlantNode
 from iwm_road.road_node import RoadNode
+from iwm_runtime.environment import graph_environment
 
 from .test_graph import _offline_rms
 from .test_installed_graph import exe
@@ -37,7 +37,7 @@ def _set(executor: EventsExecutor, client: AsyncParameterClient, *params: Parame
 
 def test_controller_law_and_gains_change_at_the_next_step_and_bad_values_are_refused(context: Context,
                                                                                       tmp_path: Path) -> None:
-    from iwm_plant.recorder_node import RecorderNode
+    from iwm_bag.recorder_node import RecorderNode
 
     executor = EventsExecutor(context=context)
     road = RoadNode(context=context, parameter_overrides=[Parameter("road", value="C"),
@@ -90,7 +90,7 @@ def test_controller_law_and_gains_change_at_the_next_step_and_bad_values_are_ref
         for n in (road, plant, controller, tool, recorder):
             n.destroy_node()
         executor.shutdown()
-    from iwm_core.bag.read import read_bag
+    from iwm_bag.read import read_bag
 
     run = read_bag(tmp_path / "p")
     latest = run.configuration("iwm_controller")  # the configuration in force, not one change behind
@@ -152,7 +152,7 @@ def test_a_second_plant_against_a_running_road_node_gets_its_road_from_the_start
 
 
 NODES = [("iwm_plant", "plant_node"), ("iwm_road", "road_node"), ("iwm_controller", "controller_node"),
-         ("iwm_plant", "recorder")]
+         ("iwm_bag", "recorder")]
 
 
 @pytest.mark.parametrize(("package", "name"), NODES)
@@ -168,14 +168,14 @@ def test_help_prints_the_parameters_and_touches_nothing(package: str, name: str,
     ("iwm_plant", "plant_node", ["-p", "durration:=5.0"], "did you mean duration"),
     ("iwm_road", "road_node", ["-p", "sed:=4"], "did you mean seed"),
     ("iwm_controller", "controller_node", ["-p", "c_skyy1:=100.0"], "did you mean c_sky1"),
-    ("iwm_plant", "recorder", ["-p", "outptu:=x.mcap"], "did you mean output"),
+    ("iwm_bag", "recorder", ["-p", "outptu:=x.mcap"], "did you mean output"),
     ("iwm_plant", "plant_node", ["--params-file", "no/such/file.yaml"], "does not exist"),
     ("iwm_road", "road_node", ["--params-file", "."], "not a regular file"),
     ("iwm_controller", "controller_node", ["-p", "gains_file:=no/such/gains.yaml"], "gains.yaml"),
     ("iwm_plant", "plant_node", ["-p", "params_file:=no/such/params.yaml"], "params.yaml"),
     ("iwm_road", "road_node", ["-p", "duration:=100000.0"], "road samples"),
-    ("iwm_plant", "recorder", ["-p", "output:=''"], "output = '': empty"),
-    ("iwm_plant", "recorder", ["-p", "output:=/proc/no/such/bag"], "'/proc/no/such/bag': cannot make the folder"),
+    ("iwm_bag", "recorder", ["-p", "output:=''"], "output = '': empty"),
+    ("iwm_bag", "recorder", ["-p", "output:=/proc/no/such/bag"], "'/proc/no/such/bag': cannot make the folder"),
     ("iwm_plant", "plant_node", ["-p", "timer_probe:=2.0"], "timer_probe"),
 ])
 def test_start_up_errors_are_one_line_and_status_2_from_any_directory(package: str, name: str, args: list[str],

@@ -12,10 +12,10 @@ import pytest
 
 from iwm_controller import controller_node
 from iwm_core.sim.scenario import MAX_SPEED_KMH
-from iwm_msgs_py.node import shared_params
-from iwm_msgs_py.node.params import check, parameter_types, params_file_problem
 from iwm_plant import plant_params
 from iwm_road import road_node
+from iwm_runtime import shared_params
+from iwm_runtime.params import check, parameter_types, params_file_problem
 
 SRC = Path(__file__).resolve().parents[1] / "ros2_ws" / "src"
 NODES = [(plant_params.PARAMETERS, plant_params.PlantNodeConfig, SRC / "iwm_plant/iwm_plant/config/plant.yaml"),

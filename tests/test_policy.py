@@ -100,8 +100,8 @@ def test_controller_lost_names_the_sim_time_the_fail_safe_began() -> None:
 
 
 def test_a_steps_timing_entries_follow_the_graph_contracts_names() -> None:
-    from iwm_core.graph import APPLIED_TIMING_ENTRIES
     from iwm_core.loop.policy import Step
+    from iwm_msgs_py.graph import APPLIED_TIMING_ENTRIES
 
     step = Step(0.0, 0.0, command(), age=3, fail_safe=True, road_hold=False)
     values = dict(zip(APPLIED_TIMING_ENTRIES, step.timing(lateness_ns=250_000)))

@@ -14,7 +14,7 @@ from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from iwm_core.bag.cdr import frame_id_of
+from iwm_msgs_py.cdr import frame_id_of
 from iwm_msgs_py.interfaces import (
     DamperCommand,
     PlantState,

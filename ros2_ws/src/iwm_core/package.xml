@@ -3,7 +3,7 @@
 <package format="3">
   <name>iwm_core</name>
   <version>0.1.0</version>
-  <description>Pure IWM-suspension science (SRM radial force, 3-DOF/5-DOF models, ISO 8608 roads, fixed-step integrator, metrics, control laws, optimisers, bag scoring; imports no rclpy) and the offline commands simulate, optimize, tune and score.</description>
+  <description>Pure IWM-suspension science (SRM radial force, 3-DOF/5-DOF models, ISO 8608 roads, fixed-step integrator, metrics, control laws, optimisers; imports no rclpy) and the offline commands simulate, optimize, tune, sweep, ceiling and table5.</description>
   <maintainer email="iwm.suspension.team@gmail.com">IWM suspension team</maintainer>
   <license>Apache-2.0</license>
 
@@ -18,6 +18,6 @@
   <export>
     <build_type>ament_python</build_type>
     <!-- imported, but with no rosdep key: installed from PyPI (requirements.lock) -->
-    <pip_requirements>mcap rosbags pymoo distributed pyarrow</pip_requirements>
+    <pip_requirements>pymoo distributed pyarrow</pip_requirements>
   </export>
 </package>

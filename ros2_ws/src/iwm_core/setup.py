@@ -18,15 +18,13 @@ setup(
     zip_safe=True,
     maintainer='IWM suspension team',
     maintainer_email='iwm.suspension.team@gmail.com',
-    description='Pure IWM-suspension science (SRM radial force, 3-DOF/5-DOF models, ISO 8608 roads, fixed-step integrator, metrics, control laws, optimisers, bag scoring; imports no rclpy) and the offline commands simulate, optimize, tune and score.',
+    description='Pure IWM-suspension science (SRM radial force, 3-DOF/5-DOF models, ISO 8608 roads, fixed-step integrator, metrics, control laws, optimisers; imports no rclpy) and the offline commands simulate, optimize, tune, sweep, ceiling and table5.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'simulate = iwm_core.cli.simulate:main',
             'optimize = iwm_core.cli.optimize:main',
             'tune = iwm_core.cli.tune:main',
-            'score = iwm_core.cli.score:main',
-            'recover = iwm_core.cli.recover:main',
             'sweep = iwm_core.cli.sweep:main',
             'ceiling = iwm_core.cli.ceiling:main',
             'table5 = iwm_core.cli.table5:main',

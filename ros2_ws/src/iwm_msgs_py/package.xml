@@ -3,7 +3,7 @@
 <package format="3">
   <name>iwm_msgs_py</name>
   <version>0.1.0</version>
-  <description>Topic names, QoS profiles and message mappings (standard ROS 2 messages) for the IWM graph.</description>
+  <description>The graph on the wire: its topic, entry and report names (graph), QoS profiles and mappings to standard ROS 2 messages (interfaces), pre-serialised wire layouts (wire) and the stamped header read without deserialising (cdr).</description>
   <maintainer email="iwm.suspension.team@gmail.com">IWM suspension team</maintainer>
   <license>Apache-2.0</license>
 

@@ -3,22 +3,18 @@
 <package format="3">
   <name>iwm_plant</name>
   <version>0.1.0</version>
-  <description>Plant node (IWM-suspension and SRM air-gap dynamics at 1 kHz on steady-clock deadlines, or lockstep) and the MCAP recorder.</description>
+  <description>Plant node (IWM-suspension and SRM air-gap dynamics at 1 kHz on steady-clock deadlines, or lockstep).</description>
   <maintainer email="iwm.suspension.team@gmail.com">IWM suspension team</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>iwm_core</exec_depend>
   <exec_depend>iwm_msgs_py</exec_depend>
-  <exec_depend>iwm_road</exec_depend>  <!-- harness.py: the graph in one process -->
-  <exec_depend>iwm_controller</exec_depend>
+  <exec_depend>iwm_runtime</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>std_srvs</exec_depend>  <!-- replay: the player services -->
-  <exec_depend>python3-websockets</exec_depend>  <!-- foxglove_relay: both subprotocols on one port -->
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
@@ -26,7 +22,5 @@
 
   <export>
     <build_type>ament_python</build_type>
-    <!-- imported, but with no rosdep key: installed from PyPI (requirements.lock) -->
-    <pip_requirements>rosbags foxglove-sdk</pip_requirements>
   </export>
 </package>

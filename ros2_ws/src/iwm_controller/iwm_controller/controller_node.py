@@ -43,18 +43,17 @@ from rclpy.parameter import Parameter as RosParameter
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
-from iwm_core.bag.cdr import frame_id_of
 from iwm_core.control.car_modal import CAR_LAWS, MODAL_GAIN_NAMES, modal_gains
 from iwm_core.control.gains import GAIN_RANGE, ControllerGains, default_gains_file, load_gains, make_control
 from iwm_core.control.law_ids import GAIN_NAMES, LAW_IDS, PREVIEW, SEMI_ACTIVE, SEQUENCE_LAWS, actuation_of
 from iwm_core.errors import ConfigError
-from iwm_core.graph import CONTROLLER_REPORT, TOPIC_COMMAND, TOPIC_DIAGNOSTICS, TOPIC_ROAD_AHEAD, TOPIC_STATE
 from iwm_core.lazy import lazy_module
 from iwm_core.loop.road_ahead import AheadBuffer
 from iwm_core.physics.car import CORNERS
 from iwm_core.physics.plant import KernelArrays
 from iwm_core.sim.scenario import FULL_CAR, design_values, node_plant_config
-from iwm_msgs_py.configuration import ConfigurationPublisher
+from iwm_msgs_py.cdr import frame_id_of
+from iwm_msgs_py.graph import CONTROLLER_REPORT, TOPIC_COMMAND, TOPIC_DIAGNOSTICS, TOPIC_ROAD_AHEAD, TOPIC_STATE
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
     DIAGNOSTICS_QOS,
@@ -66,7 +65,9 @@ from iwm_msgs_py.interfaces import (
     state_from_msg,
     state_wire,
 )
-from iwm_msgs_py.node.params import (
+from iwm_msgs_py.wire import JointStateWire, encode_diagnostic_array
+from iwm_runtime.configuration import ConfigurationPublisher
+from iwm_runtime.params import (
     Param,
     ParameterError,
     accept_integers,
@@ -76,9 +77,9 @@ from iwm_msgs_py.node.params import (
     help_text,
     parameter_types,
 )
-from iwm_msgs_py.node.process import apply_process_settings, collect_young
-from iwm_msgs_py.node.rclpy_private import InvalidHandle
-from iwm_msgs_py.node.shared_params import (
+from iwm_runtime.process import apply_process_settings, collect_young
+from iwm_runtime.rclpy_private import InvalidHandle
+from iwm_runtime.shared_params import (
     CPU,
     DESIGN,
     MODEL,
@@ -88,9 +89,8 @@ from iwm_msgs_py.node.shared_params import (
     SPEED_KMH,
     with_model_design,
 )
-from iwm_msgs_py.node.spin import StopRequest, run_node, spin_events
-from iwm_msgs_py.node.throttled import ThrottledWarning
-from iwm_msgs_py.wire import JointStateWire, encode_diagnostic_array
+from iwm_runtime.spin import StopRequest, run_node, spin_events
+from iwm_runtime.throttled import ThrottledWarning
 
 if TYPE_CHECKING:
     from iwm_core.control import laws

@@ -56,13 +56,11 @@ from dataclasses import dataclass
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
-from rclpy.duration import Duration
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from iwm_core.bag.qos import ReplayQos
 from iwm_core.control.law_ids import FORCE, SEMI_ACTIVE
-from iwm_core.graph import (  # the contract's names, one source for the message package and the bag tools
+from iwm_msgs_py.graph import (  # the contract's names, one source for the message package and the bag tools
     APPLIED_TIMING_ENTRIES,
     NEXT_STEP_SUFFIX,
     OUTPUT_NAMES,
@@ -98,7 +96,6 @@ __all__ = [
     "message_class",
     "outputs_wire",
     "record_qos_for",
-    "replay_qos",
     "road_ahead_qos",
     "road_entries",
     "road_from_msg",
@@ -163,19 +160,6 @@ CONFIG_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=Re
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # /diagnostics as the ROS 2 diagnostics tools publish it (reliable, volatile).
 DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
-
-
-def replay_qos(recorded: ReplayQos | None, default: QoSProfile) -> QoSProfile:
-    """The rclpy profile of a recorded one (``iwm_core.bag.qos``), ``default`` for none."""
-    if recorded is None:
-        return default
-    return QoSProfile(history=HistoryPolicy.KEEP_ALL if recorded.keep_all else HistoryPolicy.KEEP_LAST,
-                      depth=recorded.depth,
-                      reliability=ReliabilityPolicy.RELIABLE if recorded.reliable else ReliabilityPolicy.BEST_EFFORT,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL if recorded.latched else DurabilityPolicy.VOLATILE,
-                      deadline=Duration(nanoseconds=recorded.deadline_ns),
-                      lifespan=Duration(nanoseconds=recorded.lifespan_ns), liveliness=LivelinessPolicy.AUTOMATIC,
-                      liveliness_lease_duration=Duration(nanoseconds=recorded.lease_ns))
 
 
 def message_class(msgtype: str) -> type:

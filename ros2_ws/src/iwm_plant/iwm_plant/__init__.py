@@ -1,4 +1,2 @@
-"""Plant node (IWM-suspension and SRM air-gap dynamics at 1 kHz), the recorder that writes the
-graph's traffic into a bag, and replay, which publishes a bag's topics again. The offline
-commands (simulate, optimize, tune, score, ...) are in ``iwm_core.cli``.
-"""
+"""The plant node: the IWM-suspension and SRM air-gap dynamics at 1 kHz on steady-clock deadlines
+(or in lockstep), thin around ``iwm_core.loop.policy`` and ``iwm_core.physics.plant``."""

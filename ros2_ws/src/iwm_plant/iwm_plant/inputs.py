@@ -10,11 +10,11 @@ import numpy as np
 from nav_msgs.msg import Path as PathMsg
 from rclpy.serialization import deserialize_message
 
-from iwm_core.bag.cdr import frame_id_of
 from iwm_core.control.law_ids import FORCE, SEMI_ACTIVE
-from iwm_core.graph import NEXT_STEP_SUFFIX
 from iwm_core.loop.policy import CommandRefusedError
 from iwm_core.loop.road_buffer import RoadChunkError
+from iwm_msgs_py.cdr import frame_id_of
+from iwm_msgs_py.graph import NEXT_STEP_SUFFIX
 from iwm_msgs_py.interfaces import command_from_msg, road_from_msg
 from iwm_msgs_py.wire import DecodedPath, JointStateWire, PathWire
 

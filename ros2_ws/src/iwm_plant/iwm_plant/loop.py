@@ -32,9 +32,9 @@ from rclpy.executors import Executor
 from rclpy.node import Node
 
 from iwm_core.errors import ConfigError
-from iwm_msgs_py.node.params import help_text
-from iwm_msgs_py.node.process import apply_process_settings, collect_young, freeze_long_lived
-from iwm_msgs_py.node.spin import StopRequest, run_node
+from iwm_runtime.params import help_text
+from iwm_runtime.process import apply_process_settings, collect_young, freeze_long_lived
+from iwm_runtime.spin import StopRequest, run_node
 
 from .plant_node import DELIVER_TIMEOUT, PlantNode
 from .plant_params import PARAMETERS, SUMMARY, parameter_types_of_node

@@ -37,16 +37,6 @@ from trajectory_msgs.msg import JointTrajectory
 
 from iwm_core.control.law_ids import FORCE, SEMI_ACTIVE
 from iwm_core.errors import SimulationError
-from iwm_core.graph import (
-    OUTPUT_NAMES,
-    TOPIC_APPLIED,
-    TOPIC_CLOCK,
-    TOPIC_COMMAND,
-    TOPIC_CONFIG,
-    TOPIC_OUTPUTS,
-    TOPIC_ROAD,
-    TOPIC_STATE,
-)
 from iwm_core.loop.policy import CommandRefusedError, StepPolicy
 from iwm_core.loop.road_buffer import RoadChunkError
 from iwm_core.loop.timer_probe import TimerProbe
@@ -56,7 +46,16 @@ from iwm_core.physics.metrics import RunningRms
 from iwm_core.physics.plant import Plant
 from iwm_core.sim.car_plant import CarPlant
 from iwm_core.sim.scenario import FULL_CAR, design_values, node_plant_config
-from iwm_msgs_py.configuration import ConfigurationPublisher, configurations_of
+from iwm_msgs_py.graph import (
+    OUTPUT_NAMES,
+    TOPIC_APPLIED,
+    TOPIC_CLOCK,
+    TOPIC_COMMAND,
+    TOPIC_CONFIG,
+    TOPIC_OUTPUTS,
+    TOPIC_ROAD,
+    TOPIC_STATE,
+)
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
     POLLED_CONTROL_QOS,
@@ -68,9 +67,10 @@ from iwm_msgs_py.interfaces import (
     road_wire,
     state_wire,
 )
-from iwm_msgs_py.node.params import accept_integers, change_checker
-from iwm_msgs_py.node.rclpy_private import TakenSubscription
-from iwm_msgs_py.node.throttled import ThrottledWarning
+from iwm_runtime.configuration import ConfigurationPublisher, configurations_of
+from iwm_runtime.params import accept_integers, change_checker
+from iwm_runtime.rclpy_private import TakenSubscription
+from iwm_runtime.throttled import ThrottledWarning
 
 from .inputs import ForeignCommandError, decode_command, decode_wheel_road
 from .peers import Peer, qualified_name
@@ -131,7 +131,7 @@ class PlantNode(Node):
         c = self.cfg
         if self.wheels:
             from iwm_core.sim.car_scenario import node_car_config
-            from iwm_msgs_py.node.params import ParameterError
+            from iwm_runtime.params import ParameterError
 
             if c.damper_lag_s:
                 raise ParameterError(f"damper_lag_s = {c.damper_lag_s:g} s: the full car models ideal dampers (0)")

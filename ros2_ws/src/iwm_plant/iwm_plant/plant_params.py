@@ -8,8 +8,8 @@ from rclpy.node import Node
 
 from iwm_core.control.law_ids import ACTUATIONS, SEMI_ACTIVE
 from iwm_core.loop.policy import PolicyConfig
-from iwm_msgs_py.node.params import Param, declare, parameter_types
-from iwm_msgs_py.node.shared_params import (
+from iwm_runtime.params import Param, declare, parameter_types
+from iwm_runtime.shared_params import (
     CPU,
     DESIGN,
     DT,

@@ -7,11 +7,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from iwm_core.graph import WHOLE_RUN_REPORT, WINDOW_REPORT
 from iwm_core.loop.timer_probe import ProbeCounts
 from iwm_core.loop.timing import Level, TimingReport, summary_text
 from iwm_core.physics.metrics import PerformanceRms
 from iwm_core.physics.models import OUTPUT_NAMES
+from iwm_msgs_py.graph import WHOLE_RUN_REPORT, WINDOW_REPORT
 
 __all__ = ["DiagnosticEntry", "PlantCounts", "done_table", "report_entries"]
 

@@ -10,9 +10,9 @@ from typing import TYPE_CHECKING
 
 from diagnostic_msgs.msg import DiagnosticArray
 
-from iwm_core.graph import TOPIC_DIAGNOSTICS
 from iwm_core.loop.timer_probe import ProbeCounts
 from iwm_core.loop.timing import TimingReport
+from iwm_msgs_py.graph import TOPIC_DIAGNOSTICS
 from iwm_msgs_py.interfaces import DIAGNOSTICS_QOS
 from iwm_msgs_py.wire import encode_diagnostic_array
 

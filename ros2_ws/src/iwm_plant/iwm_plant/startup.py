@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from iwm_core.graph import TOPIC_CONFIG
 from iwm_core.sim.scenario import Scenario
+from iwm_msgs_py.graph import TOPIC_CONFIG
 
 from .peers import agreement_problems
 

@@ -1,7 +1,7 @@
 """The package's executable (``ros2 run iwm_road road_node``): light, so that Ctrl-C is
-honoured while the node's modules load (``iwm_msgs_py.node.entry``)."""
+honoured while the node's modules load (``iwm_runtime.entry``)."""
 
-from iwm_msgs_py.node.entry import launch
+from iwm_runtime.entry import launch
 
 
 def road_node() -> None:

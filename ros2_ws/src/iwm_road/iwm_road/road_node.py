@@ -34,19 +34,19 @@ from rclpy.clock import ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from iwm_core.bag.cdr import stamp_ns
 from iwm_core.errors import ConfigError
-from iwm_core.graph import ROAD_REPORT, TOPIC_CLOCK, TOPIC_DIAGNOSTICS, TOPIC_ROAD, TOPIC_ROAD_AHEAD
 from iwm_core.physics.car import CORNERS
 from iwm_core.physics.preview_sensor import PreviewSensor, sensed_heights
 from iwm_core.physics.roads import drive_profile
 from iwm_core.sim.scenario import FULL_CAR, ROADS, Scenario
-from iwm_msgs_py.configuration import ConfigurationPublisher
+from iwm_msgs_py.cdr import stamp_ns
+from iwm_msgs_py.graph import ROAD_REPORT, TOPIC_CLOCK, TOPIC_DIAGNOSTICS, TOPIC_ROAD, TOPIC_ROAD_AHEAD
 from iwm_msgs_py.interfaces import CONTROL_QOS, DIAGNOSTICS_QOS, road_ahead_qos, road_qos, road_wire
-from iwm_msgs_py.node.params import Param, ParameterError, accept_integers, declare, help_text, parameter_types
-from iwm_msgs_py.node.shared_params import DT, MODEL, PARAMS_FILE, SPEED_KMH
-from iwm_msgs_py.node.spin import StopRequest, run_node
 from iwm_msgs_py.wire import encode_diagnostic_array
+from iwm_runtime.configuration import ConfigurationPublisher
+from iwm_runtime.params import Param, ParameterError, accept_integers, declare, help_text, parameter_types
+from iwm_runtime.shared_params import DT, MODEL, PARAMS_FILE, SPEED_KMH
+from iwm_runtime.spin import StopRequest, run_node
 
 __all__ = ["PARAMETERS", "RoadNode", "RoadNodeConfig", "main"]
 

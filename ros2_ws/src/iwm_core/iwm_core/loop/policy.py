@@ -32,10 +32,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from iwm_core.graph import APPLIED_TIMING_ENTRIES
 from iwm_core.loop.road_buffer import RoadBuffer, WheelRoads
 
-__all__ = ["NO_COMMAND", "CommandRefusedError", "PolicyConfig", "Step", "StepPolicy"]
+__all__ = ["APPLIED_TIMING_ENTRIES", "NO_COMMAND", "CommandRefusedError", "PolicyConfig", "Step", "StepPolicy"]
+
+# what a step reports after the dampers on iwm/applied (the graph's contract names them from here)
+APPLIED_TIMING_ENTRIES = ("command_age", "fail_safe", "lateness")
 
 NO_COMMAND = 0  # the age recorded while no command has arrived
 

@@ -7,7 +7,7 @@ published one step before, the fresh case; 0 = no command has arrived yet) and i
 at every report, about 1 Hz, and added to the whole run), in 1 us histograms: bounded memory
 for a run of any length, exact counts, percentiles to 1 us. These are the definitions every
 report uses: the plant's summary, its ``/diagnostics`` and ``score --timing`` on a bag
-(``iwm_core.bag.timing``, from the plant's per-step record).
+(``iwm_bag.timing``, from the plant's per-step record).
 
 Thresholds (``TimingThresholds``; the levels of ``/diagnostics``), real time:
 

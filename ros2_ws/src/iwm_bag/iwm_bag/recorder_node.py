@@ -3,7 +3,7 @@ word when anything is missing.
 
 The bag is a folder in the layout ``ros2 bag`` expects: ``<name>_0.mcap`` and
 ``metadata.yaml``, written by rosbags' rosbag2 writer on the official ``mcap`` writer
-(``iwm_core.bag.write``). Subscriptions are raw (no deserialisation at 1 kHz); schemas are
+(``iwm_bag.write``). Subscriptions are raw (no deserialisation at 1 kHz); schemas are
 the ROS 2 message definitions of rosbags' Jazzy typestore; a topic's channel is made when
 its first message arrives, with the QoS profiles its publishers offer (as rosbag2 records
 them: a replay of the road preview is latched again). Log time = arrival time on the
@@ -65,11 +65,11 @@ from rosbags.interfaces import Connection
 from rosbags.rosbag2 import WriterError
 from rosbags.typesys import Stores, get_typestore
 
-from iwm_core.bag.cdr import stamp_ns
-from iwm_core.bag.qos import to_bag_qos
-from iwm_core.bag.write import BagWriter, bag_file
+from iwm_bag.qos import to_bag_qos
+from iwm_bag.write import BagWriter, bag_file
 from iwm_core.errors import ConfigError
-from iwm_core.graph import (
+from iwm_msgs_py.cdr import stamp_ns
+from iwm_msgs_py.graph import (
     ALL_TOPICS,
     CONFIGURATION_SUFFIX,
     CONTROLLER_REPORT,
@@ -87,9 +87,10 @@ from iwm_core.graph import (
     final_report_finished,
     graph_name,
 )
-from iwm_msgs_py.configuration import ConfigurationPublisher
 from iwm_msgs_py.interfaces import DIAGNOSTICS_QOS, message_class, record_qos_for
-from iwm_msgs_py.node.params import (
+from iwm_msgs_py.wire import batch_span, encode_diagnostic_array
+from iwm_runtime.configuration import ConfigurationPublisher
+from iwm_runtime.params import (
     Param,
     ParameterError,
     accept_integers,
@@ -98,11 +99,10 @@ from iwm_msgs_py.node.params import (
     help_text,
     parameter_types,
 )
-from iwm_msgs_py.node.process import apply_process_settings, collect_young
-from iwm_msgs_py.node.rclpy_private import TakenSubscription, overrides
-from iwm_msgs_py.node.spin import StopRequest, run_node, spin_events
-from iwm_msgs_py.node.throttled import ThrottledWarning
-from iwm_msgs_py.wire import batch_span, encode_diagnostic_array
+from iwm_runtime.process import apply_process_settings, collect_young
+from iwm_runtime.rclpy_private import TakenSubscription, overrides
+from iwm_runtime.spin import StopRequest, run_node, spin_events
+from iwm_runtime.throttled import ThrottledWarning
 
 from .live_view import LiveView
 
@@ -145,7 +145,7 @@ PARAMETERS = (
                              "loop's 50 (0: normal scheduling)", range=(0, 99)),
     Param("cpu", -1, "CPU to pin the process to (-1: any)", range=(-1, 1023)),
     Param("foxglove", 0, "serve a live view of the run to Foxglove on ws://localhost:PORT (0: none); the layout "
-                         "to import is share/iwm_plant/config/foxglove_layout.json", range=(0, 65535)),
+                         "to import is share/iwm_bag/config/foxglove_layout.json", range=(0, 65535)),
     Param("foxglove_rate", 100.0, "the live view's samples per second of sim time, per stream (Hz)",
           range=(1.0, 1000.0)),
 )

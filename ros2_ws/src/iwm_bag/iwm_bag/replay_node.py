@@ -46,18 +46,18 @@ from rclpy.duration import Duration
 from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.publisher import Publisher
-from rclpy.qos import QoSProfile
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2.metadata import parse_qos
 from std_srvs.srv import Trigger
 
-from iwm_core.bag.cdr import stamp_ns
-from iwm_core.bag.qos import replay_qos_of
-from iwm_core.bag.read import bag_channels, iter_messages
+from iwm_bag.qos import ReplayQos, replay_qos_of
+from iwm_bag.read import bag_channels, iter_messages
 from iwm_core.cli.common import CommandParser
 from iwm_core.errors import ConfigError
-from iwm_core.graph import ALL_TOPICS, TOPIC_CLOCK, TOPIC_PARAMETER_EVENTS
-from iwm_msgs_py.interfaces import RECORD_DEPTH, message_class, replay_qos
-from iwm_msgs_py.node.spin import StopRequest, run_node
+from iwm_msgs_py.cdr import stamp_ns
+from iwm_msgs_py.graph import ALL_TOPICS, TOPIC_CLOCK, TOPIC_PARAMETER_EVENTS
+from iwm_msgs_py.interfaces import RECORD_DEPTH, message_class
+from iwm_runtime.spin import StopRequest, run_node
 
 from .live_view import LiveView
 
@@ -69,6 +69,20 @@ ANSWER_QOS = QoSProfile(depth=RECORD_DEPTH)
 SKIPPED = (TOPIC_PARAMETER_EVENTS,)  # every node publishes its own; replayed ones would be false
 ANSWER_TIMEOUT = 1.0  # s: an answer not in after this is asked for again, once
 MIN_RATE = 1e-3  # a slower replay of a 60 s bag would take 17 hours
+
+
+def replay_qos(recorded: ReplayQos | None, default: QoSProfile) -> QoSProfile:
+    """The rclpy profile of a recorded one (``iwm_bag.qos``), ``default`` for none."""
+    if recorded is None:
+        return default
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL if recorded.keep_all else HistoryPolicy.KEEP_LAST,
+                      depth=recorded.depth,
+                      reliability=ReliabilityPolicy.RELIABLE if recorded.reliable else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if recorded.latched else DurabilityPolicy.VOLATILE,
+                      deadline=Duration(nanoseconds=recorded.deadline_ns),
+                      lifespan=Duration(nanoseconds=recorded.lifespan_ns), liveliness=LivelinessPolicy.AUTOMATIC,
+                      liveliness_lease_duration=Duration(nanoseconds=recorded.lease_ns))
+
 
 
 class ReplayError(ConfigError):

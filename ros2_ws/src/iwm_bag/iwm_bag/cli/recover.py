@@ -6,7 +6,7 @@ import json
 import sys
 from pathlib import Path
 
-from iwm_core.bag.recovery import recover
+from iwm_bag.recovery import recover
 from iwm_core.cli.common import CommandParser, jsonable, run_command
 
 __all__ = ["main"]

@@ -121,7 +121,7 @@ def _type_problem(name: str, value: Any, types: Mapping[str, type], where: str) 
 # shared file's section holds a name this node does not have)
 GRAPH_TABLES = ("iwm_plant.plant_params:parameter_types_of_node", "iwm_road.road_node:parameter_types_of_node",
                 "iwm_controller.controller_node:parameter_types_of_node",
-                "iwm_plant.recorder_node:parameter_types_of_node")
+                "iwm_bag.recorder_node:parameter_types_of_node")
 
 
 @cache  # a process's installed nodes do not change; a file checks each of its names against them

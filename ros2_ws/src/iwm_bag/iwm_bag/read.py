@@ -25,10 +25,13 @@ from numpy.typing import NDArray
 from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
 
-from iwm_core.bag.cdr import frame_id_of, stamp_ns
-from iwm_core.bag.metadata_check import metadata_problems
+from iwm_bag.metadata_check import metadata_problems
 from iwm_core.errors import ConfigError
-from iwm_core.graph import (
+from iwm_core.physics.metrics import PerformanceRms
+from iwm_core.physics.models import OUTPUT_NAMES
+from iwm_core.yaml_files import load_yaml
+from iwm_msgs_py.cdr import frame_id_of, stamp_ns
+from iwm_msgs_py.graph import (
     ALL_TOPICS,
     BATCH_TYPE,
     BATCHED_BEFORE,
@@ -46,9 +49,6 @@ from iwm_core.graph import (
     graph_name,
     timing_entries_start,
 )
-from iwm_core.physics.metrics import PerformanceRms
-from iwm_core.physics.models import OUTPUT_NAMES
-from iwm_core.yaml_files import load_yaml
 
 __all__ = ["APPLIED_TOPIC", "COMMAND_TOPIC", "CONFIG_TOPIC", "OUTPUTS_TOPIC", "STATE_TOPIC",
            "BagRun", "BagScore", "bag_channels", "bag_files", "graph_topic", "iter_messages", "read_bag",

@@ -21,8 +21,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from iwm_core.graph import ALL_TOPICS, BATCH_TYPE, BATCHED_BEFORE
 from iwm_core.yaml_files import load_yaml
+from iwm_msgs_py.graph import ALL_TOPICS, BATCH_TYPE, BATCHED_BEFORE
 
 __all__ = ["MAX_VERSION", "metadata_problems"]
 

@@ -2,7 +2,7 @@
 Foxglove's websocket protocol with ``foxglove-sdk``, as named series with their units.
 
 Open Foxglove, connect to ``ws://localhost:PORT`` ("Foxglove WebSocket"), and import the
-layout ``share/iwm_plant/config/foxglove_layout.json``: it plots every series below. A client
+layout ``share/iwm_bag/config/foxglove_layout.json``: it plots every series below. A client
 of either of the protocol's names connects (``foxglove.sdk.v1``, what the SDK serves, and
 ``foxglove.websocket.v1``, older Foxglove and Lichtblick): ``foxglove_relay``.
 
@@ -16,7 +16,7 @@ What is served (JSON channels; ``t_s`` is the sim time of the step, s):
   <corner>_SMA_m_s2, _TD_mm, _SD_mm, _MGD_um; the body's heave_acc_m_s2, pitch_acc_rad_s2,
   roll_acc_rad_s2; seat_acc_m_s2), ``/iwm/live/car_dampers`` and ``/iwm/live/car_command``
   (each damper as c_<corner>_<damper>_Ns_m ...); the layout
-  ``share/iwm_plant/config/foxglove_layout_car.json`` plots them;
+  ``share/iwm_bag/config/foxglove_layout_car.json`` plots them;
 - the graph's own ROS topics, as recorded (CDR, each with its ``ros2msg`` schema, so the panels a
   user built for ROS messages read them): ``iwm/state`` and ``iwm/damper_command`` decimated
   to ``rate`` like the rest, ``iwm/outputs`` and ``iwm/applied`` (batches of steps, 100 Hz)
@@ -43,10 +43,12 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from iwm_core.bag.cdr import stamp_ns
-from iwm_core.bag.read import step_records
+from iwm_bag.read import step_records
 from iwm_core.errors import ConfigError
-from iwm_core.graph import (
+from iwm_core.physics.car import BODY_MODES, CORNERS
+from iwm_core.physics.models import OUTPUT_DISPLAY
+from iwm_msgs_py.cdr import stamp_ns
+from iwm_msgs_py.graph import (
     ALL_TOPICS,
     BATCH_TYPE,
     OUTPUT_NAMES,
@@ -57,10 +59,8 @@ from iwm_core.graph import (
     TOPIC_STATE,
     timing_entries_start,
 )
-from iwm_core.physics.car import BODY_MODES, CORNERS
-from iwm_core.physics.models import OUTPUT_DISPLAY
-from iwm_msgs_py.node.process import thread_ids
 from iwm_msgs_py.wire import ARRAY_FIELDS, POINT_ARRAY, JointStateWire, TrajectoryWire
+from iwm_runtime.process import thread_ids
 
 __all__ = ["CAR_CHANNELS", "CHANNELS", "LiveView", "channel_fields"]
 

@@ -1,7 +1,7 @@
 """The node graph in one process, for a user's own tests: road, plant, controller (and a
 recorder) on a private rclpy context, spun by the plant's own loop.
 
-    from iwm_plant.harness import InProcessGraph
+    from iwm_bringup.harness import InProcessGraph
 
     def test_my_gains_in_the_graph(tmp_path):
         with InProcessGraph(duration=1.0, controller="hybrid", controller_params={"c_sky1": 3000.0},
@@ -17,7 +17,7 @@ test's graph apart from the process's other contexts (rclpy's own tests do this)
 runs on the steady clock in this process, so its timing measures one process doing the work
 of four. The environment (discovery range, domain) is the caller's: a pytest process that
 runs graphs beside other ROS traffic sets ``ROS_DOMAIN_ID`` of its own first
-(``iwm_msgs_py.node.environment.graph_environment``).
+(``iwm_runtime.environment.graph_environment``).
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from iwm_bag.recorder_node import RecorderNode
 from iwm_controller.controller_node import ControllerNode
 from iwm_core.control.gains import default_gains_file, load_gains, make_control
 from iwm_core.errors import ConfigError
@@ -44,11 +45,9 @@ from iwm_core.physics.preview_sensor import PreviewSensor
 from iwm_core.physics.roads import DriveSegment, drive_profile
 from iwm_core.sim.scenario import for_law, node_plant_config
 from iwm_core.sim.simulation import run
+from iwm_plant.loop import spin_plant
+from iwm_plant.plant_node import PlantNode
 from iwm_road.road_node import RoadNode
-
-from .loop import spin_plant
-from .plant_node import PlantNode
-from .recorder_node import RecorderNode
 
 __all__ = ["GraphResult", "InProcessGraph"]
 

@@ -18,11 +18,11 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 
-from iwm_core.graph import CONFIGURATION_SUFFIX
+from iwm_msgs_py.graph import CONFIGURATION_SUFFIX
+from iwm_msgs_py.interfaces import CONFIG_QOS, TOPIC_CONFIG
+from iwm_msgs_py.wire import encode_diagnostic_array
 
-from .interfaces import CONFIG_QOS, TOPIC_CONFIG
-from .node.rclpy_private import declared_names
-from .wire import encode_diagnostic_array
+from .rclpy_private import declared_names
 
 __all__ = ["CONFIGURATION_SUFFIX", "ConfigurationPublisher", "configurations_of", "scalar_text"]
 

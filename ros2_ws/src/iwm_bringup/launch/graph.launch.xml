@@ -1,5 +1,5 @@
 <!-- The graph as the README's separate terminals start it, for a real Jazzy install:
-       ros2 launch iwm_plant graph.launch.xml duration:=30.0 controller:=hybrid bag:=bags/run
+       ros2 launch iwm_bringup graph.launch.xml duration:=30.0 controller:=hybrid bag:=bags/run
      (here, with no ros2 CLI, scripts/graph does the same). The run ends with the plant
      (on_exit: the others are stopped, the recorder closing its bag); then score the bag
      as the README says (ros2 run iwm_core score bags/run, with its segment and timing options). -->
@@ -10,7 +10,7 @@
   <arg name="bag" default="bags/run" description="the bag folder the recorder creates (never overwritten)"/>
   <arg name="design" default="table3" description="the passive design: table3 (the paper's Table 5 setting) or table1"/>
 
-  <node pkg="iwm_plant" exec="recorder" name="iwm_recorder" output="screen">
+  <node pkg="iwm_bag" exec="recorder" name="iwm_recorder" output="screen">
     <param name="output" value="$(var bag)"/>
   </node>
   <node pkg="iwm_road" exec="road_node" name="iwm_road" output="screen">

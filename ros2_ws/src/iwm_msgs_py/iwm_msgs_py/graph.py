@@ -1,7 +1,7 @@
 """The node graph's contract, without the middleware: the names both sides use.
 
 The message package (``iwm_msgs_py.interfaces``: QoS, message mappings) and the bag tools
-(``iwm_core.bag``: score, replay, recover, which run where ROS is not installed) import these
+(``iwm_bag``: score, replay, recover, which run where ROS is not installed) import these
 names from here; nothing is copied. Topic names are relative (``iwm/state`` is
 ``/fl/iwm/state`` under ``__ns:=/fl``), as are the sim time (``clock``: ``/clock`` in the root
 namespace); diagnostics and parameter events are global, as ROS 2 tools expect them.
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
+from iwm_core.loop.policy import APPLIED_TIMING_ENTRIES  # after the dampers on iwm/applied: the policy's
 from iwm_core.physics.models import OUTPUT_NAMES
 
 __all__ = [
@@ -77,7 +78,6 @@ ROAD_ENTRY = "road"  # the last entry of a state: the road height under the whee
 # after the dampers': what the plant applies when the next answer is late
 NEXT_STEP_SUFFIX = "@next"
 ROAD_FRAME = "road"  # frame_id of the road preview's poses
-APPLIED_TIMING_ENTRIES = ("command_age", "fail_safe", "lateness")  # after the dampers on iwm/applied
 
 # the names of the statuses each node publishes, after its fully qualified name
 CONFIGURATION_SUFFIX = ": configuration"  # on iwm/config

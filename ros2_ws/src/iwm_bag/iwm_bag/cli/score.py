@@ -8,10 +8,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from iwm_core.bag.read import BagScore, read_bag, score_run
-from iwm_core.bag.timing import BagTiming, timing_of
+from iwm_bag.cli.score_car import car_block, car_improvements, car_lines
+from iwm_bag.read import BagScore, read_bag, score_run
+from iwm_bag.timing import BagTiming, timing_of
 from iwm_core.cli.common import CommandParser, jsonable, positive_float, run_command
-from iwm_core.cli.score_car import car_block, car_improvements, car_lines
 from iwm_core.errors import ConfigError
 from iwm_core.physics.limits import load_limits
 from iwm_core.physics.metrics import improvement_percent

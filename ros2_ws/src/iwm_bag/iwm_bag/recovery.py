@@ -18,8 +18,8 @@ from rosbags.rosbag2 import WriterError
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_typestore
 
-from iwm_core.bag.read import bag_channels, iter_messages
-from iwm_core.bag.write import BagWriter
+from iwm_bag.read import bag_channels, iter_messages
+from iwm_bag.write import BagWriter
 from iwm_core.errors import ConfigError
 
 __all__ = ["Recovery", "default_output", "recover"]

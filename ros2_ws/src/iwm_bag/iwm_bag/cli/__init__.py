@@ -1,0 +1,1 @@
+"""The bag commands: ``score`` (a bag's RMS, timing and completeness) and ``recover``."""
