@@ -44,7 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
-from iwm_bag.read import score_bag
+from iwm_bag.scoring import score_bag
 from iwm_bag.timing import bag_timing
 from iwm_core.optimize.tuning import rule_score
 from iwm_runtime.environment import graph_environment

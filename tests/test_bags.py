@@ -16,13 +16,15 @@ import rclpy
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 
-from iwm_bag.read import bag_channels, iter_messages, read_bag, score_bag
+from iwm_bag.cli import score as score_cli
+from iwm_bag.decode import read_bag
+from iwm_bag.read import bag_channels, iter_messages
 from iwm_bag.recorder_node import RecorderNode
 from iwm_bag.recovery import recover
 from iwm_bag.replay_node import ReplayNode, parse_options
+from iwm_bag.scoring import score_bag
 from iwm_bag.write import bag_file
 from iwm_controller.controller_node import ControllerNode
-from iwm_core.cli import score as score_cli
 from iwm_core.cli import simulate as simulate_cli
 from iwm_core.control.gains import load_gains, make_control
 from iwm_core.control.laws import command_coefficients

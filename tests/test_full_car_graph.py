@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 from rclpy.context import Context
 
-from iwm_bag.read import score_bag
+from iwm_bag.cli import score
+from iwm_bag.scoring import score_bag
 from iwm_bringup.harness import InProcessGraph
-from iwm_core.cli import score
 from iwm_core.sim.car_simulation import car_output_names
 from iwm_runtime.params import ParameterError
 

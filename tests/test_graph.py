@@ -351,8 +351,8 @@ def test_a_loop_always_behind_its_deadlines_still_reports(context: Context, monk
 
 
 def test_recorded_bag_scores_like_the_plant_and_survives_a_kill(context: Context, tmp_path) -> None:  # type: ignore[no-untyped-def]
-    from iwm_bag.read import score_bag
     from iwm_bag.recorder_node import RecorderNode
+    from iwm_bag.scoring import score_bag
     from iwm_bag.timing import bag_timing
     from iwm_bag.write import bag_file
 
@@ -470,8 +470,8 @@ def test_late_road_holds_the_last_height(context: Context) -> None:
 def test_two_namespaced_graphs_side_by_side_each_score_like_their_offline_run(context: Context, tmp_path) -> None:  # type: ignore[no-untyped-def]
     """Two wheel corners, /fl and /fr, in lockstep on one executor: different seeds and laws,
     their traffic apart (relative topic names), each bag named by its namespace."""
-    from iwm_bag.read import score_bag
     from iwm_bag.recorder_node import RecorderNode
+    from iwm_bag.scoring import score_bag
 
     duration = 0.5
     corners = {"/fl": (3, "hybrid"), "/fr": (4, "skyhook")}

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from iwm_bag.read import score_bag
+from iwm_bag.scoring import score_bag
 from iwm_bringup.harness import InProcessGraph
 from iwm_core.errors import ConfigError
 

@@ -18,7 +18,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from iwm_core.cli import optimize, recover, score, simulate, sweep, tune
+from iwm_bag.cli import recover, score
+from iwm_core.cli import optimize, simulate, sweep, tune
 from iwm_core.cli.common import bounded_float, bounded_int
 from iwm_core.errors import ConfigError
 from iwm_runtime.environment import graph_environment

@@ -13,7 +13,7 @@ import yaml
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from iwm_bag.read import score_bag
+from iwm_bag.scoring import score_bag
 from iwm_core.errors import ConfigError
 from iwm_core.physics.parameters import read_flat_overrides
 from iwm_core.sim.scenario import Scenario, check_size

@@ -8,7 +8,7 @@ import subprocess
 import time
 from pathlib import Path
 
-from iwm_bag.read import score_bag
+from iwm_bag.scoring import score_bag
 from iwm_bag.timing import bag_timing
 from iwm_runtime.environment import DDS_PROFILE, PROFILE_VARIABLE, graph_environment
 

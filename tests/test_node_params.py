@@ -90,7 +90,7 @@ def test_controller_law_and_gains_change_at_the_next_step_and_bad_values_are_ref
         for n in (road, plant, controller, tool, recorder):
             n.destroy_node()
         executor.shutdown()
-    from iwm_bag.read import read_bag
+    from iwm_bag.decode import read_bag
 
     run = read_bag(tmp_path / "p")
     latest = run.configuration("iwm_controller")  # the configuration in force, not one change behind

@@ -45,3 +45,29 @@ def test_parameters_several_nodes_have_are_one_entry() -> None:
         for p in table:
             assert p.name not in shared or p is shared[p.name], (a, p.name)
     assert shared["speed_kmh"].range == (shared_params.MIN_NODE_SPEED_KMH, MAX_SPEED_KMH)
+
+
+def test_a_config_field_is_declared_once_as_its_parameter() -> None:
+    from iwm_runtime.params import param, shared, table
+
+    @dataclasses.dataclass(frozen=True)
+    class Good:
+        rate: float = param(100.0, "samples a second (Hz)", range=(1.0, 1000.0))
+        model: str = shared(shared_params.MODEL)
+
+    rate, model = table(Good)
+    assert (rate.name, rate.default, rate.range) == ("rate", 100.0, (1.0, 1000.0)) and model is shared_params.MODEL
+
+    @dataclasses.dataclass(frozen=True)
+    class WrongType:
+        rate: int = param(100.0, "an int field with a float default")
+
+    with pytest.raises(TypeError, match="annotated int, its default is a float"):
+        table(WrongType)
+
+    @dataclasses.dataclass(frozen=True)
+    class NotAParameter:
+        rate: float = 1.0
+
+    with pytest.raises(TypeError, match="not a parameter"):
+        table(NotAParameter)

@@ -127,7 +127,7 @@ def test_road_buffer_accepts_only_what_it_can_step_on(heights: list[float], firs
 def test_the_bags_real_time_factor_counts_from_the_first_step_not_the_start_up_wait() -> None:
     from pathlib import Path
 
-    from iwm_bag.read import COMMAND_TOPIC, OUTPUTS_TOPIC, STATE_TOPIC, BagRun
+    from iwm_bag.decode import COMMAND_TOPIC, OUTPUTS_TOPIC, STATE_TOPIC, BagRun
     from iwm_bag.timing import timing_of
 
     dt, wait, steps = 1_000_000, 900_000_000, 2000  # ns: 1 ms steps, a 0.9 s wait for the first answer
@@ -146,7 +146,8 @@ def test_the_bags_real_time_factor_counts_from_the_first_step_not_the_start_up_w
 def test_a_segment_of_a_cut_bag_ends_where_its_data_ends() -> None:
     from pathlib import Path
 
-    from iwm_bag.read import BagRun, score_run
+    from iwm_bag.decode import BagRun
+    from iwm_bag.scoring import score_run
 
     t = np.arange(4400) * 1e-3  # 4.4 s of a 10 s run, 1 ms steps
     run = BagRun(path=Path("x"), t=t, outputs=np.ones((t.size, 4)))

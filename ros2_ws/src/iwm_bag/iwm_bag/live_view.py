@@ -43,7 +43,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from iwm_bag.read import step_records
+from iwm_bag.decode import step_records
 from iwm_core.errors import ConfigError
 from iwm_core.physics.car import BODY_MODES, CORNERS
 from iwm_core.physics.models import OUTPUT_DISPLAY

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from iwm_bag.read import COMMAND_TOPIC, OUTPUTS_TOPIC, STATE_TOPIC, BagRun, read_bag
+from iwm_bag.decode import COMMAND_TOPIC, OUTPUTS_TOPIC, STATE_TOPIC, BagRun, read_bag
 
 __all__ = ["LATE_S", "BagTiming", "bag_timing", "timing_of"]
 

@@ -53,7 +53,14 @@ from iwm_core.physics.car import CORNERS
 from iwm_core.physics.plant import KernelArrays
 from iwm_core.sim.scenario import FULL_CAR, design_values, node_plant_config
 from iwm_msgs_py.cdr import frame_id_of
-from iwm_msgs_py.graph import CONTROLLER_REPORT, TOPIC_COMMAND, TOPIC_DIAGNOSTICS, TOPIC_ROAD_AHEAD, TOPIC_STATE
+from iwm_msgs_py.graph import (
+    CONTROLLER_REPORT,
+    FLOOD_PER_S,
+    TOPIC_COMMAND,
+    TOPIC_DIAGNOSTICS,
+    TOPIC_ROAD_AHEAD,
+    TOPIC_STATE,
+)
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
     DIAGNOSTICS_QOS,
@@ -72,10 +79,13 @@ from iwm_runtime.params import (
     ParameterError,
     accept_integers,
     change_checker,
-    declare,
+    declare_config,
     declare_one,
     help_text,
+    param,
     parameter_types,
+    shared,
+    table,
 )
 from iwm_runtime.process import apply_process_settings, collect_young
 from iwm_runtime.rclpy_private import InvalidHandle
@@ -103,35 +113,33 @@ __all__ = ["PARAMETERS", "ControllerNode", "ControllerNodeConfig", "main"]
 
 @dataclass(frozen=True)
 class ControllerNodeConfig:
-    controller: str
-    gains_file: str
-    model: str
-    design: str
-    params_file: str
-    speed_kmh: float
-    radial_force: bool
-    rt_priority: int  # SCHED_FIFO priority, 0 = normal scheduling
-    cpu: int  # CPU to pin to, -1 = any
-    plant_node: str  # the node whose states are answered (resolved in the controller's namespace)
-    road_node: str  # the node whose look-ahead sensor the preview law reads
+    """The controller's parameters (``--help`` lists them in this order; the gains follow, one
+    run-time parameter each, from ``gain_parameters``)."""
+
+    controller: str = param("hybrid", "control law (modal-skyhook: the full car's body-modal skyhook; the full car "
+                                      f"runs {', '.join(CAR_LAWS)})", choices=(*LAW_IDS, "modal-skyhook"),
+                            dynamic=True)
+    gains_file: str = param("", "flat YAML of the law's gains (tune writes one; empty: the law's shipped tuned "
+                                "gains, config/gains_hybrid_ideal.yaml for hybrid-ideal, config/gains.yaml for the "
+                                "others); the c_* parameters start from it")
+    # the design model (LQR, clipping): the plant's
+    model: str = shared(MODEL)
+    design: str = shared(DESIGN)
+    params_file: str = shared(PARAMS_FILE)
+    speed_kmh: float = shared(SPEED_KMH)
+    radial_force: bool = shared(RADIAL_FORCE)
+    rt_priority: int = shared(RT_PRIORITY)
+    cpu: int = shared(CPU)
+    plant_node: str = param("iwm_plant", "the node whose states are answered (its name, resolved in the "
+                                         "controller's namespace); states from any other sender are refused and "
+                                         "reported")
+    road_node: str = param("iwm_road", "the node whose look-ahead sensor (iwm/road_ahead) the preview law reads "
+                                       "(resolved in the controller's namespace); strips from any other sender are "
+                                       "refused")
 
 
 AHEAD_WAIT = 3.0  # s of wall time the preview law waits for its first strip before answering without
-
-PARAMETERS = (
-    Param("controller", "hybrid", "control law (modal-skyhook: the full car's body-modal skyhook; the full car runs "
-                                  f"{', '.join(CAR_LAWS)})", choices=(*LAW_IDS, "modal-skyhook"), dynamic=True),
-    Param("gains_file", "", "flat YAML of the law's gains (tune writes one; empty: the law's shipped tuned "
-                            "gains, config/gains_hybrid_ideal.yaml for hybrid-ideal, config/gains.yaml for the "
-                            "others); the c_* parameters start from it"),
-    MODEL, DESIGN, PARAMS_FILE, SPEED_KMH, RADIAL_FORCE,  # the design model (LQR, clipping): the plant's
-    RT_PRIORITY, CPU,
-    Param("plant_node", "iwm_plant", "the node whose states are answered (its name, resolved in the controller's "
-                                     "namespace); states from any other sender are refused and reported"),
-    Param("road_node", "iwm_road", "the node whose look-ahead sensor (iwm/road_ahead) the preview law reads (resolved "
-                                   "in the controller's namespace); strips from any other sender are refused"),
-)
-FLOOD_PER_S = 100.0  # refused states per second from one sender reported as a flood
+PARAMETERS = table(ControllerNodeConfig)
 
 
 def gain_parameters(gains: ControllerGains) -> tuple[Param, ...]:
@@ -143,7 +151,7 @@ SUMMARY = ("Controller node: body, stator and axle velocities in, clipped damper
 
 
 def declare_parameters(node: Node) -> ControllerNodeConfig:
-    return ControllerNodeConfig(**declare(node, with_model_design(node, PARAMETERS), extra=GAIN_NAMES))  # type: ignore[arg-type]
+    return declare_config(node, ControllerNodeConfig, with_model_design(node, PARAMETERS), extra=GAIN_NAMES)
 
 
 class ControllerNode(Node):

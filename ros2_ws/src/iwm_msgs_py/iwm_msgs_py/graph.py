@@ -21,6 +21,7 @@ __all__ = [
     "BATCH_TYPE",
     "CONFIGURATION_SUFFIX",
     "CONTROLLER_REPORT",
+    "FLOOD_PER_S",
     "NEXT_STEP_SUFFIX",
     "OUTPUT_NAMES",
     "RECORDING_REPORT",
@@ -85,6 +86,7 @@ WHOLE_RUN_REPORT = ": timing (whole run)"  # the plant's, on /diagnostics
 WINDOW_REPORT = ": timing (last report period)"
 CONTROLLER_REPORT = ": commands"
 ROAD_REPORT = ": preview"
+FLOOD_PER_S = 100.0  # refused messages a second from one sender: reported as a flood (plant and controller)
 RECORDING_REPORT = ": recording"
 
 

@@ -12,7 +12,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 
 from iwm_core.loop.timer_probe import ProbeCounts
 from iwm_core.loop.timing import TimingReport
-from iwm_msgs_py.graph import TOPIC_DIAGNOSTICS
+from iwm_msgs_py.graph import FLOOD_PER_S, TOPIC_DIAGNOSTICS
 from iwm_msgs_py.interfaces import DIAGNOSTICS_QOS
 from iwm_msgs_py.wire import encode_diagnostic_array
 
@@ -21,9 +21,8 @@ from .plant_report import DiagnosticEntry, report_entries, summary
 if TYPE_CHECKING:
     from .plant_node import PlantNode
 
-__all__ = ["FLOOD_PER_S", "PlantReporter"]
+__all__ = ["PlantReporter"]
 
-FLOOD_PER_S = 100.0  # refused commands per second from one sender reported as a flood
 
 
 class PlantReporter:

@@ -44,7 +44,16 @@ from iwm_msgs_py.graph import ROAD_REPORT, TOPIC_CLOCK, TOPIC_DIAGNOSTICS, TOPIC
 from iwm_msgs_py.interfaces import CONTROL_QOS, DIAGNOSTICS_QOS, road_ahead_qos, road_qos, road_wire
 from iwm_msgs_py.wire import encode_diagnostic_array
 from iwm_runtime.configuration import ConfigurationPublisher
-from iwm_runtime.params import Param, ParameterError, accept_integers, declare, help_text, parameter_types
+from iwm_runtime.params import (
+    ParameterError,
+    accept_integers,
+    declare_config,
+    help_text,
+    param,
+    parameter_types,
+    shared,
+    table,
+)
 from iwm_runtime.shared_params import DT, MODEL, PARAMS_FILE, SPEED_KMH
 from iwm_runtime.spin import StopRequest, run_node
 
@@ -53,41 +62,30 @@ __all__ = ["PARAMETERS", "RoadNode", "RoadNodeConfig", "main"]
 
 @dataclass(frozen=True)
 class RoadNodeConfig:
-    road: str
-    seed: int
-    speed_kmh: float
-    duration: float  # s per segment
-    dt: float
-    preview: float  # s
-    chunk: float  # s
-    preview_m: float  # m the look-ahead sensor sees (0: none)
-    preview_spacing: int  # its grid, in steps of road
-    preview_noise_m: float  # m RMS height error per grid point
-    preview_offset_m: float  # m, the profile's position error
-    preview_rate: float  # Hz, sensor frames (at most the plant's clock rate)
-    model: str  # full_car: the four wheels' roads, else one wheel's
-    params_file: str  # the design file; a full car's track and wheelbase from its car.* keys
+    """The road node's parameters (``--help`` lists them in this order)."""
+
+    road: str = param("drive", "ISO 8608 class A..H, or drive: the paper's B, C, D in sequence", choices=ROADS)
+    seed: int = param(1, "random phases of the synthesis", range=(0, 2**31 - 1))
+    speed_kmh: float = shared(SPEED_KMH)
+    duration: float = param(10.0, "seconds of road (per drive segment) (s)", range=(0.1, 1e5))
+    dt: float = shared(DT)
+    preview: float = param(3600.0, "road published ahead of the plant's sim time (s; the default sends the whole "
+                                   "road of a run up to an hour at start)", range=(0.002, 3600.0))
+    chunk: float = param(0.1, "seconds of road per message (s)", range=(0.001, 10.0))
+    preview_m: float = param(0.0, "the look-ahead sensor for the preview law: metres of road it sees ahead of the "
+                                  "wheel, published on iwm/road_ahead (m; 0: no sensor)", range=(0.0, 100.0))
+    preview_spacing: int = param(1, "the sensor's grid: a point every N steps of road (1 step = speed * dt)",
+                                 range=(1, 1000))
+    preview_noise_m: float = param(0.0, "RMS height error of each sensed point (m)", range=(0.0, 0.1))
+    preview_offset_m: float = param(0.0, "the sensed profile's position error along the road (m)",
+                                    range=(-10.0, 10.0))
+    preview_rate: float = param(100.0, "sensor frames per second of sim time, paced by the plant's clock (Hz)",
+                                range=(1.0, 1000.0))
+    model: str = shared(MODEL)  # full_car: the four wheels' roads, else one wheel's
+    params_file: str = shared(PARAMS_FILE)  # the design file; a full car's track and wheelbase from its car.* keys
 
 
-PARAMETERS = (
-    Param("road", "drive", "ISO 8608 class A..H, or drive: the paper's B, C, D in sequence", choices=ROADS),
-    Param("seed", 1, "random phases of the synthesis", range=(0, 2**31 - 1)),
-    SPEED_KMH,
-    Param("duration", 10.0, "seconds of road (per drive segment) (s)", range=(0.1, 1e5)),
-    DT,
-    Param("preview", 3600.0, "road published ahead of the plant's sim time (s; the default sends the whole road "
-                              "of a run up to an hour at start)", range=(0.002, 3600.0)),
-    Param("chunk", 0.1, "seconds of road per message (s)", range=(0.001, 10.0)),
-    Param("preview_m", 0.0, "the look-ahead sensor for the preview law: metres of road it sees ahead of the wheel, "
-                            "published on iwm/road_ahead (m; 0: no sensor)", range=(0.0, 100.0)),
-    Param("preview_spacing", 1, "the sensor's grid: a point every N steps of road (1 step = speed * dt)",
-          range=(1, 1000)),
-    Param("preview_noise_m", 0.0, "RMS height error of each sensed point (m)", range=(0.0, 0.1)),
-    Param("preview_offset_m", 0.0, "the sensed profile's position error along the road (m)", range=(-10.0, 10.0)),
-    Param("preview_rate", 100.0, "sensor frames per second of sim time, paced by the plant's clock (Hz)",
-          range=(1.0, 1000.0)),
-    MODEL, PARAMS_FILE,
-)
+PARAMETERS = table(RoadNodeConfig)
 SUMMARY = ("Road node: synthesises an ISO 8608 profile once and publishes it ahead of the plant as "
            "latched nav_msgs/Path chunks, the whole profile kept for plants that join later.")
 MAX_SAMPLES = 10_000_000  # a longer road is refused before any allocation (80 MB per array)
@@ -100,7 +98,7 @@ def parameter_types_of_node() -> dict[str, type]:
 
 
 def declare_parameters(node: Node) -> RoadNodeConfig:
-    cfg = RoadNodeConfig(**declare(node, PARAMETERS))  # type: ignore[arg-type]
+    cfg = declare_config(node, RoadNodeConfig)
     if cfg.model == FULL_CAR and cfg.preview_m > 0:
         raise ParameterError(f"preview_m = {cfg.preview_m:g} m: the full car's look-ahead sensor is not built yet "
                              "(preview_m must be 0 with model full_car)")

@@ -23,7 +23,7 @@ from pathlib import Path
 
 __all__ = ["CHOSEN", "DDS_PROFILE", "DOMAIN_IDS", "graph_environment", "use_dds_profile"]
 
-DDS_PROFILE = Path(__file__).parents[1] / "config" / "fastdds.xml"
+DDS_PROFILE = Path(__file__).parent / "config" / "fastdds.xml"
 PROFILE_VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"
 
 DOMAIN_IDS = range(1, 102)

@@ -1,7 +1,10 @@
 """Node parameters from one declaration table: descriptors, start-up checks, ``--help``.
 
-Each node lists its parameters once, as ``Param`` entries (name, default, description,
-range or choices, run-time or read-only). From that table:
+Each node lists its parameters once, as the fields of its frozen config dataclass, each
+``param(default, description, ...)`` or ``shared(ENTRY)``: the field's name, type and default
+are the parameter's; ``table`` makes the declaration table of ``Param`` entries (name, default,
+description, range or choices, run-time or read-only) from the fields, and ``declare_config``
+declares them and returns the config. From that table:
 
 - ``declare`` declares them with ranged descriptors (a ranged float refuses NaN and Inf),
   refuses a value outside its choices, and refuses any override of a parameter the node
@@ -28,10 +31,10 @@ import difflib
 import importlib
 import math
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields, replace
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
@@ -43,8 +46,8 @@ from iwm_core.yaml_files import load_yaml, loads_yaml
 from .rclpy_private import overrides
 
 __all__ = ["AUTOMATIC", "Param", "ParameterError", "accept_integers", "as_declared", "change_checker", "check",
-           "declare", "declare_one", "graph_parameter_names", "help_text", "override_problem", "parameter_types",
-           "params_file_problem"]
+           "declare", "declare_config", "declare_one", "graph_parameter_names", "help_text", "override_problem",
+           "param", "parameter_types", "params_file_problem", "shared", "table"]
 
 ParamValue = bool | int | float | str
 # parameters rclpy declares on every node
@@ -92,6 +95,102 @@ class Param:
 
 
 
+_SPEC = "iwm_runtime.param"  # a config field's metadata key: its Param
+Config = TypeVar("Config")
+
+
+def param(default: ParamValue, description: str, *, range: tuple[float, float] | None = None,
+          choices: tuple[str, ...] = (), dynamic: bool = False) -> Any:
+    """A field of a node's config that is a node parameter, named as the field.
+
+    Parameters
+    ----------
+    default : bool, int, float or str
+        The parameter's default; its type is the parameter's (and must be the field's).
+    description : str
+        What ``--help`` and the descriptor say, with the unit.
+    range : (float, float), optional
+        Inclusive bounds of an int or float.
+    choices : tuple of str, optional
+        The values a str may take.
+    dynamic : bool, optional
+        May change while the node runs.
+
+    Returns
+    -------
+    dataclasses.Field
+        The field, its ``Param`` in its metadata.
+    """
+    return field(default=default, metadata={_SPEC: Param("", default, description, range, choices, dynamic)})
+
+
+def shared(spec: Param) -> Any:
+    """A config field declared from an entry several nodes share (``shared_params``).
+
+    Parameters
+    ----------
+    spec : Param
+        The shared entry; the field must have its name.
+
+    Returns
+    -------
+    dataclasses.Field
+        The field, ``spec`` in its metadata.
+    """
+    return field(default=spec.default, metadata={_SPEC: spec})
+
+
+def table(config: type) -> tuple[Param, ...]:
+    """The declaration table of a node's config dataclass: one ``Param`` a field, in its order.
+
+    Parameters
+    ----------
+    config : type
+        A dataclass whose every field is ``param(...)`` or ``shared(...)``.
+
+    Returns
+    -------
+    tuple of Param
+        The table ``declare``, ``help_text`` and ``parameter_types`` read.
+    """
+    specs = []
+    for f in fields(config):
+        spec = f.metadata.get(_SPEC)
+        if not isinstance(spec, Param):
+            raise TypeError(f"{config.__name__}.{f.name}: not a parameter (use param() or shared())")
+        if spec.name not in ("", f.name):
+            raise TypeError(f"{config.__name__}.{f.name}: declared from the shared entry {spec.name!r}")
+        if str(f.type) != type(spec.default).__name__:
+            raise TypeError(f"{config.__name__}.{f.name}: annotated {f.type}, its default is a {spec.type_name}")
+        specs.append(spec if spec.name == f.name else replace(spec, name=f.name))  # a shared entry stays itself
+    return tuple(specs)
+
+
+def declare_config(node: Node, config: type[Config], specs: tuple[Param, ...] | None = None,
+                   extra: tuple[str, ...] = ()) -> Config:
+    """Declare a config's parameters on ``node`` (``declare``) and return the config of their values.
+
+    Parameters
+    ----------
+    node : Node
+        The node.
+    config : type
+        The node's config dataclass (``table``).
+    specs : tuple of Param, optional
+        Its table as this node declares it (e.g. a default that depends on the model given);
+        ``table(config)`` when None.
+    extra : tuple of str, optional
+        Parameters the node declares itself later.
+
+    Returns
+    -------
+    Config
+        The frozen config.
+    """
+    values: dict[str, Any] = declare(node, table(config) if specs is None else specs, extra)
+    return config(**values)
+
+
 def parameter_types(*tables: Iterable[Param]) -> dict[str, type]:
     """Name -> Python type of every parameter of ``tables`` and the automatic ones."""
     types: dict[str, type] = dict.fromkeys(AUTOMATIC, bool)
@@ -100,15 +199,19 @@ def parameter_types(*tables: Iterable[Param]) -> dict[str, type]:
     return types
 
 
+def _hint(name: str, known: Iterable[str]) -> str:
+    """"; did you mean ..." with the close matches of ``name``, else the names there are."""
+    close = difflib.get_close_matches(name, sorted(known), n=3)
+    return f"; did you mean {', '.join(close)}?" if close else f"; parameters are {', '.join(sorted(known))}"
+
+
 def _type_problem(name: str, value: Any, types: Mapping[str, type], where: str) -> str | None:
     """Why ``value`` cannot be parameter ``name`` (unknown, or of the wrong type)."""
     if name.startswith("qos_overrides."):
         return None
     expected = types.get(name)
     if expected is None:
-        close = difflib.get_close_matches(name, sorted(types), n=3)
-        hint = f"; did you mean {', '.join(close)}?" if close else f"; parameters are {', '.join(sorted(types))}"
-        return f"{where}: unknown parameter {name!r}{hint}"
+        return f"{where}: unknown parameter {name!r}{_hint(name, types)}"
     ok = type(value) is expected or (expected is float and type(value) is int)
     if not ok:
         got = "a list" if isinstance(value, list) else "empty" if value is None else \
@@ -262,9 +365,7 @@ def declare(node: Node, table: tuple[Param, ...], extra: tuple[str, ...] = ()) -
             node.get_logger().info(f"ignoring {', '.join(others)}: parameters of other nodes of the graph")
     if unknown:
         name = unknown[0]
-        close = difflib.get_close_matches(name, sorted(known), n=3)
-        hint = f"; did you mean {', '.join(close)}?" if close else f"; parameters are {', '.join(sorted(known))}"
-        raise ParameterError(f"unknown parameter {name!r} for {node.get_name()}{hint}")
+        raise ParameterError(f"unknown parameter {name!r} for {node.get_name()}{_hint(name, known)}")
     return {spec.name: declare_one(node, spec) for spec in table}
 
 

@@ -9,7 +9,8 @@ from pathlib import Path
 from typing import Any
 
 from iwm_bag.cli.score_car import car_block, car_improvements, car_lines
-from iwm_bag.read import BagScore, read_bag, score_run
+from iwm_bag.decode import read_bag
+from iwm_bag.scoring import BagScore, score_run
 from iwm_bag.timing import BagTiming, timing_of
 from iwm_core.cli.common import CommandParser, jsonable, positive_float, run_command
 from iwm_core.errors import ConfigError

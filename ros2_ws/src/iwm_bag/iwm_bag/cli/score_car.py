@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from iwm_bag.read import BagScore
+from iwm_bag.scoring import BagScore
 from iwm_core.cli.car_report import BODY, BODY_UNITS, car_improvements
 from iwm_core.cli.car_report import car_lines as report_lines
 from iwm_core.physics.car import CORNERS

@@ -47,12 +47,12 @@ from iwm_core.cli.common import (
     non_negative_int,
     run_command,
 )
-from iwm_core.control.bounds import active_model, refine_closest, sweep_active
 from iwm_core.control.gains import LQR_KEYS, lqr_vector
 from iwm_core.control.law_ids import CLIPPED_OPTIMAL, GAIN_NAMES, LAW_IDS
 from iwm_core.control.lqr import LqrWeights
 from iwm_core.control.spec import Control
 from iwm_core.errors import ConfigError
+from iwm_core.optimize.checks import active_bound_report, best_lqr_weights, improvement_on_fresh_roads, sensitivity
 from iwm_core.optimize.tuning import (
     PAPER_TARGET,
     RULES,
@@ -68,7 +68,7 @@ from iwm_core.optimize.tuning import (
 from iwm_core.physics.limits import Limits, load_limits
 from iwm_core.physics.metrics import slot_report
 from iwm_core.physics.parameters import apply_overrides, default_parameters, read_flat_overrides
-from iwm_core.physics.plant import DamperLimits, PlantConfig
+from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import RoadProfile, iso8608_profile
 from iwm_core.physics.srm import load_srm_parameters
 from iwm_core.plots import Trace, plot_bound, plot_front, plot_psd, plot_time_series
@@ -222,7 +222,7 @@ def compute(args: argparse.Namespace) -> TuneRun:
                       "(differential evolution)"):
         clipped = clipped_optimal_search(semi_active, passive, seed=args.seed, rule=args.rule,
                                          progress=lambda done, total: phases.step(done, total, "runs"))
-        clipped_weights = _best_weights(clipped, passive, args.rule)
+        clipped_weights = best_lqr_weights(clipped, passive, args.rule)
         lqr = lqr_front(semi_active, np.geomspace(0.05, 20, 14), clipped_weights)
     chosen, improvement = choose_design(front, passive, args.rule)
     with phases.phase(f"direct search of the gains by the {args.rule} rule (differential evolution)"):
@@ -234,73 +234,18 @@ def compute(args: argparse.Namespace) -> TuneRun:
     phases.say(f"chosen from the {chosen_from}")
     seeds = [args.seed + 1000 + i for i in range(args.check_seeds)]
     with phases.phase(f"check on {len(seeds)} fresh roads of {args.check_duration:g} s"):
-        check_imp = _check_on_fresh_roads(problem.config, Control(problem.law, tuple(map(float, chosen_gains))),
+        check_imp = improvement_on_fresh_roads(problem.config, Control(problem.law, tuple(map(float, chosen_gains))),
                                           seeds, args.check_duration)
         clipped_control = Control(CLIPPED_OPTIMAL, tuple(lqr_vector(config, clipped_weights)))
-        clipped_check = _check_on_fresh_roads(config, clipped_control, seeds, args.check_duration)
+        clipped_check = improvement_on_fresh_roads(config, clipped_control, seeds, args.check_duration)
     with phases.phase("the active H2 bound (linearised plant, weights swept)"):
-        active = _active_bound(config, args.seed)
+        active = active_bound_report(config, args.seed)
     with phases.phase("sensitivity to what the paper left open"):
-        sensitivity = _sensitivity(problem, tuple(map(float, chosen_gains)))
+        variants = sensitivity(problem, tuple(map(float, chosen_gains)))
     return TuneRun(config, road, args.duration, design, passive, front, lqr, chosen, improvement, all_round_gains,
                    all_round, seeds, check_imp, limits, time.perf_counter() - start, args.rule, chosen_gains,
-                   chosen_from, clipped, active, sensitivity, args.check_duration, args.objectives, args.law,
+                   chosen_from, clipped, active, variants, args.check_duration, args.objectives, args.law,
                    clipped_weights=clipped_weights, clipped_check=clipped_check)
-
-
-def _best_weights(clipped: ParetoFront, passive: np.ndarray, rule: str) -> LqrWeights:
-    """The evaluated LQR weights with the best rule score (feasible ones first)."""
-    w = clipped.gains[choose_design(clipped, passive, rule)[0]]
-    return LqrWeights(rho_td=float(w[0]), rho_mgd=float(w[1]), rho_sd=float(w[2]), r=float(w[3]))
-
-
-def _active_bound(config: PlantConfig, seed: int) -> dict[str, Any]:
-    """The active H2 bound on the linearised plant: its sweep and its point closest to Table 5."""
-    model = active_model(config.params, config.srm, config.speed, "C")
-    sweep = sweep_active(model, samples=1500, seed=seed)
-    weights, improvement, ratio = refine_closest(model, sweep, PAPER_TARGET)
-    return {"sweep_improvement": sweep.improvement, "closest_weights": dict(zip(("rho_td", "rho_sd", "rho_mgd", "r"),
-                                                                                map(float, weights))),
-            "closest_improvement": dict(zip(KEYS, map(float, improvement))), "closest_ratio": ratio,
-            "paper_inside": ratio >= 1.0}
-
-
-def _sensitivity(problem: TuningProblem, gains: tuple[float, ...]) -> list[dict[str, Any]]:
-    """The chosen gains' improvements when what the paper left open changes: the damper
-    ranges and the passive design the improvement is measured against."""
-    config = problem.config
-    limits = config.damper_limits
-    inf = (np.inf,) * len(limits.c_min)
-    variants = [("shipped ranges (dampers.yaml)", limits, None),
-                ("c_min = 0", replace(limits, c_min=(0.0,) * len(limits.c_min)), None),
-                ("c_max x 1.5", replace(limits, c_max=tuple(1.5 * c for c in limits.c_max)), None),
-                ("c_max x 0.75", replace(limits, c_max=tuple(0.75 * c for c in limits.c_max)), None),
-                ("no force limit (f_max = inf)", replace(limits, f_max=inf), None),
-                ("baseline: Table 1 passive design", limits, default_parameters("dva"))]
-    rows = []
-    for label, lim, baseline in variants:
-        cfg = replace(config, limits=DamperLimits(tuple(lim.c_min), tuple(lim.c_max), tuple(lim.f_max)))
-        hybrid = run(cfg, problem.road, duration=problem.duration, record=False,
-                     control=Control(problem.law, gains)).overall.as_array()
-        base_cfg = replace(config, params=baseline) if baseline is not None else config
-        passive = run(base_cfg, problem.road, duration=problem.duration, record=False).overall.as_array()
-        rows.append({"variant": label, **dict(zip(KEYS, map(float, 100 * (1 - hybrid / passive))))})
-    return rows
-
-
-def _check_on_fresh_roads(config: PlantConfig, control: Control, seeds: list[int],
-                          duration: float = 60.0) -> np.ndarray:
-    """Improvement (%) of the chosen law and gains over passive on fresh C roads of
-    ``duration`` s (seeds not tuned on), from the mean square over the seeds."""
-    if not seeds:
-        return np.full(4, np.nan)
-    check: dict[str, list[np.ndarray]] = {"passive": [], "hybrid": []}
-    for s in seeds:
-        r = iso8608_profile("C", duration * config.speed, seed=s)
-        check["passive"].append(run(config, r, duration=duration, record=False).overall.as_array())
-        check["hybrid"].append(run(config, r, duration=duration, record=False, control=control).overall.as_array())
-    ms = {k: np.sqrt(np.mean(np.square(v), axis=0)) for k, v in check.items()}
-    return 100 * (1 - ms["hybrid"] / ms["passive"])  # type: ignore[no-any-return]
 
 
 def tuning_road_runs(t: TuneRun) -> dict[str, RunResult]:
@@ -439,7 +384,7 @@ def _tune_preview(args: argparse.Namespace) -> dict[str, Any]:
                                               progress=lambda done, total: phases.step(done, total, "runs"))
     seeds = [args.seed + 1000 + i for i in range(args.check_seeds)]
     with phases.phase(f"check on {len(seeds)} fresh roads of {args.check_duration:g} s"):
-        check = _check_on_fresh_roads(config, preview_control(config, weights), seeds, args.check_duration) \
+        check = improvement_on_fresh_roads(config, preview_control(config, weights), seeds, args.check_duration) \
             if seeds else np.full(4, np.nan)
     values = (weights.rho_td, weights.rho_sd, weights.rho_mgd, weights.r, weights.preview_s)
     res = {"law": "preview", "rule": args.rule, "preview_s": args.preview, "damper_lag_s": args.lag,
