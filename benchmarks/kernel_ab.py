@@ -1,6 +1,7 @@
 """The batch kernel against an earlier commit's, in one process: the ratio the noisy VM allows.
 
-Extracts ``physics/kernel.py`` and ``control/laws.py`` of ``--base`` (git) into a temporary
+Extracts ``physics/kernel.py`` and ``control/laws.py`` of ``--base`` (git; a revision before the closed
+loop moved to ``sim/batch_kernel.py``, 2026-12-24) into a temporary
 folder, compiles both kernels, and times the same batch (``--candidates`` copies of the
 paper's Table 3 design, ``--duration`` s of C road, one law) alternately, best of
 ``--repeats``. Prints both rates, the time ratio (new / base) and whether the RMS sums are

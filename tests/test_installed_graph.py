@@ -77,7 +77,7 @@ def test_graph_runs_in_realtime_records_and_scores(tmp_path: Path) -> None:
         assert short and not score.complete, (short, errors)
         for topic, (recorded, sent) in short.items():
             assert recorded < sent and f"{topic}: " in errors and f"{recorded} of {sent} published" in errors, errors
-        strict = subprocess.run([exe("iwm_core", "score"), str(bag), "--strict"], capture_output=True, text=True,
+        strict = subprocess.run([exe("iwm_bag", "score"), str(bag), "--strict"], capture_output=True, text=True,
                                 timeout=60)
         assert strict.returncode == 4 and "--strict" in strict.stderr, strict.stderr
     assert float(plant_report["real-time factor"]) > 0.99, plant_report  # the loop kept the steady clock
@@ -88,7 +88,7 @@ def test_graph_runs_in_realtime_records_and_scores(tmp_path: Path) -> None:
     if statuses[0] == 0:
         assert timing.fail_safe_steps == int(plant_report["fail-safe steps"]) < 300, plant_report
     assert score.overall is not None and 0.3 < score.overall.SMA < 3.0
-    scored = subprocess.run([exe("iwm_core", "score"), str(bag), "--segment", "1"], capture_output=True,
+    scored = subprocess.run([exe("iwm_bag", "score"), str(bag), "--segment", "1"], capture_output=True,
                             text=True, timeout=60)
     assert scored.returncode == 0 and "all" in scored.stdout
 
