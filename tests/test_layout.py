@@ -154,32 +154,46 @@ def test_the_graph_is_read_from_the_sources() -> None:  # the two tests above se
     assert "iwm_bag.recorder_node" in edges["iwm_bringup.harness"]
 
 
-DOCUMENTED = ("physics", "control", "sim", "optimize", "bag")  # numpydoc on every public callable
+DOCUMENTED = ("physics", "control", "sim", "optimize")  # the core's rooms with numpydoc on every public callable
+ROS_LAYER = ("iwm_msgs_py", "iwm_runtime", "iwm_road", "iwm_plant", "iwm_controller", "iwm_bag", "iwm_bringup")
+
+
+def undocumented_in(paths: list[Path]) -> list[str]:
+    """The public callables of ``paths`` (what ``__all__`` exports, else every name without a
+    leading underscore; functions and the public methods of classes) that take arguments but
+    have no numpydoc ``Parameters`` section (python-control's habit)."""
+    missing = []
+    for path in paths:
+        tree = ast.parse(path.read_text())
+        exported = {elt.value for node in tree.body if isinstance(node, ast.Assign)
+                    for target in node.targets if isinstance(target, ast.Name) and target.id == "__all__"
+                    for elt in node.value.elts if isinstance(elt, ast.Constant)}  # type: ignore[attr-defined]
+        for node in tree.body:
+            if not isinstance(node, (ast.FunctionDef, ast.ClassDef)) or node.name.startswith("_") \
+                    or (exported and node.name not in exported):
+                continue
+            members = [node] if isinstance(node, ast.FunctionDef) else \
+                [m for m in node.body if isinstance(m, ast.FunctionDef) and not m.name.startswith("_")]
+            for member in members:
+                extra = [a for a in (member.args.vararg, member.args.kwarg) if a is not None]
+                arguments = member.args.args + member.args.kwonlyargs + extra
+                if member is not node:
+                    arguments = arguments[1:]  # self
+                if arguments and "Parameters\n----------" not in (ast.get_docstring(member) or ""):
+                    missing.append(f"{path.name}:{member.lineno} {member.name}")
+    return missing
 
 
 def test_the_science_core_has_numpydoc_parameters_on_every_public_callable() -> None:
-    """What ``__all__`` exports from ``iwm_core.physics``, ``.control``, ``.optimize`` and ``.bag`` (functions
-    and the public methods of its classes) documents its arguments in a numpydoc
-    ``Parameters`` section (python-control's habit)."""
-    undocumented = []
-    for part in DOCUMENTED:
-        for path in sorted((SRC / "iwm_core" / "iwm_core" / part).glob("*.py")):
-            tree = ast.parse(path.read_text())
-            exported = {elt.value for node in tree.body if isinstance(node, ast.Assign)
-                        for target in node.targets if isinstance(target, ast.Name) and target.id == "__all__"
-                        for elt in node.value.elts if isinstance(elt, ast.Constant)}  # type: ignore[attr-defined]
-            for node in tree.body:
-                if not isinstance(node, (ast.FunctionDef, ast.ClassDef)) or node.name not in exported:
-                    continue
-                members = [node] if isinstance(node, ast.FunctionDef) else \
-                    [m for m in node.body if isinstance(m, ast.FunctionDef) and not m.name.startswith("_")]
-                for member in members:
-                    arguments = member.args.args + member.args.kwonlyargs
-                    if member is not node:
-                        arguments = arguments[1:]  # self
-                    if arguments and "Parameters\n----------" not in (ast.get_docstring(member) or ""):
-                        undocumented.append(f"{path.name}:{member.lineno} {member.name}")
-    assert not undocumented, undocumented
+    paths = [p for part in DOCUMENTED for p in sorted((SRC / "iwm_core" / "iwm_core" / part).glob("*.py"))]
+    assert len(paths) > 40  # the rooms are there
+    assert not undocumented_in(paths), undocumented_in(paths)
+
+
+def test_the_ros_layer_has_numpydoc_parameters_on_every_public_callable() -> None:
+    paths = [p for package in ROS_LAYER for p in sorted((SRC / package / package).rglob("*.py"))]
+    assert len(paths) > 40
+    assert not undocumented_in(paths), undocumented_in(paths)
 
 
 def test_the_node_modules_leave_numba_and_scipy_for_first_use() -> None:

@@ -273,7 +273,19 @@ class LiveView:
         """A raw CDR message of the graph's ``topic`` (relative, or as a bag names it:
         ``/fl/iwm/outputs``) of type ``msgtype`` (default the graph's: ``ALL_TOPICS``); each
         step it holds served when its sim stamp is due, and the message itself on its ROS
-        channel (``full_name``: the topic's full name, default ``topic``)."""
+        channel (``full_name``: the topic's full name, default ``topic``).
+
+        Parameters
+        ----------
+        topic : str
+            The topic, relative or as the bag names it.
+        data : bytes
+            The message's CDR.
+        msgtype : str, optional
+            Its type (default: the graph's for ``topic``).
+        full_name : str, optional
+            The topic's name as recorded, for the raw channels.
+        """
         self._offer_raw(topic, full_name or topic, data, msgtype)
         relative = _served_topic(topic)
         if relative is None:
@@ -342,7 +354,13 @@ class LiveView:
     def close(self, drain_s: float = 1.0) -> None:
         """Stop serving. With a client subscribed, first ``drain_s`` s for the server's threads
         to send what is queued: ``stop`` drops a client's queue, so the last samples of a replay
-        were lost now and then (99 of 100 in a CI run)."""
+        were lost now and then (99 of 100 in a CI run).
+
+        Parameters
+        ----------
+        drain_s : float, optional
+            Seconds of wall time for the queues to drain (s).
+        """
         if self.subscribed.is_set():
             time.sleep(drain_s)
         self._relay.close()

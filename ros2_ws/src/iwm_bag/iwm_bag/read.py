@@ -192,6 +192,22 @@ def iter_messages(path: Path) -> Iterator[tuple[str, str, Message] | Metadata | 
 
 
 def topic_matches(topic: str, relative: str, namespace: str | None) -> bool:
+    """``topic`` is the graph's ``relative`` topic under ``namespace`` (any namespace: None).
+
+    Parameters
+    ----------
+    topic : str
+        A topic as the bag names it.
+    relative : str
+        The graph's topic, relative (``TOPIC_*``).
+    namespace : str, optional
+        The namespace to read; None: any.
+
+    Returns
+    -------
+    bool
+        It is.
+    """
     if namespace is None:
         return topic == f"/{relative}" or topic.endswith(f"/{relative}")
     return topic == graph_name(namespace, relative)

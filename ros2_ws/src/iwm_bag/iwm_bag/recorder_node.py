@@ -428,7 +428,18 @@ class RecorderNode(Node):
     def missing(self, final: bool = True) -> dict[str, str]:
         """Per topic, what did not reach the bag: gaps in the step grid as they came, and (``final``:
         once nothing is in flight any more) fewer received than the plant's and the
-        controller's last reports say they published."""
+        controller's last reports say they published.
+
+        Parameters
+        ----------
+        final : bool, optional
+            Compare with the final reports' counts too.
+
+        Returns
+        -------
+        dict of str to str
+            Per topic, what is missing, a phrase (empty: nothing).
+        """
         found: dict[str, str] = {}
         for topic, n in self.lost.items():
             if n:
@@ -470,7 +481,13 @@ class RecorderNode(Node):
     def drain(self, executor: Executor) -> None:
         """Take what is still in flight: until the graph has been quiet for DRAIN_QUIET s and
         nothing the final reports count is missing, at most DRAIN_MAX s (a second signal ends
-        it at once: KeyboardInterrupt)."""
+        it at once: KeyboardInterrupt).
+
+        Parameters
+        ----------
+        executor : Executor
+            The executor the recorder is in.
+        """
         end = time.monotonic() + DRAIN_MAX
         while self.context.ok() and time.monotonic() < end and (
                 time.monotonic() - self.last_arrival < DRAIN_QUIET or self.missing()):
@@ -543,6 +560,13 @@ def parameter_types_of_node() -> dict[str, type]:
 
 
 def main(args: list[str] | None = None) -> None:
+    """The recorder's process: ``ros2 run iwm_bag recorder``.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        The arguments (default: ``sys.argv``), ``--ros-args`` and what follows included.
+    """
     run_node(RecorderNode, "recorder", args, loop=_run, on_exit=_close, config_errors=(OSError, ParameterError),
              stop_grace=STOP_GRACE,
              help_text=lambda: help_text("recorder", SUMMARY, PARAMETERS),

@@ -262,6 +262,19 @@ class ReplayNode(Node):
         return False
 
     def wait_for_subscribers(self, executor: Executor) -> bool:
+        """Wait (``--wait-timeout``) for the subscribers ``--wait-for`` names, or a Foxglove client; False
+        when they did not come (``failed`` says why).
+
+        Parameters
+        ----------
+        executor : Executor
+            The executor the player is in.
+
+        Returns
+        -------
+        bool
+            They came.
+        """
         deadline = time.monotonic() + self.options.wait_timeout
         if self.live is not None:
             if not self.live.subscribed.wait(timeout=self.options.wait_timeout):
@@ -288,7 +301,15 @@ class ReplayNode(Node):
         return False
 
     def replay(self, executor: Executor, stop: StopRequest) -> None:
-        """Play the bag (from ``--start-offset``, for ``--playback-duration``; again with ``--loop``)."""
+        """Play the bag (from ``--start-offset``, for ``--playback-duration``; again with ``--loop``).
+
+        Parameters
+        ----------
+        executor : Executor
+            The executor the player is in (its services answer between messages).
+        stop : StopRequest
+            Ends the replay when set.
+        """
         while not stop() and not self.failed:
             self.passes += 1
             if not self._play_once(executor, stop) or not self.options.loop:
@@ -377,6 +398,13 @@ def _exit(node: Node, _stop: StopRequest) -> int:
 
 
 def main(args: list[str] | None = None) -> None:
+    """The replay's process: ``ros2 run iwm_bag replay BAG``.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        The arguments (default: ``sys.argv``), ``--ros-args`` and what follows included.
+    """
     argv = list(sys.argv if args is None else args)
     try:
         options = parse_options(argv)

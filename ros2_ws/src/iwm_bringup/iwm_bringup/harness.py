@@ -182,6 +182,11 @@ class InProcessGraph:
     def run(self, timeout: float = 120.0) -> GraphResult:
         """Spin the graph until the plant has run its duration (or ``timeout`` s of wall time).
 
+        Parameters
+        ----------
+        timeout : float, optional
+            Seconds of wall time to wait at most (s).
+
         Returns
         -------
         GraphResult
@@ -206,7 +211,13 @@ class InProcessGraph:
 
     def offline_rms(self, controller: str | None = None) -> PerformanceRms:
         """The same run offline (the batch kernel, no ROS): this graph's road, design and law
-        (or ``controller``), with the law's shipped gains and the road node's sensor."""
+        (or ``controller``), with the law's shipped gains and the road node's sensor.
+
+        Parameters
+        ----------
+        controller : str, optional
+            A law's name (default: this graph's).
+        """
         law = controller or self.controller or "passive"
         speed_kmh = float(self.plant_params.get("speed_kmh", 60.0))
         if self.model == "full_car":
@@ -224,7 +235,13 @@ class InProcessGraph:
 
     def offline_outputs(self, controller: str | None = None) -> Any:
         """The RMS of every output of the same run offline, in the plant's output order (a full
-        car's ``car_output_names``: its corner fl's four first)."""
+        car's ``car_output_names``: its corner fl's four first).
+
+        Parameters
+        ----------
+        controller : str, optional
+            A law's name (default: this graph's).
+        """
         law = controller or self.controller or "passive"
         speed_kmh = float(self.plant_params.get("speed_kmh", 60.0))
         if self.model != "full_car":

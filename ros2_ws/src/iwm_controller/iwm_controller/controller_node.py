@@ -517,6 +517,13 @@ def parameter_types_of_node() -> dict[str, type]:
 
 
 def main(args: list[str] | None = None) -> None:
+    """The controller node's process: ``ros2 run iwm_controller controller_node``.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        The arguments (default: ``sys.argv``), ``--ros-args`` and what follows included.
+    """
     run_node(ControllerNode, "controller_node", args, loop=_run, on_exit=_exit, config_errors=(ConfigError,),
              help_text=lambda: help_text("controller_node", SUMMARY, (*PARAMETERS, *gain_parameters(load_gains()))),
              parameter_types=parameter_types_of_node, node_name="iwm_controller")

@@ -152,7 +152,18 @@ ROAD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=
 
 
 def road_qos(depth: int) -> QoSProfile:
-    """The road publisher's QoS: latched, keeping ``depth`` chunks."""
+    """The road publisher's QoS: latched, keeping ``depth`` chunks.
+
+    Parameters
+    ----------
+    depth : int
+        Chunks kept for late joiners (>= 1).
+
+    Returns
+    -------
+    QoSProfile
+        Reliable, transient local, keep last ``depth``.
+    """
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(depth, 1), reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # Configuration: latched, the last sample per node is the configuration in force.
@@ -163,22 +174,68 @@ DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliabi
 
 
 def message_class(msgtype: str) -> type:
-    """The Python class of "pkg/msg/Name" (rosidl_runtime_py is not among the wheels)."""
+    """The Python class of "pkg/msg/Name" (rosidl_runtime_py is not among the wheels).
+
+    Parameters
+    ----------
+    msgtype : str
+        A ROS 2 message type, ``pkg/msg/Name``.
+
+    Returns
+    -------
+    type
+        Its rclpy message class (the package imported on first use).
+    """
     package, _, name = msgtype.split("/")
     return getattr(importlib.import_module(f"{package}.msg"), name)  # type: ignore[no-any-return]
 
 
 def record_qos_for(topic: str) -> QoSProfile:
     """The recorder's QoS for a topic: latched for the road and the configurations (to get
-    what was sent before it started), deep for everything else."""
+    what was sent before it started), deep for everything else.
+
+    Parameters
+    ----------
+    topic : str
+        The graph's topic, relative to the namespace (``TOPIC_*``).
+
+    Returns
+    -------
+    QoSProfile
+        The profile the recorder subscribes with.
+    """
     return ROAD_QOS if topic in (TOPIC_ROAD, TOPIC_ROAD_AHEAD, TOPIC_CONFIG) else RECORD_QOS
 
 
 def to_time(nanoseconds: int) -> Time:
+    """A ``builtin_interfaces/Time`` of a stamp in ns.
+
+    Parameters
+    ----------
+    nanoseconds : int
+        The stamp (ns of sim time, >= 0).
+
+    Returns
+    -------
+    Time
+        Seconds and nanoseconds.
+    """
     return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
 def from_time(stamp: Time) -> int:
+    """A ``builtin_interfaces/Time`` as ns.
+
+    Parameters
+    ----------
+    stamp : Time
+        A message's stamp.
+
+    Returns
+    -------
+    int
+        The stamp in ns.
+    """
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
@@ -215,6 +272,19 @@ class RoadChunk:
 
 
 def state_to_msg(state: PlantState) -> JointState:
+    """The plant's state as the ``sensor_msgs/JointState`` of /iwm/state (positions in m, velocities in m/s,
+    the road under each wheel last).
+
+    Parameters
+    ----------
+    state : PlantState
+        The state of step ``state.step``.
+
+    Returns
+    -------
+    JointState
+        The message, stamped with the step's sim time, ``frame_id`` the plant's name.
+    """
     msg = JointState()
     msg.header.stamp = to_time(state.stamp_ns)
     msg.header.frame_id = state.source
@@ -225,6 +295,18 @@ def state_to_msg(state: PlantState) -> JointState:
 
 
 def state_from_msg(msg: JointState) -> PlantState:
+    """A /iwm/state message as the plant's state (the inverse of ``state_to_msg``).
+
+    Parameters
+    ----------
+    msg : JointState
+        The message.
+
+    Returns
+    -------
+    PlantState
+        Its stamp, bodies, positions (m), velocities (m/s), road height (m) and sender.
+    """
     names = list(msg.name)
     if not names or names[-1] != ROAD_ENTRY or len(msg.position) != len(names) or len(msg.velocity) != len(names):
         raise ValueError(f"{TOPIC_STATE}: expected named bodies then '{ROAD_ENTRY}', got {names}")
@@ -233,6 +315,20 @@ def state_from_msg(msg: JointState) -> PlantState:
 
 
 def command_to_msg(command: DamperCommand, source: str = "") -> JointState:
+    """A damper command as the ``sensor_msgs/JointState`` of /iwm/damper_command (coefficients in N s/m as ``effort``).
+
+    Parameters
+    ----------
+    command : DamperCommand
+        The answer to the state stamped ``command.stamp_ns``.
+    source : str, optional
+        The sender's fully qualified node name (``frame_id``).
+
+    Returns
+    -------
+    JointState
+        The message.
+    """
     msg = JointState()
     msg.header.stamp = to_time(command.stamp_ns)
     msg.header.frame_id = source
@@ -246,6 +342,18 @@ def command_to_msg(command: DamperCommand, source: str = "") -> JointState:
 
 
 def command_from_msg(msg: JointState) -> DamperCommand:
+    """A /iwm/damper_command message as a damper command (the inverse of ``command_to_msg``).
+
+    Parameters
+    ----------
+    msg : JointState
+        The message.
+
+    Returns
+    -------
+    DamperCommand
+        Its stamp, dampers and coefficients (N s/m).
+    """
     n = len(msg.name)
     stamp, names = from_time(msg.header.stamp), tuple(msg.name)
     if len(msg.effort) != n or len(msg.position) not in (0, n) or len(msg.velocity):
@@ -263,12 +371,38 @@ def state_wire(bodies: tuple[str, ...], source: str = "", wheels: tuple[str, ...
     """The pre-serialised layout of /iwm/state for these bodies (see ``state_to_msg``);
     ``source`` names the plant that sends it, its fully qualified node name. After the bodies
     the road height under the wheel, ``road``; a full car's ``wheels`` each their own,
-    ``road.<wheel>`` (``road_entries``)."""
+    ``road.<wheel>`` (``road_entries``).
+
+    Parameters
+    ----------
+    bodies : tuple of str
+        The model's bodies, in state order.
+    source : str, optional
+        The sending plant's fully qualified name (``frame_id``).
+    wheels : tuple of str, optional
+        A full car's wheels (one road entry each); empty: one road entry.
+
+    Returns
+    -------
+    JointStateWire
+        The layout; ``encode`` writes a step's state into it.
+    """
     return JointStateWire((*bodies, *road_entries(wheels)), ("position", "velocity"), frame_id=source)
 
 
 def road_entries(wheels: tuple[str, ...] = ()) -> tuple[str, ...]:
-    """The state's road entries: ``road`` for one wheel, ``road.<wheel>`` for each of several."""
+    """The state's road entries: ``road`` for one wheel, ``road.<wheel>`` for each of several.
+
+    Parameters
+    ----------
+    wheels : tuple of str, optional
+        A full car's wheels; empty for the quarter car.
+
+    Returns
+    -------
+    tuple of str
+        The entries' names, in state order.
+    """
     return tuple(f"{ROAD_ENTRY}.{w}" for w in wheels) if wheels else (ROAD_ENTRY,)
 
 
@@ -300,30 +434,99 @@ def command_wire(dampers: tuple[str, ...], source: str = "", actuation: str = SE
 
 
 def outputs_wire(dt_ns: int, source: str = "", names: tuple[str, ...] = OUTPUT_NAMES) -> TrajectoryWire:
-    """The pre-serialised layout of /iwm/outputs (a full car's: ``car_output_names``)."""
+    """The pre-serialised layout of /iwm/outputs (a full car's: ``car_output_names``).
+
+    Parameters
+    ----------
+    dt_ns : int
+        The plant's step (ns): the points' spacing in time.
+    source : str, optional
+        The sending plant's fully qualified name.
+    names : tuple of str, optional
+        The outputs' names (SMA, TD, SD, MGD for the quarter car).
+
+    Returns
+    -------
+    TrajectoryWire
+        The layout of a batch of steps.
+    """
     return TrajectoryWire(names, ("position",), dt_ns, frame_id=source)
 
 
 def applied_wire(dampers: tuple[str, ...], dt_ns: int, source: str = "") -> TrajectoryWire:
-    """The pre-serialised layout of /iwm/applied for these dampers."""
+    """The pre-serialised layout of /iwm/applied for these dampers.
+
+    Parameters
+    ----------
+    dampers : tuple of str
+        The model's dampers (then the step's timing entries follow).
+    dt_ns : int
+        The plant's step (ns).
+    source : str, optional
+        The sending plant's fully qualified name.
+
+    Returns
+    -------
+    TrajectoryWire
+        The layout of a batch of steps.
+    """
     return TrajectoryWire((*dampers, *APPLIED_TIMING_ENTRIES), ("position", "velocity", "effort"), dt_ns,
                           frame_id=source)
 
 
 def road_ahead_qos(depth: int) -> QoSProfile:
     """The look-ahead sensor's strips: reliable and latched, ``depth`` of them kept (a
-    controller that joins gets the window)."""
+    controller that joins gets the window).
+
+    Parameters
+    ----------
+    depth : int
+        Strips kept (>= 1).
+
+    Returns
+    -------
+    QoSProfile
+        Reliable, transient local, keep last ``depth``.
+    """
     return road_qos(depth)
 
 
 def road_wire(source: str = "", wheel: str = "") -> PathWire:
     """The pre-serialised layout of /iwm/road_preview sent by the road node ``source`` (see
     ``road_to_msg``): the poses in frame ``road``, or for a full car's ``wheel`` (``fl`` ...) in
-    ``road/<wheel>``, each wheel's road a chunk of its own."""
+    ``road/<wheel>``, each wheel's road a chunk of its own.
+
+    Parameters
+    ----------
+    source : str, optional
+        The road node's fully qualified name (``frame_id`` of the Path).
+    wheel : str, optional
+        A full car's wheel (poses in frame ``road/<wheel>``); empty: frame ``road``.
+
+    Returns
+    -------
+    PathWire
+        The layout of a chunk.
+    """
     return PathWire(f"{ROAD_FRAME}/{wheel}" if wheel else ROAD_FRAME, source=source)
 
 
 def road_to_msg(chunk: RoadChunk, frame_id: str = ROAD_FRAME) -> Path:
+    """A road chunk as the ``nav_msgs/Path`` of /iwm/road_preview: a pose per sample, x the distance along the
+    road (m), z the height (m), stamped with its sim time.
+
+    Parameters
+    ----------
+    chunk : RoadChunk
+        The samples (times in ns, distances and heights in m).
+    frame_id : str, optional
+        The poses' frame (``road``, or ``road/<wheel>``).
+
+    Returns
+    -------
+    Path
+        The message.
+    """
     msg = Path()
     msg.header.frame_id = chunk.source
     msg.header.stamp = to_time(chunk.times_ns[0])
@@ -339,7 +542,20 @@ def road_to_msg(chunk: RoadChunk, frame_id: str = ROAD_FRAME) -> Path:
 
 
 def road_from_msg(msg: Path, dt_ns: int) -> RoadChunk:
-    """Samples of a preview chunk; ``dt_ns`` (the plant step) turns stamps into step indices."""
+    """Samples of a preview chunk; ``dt_ns`` (the plant step) turns stamps into step indices.
+
+    Parameters
+    ----------
+    msg : Path
+        A chunk of /iwm/road_preview.
+    dt_ns : int
+        The plant's step (ns).
+
+    Returns
+    -------
+    RoadChunk
+        Its samples.
+    """
     if not msg.poses:
         raise ValueError(f"{TOPIC_ROAD}: empty chunk")
     times = tuple(from_time(p.header.stamp) for p in msg.poses)

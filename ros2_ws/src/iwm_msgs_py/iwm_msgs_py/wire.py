@@ -131,7 +131,20 @@ class JointStateWire:
 
     def encode(self, stamp_ns: int, **arrays: Array | list[float] | tuple[float, ...]) -> bytes:
         """CDR bytes of the message stamped ``stamp_ns`` (ns) with the given arrays (one
-        value per name each; a field not given keeps the values of the last encode)."""
+        value per name each; a field not given keeps the values of the last encode).
+
+        Parameters
+        ----------
+        stamp_ns : int
+            The header stamp (ns).
+        **arrays : array_like
+            ``position``, ``velocity`` or ``effort``: one value per name.
+
+        Returns
+        -------
+        bytes
+            The message's CDR, ready for a raw publish.
+        """
         sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
         _STAMP.pack_into(self._buffer, self._stamp_at, sec, nanosec)
         for f, values in arrays.items():
@@ -139,7 +152,18 @@ class JointStateWire:
         return bytes(self._buffer)
 
     def decode(self, data: bytes) -> Decoded | None:
-        """The stamp and arrays of ``data``, or None when it is not of this layout."""
+        """The stamp and arrays of ``data``, or None when it is not of this layout.
+
+        Parameters
+        ----------
+        data : bytes
+            A JointState's CDR.
+
+        Returns
+        -------
+        Decoded or None
+            Stamp (ns), the arrays and the frame id; None for another layout.
+        """
         if not self.size <= len(data) <= self.size + _TRAILING_MAX:
             return None
         for lo, hi, expected in self._fixed:
@@ -172,7 +196,18 @@ def _skip_string(data: bytes, at: int) -> int:
 def batch_span(data: bytes) -> tuple[int, int] | None:
     """The header stamp (ns) and the number of points of a trajectory_msgs/JointTrajectory's
     CDR, read without deserialising (how the recorder checks a batched stream's step grid);
-    None when the bytes cannot hold one."""
+    None when the bytes cannot hold one.
+
+    Parameters
+    ----------
+    data : bytes
+        A JointTrajectory's CDR.
+
+    Returns
+    -------
+    (int, int) or None
+        Stamp (ns) and points; None when ``data`` is not one.
+    """
     try:
         at = _skip_string(data, 12)  # header.frame_id, after the stamp
         at += -(at - 4) % 4
@@ -267,7 +302,20 @@ class TrajectoryWire:
 
     def encode(self, stamp_ns: int, **arrays: Array) -> bytes:
         """CDR bytes of a batch stamped ``stamp_ns`` (ns, its first point's time), one point
-        per row of the given arrays (each of shape (n, len(names)); every field of the wire given)."""
+        per row of the given arrays (each of shape (n, len(names)); every field of the wire given).
+
+        Parameters
+        ----------
+        stamp_ns : int
+            The first point's time (ns).
+        **arrays : ndarray
+            ``position``, ``velocity`` or ``effort``, each (n, len(names)).
+
+        Returns
+        -------
+        bytes
+            The message's CDR.
+        """
         n = len(next(iter(arrays.values())))
         buffer, stamp_at, offsets, _ = self._layout(n)
         _STAMP.pack_into(buffer, stamp_at, *divmod(int(stamp_ns), 1_000_000_000))
@@ -279,7 +327,18 @@ class TrajectoryWire:
         return bytes(buffer)
 
     def decode(self, data: bytes) -> DecodedBatch | None:
-        """The points' stamps and arrays of ``data``, or None when it is not of this layout."""
+        """The points' stamps and arrays of ``data``, or None when it is not of this layout.
+
+        Parameters
+        ----------
+        data : bytes
+            A JointTrajectory's CDR.
+
+        Returns
+        -------
+        DecodedBatch or None
+            The points' stamps (ns) and arrays; None for another layout.
+        """
         if len(data) < self._count_at + 4:
             return None
         n = int.from_bytes(data[self._count_at:self._count_at + 4], "little")
@@ -386,7 +445,22 @@ class PathWire:
         poses[:, layout.z_at:layout.z_at + 8] = np.asarray(heights, "<f8").view(np.uint8).reshape(n, 8)
 
     def encode(self, times_ns: NDArray[np.int64], distances: Array, heights: Array) -> bytes:
-        """CDR bytes of a Path with one pose per sample; the Path is stamped with the first."""
+        """CDR bytes of a Path with one pose per sample; the Path is stamped with the first.
+
+        Parameters
+        ----------
+        times_ns : (n,) int64
+            The samples' sim times (ns).
+        distances : (n,) float64
+            Distances along the road (m).
+        heights : (n,) float64
+            Road heights (m).
+
+        Returns
+        -------
+        bytes
+            The message's CDR.
+        """
         n = len(times_ns)
         if n == 0:
             raise ValueError("PathWire: a chunk needs at least one sample")
@@ -413,7 +487,18 @@ class PathWire:
         return sec * 1_000_000_000 + nanosec, x, z
 
     def decode(self, data: bytes) -> DecodedPath | None:
-        """Times (ns), distances and heights of ``data``, or None when it is not of this layout."""
+        """Times (ns), distances and heights of ``data``, or None when it is not of this layout.
+
+        Parameters
+        ----------
+        data : bytes
+            A Path's CDR.
+
+        Returns
+        -------
+        DecodedPath or None
+            Times (ns), distances (m), heights (m); None for another layout.
+        """
         if len(data) <= self.prefix:
             return None
         n = struct.unpack_from("<I", data, self._count_at)[0]
@@ -436,7 +521,20 @@ def encode_diagnostic_array(stamp_ns: int,
     """CDR bytes of a diagnostic_msgs/DiagnosticArray: per status (level, name, message,
     hardware_id, [(key, value), ...]). Building the message objects costs about 0.3 ms for
     the plant's two statuses, packing them here under 0.1 ms: the report fits in a
-    period's slack. Only strings, one octet and sequence lengths: 4-byte alignment at most."""
+    period's slack. Only strings, one octet and sequence lengths: 4-byte alignment at most.
+
+    Parameters
+    ----------
+    stamp_ns : int
+        The header stamp (ns).
+    statuses : list of (int, str, str, str, list of (str, str))
+        Per status its level, name, message, hardware id and key-value entries.
+
+    Returns
+    -------
+    bytes
+        The message's CDR.
+    """
     parts = [_ENCAPSULATION, _STAMP.pack(*divmod(int(stamp_ns), 1_000_000_000))]
     size = 8  # payload bytes so far (after the encapsulation header)
 

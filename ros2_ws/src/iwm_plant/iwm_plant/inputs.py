@@ -100,7 +100,24 @@ def decode_command(data: bytes, wire: JointStateWire, controller: str, dampers: 
 
 def decode_road(data: bytes, wire: PathWire, road_node: str, dt_ns: int) -> DecodedPath:
     """Times (ns), distances (m) and heights (m) of a road chunk from ``road_node``; raises
-    ``RoadChunkError``."""
+    ``RoadChunkError``.
+
+    Parameters
+    ----------
+    data : bytes
+        The chunk's CDR.
+    wire : PathWire
+        The road's layout (``road_wire``).
+    road_node : str
+        The road node the plant takes its road from (another sender is refused).
+    dt_ns : int
+        The plant's step (ns).
+
+    Returns
+    -------
+    DecodedPath
+        The samples.
+    """
     decoded = wire.decode(data)
     if decoded is not None:
         return decoded
@@ -117,7 +134,24 @@ def decode_road(data: bytes, wire: PathWire, road_node: str, dt_ns: int) -> Deco
 
 def decode_wheel_road(data: bytes, wires: list[PathWire], road_node: str, dt_ns: int) -> tuple[int, DecodedPath]:
     """Which wheel's road a chunk is (its poses' frame: ``road``, or ``road/<wheel>`` of a full
-    car, the wires in wheel order) and its samples; raises ``RoadChunkError``."""
+    car, the wires in wheel order) and its samples; raises ``RoadChunkError``.
+
+    Parameters
+    ----------
+    data : bytes
+        The chunk's CDR.
+    wires : list of PathWire
+        One layout per wheel, in wheel order (one for the quarter car).
+    road_node : str
+        The road node the plant takes its road from.
+    dt_ns : int
+        The plant's step (ns).
+
+    Returns
+    -------
+    (int, DecodedPath)
+        The wheel's index and the samples.
+    """
     for wheel, wire in enumerate(wires):
         decoded = wire.decode(data)
         if decoded is not None:

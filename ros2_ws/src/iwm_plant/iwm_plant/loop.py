@@ -82,7 +82,22 @@ def check_lockstep_progress(node: PlantNode, now_ns: int, reoffer_ns: int) -> No
 def wait_until_ready(executor: Executor, node: PlantNode, stop: Callable[[], bool] | None = None) -> bool:
     """Spin until the plant has its road, controller and subscribers; say what it waits for
     every few seconds. False when stopped first, or when a peer runs something else
-    (``node.refused_to_start``)."""
+    (``node.refused_to_start``).
+
+    Parameters
+    ----------
+    executor : Executor
+        The executor the plant is in.
+    node : PlantNode
+        The plant.
+    stop : callable, optional
+        True once a stop is requested.
+
+    Returns
+    -------
+    bool
+        The plant may take its first step.
+    """
     next_log = time.monotonic() + WAIT_LOG_PERIOD
     while _keep_going(node, stop):
         missing = waiting_for(node)
@@ -100,7 +115,22 @@ def wait_until_ready(executor: Executor, node: PlantNode, stop: Callable[[], boo
 
 def wait_for_first_answer(executor: Executor, node: PlantNode, stop: Callable[[], bool] | None = None) -> bool:
     """Real time: after state 0 went out, spin until its answer is in (state 0 offered again
-    every REOFFER_NS); False when stopped, or after ``stall_timeout`` without it (lost)."""
+    every REOFFER_NS); False when stopped, or after ``stall_timeout`` without it (lost).
+
+    Parameters
+    ----------
+    executor : Executor
+        The executor the plant is in.
+    node : PlantNode
+        The plant.
+    stop : callable, optional
+        True once a stop is requested.
+
+    Returns
+    -------
+    bool
+        The answer to state 0 is in.
+    """
     if not node.cfg.wait_controller:
         return True
     start = last = time.monotonic_ns()
@@ -124,7 +154,17 @@ def wait_for_first_answer(executor: Executor, node: PlantNode, stop: Callable[[]
 
 def spin_realtime(executor: Executor, node: PlantNode, stop: Callable[[], bool] | None = None) -> None:
     """Step on the deadlines t0 + k dt of the steady clock until done or stopped. Called
-    again after a stop, it resumes: the next step is due one period later."""
+    again after a stop, it resumes: the next step is due one period later.
+
+    Parameters
+    ----------
+    executor : Executor
+        The executor the plant is in.
+    node : PlantNode
+        The plant.
+    stop : callable, optional
+        True once a stop is requested.
+    """
     dt_ns = node.dt_ns
     if not node.started:
         if not wait_until_ready(executor, node, stop):
@@ -173,7 +213,17 @@ def spin_realtime(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
 
 
 def spin_lockstep(executor: Executor, node: PlantNode, stop: Callable[[], bool] | None = None) -> None:
-    """Steps are taken by the command callback; this loop only spins and reports."""
+    """Steps are taken by the command callback; this loop only spins and reports.
+
+    Parameters
+    ----------
+    executor : Executor
+        The executor the plant is in.
+    node : PlantNode
+        The plant.
+    stop : callable, optional
+        True once a stop is requested.
+    """
     if not node.started:
         if not wait_until_ready(executor, node, stop):
             return
@@ -194,7 +244,17 @@ def spin_lockstep(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
 
 
 def spin_plant(executor: Executor, node: PlantNode, stop: Callable[[], bool] | None = None) -> None:
-    """The loop of the node's mode."""
+    """The loop of the node's mode.
+
+    Parameters
+    ----------
+    executor : Executor
+        The executor the plant is in.
+    node : PlantNode
+        The plant.
+    stop : callable, optional
+        True once a stop is requested.
+    """
     (spin_realtime if node.cfg.mode == "realtime" else spin_lockstep)(executor, node, stop)
 
 
@@ -243,6 +303,13 @@ def _exit(node: Node, stop: StopRequest) -> int:
 
 
 def main(args: list[str] | None = None) -> None:
+    """The plant node's process: ``ros2 run iwm_plant plant_node``.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        The arguments (default: ``sys.argv``), ``--ros-args`` and what follows included.
+    """
     run_node(PlantNode, "plant_node", args, loop=_run, on_exit=_exit, config_errors=(ConfigError,),
              help_text=lambda: help_text("plant_node", SUMMARY, PARAMETERS),
              parameter_types=parameter_types_of_node, node_name="iwm_plant")

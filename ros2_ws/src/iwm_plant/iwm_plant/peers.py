@@ -24,7 +24,20 @@ __all__ = ["Peer", "agreement_problems", "qualified_name"]
 
 
 def qualified_name(node: Node, name: str) -> str:
-    """``name`` resolved in ``node``'s namespace (an absolute name stays as it is)."""
+    """``name`` resolved in ``node``'s namespace (an absolute name stays as it is).
+
+    Parameters
+    ----------
+    node : Node
+        The node whose namespace resolves ``name``.
+    name : str
+        A node name, relative or absolute.
+
+    Returns
+    -------
+    str
+        The fully qualified name.
+    """
     if name.startswith("/"):
         return name
     namespace = node.get_namespace().rstrip("/")
@@ -50,14 +63,36 @@ class Peer:
     conflict: int = 0  # nodes of this name in the graph, when more than one
 
     def matched(self, node: Node) -> bool:
-        """The peer publishes on its topic (and listens, for a controller)."""
+        """The peer publishes on its topic (and listens, for a controller).
+
+        Parameters
+        ----------
+        node : Node
+            The node that looks (the plant).
+
+        Returns
+        -------
+        bool
+            The peer is there.
+        """
         if self.name not in named(node.get_publishers_info_by_topic(self.topic)):
             return False
         return not self.listens or self.name in named(node.get_subscriptions_info_by_topic(self.listens))
 
     def survey(self, node: Node) -> list[str]:
         """New findings since the last survey, each a line to log: other publishers on the
-        topic, nodes sharing the peer's name."""
+        topic, nodes sharing the peer's name.
+
+        Parameters
+        ----------
+        node : Node
+            The node that looks (the plant).
+
+        Returns
+        -------
+        list of str
+            The findings, each once.
+        """
         lines = []
         others = named(node.get_publishers_info_by_topic(self.topic)) - {self.name}
         if others - self.others:
@@ -77,7 +112,22 @@ class Peer:
 def agreement_problems(own: dict[str, str], peers: dict[str, dict[str, str]],
                        keys: dict[str, tuple[str, ...]]) -> list[str]:
     """What the peers' configurations (node name -> entries) say differently from ``own``
-    for the ``keys`` of each peer; a peer without a configuration yet says nothing."""
+    for the ``keys`` of each peer; a peer without a configuration yet says nothing.
+
+    Parameters
+    ----------
+    own : dict of str to str
+        The plant's configuration entries.
+    peers : dict of str to dict of str to str
+        Each peer's latched configuration, by node name.
+    keys : dict of str to tuple of str
+        Per peer, the entries that must agree.
+
+    Returns
+    -------
+    list of str
+        One line per disagreement (empty: they agree).
+    """
     problems = []
     for peer, wanted in keys.items():
         theirs = peers.get(peer)

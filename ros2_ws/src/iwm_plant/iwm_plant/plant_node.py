@@ -264,7 +264,13 @@ class PlantNode(Node):
 
     def start_clock(self, now_ns: int) -> None:
         """Time origin of the run (steady clock, ns): step k is due at now + k dt. In real
-        time the timer probe starts with it (a thread: the process's scheduling)."""
+        time the timer probe starts with it (a thread: the process's scheduling).
+
+        Parameters
+        ----------
+        now_ns : int
+            The steady clock now (ns).
+        """
         if self._probing:
             if self._probe_error:
                 self.get_logger().warning(f"{self._probe_error}: the report has no timer floor")
@@ -277,7 +283,18 @@ class PlantNode(Node):
 
     def resume(self, now_ns: int) -> int:
         """After the loop was left: the time origin that makes the next step due one period
-        from ``now_ns``."""
+        from ``now_ns``.
+
+        Parameters
+        ----------
+        now_ns : int
+            The steady clock now (ns).
+
+        Returns
+        -------
+        int
+            The new time origin (ns).
+        """
         self.timing.resume(now_ns)
         return now_ns - self.plant.steps * self.dt_ns
 
@@ -330,7 +347,13 @@ class PlantNode(Node):
 
     # -- stepping -----------------------------------------------------------------------
     def step_if_answered(self, now_ns: int) -> None:
-        """Lockstep: take the step whose answer is in but which waited (for the road)."""
+        """Lockstep: take the step whose answer is in but which waited (for the road).
+
+        Parameters
+        ----------
+        now_ns : int
+            The steady clock now (ns).
+        """
         if self.clock_started and self.answered():
             self.take_step(now_ns, now_ns)
 
@@ -339,7 +362,15 @@ class PlantNode(Node):
         return self.policy.answered(self.plant.steps)
 
     def take_step(self, start_ns: int, deadline_ns: int) -> None:
-        """Step k -> k+1 (``deadline_ns``: when it was due; lockstep: now)."""
+        """Step k -> k+1 (``deadline_ns``: when it was due; lockstep: now).
+
+        Parameters
+        ----------
+        start_ns : int
+            When the step starts (steady clock, ns).
+        deadline_ns : int
+            When it was due (ns); its lateness is ``start_ns - deadline_ns``.
+        """
         if self.finished:
             return
         k = self.plant.steps
@@ -431,6 +462,13 @@ class PlantNode(Node):
             self.publish_clock(k)
 
     def publish_clock(self, k: int) -> None:
+        """/clock at step ``k``'s sim time.
+
+        Parameters
+        ----------
+        k : int
+            The step.
+        """
         self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(k * self.dt_ns, 1_000_000_000)
         self.clock_pub.publish(self._clock_msg)
         self.counts.published[self._topic_of["clock"]] += 1
@@ -445,7 +483,13 @@ class PlantNode(Node):
 
     # -- faults -------------------------------------------------------------------------
     def lose(self, why: str) -> None:
-        """An input is gone for good: stop, say why, exit with status 4."""
+        """An input is gone for good: stop, say why, exit with status 4.
+
+        Parameters
+        ----------
+        why : str
+            What was lost, for the log and the report.
+        """
         self.lost = self.lost or why
         self.finished = True
         self.get_logger().error(f"{why}; plant stopped")
@@ -467,7 +511,13 @@ class PlantNode(Node):
         outputs and the final report reach the recorder before the process exits).
         Returns the topics still unacknowledged. /diagnostics is not waited for: its final
         report has already gone out, and is repaired like any sample if lost on the way
-        (the installed-graph test finds it in the bag)."""
+        (the installed-graph test finds it in the bag).
+
+        Parameters
+        ----------
+        timeout : float, optional
+            Seconds of wall time to wait (s).
+        """
         if not self.context.ok():
             return ["(context shut down)"]
         wait = Duration(nanoseconds=int(timeout * 1e9))

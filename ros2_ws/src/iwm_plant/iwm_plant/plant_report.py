@@ -36,6 +36,13 @@ class PlantCounts:
     flood: str = ""  # the last window's flood of refused commands, by sender ("" for none)
 
     def refuse(self, source: str) -> None:
+        """One command refused from ``source`` (a sender other than the plant's controller).
+
+        Parameters
+        ----------
+        source : str
+            The sender's name (its frame id; ``(unnamed)`` when empty).
+        """
         self.refused_by_source[source] = self.refused_by_source.get(source, 0) + 1
 
 
@@ -53,7 +60,34 @@ def report_entries(name: str, window: TimingReport, total: TimingReport, counts:
                    probe: ProbeCounts | None = None) -> list[DiagnosticEntry]:
     """The two statuses of a report: the last period's timing, the whole run's with counts
     and the machine's timer floor beside it (``final``: the report made when the run ended,
-    not one made while it ran)."""
+    not one made while it ran).
+
+    Parameters
+    ----------
+    name : str
+        The plant's fully qualified name (the statuses' prefix).
+    window : TimingReport
+        The last report period's timing.
+    total : TimingReport
+        The whole run's.
+    counts : PlantCounts
+        The plant's counts (steps, published, refused, ...).
+    cpu : float
+        The process's CPU share of one core over the run.
+    finished : bool
+        The run has reached its duration.
+    failed : str
+        Why the run failed (empty: it did not).
+    final : bool, optional
+        The report made at the end of the run.
+    probe : ProbeCounts, optional
+        The machine's timer floor measured beside the run.
+
+    Returns
+    -------
+    list of DiagnosticEntry
+        The two statuses.
+    """
     findings = [*(f"two nodes named {c}" for c in counts.conflicts), *([counts.flood] if counts.flood else [])]
     # a fault (an input or the recording lost, the physics failed) is an ERROR whatever the timing
     level = max(int(total.level), int(Level.WARN) if findings else 0, int(Level.ERROR) if failed else 0)
@@ -74,7 +108,22 @@ def report_entries(name: str, window: TimingReport, total: TimingReport, counts:
 
 
 def done_table(steps: int, sim_time: float, rms: PerformanceRms) -> str:
-    """The plant's last line of a finished run: the RMS of the four outputs, readable."""
+    """The plant's last line of a finished run: the RMS of the four outputs, readable.
+
+    Parameters
+    ----------
+    steps : int
+        Steps taken.
+    sim_time : float
+        Sim time reached (s).
+    rms : PerformanceRms
+        The run's RMS.
+
+    Returns
+    -------
+    str
+        The line.
+    """
     values = rms.as_dict()
     cells = "  ".join(f"{k} {values[k]:.4g} {UNITS[k]}" for k in OUTPUT_NAMES)
     return f"done: {steps} steps ({sim_time:.3f} s of sim time); RMS {cells}"

@@ -39,17 +39,46 @@ class PlantReporter:
         self._pending_entries: list[DiagnosticEntry] | None = None
 
     def start(self, now_ns: int) -> None:
-        """The run's clock starts (steady clock, ns): reports and CPU time count from here."""
+        """The run's clock starts (steady clock, ns): reports and CPU time count from here.
+
+        Parameters
+        ----------
+        now_ns : int
+            The steady clock now (ns).
+        """
         self._cpu_start = (time.process_time(), now_ns)
         self._next_ns = now_ns + int(self.node.cfg.diagnostics_period * 1e9)
         self._flood_mark = (now_ns, {})
 
     def due(self, now_ns: int) -> bool:
+        """A report is due (``diagnostics_period`` since the last).
+
+        Parameters
+        ----------
+        now_ns : int
+            The steady clock now (ns).
+
+        Returns
+        -------
+        bool
+            It is.
+        """
         return self.node.clock_started and now_ns >= self._next_ns
 
     def work(self, now_ns: int) -> bool:
         """One piece of a due report: the last window's figures (and the input survey), the
-        whole run's, then the message. True once it is out."""
+        whole run's, then the message. True once it is out.
+
+        Parameters
+        ----------
+        now_ns : int
+            The steady clock now (ns).
+
+        Returns
+        -------
+        bool
+            The report is out.
+        """
         if self._pending_window is None:
             self._next_ns = now_ns + int(self.node.cfg.diagnostics_period * 1e9)
             self._pending_window = self.node.timing.report(now_ns)
@@ -69,7 +98,13 @@ class PlantReporter:
 
     def check_inputs(self, now_ns: int) -> None:
         """Other publishers and name conflicts (logged once each), a flood of refused commands
-        by sender, a lost recorder (the run goes on; its exit status will be 4)."""
+        by sender, a lost recorder (the run goes on; its exit status will be 4).
+
+        Parameters
+        ----------
+        now_ns : int
+            The steady clock now (ns).
+        """
         node, counts = self.node, self.node.counts
         for peer in (node.controller, node.road_peer):
             for line in peer.survey(node):
@@ -89,7 +124,18 @@ class PlantReporter:
 
     def recorder_gone(self, when: str) -> bool:
         """Fewer outputs subscribers than ``wait_subscribers``: the recording is lost (``node.lost``
-        set, exit status 4). True when this call found it."""
+        set, exit status 4). True when this call found it.
+
+        Parameters
+        ----------
+        when : str
+            When it was found, for the message (e.g. ``at t = 1.000 s``).
+
+        Returns
+        -------
+        bool
+            The recording was found lost now.
+        """
         node = self.node
         need, have = node.cfg.wait_subscribers, node.outputs_pub.get_subscription_count()
         if not need or have >= need or node.lost:

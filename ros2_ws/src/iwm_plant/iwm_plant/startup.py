@@ -31,7 +31,18 @@ START_AHEAD = 2.0
 
 def road_needed(node: PlantNode) -> int:
     """The step whose road sample the first step waits for: START_AHEAD ahead, or the end of
-    the road node's road (its latched configuration says how long it is), or of the run."""
+    the road node's road (its latched configuration says how long it is), or of the run.
+
+    Parameters
+    ----------
+    node : PlantNode
+        The plant.
+
+    Returns
+    -------
+    int
+        The step.
+    """
     steps = int(round(START_AHEAD / node.cfg.dt))
     road = node.peer_configs.get(node.road_peer.name, {})
     try:
@@ -46,7 +57,18 @@ def road_needed(node: PlantNode) -> int:
 
 def waiting_for(node: PlantNode) -> list[str]:
     """What the plant still waits for before its first step (empty: ready). A peer that
-    runs something else than the plant sets ``refused_to_start``."""
+    runs something else than the plant sets ``refused_to_start``.
+
+    Parameters
+    ----------
+    node : PlantNode
+        The plant.
+
+    Returns
+    -------
+    list of str
+        What is missing, a phrase each.
+    """
     missing = []
     if not node.kernel_ready():
         missing.append("the compiled kernel (loading)")

@@ -262,6 +262,13 @@ def _exit(node: Node, _stop: StopRequest) -> int:
 
 
 def main(args: list[str] | None = None) -> None:
+    """The road node's process: ``ros2 run iwm_road road_node``.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        The arguments (default: ``sys.argv``), ``--ros-args`` and what follows included.
+    """
     run_node(RoadNode, "road_node", args, config_errors=(ConfigError,), on_exit=_exit,
              help_text=lambda: help_text("road_node", SUMMARY, PARAMETERS),
              parameter_types=parameter_types_of_node, node_name="iwm_road")

@@ -30,7 +30,18 @@ __all__ = ["CONFIGURATION_SUFFIX", "ConfigurationPublisher", "configurations_of"
 
 def scalar_text(value: object) -> str:
     """A parameter value as YAML scalar text that reads back to the same value (floats by
-    repr, booleans as true/false, lists in flow style)."""
+    repr, booleans as true/false, lists in flow style).
+
+    Parameters
+    ----------
+    value : object
+        A parameter value (bool, int, float, str or a list of them).
+
+    Returns
+    -------
+    str
+        Its YAML scalar text.
+    """
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):
@@ -68,6 +79,17 @@ class ConfigurationPublisher:
 
 
 def configurations_of(msg: DiagnosticArray) -> dict[str, dict[str, str]]:
-    """Node (fully qualified name) -> its configuration entries, of an ``iwm/config`` message."""
+    """Node (fully qualified name) -> its configuration entries, of an ``iwm/config`` message.
+
+    Parameters
+    ----------
+    msg : DiagnosticArray
+        A message of ``iwm/config``.
+
+    Returns
+    -------
+    dict of str to dict of str to str
+        Each node's entries, by node name.
+    """
     return {s.hardware_id: {kv.key: kv.value for kv in s.values} for s in msg.status
             if s.name.endswith(CONFIGURATION_SUFFIX)}

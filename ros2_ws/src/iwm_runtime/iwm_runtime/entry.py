@@ -41,7 +41,13 @@ def _quiet_about_our_interrupt(previous: Any) -> Any:
 
 
 def launch(target: str) -> None:
-    """Run ``module:function`` as the process's main, Ctrl-C honoured during the imports."""
+    """Run ``module:function`` as the process's main, Ctrl-C honoured during the imports.
+
+    Parameters
+    ----------
+    target : str
+        ``module:function`` of the node's main.
+    """
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _interrupt)
     sys.unraisablehook = _quiet_about_our_interrupt(sys.unraisablehook)

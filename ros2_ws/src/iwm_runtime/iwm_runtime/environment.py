@@ -31,7 +31,20 @@ CHOSEN = "IWM_DOMAIN_CHOSEN"  # set when the domain is ours, not the user's: the
 
 
 def graph_environment(offset: int = 0, base: Mapping[str, str] | None = None) -> dict[str, str]:
-    """A copy of ``base`` (default: this process's environment) for starting a graph."""
+    """A copy of ``base`` (default: this process's environment) for starting a graph.
+
+    Parameters
+    ----------
+    offset : int, optional
+        Added to the ROS domain id (graphs side by side).
+    base : mapping of str to str, optional
+        The environment to start from (default: this process's).
+
+    Returns
+    -------
+    dict of str to str
+        The environment, the project's DDS profile in it.
+    """
     env = dict(os.environ if base is None else base)
     env.setdefault(PROFILE_VARIABLE, str(DDS_PROFILE))
     env.pop("ROS_LOCALHOST_ONLY", None)

@@ -192,7 +192,18 @@ def declare_config(node: Node, config: type[Config], specs: tuple[Param, ...] | 
 
 
 def parameter_types(*tables: Iterable[Param]) -> dict[str, type]:
-    """Name -> Python type of every parameter of ``tables`` and the automatic ones."""
+    """Name -> Python type of every parameter of ``tables`` and the automatic ones.
+
+    Parameters
+    ----------
+    *tables : iterable of Param
+        The node's tables.
+
+    Returns
+    -------
+    dict of str to type
+        Each parameter's type, by name.
+    """
     types: dict[str, type] = dict.fromkeys(AUTOMATIC, bool)
     for table in tables:
         types.update({p.name: type(p.default) for p in table})
@@ -263,7 +274,22 @@ def _flatten(values: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 
 def params_file_problem(path: Path, types: Mapping[str, type] | None, node_name: str = "") -> str | None:
     """What is wrong with a ``--params-file`` (strict YAML; with ``types``: every parameter
-    given to this node known and of its type), or None."""
+    given to this node known and of its type), or None.
+
+    Parameters
+    ----------
+    path : Path
+        The ``--params-file``.
+    types : mapping of str to type, optional
+        This node's parameters' types (None: check the YAML only).
+    node_name : str, optional
+        The node's name: which sections of the file apply to it.
+
+    Returns
+    -------
+    str or None
+        One line naming the file, the field and what is allowed; None when the file is fine.
+    """
     where = f"--params-file {path}"
     try:
         document = load_yaml(path, "--params-file")
@@ -294,7 +320,20 @@ def params_file_problem(path: Path, types: Mapping[str, type] | None, node_name:
 
 def override_problem(argv: list[str], types: Mapping[str, type] | None) -> str | None:
     """What is wrong with a ``-p NAME:=VALUE`` of the ROS arguments (strict YAML value of the
-    declared type), or None."""
+    declared type), or None.
+
+    Parameters
+    ----------
+    argv : list of str
+        The process's arguments (``--ros-args`` and what follows).
+    types : mapping of str to type, optional
+        This node's parameters' types (None: check the YAML only).
+
+    Returns
+    -------
+    str or None
+        One line naming the override and what is allowed; None when all are fine.
+    """
     ros = argv[argv.index("--ros-args") + 1:] if "--ros-args" in argv else []
     for i, arg in enumerate(ros):
         if arg not in ("-p", "--param"):
@@ -314,14 +353,40 @@ def override_problem(argv: list[str], types: Mapping[str, type] | None) -> str |
 
 
 def as_declared(spec: Param, value: Any) -> Any:
-    """``value`` as ``spec``'s type where a ROS user means the same: an integer for a double."""
+    """``value`` as ``spec``'s type where a ROS user means the same: an integer for a double.
+
+    Parameters
+    ----------
+    spec : Param
+        The parameter.
+    value : object
+        A value given for it.
+
+    Returns
+    -------
+    object
+        ``value``, a float where ``spec`` is a float and ``value`` an int.
+    """
     if isinstance(spec.default, float) and type(value) is int:
         return float(value)
     return value
 
 
 def check(spec: Param, value: Any) -> str | None:
-    """Why ``value`` is not allowed for ``spec``, or None when it is."""
+    """Why ``value`` is not allowed for ``spec``, or None when it is.
+
+    Parameters
+    ----------
+    spec : Param
+        The parameter.
+    value : object
+        A value for it.
+
+    Returns
+    -------
+    str or None
+        The reason, naming the parameter and its allowed range or choices.
+    """
     expected = type(spec.default)
     value = as_declared(spec, value)
     if type(value) is not expected:
@@ -337,7 +402,18 @@ def check(spec: Param, value: Any) -> str | None:
 
 def change_checker(specs: Callable[[], Iterable[Param]]) -> Callable[[list[Parameter]], SetParametersResult]:
     """A set-parameters callback refusing, with the reason, any run-time change that
-    ``check`` refuses (read-only and undeclared parameters rclpy refuses itself)."""
+    ``check`` refuses (read-only and undeclared parameters rclpy refuses itself).
+
+    Parameters
+    ----------
+    specs : callable
+        The node's table (called at each change: a table that depends on the node's state).
+
+    Returns
+    -------
+    callable
+        The callback for ``add_on_set_parameters_callback``.
+    """
     def check_change(params: list[Parameter]) -> SetParametersResult:
         table = {p.name: p for p in specs()}
         for param in params:
@@ -353,7 +429,22 @@ def change_checker(specs: Callable[[], Iterable[Param]]) -> Callable[[list[Param
 def declare(node: Node, table: tuple[Param, ...], extra: tuple[str, ...] = ()) -> dict[str, ParamValue]:
     """Declare every parameter of ``table`` on ``node`` and return their values. Raises
     ParameterError for an override the node does not know (``extra`` names parameters the
-    node declares itself later) or a value outside its choices."""
+    node declares itself later) or a value outside its choices.
+
+    Parameters
+    ----------
+    node : Node
+        The node.
+    table : tuple of Param
+        Its parameters.
+    extra : tuple of str, optional
+        Parameters the node declares itself later (e.g. one per gain).
+
+    Returns
+    -------
+    dict of str to value
+        Each parameter's value, by name.
+    """
     known = {p.name for p in table} | set(AUTOMATIC) | set(extra)
     given = overrides(node)
     unknown = sorted(name for name in given if name not in known and not name.startswith("qos_overrides."))
@@ -371,7 +462,20 @@ def declare(node: Node, table: tuple[Param, ...], extra: tuple[str, ...] = ()) -
 
 def declare_one(node: Node, spec: Param) -> ParamValue:
     """Declare ``spec`` on ``node`` (an integer override of a double taken as that double)
-    and return its value; ParameterError when the value is not allowed."""
+    and return its value; ParameterError when the value is not allowed.
+
+    Parameters
+    ----------
+    node : Node
+        The node.
+    spec : Param
+        The parameter.
+
+    Returns
+    -------
+    bool, int, float or str
+        Its value.
+    """
     table = overrides(node)
     given = table.get(spec.name)
     if given is not None and as_declared(spec, given.value) is not given.value:
@@ -386,7 +490,15 @@ def declare_one(node: Node, spec: Param) -> ParamValue:
 
 def accept_integers(node: Node, specs: Callable[[], Iterable[Param]]) -> None:
     """Run-time changes through the parameter service: an integer for a declared double is
-    that double (rclpy would refuse it as 'expected Type.DOUBLE')."""
+    that double (rclpy would refuse it as 'expected Type.DOUBLE').
+
+    Parameters
+    ----------
+    node : Node
+        The node.
+    specs : callable
+        The node's table.
+    """
     def convert(params: list[Parameter]) -> list[Parameter]:
         table = {p.name: p for p in specs()}
         return [Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
@@ -395,7 +507,22 @@ def accept_integers(node: Node, specs: Callable[[], Iterable[Param]]) -> None:
 
 
 def help_text(prog: str, summary: str, table: tuple[Param, ...]) -> str:
-    """``--help``: usage and one line per parameter."""
+    """``--help``: usage and one line per parameter.
+
+    Parameters
+    ----------
+    prog : str
+        The executable's name.
+    summary : str
+        What the node does, one paragraph.
+    table : tuple of Param
+        Its parameters.
+
+    Returns
+    -------
+    str
+        The text.
+    """
     lines = [f"usage: {prog} [--help] [--ros-args -p NAME:=VALUE ... --params-file FILE ...]", "", summary, "",
              "parameters (run-time ones can be changed while the node runs):"]
     width = max(len(p.name) for p in table)

@@ -42,7 +42,24 @@ def apply_process_settings(rt_priority: int, cpu: int, normal_threads: Collectio
     loop 0.2-1.4 s); with ``main_above`` the calling thread goes one priority above the
     others (the recorder: its main thread empties the readers' histories, which its DDS
     receive thread pays for per sample while they fill). Returns one line per setting
-    saying what was applied or why not."""
+    saying what was applied or why not.
+
+    Parameters
+    ----------
+    rt_priority : int
+        SCHED_FIFO priority (0: normal scheduling).
+    cpu : int
+        CPU to pin to (-1: any).
+    normal_threads : collection of int, optional
+        Native ids of the process's threads kept at normal priority (DDS's own).
+    main_above : bool, optional
+        The main thread one priority above the others.
+
+    Returns
+    -------
+    list of str
+        What was set, and what the system refused, a line each (for the log).
+    """
     notes: list[str] = []
     try:
         libc = ctypes.CDLL(None, use_errno=True)

@@ -31,13 +31,35 @@ __all__ = ["InvalidHandle", "RCLError", "TakenSubscription", "declared_names", "
 
 
 def overrides(node: Node) -> dict[str, Any]:
-    """The node's parameter overrides, by name (rclpy ``Parameter`` values)."""
+    """The node's parameter overrides, by name (rclpy ``Parameter`` values).
+
+    Parameters
+    ----------
+    node : Node
+        The node.
+
+    Returns
+    -------
+    dict of str to Parameter
+        The overrides given on the command line or in a parameter file.
+    """
     found: dict[str, Any] = getattr(node, "_parameter_overrides", {})
     return found
 
 
 def declared_names(node: Node) -> list[str]:
-    """The names of the parameters the node declared, sorted."""
+    """The names of the parameters the node declared, sorted.
+
+    Parameters
+    ----------
+    node : Node
+        The node.
+
+    Returns
+    -------
+    list of str
+        The declared parameters' names.
+    """
     return sorted(getattr(node, "_parameters", {}))
 
 

@@ -29,7 +29,18 @@ DESIGN = Param("design", "table3", "the passive design params_file starts from: 
 
 def design_param(node: Node) -> Param:
     """``DESIGN`` with the default of the model the node is given (``-p model:=...``): Table 3,
-    or for the traditional model, which has no Table 3 design, Table 1."""
+    or for the traditional model, which has no Table 3 design, Table 1.
+
+    Parameters
+    ----------
+    node : Node
+        The node (its ``model`` override, if any).
+
+    Returns
+    -------
+    Param
+        The design entry to declare.
+    """
     model = overrides(node).get("model")
     value = getattr(model, "value", model)
     return replace(DESIGN, default=DEFAULT_DESIGN.get(str(value), DESIGN.default)) if value is not None else DESIGN
@@ -44,5 +55,18 @@ CPU = Param("cpu", -1, "CPU to pin the process to (-1: any)", range=(-1, 1023))
 
 
 def with_model_design(node: Node, table: tuple[Param, ...]) -> tuple[Param, ...]:
-    """``table`` with its ``DESIGN`` entry defaulting to the given model's design (``design_param``)."""
+    """``table`` with its ``DESIGN`` entry defaulting to the given model's design (``design_param``).
+
+    Parameters
+    ----------
+    node : Node
+        The node.
+    table : tuple of Param
+        Its parameters.
+
+    Returns
+    -------
+    tuple of Param
+        The table to declare.
+    """
     return tuple(design_param(node) if p is DESIGN else p for p in table)

@@ -71,6 +71,21 @@ class StopRequest:
         self.watchdog: StopWatchdog | None = None
 
     def install(self, prog: str = "", stop_grace: float = 10.0) -> StopRequest:
+        """Take SIGINT and SIGTERM: the first asks the loop to stop, a second (or ``stop_grace`` s without an
+        end) ends the process with the stacks printed.
+
+        Parameters
+        ----------
+        prog : str, optional
+            The program's name for the messages.
+        stop_grace : float, optional
+            Seconds of wall time a stop may take (s).
+
+        Returns
+        -------
+        StopRequest
+            Itself.
+        """
         from . import entry
 
         for sig in (signal.SIGINT, signal.SIGTERM):
@@ -170,7 +185,19 @@ class StopWatchdog:
 
 def spin_events(executor: Executor, node: Node, stop: Callable[[], bool],
                 done: Callable[[Node], bool] | None = None) -> None:
-    """Run callbacks until a stop request, shutdown or ``done(node)``."""
+    """Run callbacks until a stop request, shutdown or ``done(node)``.
+
+    Parameters
+    ----------
+    executor : Executor
+        The executor the node is in.
+    node : Node
+        The node.
+    stop : callable
+        True once a stop is requested.
+    done : callable, optional
+        True once the node's work is done.
+    """
     while node.context.ok() and not stop() and not (done is not None and done(node)):
         executor.spin_once(timeout_sec=0.05)
 
@@ -201,7 +228,33 @@ def run_node(make: Callable[[], Node], prog: str, args: list[str] | None = None,
     and exits 0, touching nothing. ``parameter_types()`` (name -> type) checks every
     ``--params-file`` section for ``node_name`` (and the wildcards) and every ``-p`` before
     rcl reads them. A stop still running ``stop_grace`` s after its signal is ended
-    (``StopWatchdog``)."""
+    (``StopWatchdog``).
+
+    Parameters
+    ----------
+    make : callable
+        Makes the node (parameter errors are one line, exit 2).
+    prog : str
+        The executable's name.
+    args : list of str, optional
+        The arguments (default: ``sys.argv``).
+    done : callable, optional
+        True once the node's work is done.
+    on_exit : callable, optional
+        The node's last work after the loop; returns the exit status.
+    config_errors : tuple of exception types, optional
+        Raised by ``make``: reported as one line, exit 2.
+    loop : callable, optional
+        Runs the node instead of ``spin_events``.
+    help_text : callable, optional
+        What ``--help`` prints.
+    parameter_types : callable, optional
+        The node's parameters' types, for the checks of ``--params-file`` and ``-p``.
+    node_name : str, optional
+        The node's name: which sections of a parameter file apply.
+    stop_grace : float, optional
+        Seconds of wall time a stop may take (s).
+    """
     stop = StopRequest().install(prog, stop_grace)
     argv = list(sys.argv if args is None else args)
     own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]

@@ -37,6 +37,18 @@ def _main(argv: list[str] | None) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``recover BAG [-o DIR]``: a bag cut short by a crash, or damaged, rewritten complete and indexed.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The command's arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status (0 done, 2 bad input, others as ``--help`` says).
+    """
     return run_command("recover", lambda: _main(argv))
 
 

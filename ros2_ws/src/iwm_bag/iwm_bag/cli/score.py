@@ -333,6 +333,18 @@ def _main(argv: list[str] | None) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``score BAG ...``: the RMS, timing and completeness of bags.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The command's arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status (0 done, 2 bad input, others as ``--help`` says).
+    """
     return run_command("score", lambda: _main(argv))
 
 

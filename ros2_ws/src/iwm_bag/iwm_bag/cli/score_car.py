@@ -24,7 +24,18 @@ __all__ = ["car_block", "car_improvements", "car_lines"]
 
 
 def car_block(s: BagScore) -> dict[str, Any] | None:
-    """A full car's per-corner, body and comfort figures of a scored bag (None for a quarter car)."""
+    """A full car's per-corner, body and comfort figures of a scored bag (None for a quarter car).
+
+    Parameters
+    ----------
+    s : BagScore
+        A scored bag.
+
+    Returns
+    -------
+    dict or None
+        Per corner TD, SD, MGD and SMA (m, m/s²), the body's accelerations, the seat's comfort.
+    """
     run = s.run
     if run is None or not run.full_car or not s.outputs:
         return None
@@ -38,5 +49,16 @@ def car_block(s: BagScore) -> dict[str, Any] | None:
 
 
 def car_lines(d: dict[str, Any]) -> list[str]:
-    """The car's lines under its bag's header (``car_report.car_lines``)."""
+    """The car's lines under its bag's header (``car_report.car_lines``).
+
+    Parameters
+    ----------
+    d : dict
+        ``car_block``'s figures.
+
+    Returns
+    -------
+    list of str
+        The lines.
+    """
     return report_lines(d["car"], d.get("car_improvement_percent"), "the first bag")
