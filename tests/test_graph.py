@@ -415,10 +415,10 @@ def test_the_plant_waits_for_its_kernel_and_refuses_to_start_when_it_fails(conte
     monkeypatch.setattr(Plant, "warm_up", slow)
     plant = PlantNode(context=context)
     try:
-        assert not plant.kernel_ready() and "the compiled kernel (loading)" in waiting_for(plant)
+        assert not plant.kernel.ready() and "the compiled kernel (loading)" in waiting_for(plant)
         release.set()
-        plant._kernel_thread.join(10.0)
-        assert plant.kernel_ready() and plant.kernel_error is None
+        plant.kernel._thread.join(10.0)
+        assert plant.kernel.ready() and plant.kernel.error is None
         assert "the compiled kernel (loading)" not in waiting_for(plant) and plant.refused_to_start is None
     finally:
         plant.destroy_node()
@@ -429,7 +429,7 @@ def test_the_plant_waits_for_its_kernel_and_refuses_to_start_when_it_fails(conte
     monkeypatch.setattr(Plant, "warm_up", broken)
     plant = PlantNode(context=context)
     try:
-        plant._kernel_thread.join(10.0)
+        plant.kernel._thread.join(10.0)
         waiting_for(plant)
         assert plant.refused_to_start == "the compiled kernel did not load (OSError: numba cache unreadable)"
     finally:
@@ -453,7 +453,7 @@ def test_late_road_holds_the_last_height(context: Context) -> None:
     plant = PlantNode(context=context, parameter_overrides=[Parameter("mode", value="realtime")])
     try:
         height = 0.05  # m: the plant starts at equilibrium on it and must stay there
-        plant._on_road(serialize_message(road_to_msg(RoadChunk(
+        plant.inputs.on_road(serialize_message(road_to_msg(RoadChunk(
             0, tuple(k * 1_000_000 for k in range(10)), tuple(0.01 * k for k in range(10)), (height,) * 10,
             "/iwm_road"))))
         plant.begin()
@@ -494,7 +494,7 @@ def test_two_namespaced_graphs_side_by_side_each_score_like_their_offline_run(co
     for n in nodes:
         executor.add_node(n)
     try:
-        assert plants["/fl"].state_pub.topic_name == "/fl/iwm/state"
+        assert plants["/fl"].outbox.state_pub.topic_name == "/fl/iwm/state"
         publishers = {f"{e.node_namespace}/{e.node_name}"
                       for e in plants["/fl"].get_publishers_info_by_topic("/fl/iwm/damper_command")}
         for plant in plants.values():

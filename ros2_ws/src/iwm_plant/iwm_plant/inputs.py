@@ -1,24 +1,48 @@
-"""The plant's inputs, bytes to values: a damper command and a road chunk, each taken by
-offsets when it has the bound peer's layout, refused by its sender's name before any
-deserialising when it comes from anyone else, and checked field by field otherwise."""
+"""The plant's inputs: their subscriptions (``PlantInputs``) and bytes to values: a damper command
+and a road chunk, each taken by offsets when it has the bound peer's layout, refused by its
+sender's name before any deserialising when it comes from anyone else, and checked field by
+field otherwise."""
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from nav_msgs.msg import Path as PathMsg
+from rclpy.node import Node
 from rclpy.serialization import deserialize_message
+from rclpy.subscription import Subscription
+from sensor_msgs.msg import JointState
 
 from iwm_core.control.law_ids import FORCE, SEMI_ACTIVE
-from iwm_core.loop.policy import CommandRefusedError
+from iwm_core.loop.policy import CommandRefusedError, StepPolicy
 from iwm_core.loop.road_buffer import RoadChunkError
+from iwm_core.loop.timing import StepTiming
 from iwm_msgs_py.cdr import frame_id_of
-from iwm_msgs_py.graph import NEXT_STEP_SUFFIX
-from iwm_msgs_py.interfaces import command_from_msg, road_from_msg
+from iwm_msgs_py.graph import NEXT_STEP_SUFFIX, TOPIC_COMMAND, TOPIC_ROAD
+from iwm_msgs_py.interfaces import (
+    CONTROL_QOS,
+    POLLED_CONTROL_QOS,
+    ROAD_QOS,
+    command_from_msg,
+    command_wire,
+    road_from_msg,
+    road_wire,
+)
 from iwm_msgs_py.wire import DecodedPath, JointStateWire, PathWire
+from iwm_runtime.rclpy_private import TakenSubscription
+from iwm_runtime.throttled import ThrottledWarning
 
-__all__ = ["ForeignCommandError", "decode_command", "decode_road", "decode_wheel_road"]
+from .peers import Peer, qualified_name
+from .plant_report import PlantCounts
+
+if TYPE_CHECKING:
+    from .plant_params import PlantNodeConfig
+
+__all__ = ["ForeignCommandError", "PlantInputs", "decode_command", "decode_road", "decode_wheel_road"]
 
 
 class ForeignCommandError(CommandRefusedError):
@@ -173,3 +197,118 @@ def decode_wheel_road(data: bytes, wires: list[PathWire], road_node: str, dt_ns:
     return known.index(next(iter(frames))), DecodedPath(np.array(chunk.times_ns, np.int64),
                                                         np.array(chunk.distances, float),
                                                         np.array(chunk.heights, float))
+
+
+class PlantInputs:
+    """The plant's two inputs, each from one named peer (refused by sender before decoding):
+    the damper commands into the step policy, the road chunks into its road buffer. Real time
+    takes the commands at each deadline (``take_commands``), so the loop wakes once a step, at
+    the deadline, not also when the answer arrives; lockstep steps on the answer, so its
+    commands are the executor's callbacks.
+
+    Parameters
+    ----------
+    node : Node
+        The plant node (the subscriptions are its).
+    cfg : PlantNodeConfig
+        Its ``mode``, ``controller_node``, ``road_node`` and ``actuation``.
+    dampers, wheels : tuple of str
+        The model's dampers, and a full car's wheels (empty: one road).
+    dt_ns : int
+        The plant's step (ns).
+    state_topic : str
+        The topic the controller answers (its peer must listen there).
+    policy : StepPolicy
+        Takes the commands and the road.
+    counts : PlantCounts
+        Counts what is refused, by sender.
+    timing : StepTiming
+        Counts the refused commands.
+    newest : callable
+        The step of the newest state sent (-1 before state 0).
+    answered : callable
+        Called with the step an accepted command answers and its reception time (wall clock, ns).
+    """
+
+    def __init__(self, node: Node, cfg: PlantNodeConfig, dampers: tuple[str, ...], wheels: tuple[str, ...],
+                 dt_ns: int, state_topic: str, policy: StepPolicy, counts: PlantCounts, timing: StepTiming,
+                 newest: Callable[[], int], answered: Callable[[int, int], None]) -> None:
+        self.command_sub: TakenSubscription | Subscription
+        if cfg.mode == "realtime":
+            self.command_sub = TakenSubscription(node, JointState, TOPIC_COMMAND, POLLED_CONTROL_QOS)
+        else:
+            self.command_sub = node.create_subscription(JointState, TOPIC_COMMAND,
+                                                        self._on_command_now, CONTROL_QOS, raw=True)
+        self.road_sub = node.create_subscription(PathMsg, TOPIC_ROAD, self.on_road, ROAD_QOS, raw=True)
+        self.controller = Peer("controller", qualified_name(node, cfg.controller_node), self.command_sub.topic_name,
+                               listens=state_topic)
+        self.road_peer = Peer("road node", qualified_name(node, cfg.road_node), self.road_sub.topic_name)
+        counts.controller, counts.road = self.controller.name, self.road_peer.name
+        self._command_wire = command_wire(dampers, source=self.controller.name, actuation=cfg.actuation)
+        self._sequence_wire = command_wire(dampers, source=self.controller.name, sequence=True) \
+            if cfg.actuation == SEMI_ACTIVE else None
+        self._road_wires = [road_wire(source=self.road_peer.name, wheel=w) for w in wheels or ("",)]
+        self._dampers, self._actuation, self._wheels, self._dt_ns = dampers, cfg.actuation, wheels, dt_ns
+        self._policy, self._counts, self._timing = policy, counts, timing
+        self._newest, self._answered = newest, answered
+        self.warn_command = ThrottledWarning(node.get_logger())
+        self._warn_road = ThrottledWarning(node.get_logger())
+
+    def on_road(self, data: bytes) -> None:
+        """A road chunk's CDR into the road buffer, or refused (counted, said).
+
+        Parameters
+        ----------
+        data : bytes
+            The chunk.
+        """
+        try:
+            wheel, chunk = decode_wheel_road(data, self._road_wires, self.road_peer.name, self._dt_ns)
+            if self._wheels:
+                self._policy.road.add(chunk.times_ns, chunk.distances, chunk.heights, wheel=wheel)
+            else:
+                self._policy.road.add(chunk.times_ns, chunk.distances, chunk.heights)
+        except RoadChunkError as exc:
+            self._counts.road_refused += 1
+            self._warn_road(f"road chunk refused: {exc}")
+
+    def _on_command_now(self, data: bytes) -> None:
+        self.on_command(data, time.time_ns())
+
+    def take_commands(self) -> None:
+        """Real time: the commands waiting, oldest first, into the step policy."""
+        reader = self.command_sub
+        if isinstance(reader, TakenSubscription):
+            while (message := reader.take()) is not None:
+                self.on_command(*message)
+
+    def on_command(self, data: bytes, received_ns: int) -> None:
+        """A command decoded, checked and taken by the policy, or refused (counted, said).
+
+        Parameters
+        ----------
+        data : bytes
+            Its CDR.
+        received_ns : int
+            When it arrived (wall clock, ns).
+        """
+        newest = self._newest()
+        try:
+            stamp_ns, values, following = decode_command(data, self._command_wire, self.controller.name,
+                                                         self._dampers, self._actuation, self._sequence_wire)
+            if not self._policy.accept(stamp_ns, values, newest, following):
+                return  # a repeat or an older answer than the one in force
+        except CommandRefusedError as exc:
+            if isinstance(exc, ForeignCommandError):
+                self._counts.refuse(exc.source)
+            self._timing.record_refused()
+            self.warn_command(f"damper command refused: {exc}")
+            return
+        step = self._policy.command_step
+        assert step is not None
+        self._answered(step, received_ns)
+
+    def destroy(self) -> None:
+        """A polled command reader is destroyed by hand (no executor knows it)."""
+        if isinstance(self.command_sub, TakenSubscription):
+            self.command_sub.destroy()

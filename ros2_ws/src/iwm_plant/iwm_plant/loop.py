@@ -10,7 +10,7 @@ The real-time loop owns the executor on the main thread (the fastest executor me
 here: EventsExecutor with ``spin_once``): between deadlines it runs callbacks (road chunks,
 parameter requests) with a timeout that ends at the next deadline, t0 + k dt on the steady
 clock; at the deadline it takes the commands that came in the period (not the executor's:
-``PlantNode.take_commands``, so the loop wakes once a step, not also on each answer) and
+``PlantInputs.take_commands``, so the loop wakes once a step, not also on each answer) and
 the step. A command that arrived before its deadline is applied at it, as when it was
 taken on arrival. When behind, it still lets one ready event in per step so that the road
 keeps flowing, and it catches up step by step (no step is skipped, none integrates
@@ -73,7 +73,7 @@ def check_lockstep_progress(node: PlantNode, now_ns: int, reoffer_ns: int) -> No
                    f"{waiting}")
     elif idle > reoffer_ns * (node.reoffers_this_step + 1):
         if node.answered():  # waiting for the road: tell a (restarted) road node where we are
-            node.publish_clock(k)
+            node.outbox.publish_clock(k)
             node.reoffers_this_step += 1
         else:
             node.reoffer_state()
@@ -135,7 +135,7 @@ def wait_for_first_answer(executor: Executor, node: PlantNode, stop: Callable[[]
         return True
     start = last = time.monotonic_ns()
     while _keep_going(node, stop):
-        node.take_commands()
+        node.inputs.take_commands()
         if node.answered():
             return True
         now = time.monotonic_ns()
@@ -198,7 +198,7 @@ def spin_realtime(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
             else:
                 executor.spin_once(timeout_sec=(deadline - now) * 1e-9)
             now = time.monotonic_ns()
-        node.take_commands()
+        node.inputs.take_commands()
         node.take_step(now, deadline)
         k += 1
         if report_pending_since >= 0 and k - report_pending_since > REPORT_FORCE_STEPS:
@@ -207,8 +207,8 @@ def spin_realtime(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
             report_pending_since = -1
         if report_pending_since < 0 and node.reports.due(now):
             report_pending_since = k
-    node.publish_records()  # whatever ended the loop, the steps taken since the last batch are kept
-    node.stop_probe()
+    node.outbox.publish_records()  # whatever ended the loop, the steps taken since the last batch are kept
+    node.kernel.stop_probe()
     node.reports.final()
 
 
@@ -239,7 +239,7 @@ def spin_lockstep(executor: Executor, node: PlantNode, stop: Callable[[], bool] 
             while not node.reports.work(now):
                 pass
             collect_young()
-    node.publish_records()
+    node.outbox.publish_records()
     node.reports.final()
 
 
@@ -269,7 +269,7 @@ def _run(executor: Executor, node: Node, stop: StopRequest) -> None:
         node.get_logger().info(f"process: {note}")
     spin_plant(executor, node, stop)
     unacknowledged = node.deliver() if node.started else []
-    recorded_only = [t for t in unacknowledged if t in (node.outputs_pub.topic_name, node.applied_pub.topic_name)]
+    recorded_only = [t for t in unacknowledged if t in node.outbox.recorded_topics()]
     if recorded_only and node.cfg.wait_subscribers and not node.lost:
         # a recorder that died (kill -9 as much as Ctrl-C) never acknowledges the last samples
         node.lost = (f"recording lost: {', '.join(recorded_only)} not acknowledged by every subscriber within "

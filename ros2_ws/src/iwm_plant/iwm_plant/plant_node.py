@@ -20,61 +20,36 @@ it is deserialised, counted per sender, and a flood of it is reported by name.
 
 from __future__ import annotations
 
-import threading
 import time
-from dataclasses import asdict, replace
+from dataclasses import replace
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from nav_msgs.msg import Path as PathMsg
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
-from rclpy.subscription import Subscription
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory
 
-from iwm_core.control.law_ids import FORCE, SEMI_ACTIVE
+from iwm_core.control.law_ids import FORCE
 from iwm_core.errors import SimulationError
-from iwm_core.loop.policy import CommandRefusedError, StepPolicy
-from iwm_core.loop.road_buffer import RoadChunkError
-from iwm_core.loop.timer_probe import TimerProbe
+from iwm_core.loop.policy import StepPolicy
 from iwm_core.loop.timing import StepTiming
 from iwm_core.physics.car import CORNERS
 from iwm_core.physics.metrics import RunningRms
-from iwm_core.physics.plant import Plant
 from iwm_core.sim.car_plant import CarPlant
-from iwm_core.sim.scenario import FULL_CAR, design_values, node_plant_config
+from iwm_core.sim.scenario import FULL_CAR
 from iwm_msgs_py.graph import (
     OUTPUT_NAMES,
-    TOPIC_APPLIED,
-    TOPIC_CLOCK,
-    TOPIC_COMMAND,
     TOPIC_CONFIG,
-    TOPIC_OUTPUTS,
-    TOPIC_ROAD,
-    TOPIC_STATE,
 )
 from iwm_msgs_py.interfaces import (
-    CONTROL_QOS,
-    POLLED_CONTROL_QOS,
     ROAD_QOS,
-    STREAM_QOS,
-    applied_wire,
-    command_wire,
-    outputs_wire,
-    road_wire,
-    state_wire,
 )
 from iwm_runtime.configuration import ConfigurationPublisher, configurations_of
 from iwm_runtime.params import accept_integers, change_checker
-from iwm_runtime.rclpy_private import TakenSubscription
-from iwm_runtime.throttled import ThrottledWarning
 
-from .inputs import ForeignCommandError, decode_command, decode_wheel_road
-from .peers import Peer, qualified_name
-from .plant_params import PARAMETERS, declare_parameters, policy_config
+from .inputs import PlantInputs
+from .kernel_load import KernelLoad
+from .outbox import PlantOutbox
+from .plant_params import PARAMETERS, declare_parameters, make_plant, policy_config
 from .plant_report import PlantCounts, car_done_table, done_table
 from .reporting import PlantReporter
 
@@ -99,8 +74,9 @@ class PlantNode(Node):
         self.cfg = declare_parameters(self)
         accept_integers(self, lambda: PARAMETERS)
         self.wheels: tuple[str, ...] = CORNERS if self.cfg.model == FULL_CAR else ()  # a full car's, each a road
-        self.plant, design = self._make_plant()
-        self._start_kernel_load()
+        self.plant, design = make_plant(self.cfg, bool(self.wheels))
+        self.kernel = KernelLoad(self.plant, self.cfg.timer_probe if self.cfg.mode == "realtime" else 0.0,
+                                 self.get_logger())
         self.model = self.plant.model
         self.dampers = self.model.damper_names  # once: the model's property builds the tuple each call
         self.passive = self.model.damper_coefficients
@@ -125,24 +101,6 @@ class PlantNode(Node):
         self.get_logger().info(f"plant {self.model.name}, {self.cfg.speed_kmh:g} km/h, dt {self.cfg.dt:g} s, "
                                f"mode {self.cfg.mode}; controller {self.controller.name}, road {self.road_peer.name}")
 
-    def _make_plant(self) -> tuple[Plant | CarPlant, dict[str, float]]:
-        """The quarter car's plant, or the full car's (``model`` full_car), and the design it runs
-        by name (what iwm/config says of it)."""
-        c = self.cfg
-        if self.wheels:
-            from iwm_core.sim.car_scenario import node_car_config
-            from iwm_runtime.params import ParameterError
-
-            if c.damper_lag_s:
-                raise ParameterError(f"damper_lag_s = {c.damper_lag_s:g} s: the full car models ideal dampers (0)")
-            car = node_car_config(c.params_file, c.speed_kmh, c.radial_force, c.dt, c.semi_active, c.actuation,
-                                  c.design)
-            values = {**design_values(car.corners[0]), **{f"car.{k}": v for k, v in asdict(car.geometry).items()}}
-            return CarPlant(car), values
-        config = replace(node_plant_config(c.model, c.params_file, c.speed_kmh, c.radial_force, c.dt, c.semi_active,
-                                           c.actuation, c.design), damper_lag_s=c.damper_lag_s)
-        return Plant(config), design_values(config)
-
     def _init_run_state(self) -> None:
         self.counts = PlantCounts()
         self.command_latency_ns: int | None = None
@@ -155,86 +113,20 @@ class PlantNode(Node):
         self.lost: str | None = None  # an input (road, controller, recording) lost: exit status 4
         self.reoffers_this_step = 0
         self.progress_ns = 0  # steady-clock time of the last step taken
-        self._last_state = b""
-        self.warn_command = ThrottledWarning(self.get_logger())
-        self._warn_road = ThrottledWarning(self.get_logger())
 
     def _init_outputs(self) -> None:
-        """The recorded streams' wires, buffers and publishers, and their counts."""
-        me = self.get_fully_qualified_name()
-        self._state_wire = state_wire(self.model.bodies, source=me, wheels=self.wheels)
-        self._outputs_wire = outputs_wire(self.dt_ns, source=me, names=self.output_names())
-        self._applied_wire = applied_wire(self.model.damper_names, self.dt_ns, source=me)
-        batch, n_applied = self.cfg.record_every, len(self._applied_wire.names)
-        # the batch being filled: step batch_start + i in row i, batch_rows rows so far
-        self._outputs = np.zeros((batch, len(self._outputs_wire.names)))
-        self._applied = {f: np.zeros((batch, n_applied)) for f in ("position", "velocity", "effort")}
-        self._batch_start = self._batch_rows = 0
-        n = self.model.n_dof + (len(self.wheels) or 1)  # the bodies, then the road under each wheel
-        self._position, self._velocity = np.zeros(n), np.zeros(n)
-        self._clock_msg = Clock()
-        self.clock_pub = self.create_publisher(Clock, TOPIC_CLOCK, STREAM_QOS)
-        self.state_pub = self.create_publisher(JointState, TOPIC_STATE, STREAM_QOS)
-        self.outputs_pub = self.create_publisher(JointTrajectory, TOPIC_OUTPUTS, STREAM_QOS)
-        self.applied_pub = self.create_publisher(JointTrajectory, TOPIC_APPLIED, STREAM_QOS)
-        self.counts.published = {p.topic_name: 0 for p in (self.state_pub, self.outputs_pub, self.clock_pub,
-                                                           self.applied_pub)}
-        # the counts' keys, resolved once (a publisher's topic_name asks rcl each time: 4-5 us)
-        self._topic_of = {"state": self.state_pub.topic_name, "outputs": self.outputs_pub.topic_name,
-                          "clock": self.clock_pub.topic_name, "applied": self.applied_pub.topic_name}
+        """The streams the plant sends (``PlantOutbox``), their counts the report's."""
+        self.outbox = PlantOutbox(self, self.model.bodies, self.model.damper_names, self.output_names(), self.wheels,
+                                  self.dt_ns, self.cfg.record_every, self.cfg.clock_every)
+        self.counts.published = self.outbox.published
 
     def _init_inputs(self) -> None:
-        """Commands and road, each from one named peer (refused by sender before decoding).
-        Real time takes the commands at each deadline (``take_commands``), so the loop wakes
-        once a step, at the deadline, not also when the answer arrives; lockstep steps on the
-        answer, so its commands are the executor's callbacks."""
-        self.command_sub: TakenSubscription | Subscription
-        if self.cfg.mode == "realtime":
-            self.command_sub = TakenSubscription(self, JointState, TOPIC_COMMAND, POLLED_CONTROL_QOS)
-        else:
-            self.command_sub = self.create_subscription(JointState, TOPIC_COMMAND, self._on_command_now, CONTROL_QOS,
-                                                        raw=True)
-        self.road_sub = self.create_subscription(PathMsg, TOPIC_ROAD, self._on_road, ROAD_QOS, raw=True)
-        self.controller = Peer("controller", qualified_name(self, self.cfg.controller_node),
-                               self.command_sub.topic_name, listens=self.state_pub.topic_name)
-        self.road_peer = Peer("road node", qualified_name(self, self.cfg.road_node), self.road_sub.topic_name)
-        self.counts.controller, self.counts.road = self.controller.name, self.road_peer.name
-        self._command_wire = command_wire(self.model.damper_names, source=self.controller.name,
-                                          actuation=self.cfg.actuation)
-        self._sequence_wire = command_wire(self.model.damper_names, source=self.controller.name, sequence=True) \
-            if self.cfg.actuation == SEMI_ACTIVE else None
-        self._road_wires = [road_wire(source=self.road_peer.name, wheel=w) for w in self.wheels or ("",)]
-
-    def _start_kernel_load(self) -> None:
-        """The compiled kernel loads (``Plant.warm_up``: numba's import and its cached machine
-        code, about 1.5 s here) in a thread while the node is already discoverable and waits
-        for its peers; the first step waits for it (``kernel_ready``, ``begin``)."""
-        self.kernel_error: str | None = None  # the load failed: the start is refused (status 2)
-        self.timer_probe: TimerProbe | None = None  # the machine's timer floor beside the run (real time)
-        self._probing = self.cfg.mode == "realtime" and self.cfg.timer_probe > 0
-        self._probe_error: str | None = None
-        self._kernel_thread = threading.Thread(target=self._load_kernel, name="kernel-load", daemon=True)
-        self._kernel_thread.start()
-
-    def _load_kernel(self) -> None:
-        start = time.monotonic()
-        try:
-            self.plant.warm_up()
-        except Exception as exc:  # a broken install or numba cache: said at the start, never raised in a thread
-            self.kernel_error = f"the compiled kernel did not load ({type(exc).__name__}: {exc})"
-            return
-        if self._probing:
-            self._probe_error = TimerProbe.load()  # compiled now: in the loop it would hold the GIL
-        self.get_logger().info(f"kernel loaded in {time.monotonic() - start:.2f} s")
-
-    def kernel_ready(self) -> bool:
-        """The compiled kernel is loaded (or failed to: ``kernel_error``)."""
-        return not self._kernel_thread.is_alive()
-
-    def _await_kernel(self) -> None:
-        self._kernel_thread.join()
-        if self.kernel_error:
-            raise SimulationError(self.kernel_error)
+        """Commands and road (``PlantInputs``); the answer to a state gives its latency and, in
+        lockstep, the step."""
+        self.inputs = PlantInputs(self, self.cfg, self.dampers, self.wheels, self.dt_ns,
+                                  self.outbox.state_pub.topic_name, self.policy, self.counts, self.timing,
+                                  lambda: self.plant.steps if self.started else -1, self._answered)
+        self.controller, self.road_peer = self.inputs.controller, self.inputs.road_peer
 
     @property
     def command(self) -> np.ndarray:
@@ -256,7 +148,7 @@ class PlantNode(Node):
     # -- start-up -----------------------------------------------------------------------
     def begin(self) -> None:
         """State 0 goes out; the loop then waits for its answer (``start_clock``)."""
-        self._await_kernel()
+        self.kernel.wait()
         self.started = True
         self.plant.reset(self.policy.road[0])
         self.policy.last_height = self.policy.road[0]
@@ -271,11 +163,7 @@ class PlantNode(Node):
         now_ns : int
             The steady clock now (ns).
         """
-        if self._probing:
-            if self._probe_error:
-                self.get_logger().warning(f"{self._probe_error}: the report has no timer floor")
-            else:
-                self.timer_probe = TimerProbe(self.cfg.timer_probe).start()
+        self.kernel.start_probe()
         self.clock_started = True
         self.progress_ns = now_ns
         self.timing.start(now_ns)
@@ -299,45 +187,10 @@ class PlantNode(Node):
         return now_ns - self.plant.steps * self.dt_ns
 
     # -- inputs -------------------------------------------------------------------------
-    def _on_road(self, data: bytes) -> None:
-        try:
-            wheel, chunk = decode_wheel_road(data, self._road_wires, self.road_peer.name, self.dt_ns)
-            if self.wheels:
-                self.policy.road.add(chunk.times_ns, chunk.distances, chunk.heights, wheel=wheel)
-            else:
-                self.policy.road.add(chunk.times_ns, chunk.distances, chunk.heights)
-        except RoadChunkError as exc:
-            self.counts.road_refused += 1
-            self._warn_road(f"road chunk refused: {exc}")
-
-    def take_commands(self) -> None:
-        """Real time: the commands waiting, oldest first, into the step policy."""
-        reader = self.command_sub
-        if isinstance(reader, TakenSubscription):
-            while (message := reader.take()) is not None:
-                self._on_command(*message)
-
-    def _on_command_now(self, data: bytes) -> None:
-        self._on_command(data, time.time_ns())
-
-    def _on_command(self, data: bytes, received_ns: int) -> None:
-        """A command received at ``received_ns`` (wall clock, ns): decoded, checked, taken
-        by the policy; lockstep steps on the answer to the newest state."""
+    def _answered(self, step: int, received_ns: int) -> None:
+        """The answer to state ``step`` taken (received at ``received_ns``, wall clock): its latency;
+        lockstep steps on the answer to the newest state."""
         newest = self.plant.steps if self.started else -1
-        try:
-            stamp_ns, values, following = decode_command(data, self._command_wire, self.controller.name,
-                                                         self.dampers, self.cfg.actuation,
-                                                         self._sequence_wire)
-            if not self.policy.accept(stamp_ns, values, newest, following):
-                return  # a repeat or an older answer than the one in force
-        except CommandRefusedError as exc:
-            if isinstance(exc, ForeignCommandError):
-                self.counts.refuse(exc.source)
-            self.timing.record_refused()
-            self.warn_command(f"damper command refused: {exc}")
-            return
-        step = self.policy.command_step
-        assert step is not None
         # an answer older than the ring (a long command_timeout) has no publish time left
         self.command_latency_ns = received_ns - self._sent_ns[step % _SENT_RING] if newest - step < _SENT_RING \
             else None
@@ -398,7 +251,7 @@ class PlantNode(Node):
         if not done:
             self._publish_state()  # first: the controller is waiting for it
         values = out.values
-        self._keep_record(k, values, step.timing(start_ns - deadline_ns))
+        self.outbox.keep(k, values, self.plant.damper_step(), step.timing(start_ns - deadline_ns))
         if self.wheels:
             self.rms.add_values(values)
         else:
@@ -411,72 +264,18 @@ class PlantNode(Node):
                                                   self.rms.values()) if self.wheels else
                                    done_table(self.plant.steps, self.plant.time, self.rms.value()))
 
-    def _keep_record(self, k: int, values: tuple[float, ...], timing: tuple[float, ...]) -> None:
-        """Step k's outputs, its dampers' step (coefficient applied, relative velocity, force)
-        and its timing entries (``Step.timing``) into the batch; the batch out when full."""
-        if not self._batch_rows:
-            self._batch_start = k
-        row = self._batch_rows
-        self._outputs[row] = values
-        dampers = self.plant.damper_step()
-        n = dampers.coefficients.size
-        position, velocity, effort = self._applied["position"], self._applied["velocity"], self._applied["effort"]
-        position[row, :n] = dampers.coefficients
-        position[row, n:] = timing
-        velocity[row, :n] = dampers.velocities
-        effort[row, :n] = dampers.forces
-        self._batch_rows += 1
-        if self._batch_rows == self.cfg.record_every:
-            self.publish_records()
-
-    def publish_records(self) -> None:
-        """The steps kept since the last batch, on iwm/outputs and iwm/applied (nothing when none).
-        Called when a batch is full, and by the loops when they end (the run done, a fault, an
-        input lost, a stop): every step taken reaches the recorder."""
-        rows = self._batch_rows
-        if not rows:
-            return
-        self._batch_rows = 0
-        stamp = self._batch_start * self.dt_ns
-        self.outputs_pub.publish(self._outputs_wire.encode(stamp, position=self._outputs[:rows]))
-        self.counts.published[self._topic_of["outputs"]] += 1
-        self.applied_pub.publish(self._applied_wire.encode(stamp, **{f: a[:rows] for f, a in self._applied.items()}))
-        self.counts.published[self._topic_of["applied"]] += 1
-
     def output_names(self) -> tuple[str, ...]:
         """The outputs' names, in the order of iwm/outputs."""
         return self.plant.model.output_names if isinstance(self.plant, CarPlant) else OUTPUT_NAMES
 
     def _publish_state(self) -> None:
         k = self.plant.steps
-        n = self.model.n_dof
-        self._position[:n] = self.plant.state[:n]
-        self._position[n:] = self.policy.road.get(k, float("nan"))  # the height under each wheel
-        self._velocity[:n] = self.plant.state[n:]
-        data = self._last_state = self._state_wire.encode(k * self.dt_ns, position=self._position,
-                                                          velocity=self._velocity)
-        self._sent_ns[k % _SENT_RING] = time.time_ns()  # the wall clock, as the commands' reception times
-        self.state_pub.publish(data)
-        self.counts.published[self._topic_of["state"]] += 1
-        if k % self.cfg.clock_every == 0:
-            self.publish_clock(k)
-
-    def publish_clock(self, k: int) -> None:
-        """/clock at step ``k``'s sim time.
-
-        Parameters
-        ----------
-        k : int
-            The step.
-        """
-        self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(k * self.dt_ns, 1_000_000_000)
-        self.clock_pub.publish(self._clock_msg)
-        self.counts.published[self._topic_of["clock"]] += 1
+        roads = self.policy.road.get(k, float("nan"))  # the height under each wheel
+        self._sent_ns[k % _SENT_RING] = self.outbox.publish_state(k, self.plant.state, roads)
 
     def reoffer_state(self) -> None:
         """The newest state once more (its answer is overdue: lost, or a controller restarted)."""
-        self.state_pub.publish(self._last_state)
-        self.counts.published[self._topic_of["state"]] += 1  # a message like any other: the bag holds it
+        self.outbox.republish_state()
         self.counts.reoffers += 1
         self.timing.reoffers += 1
         self.reoffers_this_step += 1
@@ -494,32 +293,25 @@ class PlantNode(Node):
         self.finished = True
         self.get_logger().error(f"{why}; plant stopped")
 
-    def stop_probe(self) -> None:
-        """The timer probe ends (within a burst); its counts stay for the last report."""
-        if self.timer_probe is not None:
-            self.timer_probe.stop()
-
     def destroy_node(self) -> None:
         """A polled command reader first (no executor knows it), then the node."""
-        self.stop_probe()
-        if isinstance(self.command_sub, TakenSubscription):
-            self.command_sub.destroy()
+        self.kernel.stop_probe()
+        self.inputs.destroy()
         super().destroy_node()
 
     def deliver(self, timeout: float = DELIVER_TIMEOUT) -> list[str]:
-        """Wait until every subscriber has acknowledged what was published (the last
-        outputs and the final report reach the recorder before the process exits).
-        Returns the topics still unacknowledged. /diagnostics is not waited for: its final
-        report has already gone out, and is repaired like any sample if lost on the way
-        (the installed-graph test finds it in the bag).
+        """Wait until every subscriber has acknowledged what was published (the last outputs and
+        the final report reach the recorder before the process exits; /diagnostics is not waited
+        for: its final report is out, and is repaired like any sample if lost on the way).
 
         Parameters
         ----------
         timeout : float, optional
             Seconds of wall time to wait (s).
+
+        Returns
+        -------
+        list of str
+            The topics still unacknowledged.
         """
-        if not self.context.ok():
-            return ["(context shut down)"]
-        wait = Duration(nanoseconds=int(timeout * 1e9))
-        return [p.topic_name for p in (self.outputs_pub, self.applied_pub, self.state_pub, self.clock_pub)
-                if not p.wait_for_all_acked(wait)]
+        return self.outbox.unacknowledged(timeout) if self.context.ok() else ["(context shut down)"]

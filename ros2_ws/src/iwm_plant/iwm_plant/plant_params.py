@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, replace
 
 from rclpy.node import Node
 
 from iwm_core.control.law_ids import ACTUATIONS, SEMI_ACTIVE
 from iwm_core.loop.policy import PolicyConfig
-from iwm_runtime.params import declare_config, param, parameter_types, shared, table
+from iwm_core.physics.plant import Plant
+from iwm_core.sim.car_plant import CarPlant
+from iwm_core.sim.scenario import design_values, node_plant_config
+from iwm_runtime.params import ParameterError, declare_config, param, parameter_types, shared, table
 from iwm_runtime.shared_params import (
     CPU,
     DESIGN,
@@ -21,8 +24,15 @@ from iwm_runtime.shared_params import (
     with_model_design,
 )
 
-__all__ = ["PARAMETERS", "SUMMARY", "PlantNodeConfig", "declare_parameters", "parameter_types_of_node",
-           "policy_config"]
+__all__ = [
+    "PARAMETERS",
+    "SUMMARY",
+    "PlantNodeConfig",
+    "declare_parameters",
+    "make_plant",
+    "parameter_types_of_node",
+    "policy_config",
+]
 
 
 @dataclass(frozen=True)
@@ -119,3 +129,34 @@ def policy_config(cfg: PlantNodeConfig) -> PolicyConfig:
     """
     return PolicyConfig(int(round(cfg.dt * 1e9)), int(round(cfg.command_timeout / cfg.dt)),
                         int(round(cfg.road_timeout / cfg.dt)), int(cfg.stall_timeout * 1e9), cfg.mode == "lockstep")
+
+
+def make_plant(cfg: PlantNodeConfig, full_car: bool) -> tuple[Plant | CarPlant, dict[str, float]]:
+    """The quarter car's plant, or the full car's (``model`` full_car), and the design it runs
+    by name (what iwm/config says of it).
+
+    Parameters
+    ----------
+    cfg : PlantNodeConfig
+        The plant's config.
+    full_car : bool
+        The full car (its ``car.*`` geometry from the design file).
+
+    Returns
+    -------
+    (Plant or CarPlant, dict of str to float)
+        The plant, and its design's values by name.
+    """
+    c = cfg
+    if full_car:
+        from iwm_core.sim.car_scenario import node_car_config
+
+        if c.damper_lag_s:
+            raise ParameterError(f"damper_lag_s = {c.damper_lag_s:g} s: the full car models ideal dampers (0)")
+        car = node_car_config(c.params_file, c.speed_kmh, c.radial_force, c.dt, c.semi_active, c.actuation,
+                              c.design)
+        values = {**design_values(car.corners[0]), **{f"car.{k}": v for k, v in asdict(car.geometry).items()}}
+        return CarPlant(car), values
+    config = replace(node_plant_config(c.model, c.params_file, c.speed_kmh, c.radial_force, c.dt, c.semi_active,
+                                       c.actuation, c.design), damper_lag_s=c.damper_lag_s)
+    return Plant(config), design_values(config)

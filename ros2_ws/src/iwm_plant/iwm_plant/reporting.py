@@ -117,7 +117,7 @@ class PlantReporter:
                   for s, n in counts.refused_by_source.items() if (n - before.get(s, 0)) / seconds > FLOOD_PER_S]
         counts.flood = "flood: " + ", ".join(floods) if floods else ""
         if floods:
-            node.warn_command(f"{counts.flood} on {node.command_sub.topic_name}")
+            node.inputs.warn_command(f"{counts.flood} on {node.inputs.command_sub.topic_name}")
         self._flood_mark = (now_ns, dict(counts.refused_by_source))
         if self.recorder_gone(f"at t = {node.plant.time:.3f} s"):
             node.get_logger().error(f"{node.lost}; the run goes on, its exit status will be 4")
@@ -137,10 +137,11 @@ class PlantReporter:
             The recording was found lost now.
         """
         node = self.node
-        need, have = node.cfg.wait_subscribers, node.outputs_pub.get_subscription_count()
+        need, have = node.cfg.wait_subscribers, node.outbox.outputs_pub.get_subscription_count()
         if not need or have >= need or node.lost:
             return False
-        node.lost = f"recording lost {when}: {have} of {need} subscriber(s) of {node.outputs_pub.topic_name} left"
+        topic = node.outbox.outputs_pub.topic_name
+        node.lost = f"recording lost {when}: {have} of {need} subscriber(s) of {topic} left"
         return True
 
     def cpu_percent(self) -> float:
@@ -161,7 +162,7 @@ class PlantReporter:
 
     def _probe_counts(self) -> ProbeCounts | None:
         """The machine's timer floor measured so far (None without a probe)."""
-        probe = self.node.timer_probe
+        probe = self.node.kernel.probe
         return probe.counts if probe is not None else None
 
     def _publish(self, entries: list[DiagnosticEntry]) -> None:

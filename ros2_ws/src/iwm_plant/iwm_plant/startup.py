@@ -70,23 +70,23 @@ def waiting_for(node: PlantNode) -> list[str]:
         What is missing, a phrase each.
     """
     missing = []
-    if not node.kernel_ready():
+    if not node.kernel.ready():
         missing.append("the compiled kernel (loading)")
-    elif node.kernel_error:
-        node.refused_to_start = node.kernel_error
+    elif node.kernel.error:
+        node.refused_to_start = node.kernel.error
     needed = road_needed(node)
     if 0 not in node.policy.road or needed not in node.policy.road:
-        missing.append(f"the road's first {needed * node.cfg.dt:g} s on {node.road_sub.topic_name} from "
+        missing.append(f"the road's first {needed * node.cfg.dt:g} s on {node.inputs.road_sub.topic_name} from "
                        f"{node.road_peer.name}")
     if node.cfg.wait_controller and not node.controller.matched(node):
-        missing.append(f"the controller {node.controller.name} (publishing {node.command_sub.topic_name}, "
-                       f"subscribed to {node.state_pub.topic_name})")
+        missing.append(f"the controller {node.controller.name} (publishing {node.inputs.command_sub.topic_name}, "
+                       f"subscribed to {node.outbox.state_pub.topic_name})")
     # matched from the writers' side (DDS discovery is asymmetric: a writer sends nothing to a
     # reader it has not matched yet): every recorded stream of the plant, the state also to
     # the controller
     need = node.cfg.wait_subscribers
-    for pub, extra in ((node.outputs_pub, 0), (node.applied_pub, 0), (node.clock_pub, 0),
-                       (node.state_pub, 1 if node.cfg.wait_controller else 0)):
+    for pub, extra in ((node.outbox.outputs_pub, 0), (node.outbox.applied_pub, 0), (node.outbox.clock_pub, 0),
+                       (node.outbox.state_pub, 1 if node.cfg.wait_controller else 0)):
         have = pub.get_subscription_count()
         if need and have < need + extra:
             who = "a recorder and the controller" if extra else "a recorder"
