@@ -47,7 +47,6 @@ it a complete bag again.
 
 from __future__ import annotations
 
-import bisect
 import sys
 import time
 from collections.abc import Callable
@@ -61,18 +60,13 @@ from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
 from rclpy.serialization import deserialize_message
-from rosbags.interfaces import Connection
 from rosbags.rosbag2 import WriterError
-from rosbags.typesys import Stores, get_typestore
 
-from iwm_bag.qos import to_bag_qos
 from iwm_bag.write import BagWriter, bag_file
 from iwm_core.errors import ConfigError
-from iwm_msgs_py.cdr import stamp_ns
 from iwm_msgs_py.graph import (
     ALL_TOPICS,
     CONFIGURATION_SUFFIX,
-    CONTROLLER_REPORT,
     RECORDING_REPORT,
     TOPIC_APPLIED,
     TOPIC_CLOCK,
@@ -83,12 +77,10 @@ from iwm_msgs_py.graph import (
     TOPIC_PARAMETER_EVENTS,
     TOPIC_STATE,
     TOPICS_RECORD,
-    WHOLE_RUN_REPORT,
-    final_report_finished,
     graph_name,
 )
 from iwm_msgs_py.interfaces import DIAGNOSTICS_QOS, message_class, record_qos_for
-from iwm_msgs_py.wire import batch_span, encode_diagnostic_array
+from iwm_msgs_py.wire import encode_diagnostic_array
 from iwm_runtime.configuration import ConfigurationPublisher
 from iwm_runtime.params import (
     Param,
@@ -104,7 +96,10 @@ from iwm_runtime.rclpy_private import TakenSubscription, overrides
 from iwm_runtime.spin import StopRequest, run_node, spin_events
 from iwm_runtime.throttled import ThrottledWarning
 
+from .completeness import RecordingCheck
 from .live_view import LiveView
+from .log_clock import LogClock
+from .sink import BagSink
 
 __all__ = ["PARAMETERS", "RecorderNode", "main"]
 
@@ -116,7 +111,6 @@ DRAIN_QUIET = 0.3  # s of wall time without a message: nothing more is in flight
 DRAIN_MAX = 5.0  # s of wall time at most for the drain
 STOP_GRACE = 30.0  # s from a stop signal to a forced exit (spin.StopWatchdog): the drain, then the bag closed
 TAKE_PERIOD = 0.01  # s of wall time at most between two takes of every recorded topic
-CLOCKS_KEPT = 1000  # /clock messages remembered for the log times under use_sim_time (10 s at 100 Hz)
 GRID_TOPICS = (TOPIC_STATE, TOPIC_OUTPUTS, TOPIC_APPLIED)  # every plant step, in order
 BATCHED_TOPICS = (TOPIC_OUTPUTS, TOPIC_APPLIED)  # a message holds consecutive steps, one point each
 
@@ -159,6 +153,20 @@ def _in_namespace(name: str, namespace: str) -> bool:
     return name.rsplit("/", 1)[0] == namespace.rstrip("/")
 
 
+def _ours(relative: str, data: bytes, namespace: str, check: RecordingCheck) -> bool:
+    """Of the global topics, only ``namespace``'s nodes' messages are kept; the reports of its
+    nodes are remembered for the final check."""
+    if relative == TOPIC_DIAGNOSTICS:
+        msg = deserialize_message(data, DiagnosticArray)
+        ours = [s for s in msg.status if _in_namespace(s.hardware_id, namespace)]
+        for s in ours:
+            check.note_report(s.name, {kv.key: kv.value for kv in s.values})
+        return bool(ours) or not msg.status
+    if relative == TOPIC_PARAMETER_EVENTS:
+        return _in_namespace(deserialize_message(data, ParameterEvent).node, namespace)
+    return True
+
+
 class RecorderNode(Node):
     """The recorder: every topic of its graph, raw CDR, into one rosbag2 MCAP bag; checks the
     step grid as messages come and, at the end, the plant's and controller's published counts;
@@ -170,46 +178,23 @@ class RecorderNode(Node):
         values = declare(self, PARAMETERS)
         accept_integers(self, lambda: PARAMETERS)
         self.rt_priority, self.cpu = int(values["rt_priority"]), int(values["cpu"])
-        if given is not None and not str(given.value).strip():  # output:='' would record into ./bags of any cwd
-            raise ParameterError(f"output = {given.value!r}: empty; name the bag folder, or leave output out for "
-                                 "bags/iwm_<UTC time> in the current directory")
-        self.path = bag_folder(str(values["output"]))
         self.flush_period = float(values["flush_period"])
-        try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:  # a parent that cannot be made: the parameter named, not an errno
-            raise ParameterError(f"output = {str(values['output'])!r}: cannot make the folder {self.path.parent} "
-                                 f"({exc.strerror or exc})") from None
-        self.writer = BagWriter(self.path)
-        try:
-            self.writer.open()
-        except WriterError as exc:
-            raise ParameterError(f"output = {str(values['output'])!r}: {exc}") from None
-        # first in the file: which name each stream has here (remapped or not), for the readers
-        self.writer.add_metadata(TOPICS_RECORD, {graph_name(self.get_namespace(), topic): self.resolve_topic_name(topic)
-                                                 for topic in ALL_TOPICS})
-        self.typestore = get_typestore(Stores.ROS2_JAZZY)
+        self.path, writer = self._open_bag(str(values["output"]), given)
+        self.sink = BagSink(self.path, writer, lambda t: [i.qos_profile for i in self.get_publishers_info_by_topic(t)],
+                            lambda line: self.get_logger().error(f"{line}; recording stopped"))
         # log time = arrival on the recorder's clock, as rosbag2 records it: wall time, or
         # the ROS clock (the plant's /clock) under use_sim_time
-        self.sim_time = bool(self.get_parameter("use_sim_time").value)
-        self._clock_received: list[int] = []  # of the recent /clock messages: their reception (wall ns) ...
-        self._clock_values: list[int] = []  # ... and their time (ns)
+        self.log_clock = LogClock(bool(self.get_parameter("use_sim_time").value))
         self.namespace = self.get_namespace()
         self.counts: dict[str, int] = {}  # received and written, by the topic names actually subscribed
-        self.lost: dict[str, int] = {}  # steps missing in the grid of the 1 kHz streams, as they arrive
-        self.first_gap: dict[str, float] = {}  # s of sim time: where each stream's first gap began
-        self._next_stamp: dict[str, int] = {}  # per grid stream: the step the next message should begin at (ns)
-        # one per stream, so each stream's first gap is said at once (a process killed with -9
-        # says nothing more); at most a line a second each: a flood of lines would slow it more
+        # one warning per stream, so each stream's first gap is said at once (a process killed with
+        # -9 says nothing more); at most a line a second each: a flood of lines would slow it more
         self._error_gap: dict[str, ThrottledWarning] = {}
-        self.dt_ns = 1_000_000  # the plant's step, from its configuration once it arrives
+        self.check = RecordingCheck(self.counts, self._warn_gap)
         self.foreign: dict[str, int] = {}  # of global topics: another namespace's, not recorded
         self.callback_seconds = 0.0  # time spent taking and writing messages (what the recorder costs)
-        self.flush_seconds = 0.0  # time spent closing chunks (compression) and handing them to the disk
         self.last_arrival = time.monotonic()
-        self.reports: dict[str, dict[str, str]] = {}  # the last status per name, of this namespace's nodes
         self._closed = False
-        self._connections: dict[str, Connection] = {}  # made at a topic's first message
         self._recorded: dict[str, TakenSubscription] = {}
         self._takes: list[tuple[TakenSubscription, Callable[[bytes, int], None]]] = []  # each reader, its writer
         for topic in ALL_TOPICS:
@@ -224,7 +209,6 @@ class RecorderNode(Node):
         self._matched_at = 0.0
         steady = Clock(clock_type=ClockType.STEADY_TIME)  # a recorder with use_sim_time still works on wall time
         self._announce_timer = self.create_timer(0.02, self._announce, clock=steady)
-        self.write_error: str | None = None  # the first failed write: the recorder stops, status 3
         # flushed by the timer when the graph is idle, and by the take that finds the period over
         # when it is busy
         self._flush_timer = self.create_timer(self.flush_period, self._flush, clock=steady)
@@ -237,6 +221,33 @@ class RecorderNode(Node):
         self.configuration = ConfigurationPublisher(self, lambda: {"bag.folder": str(self.path.resolve())})
         self.live = self._live_view(int(values["foxglove"]), float(values["foxglove_rate"]))
         self.get_logger().info(f"recording {len(ALL_TOPICS)} topics to {bag_file(self.path)}")
+
+    def _open_bag(self, output: str, given: RosParameter | None) -> tuple[Path, BagWriter]:
+        """The bag folder made and its writer open, the streams' names first in the file;
+        ParameterError naming ``output`` when it cannot be."""
+        if given is not None and not str(given.value).strip():  # output:='' would record into ./bags of any cwd
+            raise ParameterError(f"output = {given.value!r}: empty; name the bag folder, or leave output out for "
+                                 "bags/iwm_<UTC time> in the current directory")
+        path = bag_folder(output)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:  # a parent that cannot be made: the parameter named, not an errno
+            raise ParameterError(f"output = {output!r}: cannot make the folder {path.parent} "
+                                 f"({exc.strerror or exc})") from None
+        writer = BagWriter(path)
+        try:
+            writer.open()
+        except WriterError as exc:
+            raise ParameterError(f"output = {output!r}: {exc}") from None
+        # first in the file: which name each stream has here (remapped or not), for the readers
+        writer.add_metadata(TOPICS_RECORD, {graph_name(self.get_namespace(), topic): self.resolve_topic_name(topic)
+                                            for topic in ALL_TOPICS})
+        return path, writer
+
+    def _warn_gap(self, topic: str, line: str) -> None:
+        if topic not in self._error_gap:
+            self._error_gap[topic] = ThrottledWarning(self.get_logger(), level="error")
+        self._error_gap[topic](line)
 
     def _live_view(self, port: int, rate: float) -> LiveView | None:
         if not port:
@@ -262,7 +273,7 @@ class RecorderNode(Node):
 
     def _subscribe(self, topic: str) -> None:
         name = self.resolve_topic_name(topic)
-        self.lost[name] = 0
+        self.check.watch(name)
         reader = TakenSubscription(self, message_class(ALL_TOPICS[topic]), topic, record_qos_for(topic))
         self._recorded[topic] = reader
         taken = (reader, self._writer_for(topic, name, ALL_TOPICS[topic]))
@@ -294,24 +305,6 @@ class RecorderNode(Node):
         self._takes.clear()
         super().destroy_node()
 
-    def _check_grid(self, topic: str, data: bytes, batched: bool) -> None:
-        """Steps missing between two messages of a stream of every step: counted, said at once."""
-        span = batch_span(data) if batched else (stamp_ns(data), 1)
-        if span is None:
-            return  # not a batch: the readers count it unreadable
-        stamp, steps = span
-        expected = self._next_stamp.get(topic)
-        self._next_stamp[topic] = max(stamp + steps * self.dt_ns, expected or 0)
-        if expected is not None and stamp > expected:
-            gap = (stamp - expected) // self.dt_ns
-            self.lost[topic] += gap
-            self.first_gap.setdefault(topic, expected * 1e-9)
-            if topic not in self._error_gap:
-                self._error_gap[topic] = ThrottledWarning(self.get_logger(), level="error")
-            self._error_gap[topic](f"{gap} steps of {topic} missing from t = {expected * 1e-9:.3f} s "
-                                   f"({self.lost[topic]} in all): a publisher's history was overrun, the recorder "
-                                   "fell behind it")
-
     def _announce(self) -> None:
         now = time.monotonic()
         matched = all(self._recorded[t].get_publisher_count() > 0 for t in (TOPIC_STATE, TOPIC_COMMAND))
@@ -327,43 +320,15 @@ class RecorderNode(Node):
             if not matched:
                 self.get_logger().info(f"no controller matched within {ANNOUNCE_TIMEOUT:g} s: recording what comes")
 
-    def _failed(self, exc: OSError) -> None:
-        if self.write_error is None:
-            self.write_error = f"cannot write {self.path}: {exc.strerror or exc}"
-            self.get_logger().error(f"{self.write_error}; recording stopped")
+    @property
+    def write_error(self) -> str | None:
+        """The first failed write (the recorder stops, status 3), or None."""
+        return self.sink.error
 
     def _flush(self) -> None:
         self._next_flush = time.monotonic() + self.flush_period
-        if self.write_error is None:
-            start = time.monotonic()
-            try:
-                self.writer.flush()
-            except OSError as exc:
-                self._failed(exc)
-            self.flush_seconds += time.monotonic() - start
+        self.sink.flush()
         collect_young()
-
-    def _connection(self, topic: str, msgtype: str) -> Connection:
-        """The bag connection of ``topic``, made at its first message with the QoS profiles
-        its publishers offer (one per publisher, as rosbag2 records them)."""
-        offered = [to_bag_qos(info.qos_profile) for info in self.get_publishers_info_by_topic(topic)]
-        connection = self.writer.add_connection(topic, msgtype, typestore=self.typestore,
-                                                offered_qos_profiles=offered)
-        self._connections[topic] = connection
-        return connection
-
-    def _keep(self, relative: str, data: bytes) -> bool:
-        """Of the global topics, only this namespace's nodes' messages are kept; the reports
-        of this namespace's nodes are remembered for the final check."""
-        if relative == TOPIC_DIAGNOSTICS:
-            msg = deserialize_message(data, DiagnosticArray)
-            ours = [s for s in msg.status if _in_namespace(s.hardware_id, self.namespace)]
-            for s in ours:
-                self.reports[s.name] = {kv.key: kv.value for kv in s.values}
-            return bool(ours) or not msg.status
-        if relative == TOPIC_PARAMETER_EVENTS:
-            return _in_namespace(deserialize_message(data, ParameterEvent).node, self.namespace)
-        return True
 
     def _writer_for(self, relative: str, topic: str, msgtype: str) -> Callable[[bytes, int], None]:
         configuration, clock = relative == TOPIC_CONFIG, relative == TOPIC_CLOCK
@@ -373,42 +338,21 @@ class RecorderNode(Node):
         def write(data: bytes, received_ns: int) -> None:
             if self.write_error is not None:
                 return
-            if clock and self.sim_time:
-                self._saw_clock(data, received_ns)
-            if filtered and not self._keep(relative, data):
+            if clock and self.log_clock.sim_time:
+                self.log_clock.saw_clock(data, received_ns)
+            if filtered and not _ours(relative, data, self.namespace, self.check):
                 self.foreign[topic] = self.foreign.get(topic, 0) + 1
                 return
             if grid:
-                self._check_grid(topic, data, batched)
-            try:
-                connection = self._connections.get(topic) or self._connection(topic, msgtype)
-                self.writer.write(connection, self._log_time(received_ns), data)
-                if configuration:
-                    self._write_configuration(data)
-            except OSError as exc:
-                self._failed(exc)
+                self.check.check_grid(topic, data, batched)
+            if not self.sink.write(topic, msgtype, self.log_clock.log_time(received_ns), data):
                 return
+            if configuration:
+                self._write_configuration(data)
             self.counts[topic] += 1
             if self.live is not None:
                 self.live.offer(relative, data, full_name=topic)
         return write
-
-    def _log_time(self, received_ns: int) -> int:
-        """A message's log time (ns): its reception on the wall clock; under ``use_sim_time``
-        the ROS clock then, the last /clock received by then (0 before the first, as rclpy's
-        clock)."""
-        if not self.sim_time:
-            return received_ns
-        at = bisect.bisect_right(self._clock_received, received_ns)
-        return self._clock_values[at - 1] if at else 0
-
-    def _saw_clock(self, data: bytes, received_ns: int) -> None:
-        """A /clock message, remembered for the log times of what arrives after it (the
-        clock's reader is taken first in each round)."""
-        self._clock_received.append(received_ns)
-        self._clock_values.append(stamp_ns(data))
-        if len(self._clock_received) > 2 * CLOCKS_KEPT:
-            del self._clock_received[:CLOCKS_KEPT], self._clock_values[:CLOCKS_KEPT]
 
     def _write_configuration(self, data: bytes) -> None:
         """A node's configuration as an MCAP metadata record named after the node; the
@@ -417,57 +361,21 @@ class RecorderNode(Node):
         for status in msg.status:
             if status.name.endswith(CONFIGURATION_SUFFIX):
                 values = {kv.key: kv.value for kv in status.values}
-                self.writer.add_metadata(f"configuration {status.hardware_id}", values)
+                self.sink.add_metadata(f"configuration {status.hardware_id}", values)
                 if status.hardware_id == f"{self.namespace.rstrip('/')}/iwm_plant" and "dt" in values:
                     try:
-                        self.dt_ns = max(int(round(float(values["dt"]) * 1e9)), 1)
+                        self.check.dt_ns = max(int(round(float(values["dt"]) * 1e9)), 1)
                     except ValueError:
                         pass
 
     # -- what is missing ---------------------------------------------------------------
-    def missing(self, final: bool = True) -> dict[str, str]:
-        """Per topic, what did not reach the bag: gaps in the step grid as they came, and (``final``:
-        once nothing is in flight any more) fewer received than the plant's and the
-        controller's last reports say they published.
-
-        Parameters
-        ----------
-        final : bool, optional
-            Compare with the final reports' counts too.
-
-        Returns
-        -------
-        dict of str to str
-            Per topic, what is missing, a phrase (empty: nothing).
-        """
-        found: dict[str, str] = {}
-        for topic, n in self.lost.items():
-            if n:
-                found[topic] = f"{n} steps missing (the first at t = {self.first_gap[topic]:.3f} s)"
-        for name, values in self.reports.items() if final else ():
-            if not (name.endswith(WHOLE_RUN_REPORT) or name.endswith(CONTROLLER_REPORT)):
-                continue
-            for key, value in values.items():
-                topic = key.removeprefix("published ")
-                if key.startswith("published ") and topic in self.counts and value.isdigit():
-                    short = int(value) - self.counts[topic]
-                    if short > 0:
-                        found[topic] = (f"{found[topic]}; " if topic in found else "") + \
-                            f"{self.counts[topic]} of {value} published"
-        return found
-
-    def plant_finished(self) -> bool | None:
-        """The plant's last report says it finished (None: no final report received)."""
-        return final_report_finished(next((v for k, v in self.reports.items() if k.endswith(WHOLE_RUN_REPORT)),
-                                          None))
-
     def _report(self) -> None:
         name = self.get_fully_qualified_name()
-        missing = self.missing(final=False)
-        disk = self.writer.mcap_storage.file if self.write_error is None and not self._closed else None
+        missing = self.check.missing(final=False)
+        disk = self.sink.writer.mcap_storage.file if self.write_error is None and not self._closed else None
         values = [*((f"received {t}", str(n)) for t, n in self.counts.items()),
-                  *((f"steps missing {t}", str(n)) for t, n in self.lost.items() if n),
-                  ("callbacks (s)", f"{self.callback_seconds:.3f}"), ("flushes (s)", f"{self.flush_seconds:.3f}"),
+                  *((f"steps missing {t}", str(n)) for t, n in self.check.lost.items() if n),
+                  ("callbacks (s)", f"{self.callback_seconds:.3f}"), ("flushes (s)", f"{self.sink.flush_seconds:.3f}"),
                   ("disk writes (s)", f"{disk.disk_seconds:.3f}" if disk else ""),
                   ("longest disk write (s)", f"{disk.longest_write:.3f}" if disk else ""),
                   ("waiting for the disk (bytes)", str(disk.pending_bytes) if disk else "")]
@@ -490,7 +398,7 @@ class RecorderNode(Node):
         """
         end = time.monotonic() + DRAIN_MAX
         while self.context.ok() and time.monotonic() < end and (
-                time.monotonic() - self.last_arrival < DRAIN_QUIET or self.missing()):
+                time.monotonic() - self.last_arrival < DRAIN_QUIET or self.check.missing()):
             executor.spin_once(timeout_sec=0.02)
             self.take_all()
 
@@ -500,20 +408,7 @@ class RecorderNode(Node):
         not raised."""
         if not self._closed:
             self._closed = True
-            try:
-                if self.write_error is None:
-                    missing = self.missing()
-                    self.writer.add_metadata("recording", {
-                        **{f"received {t}": str(n) for t, n in self.counts.items()},
-                        **{f"steps missing {t}": str(n) for t, n in self.lost.items()},
-                        **{f"missing {t}": why for t, why in missing.items()},
-                        "plant finished": str(self.plant_finished()),
-                        "complete": str(not missing and self.plant_finished() is True)})
-                    self.writer.close()
-                else:
-                    self.writer.abort()
-            except OSError as exc:
-                self._failed(exc)
+            self.sink.close(self.check.record() if self.write_error is None else {})
             if self.live is not None:  # after the bag is whole: its close drains the clients' queues
                 self.live.close()
                 if self.live.refused:
@@ -542,15 +437,15 @@ def _close(node: Node, _stop: StopRequest) -> int:
     if node.write_error is not None:
         print(f"recorder: error: {node.write_error}", file=sys.stderr, flush=True)
         return 3
-    missing = node.missing()
+    missing = node.check.missing()
     received = sum(node.counts.values())
     if missing:
         for topic, why in missing.items():
             print(f"recorder: error: {topic}: {why}; the bag {node.path} is incomplete", file=sys.stderr, flush=True)
         print(f"recorder: {received} messages in {node.path}, INCOMPLETE", file=sys.stderr, flush=True)
         return 4
-    print(f"recorder: {received} messages in {node.path}, complete"
-          + ("" if node.plant_finished() is True else " (no finished plant run in it)"), file=sys.stderr, flush=True)
+    unfinished = "" if node.check.plant_finished() is True else " (no finished plant run in it)"
+    print(f"recorder: {received} messages in {node.path}, complete{unfinished}", file=sys.stderr, flush=True)
     return 0
 
 
