@@ -19,6 +19,7 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
 from iwm_controller.controller_node import ControllerNode
+from iwm_msgs_py.cdr import stamp_ns
 from iwm_msgs_py.graph import TOPIC_COMMAND, TOPIC_ROAD, TOPIC_STATE
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
@@ -118,8 +119,7 @@ class LossyController(ControllerNode):
         super().__init__(**kwargs)
 
     def _on_state(self, data: bytes) -> None:
-        decoded = self._state_wire.decode(data)
-        if decoded is not None and decoded.stamp_ns == self.lose_at * 1_000_000 and not self.dropped:
+        if stamp_ns(data) == self.lose_at * 1_000_000 and not self.dropped:  # the state's header stamp
             self.dropped += 1
             return
         super()._on_state(data)
@@ -309,4 +309,4 @@ def test_a_nan_state_is_refused_by_the_controller_with_a_count(graph: Graph) -> 
     while (not answers or controller.refused < 2) and time.monotonic() < end:
         graph.executor.spin_once(timeout_sec=0.01)
     assert controller.refused == 2 and controller.commands == 1 and len(answers) == 1
-    assert controller.refused_by_source == {"/probe": 1}
+    assert controller.reader.refused_by_source == {"/probe": 1}

@@ -94,8 +94,8 @@ def test_lockstep_graph_of_a_full_state_law_reproduces_the_offline_run(context: 
         run_plant(executor, plant, timeout=60.0)
         assert plant.finished and plant.failed is None
         online = plant.rms.value().as_array()
-        assert controller_node.short_preview == 0 and plant.counts.predicted == 0
-        assert controller_node.ahead.strips > 0 or controller == "clipped-optimal"
+        assert controller_node.road_ahead.short_preview == 0 and plant.counts.predicted == 0
+        assert controller_node.road_ahead.strips > 0 or controller == "clipped-optimal"
     finally:
         for n in nodes:
             n.destroy_node()
@@ -255,8 +255,7 @@ def test_a_flood_of_states_from_another_node_is_reported_by_name_within_a_second
     # period (its 1 s timer) is named in that period's report: about a second after the
     # flood begins at most (0.96 s in the realtime benchmark; the slack below is for a busy
     # CI's timers and this test's own publishing in the same executor)
-    from iwm_controller.controller_node import FLOOD_PER_S
-    from iwm_msgs_py.graph import TOPIC_STATE
+    from iwm_msgs_py.graph import FLOOD_PER_S, TOPIC_STATE
     from iwm_msgs_py.interfaces import STREAM_QOS, state_wire
 
     executor = EventsExecutor(context=context)
@@ -278,7 +277,7 @@ def test_a_flood_of_states_from_another_node_is_reported_by_name_within_a_second
         took = time.monotonic() - began
         assert controller.flood.startswith("flood: ") and "refused states/s from /rogue" in controller.flood
         assert took < 2.0, took
-        assert controller.refused_by_source["/rogue"] > FLOOD_PER_S and controller.commands == 0
+        assert controller.reader.refused_by_source["/rogue"] > FLOOD_PER_S and controller.commands == 0
     finally:
         for n in (controller, rogue):
             n.destroy_node()

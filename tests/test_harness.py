@@ -31,7 +31,7 @@ def test_the_preview_law_in_the_harness_reads_the_road_nodes_sensor() -> None:
     with InProcessGraph(duration=0.5, controller="preview", design="table3") as graph:
         result = graph.run(timeout=60.0)
         offline = graph.offline_rms()
-        assert graph.controller_node is not None and graph.controller_node.short_preview == 0
+        assert graph.controller_node is not None and graph.controller_node.road_ahead.short_preview == 0
     assert result.finished and result.rms is not None
     np.testing.assert_allclose(result.rms.as_array(), offline.as_array(), rtol=1e-9)
 

@@ -26,21 +26,17 @@ and the configuration on ``iwm/config`` is published once it is in force.
 
 from __future__ import annotations
 
-import math
-import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from nav_msgs.msg import Path as PathMsg
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 from iwm_core.control.car_modal import CAR_LAWS, MODAL_GAIN_NAMES, modal_gains
@@ -48,31 +44,23 @@ from iwm_core.control.gains import GAIN_RANGE, ControllerGains, default_gains_fi
 from iwm_core.control.law_ids import GAIN_NAMES, LAW_IDS, PREVIEW, SEMI_ACTIVE, SEQUENCE_LAWS, actuation_of
 from iwm_core.errors import ConfigError
 from iwm_core.lazy import lazy_module
-from iwm_core.loop.road_ahead import AheadBuffer
 from iwm_core.physics.car import CORNERS
-from iwm_core.physics.plant import KernelArrays
+from iwm_core.physics.plant import KernelArrays, PlantConfig
 from iwm_core.sim.scenario import FULL_CAR, design_values, node_plant_config
-from iwm_msgs_py.cdr import frame_id_of
 from iwm_msgs_py.graph import (
     CONTROLLER_REPORT,
     FLOOD_PER_S,
     TOPIC_COMMAND,
     TOPIC_DIAGNOSTICS,
-    TOPIC_ROAD_AHEAD,
     TOPIC_STATE,
 )
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
     DIAGNOSTICS_QOS,
-    ROAD_QOS,
     STREAM_QOS,
     command_wire,
-    road_from_msg,
-    road_wire,
-    state_from_msg,
-    state_wire,
 )
-from iwm_msgs_py.wire import JointStateWire, encode_diagnostic_array
+from iwm_msgs_py.wire import encode_diagnostic_array
 from iwm_runtime.configuration import ConfigurationPublisher
 from iwm_runtime.params import (
     Param,
@@ -102,9 +90,13 @@ from iwm_runtime.shared_params import (
 from iwm_runtime.spin import StopRequest, run_node, spin_events
 from iwm_runtime.throttled import ThrottledWarning
 
+from .road_ahead_input import RoadAheadInput
+from .state_reader import StateReader
+
 if TYPE_CHECKING:
     from iwm_core.control import laws
     from iwm_core.sim.car_commander import CarCommander
+    from iwm_core.sim.car_simulation import CarConfig
 else:  # numba and the compiled laws load when the node is made, not for --help
     laws = lazy_module("iwm_core.control.laws")
 
@@ -138,7 +130,6 @@ class ControllerNodeConfig:
                                        "refused")
 
 
-AHEAD_WAIT = 3.0  # s of wall time the preview law waits for its first strip before answering without
 PARAMETERS = table(ControllerNodeConfig)
 
 
@@ -163,116 +154,118 @@ class ControllerNode(Node):
         super().__init__("iwm_controller", **kwargs)  # type: ignore[arg-type]
         self.cfg = declare_parameters(self)
         self.actuation = actuation_of(_quarter_law(self.cfg.controller))
-        self.car_config = None
-        design = {}
-        if self.cfg.model == FULL_CAR:  # the whole car: its eight dampers by its own laws
-            from iwm_core.sim.car_scenario import node_car_config
-
-            self.car_config = node_car_config(self.cfg.params_file, self.cfg.speed_kmh, self.cfg.radial_force,
-                                              actuation=self.actuation, design=self.cfg.design)
-            config = self.car_config.corners[0]
-            design = {f"car.{k}": v for k, v in asdict(self.car_config.geometry).items()}
-        else:
-            config = node_plant_config(self.cfg.model, self.cfg.params_file, self.cfg.speed_kmh,
-                                       self.cfg.radial_force, actuation=self.actuation, design=self.cfg.design)
-        self._check_law_for_model(self.cfg.controller)
-        model = config.model
-        self.config = config
-        self.gains_path = str(Path(self.cfg.gains_file) if self.cfg.gains_file
-                              else default_gains_file(self.cfg.controller))  # the file the gains started from
-        file_gains = load_gains(Path(self.gains_path))
-        self.gain_specs = gain_parameters(file_gains)
-        for spec in self.gain_specs:
-            declare_one(self, spec)
-        accept_integers(self, lambda: (*PARAMETERS, *self.gain_specs))
-        self.file_gains = file_gains
-        self.gain_values = self._gains_from_parameters()
-        self.control = make_control(_quarter_law(self.cfg.controller), self.gain_values, config)
-        arrays = KernelArrays.from_config(config)
+        if problem := _law_problem(self.cfg.model, self.cfg.controller):
+            raise ParameterError(problem)
+        self.config, self.car_config, design = self._design()
+        self._declare_gains()
         self.car: CarCommander | None = None
-        if self.car_config is not None:
-            self.car = self._car_commander(self.cfg.controller, self.gain_values)
-            mech = self.car_config.mechanism
-            self.bodies, self.dampers = mech.coordinates, mech.damper_names
-        else:
-            self.bodies, self.dampers = model.bodies, model.damper_names
-        self.wheels: tuple[str, ...] = CORNERS if self.car is not None else ()
-        self.idx, self.passive = arrays.idx, arrays.passive
-        self.c_min, self.c_max = arrays.c_min, arrays.c_max
-        self.gains = np.array(self.control.gains if self.control.gains else (0.0,), dtype=float)
-        self.out = np.zeros(len(self.dampers))
-        self.push = np.zeros(len(self.dampers))  # N, the actuators' forces (force actuation)
-        n = len(self.bodies)
-        self._x, self._v = np.zeros(n), np.zeros(n)
-        self.plant_name = self.cfg.plant_node if self.cfg.plant_node.startswith("/") else \
-            f"{self.get_namespace().rstrip('/')}/{self.cfg.plant_node}"
-        self._state_wire = state_wire(self.bodies, source=self.plant_name, wheels=self.wheels)
-        self._z = np.zeros(len(self.wheels) or 1)  # m, the road under each wheel
-        self._command_wire = command_wire(self.dampers, source=self.get_fully_qualified_name(),
-                                          actuation=self.actuation)
-        self._sequence_wire = command_wire(self.dampers, source=self.get_fully_qualified_name(), sequence=True)
-        self.out_next = np.zeros(len(self.dampers))  # N s/m, a full-state law's next step
-        self.ff, self.ff_next = np.zeros(len(self.dampers)), np.zeros(len(self.dampers))  # N, the road-ahead term
-        self.dt_ns = int(round(config.dt * 1e9))
-        self.ahead = AheadBuffer(self.dt_ns, keep_steps=1000)
-        self.short_preview = 0  # states answered with less of the road ahead than the law's horizon
-        self._ahead_wait_since: float | None = None  # when the preview law began waiting for its first strip
-        self._ahead_wait_told = False
-        self.road_name = self.cfg.road_node if self.cfg.road_node.startswith("/") else \
-            f"{self.get_namespace().rstrip('/')}/{self.cfg.road_node}"
-        self._road_ahead_wire = road_wire(source=self.road_name)
-        self.create_subscription(PathMsg, TOPIC_ROAD_AHEAD, self._on_road_ahead, ROAD_QOS, raw=True)
-        # load the compiled law now, not on the first state (hundreds of ms)
-        if self.car is not None:
-            self.car.command(self._x, self._v, self._z)
-        else:
-            laws.command_dampers(self.control.law, self.gains, self._x, self._v, 0.0, self.idx, self.passive,
-                                 self.c_min, self.c_max, self.out, self.push, self.ff)
-            if self.control.law in SEQUENCE_LAWS:
-                laws.command_next(self.control.law, self.gains, self._x, self._v, 0.0, 0.0, self.idx, self.passive,
-                                  self.c_min, self.c_max, self.out, self.ff_next, self.out_next)
-        self.commands = 0
-        self.refused = 0
-        self.refused_by_source: dict[str, int] = {}
-        self._flood_mark: dict[str, int] = {}
-        self.flood = ""
-        self.changes = 0  # run-time parameter changes applied
-        self._pending_change: set[str] = set()  # names set since the last change was applied
-        self._reports = 0
-        self._warn_state = ThrottledWarning(self.get_logger())
-        self.add_on_set_parameters_callback(change_checker(lambda: (*PARAMETERS, *self.gain_specs)))
-        self.add_on_set_parameters_callback(self._check_actuation)
-        self.add_post_set_parameters_callback(self._note_change)
-        # applied after the request that set them (a timer armed by the set-parameters callback
-        # runs after the service's callback; the EventsExecutor has no guard conditions), so
-        # the parameters of one request are one change
-        self._change_timer = self.create_timer(0.001, self._apply_change, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self._change_timer.cancel()
-        self.publisher = self.create_publisher(JointState, TOPIC_COMMAND, STREAM_QOS)
-        self.diagnostics_pub = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS,
-                                                     DIAGNOSTICS_QOS)
+        self._set_law(self.cfg.controller, self._gains_from_parameters())
+        self._init_state_io()
+        self.road_ahead = RoadAheadInput(self, self._peer(self.cfg.road_node), self.dt_ns,
+                                         lambda line: self._warn_state(line))
+        self._load_law()
+        self._init_counts()
+        self._init_changes()
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, DIAGNOSTICS_QOS)
         self.create_subscription(JointState, TOPIC_STATE, self._on_state, CONTROL_QOS, raw=True)
         self.create_timer(1.0, self._report, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        model_name = FULL_CAR if self.car is not None else model.name
+        model_name = FULL_CAR if self.car is not None else self.config.model.name
         self.configuration = ConfigurationPublisher(self, lambda: {
             "model.name": model_name, "law.in_force": self.cfg.controller, "actuation": self.actuation,
             "gains.file": self.gains_path,
             **{f"gains.{n}": getattr(self.gain_values, n) for n in GAIN_NAMES}, **self._body_gains(),
-            **design_values(config), **design})
+            **design_values(self.config), **design})
         self.get_logger().info(f"controller {self.cfg.controller} for {model_name}, dampers {self.dampers}")
 
-    def _check_law_for_model(self, law: str) -> None:
-        """A law the model runs: the full car its own (``CAR_LAWS``), the quarter car all but the modal skyhook."""
-        if self.cfg.model == FULL_CAR and law not in CAR_LAWS:
-            raise ParameterError(f"controller = {law!r}: the full car runs {', '.join(CAR_LAWS)}")
-        if self.cfg.model != FULL_CAR and law == "modal-skyhook":
-            raise ParameterError("controller = 'modal-skyhook': a law of the full car (model full_car)")
+    def _design(self) -> tuple[PlantConfig, CarConfig | None, dict[str, float]]:
+        """The plant the law is designed on (a full car's corner), the full car's own config,
+        and its geometry by name (what iwm/config says of it)."""
+        c = self.cfg
+        if c.model != FULL_CAR:
+            return node_plant_config(c.model, c.params_file, c.speed_kmh, c.radial_force, actuation=self.actuation,
+                                     design=c.design), None, {}
+        from iwm_core.sim.car_scenario import node_car_config  # the whole car: its eight dampers by its own laws
 
-    def _car_commander(self, law: str, gains: ControllerGains) -> CarCommander:
-        from iwm_core.sim.car_commander import CarCommander
+        car = node_car_config(c.params_file, c.speed_kmh, c.radial_force, actuation=self.actuation, design=c.design)
+        return car.corners[0], car, {f"car.{k}": v for k, v in asdict(car.geometry).items()}
 
-        assert self.car_config is not None
-        return CarCommander(self.car_config, law, gains.vector() if law != "passive" else ())
+    def _declare_gains(self) -> None:
+        """One run-time parameter per gain, starting from the gains file's values; the file's
+        gains (with its LQR and preview settings) are the form the gains are held in."""
+        self.gains_path = str(Path(self.cfg.gains_file) if self.cfg.gains_file
+                              else default_gains_file(self.cfg.controller))  # the file the gains started from
+        self.gain_values = load_gains(Path(self.gains_path))
+        self.gain_specs = gain_parameters(self.gain_values)
+        for spec in self.gain_specs:
+            declare_one(self, spec)
+        accept_integers(self, lambda: (*PARAMETERS, *self.gain_specs))
+
+    def _set_law(self, law: str, gains: ControllerGains) -> None:
+        """The law in force and its gains: the compiled law's vector (``control``, ``law_gains``),
+        or the full car's commander."""
+        self.control = make_control(_quarter_law(law), gains, self.config)
+        self.gain_values = gains
+        self.law_gains = np.array(self.control.gains if self.control.gains else (0.0,), dtype=float)
+        if self.car_config is not None:
+            from iwm_core.sim.car_commander import CarCommander
+
+            self.car = CarCommander(self.car_config, law, gains.vector() if law != "passive" else ())
+
+    def _peer(self, name: str) -> str:
+        """A peer's node name resolved in the controller's namespace."""
+        return name if name.startswith("/") else f"{self.get_namespace().rstrip('/')}/{name}"
+
+    def _init_state_io(self) -> None:
+        """The state read and the command written: the model's bodies and dampers, their
+        buffers and pre-serialised layouts, the damper ranges."""
+        arrays = KernelArrays.from_config(self.config)
+        if self.car_config is not None:
+            self.bodies, self.dampers = self.car_config.mechanism.coordinates, self.car_config.mechanism.damper_names
+        else:
+            self.bodies, self.dampers = self.config.model.bodies, self.config.model.damper_names
+        self.wheels: tuple[str, ...] = CORNERS if self.car is not None else ()
+        self.idx, self.passive = arrays.idx, arrays.passive
+        self.c_min, self.c_max = arrays.c_min, arrays.c_max
+        m = len(self.dampers)
+        self.out, self.push, self.out_next = np.zeros(m), np.zeros(m), np.zeros(m)  # N s/m, N, a full-state law's next
+        self.ff, self.ff_next = np.zeros(m), np.zeros(m)  # N, the road-ahead terms
+        self.plant_name = self._peer(self.cfg.plant_node)
+        self.reader = StateReader(self.bodies, self.wheels, self.plant_name)
+        self._x, self._v, self._z = self.reader.x, self.reader.v, self.reader.z  # filled in place by each read
+        me = self.get_fully_qualified_name()
+        self._command_wire = command_wire(self.dampers, source=me, actuation=self.actuation)
+        self._sequence_wire = command_wire(self.dampers, source=me, sequence=True)
+        self.dt_ns = int(round(self.config.dt * 1e9))
+        self.publisher = self.create_publisher(JointState, TOPIC_COMMAND, STREAM_QOS)
+
+    def _load_law(self) -> None:
+        """The compiled law loaded now, not on the first state (hundreds of ms)."""
+        if self.car is not None:
+            self.car.command(self._x, self._v, self._z)
+            return
+        laws.command_dampers(self.control.law, self.law_gains, self._x, self._v, 0.0, self.idx, self.passive,
+                             self.c_min, self.c_max, self.out, self.push, self.ff)
+        if self.control.law in SEQUENCE_LAWS:
+            laws.command_next(self.control.law, self.law_gains, self._x, self._v, 0.0, 0.0, self.idx, self.passive,
+                              self.c_min, self.c_max, self.out, self.ff_next, self.out_next)
+
+    def _init_counts(self) -> None:
+        self.commands = self.refused = self._reports = 0  # answers, refused states, reports made
+        self._flood_mark: dict[str, int] = {}
+        self.flood = ""
+        self._warn_state = ThrottledWarning(self.get_logger())
+
+    def _init_changes(self) -> None:
+        """Run-time changes: checked all together, applied after the request that set them (a
+        timer armed by the set-parameters callback runs after the service's callback; the
+        EventsExecutor has no guard conditions), so the parameters of one request are one change."""
+        self.changes = 0  # run-time parameter changes applied
+        self._pending_change: set[str] = set()  # names set since the last change was applied
+        self.add_on_set_parameters_callback(change_checker(lambda: (*PARAMETERS, *self.gain_specs)))
+        self.add_on_set_parameters_callback(self._check_actuation)
+        self.add_post_set_parameters_callback(self._note_change)
+        self._change_timer = self.create_timer(0.001, self._apply_change, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._change_timer.cancel()
 
     def _body_gains(self) -> dict[str, float]:
         """The modal skyhook's body gains in force (derived from c_sky1 and the geometry)."""
@@ -281,42 +274,11 @@ class ControllerNode(Node):
         return dict(zip((f"gains.{n}" for n in MODAL_GAIN_NAMES),
                         modal_gains(self.gain_values.c_sky1, self.car_config.geometry.corner_positions())))
 
-    def _read_state(self, data: bytes) -> tuple[int, float]:
-        """Positions and velocities into ``_x``, ``_v`` (a full car's road heights into ``_z``);
-        returns the stamp (ns) and road height (m; a full car's first wheel's)."""
-        n = len(self.bodies)
-        decoded = self._state_wire.decode(data)
-        if decoded is not None:
-            position, velocity = decoded.arrays["position"], decoded.arrays["velocity"]
-            self._x[:], self._v[:] = position[:n], velocity[:n]
-            self._z[:] = position[n:]
-            stamp_ns, z = decoded.stamp_ns, float(position[n])
-        else:  # another sender (refused by its name, not deserialised), or another layout
-            source = frame_id_of(data)
-            if source != self.plant_name:
-                self.refused_by_source[source or ""] = self.refused_by_source.get(source or "", 0) + 1
-                raise ValueError(f"from {source or 'an unnamed sender'!r}, not the plant {self.plant_name}")
-            if self.car is not None:
-                raise ValueError(f"not the full car's state layout (bodies {list(self.bodies)}, then "
-                                 f"{', '.join(f'road.{w}' for w in self.wheels)})")
-            try:
-                state = state_from_msg(JointStateWire.to_message(data))
-            except (ValueError, RuntimeError) as exc:
-                raise ValueError(str(exc)) from None
-            if state.bodies != self.bodies:
-                raise ValueError(f"bodies {state.bodies}, expected {self.bodies}")
-            self._x[:], self._v[:] = state.positions, state.velocities
-            stamp_ns, z = state.stamp_ns, state.road_height
-        # one sum is NaN or infinite when any entry is (a few us; np.all(np.isfinite(...)) costs 15)
-        if not math.isfinite(float(self._x.sum()) + float(self._v.sum())):
-            raise ValueError("non-finite position or velocity")
-        return stamp_ns, z
-
     def _on_state(self, data: bytes) -> None:
         if self._pending_change:
             self._apply_change()  # a change set since the last state is in force from this one
         try:
-            stamp_ns, z = self._read_state(data)
+            stamp_ns, z = self.reader.read(data)
         except ValueError as exc:
             self.refused += 1
             self._warn_state(f"state refused: {exc}")
@@ -326,14 +288,14 @@ class ControllerNode(Node):
             self._answer_car(stamp_ns)
             return
         law = self.control.law
-        if law == PREVIEW and self._awaiting_road_ahead():
+        if law == PREVIEW and self.road_ahead.awaiting():
             return  # unanswered: the plant offers the state again (and starts its clock on the answer)
-        z_next = self._road_ahead(stamp_ns // self.dt_ns, z) if law == PREVIEW else z
-        laws.command_dampers(law, self.gains, self._x, self._v, z, self.idx, self.passive,
+        z_next = self._preview_terms(stamp_ns // self.dt_ns, z) if law == PREVIEW else z
+        laws.command_dampers(law, self.law_gains, self._x, self._v, z, self.idx, self.passive,
                              self.c_min, self.c_max, self.out, self.push, self.ff)
         try:
             if law in SEQUENCE_LAWS and self.actuation == SEMI_ACTIVE:
-                laws.command_next(law, self.gains, self._x, self._v, z, z_next, self.idx, self.passive, self.c_min,
+                laws.command_next(law, self.law_gains, self._x, self._v, z, z_next, self.idx, self.passive, self.c_min,
                                   self.c_max, self.out, self.ff_next, self.out_next)
                 data = self._sequence_wire.encode(stamp_ns, effort=np.concatenate([self.out, self.out_next]))
             elif self.actuation == SEMI_ACTIVE:
@@ -360,73 +322,21 @@ class ControllerNode(Node):
             return
         self.commands += 1
 
-    def _awaiting_road_ahead(self) -> bool:
-        """Whether the preview law still waits for its first strip of the road ahead: up to
-        AHEAD_WAIT s from the first state, so a first strip late on the wire (a large sample,
-        resent after a heartbeat) is not answered as a flat road; past that it answers what it
-        has (a road node without a sensor: short previews, counted) and says so once."""
-        if self.ahead.strips:
-            return False
-        now = time.monotonic()
-        if self._ahead_wait_since is None:
-            self._ahead_wait_since = now
-            self.get_logger().info(f"waiting for the road ahead (iwm/road_ahead from {self.road_name}) before the "
-                                   "first answer")
-        if now - self._ahead_wait_since < AHEAD_WAIT:
-            return True
-        if not self._ahead_wait_told:
-            self._ahead_wait_told = True
-            self.get_logger().warning(f"no road ahead from {self.road_name} within {AHEAD_WAIT:g} s (its preview_m "
-                                      "0?): the preview law answers with a flat road ahead, counted as short previews")
-        return False
-
-    def _road_ahead(self, step: int, z: float) -> float:
-        """The preview law's road-ahead terms for this step and the next into ``ff``/``ff_next``;
-        returns the sensed height at the next step."""
+    def _preview_terms(self, step: int, z: float) -> float:
+        """The preview law's road-ahead terms for this step and the next (``ff``, ``ff_next``)."""
         weights = self.control.heights
         assert weights is not None
-        window, whole = self.ahead.window(step, weights.shape[1] + 1)
-        if not whole:
-            self.short_preview += 1
-            if self.ahead.heights.size == 0:
-                window = np.full(window.size, z)  # nothing sensed yet: a flat road at the wheel's height
-        np.dot(weights, window[:-1], out=self.ff)
-        np.dot(weights, window[1:], out=self.ff_next)
-        return float(window[1])
-
-    def _on_road_ahead(self, data: bytes) -> None:
-        decoded = self._road_ahead_wire.decode(data)
-        if decoded is None:
-            source = frame_id_of(data)
-            if source != self.road_name:  # refused by its sender, before any deserialising
-                self.ahead.refused += 1
-                self._warn_state(f"road ahead refused: from {source or 'an unnamed sender'!r}, not the road node "
-                                 f"{self.road_name}")
-                return
-            try:
-                chunk = road_from_msg(deserialize_message(data, PathMsg), self.dt_ns)
-            except (ValueError, RuntimeError) as exc:
-                self.ahead.refused += 1
-                self._warn_state(f"road ahead refused: {exc}")
-                return
-            times, heights = np.array(chunk.times_ns, np.int64), np.array(chunk.heights, float)
-        else:
-            times, heights = decoded.times_ns, decoded.heights
-        if not self.ahead.add(times, heights):
-            self._warn_state("road ahead refused: off the step grid, not finite or after a gap")
+        return self.road_ahead.terms(step, z, weights, self.ff, self.ff_next)
 
     # -- run-time parameters: checked all together, applied between two states ------------
     def _gains_from_parameters(self) -> ControllerGains:
         values: dict[str, Any] = {n: float(self.get_parameter(n).value) for n in GAIN_NAMES}
-        return replace(self.file_gains, **values)
+        return replace(self.gain_values, **values)  # the file's LQR and preview settings kept
 
     def _check_actuation(self, params: list[RosParameter]) -> SetParametersResult:
         for p in params:
-            if p.name == "controller":
-                try:
-                    self._check_law_for_model(str(p.value))
-                except ParameterError as exc:
-                    return SetParametersResult(successful=False, reason=str(exc))
+            if p.name == "controller" and (problem := _law_problem(self.cfg.model, str(p.value))):
+                return SetParametersResult(successful=False, reason=problem)
             if p.name == "controller" and p.value in LAW_IDS and p.value != "passive" \
                     and actuation_of(p.value) != self.actuation:
                 return SetParametersResult(successful=False, reason=(
@@ -450,13 +360,9 @@ class ControllerNode(Node):
         self._pending_change = set()
         law = self.get_parameter("controller").value
         gains = self._gains_from_parameters()
-        control = make_control(_quarter_law(law), gains, self.config)
-        if self.car is not None:
-            self.car = self._car_commander(law, gains)
         old = (self.cfg.controller, self.gain_values.vector())
-        self.control, self.gain_values = control, gains
+        self._set_law(law, gains)
         self.cfg = replace(self.cfg, controller=law)
-        self.gains = np.array(control.gains if control.gains else (0.0,), dtype=float)
         self.push[:] = 0.0  # passive on force slots commands no force; hybrid-ideal sets its own
         self.changes += 1
         self.get_logger().info(f"from the next state: law {old[0]} -> {law}, gains {old[1]} -> {gains.vector()} "
@@ -468,9 +374,8 @@ class ControllerNode(Node):
         if self.commands == 0 and self._reports % 3 == 0:
             self.get_logger().info(f"waiting for states on {self.resolve_topic_name(TOPIC_STATE)} from "
                                    f"{self.plant_name}")
-        floods = [f"{n - self._flood_mark.get(s, 0)} refused states/s from {s or '(unnamed)'}"
-                  for s, n in self.refused_by_source.items() if n - self._flood_mark.get(s, 0) > FLOOD_PER_S]
-        self._flood_mark = dict(self.refused_by_source)
+        floods = _floods(self.reader.refused_by_source, self._flood_mark)
+        self._flood_mark = dict(self.reader.refused_by_source)
         if floods and not self.flood:
             self.get_logger().warning("flood on " + self.resolve_topic_name(TOPIC_STATE) + ": " + ", ".join(floods))
         self.flood = ("flood: " + ", ".join(floods)) if floods else ""
@@ -483,14 +388,37 @@ class ControllerNode(Node):
             return
         name = self.get_fully_qualified_name()
         message = "; ".join(m for m in (f"{self.refused} states refused" if self.refused else "", self.flood) if m)
-        entry = (1 if self.refused else 0, f"{name}{CONTROLLER_REPORT}", message or "ok", name, [
-            ("law", self.cfg.controller), *((f"{n} (N s/m)", f"{getattr(self.gain_values, n):g}") for n in GAIN_NAMES),
-            ("parameter changes", str(self.changes)), ("bound plant", self.plant_name),
-            ("road ahead strips", str(self.ahead.strips)), ("states with a short preview", str(self.short_preview)),
-            (f"published {self.publisher.topic_name}", str(self.commands)), ("states refused", str(self.refused)),
-            ("refused states by sender", ", ".join(f"{s or '(unnamed)'} {n}"
-                                                   for s, n in sorted(self.refused_by_source.items())))])
+        values = [("parameter changes", self.changes), ("bound plant", self.plant_name),
+                  ("road ahead strips", self.road_ahead.strips),
+                  ("states with a short preview", self.road_ahead.short_preview),
+                  (f"published {self.publisher.topic_name}", self.commands), ("states refused", self.refused)]
+        entry = (1 if self.refused else 0, f"{name}{CONTROLLER_REPORT}", message or "ok", name,
+                 _report_values(self.cfg.controller, self.gain_values, values, self.reader.refused_by_source))
         self.diagnostics_pub.publish(encode_diagnostic_array(self.get_clock().now().nanoseconds, [entry]))
+
+
+def _floods(refused_by_source: dict[str, int], mark: dict[str, int]) -> list[str]:
+    """The senders refused more than FLOOD_PER_S times since ``mark`` (a report a second)."""
+    return [f"{n - mark.get(s, 0)} refused states/s from {s or '(unnamed)'}"
+            for s, n in refused_by_source.items() if n - mark.get(s, 0) > FLOOD_PER_S]
+
+
+def _report_values(law: str, gains: ControllerGains, values: list[tuple[str, object]],
+                   refused_by_source: dict[str, int]) -> list[tuple[str, str]]:
+    """The controller report's entries: the law and its gains, ``values``, the refused senders."""
+    by_sender = ", ".join(f"{s or '(unnamed)'} {n}" for s, n in sorted(refused_by_source.items()))
+    return [("law", law), *((f"{n} (N s/m)", f"{getattr(gains, n):g}") for n in GAIN_NAMES),
+            *((k, str(v)) for k, v in values), ("refused states by sender", by_sender)]
+
+
+def _law_problem(model: str, law: str) -> str | None:
+    """Why ``model`` cannot run ``law``: the full car runs its own (``CAR_LAWS``), the quarter car all but
+    the modal skyhook."""
+    if model == FULL_CAR and law not in CAR_LAWS:
+        return f"controller = {law!r}: the full car runs {', '.join(CAR_LAWS)}"
+    if model != FULL_CAR and law == "modal-skyhook":
+        return "controller = 'modal-skyhook': a law of the full car (model full_car)"
+    return None
 
 
 def _quarter_law(law: str) -> str:
