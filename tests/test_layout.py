@@ -207,3 +207,26 @@ def test_the_node_modules_leave_numba_and_scipy_for_first_use() -> None:
             f"print([m for m in {heavy!r} if m in sys.modules])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+MAX_FUNCTION, MAX_KERNEL, MAX_CLASS = 60, 100, 250  # lines, first to last as ast gives them
+
+
+def test_no_function_or_class_is_too_long() -> None:
+    """A function of at most 60 lines (a numba kernel 100), a class of at most 250, docstrings
+    included: a longer one holds more than one idea."""
+    long = []
+    for package in PACKAGES:
+        for path in sorted((SRC / package / package).rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                    kernel = any("jit" in ast.unparse(d) for d in node.decorator_list)
+                    limit = MAX_KERNEL if kernel else MAX_FUNCTION
+                elif isinstance(node, ast.ClassDef):
+                    limit = MAX_CLASS
+                else:
+                    continue
+                lines = (node.end_lineno or node.lineno) - node.lineno + 1
+                if lines > limit:
+                    long.append(f"{path.relative_to(SRC)}:{node.lineno} {node.name} {lines} > {limit}")
+    assert not long, long

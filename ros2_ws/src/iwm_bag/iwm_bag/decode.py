@@ -199,27 +199,8 @@ def read_bag(path: Path, namespace: str | None = None, topics: Mapping[str, str]
     ConfigError
         No outputs of the graph to score (the message says why: none, damaged, another type).
     """
-    typestore = get_typestore(Stores.ROS2_JAZZY)
-    run, gathered = BagRun(path), _Gathered()
-    given = _renames(topics or {}, namespace)
-    renames = dict(given)  # name in the bag -> the graph's name (graph.graph_name)
-    types: dict[str, str] = {}  # each topic's type in the file's schemas, as read
-    for item in iter_messages(path):
-        if isinstance(item, str):
-            run.file_complete, run.damage = False, item
-            break
-        if isinstance(item, Metadata):
-            if item.name.startswith("configuration "):
-                run.configurations.setdefault(item.name.removeprefix("configuration "), dict(item.metadata))
-            elif item.name == "recording":
-                run.recording = dict(item.metadata)
-            elif item.name == TOPICS_RECORD:
-                renames = {**{actual: name for name, actual in item.metadata.items() if actual != name}, **given}
-            continue
-        topic, msgtype, record = item
-        run.messages[topic] = run.messages.get(topic, 0) + 1
-        types.setdefault(topic, msgtype)
-        _take(run, gathered, typestore, namespace, renames.get(topic, topic), msgtype, record)
+    run = BagRun(path)
+    gathered, types = _gather(run, path, namespace, _renames(topics or {}, namespace))
     run.log_span_ns = (gathered.first_log or 0, gathered.last_log or 0)
     outputs_topic = graph_topic(gathered.outputs, OUTPUTS_TOPIC, namespace, path)
     if outputs_topic is None:
@@ -229,9 +210,8 @@ def read_bag(path: Path, namespace: str | None = None, topics: Mapping[str, str]
     sent = Counter((topic, who) for topic, whos in gathered.senders.items() for who in whos)  # (topic, sender) -> n
     _keep_bound_senders(run, gathered, sent, gathered.plant_names.get(outputs_topic) or f"{run.namespace}/iwm_plant")
     stamps, rows = gathered.outputs[outputs_topic]
-    names = gathered.output_names.get(outputs_topic, OUTPUT_NAMES)
-    t, v = np.array(stamps), np.array(rows, float).reshape(-1, len(names))
-    run.output_names = names
+    run.output_names = gathered.output_names.get(outputs_topic, OUTPUT_NAMES)
+    t, v = np.array(stamps), np.array(rows, float).reshape(-1, len(run.output_names))
     order = np.argsort(t, kind="stable")
     run.t, run.outputs = t[order], v[order]
     for relative in _RELATIVES:
@@ -248,6 +228,34 @@ def read_bag(path: Path, namespace: str | None = None, topics: Mapping[str, str]
             run.missing["metadata.yaml"] = "; ".join(lies)
     _set_commands(run, gathered.commands)
     return run
+
+
+def _gather(run: BagRun, path: Path, namespace: str | None, given: dict[str, str]
+            ) -> tuple[_Gathered, dict[str, str]]:
+    """The one pass over the file: metadata records into ``run``, each message into what the
+    pass collects (by the graph's name for its stream: ``given``, else the recorder's record);
+    also each topic's type in the file's schemas, as read."""
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    gathered = _Gathered()
+    renames = dict(given)  # name in the bag -> the graph's name (graph.graph_name)
+    types: dict[str, str] = {}
+    for item in iter_messages(path):
+        if isinstance(item, str):
+            run.file_complete, run.damage = False, item
+            break
+        if isinstance(item, Metadata):
+            if item.name.startswith("configuration "):
+                run.configurations.setdefault(item.name.removeprefix("configuration "), dict(item.metadata))
+            elif item.name == "recording":
+                run.recording = dict(item.metadata)
+            elif item.name == TOPICS_RECORD:
+                renames = {**{actual: name for name, actual in item.metadata.items() if actual != name}, **given}
+            continue
+        topic, msgtype, record = item
+        run.messages[topic] = run.messages.get(topic, 0) + 1
+        types.setdefault(topic, msgtype)
+        _take(run, gathered, typestore, namespace, renames.get(topic, topic), msgtype, record)
+    return gathered, types
 
 
 def _take(run: BagRun, gathered: _Gathered, typestore: Any, namespace: str | None, topic: str, msgtype: str,
@@ -284,34 +292,43 @@ def _take(run: BagRun, gathered: _Gathered, typestore: Any, namespace: str | Non
                         gathered.laws.setdefault(s.hardware_id, []).append((record.log_time,
                                                                             configuration["law.in_force"]))
         elif kind == OUTPUTS_TOPIC:
-            points = list(step_records(msg, msgtype))
-            gathered.plant_names.setdefault(topic, msg.header.frame_id)
-            stamps, rows = gathered.outputs.setdefault(topic, ([], []))
-            arrivals = gathered.arrivals.setdefault(topic, [])
-            # the quarter car's four outputs by name; a full car's every output, in its plant's order
-            wanted = gathered.output_names.setdefault(topic, OUTPUT_NAMES if not points or set(OUTPUT_NAMES) <= set(
-                points[0][1]) else tuple(points[0][1]))
-            for stamp, names, position, _, _ in points:
-                named = dict(zip(names, position))
-                rows.append(tuple(float(named[k]) for k in wanted))
-                stamps.append(stamp * 1e-9)
-                arrivals.append((stamp, record.log_time))
+            _take_outputs(gathered, topic, msg, msgtype, record.log_time)
         elif kind == APPLIED_TOPIC:
-            # the dampers first, then the timing entries, read by name (a bag with more
-            # entries, or fewer of those it does not need, still reads)
-            steps = []  # the whole message or none of it: a bad point makes it unreadable
-            for stamp, names, position, velocity, effort in step_records(msg, msgtype):
-                n = timing_entries_start(names)
-                if n < 1 or not set(APPLIED_TIMING_ENTRIES) <= set(names[n:]) or len(position) != len(names):
-                    raise ValueError(f"{topic}: unexpected names {list(names)}")
-                steps.append((stamp * 1e-9, tuple(names), np.array(position), np.array(velocity[:n]),
-                              np.array(effort[:n])))
-            gathered.applied.setdefault(topic, []).extend(steps)
+            gathered.applied.setdefault(topic, []).extend(_applied_steps(topic, msg, msgtype))
         else:  # commands
             gathered.commands.setdefault((topic, msg.header.frame_id), []).append((tuple(msg.name),
                                                                                    tuple(msg.effort)))
     except (SerdeError, KeyError, ValueError, TypeError, IndexError, AttributeError):
         run.unreadable[topic] = run.unreadable.get(topic, 0) + 1
+
+
+def _take_outputs(gathered: _Gathered, topic: str, msg: Any, msgtype: str, log_time: int) -> None:
+    """An outputs message's points (the quarter car's four outputs by name; a full car's every
+    output, in its plant's order)."""
+    points = list(step_records(msg, msgtype))
+    gathered.plant_names.setdefault(topic, msg.header.frame_id)
+    stamps, rows = gathered.outputs.setdefault(topic, ([], []))
+    arrivals = gathered.arrivals.setdefault(topic, [])
+    wanted = gathered.output_names.setdefault(topic, OUTPUT_NAMES if not points or set(OUTPUT_NAMES) <= set(
+        points[0][1]) else tuple(points[0][1]))
+    for stamp, names, position, _, _ in points:
+        named = dict(zip(names, position))
+        rows.append(tuple(float(named[k]) for k in wanted))
+        stamps.append(stamp * 1e-9)
+        arrivals.append((stamp, log_time))
+
+
+def _applied_steps(topic: str, msg: Any, msgtype: str) -> list[tuple[float, tuple[str, ...], Any, Any, Any]]:
+    """A damper record's steps: the dampers first, then the timing entries, read by name (a bag
+    with more entries, or fewer of those it does not need, still reads); the whole message or
+    none of it (ValueError): a bad point makes it unreadable."""
+    steps = []
+    for stamp, names, position, velocity, effort in step_records(msg, msgtype):
+        n = timing_entries_start(names)
+        if n < 1 or not set(APPLIED_TIMING_ENTRIES) <= set(names[n:]) or len(position) != len(names):
+            raise ValueError(f"{topic}: unexpected names {list(names)}")
+        steps.append((stamp * 1e-9, tuple(names), np.array(position), np.array(velocity[:n]), np.array(effort[:n])))
+    return steps
 
 
 def _renames(topics: Mapping[str, str], namespace: str | None) -> dict[str, str]:

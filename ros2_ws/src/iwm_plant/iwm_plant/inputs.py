@@ -103,7 +103,13 @@ def decode_command(data: bytes, wire: JointStateWire, controller: str, dampers: 
     if source != controller:  # refused by its sender, before any deserialising
         raise ForeignCommandError(f"from {source or 'an unnamed sender'!r}, not the controller {controller}",
                                   source or "")
-    try:  # the controller's, of another layout: the full message, checked field by field
+    return _decode_command_slowly(data, dampers, actuation)
+
+
+def _decode_command_slowly(data: bytes, dampers: tuple[str, ...], actuation: str
+                           ) -> tuple[int, np.ndarray, np.ndarray | None]:
+    """The bound controller's command of another layout: the full message, checked field by field."""
+    try:
         command = command_from_msg(JointStateWire.to_message(data))
     except (ValueError, RuntimeError) as exc:
         raise CommandRefusedError(str(exc)) from None

@@ -33,6 +33,34 @@ def thread_ids() -> list[int]:
         return [0]
 
 
+def _timer_slack() -> str:
+    """The process's timer slack to 1 ns (the loop's sleeps end on time); what was done."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.prctl(_PR_SET_TIMERSLACK, 1, 0, 0, 0) != 0:
+            raise OSError(ctypes.get_errno(), "prctl")
+        return "timer slack 1 ns"
+    except (OSError, AttributeError) as exc:
+        return f"timer slack unchanged ({exc})"
+
+
+def _fifo(rt_priority: int, normal_threads: Collection[int], main_above: bool) -> str:
+    """Every thread but ``normal_threads`` to SCHED_FIFO ``rt_priority`` (the calling one a step
+    above with ``main_above``); what was done, or why not."""
+    try:
+        main, above = threading.get_native_id(), main_above and rt_priority < 99
+        for tid in thread_ids():
+            if tid not in normal_threads:
+                priority = rt_priority + 1 if above and tid == main else rt_priority
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+        return (f"SCHED_FIFO priority {rt_priority}"
+                + (f" ({len(normal_threads)} server threads left normal)" if normal_threads else "")
+                + (f"; the main thread at {rt_priority + 1}, above its DDS threads" if above else ""))
+    except (OSError, AttributeError) as exc:
+        return (f"SCHED_FIFO {rt_priority} not allowed here ({exc}): normal scheduling "
+                "(needs CAP_SYS_NICE or an rtprio limit)")
+
+
 def apply_process_settings(rt_priority: int, cpu: int, normal_threads: Collection[int] = (),
                            main_above: bool = False) -> list[str]:
     """SCHED_FIFO at ``rt_priority`` (1-99; 0 leaves the scheduler alone), pinned to
@@ -60,27 +88,7 @@ def apply_process_settings(rt_priority: int, cpu: int, normal_threads: Collectio
     list of str
         What was set, and what the system refused, a line each (for the log).
     """
-    notes: list[str] = []
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        if libc.prctl(_PR_SET_TIMERSLACK, 1, 0, 0, 0) != 0:
-            raise OSError(ctypes.get_errno(), "prctl")
-        notes.append("timer slack 1 ns")
-    except (OSError, AttributeError) as exc:
-        notes.append(f"timer slack unchanged ({exc})")
-    if rt_priority > 0:
-        try:
-            main, above = threading.get_native_id(), main_above and rt_priority < 99
-            for tid in thread_ids():
-                if tid not in normal_threads:
-                    priority = rt_priority + 1 if above and tid == main else rt_priority
-                    os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
-            notes.append(f"SCHED_FIFO priority {rt_priority}" + (f" ({len(normal_threads)} server threads left "
-                                                                 "normal)" if normal_threads else "")
-                         + (f"; the main thread at {rt_priority + 1}, above its DDS threads" if above else ""))
-        except (OSError, AttributeError) as exc:
-            notes.append(f"SCHED_FIFO {rt_priority} not allowed here ({exc}): normal scheduling "
-                         "(needs CAP_SYS_NICE or an rtprio limit)")
+    notes = [_timer_slack(), *([_fifo(rt_priority, normal_threads, main_above)] if rt_priority > 0 else [])]
     if cpu >= 0:
         try:
             for tid in thread_ids():

@@ -216,19 +216,63 @@ def _ros_args_problem(argv: list[str], known: Callable[[], dict[str, type]] | No
     return override_problem(argv, types)
 
 
+def _help_if_asked(argv: list[str], help_text: Callable[[], str] | None) -> None:
+    """``--help`` (or ``-h``) before ``--ros-args``: the help printed, exit 0, nothing touched."""
+    own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    if help_text is not None and ("--help" in own or "-h" in own):
+        print(help_text())
+        sys.exit(0)
+
+
+def _init_rclpy(prog: str, argv: list[str], parameter_types: Callable[[], dict[str, type]] | None,
+                node_name: str) -> None:
+    """rclpy initialised with ``argv``, once its ``--params-file`` and ``-p`` are checked; a
+    problem is one line and exit status 2."""
+    problem = _ros_args_problem(argv, parameter_types, node_name)
+    if problem is None:
+        try:
+            rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+        except RCLError as exc:
+            problem = f"the ROS arguments could not be read: {str(exc).splitlines()[0]}"
+    if problem is not None:
+        print(f"{prog}: error: {problem}", file=sys.stderr)
+        sys.exit(2)
+
+
+def _clean_up(node: Node | None, executor: Executor | None, stop: StopRequest,
+              on_exit: Callable[[Node, StopRequest], int] | None, status: int) -> int:
+    """The node's last work (``on_exit``), then the node, the executor and rclpy shut down, in a
+    bounded time; returns the exit status."""
+    stop.urgent = False  # from here a first signal only asks; the cleanup below is bounded
+    if stop.watchdog is not None:  # ... even when a C call keeps the GIL from the watchdog
+        stop.watchdog.backstop(stop.watchdog.stop_grace + StopWatchdog.CLEANUP_GRACE + StopWatchdog.GIL_BACKSTOP)
+    try:
+        if node is not None and on_exit is not None:
+            status = on_exit(node, stop) or status
+        if stop.watchdog is not None:
+            stop.watchdog.exit_work_done(status)
+        if node is not None:
+            if executor is not None:
+                executor.remove_node(node)
+            node.destroy_node()
+        if executor is not None:
+            executor.shutdown()
+    except KeyboardInterrupt:  # a second signal during the cleanup: leave now
+        pass
+    rclpy.try_shutdown()
+    return status
+
+
 def run_node(make: Callable[[], Node], prog: str, args: list[str] | None = None, *,
              done: Callable[[Node], bool] | None = None, on_exit: Callable[[Node, StopRequest], int] | None = None,
              config_errors: tuple[type[Exception], ...] = (ValueError,), loop: Loop | None = None,
              help_text: Callable[[], str] | None = None,
              parameter_types: Callable[[], dict[str, type]] | None = None, node_name: str = "",
              stop_grace: float = 10.0) -> None:
-    """Create the node, spin it until a stop request, shutdown or ``done(node)`` (or run
-    ``loop(executor, node, stop)`` instead), clean up, exit with ``on_exit(node, stop)``
-    (or 2 for a bad parameter). ``--help`` (before ``--ros-args``) prints ``help_text()``
-    and exits 0, touching nothing. ``parameter_types()`` (name -> type) checks every
-    ``--params-file`` section for ``node_name`` (and the wildcards) and every ``-p`` before
-    rcl reads them. A stop still running ``stop_grace`` s after its signal is ended
-    (``StopWatchdog``).
+    """Create the node, spin it until a stop request, shutdown or ``done(node)`` (or run ``loop``),
+    clean up, exit with ``on_exit(node, stop)`` (2 for a bad parameter). ``--help`` prints
+    ``help_text()`` and exits 0, touching nothing; a stop still running ``stop_grace`` s after its
+    signal is ended (``StopWatchdog``).
 
     Parameters
     ----------
@@ -257,23 +301,10 @@ def run_node(make: Callable[[], Node], prog: str, args: list[str] | None = None,
     """
     stop = StopRequest().install(prog, stop_grace)
     argv = list(sys.argv if args is None else args)
-    own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
-    if help_text is not None and ("--help" in own or "-h" in own):
-        print(help_text())
-        sys.exit(0)
-    status = 0
-    node = None
-    executor = None
+    _help_if_asked(argv, help_text)
+    status, node, executor = 0, None, None
     try:
-        problem = _ros_args_problem(argv, parameter_types, node_name)
-        if problem is None:
-            try:
-                rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-            except RCLError as exc:
-                problem = f"the ROS arguments could not be read: {str(exc).splitlines()[0]}"
-        if problem is not None:
-            print(f"{prog}: error: {problem}", file=sys.stderr)
-            sys.exit(2)
+        _init_rclpy(prog, argv, parameter_types, node_name)
         executor = EventsExecutor()
         node = make()
         executor.add_node(node)
@@ -289,22 +320,6 @@ def run_node(make: Callable[[], Node], prog: str, args: list[str] | None = None,
         print(f"{prog}: error: {exc}", file=sys.stderr)
         status = 2
     finally:
-        stop.urgent = False  # from here a first signal only asks; the cleanup below is bounded
-        if stop.watchdog is not None:  # ... even when a C call keeps the GIL from the watchdog
-            stop.watchdog.backstop(stop.watchdog.stop_grace + StopWatchdog.CLEANUP_GRACE + StopWatchdog.GIL_BACKSTOP)
-        try:
-            if node is not None and on_exit is not None:
-                status = on_exit(node, stop) or status
-            if stop.watchdog is not None:
-                stop.watchdog.exit_work_done(status)
-            if node is not None:
-                if executor is not None:
-                    executor.remove_node(node)
-                node.destroy_node()
-            if executor is not None:
-                executor.shutdown()
-        except KeyboardInterrupt:  # a second signal during the cleanup: leave now
-            pass
-        rclpy.try_shutdown()
+        status = _clean_up(node, executor, stop, on_exit, status)
     faulthandler.cancel_dump_traceback_later()
     sys.exit(status)

@@ -138,6 +138,30 @@ class CeilingResult:
     objective: float  # worst mean square relative to the target's (smoothed); < 1: target inside
 
 
+def _objective(model: CeilingModel, target: Array, scale: Array, last: list[float]
+               ) -> Callable[[Array], tuple[float, Array]]:
+    """The p-norm of the mean squares over ``target`` and its adjoint gradient, of the scaled
+    coefficients (the last value kept in ``last[0]``)."""
+    n_steps, nd = model.steps, model.b.shape[1]
+    states, outputs = np.zeros((n_steps, model.a.shape[0])), np.zeros((n_steps, 4))
+    out_grad, grad = np.zeros((n_steps, 4)), np.zeros((n_steps, nd))
+
+    def objective(scaled: Array) -> tuple[float, Array]:
+        coeff = (scaled * scale).reshape(n_steps, nd)
+        _forward(model.a, model.b, model.g, model.c, model.d, model.rel, model.road_velocity, coeff, states,
+                 outputs)
+        ratio = np.mean(outputs ** 2, axis=0) / target
+        total = float(np.sum(ratio ** P_NORM))
+        value = total ** (1.0 / P_NORM)
+        # d value / d ratio_i = value^(1-p) ratio_i^(p-1); d ratio_i / d y_ik = 2 y_ik / (N target_i)
+        weight = value ** (1.0 - P_NORM) * ratio ** (P_NORM - 1.0) * 2.0 / (n_steps * target)
+        out_grad[:] = outputs * weight[None, :]
+        _backward(model.a, model.b, model.c, model.d, model.rel, coeff, states, out_grad, grad)
+        last[0] = value
+        return value, grad.ravel() * scale
+    return objective
+
+
 def optimise_ceiling(model: CeilingModel, start: Array, c_min: Array, c_max: Array, target_ms: Array, *,
                      iterations: int = 300, progress: Callable[[int, float], None] | None = None) -> CeilingResult:
     """The best coefficient trajectory on the model's road for a target of mean squares.
@@ -167,30 +191,11 @@ def optimise_ceiling(model: CeilingModel, start: Array, c_min: Array, c_max: Arr
     n_steps, nd = model.steps, model.b.shape[1]
     lo, hi = np.broadcast_to(c_min, (n_steps, nd)), np.broadcast_to(c_max, (n_steps, nd))
     x0 = np.clip(np.asarray(start, float), lo, hi)
-    m = model.a.shape[0]
-    states, outputs = np.zeros((n_steps, m)), np.zeros((n_steps, 4))
-    out_grad, grad = np.zeros((n_steps, 4)), np.zeros((n_steps, nd))
-    target = np.asarray(target_ms, float)
-
     # the optimiser's variables: coefficients over c_max, of order 1 (L-BFGS-B's tolerances
     # are absolute; in N s/m a gradient of 1e-5 per variable would already stop it)
     scale = np.broadcast_to(np.asarray(c_max, float), (n_steps, nd)).ravel()
-
-    def objective(scaled: Array) -> tuple[float, Array]:
-        coeff = (scaled * scale).reshape(n_steps, nd)
-        _forward(model.a, model.b, model.g, model.c, model.d, model.rel, model.road_velocity, coeff, states,
-                 outputs)
-        ratio = np.mean(outputs ** 2, axis=0) / target
-        total = float(np.sum(ratio ** P_NORM))
-        value = total ** (1.0 / P_NORM)
-        # d value / d ratio_i = value^(1-p) ratio_i^(p-1); d ratio_i / d y_ik = 2 y_ik / (N target_i)
-        weight = value ** (1.0 - P_NORM) * ratio ** (P_NORM - 1.0) * 2.0 / (n_steps * target)
-        out_grad[:] = outputs * weight[None, :]
-        _backward(model.a, model.b, model.c, model.d, model.rel, coeff, states, out_grad, grad)
-        last[0] = value
-        return value, grad.ravel() * scale
-
     count, last = [0], [np.nan]
+    objective = _objective(model, np.asarray(target_ms, float), scale, last)
 
     def callback(xk: Array) -> None:  # after an iteration, whose last evaluation was at xk
         count[0] += 1

@@ -152,6 +152,16 @@ def _best_index(f: Array, v: Array) -> int:
     return int(np.argmin(v))
 
 
+def _keep_better(objective: BatchObjective, proposal: Array, rows: NDArray[np.intp], nests: Array, f: Array,
+                 v: Array) -> int:
+    """The proposals for nests ``rows`` evaluated; each better one replaces its nest (in place).
+    Returns the evaluations made."""
+    f_new, v_new = objective(proposal)
+    take = better(f_new, v_new, f[rows], v[rows])
+    nests[rows[take]], f[rows[take]], v[rows[take]] = proposal[take], f_new[take], v_new[take]
+    return len(rows)
+
+
 def cuckoo_search(objective: BatchObjective, lower: Array, upper: Array,
                   settings: CuckooSettings = CuckooSettings(),
                   progress: Callable[[Generation], None] | None = None) -> CuckooResult:
@@ -201,21 +211,14 @@ def cuckoo_search(objective: BatchObjective, lower: Array, upper: Array,
         scale = span if settings.step_scale == "span" else nests - result.best_x
         alpha = float(settings.alpha)  # type: ignore[arg-type]
         proposal = np.clip(nests + alpha * levy_steps(rng, (n, d), settings.beta) * scale, lo, hi)
-        f_new, v_new = objective(proposal)
-        evaluations += n
-        take = better(f_new, v_new, f, v)
-        nests[take], f[take], v[take] = proposal[take], f_new[take], v_new[take]
+        evaluations += _keep_better(objective, proposal, np.arange(n), nests, f, v)
         # 2. discovery of a fraction p_a of the eggs (eq. 25)
         mask = rng.random((n, d)) < settings.pa
         step = rng.random((n, 1)) * (nests[rng.permutation(n)] - nests[rng.permutation(n)])
         changed = mask.any(axis=1)
         if changed.any():
             proposal = np.clip(nests[changed] + (step * mask)[changed], lo, hi)
-            f_new, v_new = objective(proposal)
-            evaluations += int(changed.sum())
-            rows = np.flatnonzero(changed)
-            take = better(f_new, v_new, f[rows], v[rows])
-            nests[rows[take]], f[rows[take]], v[rows[take]] = proposal[take], f_new[take], v_new[take]
+            evaluations += _keep_better(objective, proposal, np.flatnonzero(changed), nests, f, v)
         record(it)
     result.evaluations = evaluations
     return result

@@ -189,14 +189,17 @@ def tune_hybrid(problem: TuningProblem, *, population: int = 60, generations: in
 
     result = minimize(_Eq36(), NSGA2(pop_size=population), ("n_gen", generations), seed=seed,
                       callback=_Progress(), verbose=False)
-    pop = result.pop
-    x = np.asarray(pop.get("X"))
+    return _feasible_front(problem, np.asarray(result.pop.get("X")), objectives, np.concatenate(evaluated))
+
+
+def _feasible_front(problem: TuningProblem, x: Array, objectives: int, evaluated: Array) -> ParetoFront:
+    """The feasible non-dominated set of the final population ``x``, by rms SMA."""
     rms = problem.hybrid(x)
     feasible = np.all(problem.constraints(rms) <= 0, axis=1)
     candidates = np.flatnonzero(feasible)
     front = candidates[_nondominated(rms[candidates][:, :objectives])]
     order = front[np.argsort(rms[front, 0])]
-    return ParetoFront(x[order], rms[order], feasible[order], np.concatenate(evaluated))
+    return ParetoFront(x[order], rms[order], feasible[order], evaluated)
 
 
 def lqr_front(problem: TuningProblem, rho_td: Array, base: LqrWeights | None = None) -> ParetoFront:
