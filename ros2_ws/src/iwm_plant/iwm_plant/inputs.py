@@ -11,6 +11,7 @@ from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path as PathMsg
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
@@ -22,7 +23,7 @@ from iwm_core.loop.policy import CommandRefusedError, StepPolicy
 from iwm_core.loop.road_buffer import RoadChunkError
 from iwm_core.loop.timing import StepTiming
 from iwm_msgs_py.cdr import frame_id_of
-from iwm_msgs_py.graph import NEXT_STEP_SUFFIX, TOPIC_COMMAND, TOPIC_ROAD
+from iwm_msgs_py.graph import NEXT_STEP_SUFFIX, TOPIC_COMMAND, TOPIC_CONFIG, TOPIC_ROAD
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
     POLLED_CONTROL_QOS,
@@ -33,6 +34,7 @@ from iwm_msgs_py.interfaces import (
     road_wire,
 )
 from iwm_msgs_py.wire import DecodedPath, JointStateWire, PathWire
+from iwm_runtime.configuration import configurations_of
 from iwm_runtime.rclpy_private import TakenSubscription
 from iwm_runtime.throttled import ThrottledWarning
 
@@ -210,7 +212,8 @@ class PlantInputs:
     the damper commands into the step policy, the road chunks into its road buffer. Real time
     takes the commands at each deadline (``take_commands``), so the loop wakes once a step, at
     the deadline, not also when the answer arrives; lockstep steps on the answer, so its
-    commands are the executor's callbacks.
+    commands are the executor's callbacks. The peers' latched configurations (``iwm/config``)
+    are taken too, for the start's checks.
 
     Parameters
     ----------
@@ -246,6 +249,9 @@ class PlantInputs:
             self.command_sub = node.create_subscription(JointState, TOPIC_COMMAND,
                                                         self._on_command_now, CONTROL_QOS, raw=True)
         self.road_sub = node.create_subscription(PathMsg, TOPIC_ROAD, self.on_road, ROAD_QOS, raw=True)
+        self.peer_configs: dict[str, dict[str, str]] = {}  # the peers' latched configurations, by node
+        node.create_subscription(DiagnosticArray, TOPIC_CONFIG, lambda msg: self.peer_configs.update(
+            configurations_of(msg)), ROAD_QOS)
         self.controller = Peer("controller", qualified_name(node, cfg.controller_node), self.command_sub.topic_name,
                                listens=state_topic)
         self.road_peer = Peer("road node", qualified_name(node, cfg.road_node), self.road_sub.topic_name)

@@ -24,7 +24,6 @@ import time
 from dataclasses import replace
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
 
@@ -38,12 +37,8 @@ from iwm_core.sim.car_plant import CarPlant
 from iwm_core.sim.scenario import FULL_CAR
 from iwm_msgs_py.graph import (
     OUTPUT_NAMES,
-    TOPIC_CONFIG,
 )
-from iwm_msgs_py.interfaces import (
-    ROAD_QOS,
-)
-from iwm_runtime.configuration import ConfigurationPublisher, configurations_of
+from iwm_runtime.configuration import ConfigurationPublisher
 from iwm_runtime.params import accept_integers, change_checker
 
 from .inputs import PlantInputs
@@ -51,7 +46,7 @@ from .kernel_load import KernelLoad
 from .outbox import PlantOutbox
 from .plant_params import PARAMETERS, declare_parameters, make_plant, policy_config
 from .plant_report import PlantCounts, car_done_table, done_table
-from .reporting import PlantReporter
+from .reporting import PlantReporter, ReportedRun
 
 __all__ = ["PlantNode"]
 
@@ -89,12 +84,15 @@ class PlantNode(Node):
         self.add_on_set_parameters_callback(change_checker(lambda: PARAMETERS))
         self.add_post_set_parameters_callback(self._apply_change)
         self._init_run_state()
-        self._init_outputs()
-        self.reports = PlantReporter(self)
+        # the streams the plant sends, their counts the report's
+        self.outbox = PlantOutbox(self, self.model.bodies, self.model.damper_names, self.output_names(), self.wheels,
+                                  self.dt_ns, self.cfg.record_every, self.cfg.clock_every)
+        self.counts.published = self.outbox.published
         self._init_inputs()
-        self.peer_configs: dict[str, dict[str, str]] = {}
-        self.create_subscription(DiagnosticArray, TOPIC_CONFIG,
-                                 lambda msg: self.peer_configs.update(configurations_of(msg)), ROAD_QOS)
+        self.reports = PlantReporter(self, ReportedRun(
+            self.cfg, self.counts, self.timing, self.inputs, self.outbox, self.kernel, self.plant,
+            lambda: (self.clock_started, self.finished, self.failed or "", self.lost or ""), self._lose_recording))
+        self.peer_configs = self.inputs.peer_configs
         self.configuration = ConfigurationPublisher(self, lambda: {"model.name": self.model.name,
                                                                    "road.wheels": ", ".join(self.wheels) or "1",
                                                                    **design})
@@ -113,12 +111,6 @@ class PlantNode(Node):
         self.lost: str | None = None  # an input (road, controller, recording) lost: exit status 4
         self.reoffers_this_step = 0
         self.progress_ns = 0  # steady-clock time of the last step taken
-
-    def _init_outputs(self) -> None:
-        """The streams the plant sends (``PlantOutbox``), their counts the report's."""
-        self.outbox = PlantOutbox(self, self.model.bodies, self.model.damper_names, self.output_names(), self.wheels,
-                                  self.dt_ns, self.cfg.record_every, self.cfg.clock_every)
-        self.counts.published = self.outbox.published
 
     def _init_inputs(self) -> None:
         """Commands and road (``PlantInputs``); the answer to a state gives its latency and, in
@@ -281,6 +273,9 @@ class PlantNode(Node):
         self.reoffers_this_step += 1
 
     # -- faults -------------------------------------------------------------------------
+    def _lose_recording(self, why: str) -> None:
+        self.lost = why  # the run goes on; its exit status will be 4
+
     def lose(self, why: str) -> None:
         """An input is gone for good: stop, say why, exit with status 4.
 

@@ -6,22 +6,52 @@ CPU accounting and the summary printed when it ends. The figures are the node's
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
 
 from iwm_core.loop.timer_probe import ProbeCounts
-from iwm_core.loop.timing import TimingReport
+from iwm_core.loop.timing import StepTiming, TimingReport
 from iwm_msgs_py.graph import FLOOD_PER_S, TOPIC_DIAGNOSTICS
 from iwm_msgs_py.interfaces import DIAGNOSTICS_QOS
 from iwm_msgs_py.wire import encode_diagnostic_array
 
-from .plant_report import DiagnosticEntry, report_entries, summary
+from .plant_report import DiagnosticEntry, PlantCounts, report_entries, summary
 
 if TYPE_CHECKING:
-    from .plant_node import PlantNode
+    from iwm_core.physics.plant import Plant
+    from iwm_core.sim.car_plant import CarPlant
 
-__all__ = ["PlantReporter"]
+    from .inputs import PlantInputs
+    from .kernel_load import KernelLoad
+    from .outbox import PlantOutbox
+    from .plant_params import PlantNodeConfig
+
+__all__ = ["PlantReporter", "ReportedRun"]
+
+
+@dataclass(frozen=True)
+class ReportedRun:
+    """What a plant's reports read: its settings (``diagnostics_period``, ``wait_subscribers``,
+    ``mode``, ``timer_probe``: none of them run-time), counts, timing, inputs, streams, kernel
+    load and plant, and its run's state now.
+
+    ``status()`` is (clock started, finished, why the physics failed, which input was lost:
+    empty strings when none); ``lose_recording(why)`` marks the recording lost (exit status 4).
+    """
+
+    cfg: PlantNodeConfig
+    counts: PlantCounts
+    timing: StepTiming
+    inputs: PlantInputs
+    outbox: PlantOutbox
+    kernel: KernelLoad
+    plant: Plant | CarPlant
+    status: Callable[[], tuple[bool, bool, str, str]]
+    lose_recording: Callable[[str], None]
 
 
 
@@ -29,9 +59,10 @@ class PlantReporter:
     """Reports of one plant node, every ``diagnostics_period`` of wall time once the clock
     started: ``due`` says when, ``work`` makes the report in three pieces of about 0.1 ms."""
 
-    def __init__(self, node: PlantNode) -> None:
-        self.node = node
+    def __init__(self, node: Node, run: ReportedRun) -> None:
+        self.node, self.run = node, run
         self.pub = node.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, DIAGNOSTICS_QOS)
+        self._dt_ns = int(round(run.cfg.dt * 1e9))
         self._next_ns = 0
         self._cpu_start = (0.0, 0)
         self._flood_mark: tuple[int, dict[str, int]] = (0, {})
@@ -47,7 +78,7 @@ class PlantReporter:
             The steady clock now (ns).
         """
         self._cpu_start = (time.process_time(), now_ns)
-        self._next_ns = now_ns + int(self.node.cfg.diagnostics_period * 1e9)
+        self._next_ns = now_ns + int(self.run.cfg.diagnostics_period * 1e9)
         self._flood_mark = (now_ns, {})
 
     def due(self, now_ns: int) -> bool:
@@ -63,7 +94,7 @@ class PlantReporter:
         bool
             It is.
         """
-        return self.node.clock_started and now_ns >= self._next_ns
+        return self.run.status()[0] and now_ns >= self._next_ns
 
     def work(self, now_ns: int) -> bool:
         """One piece of a due report: the last window's figures (and the input survey), the
@@ -80,12 +111,12 @@ class PlantReporter:
             The report is out.
         """
         if self._pending_window is None:
-            self._next_ns = now_ns + int(self.node.cfg.diagnostics_period * 1e9)
-            self._pending_window = self.node.timing.report(now_ns)
+            self._next_ns = now_ns + int(self.run.cfg.diagnostics_period * 1e9)
+            self._pending_window = self.run.timing.report(now_ns)
             self.check_inputs(now_ns)
             return False
         if self._pending_entries is None:
-            self._pending_entries = self._entries(self._pending_window, self.node.timing.total())
+            self._pending_entries = self._entries(self._pending_window, self.run.timing.total())
             return False
         self._publish(self._pending_entries)
         self._pending_window = self._pending_entries = None
@@ -93,7 +124,7 @@ class PlantReporter:
 
     def final(self) -> None:
         """The whole run's report, once more, when the run ends."""
-        total = self.node.timing.close()
+        total = self.run.timing.close()
         self._publish(self._entries(total, total, final=True))
 
     def check_inputs(self, now_ns: int) -> None:
@@ -105,26 +136,27 @@ class PlantReporter:
         now_ns : int
             The steady clock now (ns).
         """
-        node, counts = self.node, self.node.counts
-        for peer in (node.controller, node.road_peer):
-            for line in peer.survey(node):
-                node.get_logger().warning(line)
-        counts.foreign = tuple(sorted(node.controller.others))
-        counts.conflicts = tuple(p.name for p in (node.controller, node.road_peer) if p.conflict)
+        run, counts = self.run, self.run.counts
+        peers = (run.inputs.controller, run.inputs.road_peer)
+        for peer in peers:
+            for line in peer.survey(self.node):
+                self.node.get_logger().warning(line)
+        counts.foreign = tuple(sorted(run.inputs.controller.others))
+        counts.conflicts = tuple(p.name for p in peers if p.conflict)
         since, before = self._flood_mark
         seconds = max((now_ns - since) * 1e-9, 1e-3)
         floods = [f"{(n - before.get(s, 0)) / seconds:.0f} refused commands/s from {s or '(unnamed)'}"
                   for s, n in counts.refused_by_source.items() if (n - before.get(s, 0)) / seconds > FLOOD_PER_S]
         counts.flood = "flood: " + ", ".join(floods) if floods else ""
         if floods:
-            node.inputs.warn_command(f"{counts.flood} on {node.inputs.command_sub.topic_name}")
+            run.inputs.warn_command(f"{counts.flood} on {run.inputs.command_sub.topic_name}")
         self._flood_mark = (now_ns, dict(counts.refused_by_source))
-        if self.recorder_gone(f"at t = {node.plant.time:.3f} s"):
-            node.get_logger().error(f"{node.lost}; the run goes on, its exit status will be 4")
+        if self.recorder_gone(f"at t = {run.plant.time:.3f} s"):
+            self.node.get_logger().error(f"{run.status()[3]}; the run goes on, its exit status will be 4")
 
     def recorder_gone(self, when: str) -> bool:
-        """Fewer outputs subscribers than ``wait_subscribers``: the recording is lost (``node.lost``
-        set, exit status 4). True when this call found it.
+        """Fewer outputs subscribers than ``wait_subscribers``: the recording is lost (``lose_recording``,
+        exit status 4). True when this call found it.
 
         Parameters
         ----------
@@ -136,12 +168,12 @@ class PlantReporter:
         bool
             The recording was found lost now.
         """
-        node = self.node
-        need, have = node.cfg.wait_subscribers, node.outbox.outputs_pub.get_subscription_count()
-        if not need or have >= need or node.lost:
+        run = self.run
+        need, have = run.cfg.wait_subscribers, run.outbox.outputs_pub.get_subscription_count()
+        if not need or have >= need or run.status()[3]:
             return False
-        topic = node.outbox.outputs_pub.topic_name
-        node.lost = f"recording lost {when}: {have} of {need} subscriber(s) of {topic} left"
+        topic = run.outbox.outputs_pub.topic_name
+        run.lose_recording(f"recording lost {when}: {have} of {need} subscriber(s) of {topic} left")
         return True
 
     def cpu_percent(self) -> float:
@@ -151,20 +183,20 @@ class PlantReporter:
         return 100.0 * (time.process_time() - cpu) / wall if wall > 0 else float("nan")
 
     def summary(self) -> str:
-        node = self.node
-        return summary(node.timing.close(), f"{node.get_name()} ({node.cfg.mode}) timing", self.cpu_percent(),
-                       node.counts, self._probe_counts(), node.cfg.timer_probe)
+        run = self.run
+        return summary(run.timing.close(), f"{self.node.get_name()} ({run.cfg.mode}) timing", self.cpu_percent(),
+                       run.counts, self._probe_counts(), run.cfg.timer_probe)
 
     def _entries(self, window: TimingReport, total: TimingReport, final: bool = False) -> list[DiagnosticEntry]:
-        node = self.node
-        return report_entries(node.get_fully_qualified_name(), window, total, node.counts, self.cpu_percent(),
-                              node.finished, node.failed or node.lost or "", final, self._probe_counts())
+        _, finished, failed, lost = self.run.status()
+        return report_entries(self.node.get_fully_qualified_name(), window, total, self.run.counts,
+                              self.cpu_percent(), finished, failed or lost, final, self._probe_counts())
 
     def _probe_counts(self) -> ProbeCounts | None:
         """The machine's timer floor measured so far (None without a probe)."""
-        probe = self.node.kernel.probe
+        probe = self.run.kernel.probe
         return probe.counts if probe is not None else None
 
     def _publish(self, entries: list[DiagnosticEntry]) -> None:
         if self.node.context.ok():
-            self.pub.publish(encode_diagnostic_array(self.node.plant.steps * self.node.dt_ns, entries))
+            self.pub.publish(encode_diagnostic_array(self.run.plant.steps * self._dt_ns, entries))
