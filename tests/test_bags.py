@@ -223,10 +223,12 @@ def test_score_of_passive_and_hybrid_bags_equals_simulate(context: Context, hybr
     assert header.startswith("t_s,SMA_m_per_s2,TD_m,SD_m,MGD_m,c_suspension_Ns_per_m")
 
 
-def _rewrite_with_rosbags(bag: Path, other: Path, change: Any = None, rename: dict[str, str] | None = None) -> Path:
+def _rewrite_with_rosbags(bag: Path, other: Path, change: Any = None, rename: dict[str, str] | None = None,
+                          until_ns: int | None = None) -> Path:
     """The bag's messages again, through rosbags' own rosbag2 writer (no MCAP metadata
     records); ``change(topic, msg, msgtype)`` may replace a message (deserialised with rosbags'
-    Jazzy typestore) before it is written, ``rename`` gives topics other names."""
+    Jazzy typestore) before it is written, ``rename`` gives topics other names, ``until_ns``
+    keeps only what was logged before it (a file whose end never reached the disk)."""
     from rosbags.rosbag2 import Writer
     from rosbags.rosbag2.enums import StoragePlugin
     from rosbags.typesys import Stores, get_typestore
@@ -237,7 +239,7 @@ def _rewrite_with_rosbags(bag: Path, other: Path, change: Any = None, rename: di
         connections = {t: writer.add_connection((rename or {}).get(t, t), msgtype, typestore=typestore)
                        for t, (msgtype, _) in channels.items()}
         for item in iter_messages(bag):
-            if not isinstance(item, tuple):
+            if not isinstance(item, tuple) or (until_ns is not None and item[2].log_time >= until_ns):
                 continue
             data, msgtype = item[2].data, channels[item[0]][0]
             if change is not None:
@@ -423,6 +425,28 @@ def test_a_bag_without_the_plants_final_report_is_not_called_a_failed_run(hybrid
     assert score_cli.main([str(other)]) == 0
     out = capsys.readouterr().out
     assert "final report is not in the bag" in out and "did not finish" not in out
+
+
+def test_a_bag_cut_after_the_plants_last_step_counts_the_steps_missing_at_its_end(
+        hybrid_bag: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # a recorder killed just after the plant's last step: the file ends where its last flush did,
+    # without the run's last steps and the plant's final report (issue 34)
+    logged = sorted(item[2].log_time for item in iter_messages(hybrid_bag) if isinstance(item, tuple))
+    cut = _rewrite_with_rosbags(hybrid_bag, tmp_path / "cut", until_ns=logged[int(len(logged) * 0.8)])
+    run = read_bag(cut)
+    assert run.run_finished is None and run.t.size < read_bag(hybrid_bag).t.size
+    last_output = int(round(run.t[-1] / 0.001))
+    end = int(round(DURATION / 0.001)) - 1
+    assert run.missing["/iwm/outputs"].startswith(f"{end - last_output} steps at the end missing (after t = "
+                                                  f"{(last_output + 1) * 0.001:.3f} s of the run's {DURATION:g} s")
+    assert "steps at the end missing" in run.missing["/iwm/state"] and not run.complete
+    capsys.readouterr()
+    assert score_cli.main([str(cut), "--json"]) == 0
+    assert "steps at the end missing" in json.loads(capsys.readouterr().out)["bags"][0]["missing"]["/iwm/outputs"]
+    assert score_cli.main([str(cut), "--strict"]) == 4
+    assert "steps at the end missing" in capsys.readouterr().err
+    # the whole bag, and one whose final report was lost but every step kept, claim no tail
+    assert not any("at the end" in why for why in read_bag(hybrid_bag).missing.values())
 
 
 def test_recover_keeps_a_damaged_bag_up_to_the_damage(hybrid_bag: Path, tmp_path: Path) -> None:

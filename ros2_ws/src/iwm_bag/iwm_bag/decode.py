@@ -415,6 +415,21 @@ def _keep_bound_senders(run: BagRun, gathered: _Gathered, sent: Mapping[tuple[st
                                         if who == sender]
 
 
+def _tail_missing(run: BagRun, last_step: int, dt_ns: int) -> str | None:
+    """The steps missing at the end of a stream whose last recorded step is ``last_step``: a
+    run of a set ``duration`` whose final report is not in the bag (a recorder killed after
+    the plant's last step) and whose stream ends before the duration's last step."""
+    try:
+        duration = float(run.configuration("iwm_plant").get("duration", "0"))
+    except ValueError:
+        return None
+    end = int(round(duration * 1e9 / dt_ns)) - 1  # the run's last step: states and outputs 0 .. N - 1
+    if duration <= 0 or run.run_finished is not None or last_step >= end:
+        return None  # until stopped, or the plant's final report says how the run ended
+    return (f"{end - last_step} steps at the end missing (after t = {(last_step + 1) * dt_ns * 1e-9:.3f} s of the "
+            f"run's {duration:g} s; the plant's final report is not in the bag)")
+
+
 def _missing(run: BagRun, stamps: dict[str, NDArray[np.int64]],
              sent: Mapping[tuple[str, str | None], int]) -> dict[str, str]:
     """What the bag lacks, per topic: gaps in the plant's step grid (state, outputs: one per
@@ -433,6 +448,8 @@ def _missing(run: BagRun, stamps: dict[str, NDArray[np.int64]],
                 first = (int(steps[where[0] - 1]) + 1 if where[0] else 0) * dt_ns * 1e-9
                 found.setdefault(topic, []).append(f"{expected - steps.size} of {expected} steps missing "
                                                    f"(the first at t = {first:.3f} s)")
+            if (tail := _tail_missing(run, int(steps[-1]), dt_ns)) is not None:
+                found.setdefault(topic, []).append(tail)
     reports = [(k.removesuffix(WHOLE_RUN_REPORT).removesuffix(CONTROLLER_REPORT), v)
                for k, v in run.diagnostics.items() if k.startswith(f"{run.namespace}/")
                and (k.endswith(WHOLE_RUN_REPORT) or k.endswith(CONTROLLER_REPORT))]
