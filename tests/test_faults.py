@@ -4,8 +4,10 @@ since a recovered lockstep run must be the same run."""
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,11 +18,13 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
 
 from iwm_controller.controller_node import ControllerNode
 from iwm_msgs_py.cdr import stamp_ns
-from iwm_msgs_py.graph import TOPIC_COMMAND, TOPIC_ROAD, TOPIC_STATE
+from iwm_msgs_py.graph import TOPIC_APPLIED, TOPIC_COMMAND, TOPIC_OUTPUTS, TOPIC_ROAD, TOPIC_STATE
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
     ROAD_QOS,
@@ -310,3 +314,45 @@ def test_a_nan_state_is_refused_by_the_controller_with_a_count(graph: Graph) -> 
         graph.executor.spin_once(timeout_sec=0.01)
     assert controller.refused == 2 and controller.commands == 1 and len(answers) == 1
     assert controller.reader.refused_by_source == {"/probe": 1}
+
+
+def test_the_plant_ends_only_once_its_recorder_says_the_last_step_is_in_the_bag(graph: Graph, tmp_path: Path) -> None:
+    # DDS acknowledges what a reader received, not what reached the file: a recorder killed just
+    # after the plant's last step lost its last flush period while the plant exited 0 (issue 34)
+    from iwm_bag.recorder_node import RecorderNode
+    from iwm_plant.loop import confirm_recording
+
+    recorder = graph.add(RecorderNode(context=graph.context, parameter_overrides=[
+        Parameter("output", value=str(tmp_path / "bag"))]))
+    plant, _ = graph.plant("lockstep", Parameter("wait_subscribers", value=1)), graph.road()
+    graph.controller()
+    graph.spin(plant, until=lambda: plant.finished)
+    confirm_recording(graph.executor, plant)
+    assert plant.lost is None
+    for topic in plant.outbox.recorded_topics():
+        assert plant.inputs.written[topic] >= plant.counts.published[topic] > 0
+        assert recorder.counts[topic] == plant.counts.published[topic]  # type: ignore[attr-defined]
+
+
+def test_a_subscriber_that_never_says_what_it_wrote_is_a_recording_lost(graph: Graph) -> None:
+    from iwm_plant.loop import confirm_recording
+
+    listener = graph.add(Node("listener", context=graph.context))
+    got: list[object] = []
+    for topic in (TOPIC_OUTPUTS, TOPIC_APPLIED):  # every recorded stream, as a recorder takes them
+        listener.create_subscription(JointTrajectory, topic, got.append, STREAM_QOS)
+    listener.create_subscription(JointState, TOPIC_STATE, lambda _: None, STREAM_QOS)
+    listener.create_subscription(Clock, "clock", lambda _: None, STREAM_QOS)
+    plant, _ = graph.plant("lockstep", Parameter("wait_subscribers", value=1),
+                           Parameter("confirm_recording", value=0.3)), graph.road()
+    graph.controller()
+    graph.spin(plant, until=lambda: plant.finished)
+    assert plant.finished and plant.lost is None and got  # received, acknowledged, said nothing
+    start = time.monotonic()
+    confirm_recording(graph.executor, plant)
+    assert plant.lost is not None and plant.lost.startswith("recording not confirmed") and "0 of" in plant.lost
+    assert 0.3 <= time.monotonic() - start < 2.0
+    plant.lost = None  # ros2 bag record: confirm_recording 0, not waited for
+    plant.cfg = dataclasses.replace(plant.cfg, confirm_recording=0.0)
+    confirm_recording(graph.executor, plant)
+    assert plant.lost is None

@@ -31,6 +31,7 @@ class RecordingCheck:
         self.lost: dict[str, int] = {}  # steps missing in the grid of the 1 kHz streams, as they arrive
         self.first_gap: dict[str, float] = {}  # s of sim time: where each stream's first gap began
         self.reports: dict[str, dict[str, str]] = {}  # the last status per name, of this namespace's nodes
+        self.final_seen = False  # the plant's final report arrived: the run is over, its end to be confirmed
         self.dt_ns = 1_000_000  # the plant's step, from its configuration once it arrives
         self._next_stamp: dict[str, int] = {}  # per grid stream: the step the next message should begin at (ns)
         self._warn_gap = warn_gap
@@ -82,6 +83,8 @@ class RecordingCheck:
             Its entries.
         """
         self.reports[name] = dict(values)
+        if name.endswith(WHOLE_RUN_REPORT) and values.get("final") == "True":
+            self.final_seen = True
 
     def missing(self, final: bool = True) -> dict[str, str]:
         """Per topic, what did not reach the bag: gaps in the step grid as they came, and (``final``:

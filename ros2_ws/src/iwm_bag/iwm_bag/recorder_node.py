@@ -57,6 +57,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import Executor
+from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
 from rclpy.serialization import deserialize_message
@@ -153,6 +154,19 @@ def _in_namespace(name: str, namespace: str) -> bool:
     return name.rsplit("/", 1)[0] == namespace.rstrip("/")
 
 
+def _live_view(logger: RcutilsLogger, port: int, rate: float, namespace: str) -> LiveView | None:
+    """The Foxglove live view on ``port`` (0: none); a port taken is said, and recording goes on."""
+    if not port:
+        return None
+    try:
+        live = LiveView(port, rate=rate, name=f"iwm graph {namespace}")
+    except ConfigError as exc:
+        logger.error(f"{exc}; recording goes on")
+        return None
+    logger.info(f"live view for Foxglove on ws://localhost:{live.port} ({rate:g} Hz per stream)")
+    return live
+
+
 def _ours(relative: str, data: bytes, namespace: str, check: RecordingCheck) -> bool:
     """Of the global topics, only ``namespace``'s nodes' messages are kept; the reports of its
     nodes are remembered for the final check."""
@@ -191,6 +205,8 @@ class RecorderNode(Node):
         # -9 says nothing more); at most a line a second each: a flood of lines would slow it more
         self._error_gap: dict[str, ThrottledWarning] = {}
         self.check = RecordingCheck(self.counts, self._warn_gap)
+        self._written: dict[str, int] = {}  # batches known to be in the file, reported once the run is over
+        self._batched = tuple(self.resolve_topic_name(t) for t in BATCHED_TOPICS)
         self.foreign: dict[str, int] = {}  # of global topics: another namespace's, not recorded
         self.callback_seconds = 0.0  # time spent taking and writing messages (what the recorder costs)
         self.last_arrival = time.monotonic()
@@ -219,7 +235,8 @@ class RecorderNode(Node):
         self.add_on_set_parameters_callback(change_checker(lambda: PARAMETERS))
         self.add_post_set_parameters_callback(self._apply_change)
         self.configuration = ConfigurationPublisher(self, lambda: {"bag.folder": str(self.path.resolve())})
-        self.live = self._live_view(int(values["foxglove"]), float(values["foxglove_rate"]))
+        self.live = _live_view(self.get_logger(), int(values["foxglove"]), float(values["foxglove_rate"]),
+                               self.namespace)
         self.get_logger().info(f"recording {len(ALL_TOPICS)} topics to {bag_file(self.path)}")
 
     def _open_bag(self, output: str, given: RosParameter | None) -> tuple[Path, BagWriter]:
@@ -248,17 +265,6 @@ class RecorderNode(Node):
         if topic not in self._error_gap:
             self._error_gap[topic] = ThrottledWarning(self.get_logger(), level="error")
         self._error_gap[topic](line)
-
-    def _live_view(self, port: int, rate: float) -> LiveView | None:
-        if not port:
-            return None
-        try:
-            live = LiveView(port, rate=rate, name=f"iwm graph {self.namespace}")
-        except ConfigError as exc:  # the port taken: say so, record anyway
-            self.get_logger().error(f"{exc}; recording goes on")
-            return None
-        self.get_logger().info(f"live view for Foxglove on ws://localhost:{live.port} ({rate:g} Hz per stream)")
-        return live
 
     def _apply_change(self, params: list[RosParameter]) -> None:
         for param in params:
@@ -296,7 +302,15 @@ class RecorderNode(Node):
             self.callback_seconds += now - start
         if now > self._next_flush:
             self._flush()
+        # once the plant's final report is in: everything taken written to the file and said
+        # ("written TOPIC N"), so the plant knows its last step is recorded before it exits
+        if self.check.final_seen and self._batches_taken() != self._written and self.sink.written_through():
+            self._written = self._batches_taken()
+            self._report()
         return taken
+
+    def _batches_taken(self) -> dict[str, int]:
+        return {t: self.counts.get(t, 0) for t in self._batched}
 
     def destroy_node(self) -> None:
         """The readers first (no executor knows them), then the node."""
@@ -375,6 +389,7 @@ class RecorderNode(Node):
         disk = self.sink.writer.mcap_storage.file if self.write_error is None and not self._closed else None
         values = [*((f"received {t}", str(n)) for t, n in self.counts.items()),
                   *((f"steps missing {t}", str(n)) for t, n in self.check.lost.items() if n),
+                  *((f"written {t}", str(n)) for t, n in self._written.items()),
                   ("callbacks (s)", f"{self.callback_seconds:.3f}"), ("flushes (s)", f"{self.sink.flush_seconds:.3f}"),
                   ("disk writes (s)", f"{disk.disk_seconds:.3f}" if disk else ""),
                   ("longest disk write (s)", f"{disk.longest_write:.3f}" if disk else ""),
@@ -409,6 +424,9 @@ class RecorderNode(Node):
         if not self._closed:
             self._closed = True
             self.sink.close(self.check.record() if self.write_error is None else {})
+            if self.write_error is None:  # the bag whole: every message taken is in it
+                self._written = self._batches_taken()
+                self._report()
             if self.live is not None:  # after the bag is whole: its close drains the clients' queues
                 self.live.close()
                 if self.live.refused:

@@ -118,6 +118,27 @@ class BagSink:
                 self.failed(exc)
             self.flush_seconds += time.monotonic() - start
 
+    def written_through(self, timeout: float = 1.0) -> bool:
+        """Flush, then wait until the file's thread has written everything to the file: what was
+        written so far survives the process (a kill -9 as much as a stop).
+
+        Parameters
+        ----------
+        timeout : float, optional
+            Seconds of wall time to wait at most (s).
+
+        Returns
+        -------
+        bool
+            Everything is in the file (False after a failed write, or when the disk is slower).
+        """
+        self.flush()
+        file = self.writer.mcap_storage.file
+        end = time.monotonic() + timeout
+        while self.error is None and file.pending_bytes > 0 and time.monotonic() < end:
+            time.sleep(0.001)
+        return self.error is None and file.pending_bytes == 0
+
     def close(self, recording: Mapping[str, str]) -> None:
         """The bag finished with the ``recording`` record (or abandoned after a failed write).
 

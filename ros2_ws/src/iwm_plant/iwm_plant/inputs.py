@@ -23,9 +23,17 @@ from iwm_core.loop.policy import CommandRefusedError, StepPolicy
 from iwm_core.loop.road_buffer import RoadChunkError
 from iwm_core.loop.timing import StepTiming
 from iwm_msgs_py.cdr import frame_id_of
-from iwm_msgs_py.graph import NEXT_STEP_SUFFIX, TOPIC_COMMAND, TOPIC_CONFIG, TOPIC_ROAD
+from iwm_msgs_py.graph import (
+    NEXT_STEP_SUFFIX,
+    RECORDING_REPORT,
+    TOPIC_COMMAND,
+    TOPIC_CONFIG,
+    TOPIC_DIAGNOSTICS,
+    TOPIC_ROAD,
+)
 from iwm_msgs_py.interfaces import (
     CONTROL_QOS,
+    DIAGNOSTICS_QOS,
     POLLED_CONTROL_QOS,
     ROAD_QOS,
     command_from_msg,
@@ -213,7 +221,8 @@ class PlantInputs:
     takes the commands at each deadline (``take_commands``), so the loop wakes once a step, at
     the deadline, not also when the answer arrives; lockstep steps on the answer, so its
     commands are the executor's callbacks. The peers' latched configurations (``iwm/config``)
-    are taken too, for the start's checks.
+    are taken too, for the start's checks, and the recorders' reports of what is written to their
+    bag (``written``), for the end's.
 
     Parameters
     ----------
@@ -252,6 +261,9 @@ class PlantInputs:
         self.peer_configs: dict[str, dict[str, str]] = {}  # the peers' latched configurations, by node
         node.create_subscription(DiagnosticArray, TOPIC_CONFIG, lambda msg: self.peer_configs.update(
             configurations_of(msg)), ROAD_QOS)
+        self.written: dict[str, int] = {}  # per topic: messages a recorder of the namespace says are in its bag
+        self._namespace = node.get_namespace().rstrip("/")
+        node.create_subscription(DiagnosticArray, TOPIC_DIAGNOSTICS, self._on_report, DIAGNOSTICS_QOS)
         self.controller = Peer("controller", qualified_name(node, cfg.controller_node), self.command_sub.topic_name,
                                listens=state_topic)
         self.road_peer = Peer("road node", qualified_name(node, cfg.road_node), self.road_sub.topic_name)
@@ -283,6 +295,15 @@ class PlantInputs:
         except RoadChunkError as exc:
             self._counts.road_refused += 1
             self._warn_road(f"road chunk refused: {exc}")
+
+    def _on_report(self, msg: DiagnosticArray) -> None:
+        """A recorder's report of this namespace: what it says is written to its bag."""
+        for status in msg.status:
+            if status.name.endswith(RECORDING_REPORT) and status.hardware_id.rsplit("/", 1)[0] == self._namespace:
+                for kv in status.values:
+                    if kv.key.startswith("written ") and kv.value.isdigit():
+                        topic = kv.key.removeprefix("written ")
+                        self.written[topic] = max(self.written.get(topic, 0), int(kv.value))
 
     def _on_command_now(self, data: bytes) -> None:
         self.on_command(data, time.time_ns())

@@ -281,6 +281,35 @@ def _run(executor: Executor, node: Node, stop: StopRequest) -> None:
         # a recorder killed near the end: its reader dropped at the lease's end while the last
         # samples were being acknowledged, so nothing was left unacknowledged
         node.reports.recorder_gone("at the end of the run")
+    confirm_recording(executor, node)
+
+
+def confirm_recording(executor: Executor, node: PlantNode) -> None:
+    """A run that reached its end, recorded (``wait_subscribers``): wait ``confirm_recording`` s
+    for a recorder of the namespace to report every outputs and damper-record batch the plant
+    published written to its bag; the acknowledgements say only that the recorder received
+    them, and one killed after the last step (before its next flush) loses them. None in time:
+    the recording is lost (``node.lost``, exit status 4).
+
+    Parameters
+    ----------
+    executor : Executor
+        The executor the plant is in.
+    node : PlantNode
+        The plant, its run over.
+    """
+    cfg = node.cfg
+    if not (node.finished and cfg.wait_subscribers and cfg.confirm_recording > 0) or node.lost or node.failed:
+        return
+    needed = {t: node.counts.published[t] for t in node.outbox.recorded_topics()}
+    end = time.monotonic() + cfg.confirm_recording
+    while node.context.ok() and time.monotonic() < end:
+        if all(node.inputs.written.get(t, -1) >= n for t, n in needed.items()):
+            return
+        executor.spin_once(timeout_sec=0.01)
+    said = ", ".join(f"{node.inputs.written.get(t, 0)} of {n} on {t}" for t, n in needed.items())
+    node.lost = (f"recording not confirmed: no recorder of the namespace reported the run's last step written to its "
+                 f"bag within {cfg.confirm_recording:g} s of the end (written: {said})")
 
 
 def _exit(node: Node, stop: StopRequest) -> int:

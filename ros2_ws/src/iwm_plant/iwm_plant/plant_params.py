@@ -69,6 +69,11 @@ class PlantNodeConfig:
                                     "bare 1 kHz sleep loop, in 0.25 s bursts, so the report says how many stale "
                                     "steps the machine's own timer would have caused (about 11 us of CPU a "
                                     "wake-up; 0: none)", range=(0.0, 1.0))
+    confirm_recording: float = param(10.0, "with wait_subscribers: s of wall time the plant waits at the end of its "
+                                           "run for the recorder of its namespace to report the last step written "
+                                           "to its bag; none in time: the recording is lost, exit status 4 (0: not "
+                                           "waited for, e.g. under ros2 bag record, which reports nothing)",
+                                     range=(0.0, 3600.0))
     stall_timeout: float = param(10.0, "a run without progress (lockstep) or on the fail-safe (realtime) this long "
                                        "stops with status 4 (s of wall time)", range=(0.1, 3600.0), dynamic=True)
     road_timeout: float = param(0.5, "realtime: holding the last road height this long stops the run with status 4 "
