@@ -356,3 +356,28 @@ def test_a_subscriber_that_never_says_what_it_wrote_is_a_recording_lost(graph: G
     plant.cfg = dataclasses.replace(plant.cfg, confirm_recording=0.0)
     confirm_recording(graph.executor, plant)
     assert plant.lost is None
+
+
+def test_a_plant_whose_recorder_cannot_write_says_why_and_does_not_start(graph: Graph, tmp_path: Path,
+                                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    # a disk already full: the recorder says so and exits 3; the plant waited for it for ever,
+    # saying only that it waits (issue 34)
+    import errno
+
+    from iwm_bag.recorder_node import RecorderNode
+    from iwm_bag.write import BagWriter
+    from iwm_plant.loop import wait_until_ready
+
+    def full(*_: object, **__: object) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(BagWriter, "write", full)
+    recorder = graph.add(RecorderNode(context=graph.context, parameter_overrides=[
+        Parameter("output", value=str(tmp_path / "bag"))]))
+    plant, _ = graph.plant("lockstep", Parameter("wait_subscribers", value=1)), graph.road()
+    graph.controller()
+    end = time.monotonic() + 20.0
+    assert not wait_until_ready(graph.executor, plant, stop=lambda: time.monotonic() > end)
+    assert recorder.write_error is not None and "No space left on device" in recorder.write_error  # type: ignore[attr-defined]
+    assert plant.refused_to_start is not None and "No space left on device" in plant.refused_to_start
+    assert time.monotonic() < end  # said, not waited out

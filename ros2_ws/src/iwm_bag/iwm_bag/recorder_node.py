@@ -56,6 +56,7 @@ from pathlib import Path
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.executors import Executor
 from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
@@ -95,7 +96,7 @@ from iwm_runtime.params import (
 from iwm_runtime.process import apply_process_settings, collect_young
 from iwm_runtime.rclpy_private import TakenSubscription, overrides
 from iwm_runtime.spin import StopRequest, run_node, spin_events
-from iwm_runtime.throttled import ThrottledWarning
+from iwm_runtime.throttled import ThrottledByKey
 
 from .completeness import RecordingCheck
 from .live_view import LiveView
@@ -195,16 +196,15 @@ class RecorderNode(Node):
         self.flush_period = float(values["flush_period"])
         self.path, writer = self._open_bag(str(values["output"]), given)
         self.sink = BagSink(self.path, writer, lambda t: [i.qos_profile for i in self.get_publishers_info_by_topic(t)],
-                            lambda line: self.get_logger().error(f"{line}; recording stopped"))
+                            self._write_failed)
         # log time = arrival on the recorder's clock, as rosbag2 records it: wall time, or
         # the ROS clock (the plant's /clock) under use_sim_time
         self.log_clock = LogClock(bool(self.get_parameter("use_sim_time").value))
         self.namespace = self.get_namespace()
         self.counts: dict[str, int] = {}  # received and written, by the topic names actually subscribed
-        # one warning per stream, so each stream's first gap is said at once (a process killed with
-        # -9 says nothing more); at most a line a second each: a flood of lines would slow it more
-        self._error_gap: dict[str, ThrottledWarning] = {}
-        self.check = RecordingCheck(self.counts, self._warn_gap)
+        # each stream's first gap said at once (a process killed with -9 says nothing more), then
+        # at most a line a second each: a flood of lines would slow it more
+        self.check = RecordingCheck(self.counts, ThrottledByKey(self.get_logger(), level="error"))
         self._written: dict[str, int] = {}  # batches known to be in the file, reported once the run is over
         self._batched = tuple(self.resolve_topic_name(t) for t in BATCHED_TOPICS)
         self.foreign: dict[str, int] = {}  # of global topics: another namespace's, not recorded
@@ -261,11 +261,6 @@ class RecorderNode(Node):
                                             for topic in ALL_TOPICS})
         return path, writer
 
-    def _warn_gap(self, topic: str, line: str) -> None:
-        if topic not in self._error_gap:
-            self._error_gap[topic] = ThrottledWarning(self.get_logger(), level="error")
-        self._error_gap[topic](line)
-
     def _apply_change(self, params: list[RosParameter]) -> None:
         for param in params:
             if param.name == "flush_period":
@@ -308,6 +303,11 @@ class RecorderNode(Node):
             self._written = self._batches_taken()
             self._report()
         return taken
+
+    def _write_failed(self, line: str) -> None:
+        """Said once, and on /diagnostics at once: the plant names why it has no recorder."""
+        self.get_logger().error(f"{line}; recording stopped")
+        self._report()
 
     def _batches_taken(self) -> dict[str, int]:
         return {t: self.counts.get(t, 0) for t in self._batched}
@@ -454,6 +454,7 @@ def _close(node: Node, _stop: StopRequest) -> int:
     node.close()
     if node.write_error is not None:
         print(f"recorder: error: {node.write_error}", file=sys.stderr, flush=True)
+        node.diagnostics_pub.wait_for_all_acked(Duration(seconds=1.0))  # the report of why reaches the plant
         return 3
     missing = node.check.missing()
     received = sum(node.counts.values())

@@ -262,6 +262,7 @@ class PlantInputs:
         node.create_subscription(DiagnosticArray, TOPIC_CONFIG, lambda msg: self.peer_configs.update(
             configurations_of(msg)), ROAD_QOS)
         self.written: dict[str, int] = {}  # per topic: messages a recorder of the namespace says are in its bag
+        self.recorder_error = ""  # a recorder of the namespace that cannot write its bag: its name and why
         self._namespace = node.get_namespace().rstrip("/")
         node.create_subscription(DiagnosticArray, TOPIC_DIAGNOSTICS, self._on_report, DIAGNOSTICS_QOS)
         self.controller = Peer("controller", qualified_name(node, cfg.controller_node), self.command_sub.topic_name,
@@ -300,6 +301,8 @@ class PlantInputs:
         """A recorder's report of this namespace: what it says is written to its bag."""
         for status in msg.status:
             if status.name.endswith(RECORDING_REPORT) and status.hardware_id.rsplit("/", 1)[0] == self._namespace:
+                if status.message.startswith("cannot write"):
+                    self.recorder_error = f"{status.hardware_id}: {status.message}"
                 for kv in status.values:
                     if kv.key.startswith("written ") and kv.value.isdigit():
                         topic = kv.key.removeprefix("written ")

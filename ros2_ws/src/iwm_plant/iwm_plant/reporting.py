@@ -173,7 +173,8 @@ class PlantReporter:
         if not need or have >= need or run.status()[3]:
             return False
         topic = run.outbox.outputs_pub.topic_name
-        run.lose_recording(f"recording lost {when}: {have} of {need} subscriber(s) of {topic} left")
+        why = f" ({run.inputs.recorder_error})" if run.inputs.recorder_error else ""
+        run.lose_recording(f"recording lost {when}: {have} of {need} subscriber(s) of {topic} left{why}")
         return True
 
     def cpu_percent(self) -> float:

@@ -85,6 +85,8 @@ def waiting_for(node: PlantNode) -> list[str]:
     # reader it has not matched yet): every recorded stream of the plant, the state also to
     # the controller
     need = node.cfg.wait_subscribers
+    if need and node.inputs.recorder_error:  # it will not come: say why and stop
+        node.refused_to_start = f"the recorder {node.inputs.recorder_error}"
     for pub, extra in ((node.outbox.outputs_pub, 0), (node.outbox.applied_pub, 0), (node.outbox.clock_pub, 0),
                        (node.outbox.state_pub, 1 if node.cfg.wait_controller else 0)):
         have = pub.get_subscription_count()

@@ -12,7 +12,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
-__all__ = ["ThrottledWarning"]
+__all__ = ["ThrottledByKey", "ThrottledWarning"]
 
 
 class ThrottledWarning:
@@ -34,3 +34,27 @@ class ThrottledWarning:
         self._log(text + more)
         self._held = 0
         self._next_ns = now + self._period_ns
+
+
+class ThrottledByKey:
+    """One ``ThrottledWarning`` per key (a stream, a sender): each key's first line is said at
+    once, then at most one a ``period``.
+
+    Parameters
+    ----------
+    logger : RcutilsLogger
+        Where the lines go.
+    period : float, optional
+        Seconds of wall time between two lines of one key (s).
+    level : str, optional
+        The logger's method ("warning", "error").
+    """
+
+    def __init__(self, logger: Any, period: float = 1.0, level: str = "warning") -> None:
+        self._logger, self._period, self._level = logger, period, level
+        self._by_key: dict[str, ThrottledWarning] = {}
+
+    def __call__(self, key: str, text: str) -> None:
+        if key not in self._by_key:
+            self._by_key[key] = ThrottledWarning(self._logger, self._period, self._level)
+        self._by_key[key](text)
