@@ -81,6 +81,12 @@ def test_controller_law_and_gains_change_at_the_next_step_and_bad_values_are_ref
         assert all(f.done() for f in futures), sum(f.done() for f in futures)
         assert controller.gain_values.c_sky2 == 109.0
         assert controller.changes < 2 + 10 and not plant.lost  # coalesced; the loop went on
+        # one request is applied whole or not at all: a bad value refuses its good neighbour too
+        c_sp = controller.get_parameter("c_sp").value
+        mixed = _set(executor, client, Parameter("c_sp", value=1000.0), Parameter("c_dp", value=float("nan")))
+        assert [r.successful for r in mixed] == [False, False]  # type: ignore[attr-defined]
+        assert "c_dp" in mixed[0].reason and "refused together" in mixed[0].reason  # type: ignore[attr-defined]
+        assert controller.get_parameter("c_sp").value == c_sp != 1000.0
         end = time.monotonic() + 5.0
         while recorder.counts["/parameter_events"] < 3 and time.monotonic() < end:
             executor.spin_once(timeout_sec=0.01)

@@ -37,6 +37,8 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.srv import SetParameters
+from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -47,7 +49,7 @@ from .rclpy_private import overrides
 
 __all__ = ["AUTOMATIC", "Param", "ParameterError", "accept_integers", "as_declared", "change_checker", "check",
            "declare", "declare_config", "declare_one", "graph_parameter_names", "help_text", "override_problem",
-           "param", "parameter_types", "params_file_problem", "shared", "table"]
+           "param", "parameter_types", "params_file_problem", "requests_whole", "shared", "table"]
 
 ParamValue = bool | int | float | str
 # parameters rclpy declares on every node
@@ -490,7 +492,8 @@ def declare_one(node: Node, spec: Param) -> ParamValue:
 
 def accept_integers(node: Node, specs: Callable[[], Iterable[Param]]) -> None:
     """Run-time changes through the parameter service: an integer for a declared double is
-    that double (rclpy would refuse it as 'expected Type.DOUBLE').
+    that double (rclpy would refuse it as 'expected Type.DOUBLE'), and one ``set_parameters``
+    request is applied whole or not at all (``requests_whole``).
 
     Parameters
     ----------
@@ -504,6 +507,35 @@ def accept_integers(node: Node, specs: Callable[[], Iterable[Param]]) -> None:
         return [Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
                 if p.name in table and as_declared(table[p.name], p.value) is not p.value else p for p in params]
     node.add_pre_set_parameters_callback(convert)
+    requests_whole(node)
+
+
+def requests_whole(node: Node) -> None:
+    """The node's ``set_parameters`` service applies a request whole or not at all: rclpy (as
+    rclcpp) sets each parameter of a request on its own, so ``c_sp=1000, c_dp=nan`` took c_sp
+    and refused c_dp. Here the request is checked and set as one (the callbacks see all its
+    parameters together, one change); a refusal is every parameter's result, with the reason.
+
+    Parameters
+    ----------
+    node : Node
+        The node (its parameter services started).
+    """
+    service = next((s for s in node.services if s.srv_type is SetParameters), None)
+    if service is None:
+        return
+
+    def whole(request: SetParameters.Request, response: SetParameters.Response) -> SetParameters.Response:
+        params = [Parameter.from_parameter_msg(p) for p in request.parameters]
+        try:
+            result = node.set_parameters_atomically(params)
+        except ParameterNotDeclaredException as exc:
+            result = SetParametersResult(successful=False, reason=str(exc))
+        if not result.successful and len(params) > 1:
+            result.reason = f"{result.reason} (the request's {len(params)} parameters refused together)"
+        response.results = [result for _ in params]
+        return response
+    service.callback = whole
 
 
 def help_text(prog: str, summary: str, table: tuple[Param, ...]) -> str:
