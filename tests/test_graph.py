@@ -249,7 +249,10 @@ def test_refused_commands_never_override_the_valid_stream(context: Context) -> N
         executor.shutdown()
 
 
-def test_a_flood_of_states_from_another_node_is_reported_by_name_within_a_second(context: Context) -> None:
+@pytest.mark.parametrize(("frame_id", "named"), [("/rogue", "/rogue"), ("", "(no frame id: /rogue)")],
+                         ids=["named", "without_frame_id"])
+def test_a_flood_of_states_from_another_node_is_reported_by_name_within_a_second(context: Context, frame_id: str,
+                                                                                named: str) -> None:
     # the controller refuses a state that is not its plant's by the frame id, before it is
     # deserialised, counted per sender; a sender over FLOOD_PER_S refused states in a report
     # period (its 1 s timer) is named in that period's report: about a second after the
@@ -262,7 +265,7 @@ def test_a_flood_of_states_from_another_node_is_reported_by_name_within_a_second
     controller = ControllerNode(context=context, parameter_overrides=[Parameter("controller", value="hybrid")])
     rogue = rclpy.create_node("rogue", context=context)
     pub = rogue.create_publisher(JointState, TOPIC_STATE, STREAM_QOS)
-    wire = state_wire(("body", "rotor", "stator", "axle", "wheel"), source=rogue.get_fully_qualified_name())
+    wire = state_wire(("body", "rotor", "stator", "axle", "wheel"), source=frame_id)  # "": its node found by discovery
     zeros = np.zeros(6)
     for n in (controller, rogue):
         executor.add_node(n)
@@ -275,9 +278,9 @@ def test_a_flood_of_states_from_another_node_is_reported_by_name_within_a_second
                 sent += 1
             spin_until(executor, lambda: False, timeout=0.01)
         took = time.monotonic() - began
-        assert controller.flood.startswith("flood: ") and "refused states/s from /rogue" in controller.flood
+        assert controller.flood.startswith("flood: ") and f"refused states/s from {named}" in controller.flood
         assert took < 2.0, took
-        assert controller.reader.refused_by_source["/rogue"] > FLOOD_PER_S and controller.commands == 0
+        assert controller.reader.refused_by_source[frame_id] > FLOOD_PER_S and controller.commands == 0
     finally:
         for n in (controller, rogue):
             n.destroy_node()

@@ -77,6 +77,7 @@ from iwm_runtime.params import (
 )
 from iwm_runtime.process import apply_process_settings, collect_young
 from iwm_runtime.rclpy_private import InvalidHandle
+from iwm_runtime.senders import unnamed_sender
 from iwm_runtime.shared_params import (
     CPU,
     DESIGN,
@@ -146,9 +147,8 @@ def declare_parameters(node: Node) -> ControllerNodeConfig:
 
 
 class ControllerNode(Node):
-    """The controller: parameters (law, gains, damper ranges) to a frozen config; each state of
-    the bound plant answered with the law's clipped coefficients, stamped with that state's
-    time; law and gains changeable at run time, one change per request."""
+    """The controller: each state of the bound plant answered with the law's clipped coefficients,
+    stamped with the state's time; law and gains changeable at run time, a request one change."""
 
     def __init__(self, **kwargs: object) -> None:
         super().__init__("iwm_controller", **kwargs)  # type: ignore[arg-type]
@@ -252,7 +252,7 @@ class ControllerNode(Node):
     def _init_counts(self) -> None:
         self.commands = self.refused = self._reports = 0  # answers, refused states, reports made
         self._flood_mark: dict[str, int] = {}
-        self.flood = ""
+        self.flood, self.unnamed = "", "(unnamed)"  # a sender without a frame id: named by discovery
         self._warn_state = ThrottledWarning(self.get_logger())
 
     def _init_changes(self) -> None:
@@ -329,9 +329,9 @@ class ControllerNode(Node):
         return self.road_ahead.terms(step, z, weights, self.ff, self.ff_next)
 
     # -- run-time parameters: checked all together, applied between two states ------------
-    def _gains_from_parameters(self) -> ControllerGains:
+    def _gains_from_parameters(self) -> ControllerGains:  # the file's LQR and preview settings kept
         values: dict[str, Any] = {n: float(self.get_parameter(n).value) for n in GAIN_NAMES}
-        return replace(self.gain_values, **values)  # the file's LQR and preview settings kept
+        return replace(self.gain_values, **values)
 
     def _check_actuation(self, params: list[RosParameter]) -> SetParametersResult:
         for p in params:
@@ -370,14 +370,15 @@ class ControllerNode(Node):
         self.configuration.publish()
 
     def _report(self) -> None:
-        self._reports += 1
+        self._reports, topic = self._reports + 1, self.resolve_topic_name(TOPIC_STATE)
         if self.commands == 0 and self._reports % 3 == 0:
-            self.get_logger().info(f"waiting for states on {self.resolve_topic_name(TOPIC_STATE)} from "
-                                   f"{self.plant_name}")
-        floods = _floods(self.reader.refused_by_source, self._flood_mark)
+            self.get_logger().info(f"waiting for states on {topic} from {self.plant_name}")
+        if "" in self.reader.refused_by_source:
+            self.unnamed = unnamed_sender(self, topic, self.plant_name)
+        floods = _floods(self.reader.refused_by_source, self._flood_mark, self.unnamed)
         self._flood_mark = dict(self.reader.refused_by_source)
         if floods and not self.flood:
-            self.get_logger().warning("flood on " + self.resolve_topic_name(TOPIC_STATE) + ": " + ", ".join(floods))
+            self.get_logger().warning(f"flood on {topic}: " + ", ".join(floods))
         self.flood = ("flood: " + ", ".join(floods)) if floods else ""
         self.publish_report()
         collect_young()
@@ -393,20 +394,21 @@ class ControllerNode(Node):
                   ("states with a short preview", self.road_ahead.short_preview),
                   (f"published {self.publisher.topic_name}", self.commands), ("states refused", self.refused)]
         entry = (1 if self.refused else 0, f"{name}{CONTROLLER_REPORT}", message or "ok", name,
-                 _report_values(self.cfg.controller, self.gain_values, values, self.reader.refused_by_source))
+                 _report_values(self.cfg.controller, self.gain_values, values, self.reader.refused_by_source,
+                                self.unnamed))
         self.diagnostics_pub.publish(encode_diagnostic_array(self.get_clock().now().nanoseconds, [entry]))
 
 
-def _floods(refused_by_source: dict[str, int], mark: dict[str, int]) -> list[str]:
+def _floods(refused_by_source: dict[str, int], mark: dict[str, int], unnamed: str) -> list[str]:
     """The senders refused more than FLOOD_PER_S times since ``mark`` (a report a second)."""
-    return [f"{n - mark.get(s, 0)} refused states/s from {s or '(unnamed)'}"
+    return [f"{n - mark.get(s, 0)} refused states/s from {s or unnamed}"
             for s, n in refused_by_source.items() if n - mark.get(s, 0) > FLOOD_PER_S]
 
 
 def _report_values(law: str, gains: ControllerGains, values: list[tuple[str, object]],
-                   refused_by_source: dict[str, int]) -> list[tuple[str, str]]:
+                   refused_by_source: dict[str, int], unnamed: str) -> list[tuple[str, str]]:
     """The controller report's entries: the law and its gains, ``values``, the refused senders."""
-    by_sender = ", ".join(f"{s or '(unnamed)'} {n}" for s, n in sorted(refused_by_source.items()))
+    by_sender = ", ".join(f"{s or unnamed} {n}" for s, n in sorted(refused_by_source.items()))
     return [("law", law), *((f"{n} (N s/m)", f"{getattr(gains, n):g}") for n in GAIN_NAMES),
             *((k, str(v)) for k, v in values), ("refused states by sender", by_sender)]
 

@@ -34,6 +34,7 @@ class PlantCounts:
     foreign: tuple[str, ...] = ()
     conflicts: tuple[str, ...] = ()
     flood: str = ""  # the last window's flood of refused commands, by sender ("" for none)
+    unnamed: str = "(unnamed)"  # how a sender without a frame id is named (its node, found by discovery)
 
     def refuse(self, source: str) -> None:
         """One command refused from ``source`` (a sender other than the plant's controller).
@@ -101,7 +102,7 @@ def report_entries(name: str, window: TimingReport, total: TimingReport, counts:
               ("final", str(final)),
               ("bound controller", counts.controller), ("bound road node", counts.road),
               ("foreign command publishers", " ".join(counts.foreign)),
-              ("refused commands by sender", ", ".join(f"{s or '(unnamed)'} {n}"
+              ("refused commands by sender", ", ".join(f"{s or counts.unnamed} {n}"
                                                        for s, n in sorted(counts.refused_by_source.items()))),
               ("name conflicts", " ".join(counts.conflicts)),
               ("state re-offers", str(counts.reoffers)), *probe_values(probe)])]
@@ -148,6 +149,6 @@ def summary(total: TimingReport, title: str, cpu: float, counts: PlantCounts, pr
                      f"({100 * probe.late_share:.2f} %), a bare 1 kHz sleep loop in a thread of the plant, "
                      f"{100 * duty:.0f} % of the run; the steps not fresh {100 * (1 - total.fresh_fraction):.2f} %")
     if counts.refused_by_source:
-        lines.append("  refused from     " + ", ".join(f"{s or '(unnamed)'} {n}"
+        lines.append("  refused from     " + ", ".join(f"{s or counts.unnamed} {n}"
                                                       for s, n in sorted(counts.refused_by_source.items())))
     return "\n".join(lines)

@@ -18,6 +18,7 @@ from iwm_core.loop.timing import StepTiming, TimingReport
 from iwm_msgs_py.graph import FLOOD_PER_S, TOPIC_DIAGNOSTICS
 from iwm_msgs_py.interfaces import DIAGNOSTICS_QOS
 from iwm_msgs_py.wire import encode_diagnostic_array
+from iwm_runtime.senders import unnamed_sender
 
 from .plant_report import DiagnosticEntry, PlantCounts, report_entries, summary
 
@@ -145,7 +146,9 @@ class PlantReporter:
         counts.conflicts = tuple(p.name for p in peers if p.conflict)
         since, before = self._flood_mark
         seconds = max((now_ns - since) * 1e-9, 1e-3)
-        floods = [f"{(n - before.get(s, 0)) / seconds:.0f} refused commands/s from {s or '(unnamed)'}"
+        if "" in counts.refused_by_source:
+            counts.unnamed = unnamed_sender(self.node, run.inputs.command_sub.topic_name, run.inputs.controller.name)
+        floods = [f"{(n - before.get(s, 0)) / seconds:.0f} refused commands/s from {s or counts.unnamed}"
                   for s, n in counts.refused_by_source.items() if (n - before.get(s, 0)) / seconds > FLOOD_PER_S]
         counts.flood = "flood: " + ", ".join(floods) if floods else ""
         if floods:
