@@ -1,6 +1,7 @@
-"""Start-up of the installed executables: ``--help``, and a node made and ready.
+"""Start-up and stop of the installed executables: ``--help``, a node made and ready, and the
+time from its SIGINT to its exit.
 
-    python benchmarks/startup.py [--runs 5]
+    python benchmarks/startup.py [--runs 5] [--load N]
 
 For each executable, as separate processes from a scratch directory (what ``ros2 run``
 starts): the wall time of ``--help`` to its exit, and the wall time from the process's
@@ -9,12 +10,15 @@ checked, publishers and subscriptions created, the controller's compiled laws lo
 first law call); and for the plant, which loads its compiled kernel in a thread while it
 waits for its peers, the time to its "kernel loaded" line too ("can step"). Nothing else runs in the graph, so
 discovery is not part of it. Prints best and median of ``--runs`` per row; compare rows
-within one run (this machine's timings vary several-fold between hours).
+within one run (this machine's timings vary several-fold between hours). ``--load N`` runs it
+all beside N busy processes and a disk writer (``load.Load``); the stop column is the worst
+run's, the one the promise "every node stops within 2 s of SIGINT" is about.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import signal
 import statistics
@@ -27,6 +31,7 @@ from pathlib import Path
 from iwm_runtime.environment import graph_environment
 
 sys.path.insert(0, str(Path(__file__).parent))
+from load import Load
 from lockstep_starts import exe  # the installed executable, as ros2 run finds it
 
 EXECUTABLES = {
@@ -48,9 +53,10 @@ def help_seconds(command: list[str], cwd: str, env: dict[str, str]) -> float:
 
 
 def ready_seconds(command: list[str], args: list[str], cwd: str, env: dict[str, str],
-                  marker: str | None = None) -> tuple[float, float | None]:
-    """From the start to the node's first log line (rclpy logs to stderr), and to the first
-    line containing ``marker`` (the plant's "kernel loaded": from then on it can step)."""
+                  marker: str | None = None) -> tuple[float, float | None, float]:
+    """From the start to the node's first log line (rclpy logs to stderr), to the first line
+    containing ``marker`` (the plant's "kernel loaded": from then on it can step), and from
+    the SIGINT sent then to the process's exit."""
     start = time.perf_counter()
     proc = subprocess.Popen([*command, "--ros-args", *args], cwd=cwd, env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True)
@@ -66,35 +72,46 @@ def ready_seconds(command: list[str], args: list[str], cwd: str, env: dict[str, 
                 marked = time.perf_counter() - start
                 break
             line = proc.stderr.readline()
-        return first, marked
     finally:
+        stop = time.perf_counter()
         proc.send_signal(signal.SIGINT)
         try:
-            proc.wait(timeout=READY_TIMEOUT)
+            proc.communicate(timeout=READY_TIMEOUT)  # its last lines drained, not left to block it
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+    return first, marked, time.perf_counter() - stop
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--runs", type=int, default=5, help="runs per row (default 5)")
+    parser.add_argument("--load", type=int, default=0, help="busy processes beside it (and a disk writer; 0: none)")
     args = parser.parse_args()
-    print(f"load average {os.getloadavg()[0]:.2f}; best / median of {args.runs} runs, s")
-    print(f"{'executable':<16} {'--help':>15} {'ready':>15} {'can step':>15}")
+    with Load(args.load) if args.load else contextlib.nullcontext():
+        run(args.runs, args.load)
+
+
+def run(runs: int, load: int) -> None:
+    time.sleep(2.0 if load else 0.0)  # the load settled
+    print(f"{load} busy processes; load average {os.getloadavg()[0]:.2f}; best / median of {runs} runs, s "
+          "(stop: median / worst)")
+    print(f"{'executable':<16} {'--help':>15} {'ready':>15} {'can step':>15} {'stop':>15}")
     with tempfile.TemporaryDirectory() as scratch:
         env = {**graph_environment(), "ROS_DOMAIN_ID": str(100 + os.getpid() % 100)}
         for name, (package, extra) in EXECUTABLES.items():
             command = [exe(package, name)]
             node_args = [a.format(scratch=scratch) for a in extra]
-            helps = [help_seconds(command, scratch, env) for _ in range(args.runs)]
+            helps = [help_seconds(command, scratch, env) for _ in range(runs)]
             marker = STEP_MARKERS.get(name)
-            timed = [ready_seconds(command, node_args, scratch, env, marker) for _ in range(args.runs)]
-            readies = [first for first, _ in timed]
-            steps = [marked for _, marked in timed if marked is not None]
+            timed = [ready_seconds(command, node_args, scratch, env, marker) for _ in range(runs)]
+            readies = [first for first, _, _ in timed]
+            steps = [marked for _, marked, _ in timed if marked is not None]
+            stops = [stop for _, _, stop in timed]
             stepping = f"{min(steps):6.2f} / {statistics.median(steps):5.2f}" if steps else f"{'(as ready)':>15}"
             print(f"{name:<16} {min(helps):6.2f} / {statistics.median(helps):5.2f}   "
-                  f"{min(readies):6.2f} / {statistics.median(readies):5.2f}   {stepping}")
+                  f"{min(readies):6.2f} / {statistics.median(readies):5.2f}   {stepping}   "
+                  f"{statistics.median(stops):6.2f} / {max(stops):5.2f}")
     sys.stdout.flush()
 
 
