@@ -74,13 +74,16 @@ def test_a_plant_of_the_car_refuses_a_road_node_of_one_wheel() -> None:
 
 def test_a_car_bags_states_replayed_into_a_fresh_car_controller_give_its_commands(context: Context,
                                                                                    tmp_path: Path) -> None:
+    from iwm_bag.decode import read_bag
+
     from .test_bags import _commands, _rerun
 
     with InProcessGraph(duration=0.5, model="full_car", controller="modal-skyhook", record=tmp_path / "run") as graph:
         assert graph.run(timeout=60.0).finished
     replay = _rerun(context, tmp_path / "run", tmp_path / "again", {}, controller="modal-skyhook", model="full_car",
                     design="table3")
-    assert replay.published["/iwm/state"] == replay.answers == 500
+    recorded_states = read_bag(tmp_path / "run").messages["/iwm/state"]  # 500, more when one was re-offered
+    assert replay.published["/iwm/state"] == recorded_states == replay.answers >= 500
     original, again = _commands(tmp_path / "run"), _commands(tmp_path / "again")
     assert len(original) == 500 and again == original  # eight dampers a step, bit for bit
     assert len(next(iter(again.values()))) == 8

@@ -15,7 +15,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
-from iwm_controller.controller_node import ControllerNode
+from iwm_controller.controller_node import CHANGE_PERIOD, ControllerNode
 from iwm_plant.loop import spin_plant
 from iwm_plant.plant_node import PlantNode
 from iwm_road.road_node import RoadNode
@@ -65,7 +65,10 @@ def test_controller_law_and_gains_change_at_the_next_step_and_bad_values_are_ref
         spin_plant(executor, plant, stop=lambda: plant.plant.steps >= step + 1)
         np.testing.assert_array_equal(plant.command, plant.passive)  # the very next command
         assert controller.changes == 1
-        # one request of two parameters is one change; an integer is taken for a double gain
+        # one request of two parameters is one change; an integer is taken for a double gain (a
+        # CHANGE_PERIOD after the change before: sooner, it would wait for that, as in a burst)
+        wait_until = time.monotonic() + CHANGE_PERIOD
+        spin_plant(executor, plant, stop=lambda: time.monotonic() > wait_until)
         _set(executor, client, Parameter("controller", value="skyhook"), Parameter("c_sky1", value=9000))
         step = plant.plant.steps
         spin_plant(executor, plant, stop=lambda: plant.plant.steps >= step + 1)
@@ -73,14 +76,17 @@ def test_controller_law_and_gains_change_at_the_next_step_and_bad_values_are_ref
         assert controller.changes == 2
         # a burst of requests (as many as the parameter service queues: 10, rclpy's default;
         # DDS drops the rest) is taken as the changes between two states, not one by one
+        began = time.monotonic()
         futures = [client.set_parameters([Parameter("c_sky2", value=float(100 + i))]) for i in range(10)]
         end = time.monotonic() + 30.0
         while not all(f.done() for f in futures) and time.monotonic() < end:
             executor.spin_once(timeout_sec=0.001)
-        spin_plant(executor, plant, stop=lambda: plant.plant.steps >= step + 50)
+        took = time.monotonic() - began
+        spin_plant(executor, plant, stop=lambda: plant.plant.steps >= step + 200)
         assert all(f.done() for f in futures), sum(f.done() for f in futures)
-        assert controller.gain_values.c_sky2 == 109.0
-        assert controller.changes < 2 + 10 and not plant.lost  # coalesced; the loop went on
+        assert controller.gain_values.c_sky2 == 109.0  # the last value wins
+        # coalesced: one change at most each CHANGE_PERIOD (and the one after the burst), not one a request
+        assert controller.changes - 2 <= 2 + took / CHANGE_PERIOD and not plant.lost, (controller.changes, took)
         # one request is applied whole or not at all: a bad value refuses its good neighbour too
         c_sp = controller.get_parameter("c_sp").value
         mixed = _set(executor, client, Parameter("c_sp", value=1000.0), Parameter("c_dp", value=float("nan")))

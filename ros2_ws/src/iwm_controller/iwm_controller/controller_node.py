@@ -26,6 +26,7 @@ and the configuration on ``iwm/config`` is published once it is in force.
 
 from __future__ import annotations
 
+import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -102,6 +103,8 @@ else:  # numba and the compiled laws load when the node is made, not for --help
     laws = lazy_module("iwm_core.control.laws")
 
 __all__ = ["PARAMETERS", "ControllerNode", "ControllerNodeConfig", "main"]
+
+CHANGE_PERIOD = 0.1  # s of wall time: run-time changes at most this often (a burst coalesced, its last values win)
 
 
 @dataclass(frozen=True)
@@ -262,10 +265,11 @@ class ControllerNode(Node):
         self.changes = 0  # run-time parameter changes applied
         self._pending_change: set[str] = set()  # names set since the last change was applied
         self.add_on_set_parameters_callback(change_checker(lambda: (*PARAMETERS, *self.gain_specs)))
-        self.add_on_set_parameters_callback(self._check_actuation)
+        self.add_on_set_parameters_callback(lambda params: _actuation_refusal(params, self.cfg.model, self.actuation))
         self.add_post_set_parameters_callback(self._note_change)
         self._change_timer = self.create_timer(0.001, self._apply_change, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._change_timer.cancel()
+        self._change_due = 0.0  # steady clock (s): a burst's changes wait for it, the last values win
 
     def _body_gains(self) -> dict[str, float]:
         """The modal skyhook's body gains in force (derived from c_sky1 and the geometry)."""
@@ -275,7 +279,7 @@ class ControllerNode(Node):
                         modal_gains(self.gain_values.c_sky1, self.car_config.geometry.corner_positions())))
 
     def _on_state(self, data: bytes) -> None:
-        if self._pending_change:
+        if self._pending_change and time.monotonic() >= self._change_due:
             self._apply_change()  # a change set since the last state is in force from this one
         try:
             stamp_ns, z = self.reader.read(data)
@@ -333,17 +337,6 @@ class ControllerNode(Node):
         values: dict[str, Any] = {n: float(self.get_parameter(n).value) for n in GAIN_NAMES}
         return replace(self.gain_values, **values)
 
-    def _check_actuation(self, params: list[RosParameter]) -> SetParametersResult:
-        for p in params:
-            if p.name == "controller" and (problem := _law_problem(self.cfg.model, str(p.value))):
-                return SetParametersResult(successful=False, reason=problem)
-            if p.name == "controller" and p.value in LAW_IDS and p.value != "passive" \
-                    and actuation_of(p.value) != self.actuation:
-                return SetParametersResult(successful=False, reason=(
-                    f"controller {p.value} commands {actuation_of(p.value)} slots, this controller's plant has "
-                    f"{self.actuation} ones: start a controller (and plant) of that actuation instead"))
-        return SetParametersResult(successful=True)
-
     def _note_change(self, params: list[RosParameter]) -> None:
         names = {p.name for p in params} & {"controller", *GAIN_NAMES}
         if names:
@@ -354,9 +347,14 @@ class ControllerNode(Node):
         # Runs between two state callbacks: the next state is answered with the new law and
         # gains (a step boundary). /parameter_events records each parameter set.
         self._change_timer.cancel()
-        names = self._pending_change
+        names, wait = self._pending_change, self._change_due - time.monotonic()
+        if names and wait > 0:  # a burst: its changes one, CHANGE_PERIOD after the last applied
+            self._change_timer.timer_period_ns = int(wait * 1e9)
+            self._change_timer.reset()
+            return
         if not names:
-            return  # a burst of requests: taken with the first
+            return  # taken with the state before
+        self._change_timer.timer_period_ns, self._change_due = 1_000_000, time.monotonic() + CHANGE_PERIOD
         self._pending_change = set()
         law = self.get_parameter("controller").value
         gains = self._gains_from_parameters()
@@ -411,6 +409,19 @@ def _report_values(law: str, gains: ControllerGains, values: list[tuple[str, obj
     by_sender = ", ".join(f"{s or unnamed} {n}" for s, n in sorted(refused_by_source.items()))
     return [("law", law), *((f"{n} (N s/m)", f"{getattr(gains, n):g}") for n in GAIN_NAMES),
             *((k, str(v)) for k, v in values), ("refused states by sender", by_sender)]
+
+
+def _actuation_refusal(params: list[RosParameter], model: str, actuation: str) -> SetParametersResult:
+    """A law the model cannot run, or of the other actuation than the plant's slots, refused."""
+    for p in params:
+        if p.name == "controller" and (problem := _law_problem(model, str(p.value))):
+            return SetParametersResult(successful=False, reason=problem)
+        if p.name == "controller" and p.value in LAW_IDS and p.value != "passive" \
+                and actuation_of(p.value) != actuation:
+            return SetParametersResult(successful=False, reason=(
+                f"controller {p.value} commands {actuation_of(p.value)} slots, this controller's plant has "
+                f"{actuation} ones: start a controller (and plant) of that actuation instead"))
+    return SetParametersResult(successful=True)
 
 
 def _law_problem(model: str, law: str) -> str | None:
