@@ -81,8 +81,10 @@ def test_controller_law_and_gains_change_at_the_next_step_and_bad_values_are_ref
         end = time.monotonic() + 30.0
         while not all(f.done() for f in futures) and time.monotonic() < end:
             executor.spin_once(timeout_sec=0.001)
-        took = time.monotonic() - began
-        spin_plant(executor, plant, stop=lambda: plant.plant.steps >= step + 200)
+        took, done = time.monotonic() - began, time.monotonic() + 2 * CHANGE_PERIOD
+        spin_plant(executor, plant, stop=lambda: plant.plant.steps >= step + 50 and time.monotonic() > done)
+        while controller.gain_values.c_sky2 != 109.0 and time.monotonic() < done + 5.0:  # the plant may be done
+            executor.spin_once(timeout_sec=0.01)
         assert all(f.done() for f in futures), sum(f.done() for f in futures)
         assert controller.gain_values.c_sky2 == 109.0  # the last value wins
         # coalesced: one change at most each CHANGE_PERIOD (and the one after the burst), not one a request
