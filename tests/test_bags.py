@@ -582,7 +582,9 @@ def test_replay_leaves_out_what_it_is_told_and_plays_a_window_of_the_bag(context
     # a window of the bag's recorded time (from its first message): its second quarter of states
     run = read_bag(hybrid_bag)
     log, start = np.sort(run.arrivals["iwm/state"][:, 1]), int(run.log_span_ns[0])
-    offset, length = (log[len(log) // 4] - start) * 1e-9, (log[len(log) // 2] - log[len(log) // 4]) * 1e-9
+    # the window's ends half-way between two messages: a ns of rounding cannot move one across
+    first, last = [(log[i - 1] + log[i]) // 2 for i in (len(log) // 4, len(log) // 2)]
+    offset, length = (first - start) * 1e-9, (last - first) * 1e-9
     node = _replay_node(context, hybrid_bag, "--topics", "/iwm/state", "--no-clock", "--rate", "0",
                         "--start-offset", f"{offset:.9f}", "--playback-duration", f"{length:.9f}")
     executor.add_node(node)

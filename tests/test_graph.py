@@ -249,7 +249,9 @@ def test_refused_commands_never_override_the_valid_stream(context: Context) -> N
         executor.shutdown()
 
 
-@pytest.mark.parametrize(("frame_id", "named"), [("/rogue", "/rogue"), ("", "(no frame id: /rogue)")],
+# without a frame id the sender is named by the topic's other publishers (a node of an earlier
+# test may still be known to discovery beside the rogue: "(no frame id: /iwm_replay, /rogue)")
+@pytest.mark.parametrize(("frame_id", "named"), [("/rogue", "from /rogue"), ("", "from (no frame id: ")],
                          ids=["named", "without_frame_id"])
 def test_a_flood_of_states_from_another_node_is_reported_by_name_within_a_second(context: Context, frame_id: str,
                                                                                 named: str) -> None:
@@ -278,7 +280,8 @@ def test_a_flood_of_states_from_another_node_is_reported_by_name_within_a_second
                 sent += 1
             spin_until(executor, lambda: False, timeout=0.01)
         took = time.monotonic() - began
-        assert controller.flood.startswith("flood: ") and f"refused states/s from {named}" in controller.flood
+        assert controller.flood.startswith("flood: ") and f"refused states/s {named}" in controller.flood
+        assert "/rogue" in controller.flood
         assert took < 2.0, took
         assert controller.reader.refused_by_source[frame_id] > FLOOD_PER_S and controller.commands == 0
     finally:
