@@ -84,6 +84,7 @@ from iwm_msgs_py.graph import (
 from iwm_msgs_py.interfaces import DIAGNOSTICS_QOS, message_class, record_qos_for
 from iwm_msgs_py.wire import encode_diagnostic_array
 from iwm_runtime.configuration import ConfigurationPublisher
+from iwm_runtime.node_names import in_namespace
 from iwm_runtime.params import (
     Param,
     ParameterError,
@@ -150,11 +151,6 @@ SUMMARY = ("Recorder: every topic of the graph (under the recorder's namespace a
            "about any message lost (exit status 4).")
 
 
-def _in_namespace(name: str, namespace: str) -> bool:
-    """A fully qualified node name ``name`` is a node of ``namespace`` itself."""
-    return name.rsplit("/", 1)[0] == namespace.rstrip("/")
-
-
 def _live_view(logger: RcutilsLogger, port: int, rate: float, namespace: str) -> LiveView | None:
     """The Foxglove live view on ``port`` (0: none); a port taken is said, and recording goes on."""
     if not port:
@@ -173,12 +169,12 @@ def _ours(relative: str, data: bytes, namespace: str, check: RecordingCheck) -> 
     nodes are remembered for the final check."""
     if relative == TOPIC_DIAGNOSTICS:
         msg = deserialize_message(data, DiagnosticArray)
-        ours = [s for s in msg.status if _in_namespace(s.hardware_id, namespace)]
+        ours = [s for s in msg.status if in_namespace(s.hardware_id, namespace)]
         for s in ours:
             check.note_report(s.name, {kv.key: kv.value for kv in s.values})
         return bool(ours) or not msg.status
     if relative == TOPIC_PARAMETER_EVENTS:
-        return _in_namespace(deserialize_message(data, ParameterEvent).node, namespace)
+        return in_namespace(deserialize_message(data, ParameterEvent).node, namespace)
     return True
 
 

@@ -63,6 +63,7 @@ from iwm_msgs_py.interfaces import (
 )
 from iwm_msgs_py.wire import encode_diagnostic_array
 from iwm_runtime.configuration import ConfigurationPublisher
+from iwm_runtime.node_names import qualified_name, unnamed_sender
 from iwm_runtime.params import (
     Param,
     ParameterError,
@@ -78,7 +79,6 @@ from iwm_runtime.params import (
 )
 from iwm_runtime.process import apply_process_settings, collect_young
 from iwm_runtime.rclpy_private import InvalidHandle
-from iwm_runtime.senders import unnamed_sender
 from iwm_runtime.shared_params import (
     CPU,
     DESIGN,
@@ -164,7 +164,7 @@ class ControllerNode(Node):
         self.car: CarCommander | None = None
         self._set_law(self.cfg.controller, self._gains_from_parameters())
         self._init_state_io()
-        self.road_ahead = RoadAheadInput(self, self._peer(self.cfg.road_node), self.dt_ns,
+        self.road_ahead = RoadAheadInput(self, qualified_name(self, self.cfg.road_node), self.dt_ns,
                                          lambda line: self._warn_state(line))
         self._load_law()
         self._init_counts()
@@ -214,10 +214,6 @@ class ControllerNode(Node):
 
             self.car = CarCommander(self.car_config, law, gains.vector() if law != "passive" else ())
 
-    def _peer(self, name: str) -> str:
-        """A peer's node name resolved in the controller's namespace."""
-        return name if name.startswith("/") else f"{self.get_namespace().rstrip('/')}/{name}"
-
     def _init_state_io(self) -> None:
         """The state read and the command written: the model's bodies and dampers, their
         buffers and pre-serialised layouts, the damper ranges."""
@@ -232,7 +228,7 @@ class ControllerNode(Node):
         m = len(self.dampers)
         self.out, self.push, self.out_next = np.zeros(m), np.zeros(m), np.zeros(m)  # N s/m, N, a full-state law's next
         self.ff, self.ff_next = np.zeros(m), np.zeros(m)  # N, the road-ahead terms
-        self.plant_name = self._peer(self.cfg.plant_node)
+        self.plant_name = qualified_name(self, self.cfg.plant_node)
         self.reader = StateReader(self.bodies, self.wheels, self.plant_name)
         self._x, self._v, self._z = self.reader.x, self.reader.v, self.reader.z  # filled in place by each read
         me = self.get_fully_qualified_name()

@@ -43,10 +43,11 @@ from iwm_msgs_py.interfaces import (
 )
 from iwm_msgs_py.wire import DecodedPath, JointStateWire, PathWire
 from iwm_runtime.configuration import configurations_of
+from iwm_runtime.node_names import in_namespace, qualified_name
 from iwm_runtime.rclpy_private import TakenSubscription
 from iwm_runtime.throttled import ThrottledWarning
 
-from .peers import Peer, qualified_name
+from .peers import Peer
 from .plant_report import PlantCounts
 
 if TYPE_CHECKING:
@@ -263,7 +264,7 @@ class PlantInputs:
             configurations_of(msg)), ROAD_QOS)
         self.written: dict[str, int] = {}  # per topic: messages a recorder of the namespace says are in its bag
         self.recorder_error = ""  # a recorder of the namespace that cannot write its bag: its name and why
-        self._namespace = node.get_namespace().rstrip("/")
+        self._namespace = node.get_namespace()
         node.create_subscription(DiagnosticArray, TOPIC_DIAGNOSTICS, self._on_report, DIAGNOSTICS_QOS)
         self.controller = Peer("controller", qualified_name(node, cfg.controller_node), self.command_sub.topic_name,
                                listens=state_topic)
@@ -300,7 +301,7 @@ class PlantInputs:
     def _on_report(self, msg: DiagnosticArray) -> None:
         """A recorder's report of this namespace: what it says is written to its bag."""
         for status in msg.status:
-            if status.name.endswith(RECORDING_REPORT) and status.hardware_id.rsplit("/", 1)[0] == self._namespace:
+            if status.name.endswith(RECORDING_REPORT) and in_namespace(status.hardware_id, self._namespace):
                 if status.message.startswith("cannot write"):
                     self.recorder_error = f"{status.hardware_id}: {status.message}"
                 for kv in status.values:

@@ -18,37 +18,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from rclpy.node import Node
-from rclpy.topic_endpoint_info import TopicEndpointInfo
 
-__all__ = ["Peer", "agreement_problems", "qualified_name"]
+from iwm_runtime.node_names import named
 
-
-def qualified_name(node: Node, name: str) -> str:
-    """``name`` resolved in ``node``'s namespace (an absolute name stays as it is).
-
-    Parameters
-    ----------
-    node : Node
-        The node whose namespace resolves ``name``.
-    name : str
-        A node name, relative or absolute.
-
-    Returns
-    -------
-    str
-        The fully qualified name.
-    """
-    if name.startswith("/"):
-        return name
-    namespace = node.get_namespace().rstrip("/")
-    return f"{namespace}/{name}"
-
-
-def named(endpoints: list[TopicEndpointInfo]) -> set[str]:
-    """Fully qualified node names of ``endpoints``; an endpoint discovered before its node's
-    name ("_NODE_NAME_UNKNOWN_") is left out until the name is known."""
-    return {f"{e.node_namespace.rstrip('/')}/{e.node_name}" for e in endpoints
-            if "_UNKNOWN_" not in e.node_name and "_UNKNOWN_" not in e.node_namespace}
+__all__ = ["Peer", "agreement_problems"]
 
 
 @dataclass

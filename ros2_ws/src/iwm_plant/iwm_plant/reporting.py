@@ -18,7 +18,7 @@ from iwm_core.loop.timing import StepTiming, TimingReport
 from iwm_msgs_py.graph import FLOOD_PER_S, TOPIC_DIAGNOSTICS
 from iwm_msgs_py.interfaces import DIAGNOSTICS_QOS
 from iwm_msgs_py.wire import encode_diagnostic_array
-from iwm_runtime.senders import unnamed_sender
+from iwm_runtime.node_names import unnamed_sender
 
 from .plant_report import DiagnosticEntry, PlantCounts, report_entries, summary
 
