@@ -449,6 +449,16 @@ def test_a_bag_cut_after_the_plants_last_step_counts_the_steps_missing_at_its_en
     assert not any("at the end" in why for why in read_bag(hybrid_bag).missing.values())
 
 
+def test_a_cut_bag_names_the_stretches_of_the_road_it_really_holds() -> None:
+    # a drive bag cut at 14.4 s of sim time holds B 0-10 s and C 10-14.4 s, not "B 10 s, C 10 s, D 10 s"
+    text = "B 10 s, C 10 s, D 10 s"
+    assert score_cli.road_segments(text) == [("B", 0.0, 10.0), ("C", 10.0, 20.0), ("D", 20.0, 30.0)]
+    assert score_cli.held_segments(text, 14.4) == "B 0-10 s, C 10-14.4 s"
+    assert score_cli.held_segments(text, 4.4) == "B 0-4.4 s"
+    assert score_cli.held_segments(text, 30.0) == "" and score_cli.held_segments(text, 29.999) == ""
+    assert score_cli.road_segments("C") == [] and score_cli.held_segments("?", 1.0) == ""
+
+
 def test_recover_keeps_a_damaged_bag_up_to_the_damage(hybrid_bag: Path, tmp_path: Path) -> None:
     from mcap.reader import make_reader
 

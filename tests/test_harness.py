@@ -36,6 +36,19 @@ def test_the_preview_law_in_the_harness_reads_the_road_nodes_sensor() -> None:
     np.testing.assert_allclose(result.rms.as_array(), offline.as_array(), rtol=1e-9)
 
 
+def test_the_paper_drive_in_the_harness_is_the_whole_drive_in_its_duration(tmp_path: Path) -> None:
+    # road="drive": B, C, D a third of the duration each, the plant to the drive's end, offline the same
+    with InProcessGraph(duration=0.9, road="drive", record=tmp_path / "drive") as graph:
+        result = graph.run(timeout=60.0)
+        offline = graph.offline_rms()
+    assert result.finished and result.steps == 900 and result.rms is not None
+    np.testing.assert_allclose(result.rms.as_array(), offline.as_array(), rtol=1e-9)
+    bag = score_bag(tmp_path / "drive", segment_seconds=0.3)
+    assert bag.complete and [round(b - a, 6) for a, b, _ in bag.segments] == [0.3, 0.3, 0.3]
+    with pytest.raises(ConfigError, match="road = 'Q': must be one of A, .*, drive"):
+        InProcessGraph(road="Q")
+
+
 def test_a_nodes_parameters_pass_through_and_bad_ones_are_refused() -> None:
     with InProcessGraph(duration=0.2, controller="hybrid", controller_params={"c_sky1": 100.0}) as graph:
         assert graph.controller_node is not None

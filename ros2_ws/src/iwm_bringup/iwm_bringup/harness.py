@@ -43,7 +43,7 @@ from iwm_core.errors import ConfigError
 from iwm_core.physics.metrics import PerformanceRms
 from iwm_core.physics.preview_sensor import PreviewSensor
 from iwm_core.physics.roads import DriveSegment, drive_profile
-from iwm_core.sim.scenario import for_law, node_plant_config
+from iwm_core.sim.scenario import ROADS, Scenario, for_law, node_plant_config
 from iwm_core.sim.simulation import run
 from iwm_plant.loop import spin_plant
 from iwm_plant.plant_node import PlantNode
@@ -87,7 +87,8 @@ class InProcessGraph:
         The controller node's law; None runs without a controller (the plant's fail-safe
         passive dampers, realtime only).
     road : str, default "C"
-        ISO 8608 class of the road (one segment of ``duration``).
+        ISO 8608 class of the road (one segment of ``duration``), or "drive": the paper's B, C, D
+        drive, each segment a third of ``duration``.
     seed : int, default 1
         The road's seed.
     design : {"table1", "table3"}, default "table3"
@@ -108,6 +109,8 @@ class InProcessGraph:
                  recorder_params: Mapping[str, Any] | None = None) -> None:
         if not 0.0 < duration <= 3600.0:
             raise ConfigError(f"duration = {duration!r} s: must be in (0, 3600]")
+        if road not in ROADS:
+            raise ConfigError(f"road = {road!r}: must be one of {', '.join(ROADS)}")
         if mode not in ("lockstep", "realtime"):
             raise ConfigError(f"mode = {mode!r}: must be lockstep or realtime")
         if controller is None and mode == "lockstep":
@@ -142,9 +145,9 @@ class InProcessGraph:
     def _make_nodes(self, context: Context) -> None:
         self.executor = EventsExecutor(context=context)
         self._add(RoadNode(context=context, parameter_overrides=_parameters(
-            {"road": self.road, "duration": self.duration, "seed": self.seed, "model": self.model,
+            {"road": self.road, "duration": self._segment_duration(), "seed": self.seed, "model": self.model,
              **self.road_params})))
-        plant = {"duration": self.duration, "mode": self.mode, "design": self.design, "model": self.model,
+        plant = {"duration": self._run_duration(), "mode": self.mode, "design": self.design, "model": self.model,
                  **({"wait_controller": False} if self.controller is None else {}),
                  **({"wait_subscribers": 1} if self.record is not None else {}), **self.plant_params}
         self.plant = PlantNode(context=context, parameter_overrides=_parameters(plant))
@@ -177,6 +180,18 @@ class InProcessGraph:
         if self.context is not None:
             rclpy.try_shutdown(context=self.context)
             self.context = None
+
+    def _segment_duration(self) -> float:
+        """The road node's ``duration``: of each segment (a third of the drive's)."""
+        return self.duration / 3 if self.road == "drive" else self.duration
+
+    def _run_duration(self) -> float:
+        """The plant's ``duration``: the road's, each segment a whole number of steps (s)."""
+        return sum(segment.duration for segment in self._segments())
+
+    def _segments(self) -> tuple[DriveSegment, ...]:
+        """The road offline: the road node's segments."""
+        return Scenario(road=self.road, duration=self._segment_duration()).drive()
 
     # -- running -------------------------------------------------------------------------
     def run(self, timeout: float = 120.0) -> GraphResult:
@@ -224,14 +239,14 @@ class InProcessGraph:
             return PerformanceRms.from_array(self.offline_outputs(law)[:4])
         config = node_plant_config("dva", "", speed_kmh, True, design=self.design)
         config = for_law(config, law)
-        road = drive_profile((DriveSegment(self.road, self.duration),), config.speed, seed=self.seed)
+        road = drive_profile(self._segments(), config.speed, seed=self.seed)
         sensor = PreviewSensor(float(self.road_params.get("preview_m", SENSOR_M)),
                                int(self.road_params.get("preview_spacing", 1)),
                                float(self.road_params.get("preview_noise_m", 0.0)),
                                float(self.road_params.get("preview_offset_m", 0.0)), seed=0)
         control = make_control(law, load_gains(default_gains_file(law)), config,
                                sensor=sensor if law == "preview" else None)
-        return run(config, road, duration=self.duration, control=control).overall
+        return run(config, road, duration=self._run_duration(), control=control).overall
 
     def offline_outputs(self, controller: str | None = None) -> Any:
         """The RMS of every output of the same run offline, in the plant's output order (a full
@@ -255,7 +270,7 @@ class InProcessGraph:
         corner = for_law(car.corners[0], "hybrid" if law == "modal-skyhook" else law)
         car = replace(car, corners=(corner, corner, corner, corner))
         g = car.geometry
-        tracks = drive_tracks((DriveSegment(self.road, self.duration),), car.speed, seed=self.seed, track=g.track,
+        tracks = drive_tracks(self._segments(), car.speed, seed=self.seed, track=g.track,
                               wheelbase=g.wheelbase)
         gains = load_gains(default_gains_file("hybrid" if law == "modal-skyhook" else law)).vector()
-        return run_car(car, tracks, self.duration, law=law, gains=gains if law != "passive" else ()).overall
+        return run_car(car, tracks, self._run_duration(), law=law, gains=gains if law != "passive" else ()).overall

@@ -8,6 +8,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from iwm_bag.cli.score_car import car_block, car_improvements, car_lines
 from iwm_bag.decode import read_bag
 from iwm_bag.scoring import BagScore, score_run
@@ -81,6 +83,18 @@ def _describe(score: BagScore) -> dict[str, str]:
     return found
 
 
+def _describe_held(score: BagScore) -> dict[str, str]:
+    """``_describe``, with the stretches of the road a cut bag really holds beside its segments."""
+    found = _describe(score)
+    assert score.run is not None
+    t = score.run.t
+    if "segments" in found and t.size > 1:  # the data ends a step after its last sample
+        held = held_segments(found["segments"], float(t[-1] + np.median(np.diff(t[-100:]))))
+        if held:
+            found["segments"] += f" (the bag holds {held})"
+    return found
+
+
 def _bag_data(label: str, s: BagScore, timing: BagTiming | None, limits: Any) -> dict[str, Any]:
     assert s.overall is not None and s.run is not None
     data: dict[str, Any] = {
@@ -91,7 +105,7 @@ def _bag_data(label: str, s: BagScore, timing: BagTiming | None, limits: Any) ->
         "sim_duration_s": s.sim_duration, "messages": s.messages, "unreadable": s.unreadable,
         **s.overall.as_dict(), "units": UNITS,
         "stroke_ok": limits.stroke_ok(s.overall.SD), "gap_ok": limits.gap_ok(s.overall.MGD),
-        "mean_coefficients": s.mean_coefficients, "ran": _describe(s), "missing": s.missing,
+        "mean_coefficients": s.mean_coefficients, "ran": _describe_held(s), "missing": s.missing,
         "law_stretches": [{"from_s": t, "law": law} for t, law in s.run.law_stretches],
         "configurations": s.run.configurations,
         "segments": [{"t0_s": a, "t1_s": b, "road": _road_class(s, a, b), **r.as_dict(),
@@ -115,19 +129,35 @@ def _bag_data(label: str, s: BagScore, timing: BagTiming | None, limits: Any) ->
     return data
 
 
-def _road_class(s: BagScore, t0: float, t1: float) -> str:
-    """The road class of the bag's road node's segments ("B 10 s, C 10 s, ...") at the middle
-    of [t0, t1) s of sim time; "" when the bag does not say."""
-    assert s.run is not None
-    text = s.run.configuration("iwm_road").get("road.segments", "")
-    end = 0.0
+def road_segments(text: str) -> list[tuple[str, float, float]]:
+    """The road node's ``road.segments`` ("B 10 s, C 10 s, ...") as (class, t0, t1) in s of sim
+    time; [] when the text does not say."""
+    parts, end = [], 0.0
     for part in text.split(","):
         fields = part.split()
         try:
             road, seconds = fields[0], float(fields[1])
         except (IndexError, ValueError):
-            return ""
+            return []
+        parts.append((road, end, end + seconds))
         end += seconds
+    return parts
+
+
+def held_segments(text: str, t_end: float) -> str:
+    """The stretches of the road's segments a bag whose data ends at ``t_end`` s holds ("B 0-10 s,
+    C 10-14.4 s"), or "" when it holds them all (or the road does not say its segments)."""
+    parts = road_segments(text)
+    if not parts or t_end >= parts[-1][2] - 0.0015:  # within a step and a half: the whole road
+        return ""
+    return ", ".join(f"{road} {t0:g}-{min(t1, t_end):.4g} s" for road, t0, t1 in parts if t0 < t_end)
+
+
+def _road_class(s: BagScore, t0: float, t1: float) -> str:
+    """The road class of the bag's road node's segments at the middle of [t0, t1) s of sim time;
+    "" when the bag does not say."""
+    assert s.run is not None
+    for road, _, end in road_segments(s.run.configuration("iwm_road").get("road.segments", "")):
         if (t0 + t1) / 2 < end:
             return road
     return ""
