@@ -45,7 +45,7 @@ def test_the_paper_drive_in_the_harness_is_the_whole_drive_in_its_duration(tmp_p
     np.testing.assert_allclose(result.rms.as_array(), offline.as_array(), rtol=1e-9)
     bag = score_bag(tmp_path / "drive", segment_seconds=0.3)
     assert bag.complete and [round(b - a, 6) for a, b, _ in bag.segments] == [0.3, 0.3, 0.3]
-    with pytest.raises(ConfigError, match="road = 'Q': must be one of A, .*, drive"):
+    with pytest.raises(ConfigError, match=r"road = 'Q': must be one of A, .*, drive"):
         InProcessGraph(road="Q")
 
 

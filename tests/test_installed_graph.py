@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
 import time
 from pathlib import Path
+
+import numpy as np
 
 from iwm_bag.scoring import score_bag
 from iwm_bag.timing import bag_timing
@@ -94,15 +97,17 @@ def test_graph_runs_in_realtime_records_and_scores(tmp_path: Path) -> None:
 
 
 def test_lockstep_across_processes_records_everything_published(tmp_path: Path) -> None:
-    """Lockstep runs in bursts faster than 1 kHz: the recorder must still lose nothing."""
+    """Lockstep runs in bursts faster than 1 kHz: the recorder must still lose nothing. The
+    README's by-hand graph (the nodes' defaults: the paper's drive, the Table 3 design) gives
+    what ``simulate --road drive --controller hybrid`` gives, to 1e-9."""
     bag = tmp_path / "lockstep"
     env = graph_environment(140)
     common = ["--ros-args", "--log-level", "warn"]
     procs = [
-        subprocess.Popen([exe("iwm_plant", "plant_node"), *common, "-p", "mode:=lockstep", "-p", "duration:=2.0",
+        subprocess.Popen([exe("iwm_plant", "plant_node"), *common, "-p", "mode:=lockstep", "-p", "duration:=2.1",
                           "-p", "wait_subscribers:=1"], env=env, stderr=subprocess.PIPE, text=True),
         subprocess.Popen([exe("iwm_controller", "controller_node"), *common], env=env),
-        subprocess.Popen([exe("iwm_road", "road_node"), *common, "-p", "road:=C"], env=env),
+        subprocess.Popen([exe("iwm_road", "road_node"), *common, "-p", "duration:=0.7"], env=env),
         subprocess.Popen([exe("iwm_bag", "recorder"), *common, "-p", f"output:={bag}"], env=env),
     ]
     try:
@@ -123,8 +128,17 @@ def test_lockstep_across_processes_records_everything_published(tmp_path: Path) 
     # overdue by 50 ms of wall time, as a loaded machine makes them) that was answered again
     commands, reoffers = timing.messages["/iwm/damper_command"], int(plant["state re-offers"])
     assert commands == int(controller["published /iwm/damper_command"])
-    assert 2000 <= commands <= 2000 + reoffers, (commands, reoffers)
-    assert score_bag(bag).complete
+    assert 2100 <= commands <= 2100 + reoffers, (commands, reoffers)
+    score = score_bag(bag)
+    assert score.complete and score.overall is not None
+    offline = subprocess.run([exe("iwm_core", "simulate"), "--road", "drive", "--duration", "0.7", "--controller",
+                              "hybrid", "--json"], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert offline.returncode == 0, offline.stderr
+    simulated = json.loads(offline.stdout)
+    assert simulated["design"] == "table3" and score.run is not None
+    assert score.run.configuration("iwm_plant")["design"] == "table3"
+    np.testing.assert_allclose(score.overall.as_array(), [simulated[k] for k in ("SMA", "TD", "SD", "MGD")],
+                               rtol=1e-9)
 
 
 def test_the_dds_profile_the_nodes_are_given_exists() -> None:

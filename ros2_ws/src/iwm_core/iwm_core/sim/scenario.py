@@ -222,8 +222,9 @@ def check_size(scenario: Scenario) -> None:
         raise ConfigError(f"dt = {scenario.dt:g} s: must be in [{MIN_DT:g}, 0.01]")
     steps = scenario.total_duration / scenario.dt
     if steps > MAX_STEPS:
-        raise ConfigError(f"duration {scenario.total_duration:g} s at dt = {scenario.dt:g} s is {steps:.3g} steps, "
-                          f"more than {MAX_STEPS:.0e}: shorten the run or lengthen dt")
+        drive = f" (the drive's {len(scenario.drive())} segments)" if scenario.road == "drive" else ""
+        raise ConfigError(f"duration {scenario.duration:g} s{drive} at dt = {scenario.dt:g} s is {steps:.3g} steps: "
+                          f"must be at most {MAX_STEPS:.0e}; shorten the run or lengthen dt")
     if steps < 1:
         raise ConfigError(f"duration {scenario.total_duration:g} s is shorter than one step of {scenario.dt:g} s")
 
