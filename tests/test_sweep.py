@@ -129,6 +129,9 @@ def test_sweep_writes_the_table_and_plots(spec_file: Path, tmp_path: Path,
     ({"gains": {"c_up": 1.0}}, "gains key 'c_up'"),
     ({"duration": 1e9}, "duration = 1000000000.0"),
     ({"road": []}, "road is an empty list"),
+    ({"model": "full_car", "controller": "clipped-optimal"}, "controller = 'clipped-optimal'"),
+    ({"model": "dva", "controller": "modal-skyhook"}, "a law of the full car only"),
+    ({"model": "full_car", "params": {"car.mass": -1.0}}, "mass"),
     ({"seed": {"count": 10000}, "speed_kmh": [10.0, 20.0, 30.0, 40.0, 50.0, 60.0], "controller": ["passive", "hybrid"]},
      "more than 100000"),
 ])
@@ -208,3 +211,58 @@ def test_an_engine_measures_its_task_overhead_once() -> None:
         first = engine.task_overhead()
         assert 0.0 < first < 5.0
         assert engine.task_overhead() == first  # measured once
+
+
+def test_a_car_study_runs_each_car_as_simulate_does_and_pools_its_corners(
+        tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+    # model: full_car: the car's rows add its corners, body, seat and comfort; each car run equals
+    # simulate's; beside the quarter car in one study, NaN in the quarter car's rows
+    spec = parse_spec({"model": "full_car", "road": "drive", "seed": 3, "duration": 0.5,
+                       "params": [None, {"car.pitch_inertia": 2200.0}], "controller": ["passive", "hybrid"]},
+                      tmp_path)
+    mixed = parse_spec({"model": ["dva", "full_car"], "road": "C", "duration": 0.2}, tmp_path)
+    with Engine("none", quiet=True) as engine:
+        rows, both = run_study(spec, engine), run_study(mixed, engine)
+    cars = {(r["params"], r["controller"], r["segment"]): r for r in rows}
+    quarter, car = (r for r in both if r["model"] == "dva"), [r for r in both if r["model"] == "full_car"]
+    assert len(cars) == 2 * 2 * 4 and all(math.isnan(r["fl.SMA"]) and r["comfort"] == "" for r in quarter)
+    assert len(car) == 1 and car[0]["fl.SMA"] > 0 and car[0]["comfort"]
+    (tmp_path / "body.yaml").write_text(yaml.safe_dump({"car.pitch_inertia": 2200.0}))
+    assert simulate_cli.main(["--model", "full_car", "--road", "drive", "--seed", "3", "--duration", "0.5",
+                              "--controller", "hybrid", "--params", str(tmp_path / "body.yaml"), "--json"]) == 0
+    offline = json.loads(capfd.readouterr().out)
+    run = cars[("car.pitch_inertia=2200", "hybrid", "all")]
+    for corner, values in offline["controlled"]["corners"].items():
+        for key, value in values.items():
+            assert run[f"{corner}.{key}"] == value, (corner, key)
+    for key in ("heave_acc", "pitch_acc", "roll_acc", "seat_acc"):
+        assert run[key] == offline["controlled"]["body"][key]
+    assert run["seat_a_v"] == offline["controlled"]["comfort"]["a_v"]
+    assert run["comfort"] == offline["controlled"]["comfort"]["comfort"]
+    # the pooled columns: each output's mean square over the four corners
+    for key in ("SMA", "TD", "SD", "MGD"):
+        pooled = math.sqrt(sum(v[key] ** 2 for v in offline["controlled"]["corners"].values()) / 4)
+        assert run[key] == pytest.approx(pooled, rel=1e-14)
+        base = cars[("car.pitch_inertia=2200", "passive", "all")]
+        assert run[f"{key}_improvement_pct"] == pytest.approx(100 * (1 - run[key] / base[key]), rel=1e-12)
+    assert {r["segment"] for r in cars.values()} == {"B", "C", "D", "all"}
+    assert cars[("", "hybrid", "C")]["SMA"] != cars[("car.pitch_inertia=2200", "hybrid", "C")]["SMA"]
+
+
+def test_a_batch_of_cars_on_threads_is_the_cars_run_one_by_one() -> None:
+    from iwm_core.physics.roads import DriveSegment
+    from iwm_core.physics.tracks import drive_tracks
+    from iwm_core.sim.car_scenario import car_for_law
+    from iwm_core.sim.car_simulation import CarRun, run_car, run_cars
+    from iwm_core.sim.scenario import Scenario
+
+    runs = []
+    for seed, law in [(1, "passive"), (2, "hybrid"), (3, "skyhook"), (4, "modal-skyhook")]:
+        car = car_for_law(Scenario(road="C", duration=0.3, seed=seed), {}, law)
+        tracks = drive_tracks((DriveSegment("C", 0.3),), car.speed, seed=seed, track=car.geometry.track,
+                              wheelbase=car.geometry.wheelbase)
+        runs.append(CarRun(car, tracks, 0.3, None, law, (578.1, 513.7, 4433.7, 1844.6, 340.2) if seed > 1 else ()))
+    batch = run_cars(runs, threads=2)
+    for r, result in zip(runs, batch):
+        alone = run_car(r.config, r.tracks, r.duration, r.segments, r.law, r.gains)
+        np.testing.assert_array_equal(result.outputs, alone.outputs)

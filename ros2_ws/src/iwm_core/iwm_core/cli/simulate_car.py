@@ -20,12 +20,13 @@ from iwm_core.control.car_modal import CAR_LAWS, MODAL_GAIN_NAMES, modal_gains
 from iwm_core.control.gains import default_gains_file, load_gains
 from iwm_core.control.law_ids import GAIN_NAMES
 from iwm_core.errors import ConfigError, SimulationError
-from iwm_core.physics.car import CORNERS, CarGeometry
+from iwm_core.physics.car import CORNERS
 from iwm_core.physics.models import OUTPUT_NAMES
 from iwm_core.physics.parameters import read_flat_overrides
 from iwm_core.physics.tracks import drive_tracks
+from iwm_core.sim.car_scenario import car_for_law
 from iwm_core.sim.car_simulation import CarConfig, CarRunResult, run_car
-from iwm_core.sim.scenario import Scenario, for_law, plant_and_limits
+from iwm_core.sim.scenario import Scenario
 from iwm_core.sim.simulation import segments_for
 
 __all__ = ["run_full_car"]
@@ -39,14 +40,10 @@ def _config(args: argparse.Namespace) -> tuple[CarConfig, Scenario]:
     if args.design == "table3" and corner_model != "dva":
         raise ConfigError("--design table3: the paper's Table 3 optimum is of the dva model")
     from_file = read_flat_overrides(args.params) if args.params else {}
-    car_keys = {k: v for k, v in from_file.items() if k.startswith("car.")}
-    overrides = {**(paper.TABLE3 if args.design == "table3" else {}),
-                 **{k: v for k, v in from_file.items() if not k.startswith("car.")}}
+    overrides = {**(paper.TABLE3 if args.design == "table3" else {}), **from_file}
     scenario = Scenario(model=corner_model, road=args.road, speed_kmh=args.speed, duration=args.duration,
                         seed=args.seed, dt=args.dt, radial_force=not args.no_radial_force)
-    corner, _ = plant_and_limits(scenario, overrides)
-    corner = for_law(corner, "hybrid" if args.controller == "modal-skyhook" else args.controller)
-    return CarConfig.uniform(CarGeometry.from_mapping(car_keys), corner), scenario
+    return car_for_law(scenario, overrides, args.controller), scenario
 
 
 def _block(result: CarRunResult) -> dict[str, Any]:

@@ -1,5 +1,6 @@
 """The car's closed loop in numba: ``run_car`` runs one car, its mechanism
-(``physics.car_kernel``) and its law (``control.car_laws.car_commands``) a step at a time."""
+(``physics.car_kernel``) and its law (``control.car_laws.car_commands``) a step at a time,
+without the GIL, so that a batch of cars (``car_simulation.run_cars``) runs on threads."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from iwm_core.physics.kernel import OK
 
 __all__ = ["run_car"]
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")  # nogil: a batch of cars runs on threads (run_cars)
 def run_car(x, v, roads, dt, p, c, forced, segment_ends, sums, rec_out, rec_coeff):
     """Run one car over its road inputs from state (x, v), updated in place.
 

@@ -14,9 +14,9 @@ from iwm_core.control.law_ids import SEMI_ACTIVE
 from iwm_core.physics.car import CarGeometry
 from iwm_core.physics.parameters import read_flat_overrides
 from iwm_core.sim.car_simulation import CarConfig
-from iwm_core.sim.scenario import node_plant_config
+from iwm_core.sim.scenario import Scenario, for_law, node_plant_config, plant_and_limits
 
-__all__ = ["CAR_KEY_PREFIX", "node_car_config", "node_car_geometry", "split_car_keys"]
+__all__ = ["CAR_KEY_PREFIX", "car_for_law", "node_car_config", "node_car_geometry", "split_car_keys"]
 
 CAR_KEY_PREFIX = "car."
 
@@ -76,4 +76,29 @@ def node_car_config(params_file: str, speed_kmh: float, radial_force: bool, dt: 
     corner_values, car_values = split_car_keys(values)
     corner = node_plant_config("dva", "", speed_kmh, radial_force, dt, semi_active, actuation, design,
                                overrides=corner_values)
+    return CarConfig.uniform(CarGeometry.from_mapping(car_values), corner)
+
+
+def car_for_law(scenario: Scenario, overrides: dict[str, float], law: str) -> CarConfig:
+    """The car ``simulate --model full_car`` runs (and ``sweep`` with ``model: full_car``): four
+    equal corners of ``scenario.model`` with ``overrides``, the body of their ``car.*`` keys,
+    on the plant ``law`` runs on (passive: no damper ranges).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The corners' model, speed, dt and radial force.
+    overrides : dict of str to float
+        The design on Table 1's values: corner symbols, and ``car.*`` keys for the body (SI).
+    law : str
+        A car law (``CAR_LAWS``); the modal skyhook runs on the hybrid's dampers.
+
+    Returns
+    -------
+    CarConfig
+        Validated (ConfigError names a bad key or value).
+    """
+    corner_values, car_values = split_car_keys(overrides)
+    corner, _ = plant_and_limits(scenario, corner_values)
+    corner = for_law(corner, "hybrid" if law == "modal-skyhook" else law)
     return CarConfig.uniform(CarGeometry.from_mapping(car_values), corner)

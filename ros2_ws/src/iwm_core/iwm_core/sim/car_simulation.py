@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import cached_property
 from typing import TYPE_CHECKING
@@ -31,7 +32,8 @@ else:  # numba loads on the first run, not on import
     car_laws = lazy_module("iwm_core.control.car_laws")
     car_batch_kernel = lazy_module("iwm_core.sim.car_batch_kernel")
 
-__all__ = ["CarConfig", "CarRunResult", "car_control", "car_output_names", "run_car", "run_car_inputs"]
+__all__ = ["CarConfig", "CarRun", "CarRunResult", "car_control", "car_output_names", "run_car", "run_car_inputs",
+           "run_cars"]
 
 Array = NDArray[np.float64]
 
@@ -317,3 +319,44 @@ def run_car_inputs(config: CarConfig, roads: Array, segments: Sequence[Segment] 
     segment_rms = np.sqrt(sums / lengths[:, None])
     overall = np.sqrt(sums.sum(axis=0) / done)
     return CarRunResult(dt, names, segs, segment_rms, overall, outputs[:done], coeffs[:done], int(status), int(done))
+
+
+@dataclass(frozen=True)
+class CarRun:
+    """One car run of a batch: ``run_car``'s arguments."""
+
+    config: CarConfig
+    tracks: CarTracks
+    duration: float  # s
+    segments: tuple[Segment, ...] | None = None
+    law: str = "passive"
+    gains: tuple[float, ...] = ()
+
+
+def run_cars(runs: Sequence[CarRun], threads: int | None = None) -> list[CarRunResult]:
+    """A batch of car runs, each exactly ``run_car``'s, on ``threads`` threads (the kernel
+    holds no GIL while it steps).
+
+    Parameters
+    ----------
+    runs : sequence of CarRun
+        The runs (any mix of designs, roads, speeds and laws).
+    threads : int, optional
+        Threads; default numba's thread count (1 on a study's Dask worker: its parallelism is
+        the workers').
+
+    Returns
+    -------
+    list of CarRunResult
+        In the order of ``runs``.
+    """
+    import numba
+
+    def one(r: CarRun) -> CarRunResult:
+        return run_car(r.config, r.tracks, r.duration, r.segments, r.law, r.gains)
+
+    workers = max(1, min(len(runs), threads or numba.get_num_threads()))
+    if workers == 1:
+        return [one(r) for r in runs]
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        return list(pool.map(one, runs))

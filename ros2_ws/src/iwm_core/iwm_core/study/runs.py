@@ -29,6 +29,7 @@ from iwm_core.physics.parameters import apply_overrides, default_parameters
 from iwm_core.physics.plant import PlantConfig
 from iwm_core.physics.roads import drive_profiles, sample_profiles
 from iwm_core.sim.scenario import (
+    FULL_CAR,
     Scenario,
     default_design_values,
     plant_and_limits,
@@ -36,6 +37,7 @@ from iwm_core.sim.scenario import (
     with_damper_limits,
 )
 from iwm_core.sim.simulation import run_mixed, segments_for
+from iwm_core.study.car_runs import CAR_COLUMNS, run_car_group
 from iwm_core.study.engine import Engine
 from iwm_core.study.spec import Case, Group, StudySpec
 
@@ -69,7 +71,9 @@ def _roads(cases: tuple[Case, ...], dt: float) -> tuple[list[int], list[float], 
 
 
 def run_group(group: Group) -> list[dict[str, Any]]:
-    """The rows of every run of ``group``: one kernel batch."""
+    """The rows of every run of ``group``: one kernel batch (of cars: ``car_runs``)."""
+    if group.cases[0].model == FULL_CAR:
+        return run_car_group(group)
     first = group.cases[0].scenario()
     passive, _ = plant_and_limits(first, split_overrides(first.model, dict(group.cases[0].params.values))[1])
     segments = segments_for(first.drive(), first.dt)
@@ -146,12 +150,18 @@ def batches(groups: tuple[Group, ...], workers: int, overhead: float = 0.0) -> t
 
 def _add_improvements(rows: list[dict[str, Any]]) -> None:
     """``<output>_improvement_pct`` against the passive run with the same inputs (NaN when
-    the study has no such run)."""
+    the study has no such run); a study with cars has the car's columns in every row (NaN in a
+    quarter car's) and the seat's a_v improvement too."""
     same = ("model", "road", "speed_kmh", "seed", "duration", "params", "segment")
+    cars = any(r["model"] == FULL_CAR for r in rows)
+    if cars:
+        for r in rows:
+            for k in CAR_COLUMNS:
+                r.setdefault(k, "" if k == "comfort" else math.nan)
     passive = {tuple(r[k] for k in same): r for r in rows if r["controller"] == "passive"}
     for r in rows:
         base = passive.get(tuple(r[k] for k in same))
-        for k in OUTPUT_KEYS:
+        for k in (*OUTPUT_KEYS, *(("seat_a_v",) if cars else ())):
             ok = base is not None and math.isfinite(base[k]) and base[k] > 0 and math.isfinite(r[k])
             r[f"{k}_improvement_pct"] = 100.0 * (base[k] - r[k]) / base[k] if ok and base else math.nan
 

@@ -3,14 +3,14 @@
 Keys are named as in ``simulate --json``'s output; each is a value or a list, and the study
 is their product::
 
-    model: dva                     # traditional | dva
+    model: dva                     # traditional | dva | full_car (four dva corners, study.car_runs)
     road: [B, C, D]                # A..H | drive (the paper's B, C, D)
     speed_kmh: [40.0, 60.0, 80.0]  # (0, 250]
     seed: {count: 8}               # a seed, a list, or {count: N[, first: S]}: S, S+1, ...
     duration: 10.0                 # s (for drive: per segment)
     params: [null, paper_table3.yaml, {k_s: 23192.0}]   # the default design (Table 3; traditional: Table 1),
                                                         # a design file, overrides on the default design
-    controller: [passive, hybrid]  # the laws of simulate --controller
+    controller: [passive, hybrid]  # the laws of simulate --controller (full_car: those of the car)
     gains: null                    # the shipped gains, a gains file, or {c_sky1: 1500.0, ...}
 
 Files are relative to the spec's folder. Every entry is checked before any work: a bad one
@@ -30,11 +30,14 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
+from iwm_core.control.car_modal import CAR_LAWS
 from iwm_core.control.gains import ControllerGains, load_gains
 from iwm_core.control.law_ids import GAIN_NAMES, LAW_IDS
 from iwm_core.errors import ConfigError
+from iwm_core.physics.car import CarGeometry
 from iwm_core.physics.parameters import read_flat_overrides
-from iwm_core.sim.scenario import MAX_SPEED_KMH, MODELS, ROADS, Scenario, check_size, split_overrides
+from iwm_core.sim.car_scenario import split_car_keys
+from iwm_core.sim.scenario import FULL_CAR, MAX_SPEED_KMH, NODE_MODELS, ROADS, Scenario, check_size, split_overrides
 from iwm_core.yaml_files import load_yaml
 
 __all__ = ["KEYS", "Case", "Group", "StudySpec", "load_spec", "parse_spec"]
@@ -107,7 +110,9 @@ class StudySpec:
     def groups(self) -> tuple[Group, ...]:
         by_key: dict[tuple[Any, ...], list[Case]] = {}
         for case in self.cases:
-            srm_keys = tuple(sorted(split_overrides(case.model, dict(case.params.values))[1].items()))
+            corner_model, values = ("dva", split_car_keys(dict(case.params.values))[0]) if case.model == FULL_CAR \
+                else (case.model, dict(case.params.values))
+            srm_keys = tuple(sorted(split_overrides(corner_model, values)[1].items()))
             # one model, motor and run length (and the drive's segments) per batch: roads,
             # speeds, seeds, laws, gains and designs vary within it
             key = (case.model, case.road == "drive", case.duration, srm_keys)
@@ -166,7 +171,12 @@ def _design(value: Any, base: Path, model: str) -> Choice:
     else:
         raise ConfigError(f"spec: params = {value!r}: must be null (the default design), a design file or a mapping "
                           "symbol: number")
-    split_overrides(model, overrides)  # unknown symbols refused, naming the allowed ones
+    if model == FULL_CAR:  # the corners' symbols (dva), the body's car.* keys
+        corner, car = split_car_keys(overrides)
+        split_overrides("dva", corner)
+        CarGeometry.from_mapping(car)
+    else:
+        split_overrides(model, overrides)  # unknown symbols refused, naming the allowed ones
     return Choice(label, tuple(overrides.items()))
 
 
@@ -196,8 +206,8 @@ def parse_spec(spec: Any, base: Path = Path(".")) -> StudySpec:
         raise ConfigError(f"spec: unknown key {unknown[0]!r}: allowed are {', '.join(KEYS)}")
     models = _as_list(spec, "model")
     for m in models:
-        if m not in MODELS:
-            raise ConfigError(f"spec: model = {m!r}: must be one of {', '.join(MODELS)}")
+        if m not in NODE_MODELS:
+            raise ConfigError(f"spec: model = {m!r}: must be one of {', '.join(NODE_MODELS)}")
     roads = _as_list(spec, "road")
     for r in roads:
         if r not in ROADS:
@@ -206,9 +216,16 @@ def parse_spec(spec: Any, base: Path = Path(".")) -> StudySpec:
     durations = [_number("duration", v, 0.0, 3600.0) for v in _as_list(spec, "duration")]
     seeds = _seeds(spec.get("seed", DEFAULTS["seed"]))
     controllers = _as_list(spec, "controller")
+    quarter = [m for m in models if m != FULL_CAR]
     for c in controllers:
-        if c not in LAW_IDS:
-            raise ConfigError(f"spec: controller = {c!r}: must be one of {', '.join(LAW_IDS)}")
+        if c not in LAW_IDS and c not in CAR_LAWS:
+            laws = dict.fromkeys([*LAW_IDS, *CAR_LAWS])
+            raise ConfigError(f"spec: controller = {c!r}: must be one of {', '.join(laws)}")
+        if quarter and c not in LAW_IDS:
+            raise ConfigError(f"spec: controller = {c!r}: a law of the full car only; model {quarter[0]} runs "
+                              f"{', '.join(LAW_IDS)}")
+        if FULL_CAR in models and c not in CAR_LAWS:
+            raise ConfigError(f"spec: controller = {c!r}: the full car runs {', '.join(CAR_LAWS)}")
     gains = [_gains(v, base) for v in _as_list(spec, "gains")]
     designs = {m: [_design(v, base, m) for v in _as_list(spec, "params")] for m in models}
     total = len(models) * len(roads) * len(speeds) * len(seeds) * len(durations) * len(designs[models[0]]) \
