@@ -1,6 +1,7 @@
 """A hostile participant beside the graph, for the benchmarks and by hand.
 
-    python benchmarks/rogue.py [--kind mixed|name|states] [--rate 1000] [--name rogue] [--duration S]
+    python benchmarks/rogue.py [--kind mixed|name|states|params] [--rate 1000] [--name rogue] [--duration S]
+                               [--count 1000] [--after 5] [--target /iwm_controller]
 
 - ``mixed`` (default): at ``--rate`` Hz, in turn: a command correctly stamped for the newest
   state but from another sender (minimum coefficients), one with a NaN coefficient, one
@@ -11,6 +12,9 @@
   same at ``--rate`` Hz: refused by its name, whatever it sorts like.
 - ``states``: floods the state topic at ``--rate`` Hz with valid-looking states under its own
   name: the controller refuses them by name and reports the flood.
+- ``params``: ``--count`` ``set_parameters`` requests at once to the controller (``--target``),
+  ``--after`` s after the first state, each setting ``c_sky1`` to the value it has (the law
+  unchanged: what the run loses is the burst's cost alone); then waits for every answer.
 
 Every message must be refused and counted, and leave the valid stream and the loop's timing
 alone. Runs until Ctrl-C (or ``--duration`` seconds).
@@ -20,10 +24,15 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import rclpy
+from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from iwm_msgs_py.graph import TOPIC_COMMAND, TOPIC_STATE
@@ -33,9 +42,37 @@ DAMPERS = ("suspension", "absorber")
 BODIES = ("body", "rotor", "stator", "axle", "wheel")
 
 
+def _parameter_burst(node: Node, target: str, count: int, after: float, newest: list[int],
+                     sent: list[int]) -> Callable[[], None]:
+    """A tick that, ``after`` s past the first state seen, sends ``count`` requests at once."""
+    get = node.create_client(GetParameters, f"{target}/get_parameters")
+    put = node.create_client(SetParameters, f"{target}/set_parameters")
+    state: dict[str, Any] = {"first": None, "value": None, "pending": []}
+
+    def tick() -> None:
+        if not newest[0] or state["pending"] or not put.service_is_ready():
+            return
+        now = time.monotonic()
+        state["first"] = state["first"] or now
+        if state["value"] is None:
+            state["value"] = get.call_async(GetParameters.Request(names=["c_sky1"]))
+            return
+        if now - state["first"] < after or not state["value"].done():
+            return
+        value = state["value"].result().values[0].double_value
+        request = SetParameters.Request(parameters=[Parameter("c_sky1", value=value).to_parameter_msg()])
+        state["pending"] = [put.call_async(request) for _ in range(count)]
+        sent[0] += count
+        print(f"rogue: {count} set_parameters requests sent to {target} (c_sky1 = {value:g})", flush=True)
+    return tick
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--kind", choices=("mixed", "name", "states"), default="mixed")
+    p.add_argument("--kind", choices=("mixed", "name", "states", "params"), default="mixed")
+    p.add_argument("--count", type=int, default=1000, help="params: requests sent at once")
+    p.add_argument("--after", type=float, default=5.0, help="params: s after the first state")
+    p.add_argument("--target", default="/iwm_controller", help="params: the node whose parameters are set")
     p.add_argument("--rate", type=float, default=1000.0, help="messages per second (in (0, 20000])")
     p.add_argument("--name", default="rogue", help="the rogue node's name")
     p.add_argument("--duration", type=float, default=0.0, help="s to run, 0 = until Ctrl-C")
@@ -85,6 +122,9 @@ def main() -> None:
                 sent[0] += 1
             node.create_subscription(JointState, TOPIC_STATE, answer, CONTROL_QOS)
 
+    if args.kind == "params":
+        tick = _parameter_burst(node, args.target, args.count, args.after, newest, sent)
+        args.rate = 100.0  # the burst's clock only
     node.create_timer(1.0 / args.rate, tick)
     executor = EventsExecutor()
     executor.add_node(node)

@@ -175,7 +175,33 @@ def test_help_prints_the_parameters_and_touches_nothing(package: str, name: str,
                             cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert "usage:" in result.stdout and "parameters" in result.stdout
+    assert "starting (pid" not in result.stdout  # the help alone
     assert list(tmp_path.iterdir()) == []  # no bag, no log, nothing
+
+
+@pytest.mark.parametrize(("package", "name", "args", "up"), [
+    ("iwm_controller", "controller_node", [], "waiting for states on /fl/iwm/state from /fl/iwm_plant"),
+    ("iwm_bag", "recorder", ["-p", "output:=bag"], "recording 10 topics to"),
+])
+def test_a_restarted_node_says_at_once_it_is_starting_then_what_it_waits_for(
+        package: str, name: str, args: list[str], up: str, tmp_path: Path) -> None:
+    # a node's modules took 13-23 s to load beside a loaded machine: it says it is starting before
+    # them (stdout: a refused start stays one line on stderr), then, once made, what it waits for
+    node = subprocess.Popen([exe(package, name), "--ros-args", "-r", "__ns:=/fl", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=tmp_path, env=graph_environment(32))
+    assert node.stdout is not None and node.stderr is not None
+    first = node.stdout.readline()
+    said = []
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        line = node.stderr.readline()
+        said.append(line)
+        if not line or up in line:
+            break
+    node.send_signal(signal.SIGINT)
+    node.communicate(timeout=30)
+    assert first == f"{name}: starting (pid {node.pid})\n"
+    assert up in said[-1], said
 
 
 @pytest.mark.parametrize(("package", "name", "args", "expected"), [

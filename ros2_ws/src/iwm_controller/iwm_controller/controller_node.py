@@ -178,7 +178,8 @@ class ControllerNode(Node):
             "gains.file": self.gains_path,
             **{f"gains.{n}": getattr(self.gain_values, n) for n in GAIN_NAMES}, **self._body_gains(),
             **design_values(self.config), **design})
-        self.get_logger().info(f"controller {self.cfg.controller} for {model_name}, dampers {self.dampers}")
+        self.get_logger().info(f"controller {self.cfg.controller} for {model_name}, dampers {self.dampers}; "
+                               f"waiting for states on {self.resolve_topic_name(TOPIC_STATE)} from {self.plant_name}")
 
     def _design(self) -> tuple[PlantConfig, CarConfig | None, dict[str, float]]:
         """The plant the law is designed on (a full car's corner), the full car's own config,

@@ -9,11 +9,17 @@ lands where Python cannot raise it (an import lock's weakref callback: CPython p
 "Exception ignored" and goes on) is remembered, ``early_signals``, and honoured after the
 imports or by the run's ``StopRequest`` (beside 8 busy processes a plant so interrupted once
 went on starting and waited for its peers).
+
+The process says at once that it is starting (``NAME: starting (pid N)`` on stdout, before the
+imports, which took 13-23 s beside a loaded machine's campaign, so that a restarted node is not
+silent); stdout, so that a refused start stays one line on stderr. The node then logs what it
+runs and what it waits for as soon as it is made.
 """
 
 from __future__ import annotations
 
 import importlib
+import os
 import signal
 import sys
 from types import FrameType
@@ -40,6 +46,17 @@ def _quiet_about_our_interrupt(previous: Any) -> Any:
     return hook
 
 
+def _say_starting(argv: list[str]) -> None:
+    """``NAME: starting (pid N)`` on stdout, at once (not for ``--help``, which prints only its text)."""
+    own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    if "--help" in own or "-h" in own:
+        return
+    try:
+        print(f"{os.path.basename(argv[0]) if argv else 'node'}: starting (pid {os.getpid()})", flush=True)
+    except (BrokenPipeError, OSError):  # no stdout to say it on: nothing lost
+        pass
+
+
 def launch(target: str) -> None:
     """Run ``module:function`` as the process's main, Ctrl-C honoured during the imports.
 
@@ -50,6 +67,7 @@ def launch(target: str) -> None:
     """
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _interrupt)
+    _say_starting(sys.argv)
     sys.unraisablehook = _quiet_about_our_interrupt(sys.unraisablehook)
     use_dds_profile()
     module, _, function = target.partition(":")
