@@ -1,7 +1,7 @@
 """Start-up and stop of the installed executables: ``--help``, a node made and ready, and the
 time from its SIGINT to its exit.
 
-    python benchmarks/startup.py [--runs 5] [--load N]
+    python benchmarks/startup.py [--runs 5] [--load N] [--in-graph]
 
 For each executable, as separate processes from a scratch directory (what ``ros2 run``
 starts): the wall time of ``--help`` to its exit, and the wall time from the process's
@@ -13,6 +13,11 @@ discovery is not part of it. Prints best and median of ``--runs`` per row; compa
 within one run (this machine's timings vary several-fold between hours). ``--load N`` runs it
 all beside N busy processes and a disk writer (``load.Load``); the stop column is the worst
 run's, the one the promise "every node stops within 2 s of SIGINT" is about.
+
+``--in-graph``: the stops in a running graph instead (what the fault campaign did): the four
+nodes started together, the plant in real time; ``--settle`` s after its kernel is loaded, SIGINT
+to the controller, the road node, the plant and the recorder in turn, each awaited before the
+next; the wall time from each signal to its process's exit, median / worst over the runs.
 """
 
 from __future__ import annotations
@@ -87,9 +92,75 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--runs", type=int, default=5, help="runs per row (default 5)")
     parser.add_argument("--load", type=int, default=0, help="busy processes beside it (and a disk writer; 0: none)")
+    parser.add_argument("--in-graph", action="store_true", help="the stops of the nodes of a running graph")
+    parser.add_argument("--settle", type=float, default=8.0, metavar="S",
+                        help="--in-graph: s after the plant's kernel is loaded before the first stop (default 8)")
     args = parser.parse_args()
     with Load(args.load) if args.load else contextlib.nullcontext():
-        run(args.runs, args.load)
+        if args.in_graph:
+            in_graph(args.runs, args.load, args.settle)
+        else:
+            run(args.runs, args.load)
+
+
+STOP_ORDER = ("controller_node", "road_node", "plant_node", "recorder")
+
+
+def graph_stops(scratch: str, env: dict[str, str], settle: float) -> dict[str, float]:
+    """One graph started, run ``settle`` s past the plant's kernel, its nodes stopped in turn:
+    each node's seconds from SIGINT to exit."""
+    procs = {}
+    for name in ("recorder", "road_node", "controller_node", "plant_node"):
+        package, extra = EXECUTABLES[name]
+        args = [a.format(scratch=scratch) for a in extra]
+        if name == "plant_node":
+            args += ["-p", "duration:=30", "-p", "wait_subscribers:=1"]
+        procs[name] = subprocess.Popen([exe(package, name), "--ros-args", *args], cwd=scratch, env=env,
+                                       stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    stops: dict[str, float] = {}
+    try:
+        plant = procs["plant_node"]
+        assert plant.stderr is not None
+        end = time.monotonic() + READY_TIMEOUT
+        while time.monotonic() < end:  # the plant steps once its peers and first answer are in
+            line = plant.stderr.readline()
+            if not line or "kernel loaded" in line:
+                break
+        time.sleep(settle)
+        for name in STOP_ORDER:
+            proc = procs[name]
+            start = time.perf_counter()
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.communicate(timeout=READY_TIMEOUT)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.communicate()
+            stops[name] = time.perf_counter() - start
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate()
+    return stops
+
+
+def in_graph(runs: int, load: int, settle: float) -> None:
+    time.sleep(2.0 if load else 0.0)
+    print(f"{load} busy processes; load average {os.getloadavg()[0]:.2f}; a running graph's nodes stopped in turn "
+          f"({', '.join(STOP_ORDER)}), {runs} runs; SIGINT to exit, s: median / worst")
+    with tempfile.TemporaryDirectory() as scratch:
+        env = {**graph_environment(), "ROS_DOMAIN_ID": str(100 + os.getpid() % 100)}
+        timed = []
+        for i in range(runs):
+            folder = Path(scratch) / str(i)  # each run's own bag folder
+            folder.mkdir()
+            timed.append(graph_stops(str(folder), env, settle))
+        for name in STOP_ORDER:
+            stops = [t[name] for t in timed]
+            print(f"{name:<16} {statistics.median(stops):6.2f} / {max(stops):5.2f}")
+    print(f"load average at the end {os.getloadavg()[0]:.2f}")
+    sys.stdout.flush()
 
 
 def run(runs: int, load: int) -> None:

@@ -6,7 +6,9 @@ main thread and of the whole process (its DDS threads too) per message:
 - ``events``: a raw subscription on an EventsExecutor spun with ``spin_once`` (one wake-up
   and one callback a message: how the controller and plant take their inputs);
 - ``taken``: a ``TakenSubscription`` (no executor) emptied every ``--period`` s (how the
-  recorder takes what it records).
+  recorder takes what it records);
+- ``waited``: a ``TakenSubscription`` waited on (rcl's wait set on it alone) and taken at
+  once, a message at a time (a latency-bound reader without an executor).
 
 Usage: python benchmarks/take_speed.py [--seconds S] [--period S]
 """
@@ -73,6 +75,10 @@ def read(way: str, seconds: float, period: float) -> tuple[int, float, float]:
     while time.monotonic() - start < seconds:
         if executor is not None:
             executor.spin_once(timeout_sec=0.1)
+        elif way == "waited":
+            if reader.wait(0.1):
+                while reader.take() is not None:
+                    count[0] += 1
         else:
             time.sleep(period)
             while reader.take() is not None:
@@ -91,7 +97,7 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=4.0, help="s of reading per way")
     parser.add_argument("--period", type=float, default=0.01, help="s between two takes (taken)")
     parser.add_argument("--publish", type=float, default=0.0, help=argparse.SUPPRESS)
-    parser.add_argument("--way", choices=("events", "taken"), help=argparse.SUPPRESS)
+    parser.add_argument("--way", choices=("events", "taken", "waited"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.publish:
         publish(args.publish)
@@ -103,7 +109,7 @@ def main() -> None:
         return
     print(f"reading a 1 kHz JointState for {args.seconds:g} s each way (taken every {args.period:g} s); "
           f"{time.strftime('%Y-%m-%d %H:%M %Z')}")
-    for way in ("events", "taken"):  # a process each: one rclpy context, one reader
+    for way in ("events", "taken", "waited"):  # a process each: one rclpy context, one reader
         subprocess.run([sys.executable, __file__, "--way", way, "--seconds", str(args.seconds),
                         "--period", str(args.period)], check=True)
 

@@ -23,6 +23,7 @@ from typing import Any
 
 from rclpy._rclpy_pybind11 import InvalidHandle, RCLError
 from rclpy._rclpy_pybind11 import Subscription as _Subscription
+from rclpy._rclpy_pybind11 import WaitSet as _WaitSet
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.type_support import check_for_type_support
@@ -86,6 +87,20 @@ class TakenSubscription:
             self.handle = _Subscription(node.handle, msg_type, topic, qos.get_c_qos_profile())
         self.msg_type = msg_type
         self.topic_name: str = self.handle.get_topic_name()
+        self._wait_set: Any = None
+        self._context = node.context
+
+    def wait(self, timeout_s: float) -> bool:
+        """Block until a message waits or ``timeout_s`` s passed (rcl's own wait on this
+        subscription alone: no executor, no callback); True when one waits."""
+        if self._wait_set is None:
+            with self._context.handle:
+                self._wait_set = _WaitSet(1, 0, 0, 0, 0, 0, self._context.handle)
+        ws = self._wait_set
+        ws.clear_entities()
+        ws.add_subscription(self.handle)
+        ws.wait(max(0, int(timeout_s * 1e9)))
+        return bool(ws.is_ready("subscription", 0))
 
     def take(self) -> tuple[bytes, int] | None:
         """The oldest message waiting, raw, and when its reader received it (ns, the system
@@ -102,4 +117,7 @@ class TakenSubscription:
 
     def destroy(self) -> None:
         """Ends the subscription (before its node is destroyed)."""
+        if self._wait_set is not None:
+            self._wait_set.destroy_when_not_in_use()
+            self._wait_set = None
         self.handle.destroy_when_not_in_use()
