@@ -94,8 +94,11 @@ class TakenSubscription:
         """Block until a message waits or ``timeout_s`` s passed (rcl's own wait on this
         subscription alone: no executor, no callback); True when one waits."""
         if self._wait_set is None:
-            with self._context.handle:
-                self._wait_set = _WaitSet(1, 0, 0, 0, 0, 0, self._context.handle)
+            context = self._context.handle
+            if context is None:
+                raise RuntimeError("TakenSubscription.wait: the node's context is shut down")
+            with context:
+                self._wait_set = _WaitSet(1, 0, 0, 0, 0, 0, context)
         ws = self._wait_set
         ws.clear_entities()
         ws.add_subscription(self.handle)
