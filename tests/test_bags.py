@@ -449,6 +449,14 @@ def test_a_bag_cut_after_the_plants_last_step_counts_the_steps_missing_at_its_en
     assert not any("at the end" in why for why in read_bag(hybrid_bag).missing.values())
 
 
+def test_the_offline_bag_tools_take_a_str_path_as_a_users_script_gives_it(hybrid_bag: Path, tmp_path: Path) -> None:
+    from iwm_bag.timing import bag_timing
+
+    assert score_bag(str(hybrid_bag)).complete and read_bag(str(hybrid_bag)).path == hybrid_bag
+    assert bag_timing(str(hybrid_bag)).steps > 0
+    assert recover(str(hybrid_bag), str(tmp_path / "copy")).output == tmp_path / "copy"
+
+
 def test_a_cut_bag_names_the_stretches_of_the_road_it_really_holds() -> None:
     # a drive bag cut at 14.4 s of sim time holds B 0-10 s and C 10-14.4 s, not "B 10 s, C 10 s, D 10 s"
     text = "B 10 s, C 10 s, D 10 s"

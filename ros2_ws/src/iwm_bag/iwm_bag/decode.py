@@ -171,7 +171,7 @@ class _Gathered:
 _RELATIVES = (STATE_TOPIC, COMMAND_TOPIC, OUTPUTS_TOPIC)
 
 
-def read_bag(path: Path, namespace: str | None = None, topics: Mapping[str, str] | None = None) -> BagRun:
+def read_bag(path: str | Path, namespace: str | None = None, topics: Mapping[str, str] | None = None) -> BagRun:
     """Everything the analysis tools need of the graph under ``namespace`` (or the one graph
     the bag holds), in one pass over the file.
 
@@ -180,7 +180,7 @@ def read_bag(path: Path, namespace: str | None = None, topics: Mapping[str, str]
 
     Parameters
     ----------
-    path : Path
+    path : str or Path
         The bag folder (or its .mcap file), complete or cut short.
     namespace : str, optional
         The graph to read when the bag holds several (``/fl``); None: the only one.
@@ -199,6 +199,7 @@ def read_bag(path: Path, namespace: str | None = None, topics: Mapping[str, str]
     ConfigError
         No outputs of the graph to score (the message says why: none, damaged, another type).
     """
+    path = Path(path)  # a str too
     run = BagRun(path)
     gathered, types = _gather(run, path, namespace, _renames(topics or {}, namespace))
     run.log_span_ns = (gathered.first_log or 0, gathered.last_log or 0)

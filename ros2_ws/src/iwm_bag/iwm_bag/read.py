@@ -28,12 +28,12 @@ __all__ = ["MCAP_MAGIC", "bag_channels", "bag_files", "graph_topic", "iter_messa
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
-def bag_files(path: Path) -> list[Path]:
+def bag_files(path: str | Path) -> list[Path]:
     """The MCAP files of a bag.
 
     Parameters
     ----------
-    path : Path
+    path : str or Path
         A bag folder (its files as metadata.yaml lists them, or its one .mcap) or an .mcap file.
 
     Returns
@@ -41,6 +41,7 @@ def bag_files(path: Path) -> list[Path]:
     list of Path
         In order; ConfigError naming the path when there are none.
     """
+    path = Path(path)  # a str too, as a user's script gives it
     if path.is_dir():
         meta = path / "metadata.yaml"
         if meta.is_file():
@@ -71,7 +72,7 @@ def bag_channels(path: Path) -> dict[str, tuple[str, str]]:
 
     Parameters
     ----------
-    path : Path
+    path : str or Path
         A bag folder or an .mcap file.
 
     Returns
@@ -118,7 +119,7 @@ def graph_topic(topics: Iterable[str], relative: str, namespace: str | None, pat
         The graph's name for it (``iwm/outputs``).
     namespace : str or None
         The graph's namespace; None: any, when only one graph's topics match.
-    path : Path
+    path : str or Path
         The bag, for the error.
 
     Returns
@@ -152,14 +153,14 @@ def _magic(stream: BinaryIO, file: Path) -> None:
     stream.seek(0)
 
 
-def iter_messages(path: Path) -> Iterator[tuple[str, str, Message] | Metadata | str]:
+def iter_messages(path: str | Path) -> Iterator[tuple[str, str, Message] | Metadata | str]:
     """Every record of a bag in file order, chunk CRCs checked.
 
     A killed recorder's bag reads up to its last flush: the reason it ends is yielded last.
 
     Parameters
     ----------
-    path : Path
+    path : str or Path
         A bag folder or an .mcap file.
 
     Yields

@@ -44,7 +44,7 @@ def default_output(bag: Path) -> Path:
 
     Parameters
     ----------
-    bag : Path
+    bag : str or Path
         The damaged bag (folder or .mcap file).
 
     Returns
@@ -56,14 +56,14 @@ def default_output(bag: Path) -> Path:
     return bag.parent / f"{name}_recovered"
 
 
-def recover(bag: Path, output: Path | None = None) -> Recovery:
+def recover(bag: str | Path, output: str | Path | None = None) -> Recovery:
     """Rewrite a damaged bag, up to its damage, into a new, whole bag folder.
 
     Parameters
     ----------
-    bag : Path
+    bag : str or Path
         A bag folder or an .mcap file.
-    output : Path, optional
+    output : str or Path, optional
         The new bag folder; default ``default_output(bag)``.
 
     Returns
@@ -72,7 +72,8 @@ def recover(bag: Path, output: Path | None = None) -> Recovery:
         Messages per topic kept, their log-time span, where reading stopped and the topics
         skipped; ConfigError when the input is no bag or the output exists.
     """
-    output = output or default_output(bag)
+    bag = Path(bag)  # str paths too
+    output = Path(output) if output is not None else default_output(bag)
     channels = bag_channels(bag)
     typestore = get_typestore(Stores.ROS2_JAZZY)
     result = Recovery(bag, output)

@@ -104,12 +104,12 @@ def score_run(run: BagRun, segment_seconds: float | None = None) -> BagScore:
     return result
 
 
-def score_bag(path: Path, segment_seconds: float | None = None, namespace: str | None = None) -> BagScore:
+def score_bag(path: str | Path, segment_seconds: float | None = None, namespace: str | None = None) -> BagScore:
     """Read a bag and score the graph's outputs in it.
 
     Parameters
     ----------
-    path : Path
+    path : str or Path
         A bag folder or an .mcap file.
     segment_seconds : float, optional
         Also score segments of this many seconds of sim time (default none).

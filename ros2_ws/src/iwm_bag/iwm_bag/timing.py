@@ -115,12 +115,12 @@ def timing_of(run: BagRun) -> BagTiming:
     return result
 
 
-def bag_timing(path: Path, namespace: str | None = None) -> BagTiming:
+def bag_timing(path: str | Path, namespace: str | None = None) -> BagTiming:
     """The loop's timing figures of the run recorded in a bag.
 
     Parameters
     ----------
-    path : Path
+    path : str or Path
         A bag folder or an .mcap file.
     namespace : str, optional
         The graph; default the one graph the bag holds.
