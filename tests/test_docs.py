@@ -61,7 +61,11 @@ def _fenced_lines(text: str) -> Iterator[str]:
 
 
 def _is_command(text: str) -> bool:
-    return (text.split()[0] in (*COMMANDS, "ros2", "python", "bash")) and " " in text
+    """A command line, not a mention of a tool ("`ros2 run`" alone names how nodes start)."""
+    words = text.split()
+    if words[0] == "ros2" and words[1:2] == ["run"]:
+        return len(words) >= 4
+    return words[0] in (*COMMANDS, "ros2", "python", "bash") and len(words) > 1
 
 
 def doc_commands() -> list[DocCommand]:
