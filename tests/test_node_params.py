@@ -89,6 +89,12 @@ def test_controller_law_and_gains_change_at_the_next_step_and_bad_values_are_ref
         assert controller.gain_values.c_sky2 == 109.0  # the last value wins
         # coalesced: one change at most each CHANGE_PERIOD (and the one after the burst), not one a request
         assert controller.changes - 2 <= 2 + took / CHANGE_PERIOD and not plant.lost, (controller.changes, took)
+        # the values in force set again are no change: no log, no iwm/config, no law rebuilt
+        changes, again = controller.changes, time.monotonic() + 3 * CHANGE_PERIOD
+        assert _set(executor, client, Parameter("c_sky2", value=109.0))[0].successful  # type: ignore[attr-defined]
+        while time.monotonic() < again:
+            executor.spin_once(timeout_sec=0.01)
+        assert controller.changes == changes
         # one request is applied whole or not at all: a bad value refuses its good neighbour too
         c_sp = controller.get_parameter("c_sp").value
         mixed = _set(executor, client, Parameter("c_sp", value=1000.0), Parameter("c_dp", value=float("nan")))

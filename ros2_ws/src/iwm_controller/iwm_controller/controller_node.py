@@ -356,6 +356,8 @@ class ControllerNode(Node):
         law = self.get_parameter("controller").value
         gains = self._gains_from_parameters()
         old = (self.cfg.controller, self.gain_values.vector())
+        if law == old[0] and gains == self.gain_values:
+            return  # the values in force set again: no change (a burst of them costs its requests only)
         self._set_law(law, gains)
         self.cfg = replace(self.cfg, controller=law)
         self.push[:] = 0.0  # passive on force slots commands no force; hybrid-ideal sets its own
