@@ -78,7 +78,7 @@ from iwm_runtime.params import (
     table,
 )
 from iwm_runtime.process import apply_process_settings, collect_young
-from iwm_runtime.rclpy_private import InvalidHandle
+from iwm_runtime.rclpy_private import InvalidHandle, TakenSubscription
 from iwm_runtime.shared_params import (
     CPU,
     DESIGN,
@@ -89,7 +89,7 @@ from iwm_runtime.shared_params import (
     SPEED_KMH,
     with_model_design,
 )
-from iwm_runtime.spin import StopRequest, run_node, spin_events
+from iwm_runtime.spin import StopRequest, run_node, spin_events, spin_taken
 from iwm_runtime.throttled import ThrottledWarning
 
 from .road_ahead_input import RoadAheadInput
@@ -153,7 +153,7 @@ class ControllerNode(Node):
     """The controller: each state of the bound plant answered with the law's clipped coefficients,
     stamped with the state's time; law and gains changeable at run time, a request one change."""
 
-    def __init__(self, **kwargs: object) -> None:
+    def __init__(self, *, states_taken: bool = False, **kwargs: object) -> None:
         super().__init__("iwm_controller", **kwargs)  # type: ignore[arg-type]
         self.cfg = declare_parameters(self)
         self.actuation = actuation_of(_quarter_law(self.cfg.controller))
@@ -170,7 +170,13 @@ class ControllerNode(Node):
         self._init_counts()
         self._init_changes()
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, DIAGNOSTICS_QOS)
-        self.create_subscription(JointState, TOPIC_STATE, self._on_state, CONTROL_QOS, raw=True)
+        # its own process takes the states itself, before any other event (``spin_taken``); in a
+        # process of several nodes (the harness, a test) the executor delivers them
+        self.states: TakenSubscription | None = None
+        if states_taken:
+            self.states = TakenSubscription(self, JointState, TOPIC_STATE, CONTROL_QOS)
+        else:
+            self.create_subscription(JointState, TOPIC_STATE, self._on_state, CONTROL_QOS, raw=True)
         self.create_timer(1.0, self._report, clock=Clock(clock_type=ClockType.STEADY_TIME))
         model_name = FULL_CAR if self.car is not None else self.config.model.name
         self.configuration = ConfigurationPublisher(self, lambda: {
@@ -274,6 +280,22 @@ class ControllerNode(Node):
             return {}
         return dict(zip((f"gains.{n}" for n in MODAL_GAIN_NAMES),
                         modal_gains(self.gain_values.c_sky1, self.car_config.geometry.corner_positions())))
+
+    def destroy_node(self) -> None:
+        if self.states is not None:  # before the node it belongs to
+            self.states.destroy()
+            self.states = None
+        super().destroy_node()
+
+    def answer(self, data: bytes) -> None:
+        """Answer one state (its CDR): the command for it published, or the state refused.
+
+        Parameters
+        ----------
+        data : bytes
+            The state message.
+        """
+        self._on_state(data)
 
     def _on_state(self, data: bytes) -> None:
         if self._pending_change and time.monotonic() >= self._change_due:
@@ -442,7 +464,10 @@ def _run(executor: Executor, node: Node, stop: StopRequest) -> None:
     assert isinstance(node, ControllerNode)
     for note in apply_process_settings(node.cfg.rt_priority, node.cfg.cpu):
         node.get_logger().info(f"process: {note}")
-    spin_events(executor, node, stop)
+    if node.states is not None:
+        spin_taken(executor, node, stop, node.states, node.answer)
+    else:
+        spin_events(executor, node, stop)
 
 
 def _exit(node: Node, _stop: StopRequest) -> int:
@@ -464,6 +489,7 @@ def main(args: list[str] | None = None) -> None:
     args : list of str, optional
         The arguments (default: ``sys.argv``), ``--ros-args`` and what follows included.
     """
-    run_node(ControllerNode, "controller_node", args, loop=_run, on_exit=_exit, config_errors=(ConfigError,),
+    run_node(lambda: ControllerNode(states_taken=True), "controller_node", args, loop=_run, on_exit=_exit,
+             config_errors=(ConfigError,),
              help_text=lambda: help_text("controller_node", SUMMARY, (*PARAMETERS, *gain_parameters(load_gains()))),
              parameter_types=parameter_types_of_node, node_name="iwm_controller")

@@ -53,9 +53,12 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from .params import ParameterError, override_problem, params_file_problem
-from .rclpy_private import RCLError
+from .rclpy_private import RCLError, TakenSubscription
 
-__all__ = ["StopRequest", "run_node", "spin_events"]
+__all__ = ["TAKEN_WAIT", "StopRequest", "run_node", "spin_events", "spin_taken"]
+
+TAKEN_WAIT = 0.005  # s: the longest wait on a taken reader before the executor's other events are served
+IDLE_EVENTS = 10  # the executor's events served after a wait that brought no message
 
 Loop = Callable[[Executor, Node, "StopRequest"], None]
 
@@ -200,6 +203,38 @@ def spin_events(executor: Executor, node: Node, stop: Callable[[], bool],
     """
     while node.context.ok() and not stop() and not (done is not None and done(node)):
         executor.spin_once(timeout_sec=0.05)
+
+
+def spin_taken(executor: Executor, node: Node, stop: Callable[[], bool], taken: TakenSubscription,
+               handle: Callable[[bytes], None]) -> None:
+    """Serve ``taken``'s messages before anything else, each to ``handle`` as it arrives (rcl's
+    wait on that reader alone, no executor between), and the executor's other events (services,
+    timers, other subscriptions) one after each message, more when none came. The
+    EventsExecutor serves its events in order: 1,000 parameter requests queued at once held
+    back the states behind them (fresh commands 1 point lower, 2026-12-24); here a state waits
+    for one event at most.
+
+    Parameters
+    ----------
+    executor : Executor
+        The executor the node is in (its other entities).
+    node : Node
+        The node.
+    stop : callable
+        True once a stop is requested.
+    taken : TakenSubscription
+        The reader served first.
+    handle : callable
+        Takes each message's CDR.
+    """
+    while node.context.ok() and not stop():
+        if taken.wait(TAKEN_WAIT):
+            while (message := taken.take()) is not None:
+                handle(message[0])
+            executor.spin_once(timeout_sec=0.0)
+        else:
+            for _ in range(IDLE_EVENTS):
+                executor.spin_once(timeout_sec=0.0)
 
 
 def _ros_args_problem(argv: list[str], known: Callable[[], dict[str, type]] | None, node_name: str) -> str | None:
