@@ -72,8 +72,7 @@ def recover(bag: str | Path, output: str | Path | None = None) -> Recovery:
         Messages per topic kept, their log-time span, where reading stopped and the topics
         skipped; ConfigError when the input is no bag or the output exists.
     """
-    bag = Path(bag)  # str paths too
-    output = Path(output) if output is not None else default_output(bag)
+    bag, output = Path(bag), Path(output) if output is not None else default_output(Path(bag))  # str too
     channels = bag_channels(bag)
     typestore = get_typestore(Stores.ROS2_JAZZY)
     result = Recovery(bag, output)

@@ -159,7 +159,7 @@ class ControllerNode(Node):
         self.actuation = actuation_of(_quarter_law(self.cfg.controller))
         if problem := _law_problem(self.cfg.model, self.cfg.controller):
             raise ParameterError(problem)
-        self.config, self.car_config, design = self._design()
+        self.config, self.car_config, design = _design(self.cfg, self.actuation)
         self._declare_gains()
         self.car: CarCommander | None = None
         self._set_law(self.cfg.controller, self._gains_from_parameters())
@@ -186,18 +186,6 @@ class ControllerNode(Node):
             **design_values(self.config), **design})
         self.get_logger().info(f"controller {self.cfg.controller} for {model_name}, dampers {self.dampers}; "
                                f"waiting for states on {self.resolve_topic_name(TOPIC_STATE)} from {self.plant_name}")
-
-    def _design(self) -> tuple[PlantConfig, CarConfig | None, dict[str, float]]:
-        """The plant the law is designed on (a full car's corner), the full car's own config,
-        and its geometry by name (what iwm/config says of it)."""
-        c = self.cfg
-        if c.model != FULL_CAR:
-            return node_plant_config(c.model, c.params_file, c.speed_kmh, c.radial_force, actuation=self.actuation,
-                                     design=c.design), None, {}
-        from iwm_core.sim.car_scenario import node_car_config  # the whole car: its eight dampers by its own laws
-
-        car = node_car_config(c.params_file, c.speed_kmh, c.radial_force, actuation=self.actuation, design=c.design)
-        return car.corners[0], car, {f"car.{k}": v for k, v in asdict(car.geometry).items()}
 
     def _declare_gains(self) -> None:
         """One run-time parameter per gain, starting from the gains file's values; the file's
@@ -286,16 +274,6 @@ class ControllerNode(Node):
             self.states.destroy()
             self.states = None
         super().destroy_node()
-
-    def answer(self, data: bytes) -> None:
-        """Answer one state (its CDR): the command for it published, or the state refused.
-
-        Parameters
-        ----------
-        data : bytes
-            The state message.
-        """
-        self._on_state(data)
 
     def _on_state(self, data: bytes) -> None:
         if self._pending_change and time.monotonic() >= self._change_due:
@@ -445,6 +423,18 @@ def _actuation_refusal(params: list[RosParameter], model: str, actuation: str) -
     return SetParametersResult(successful=True)
 
 
+def _design(c: ControllerNodeConfig, actuation: str) -> tuple[PlantConfig, CarConfig | None, dict[str, float]]:
+    """The plant the law is designed on (a full car's corner), the full car's own config,
+    and its geometry by name (what iwm/config says of it)."""
+    if c.model != FULL_CAR:
+        return node_plant_config(c.model, c.params_file, c.speed_kmh, c.radial_force, actuation=actuation,
+                                 design=c.design), None, {}
+    from iwm_core.sim.car_scenario import node_car_config  # the whole car: its eight dampers by its own laws
+
+    car = node_car_config(c.params_file, c.speed_kmh, c.radial_force, actuation=actuation, design=c.design)
+    return car.corners[0], car, {f"car.{k}": v for k, v in asdict(car.geometry).items()}
+
+
 def _law_problem(model: str, law: str) -> str | None:
     """Why ``model`` cannot run ``law``: the full car runs its own (``CAR_LAWS``), the quarter car all but
     the modal skyhook."""
@@ -465,7 +455,7 @@ def _run(executor: Executor, node: Node, stop: StopRequest) -> None:
     for note in apply_process_settings(node.cfg.rt_priority, node.cfg.cpu):
         node.get_logger().info(f"process: {note}")
     if node.states is not None:
-        spin_taken(executor, node, stop, node.states, node.answer)
+        spin_taken(executor, node, stop, node.states, node._on_state)
     else:
         spin_events(executor, node, stop)
 

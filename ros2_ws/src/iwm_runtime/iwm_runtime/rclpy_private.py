@@ -92,7 +92,18 @@ class TakenSubscription:
 
     def wait(self, timeout_s: float) -> bool:
         """Block until a message waits or ``timeout_s`` s passed (rcl's own wait on this
-        subscription alone: no executor, no callback); True when one waits."""
+        subscription alone: no executor, no callback; the GIL released meanwhile).
+
+        Parameters
+        ----------
+        timeout_s : float
+            The longest wait (s).
+
+        Returns
+        -------
+        bool
+            A message waits.
+        """
         if self._wait_set is None:
             context = self._context.handle
             if context is None:
