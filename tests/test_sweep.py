@@ -131,6 +131,7 @@ def test_sweep_writes_the_table_and_plots(spec_file: Path, tmp_path: Path,
     ({"road": []}, "road is an empty list"),
     ({"model": "full_car", "controller": "clipped-optimal"}, "controller = 'clipped-optimal'"),
     ({"model": "dva", "controller": "modal-skyhook"}, "a law of the full car only"),
+    ({"model": "dva", "controller": "hybrid-ideal"}, "force actuators; a study runs it for model full_car"),
     ({"model": "full_car", "params": {"car.mass": -1.0}}, "mass"),
     ({"seed": {"count": 10000}, "speed_kmh": [10.0, 20.0, 30.0, 40.0, 50.0, 60.0], "controller": ["passive", "hybrid"]},
      "more than 100000"),
@@ -266,3 +267,19 @@ def test_a_batch_of_cars_on_threads_is_the_cars_run_one_by_one() -> None:
     for r, result in zip(runs, batch):
         alone = run_car(r.config, r.tracks, r.duration, r.segments, r.law, r.gains)
         np.testing.assert_array_equal(result.outputs, alone.outputs)
+
+
+def test_a_study_runs_each_law_on_its_own_shipped_gains_as_simulate_does(tmp_path: Path,
+                                                                        capfd: pytest.CaptureFixture[str]) -> None:
+    # hybrid-ideal's shipped gains are its own file (gains_hybrid_ideal.yaml), not the hybrid's; a
+    # study runs it for the car (force actuators at every corner), as simulate --model full_car does
+    spec = parse_spec({"model": "full_car", "road": "C", "seed": 2, "duration": 0.5, "controller": ["hybrid-ideal"]},
+                      tmp_path)
+    with Engine("none", quiet=True) as engine:
+        row = run_study(spec, engine)[0]
+    assert simulate_cli.main(["--model", "full_car", "--road", "C", "--seed", "2", "--duration", "0.5",
+                              "--controller", "hybrid-ideal", "--json"]) == 0
+    offline = json.loads(capfd.readouterr().out)["controlled"]
+    for corner, values in offline["corners"].items():
+        for key, value in values.items():
+            assert row[f"{corner}.{key}"] == value, (corner, key)

@@ -10,8 +10,8 @@ is their product::
     duration: 10.0                 # s (for drive: per segment)
     params: [null, paper_table3.yaml, {k_s: 23192.0}]   # the default design (Table 3; traditional: Table 1),
                                                         # a design file, overrides on the default design
-    controller: [passive, hybrid]  # the laws of simulate --controller (full_car: those of the car)
-    gains: null                    # the shipped gains, a gains file, or {c_sky1: 1500.0, ...}
+    controller: [passive, hybrid]  # the laws of simulate --controller (full_car: the car's; hybrid-ideal: the car only)
+    gains: null                    # the law's shipped gains (as simulate's), a gains file, or {c_sky1: 1500.0, ...}
 
 Files are relative to the spec's folder. Every entry is checked before any work: a bad one
 is one line naming the key and what is allowed. Runs that share a model, a motor and a
@@ -31,8 +31,8 @@ from pathlib import Path
 from typing import Any
 
 from iwm_core.control.car_modal import CAR_LAWS
-from iwm_core.control.gains import ControllerGains, load_gains
-from iwm_core.control.law_ids import GAIN_NAMES, LAW_IDS
+from iwm_core.control.gains import ControllerGains, default_gains_file, load_gains
+from iwm_core.control.law_ids import FORCE_LAWS, GAIN_NAMES, LAW_IDS
 from iwm_core.errors import ConfigError
 from iwm_core.physics.car import CarGeometry
 from iwm_core.physics.parameters import read_flat_overrides
@@ -46,6 +46,7 @@ KEYS = ("model", "road", "speed_kmh", "seed", "duration", "params", "controller"
 DEFAULTS: dict[str, Any] = {"model": "dva", "road": "drive", "speed_kmh": 60.0, "seed": 1, "duration": 10.0,
                             "params": None, "controller": "passive", "gains": None}
 MAX_RUNS = 100_000
+FORCE_LAW_NAMES = tuple(name for name, law_id in LAW_IDS.items() if law_id in FORCE_LAWS)
 MAX_SEEDS = 10_000
 
 
@@ -58,9 +59,11 @@ class Choice:
 
 
 @lru_cache(maxsize=64)
-def _gains_of(values: tuple[tuple[str, float], ...]) -> ControllerGains:
-    # a study's thousands of runs share a few gains sets: the gains file read once per set
-    return replace(load_gains(), **dict(values)) if values else load_gains()  # type: ignore[arg-type]
+def _gains_of(values: tuple[tuple[str, float], ...], law: str) -> ControllerGains:
+    # a study's thousands of runs share a few gains sets: the gains file read once per set; the
+    # shipped set is the law's own, as simulate's (hybrid-ideal: gains_hybrid_ideal.yaml)
+    shipped = load_gains(default_gains_file(law))
+    return replace(shipped, **dict(values)) if values else shipped  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)
@@ -85,7 +88,7 @@ class Case:
                         seed=self.seed)
 
     def controller_gains(self) -> ControllerGains:
-        return _gains_of(self.gains.values)
+        return _gains_of(self.gains.values, self.controller)
 
     def inputs(self) -> dict[str, Any]:
         """The run's inputs under the spec's names, as the results table has them."""
@@ -221,6 +224,9 @@ def parse_spec(spec: Any, base: Path = Path(".")) -> StudySpec:
         if c not in LAW_IDS and c not in CAR_LAWS:
             laws = dict.fromkeys([*LAW_IDS, *CAR_LAWS])
             raise ConfigError(f"spec: controller = {c!r}: must be one of {', '.join(laws)}")
+        if quarter and c in FORCE_LAW_NAMES:  # the quarter car's batch kernel runs semi-active dampers only
+            raise ConfigError(f"spec: controller = {c!r}: force actuators; a study runs it for model full_car "
+                              f"only (the quarter car's: simulate --controller {c})")
         if quarter and c not in LAW_IDS:
             raise ConfigError(f"spec: controller = {c!r}: a law of the full car only; model {quarter[0]} runs "
                               f"{', '.join(LAW_IDS)}")
