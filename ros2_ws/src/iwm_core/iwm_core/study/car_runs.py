@@ -100,8 +100,11 @@ def run_car_group(group: Group) -> list[dict[str, Any]]:
     tracks: dict[tuple[Any, ...], CarTracks] = {}
     runs = [_run_of(case, tracks) for case in group.cases]
     results = run_cars(runs)
+    limits: dict[tuple[tuple[str, float], ...], Any] = {}  # a study's runs share few designs: each read once
     rows = []
     for case, result in zip(group.cases, results):
-        limits = load_limits(overrides=split_overrides(CORNER_MODEL, split_car_keys(dict(case.params.values))[0])[2])
-        rows += _rows(case, result, limits)
+        if case.params.values not in limits:
+            corner = split_car_keys(dict(case.params.values))[0]
+            limits[case.params.values] = load_limits(overrides=split_overrides(CORNER_MODEL, corner)[2])
+        rows += _rows(case, result, limits[case.params.values])
     return rows
